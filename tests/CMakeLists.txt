@@ -1,0 +1,23 @@
+# GoogleTest suites. Each suite is one executable; gtest_discover_tests makes every case a
+# ctest test so that results are visible one by one.
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# Suites that read ../shared/testdata find it through PCSO_TESTDATA (see testdata.h).
+set(PCSO_TESTDATA_DEFAULT "${PROJECT_SOURCE_DIR}/../shared/testdata")
+
+function(pcso_add_test name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main pcso_warnings)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(${name} PRIVATE
+    PCSO_TESTDATA_DEFAULT="${PCSO_TESTDATA_DEFAULT}"
+    PCSO_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    PCSO_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
+endfunction()
+
+if(PCSO_BUILD_TOOLS)
+  pcso_add_test(test_baker SOURCES test_baker.cpp LIBS pcso_baker)
+endif()

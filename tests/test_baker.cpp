@@ -1,0 +1,236 @@
+// The baker's geometry: plane layout, exact-area silhouettes, the blur pyramid, encodings,
+// determinism.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numeric>
+
+#include "bake.h"
+#include "coverage_rasterizer.h"
+#include "planes.h"
+#include "pyramid.h"
+#include "texel_encoding.h"
+
+namespace pcso {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+PlaneFrame face_on_z() { return {{0, 0, 1}, {1, 0, 0}, {0, 1, 0}}; }
+
+void add_quad(Mesh& m, Vec3 a, Vec3 b, Vec3 c, Vec3 d) {
+  const uint32_t base = static_cast<uint32_t>(m.positions.size());
+  m.positions.insert(m.positions.end(), {a, b, c, d});
+  m.triangles.push_back({base, base + 1, base + 2});
+  m.triangles.push_back({base, base + 2, base + 3});
+}
+
+// A closed UV sphere: its silhouette along any axis is (nearly) a disk of radius r.
+Mesh uv_sphere(double r, uint32_t rings, uint32_t segments) {
+  Mesh m;
+  for (uint32_t i = 0; i <= rings; ++i) {
+    const double theta = kPi * i / rings;
+    for (uint32_t j = 0; j < segments; ++j) {
+      const double phi = 2 * kPi * j / segments;
+      m.positions.push_back({r * std::sin(theta) * std::cos(phi), r * std::sin(theta) * std::sin(phi),
+                             r * std::cos(theta)});
+    }
+  }
+  for (uint32_t i = 0; i < rings; ++i) {
+    for (uint32_t j = 0; j < segments; ++j) {
+      const uint32_t a = i * segments + j, b = i * segments + (j + 1) % segments;
+      const uint32_t c = a + segments, d = b + segments;
+      if (i != 0) m.triangles.push_back({a, b, d});
+      if (i != rings - 1) m.triangles.push_back({a, d, c});
+    }
+  }
+  return m;
+}
+
+double image_area(const CoverageImage& img) {
+  const double sum = std::accumulate(img.texels.begin(), img.texels.end(), 0.0);
+  return sum * img.texel_size * img.texel_size;
+}
+
+TEST(Planes, NormalsAreUnitOnTheUpperHemisphereWithOrthonormalFrames) {
+  for (uint32_t count : {1u, 8u, 16u, 32u, 64u}) {
+    const auto planes = make_planes(count);
+    ASSERT_EQ(planes.size(), count);
+    for (const PlaneFrame& p : planes) {
+      EXPECT_NEAR(length(p.normal), 1.0, 1e-12);
+      EXPECT_GE(p.normal.z, 0.0);
+      EXPECT_NEAR(length(p.axis_u), 1.0, 1e-12);
+      EXPECT_NEAR(dot(p.normal, p.axis_u), 0.0, 1e-12);
+      const Vec3 v = cross(p.normal, p.axis_u);
+      EXPECT_NEAR(length(v - p.axis_v), 0.0, 1e-12);
+    }
+  }
+}
+
+TEST(Planes, CoveringSimilarityImprovesWithMorePlanes) {
+  const double c8 = covering_similarity(make_planes(8), 20000);
+  const double c16 = covering_similarity(make_planes(16), 20000);
+  const double c64 = covering_similarity(make_planes(64), 20000);
+  EXPECT_LT(c8, c16);
+  EXPECT_LT(c16, c64);
+  EXPECT_GT(c8, 0.5);
+  EXPECT_LE(c64, 1.0);
+  // One plane along z: the worst direction is perpendicular to it.
+  EXPECT_NEAR(covering_similarity({face_on_z()}, 20000), 0.0, 1e-3);
+}
+
+TEST(CoverageRasterizer, AxisAlignedSquareFaceOnIsExactInsideOutsideAndAcrossEdges) {
+  // Square [0,1]^2 plus a sliver far to the right, so the extent is [0, 2.3] x [0, 1] and the
+  // square's right edge u = 1 crosses a texel column at an exact, known fraction.
+  Mesh m;
+  add_quad(m, {0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0});
+  add_quad(m, {2.2, 0.4, 0}, {2.3, 0.4, 0}, {2.3, 0.41, 0}, {2.2, 0.41, 0});
+  const uint32_t supersample = 16;
+  const CoverageImage img = rasterize_coverage(m, {0, 0, 0}, face_on_z(), 20, supersample);
+  ASSERT_EQ(img.width, 20u);
+  EXPECT_NEAR(img.texel_size, 2.3 / 20, 1e-12);
+  ASSERT_EQ(img.height, 9u);  // ceil(1 / 0.115)
+  const double edge = 1.0 / img.texel_size;  // 8.6956... texels
+  const uint32_t edge_col = static_cast<uint32_t>(edge);
+  const double edge_fraction = edge - edge_col;
+  for (uint32_t j = 0; j + 1 < img.height; ++j) {  // rows fully inside the square along v
+    for (uint32_t i = 0; i < edge_col; ++i) EXPECT_FLOAT_EQ(img.at(i, j), 1.0f) << i << "," << j;
+    EXPECT_NEAR(img.at(edge_col, j), edge_fraction, 1e-6) << "row " << j;
+    for (uint32_t i = edge_col + 1; i < 19; ++i) EXPECT_EQ(img.at(i, j), 0.0f) << i << "," << j;
+  }
+  // The top row is crossed by the edge v = 1 running along u: sampled by sub-rows.
+  const double top_fraction = (1.0 - (img.height - 1) * img.texel_size) / img.texel_size;
+  EXPECT_NEAR(img.at(0, img.height - 1), top_fraction, 1.0 / supersample);
+  EXPECT_NEAR(img.at(edge_col, img.height - 1), top_fraction * edge_fraction, 1.0 / supersample);
+}
+
+TEST(CoverageRasterizer, OverlappingLayersCountOnce) {
+  // Two coincident squares (front and back of a closed shape): coverage stays 1, not 2.
+  Mesh m;
+  add_quad(m, {0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0});
+  add_quad(m, {0, 0, 1}, {0, 1, 1}, {1, 1, 1}, {1, 0, 1});
+  const CoverageImage img = rasterize_coverage(m, {0.5, 0.5, 0.5}, face_on_z(), 16, 8);
+  for (float c : img.texels) EXPECT_FLOAT_EQ(c, 1.0f);
+  EXPECT_NEAR(image_area(img), 1.0, 1e-9);
+}
+
+TEST(CoverageRasterizer, SphereSilhouetteIntegratesToPiRSquared) {
+  const double r = 0.75;
+  const Mesh sphere = uv_sphere(r, 128, 256);
+  for (const PlaneFrame& plane : make_planes(16)) {
+    const CoverageImage img = rasterize_coverage(sphere, {0, 0, 0}, plane, 256, 16);
+    EXPECT_NEAR(image_area(img) / (kPi * r * r), 1.0, 0.005);
+    for (float c : img.texels) {
+      ASSERT_GE(c, 0.0f);
+      ASSERT_LE(c, 1.0f);
+    }
+  }
+}
+
+// Every blur level conserves the covered area and never raises the maximum.
+void expect_pyramid_conserves(const CoverageImage& l0, uint32_t levels) {
+  const double area0 = image_area(l0);
+  const float max0 = *std::max_element(l0.texels.begin(), l0.texels.end());
+  for (uint32_t l = 1; l < levels; ++l) {
+    const PyramidLevel lv = blur_level(l0, l, 0.5);
+    EXPECT_NEAR(image_area(lv.image) / area0, 1.0, 0.005) << "level " << l;
+    const float mx = *std::max_element(lv.image.texels.begin(), lv.image.texels.end());
+    EXPECT_LE(mx, max0 + 1e-6f) << "level " << l;
+    EXPECT_DOUBLE_EQ(lv.blur_radius, level_radius_texels(l) * l0.texel_size);
+    EXPECT_DOUBLE_EQ(lv.image.texel_size, level_stride(l) * l0.texel_size);
+    // Padding: the blurred level extends R_i past level 0 on every side.
+    EXPECT_NEAR(lv.image.origin_u, l0.origin_u - lv.blur_radius, 1e-12);
+    EXPECT_GE(lv.image.width * lv.image.texel_size, l0.width * l0.texel_size + 2 * lv.blur_radius - 1e-9);
+  }
+}
+
+TEST(Pyramid, BlurConservesAreaAndNeverRaisesTheMaximumOnASphere) {
+  const Mesh sphere = uv_sphere(1.0, 64, 128);
+  const CoverageImage l0 = rasterize_coverage(sphere, {0, 0, 0}, make_planes(16)[5], 128, 16);
+  expect_pyramid_conserves(l0, default_level_count(128));
+}
+
+TEST(Pyramid, BlurConservesAreaOnAHighFrequencyLattice) {
+  Mesh m;  // a 10 x 10 grid of small squares, like a fence seen face-on
+  for (int i = 0; i < 10; ++i) {
+    for (int j = 0; j < 10; ++j) {
+      add_quad(m, {i * 0.1, j * 0.1, 0}, {i * 0.1 + 0.037, j * 0.1, 0},
+               {i * 0.1 + 0.037, j * 0.1 + 0.061, 0}, {i * 0.1, j * 0.1 + 0.061, 0});
+    }
+  }
+  const CoverageImage l0 = rasterize_coverage(m, {0.5, 0.5, 0}, face_on_z(), 100, 16);
+  expect_pyramid_conserves(l0, default_level_count(100));
+}
+
+TEST(Pyramid, LevelSizesFollowThePaperRule) {
+  CoverageImage l0;
+  l0.width = 256;
+  l0.height = 100;
+  l0.texel_size = 0.01;
+  l0.texels.assign(size_t(256) * 100, 0.5f);
+  for (uint32_t l = 1; l < 10; ++l) {
+    const PyramidLevel lv = blur_level(l0, l, 0.5);
+    const uint32_t s = level_stride(l), pad = 1u << (l - 1);
+    EXPECT_EQ(lv.image.width, (256 + 2 * pad + s - 1) / s) << l;
+    EXPECT_EQ(lv.image.height, (100 + 2 * pad + s - 1) / s) << l;
+  }
+  EXPECT_EQ(level_stride(1), 1u);
+  EXPECT_EQ(level_stride(2), 1u);
+  EXPECT_EQ(level_stride(3), 2u);
+  EXPECT_EQ(level_stride(5), 8u);
+  EXPECT_EQ(default_level_count(256), 10u);  // top radius 256 texels: the object's own size
+}
+
+TEST(TexelEncoding, HalfRoundsToNearestEven) {
+  EXPECT_EQ(float_to_half(0.0f), 0x0000);
+  EXPECT_EQ(float_to_half(1.0f), 0x3c00);
+  EXPECT_EQ(float_to_half(0.5f), 0x3800);
+  EXPECT_EQ(float_to_half(-2.0f), 0xc000);
+  EXPECT_EQ(float_to_half(65504.0f), 0x7bff);
+  EXPECT_EQ(float_to_half(1e6f), 0x7c00);
+  EXPECT_EQ(float_to_half(5.960464477539063e-08f), 0x0001);  // smallest subnormal
+  EXPECT_EQ(float_to_half(1.0f + 1.0f / 2048), 0x3c00);      // tie, even stays
+  EXPECT_EQ(float_to_half(1.0f + 3.0f / 2048), 0x3c02);      // tie, odd rounds up
+}
+
+TEST(TexelEncoding, Unorm8QuantizesToNearest) {
+  std::vector<uint8_t> out;
+  encode_texels({0.0f, 1.0f, 0.5f, 0.2f, -1.0f, 2.0f}, PCSO_ENCODING_UNORM8, &out);
+  EXPECT_EQ(out, (std::vector<uint8_t>{0, 255, 128, 51, 0, 255}));
+  EXPECT_EQ(encoding_from_name("half"), uint32_t(PCSO_ENCODING_HALF));
+  EXPECT_EQ(encoding_from_name("bc7"), 0u);
+}
+
+LoadedMesh as_loaded(Mesh m) {
+  LoadedMesh l;
+  l.mesh = std::move(m);
+  l.source_name = "generated";
+  return l;
+}
+
+TEST(Bake, TwoBakesWithDifferentThreadCountsAreByteIdentical) {
+  const LoadedMesh sphere = as_loaded(uv_sphere(1.0, 32, 64));
+  BakeSettings s;
+  s.resolution = 64;
+  s.threads = 1;
+  const std::vector<uint8_t> one = bake_impostor(sphere, s);
+  s.threads = 2;
+  const std::vector<uint8_t> two = bake_impostor(sphere, s);
+  s.threads = 7;
+  const std::vector<uint8_t> seven = bake_impostor(sphere, s);
+  EXPECT_EQ(one, two);
+  EXPECT_EQ(one, seven);
+}
+
+TEST(Bake, RejectsBadSettings) {
+  const LoadedMesh sphere = as_loaded(uv_sphere(1.0, 8, 16));
+  BakeSettings s;
+  s.planes = 0;
+  EXPECT_THROW(bake_impostor(sphere, s), std::invalid_argument);
+  s = BakeSettings{};
+  s.encoding = 99;
+  EXPECT_THROW(bake_impostor(sphere, s), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace pcso

@@ -1,0 +1,45 @@
+// Baking: a validated mesh in, the bytes of a .pcso impostor out (format/SPEC.md).
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "mesh.h"
+#include "pcso_format.h"
+
+namespace pcso {
+
+struct BakeSettings {
+  uint32_t planes = 16;       // plane count P
+  uint32_t resolution = 256;  // level-0 texels along the longer side of each plane's extent
+  uint32_t levels = 0;        // levels per plane; 0 = enough for shafts as wide as the object
+  uint32_t encoding = PCSO_ENCODING_UNORM8;
+  uint32_t supersample = 16;  // rasterizer sub-rows per texel (coverage is exact along rows)
+  float sigma_scale = 0.5f;   // sigma_i = sigma_scale * R_i
+  int threads = 0;            // worker threads, 0 = all cores; output does not depend on it
+};
+
+// The level count `levels = 0` resolves to for a resolution.
+uint32_t default_level_count(uint32_t resolution);
+
+// Bakes `mesh` (already validated) into a complete .pcso file image. Deterministic: the
+// same mesh and settings give the same bytes whatever `settings.threads` is.
+std::vector<uint8_t> bake_impostor(const LoadedMesh& mesh, const BakeSettings& settings);
+
+struct BakeReport {
+  std::string input, output;
+  uint64_t triangles = 0, degenerate = 0;
+  uint32_t skipped_primitives = 0;
+  uint32_t planes = 0, levels = 0;
+  uint64_t bytes = 0;
+  double seconds = 0;
+  float covering_similarity = 0;
+};
+
+// Loads, validates and bakes `mesh_path`, then writes `out_path` atomically. Throws
+// InputError (bad mesh) or std::runtime_error (I/O); on any error no output file is left.
+BakeReport bake_file(const std::string& mesh_path, const std::string& out_path,
+                     const BakeSettings& settings);
+
+}  // namespace pcso

@@ -1,0 +1,166 @@
+#include "coverage_rasterizer.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+namespace pcso {
+namespace {
+
+struct Point2 {
+  double x, y;  // level-0 texel units from the extent's corner
+};
+
+struct Span {
+  double x0, x1;
+};
+
+// Adds the exact length of [x0, x1] falling in each unit cell of row `acc` (cells 0..n-1).
+void accumulate_span(double x0, double x1, double weight, double* acc, uint32_t n) {
+  x0 = std::max(x0, 0.0);
+  x1 = std::min(x1, static_cast<double>(n));
+  if (!(x1 > x0)) return;
+  const uint32_t i0 = std::min(static_cast<uint32_t>(x0), n - 1);
+  const uint32_t i1 = std::min(static_cast<uint32_t>(x1), n - 1);
+  if (i0 == i1) {
+    acc[i0] += weight * (x1 - x0);
+    return;
+  }
+  acc[i0] += weight * ((i0 + 1) - x0);
+  for (uint32_t i = i0 + 1; i < i1; ++i) acc[i] += weight;
+  acc[i1] += weight * (x1 - i1);
+}
+
+// The crossing interval of the horizontal line at `y` with triangle (a, b, c), using a
+// half-open rule per edge so a line through a vertex is counted once.
+bool triangle_row_span(const Point2& a, const Point2& b, const Point2& c, double y, Span* out) {
+  double xs[3];
+  int n = 0;
+  const Point2* v[3] = {&a, &b, &c};
+  for (int e = 0; e < 3; ++e) {
+    const Point2& p = *v[e];
+    const Point2& q = *v[(e + 1) % 3];
+    if ((p.y <= y && y < q.y) || (q.y <= y && y < p.y)) {
+      xs[n++] = p.x + (y - p.y) * (q.x - p.x) / (q.y - p.y);
+    }
+  }
+  if (n < 2) return false;
+  out->x0 = std::min(xs[0], xs[1]);
+  out->x1 = std::max(xs[0], xs[1]);
+  return true;
+}
+
+}  // namespace
+
+CoverageImage rasterize_coverage(const Mesh& mesh, Vec3 center, const PlaneFrame& plane,
+                                 uint32_t resolution, uint32_t supersample) {
+  if (resolution == 0 || supersample == 0) {
+    throw std::invalid_argument("resolution and supersample must be at least 1");
+  }
+  // Project every vertex once; the extent covers the vertices that triangles use.
+  std::vector<Point2> uv(mesh.positions.size());
+  double umin = std::numeric_limits<double>::infinity(), vmin = umin;
+  double umax = -umin, vmax = -umin;
+  std::vector<char> used(mesh.positions.size(), 0);
+  for (const auto& t : mesh.triangles) used[t[0]] = used[t[1]] = used[t[2]] = 1;
+  for (size_t k = 0; k < mesh.positions.size(); ++k) {
+    const Vec3 d = mesh.positions[k] - center;
+    uv[k] = {dot(d, plane.axis_u), dot(d, plane.axis_v)};
+    if (!used[k]) continue;
+    umin = std::min(umin, uv[k].x);
+    umax = std::max(umax, uv[k].x);
+    vmin = std::min(vmin, uv[k].y);
+    vmax = std::max(vmax, uv[k].y);
+  }
+  if (!(umax >= umin)) throw std::invalid_argument("mesh has no triangles to rasterize");
+
+  CoverageImage img;
+  const double longer = std::max(umax - umin, vmax - vmin);
+  // A mesh seen exactly edge-on everywhere still gets a valid, one-texel-wide grid.
+  img.texel_size = longer > 0 ? longer / resolution : 1e-30;
+  img.origin_u = umin;
+  img.origin_v = vmin;
+  auto texels_for = [&](double extent) {
+    const double n = std::ceil(extent / img.texel_size - 1e-9);
+    return static_cast<uint32_t>(std::clamp(n, 1.0, static_cast<double>(resolution)));
+  };
+  img.width = texels_for(umax - umin);
+  img.height = texels_for(vmax - vmin);
+  img.texels.assign(size_t(img.width) * img.height, 0.0f);
+
+  const double inv = 1.0 / img.texel_size;
+  for (Point2& p : uv) p = {(p.x - umin) * inv, (p.y - vmin) * inv};
+
+  // Sweep texel rows; a triangle is active for the rows its v-range touches.
+  const uint32_t rows = img.height;
+  std::vector<uint32_t> first_row(mesh.triangles.size()), last_row(mesh.triangles.size());
+  std::vector<uint32_t> row_start(rows + 1, 0);
+  for (size_t t = 0; t < mesh.triangles.size(); ++t) {
+    const auto& tri = mesh.triangles[t];
+    const double y0 = std::min({uv[tri[0]].y, uv[tri[1]].y, uv[tri[2]].y});
+    const double y1 = std::max({uv[tri[0]].y, uv[tri[1]].y, uv[tri[2]].y});
+    first_row[t] = std::min(static_cast<uint32_t>(std::max(0.0, std::floor(y0))), rows - 1);
+    last_row[t] = std::min(static_cast<uint32_t>(std::max(0.0, std::floor(y1))), rows - 1);
+    ++row_start[first_row[t] + 1];
+  }
+  for (uint32_t r = 0; r < rows; ++r) row_start[r + 1] += row_start[r];
+  std::vector<uint32_t> by_row(mesh.triangles.size());
+  {
+    std::vector<uint32_t> fill(row_start.begin(), row_start.end() - 1);
+    for (size_t t = 0; t < mesh.triangles.size(); ++t) {
+      by_row[fill[first_row[t]]++] = static_cast<uint32_t>(t);
+    }
+  }
+
+  std::vector<uint32_t> active;
+  std::vector<std::vector<Span>> spans(supersample);  // per sub-row of the current texel row
+  std::vector<double> acc(img.width);
+  const double weight = 1.0 / supersample;
+  for (uint32_t r = 0; r < rows; ++r) {
+    active.erase(std::remove_if(active.begin(), active.end(),
+                                [&](uint32_t t) { return last_row[t] < r; }),
+                 active.end());
+    active.insert(active.end(), by_row.begin() + row_start[r], by_row.begin() + row_start[r + 1]);
+    for (auto& sub : spans) sub.clear();
+    // Each triangle visits only the sub-rows its v-range reaches.
+    for (uint32_t t : active) {
+      const auto& tri = mesh.triangles[t];
+      const Point2 &a = uv[tri[0]], &b = uv[tri[1]], &c = uv[tri[2]];
+      const double y0 = (std::min({a.y, b.y, c.y}) - r) * supersample - 0.5;
+      const double y1 = (std::max({a.y, b.y, c.y}) - r) * supersample - 0.5;
+      const int64_t s0 = std::max<int64_t>(0, static_cast<int64_t>(std::ceil(y0)));
+      const int64_t s1 = std::min<int64_t>(supersample - 1, static_cast<int64_t>(std::floor(y1)));
+      for (int64_t sub = s0; sub <= s1; ++sub) {
+        Span sp;
+        const double y = r + (static_cast<double>(sub) + 0.5) * weight;
+        if (triangle_row_span(a, b, c, y, &sp)) spans[static_cast<size_t>(sub)].push_back(sp);
+      }
+    }
+    std::fill(acc.begin(), acc.end(), 0.0);
+    for (auto& sub : spans) {
+      if (sub.empty()) continue;
+      // Union of the spans: overlapping layers (front and back of a closed mesh) count once.
+      std::sort(sub.begin(), sub.end(), [](const Span& p, const Span& q) {
+        return p.x0 < q.x0 || (p.x0 == q.x0 && p.x1 < q.x1);
+      });
+      Span cur = sub[0];
+      for (size_t k = 1; k < sub.size(); ++k) {
+        if (sub[k].x0 <= cur.x1) {
+          cur.x1 = std::max(cur.x1, sub[k].x1);
+        } else {
+          accumulate_span(cur.x0, cur.x1, weight, acc.data(), img.width);
+          cur = sub[k];
+        }
+      }
+      accumulate_span(cur.x0, cur.x1, weight, acc.data(), img.width);
+    }
+    float* row = img.texels.data() + size_t(r) * img.width;
+    for (uint32_t i = 0; i < img.width; ++i) {
+      row[i] = static_cast<float>(std::clamp(acc[i], 0.0, 1.0));
+    }
+  }
+  return img;
+}
+
+}  // namespace pcso

@@ -1,0 +1,14 @@
+// Sub-commands of `pcso`. Each registers its options on the app and returns the callback's
+// exit status through `*status`.
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+namespace pcso::cli {
+
+void register_bake(CLI::App& app, int* status);
+
+// True when standard error is a terminal (progress lines are drawn only there).
+bool stderr_is_terminal();
+
+}  // namespace pcso::cli

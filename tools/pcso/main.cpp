@@ -1,0 +1,31 @@
+// pcso: bake, inspect and query prefiltered cross-section occluders.
+#include <unistd.h>
+
+#include <cstdio>
+#include <exception>
+
+#include "commands.h"
+#include "pcso_format.h"
+
+namespace pcso::cli {
+bool stderr_is_terminal() { return ::isatty(STDERR_FILENO) == 1; }
+}  // namespace pcso::cli
+
+int main(int argc, char** argv) {
+  CLI::App app{"pcso: prefiltered cross-section occluders (bake meshes, inspect and query impostors)"};
+  app.set_version_flag("--version", std::string("pcso ") + PCSO_VERSION_STRING + " (format " +
+                                        std::to_string(PCSO_VERSION_MAJOR) + "." +
+                                        std::to_string(PCSO_VERSION_MINOR) + ")");
+  app.require_subcommand(1);
+  int status = 0;
+  pcso::cli::register_bake(app, &status);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "pcso: error: %s\n", e.what());
+    return 1;
+  }
+  return status;
+}
