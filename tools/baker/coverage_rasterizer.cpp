@@ -51,6 +51,37 @@ bool triangle_row_span(const Point2& a, const Point2& b, const Point2& c, double
   return true;
 }
 
+// Sorts spans by (x0, x1) into `out`. Spans are short and many (a few per texel), so a
+// counting sort on the texel column of x0 followed by insertion sorts of the tiny buckets
+// beats a comparison sort several times over.
+void sort_spans(const std::vector<Span>& spans, uint32_t columns, std::vector<uint32_t>* start,
+                std::vector<Span>* out) {
+  auto bucket = [columns](double x) {
+    return x <= 0 ? 0u : std::min(static_cast<uint32_t>(x), columns - 1);
+  };
+  start->assign(size_t(columns) + 1, 0);
+  for (const Span& s : spans) ++(*start)[bucket(s.x0) + 1];
+  for (uint32_t c = 0; c < columns; ++c) (*start)[c + 1] += (*start)[c];
+  out->resize(spans.size());
+  std::vector<uint32_t>& fill = *start;  // advanced to each bucket's end, then restored
+  for (const Span& s : spans) (*out)[fill[bucket(s.x0)]++] = s;
+  auto less = [](const Span& p, const Span& q) { return p.x0 < q.x0 || (p.x0 == q.x0 && p.x1 < q.x1); };
+  uint32_t begin = 0;
+  for (uint32_t c = 0; c < columns; ++c) {
+    const uint32_t end = fill[c];
+    for (uint32_t i = begin + 1; i < end; ++i) {
+      const Span v = (*out)[i];
+      uint32_t j = i;
+      while (j > begin && less(v, (*out)[j - 1])) {
+        (*out)[j] = (*out)[j - 1];
+        --j;
+      }
+      (*out)[j] = v;
+    }
+    begin = end;
+  }
+}
+
 }  // namespace
 
 CoverageImage rasterize_coverage(const Mesh& mesh, Vec3 center, const PlaneFrame& plane,
@@ -116,6 +147,8 @@ CoverageImage rasterize_coverage(const Mesh& mesh, Vec3 center, const PlaneFrame
   std::vector<uint32_t> active;
   std::vector<std::vector<Span>> spans(supersample);  // per sub-row of the current texel row
   std::vector<double> acc(img.width);
+  std::vector<uint32_t> bucket_start;
+  std::vector<Span> sorted;
   const double weight = 1.0 / supersample;
   for (uint32_t r = 0; r < rows; ++r) {
     active.erase(std::remove_if(active.begin(), active.end(),
@@ -140,17 +173,15 @@ CoverageImage rasterize_coverage(const Mesh& mesh, Vec3 center, const PlaneFrame
     std::fill(acc.begin(), acc.end(), 0.0);
     for (auto& sub : spans) {
       if (sub.empty()) continue;
+      sort_spans(sub, img.width, &bucket_start, &sorted);
       // Union of the spans: overlapping layers (front and back of a closed mesh) count once.
-      std::sort(sub.begin(), sub.end(), [](const Span& p, const Span& q) {
-        return p.x0 < q.x0 || (p.x0 == q.x0 && p.x1 < q.x1);
-      });
-      Span cur = sub[0];
-      for (size_t k = 1; k < sub.size(); ++k) {
-        if (sub[k].x0 <= cur.x1) {
-          cur.x1 = std::max(cur.x1, sub[k].x1);
+      Span cur = sorted[0];
+      for (size_t k = 1; k < sorted.size(); ++k) {
+        if (sorted[k].x0 <= cur.x1) {
+          cur.x1 = std::max(cur.x1, sorted[k].x1);
         } else {
           accumulate_span(cur.x0, cur.x1, weight, acc.data(), img.width);
-          cur = sub[k];
+          cur = sorted[k];
         }
       }
       accumulate_span(cur.x0, cur.x1, weight, acc.data(), img.width);
