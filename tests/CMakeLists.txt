@@ -20,4 +20,11 @@ endfunction()
 
 if(PCSO_BUILD_TOOLS)
   pcso_add_test(test_baker SOURCES test_baker.cpp LIBS pcso_baker)
+  pcso_add_test(test_bake_files SOURCES test_bake_files.cpp LIBS pcso_baker)
+  target_compile_definitions(test_bake_files PRIVATE PCSO_BINARY="$<TARGET_FILE:pcso>")
+  add_dependencies(test_bake_files pcso)
+endif()
+
+if(PCSO_BUILD_TOOLS)
+  pcso_add_test(test_mesh_loading SOURCES test_mesh_loading.cpp LIBS pcso_mesh_io)
 endif()

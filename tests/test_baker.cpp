@@ -16,7 +16,9 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-PlaneFrame face_on_z() { return {{0, 0, 1}, {1, 0, 0}, {0, 1, 0}}; }
+PlaneFrame face_on_z() {
+  return {{0, 0, 1}, {1, 0, 0}, {0, 1, 0}};
+}
 
 void add_quad(Mesh& m, Vec3 a, Vec3 b, Vec3 c, Vec3 d) {
   const uint32_t base = static_cast<uint32_t>(m.positions.size());
@@ -32,8 +34,8 @@ Mesh uv_sphere(double r, uint32_t rings, uint32_t segments) {
     const double theta = kPi * i / rings;
     for (uint32_t j = 0; j < segments; ++j) {
       const double phi = 2 * kPi * j / segments;
-      m.positions.push_back({r * std::sin(theta) * std::cos(phi), r * std::sin(theta) * std::sin(phi),
-                             r * std::cos(theta)});
+      m.positions.push_back({r * std::sin(theta) * std::cos(phi),
+                             r * std::sin(theta) * std::sin(phi), r * std::cos(theta)});
     }
   }
   for (uint32_t i = 0; i < rings; ++i) {
@@ -89,7 +91,7 @@ TEST(CoverageRasterizer, AxisAlignedSquareFaceOnIsExactInsideOutsideAndAcrossEdg
   const CoverageImage img = rasterize_coverage(m, {0, 0, 0}, face_on_z(), 20, supersample);
   ASSERT_EQ(img.width, 20u);
   EXPECT_NEAR(img.texel_size, 2.3 / 20, 1e-12);
-  ASSERT_EQ(img.height, 9u);  // ceil(1 / 0.115)
+  ASSERT_EQ(img.height, 9u);                 // ceil(1 / 0.115)
   const double edge = 1.0 / img.texel_size;  // 8.6956... texels
   const uint32_t edge_col = static_cast<uint32_t>(edge);
   const double edge_fraction = edge - edge_col;
@@ -140,7 +142,8 @@ void expect_pyramid_conserves(const CoverageImage& l0, uint32_t levels) {
     EXPECT_DOUBLE_EQ(lv.image.texel_size, level_stride(l) * l0.texel_size);
     // Padding: the blurred level extends R_i past level 0 on every side.
     EXPECT_NEAR(lv.image.origin_u, l0.origin_u - lv.blur_radius, 1e-12);
-    EXPECT_GE(lv.image.width * lv.image.texel_size, l0.width * l0.texel_size + 2 * lv.blur_radius - 1e-9);
+    EXPECT_GE(lv.image.width * lv.image.texel_size,
+              l0.width * l0.texel_size + 2 * lv.blur_radius - 1e-9);
   }
 }
 

@@ -24,7 +24,8 @@ constexpr uint32_t kMaxLevels = 24;
 
 void check_settings(const BakeSettings& s) {
   auto bad = [](const std::string& what) { throw std::invalid_argument("bake settings: " + what); };
-  if (s.planes < 1 || s.planes > 1024) bad("planes must be in [1, 1024], got " + std::to_string(s.planes));
+  if (s.planes < 1 || s.planes > 1024)
+    bad("planes must be in [1, 1024], got " + std::to_string(s.planes));
   if (s.resolution < 4 || s.resolution > 8192) {
     bad("resolution must be in [4, 8192], got " + std::to_string(s.resolution));
   }
@@ -32,7 +33,8 @@ void check_settings(const BakeSettings& s) {
   if (s.supersample < 1 || s.supersample > 256) {
     bad("supersample must be in [1, 256], got " + std::to_string(s.supersample));
   }
-  if (pcso_encoding_texel_bytes(s.encoding) == 0) bad("unknown encoding " + std::to_string(s.encoding));
+  if (pcso_encoding_texel_bytes(s.encoding) == 0)
+    bad("unknown encoding " + std::to_string(s.encoding));
   if (!(s.sigma_scale > 0.0f && s.sigma_scale <= 4.0f)) bad("sigma scale must be in (0, 4]");
 }
 
@@ -72,7 +74,8 @@ std::vector<uint8_t> bake_impostor(const LoadedMesh& loaded, const BakeSettings&
 
   const std::vector<PlaneFrame> frames = make_planes(settings.planes);
   imp.covering_similarity = covering_similarity(frames);
-  const uint32_t levels = settings.levels ? settings.levels : default_level_count(settings.resolution);
+  const uint32_t levels =
+      settings.levels ? settings.levels : default_level_count(settings.resolution);
   imp.planes.resize(frames.size());
 
   // Planes and levels are independent; each output is computed by one task in a fixed
@@ -83,8 +86,8 @@ std::vector<uint8_t> bake_impostor(const LoadedMesh& loaded, const BakeSettings&
       bp.frame = frames[p];
       bp.levels.resize(levels);
       bp.encodings.assign(levels, settings.encoding);
-      bp.levels[0].image = rasterize_coverage(mesh, imp.center, bp.frame, settings.resolution,
-                                              settings.supersample);
+      bp.levels[0].image =
+          rasterize_coverage(mesh, imp.center, bp.frame, settings.resolution, settings.supersample);
       const CoverageImage& l0 = bp.levels[0].image;
       double sum = 0;
       for (float c : l0.texels) sum += c;
@@ -112,7 +115,8 @@ std::vector<uint8_t> bake_impostor(const LoadedMesh& loaded, const BakeSettings&
   info.setting_levels = levels;
   info.setting_encoding = settings.encoding;
   info.setting_supersample = settings.supersample;
-  copy_string(info.tool_version, sizeof info.tool_version, std::string("pcso ") + PCSO_VERSION_STRING);
+  copy_string(info.tool_version, sizeof info.tool_version,
+              std::string("pcso ") + PCSO_VERSION_STRING);
   return serialize_pcso(imp);
 }
 

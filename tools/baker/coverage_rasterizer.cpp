@@ -65,7 +65,9 @@ void sort_spans(const std::vector<Span>& spans, uint32_t columns, std::vector<ui
   out->resize(spans.size());
   std::vector<uint32_t>& fill = *start;  // advanced to each bucket's end, then restored
   for (const Span& s : spans) (*out)[fill[bucket(s.x0)]++] = s;
-  auto less = [](const Span& p, const Span& q) { return p.x0 < q.x0 || (p.x0 == q.x0 && p.x1 < q.x1); };
+  auto less = [](const Span& p, const Span& q) {
+    return p.x0 < q.x0 || (p.x0 == q.x0 && p.x1 < q.x1);
+  };
   uint32_t begin = 0;
   for (uint32_t c = 0; c < columns; ++c) {
     const uint32_t end = fill[c];
@@ -151,9 +153,9 @@ CoverageImage rasterize_coverage(const Mesh& mesh, Vec3 center, const PlaneFrame
   std::vector<Span> sorted;
   const double weight = 1.0 / supersample;
   for (uint32_t r = 0; r < rows; ++r) {
-    active.erase(std::remove_if(active.begin(), active.end(),
-                                [&](uint32_t t) { return last_row[t] < r; }),
-                 active.end());
+    active.erase(
+        std::remove_if(active.begin(), active.end(), [&](uint32_t t) { return last_row[t] < r; }),
+        active.end());
     active.insert(active.end(), by_row.begin() + row_start[r], by_row.begin() + row_start[r + 1]);
     for (auto& sub : spans) sub.clear();
     // Each triangle visits only the sub-rows its v-range reaches.

@@ -9,7 +9,9 @@
 namespace pcso {
 namespace {
 
-uint64_t align_up(uint64_t x) { return (x + PCSO_ALIGNMENT - 1) / PCSO_ALIGNMENT * PCSO_ALIGNMENT; }
+uint64_t align_up(uint64_t x) {
+  return (x + PCSO_ALIGNMENT - 1) / PCSO_ALIGNMENT * PCSO_ALIGNMENT;
+}
 
 void put_vec(float out[3], Vec3 v) {
   out[0] = static_cast<float>(v.x);

@@ -12,9 +12,9 @@ namespace pcso {
 
 struct BakedPlane {
   PlaneFrame frame;
-  double covered_area = 0;            // world units^2, integral of level-0 coverage
-  std::vector<PyramidLevel> levels;   // level 0 first; every plane has the same count
-  std::vector<uint32_t> encodings;    // one PCSO_ENCODING_* per level
+  double covered_area = 0;           // world units^2, integral of level-0 coverage
+  std::vector<PyramidLevel> levels;  // level 0 first; every plane has the same count
+  std::vector<uint32_t> encodings;   // one PCSO_ENCODING_* per level
 };
 
 struct BakedImpostor {

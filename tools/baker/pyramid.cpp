@@ -11,9 +11,9 @@ namespace {
 // and their normalised weights. Output texel centres sit at x_k = -R + (k + 0.5) * stride in
 // level-0 texel units (the level is padded by R on both sides); input centres at j + 0.5.
 struct AxisTaps {
-  std::vector<int64_t> first;     // first input index of each output texel
-  std::vector<uint32_t> count;    // taps per output texel
-  std::vector<size_t> offset;     // start of its weights in `weights`
+  std::vector<int64_t> first;   // first input index of each output texel
+  std::vector<uint32_t> count;  // taps per output texel
+  std::vector<size_t> offset;   // start of its weights in `weights`
   std::vector<double> weights;
 };
 

@@ -43,9 +43,7 @@ void encode_texels(const std::vector<float>& texels, uint32_t encoding, std::vec
   for (size_t i = 0; i < n; ++i) {
     const float v = std::clamp(texels[i], 0.0f, 1.0f);
     switch (encoding) {
-      case PCSO_ENCODING_UNORM8:
-        dst[i] = static_cast<uint8_t>(std::lround(v * 255.0f));
-        break;
+      case PCSO_ENCODING_UNORM8: dst[i] = static_cast<uint8_t>(std::lround(v * 255.0f)); break;
       case PCSO_ENCODING_UNORM16: {
         const uint16_t q = static_cast<uint16_t>(std::lround(v * 65535.0f));
         std::memcpy(dst + 2 * i, &q, 2);
@@ -56,9 +54,7 @@ void encode_texels(const std::vector<float>& texels, uint32_t encoding, std::vec
         std::memcpy(dst + 2 * i, &h, 2);
         break;
       }
-      case PCSO_ENCODING_FLOAT:
-        std::memcpy(dst + 4 * i, &v, 4);
-        break;
+      case PCSO_ENCODING_FLOAT: std::memcpy(dst + 4 * i, &v, 4); break;
     }
   }
 }
@@ -74,8 +70,8 @@ const char* encoding_name(uint32_t encoding) {
 }
 
 uint32_t encoding_from_name(const std::string& name) {
-  for (uint32_t e : {PCSO_ENCODING_UNORM8, PCSO_ENCODING_UNORM16, PCSO_ENCODING_HALF,
-                     PCSO_ENCODING_FLOAT}) {
+  for (uint32_t e :
+       {PCSO_ENCODING_UNORM8, PCSO_ENCODING_UNORM16, PCSO_ENCODING_HALF, PCSO_ENCODING_FLOAT}) {
     if (name == encoding_name(e)) return e;
   }
   return 0;

@@ -1,4 +1,5 @@
 // `pcso bake MESH... [-o FILE_OR_DIR] [options]`
+#include <cstdint>
 #include <cstdio>
 #include <filesystem>
 #include <map>
@@ -26,8 +27,8 @@ struct BakeOptions {
 // Where each mesh's impostor goes: -o FILE for a single mesh, else a directory (the current
 // one by default) holding <stem>.pcso per mesh.
 std::vector<std::string> output_paths(const BakeOptions& o) {
-  const bool single_file = o.meshes.size() == 1 && !o.output.empty() && !fs::is_directory(o.output) &&
-                           o.output.back() != '/';
+  const bool single_file = o.meshes.size() == 1 && !o.output.empty() &&
+                           !fs::is_directory(o.output) && o.output.back() != '/';
   if (single_file) return {o.output};
   const fs::path dir = o.output.empty() ? fs::path(".") : fs::path(o.output);
   std::vector<std::string> out;
@@ -55,6 +56,8 @@ int run_bake(BakeOptions& o) {
   if (!o.output.empty() && outputs.size() > 1) fs::create_directories(o.output);
   const bool progress = stderr_is_terminal() && !o.json;
   int failed = 0;
+  uint64_t total_triangles = 0, total_bytes = 0;
+  double total_seconds = 0;
   for (size_t i = 0; i < o.meshes.size(); ++i) {
     if (progress) {
       std::fprintf(stderr, "\r\033[K[%zu/%zu] baking %s ...", i + 1, o.meshes.size(),
@@ -63,6 +66,9 @@ int run_bake(BakeOptions& o) {
     }
     try {
       const BakeReport r = bake_file(o.meshes[i], outputs[i], o.settings);
+      total_triangles += r.triangles;
+      total_bytes += r.bytes;
+      total_seconds += r.seconds;
       if (progress) std::fprintf(stderr, "\r\033[K");
       if (o.json) {
         nlohmann::json j = {{"input", r.input},
@@ -79,11 +85,12 @@ int run_bake(BakeOptions& o) {
                             {"seconds", r.seconds}};
         std::printf("%s\n", j.dump().c_str());
       } else {
-        std::printf("%s -> %s: %llu triangles (%llu degenerate dropped, %u primitives skipped), "
-                    "%u planes x %u levels, %llu bytes, %.3f s\n",
-                    r.input.c_str(), r.output.c_str(), (unsigned long long)r.triangles,
-                    (unsigned long long)r.degenerate, r.skipped_primitives, r.planes, r.levels,
-                    (unsigned long long)r.bytes, r.seconds);
+        std::printf(
+            "%s -> %s: %llu triangles (%llu degenerate dropped, %u primitives skipped), "
+            "%u planes x %u levels, %llu bytes, %.3f s\n",
+            r.input.c_str(), r.output.c_str(), (unsigned long long)r.triangles,
+            (unsigned long long)r.degenerate, r.skipped_primitives, r.planes, r.levels,
+            (unsigned long long)r.bytes, r.seconds);
       }
       std::fflush(stdout);
     } catch (const std::exception& e) {
@@ -91,6 +98,11 @@ int run_bake(BakeOptions& o) {
       std::fprintf(stderr, "pcso bake: error: %s\n", e.what());
       ++failed;
     }
+  }
+  if (o.meshes.size() > 1 && !o.json) {
+    std::printf("baked %zu of %zu meshes: %llu triangles, %llu bytes, %.3f s\n",
+                o.meshes.size() - size_t(failed), o.meshes.size(),
+                (unsigned long long)total_triangles, (unsigned long long)total_bytes, total_seconds);
   }
   if (failed > 0 && o.meshes.size() > 1) {
     std::fprintf(stderr, "pcso bake: %d of %zu meshes failed\n", failed, o.meshes.size());
@@ -102,28 +114,37 @@ int run_bake(BakeOptions& o) {
 
 void register_bake(CLI::App& app, int* status) {
   auto opts = std::make_shared<BakeOptions>();
-  CLI::App* cmd = app.add_subcommand("bake", "Bake meshes (OBJ, PLY, glTF/GLB) into .pcso impostors");
-  cmd->add_option("meshes", opts->meshes, "Mesh files to bake")->required()->check(CLI::ExistingFile);
+  CLI::App* cmd =
+      app.add_subcommand("bake", "Bake meshes (OBJ, PLY, glTF/GLB) into .pcso impostors");
+  cmd->add_option("meshes", opts->meshes, "Mesh files to bake")
+      ->required()
+      ->check(CLI::ExistingFile);
   cmd->add_option("-o,--output", opts->output,
                   "Output file (one mesh) or directory (default: current directory, <stem>.pcso)");
   cmd->add_option("--planes", opts->settings.planes, "Number of cross-section planes")
-      ->capture_default_str()->check(CLI::Range(1, 1024));
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1024));
   cmd->add_option("--resolution", opts->settings.resolution,
                   "Level-0 texels along the longer side of each plane's extent")
-      ->capture_default_str()->check(CLI::Range(4, 8192));
+      ->capture_default_str()
+      ->check(CLI::Range(4, 8192));
   cmd->add_option("--levels", opts->settings.levels,
                   "Pyramid levels per plane (0: enough for shafts as wide as the object)")
-      ->capture_default_str()->check(CLI::Range(0, 24));
+      ->capture_default_str()
+      ->check(CLI::Range(0, 24));
   cmd->add_option("--encoding", opts->encoding, "Texel encoding: unorm8, unorm16, half, float")
       ->capture_default_str();
   cmd->add_option("--supersample", opts->settings.supersample,
                   "Rasterizer sub-rows per texel (coverage is exact along rows)")
-      ->capture_default_str()->check(CLI::Range(1, 256));
+      ->capture_default_str()
+      ->check(CLI::Range(1, 256));
   cmd->add_option("--sigma-scale", opts->settings.sigma_scale,
                   "Gaussian sigma as a fraction of the level's blur radius")
-      ->capture_default_str()->check(CLI::Range(0.01, 4.0));
+      ->capture_default_str()
+      ->check(CLI::Range(0.01, 4.0));
   cmd->add_option("--threads", opts->settings.threads, "Worker threads (0: all cores)")
-      ->capture_default_str()->check(CLI::NonNegativeNumber);
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
   cmd->add_flag("--json", opts->json, "Print one JSON object per mesh instead of a summary line");
   cmd->callback([opts, status] { *status = run_bake(*opts); });
 }

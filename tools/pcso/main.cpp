@@ -8,11 +8,14 @@
 #include "pcso_format.h"
 
 namespace pcso::cli {
-bool stderr_is_terminal() { return ::isatty(STDERR_FILENO) == 1; }
+bool stderr_is_terminal() {
+  return ::isatty(STDERR_FILENO) == 1;
+}
 }  // namespace pcso::cli
 
 int main(int argc, char** argv) {
-  CLI::App app{"pcso: prefiltered cross-section occluders (bake meshes, inspect and query impostors)"};
+  CLI::App app{
+      "pcso: prefiltered cross-section occluders (bake meshes, inspect and query impostors)"};
   app.set_version_flag("--version", std::string("pcso ") + PCSO_VERSION_STRING + " (format " +
                                         std::to_string(PCSO_VERSION_MAJOR) + "." +
                                         std::to_string(PCSO_VERSION_MINOR) + ")");
