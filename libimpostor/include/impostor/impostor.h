@@ -1,0 +1,435 @@
+/*
+ * impostor.h -- libimpostor, the runtime reader of .pcso prefiltered cross-section occluders.
+ *
+ * One C99 header, no dependency beyond the C standard library. A renderer opens an impostor
+ * (a .pcso file, see format/SPEC.md), builds shafts and asks how much of each shaft the
+ * impostor blocks:
+ *
+ *   imp_asset* asset;
+ *   char err[256];
+ *   if (imp_asset_open_file("teapot.pcso", NULL, &asset, err, sizeof err) != IMP_OK) {
+ *     fprintf(stderr, "%s\n", err);
+ *     return 1;
+ *   }
+ *   imp_shaft shaft;
+ *   imp_shaft_point_to_sphere(shading_point, light_center, light_radius, &shaft);
+ *   float visibility;
+ *   imp_asset_query(asset, NULL, &shaft, &visibility, NULL);
+ *   imp_asset_close(asset);
+ *
+ * Conventions:
+ * - Every fallible call returns an imp_result; IMP_OK is 0. No call throws, aborts or prints.
+ * - Outputs are caller-owned memory passed by pointer. On failure an output handle is set to
+ *   NULL and other outputs are left in an unspecified (but never uninitialised-NaN) state.
+ * - `err`/`err_size` parameters receive a NUL-terminated, human-readable message that quotes
+ *   the offending values; either may be NULL/0 when the caller does not want it.
+ * - Files are validated completely at open (every count, enum, offset and size, in 64-bit
+ *   arithmetic, against the file size and the limits of imp_open_options): opening is safe
+ *   for untrusted input. After a successful open the query path performs no checks.
+ * - Threads: an open asset and a built scene are read-only; any number of threads may query
+ *   them at once without locks. Opening, closing, adding instances and destroying must not
+ *   race with queries on the same object.
+ * - Vectors are float[3] in the asset's object space (for asset queries) or in world space
+ *   (for scene queries), in the same length unit as the baked mesh.
+ */
+#ifndef IMPOSTOR_IMPOSTOR_H
+#define IMPOSTOR_IMPOSTOR_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#if defined(_WIN32) && defined(IMP_BUILDING_LIBRARY)
+#define IMP_API __declspec(dllexport)
+#elif defined(_WIN32) && defined(IMP_SHARED)
+#define IMP_API __declspec(dllimport)
+#elif defined(__GNUC__)
+#define IMP_API __attribute__((visibility("default")))
+#else
+#define IMP_API
+#endif
+
+/* ------------------------------------------------------------------------------------------ */
+/* Results                                                                                    */
+/* ------------------------------------------------------------------------------------------ */
+
+typedef enum imp_result {
+  IMP_OK = 0,
+  IMP_ERROR_INVALID_ARGUMENT = 1,    /* NULL handle, NaN/inf, zero length, negative radius */
+  IMP_ERROR_IO = 2,                  /* the file could not be opened, sized or mapped */
+  IMP_ERROR_OUT_OF_MEMORY = 3,       /* an allocation failed */
+  IMP_ERROR_TRUNCATED = 4,           /* the data ends before the structures it declares */
+  IMP_ERROR_BAD_MAGIC = 5,           /* not a .pcso file */
+  IMP_ERROR_UNSUPPORTED_VERSION = 6, /* a major version this reader does not know */
+  IMP_ERROR_CHECKSUM = 7,            /* records or payload checksum mismatch */
+  IMP_ERROR_CORRUPT = 8,             /* a field is inconsistent (offset, size, enum, float) */
+  IMP_ERROR_LIMIT = 9,               /* a count or size exceeds a limit of imp_open_options */
+  IMP_ERROR_OUT_OF_RANGE = 10,       /* a plane, level or texel index past the end */
+  IMP_ERROR_INTERNAL = 11            /* a bug in libimpostor; please report it */
+} imp_result;
+
+/* A static, English, one-line name of a result ("IMP_ERROR_TRUNCATED: file is truncated").
+ * Never NULL; unknown values give "unknown imp_result". */
+IMP_API const char* imp_result_string(imp_result result);
+
+/* XXH64 of size bytes at data (data may be NULL when size is 0). The checksum of the
+ * .pcso format (seed 0); exported so producers and tools compute it the same way. */
+IMP_API uint64_t imp_checksum64(const void* data, size_t size, uint64_t seed);
+
+/* ------------------------------------------------------------------------------------------ */
+/* Opening assets                                                                             */
+/* ------------------------------------------------------------------------------------------ */
+
+typedef struct imp_asset imp_asset; /* an open, validated impostor; opaque */
+
+/* Flags of imp_open_options.flags. */
+#define IMP_OPEN_VERIFY_PAYLOADS                             \
+  0x1u /* also check every level's payload checksum and that \
+          every texel decodes to a finite value in [0, 1] */
+
+/* Open options. Always start from imp_open_options_default() and change fields: struct_size
+ * lets later library versions add fields without breaking callers compiled against this
+ * header. The limits bound what an untrusted file may declare; files beyond them are
+ * refused with IMP_ERROR_LIMIT before anything is allocated for them. */
+typedef struct imp_open_options {
+  uint32_t struct_size;         /* sizeof(imp_open_options) */
+  uint32_t flags;               /* IMP_OPEN_* */
+  uint32_t max_planes;          /* default 1024 */
+  uint32_t max_levels;          /* levels per plane, default 32 */
+  uint32_t max_level_dimension; /* texels along either side of a level, default 65536;
+                                   values above 2^24 act as 2^24 */
+  uint32_t reserved0;           /* 0 */
+  uint64_t max_file_size;       /* bytes, default 2^40; 0 means the default */
+  float unit_tolerance;         /* allowed | |n| - 1 | of normals and axes, default 1e-3 */
+  uint32_t reserved1;           /* 0 */
+  uint64_t max_total_texels;    /* texels over all levels, default 2^32; 0 means the default */
+} imp_open_options;
+
+/* The default options. Inline on purpose: it is compiled against the caller's view of the
+ * struct, so struct_size always tells the library which fields the caller knows. */
+static inline imp_open_options imp_open_options_default(void) {
+  imp_open_options o;
+  o.struct_size = (uint32_t)sizeof(imp_open_options);
+  o.flags = 0;
+  o.max_planes = 1024;
+  o.max_levels = 32;
+  o.max_level_dimension = 65536;
+  o.reserved0 = 0;
+  o.max_file_size = (uint64_t)1 << 40;
+  o.unit_tolerance = 1e-3f;
+  o.reserved1 = 0;
+  o.max_total_texels = (uint64_t)1 << 32;
+  return o;
+}
+
+/* Opens the .pcso file at `path` (UTF-8 on every platform) by mapping it read-only and
+ * validates it. Preconditions: path and out_asset non-NULL; options NULL (defaults) or
+ * initialised from imp_open_options_default(). On success *out_asset is a new asset, to be
+ * released with imp_asset_close(); on failure it is NULL and `err` says why. The file must
+ * not be truncated or rewritten while it is open (a shrinking mapped file faults on access);
+ * pcso's own writers replace files atomically, which is safe. */
+IMP_API imp_result imp_asset_open_file(const char* path, const imp_open_options* options,
+                                       imp_asset** out_asset, char* err, size_t err_size);
+
+/* Opens a .pcso image held in memory, without copying it. Preconditions: data points to
+ * `size` readable bytes that stay alive and unchanged until imp_asset_close(); data may be
+ * NULL only when size is 0 (which fails with IMP_ERROR_TRUNCATED); no alignment is required.
+ * Otherwise as imp_asset_open_file(). */
+IMP_API imp_result imp_asset_open_memory(const void* data, size_t size,
+                                         const imp_open_options* options, imp_asset** out_asset,
+                                         char* err, size_t err_size);
+
+/* Releases an asset and its mapping. NULL is a no-op. Precondition: no scene that references
+ * the asset is used afterwards and no query on it is in flight. */
+IMP_API void imp_asset_close(imp_asset* asset);
+
+/* Checks every level payload against its recorded checksum and decodes every texel (finite,
+ * in [0, 1]); what `pcso verify` runs. Touches the whole file, so it costs a full read.
+ * Returns IMP_ERROR_CHECKSUM or IMP_ERROR_CORRUPT naming the first bad level. */
+IMP_API imp_result imp_asset_verify_payloads(const imp_asset* asset, char* err, size_t err_size);
+
+/* ------------------------------------------------------------------------------------------ */
+/* Introspection                                                                              */
+/* ------------------------------------------------------------------------------------------ */
+
+/* Texel encodings (values of the format's pcso_encoding). */
+typedef enum imp_encoding {
+  IMP_ENCODING_UNORM8 = 1,  /* uint8, q / 255 */
+  IMP_ENCODING_UNORM16 = 2, /* uint16, q / 65535 */
+  IMP_ENCODING_HALF = 3,    /* IEEE-754 binary16 */
+  IMP_ENCODING_FLOAT = 4    /* IEEE-754 binary32 */
+} imp_encoding;
+
+/* Blur kernel rules (values of the format's pcso_kernel_rule). */
+#define IMP_KERNEL_GAUSS_POW2 1u /* level i >= 1: Gaussian of radius 2^(i-1) level-0 texels */
+
+/* What an asset's header and bake record say. Strings point into the asset (NUL-terminated,
+ * valid until imp_asset_close). Settings are what the baker was asked for. */
+typedef struct imp_asset_info {
+  uint32_t version_major, version_minor; /* of the file */
+  uint64_t file_size;                    /* bytes */
+  uint64_t records_checksum;             /* as stored (and verified) */
+  uint32_t plane_count;
+  uint32_t level_count; /* per plane */
+  float bbox_min[3], bbox_max[3];
+  float center[3];           /* where every plane passes through */
+  uint32_t kernel_rule;      /* IMP_KERNEL_* */
+  float sigma_scale;         /* sigma_i = sigma_scale * blur radius */
+  float covering_similarity; /* min over directions of the best |dot(d, n)| */
+  const char* source_name;   /* mesh file name, may be "" */
+  uint64_t source_hash;
+  uint64_t triangle_count;
+  uint64_t degenerate_count;
+  uint32_t skipped_primitives;
+  uint32_t setting_planes;
+  uint32_t setting_resolution;
+  uint32_t setting_levels;
+  uint32_t setting_encoding;
+  uint32_t setting_supersample;
+  const char* tool_version; /* producer, e.g. "pcso 0.1.0" */
+} imp_asset_info;
+
+/* Fills *info. Preconditions: asset and info non-NULL. */
+IMP_API imp_result imp_asset_get_info(const imp_asset* asset, imp_asset_info* info);
+
+typedef struct imp_plane_info {
+  float normal[3];    /* unit; the plane serves normal and -normal */
+  float axis_u[3];    /* unit, texel columns grow along it */
+  float axis_v[3];    /* unit, rows grow along it */
+  float covered_area; /* integral of level-0 coverage, length units squared */
+} imp_plane_info;
+
+/* Fills *info for plane `plane` (< plane_count, else IMP_ERROR_OUT_OF_RANGE). */
+IMP_API imp_result imp_asset_get_plane(const imp_asset* asset, uint32_t plane,
+                                       imp_plane_info* info);
+
+typedef struct imp_level_info {
+  uint32_t plane, level;
+  uint32_t width, height; /* texels along axis_u, axis_v */
+  uint32_t encoding;      /* imp_encoding */
+  uint32_t bytes_per_texel;
+  float origin_u, origin_v; /* plane coordinates of the outer corner of texel (0, 0) */
+  float texel_size;         /* length units per texel */
+  float blur_radius;        /* length units, 0 at level 0 */
+  float sigma;              /* length units */
+  uint64_t payload_offset;  /* in the file */
+  uint64_t payload_size;    /* width * height * bytes_per_texel */
+  uint64_t payload_checksum;
+  const void* payload; /* the raw texels (row-major, row 0 first, little-endian), valid until
+                          imp_asset_close; not necessarily aligned beyond 1 byte when the
+                          asset was opened from unaligned memory */
+} imp_level_info;
+
+/* Fills *info for level `level` of plane `plane` (IMP_ERROR_OUT_OF_RANGE past the ends). */
+IMP_API imp_result imp_asset_get_level(const imp_asset* asset, uint32_t plane, uint32_t level,
+                                       imp_level_info* info);
+
+/* Decodes texel (x, y) of a level (coverage, whatever the encoding). Out-of-range indices of
+ * any kind give 0, like the zero border of the format. Precondition: asset non-NULL. */
+IMP_API float imp_level_texel(const imp_asset* asset, uint32_t plane, uint32_t level, uint32_t x,
+                              uint32_t y);
+
+/* Decodes row `row` of a level into out[0 .. width). Preconditions: out holds width floats. */
+IMP_API imp_result imp_level_decode_row(const imp_asset* asset, uint32_t plane, uint32_t level,
+                                        uint32_t row, float* out);
+
+/* Bilinear sample of a level at plane coordinates (u, v) (relative to the centre), between
+ * texel centres, 0 outside the grid: the lookup the query performs. */
+IMP_API float imp_level_sample(const imp_asset* asset, uint32_t plane, uint32_t level, float u,
+                               float v);
+
+/* ------------------------------------------------------------------------------------------ */
+/* Shafts                                                                                     */
+/* ------------------------------------------------------------------------------------------ */
+
+/* A shaft: a centre line o + t d for t in [t0, t1] with two widths (DESIGN.md section 1):
+ * - the envelope radius r(t) = r0 + k t bounds every ray of the shaft (used for culling);
+ * - the footprint radius w(t) = sqrt(c0 + c1 t + c2 t^2) is the spread of the rays'
+ *   crossing points at t (used to choose the blur level).
+ * Invariants (the constructors guarantee them; queries do not re-check): every field finite,
+ * |dir| = 1, t0 < t1, r(t) >= 0 and w(t)^2 >= 0 on [t0, t1]. A shaft that breaks them gives
+ * an unspecified visibility (still finite, in [0, 1]). 64 bytes; arrays of shafts are
+ * tightly packed for the batch queries. */
+typedef struct imp_shaft {
+  float origin[3];
+  float dir[3];
+  float t0, t1;
+  float r0, k;
+  float c0, c1, c2;
+  float reserved[3]; /* 0 */
+} imp_shaft;
+
+/* A ray segment from point a to point b (r = w = 0: level 0, bilinear). Fails with
+ * IMP_ERROR_INVALID_ARGUMENT on non-finite input or a == b. */
+IMP_API imp_result imp_shaft_point_to_point(const float a[3], const float b[3], imp_shaft* out);
+
+/* A cone from point a to the ball of radius rb around b: r0 = 0, k = rb / D, footprint =
+ * envelope. rb >= 0 (0 gives the point-to-point shaft). */
+IMP_API imp_result imp_shaft_point_to_sphere(const float a[3], const float b[3], float rb,
+                                             imp_shaft* out);
+
+/* The cone frustum tangent to the balls (a, ra) and (b, rb): r(t) = ra + (rb - ra) t / D
+ * along the centre line from a to b; footprint w(t)^2 = ((1-tau) ra)^2 + (tau rb)^2 with
+ * tau = t / D. The shaft is built in a canonical orientation (from the smaller ball; equal
+ * radii: from the lexicographically smaller centre) so that swapping the two balls gives the
+ * same shaft bit for bit, and V(A, B) == V(B, A) exactly. ra, rb >= 0, a != b. */
+IMP_API imp_result imp_shaft_sphere_to_sphere(const float a[3], float ra, const float b[3],
+                                              float rb, imp_shaft* out);
+
+/* Any shaft. dir must have length 1 within 1e-3 (it is renormalised); t0 < t1; r(t) >= 0
+ * and w(t)^2 >= 0 (within a 1e-6 relative tolerance; tiny negatives are clamped) on
+ * [t0, t1]. */
+IMP_API imp_result imp_shaft_general(const float origin[3], const float dir[3], float t0, float t1,
+                                     float r0, float k, float c0, float c1, float c2,
+                                     imp_shaft* out);
+
+/* Checks the invariants of a shaft built by hand; IMP_OK or IMP_ERROR_INVALID_ARGUMENT. */
+IMP_API imp_result imp_shaft_check(const imp_shaft* shaft);
+
+/* ------------------------------------------------------------------------------------------ */
+/* Queries                                                                                    */
+/* ------------------------------------------------------------------------------------------ */
+
+/* Which width picks the blur level. */
+typedef enum imp_level_selection {
+  IMP_LEVEL_BY_FOOTPRINT = 0, /* w(t) at the plane hit (default; less biased for c2c) */
+  IMP_LEVEL_BY_ENVELOPE = 1   /* r(t) at the plane hit (the paper's choice) */
+} imp_level_selection;
+
+/* What to do when no plane reaches the similarity threshold (grazing directions when the
+ * planes' covering similarity is below the threshold). IMP_FLAG_NO_CANDIDATE is set either
+ * way. */
+typedef enum imp_fallback {
+  IMP_FALLBACK_NEAREST_PLANES = 0, /* use the fallback_plane_count most similar planes with
+                                      the same similarity weights (default) */
+  IMP_FALLBACK_UNOCCLUDED = 1      /* report visibility 1: let the caller trace rays */
+} imp_fallback;
+
+/* What a shaft wider than the pyramid's top level sees. */
+typedef enum imp_wide_rule {
+  IMP_WIDE_AREA_LIMIT = 0, /* tend to covered_area / (pi w^2) (default; see imp_asset_query) */
+  IMP_WIDE_CLAMP_TOP = 1   /* keep the top level's value (the paper's behaviour) */
+} imp_wide_rule;
+
+/* Query settings. NULL in a query means imp_query_config_default(). */
+typedef struct imp_query_config {
+  uint32_t struct_size;          /* sizeof(imp_query_config) */
+  float similarity_threshold;    /* candidates have |dot(d, n)| >= this; default 0.85 */
+  uint32_t level_selection;      /* imp_level_selection */
+  uint32_t fallback;             /* imp_fallback */
+  uint32_t fallback_plane_count; /* 1..8, default 3 */
+  uint32_t wide_rule;            /* imp_wide_rule */
+} imp_query_config;
+
+static inline imp_query_config imp_query_config_default(void) {
+  imp_query_config c;
+  c.struct_size = (uint32_t)sizeof(imp_query_config);
+  c.similarity_threshold = 0.85f;
+  c.level_selection = IMP_LEVEL_BY_FOOTPRINT;
+  c.fallback = IMP_FALLBACK_NEAREST_PLANES;
+  c.fallback_plane_count = 3;
+  c.wide_rule = IMP_WIDE_AREA_LIMIT;
+  return c;
+}
+
+/* Reliability flags, a bit set per query. A renderer typically traces rays instead when
+ * (flags & IMP_FLAG_UNRELIABLE_MASK) != 0. */
+#define IMP_FLAG_CULLED                                      \
+  0x1u /* informational: the shaft misses the (expanded) box \
+          of every impostor; visibility is exactly 1 */
+#define IMP_FLAG_NO_CANDIDATE                            \
+  0x2u /* no plane reached the similarity threshold; the \
+          fallback policy answered */
+#define IMP_FLAG_WIDER_THAN_PYRAMID                        \
+  0x4u /* the width at a plane hit exceeds the top level's \
+          blur radius; the wide rule answered */
+#define IMP_FLAG_ENDPOINT_INSIDE                           \
+  0x8u /* an end of the centre line lies inside an         \
+          impostor's expanded box: self or contact shadow, \
+          where cross-sections are a poor model */
+#define IMP_FLAG_SHORT_SHAFT                                \
+  0x10u /* the shaft is shorter than the box diagonal of an \
+           impostor it meets: perspective effects that the  \
+           orthographic cross-sections do not capture */
+#define IMP_FLAG_UNRELIABLE_MASK                                                    \
+  (IMP_FLAG_NO_CANDIDATE | IMP_FLAG_WIDER_THAN_PYRAMID | IMP_FLAG_ENDPOINT_INSIDE | \
+   IMP_FLAG_SHORT_SHAFT)
+
+/* Visibility in [0, 1] of a shaft (in the asset's object space) against one impostor, and
+ * the reliability flags (flags may be NULL). The algorithm (DESIGN.md section 1):
+ * 1. cull: t* = dot(c - o, d) clamped to [t0, t1]; the bbox grown by 2 r(t*) on every side;
+ *    a centre line that misses it within [t0, t1] sees visibility 1 (IMP_FLAG_CULLED);
+ * 2. candidates: planes with s_j = |dot(d, n_j)| >= threshold, weights s_j / sum s;
+ * 3. per candidate: the centre line meets the plane at t_j (no contribution outside
+ *    [t0, t1]); the width w at t_j picks the two levels whose blur radii bracket it
+ *    (level 0 has radius 0), each sampled bilinearly, blended linearly in the radius;
+ * 4. occlusion = sum of weight * coverage, visibility = 1 - occlusion, clamped to [0, 1].
+ * Fallback: see imp_fallback. Wide shafts (w > R_top, the top level's blur radius; with a
+ * single level, half its texel): with q = R_top / w, the plane's coverage is
+ *   c = q^4 c_top + (1 - q^2) min(1, A / (pi w^2)),
+ * where c_top is the top level's bilinear value and A the plane's covered area. It equals
+ * c_top at w = R_top (continuous), stays in [0, 1], and tends to the area-ratio limit
+ * A / (pi w^2) as w grows (the q^4 term vanishes faster than the limit). The limit assumes
+ * the shaft's disc covers the whole silhouette, so wide shafts passing beside the object
+ * over-estimate occlusion; they are flagged IMP_FLAG_WIDER_THAN_PYRAMID.
+ * Preconditions: asset, shaft, visibility non-NULL; config NULL or valid (threshold in
+ * [0, 1], enums known, fallback_plane_count 1..8; else IMP_ERROR_INVALID_ARGUMENT). */
+IMP_API imp_result imp_asset_query(const imp_asset* asset, const imp_query_config* config,
+                                   const imp_shaft* shaft, float* visibility, uint32_t* flags);
+
+/* imp_asset_query over count shafts: visibility[i] and flags[i] (flags may be NULL) answer
+ * shafts[i]. Arrays are tightly packed (stride sizeof(imp_shaft), 4, 4 bytes) and must not
+ * overlap. count may be 0. */
+IMP_API imp_result imp_asset_query_batch(const imp_asset* asset, const imp_query_config* config,
+                                         const imp_shaft* shafts, size_t count, float* visibility,
+                                         uint32_t* flags);
+
+/* ------------------------------------------------------------------------------------------ */
+/* Scenes                                                                                     */
+/* ------------------------------------------------------------------------------------------ */
+
+typedef struct imp_scene imp_scene; /* instances of assets in world space; opaque */
+
+/* Creates an empty scene. Precondition: out_scene non-NULL. */
+IMP_API imp_result imp_scene_create(imp_scene** out_scene);
+
+/* Adds an instance of `asset` under the affine object-to-world transform `xform`, a 3x4
+ * row-major matrix (world = xform[0..2] . p + xform[3], ...). Many instances may share one
+ * asset; the asset must stay open while the scene exists. The transform must be finite and
+ * invertible (|det| > 1e-12 times the cube of its largest entry). Shafts are carried into
+ * object space; their radii scale with the transform: exactly by 1/s for a uniform scale s;
+ * for a non-uniform scale the envelope uses the largest stretch of the inverse (never culls
+ * a shaft that could touch the instance) and the footprint keeps the area of the shaft's
+ * cross-section (an ellipse replaced by the circle of the same area). *instance_id (may be
+ * NULL) receives the instance's index, 0, 1, ... in order of addition. Not thread-safe
+ * against queries on the same scene. */
+IMP_API imp_result imp_scene_add_instance(imp_scene* scene, const imp_asset* asset,
+                                          const float xform[12], uint32_t* instance_id);
+
+/* The number of instances. */
+IMP_API uint32_t imp_scene_instance_count(const imp_scene* scene);
+
+/* Visibility of a world-space shaft through the scene: the product of the visibilities of
+ * the instances it meets (occluders assumed uncorrelated); flags OR-ed over those instances
+ * (IMP_FLAG_CULLED only when it meets none). An empty scene answers 1. Instances are tested
+ * one after the other with a world-box cull first, so the cost grows with the instance count.
+ * Preconditions as imp_asset_query. */
+IMP_API imp_result imp_scene_query(const imp_scene* scene, const imp_query_config* config,
+                                   const imp_shaft* shaft, float* visibility, uint32_t* flags);
+
+/* imp_scene_query over count shafts; layout as imp_asset_query_batch. */
+IMP_API imp_result imp_scene_query_batch(const imp_scene* scene, const imp_query_config* config,
+                                         const imp_shaft* shafts, size_t count, float* visibility,
+                                         uint32_t* flags);
+
+/* Destroys a scene (not its assets). NULL is a no-op. */
+IMP_API void imp_scene_destroy(imp_scene* scene);
+
+#ifdef __cplusplus
+} /* extern "C" */
+#endif
+
+#endif /* IMPOSTOR_IMPOSTOR_H */

@@ -1,0 +1,116 @@
+// Introspection: header, planes, levels and texels of an open asset, for tools (inspect,
+// verify, export-exr) that must not depend on the file's encodings.
+#include <cstring>
+
+#include "asset.h"
+#include "error.h"
+#include "sampling.h"
+#include "texel_decode.h"
+
+namespace {
+
+const impostor::detail::Level* find_level(const imp_asset* asset, uint32_t plane, uint32_t level) {
+  if (asset == nullptr || plane >= asset->plane_count || level >= asset->level_count)
+    return nullptr;
+  return &asset->levels[size_t(plane) * asset->level_count + level];
+}
+
+}  // namespace
+
+extern "C" imp_result imp_asset_get_info(const imp_asset* asset, imp_asset_info* info) {
+  if (asset == nullptr || info == nullptr) return IMP_ERROR_INVALID_ARGUMENT;
+  const pcso_file_header& h = asset->header;
+  const pcso_bake_info& b = asset->bake;
+  std::memset(info, 0, sizeof *info);
+  info->version_major = h.version_major;
+  info->version_minor = h.version_minor;
+  info->file_size = h.file_size;
+  info->records_checksum = h.records_checksum;
+  info->plane_count = h.plane_count;
+  info->level_count = h.level_count;
+  for (int i = 0; i < 3; ++i) {
+    info->bbox_min[i] = h.bbox_min[i];
+    info->bbox_max[i] = h.bbox_max[i];
+    info->center[i] = h.center[i];
+  }
+  info->kernel_rule = h.kernel_rule;
+  info->sigma_scale = h.sigma_scale;
+  info->covering_similarity = h.covering_similarity;
+  info->source_name = asset->source_name.c_str();
+  info->source_hash = b.source_hash;
+  info->triangle_count = b.triangle_count;
+  info->degenerate_count = b.degenerate_count;
+  info->skipped_primitives = b.skipped_primitives;
+  info->setting_planes = b.setting_planes;
+  info->setting_resolution = b.setting_resolution;
+  info->setting_levels = b.setting_levels;
+  info->setting_encoding = b.setting_encoding;
+  info->setting_supersample = b.setting_supersample;
+  info->tool_version = asset->tool_version.c_str();
+  return IMP_OK;
+}
+
+extern "C" imp_result imp_asset_get_plane(const imp_asset* asset, uint32_t plane,
+                                          imp_plane_info* info) {
+  if (asset == nullptr || info == nullptr) return IMP_ERROR_INVALID_ARGUMENT;
+  if (plane >= asset->plane_count) return IMP_ERROR_OUT_OF_RANGE;
+  const pcso_plane_record& r = asset->plane_records[plane];
+  for (int i = 0; i < 3; ++i) {
+    info->normal[i] = r.normal[i];
+    info->axis_u[i] = r.axis_u[i];
+    info->axis_v[i] = r.axis_v[i];
+  }
+  info->covered_area = r.covered_area;
+  return IMP_OK;
+}
+
+extern "C" imp_result imp_asset_get_level(const imp_asset* asset, uint32_t plane, uint32_t level,
+                                          imp_level_info* info) {
+  if (asset == nullptr || info == nullptr) return IMP_ERROR_INVALID_ARGUMENT;
+  if (plane >= asset->plane_count || level >= asset->level_count) return IMP_ERROR_OUT_OF_RANGE;
+  const size_t index = size_t(plane) * asset->level_count + level;
+  const pcso_level_record& r = asset->level_records[index];
+  info->plane = r.plane;
+  info->level = r.level;
+  info->width = r.width;
+  info->height = r.height;
+  info->encoding = r.encoding;
+  info->bytes_per_texel = pcso_encoding_texel_bytes(r.encoding);
+  info->origin_u = r.origin_u;
+  info->origin_v = r.origin_v;
+  info->texel_size = r.texel_size;
+  info->blur_radius = r.blur_radius;
+  info->sigma = r.sigma;
+  info->payload_offset = r.payload_offset;
+  info->payload_size = r.payload_size;
+  info->payload_checksum = r.payload_checksum;
+  info->payload = asset->levels[index].texels;
+  return IMP_OK;
+}
+
+extern "C" float imp_level_texel(const imp_asset* asset, uint32_t plane, uint32_t level, uint32_t x,
+                                 uint32_t y) {
+  const impostor::detail::Level* l = find_level(asset, plane, level);
+  if (l == nullptr || x >= uint32_t(l->width) || y >= uint32_t(l->height)) return 0.0f;
+  return impostor::detail::decode_texel_any(l->encoding, l->texels,
+                                            uint64_t(y) * uint32_t(l->width) + x);
+}
+
+extern "C" imp_result imp_level_decode_row(const imp_asset* asset, uint32_t plane, uint32_t level,
+                                           uint32_t row, float* out) {
+  if (asset == nullptr || out == nullptr) return IMP_ERROR_INVALID_ARGUMENT;
+  const impostor::detail::Level* l = find_level(asset, plane, level);
+  if (l == nullptr || row >= uint32_t(l->height)) return IMP_ERROR_OUT_OF_RANGE;
+  const uint64_t first = uint64_t(row) * uint32_t(l->width);
+  for (int32_t x = 0; x < l->width; ++x) {
+    out[x] = impostor::detail::decode_texel_any(l->encoding, l->texels, first + uint64_t(x));
+  }
+  return IMP_OK;
+}
+
+extern "C" float imp_level_sample(const imp_asset* asset, uint32_t plane, uint32_t level, float u,
+                                  float v) {
+  const impostor::detail::Level* l = find_level(asset, plane, level);
+  if (l == nullptr) return 0.0f;
+  return impostor::detail::sample_bilinear(*l, u, v);
+}

@@ -1,0 +1,245 @@
+// Scenes: instances of assets under affine transforms; a shaft's visibility through a scene
+// is the product over the instances it meets (DESIGN.md section 1, "Several impostors").
+//
+// Each instance stores its inverse transform and the two radius scales a world shaft needs
+// in object space, so a query carries the shaft over with a dozen multiplies. Instances are
+// scanned linearly behind a world-space box cull: right for the tens of instances of the
+// samples; a BVH over instances is the next step for large scenes.
+#include <cmath>
+#include <cstring>
+#include <vector>
+
+#include "asset.h"
+#include "error.h"
+#include "query.h"
+
+namespace impostor::detail {
+namespace {
+
+struct Instance {
+  const imp_asset* asset;
+  float inv_linear[9];         // A^-1, row-major
+  float inv_translation[3];    // -A^-1 t
+  float envelope_scale;        // largest singular value of A^-1: bounds how far any world length
+                               // can stretch, so the culling envelope never shrinks too much
+  float footprint_area_scale;  // |det A^-1|: with 1 / |A^-1 d| it maps cross-section areas
+  float world_min[3], world_max[3], world_center[3];  // box of the transformed bbox
+};
+
+// Largest eigenvalue of a symmetric 3x3 matrix (the closed form of Smith, 1961).
+double largest_symmetric_eigenvalue(const double m[3][3]) {
+  const double p1 = m[0][1] * m[0][1] + m[0][2] * m[0][2] + m[1][2] * m[1][2];
+  const double q = (m[0][0] + m[1][1] + m[2][2]) / 3.0;
+  const double p2 = (m[0][0] - q) * (m[0][0] - q) + (m[1][1] - q) * (m[1][1] - q) +
+                    (m[2][2] - q) * (m[2][2] - q) + 2.0 * p1;
+  const double p = std::sqrt(p2 / 6.0);
+  if (!(p > 0.0)) return q;  // a multiple of the identity
+  double b[3][3];
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) b[i][j] = (m[i][j] - (i == j ? q : 0.0)) / p;
+  }
+  const double det_b = b[0][0] * (b[1][1] * b[2][2] - b[1][2] * b[2][1]) -
+                       b[0][1] * (b[1][0] * b[2][2] - b[1][2] * b[2][0]) +
+                       b[0][2] * (b[1][0] * b[2][1] - b[1][1] * b[2][0]);
+  const double r = std::fmax(-1.0, std::fmin(1.0, det_b / 2.0));
+  const double phi = std::acos(r) / 3.0;
+  return q + 2.0 * p * std::cos(phi);
+}
+
+// The world shaft `s` in the object space of `inst`.
+inline imp_shaft to_object_space(const Instance& inst, const imp_shaft& s) {
+  const float* m = inst.inv_linear;
+  imp_shaft o;
+  for (int i = 0; i < 3; ++i) {
+    o.origin[i] = m[3 * i] * s.origin[0] + m[3 * i + 1] * s.origin[1] + m[3 * i + 2] * s.origin[2] +
+                  inst.inv_translation[i];
+    o.dir[i] = m[3 * i] * s.dir[0] + m[3 * i + 1] * s.dir[1] + m[3 * i + 2] * s.dir[2];
+  }
+  // A world length t along d becomes scale * t along the normalised object direction.
+  const float scale = std::sqrt(o.dir[0] * o.dir[0] + o.dir[1] * o.dir[1] + o.dir[2] * o.dir[2]);
+  const float inv_scale = 1.0f / scale;
+  for (int i = 0; i < 3; ++i) o.dir[i] *= inv_scale;
+  o.t0 = s.t0 * scale;
+  o.t1 = s.t1 * scale;
+  // Envelope: r'(t') = rho r(t' / scale).
+  o.r0 = inst.envelope_scale * s.r0;
+  o.k = inst.envelope_scale * s.k * inv_scale;
+  // Footprint: a cross-section of area alpha perpendicular to d maps to one of area
+  // |det A^-1| alpha / |A^-1 d| perpendicular to d' (volume over length); radius^2 scales so.
+  const float f = inst.footprint_area_scale * inv_scale;
+  o.c0 = f * s.c0;
+  o.c1 = f * s.c1 * inv_scale;
+  o.c2 = f * s.c2 * inv_scale * inv_scale;
+  o.reserved[0] = o.reserved[1] = o.reserved[2] = 0.0f;
+  return o;
+}
+
+}  // namespace
+}  // namespace impostor::detail
+
+struct imp_scene {
+  std::vector<impostor::detail::Instance> instances;
+};
+
+namespace impostor::detail {
+namespace {
+
+inline float scene_visibility(const imp_scene& scene, const QueryParams& q, const imp_shaft& s,
+                              uint32_t& flags) {
+  float visibility = 1.0f;
+  bool met_any = false;
+  for (const Instance& inst : scene.instances) {
+    float lo[3], hi[3];
+    if (!grown_box_hit(inst.world_min, inst.world_max, inst.world_center, s, lo, hi)) continue;
+    const imp_shaft local = to_object_space(inst, s);
+    uint32_t f = 0;
+    const float occ = occlusion(*inst.asset, q, local, f);
+    if (f & IMP_FLAG_CULLED) continue;
+    met_any = true;
+    flags |= f;
+    visibility *= 1.0f - occ;
+  }
+  if (!met_any) flags |= IMP_FLAG_CULLED;
+  return clamp01(visibility);
+}
+
+}  // namespace
+}  // namespace impostor::detail
+
+using impostor::detail::guarded;
+using impostor::detail::Instance;
+using impostor::detail::QueryParams;
+
+extern "C" imp_result imp_scene_create(imp_scene** out_scene) {
+  if (out_scene == nullptr) return IMP_ERROR_INVALID_ARGUMENT;
+  *out_scene = nullptr;
+  return guarded([&] {
+    *out_scene = new imp_scene();
+    return IMP_OK;
+  });
+}
+
+extern "C" void imp_scene_destroy(imp_scene* scene) {
+  delete scene;
+}
+
+extern "C" uint32_t imp_scene_instance_count(const imp_scene* scene) {
+  return scene != nullptr ? static_cast<uint32_t>(scene->instances.size()) : 0u;
+}
+
+extern "C" imp_result imp_scene_add_instance(imp_scene* scene, const imp_asset* asset,
+                                             const float xform[12], uint32_t* instance_id) {
+  if (scene == nullptr || asset == nullptr || xform == nullptr) return IMP_ERROR_INVALID_ARGUMENT;
+  if (scene->instances.size() >= UINT32_MAX) return IMP_ERROR_LIMIT;
+  double a[3][3], t[3], largest = 0.0;
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) {
+      a[i][j] = xform[4 * i + j];
+      if (!std::isfinite(a[i][j])) return IMP_ERROR_INVALID_ARGUMENT;
+      largest = std::fmax(largest, std::fabs(a[i][j]));
+    }
+    t[i] = xform[4 * i + 3];
+    if (!std::isfinite(t[i])) return IMP_ERROR_INVALID_ARGUMENT;
+  }
+  const double det = a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1]) -
+                     a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0]) +
+                     a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0]);
+  if (!(std::fabs(det) > 1e-12 * largest * largest * largest)) return IMP_ERROR_INVALID_ARGUMENT;
+  double inv[3][3];
+  inv[0][0] = (a[1][1] * a[2][2] - a[1][2] * a[2][1]) / det;
+  inv[0][1] = (a[0][2] * a[2][1] - a[0][1] * a[2][2]) / det;
+  inv[0][2] = (a[0][1] * a[1][2] - a[0][2] * a[1][1]) / det;
+  inv[1][0] = (a[1][2] * a[2][0] - a[1][0] * a[2][2]) / det;
+  inv[1][1] = (a[0][0] * a[2][2] - a[0][2] * a[2][0]) / det;
+  inv[1][2] = (a[0][2] * a[1][0] - a[0][0] * a[1][2]) / det;
+  inv[2][0] = (a[1][0] * a[2][1] - a[1][1] * a[2][0]) / det;
+  inv[2][1] = (a[0][1] * a[2][0] - a[0][0] * a[2][1]) / det;
+  inv[2][2] = (a[0][0] * a[1][1] - a[0][1] * a[1][0]) / det;
+
+  Instance inst;
+  inst.asset = asset;
+  for (int i = 0; i < 3; ++i) {
+    double translation = 0.0;
+    for (int j = 0; j < 3; ++j) {
+      inst.inv_linear[3 * i + j] = static_cast<float>(inv[i][j]);
+      translation -= inv[i][j] * t[j];
+    }
+    inst.inv_translation[i] = static_cast<float>(translation);
+  }
+  // Largest singular value of A^-1 = sqrt of the largest eigenvalue of A^-T A^-1, padded
+  // by a hair so that float rounding never makes the culling envelope too small.
+  double gram[3][3];
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) {
+      gram[i][j] = inv[0][i] * inv[0][j] + inv[1][i] * inv[1][j] + inv[2][i] * inv[2][j];
+    }
+  }
+  const double sigma_max =
+      std::sqrt(std::fmax(0.0, impostor::detail::largest_symmetric_eigenvalue(gram)));
+  inst.envelope_scale = static_cast<float>(sigma_max * (1.0 + 1e-5));
+  inst.footprint_area_scale = static_cast<float>(1.0 / std::fabs(det));
+
+  // World box: the 8 transformed corners of the object box.
+  for (int i = 0; i < 3; ++i) {
+    inst.world_min[i] = INFINITY;
+    inst.world_max[i] = -INFINITY;
+  }
+  for (int corner = 0; corner < 8; ++corner) {
+    const double p[3] = {(corner & 1) ? asset->bbox_max[0] : asset->bbox_min[0],
+                         (corner & 2) ? asset->bbox_max[1] : asset->bbox_min[1],
+                         (corner & 4) ? asset->bbox_max[2] : asset->bbox_min[2]};
+    for (int i = 0; i < 3; ++i) {
+      const double w = a[i][0] * p[0] + a[i][1] * p[1] + a[i][2] * p[2] + t[i];
+      // Round outwards so the float box contains the exact one.
+      const float w_lo = std::nextafter(static_cast<float>(w), -INFINITY);
+      const float w_hi = std::nextafter(static_cast<float>(w), INFINITY);
+      inst.world_min[i] = std::fmin(inst.world_min[i], w_lo);
+      inst.world_max[i] = std::fmax(inst.world_max[i], w_hi);
+    }
+  }
+  for (int i = 0; i < 3; ++i) {
+    if (!std::isfinite(inst.world_min[i]) || !std::isfinite(inst.world_max[i]) ||
+        !std::isfinite(inst.inv_translation[i]))
+      return IMP_ERROR_INVALID_ARGUMENT;
+    inst.world_center[i] = 0.5f * (inst.world_min[i] + inst.world_max[i]);
+  }
+  if (!std::isfinite(inst.envelope_scale) || !std::isfinite(inst.footprint_area_scale))
+    return IMP_ERROR_INVALID_ARGUMENT;
+
+  return guarded([&] {
+    scene->instances.push_back(inst);
+    if (instance_id != nullptr) *instance_id = static_cast<uint32_t>(scene->instances.size() - 1);
+    return IMP_OK;
+  });
+}
+
+extern "C" imp_result imp_scene_query(const imp_scene* scene, const imp_query_config* config,
+                                      const imp_shaft* shaft, float* visibility, uint32_t* flags) {
+  if (scene == nullptr || shaft == nullptr || visibility == nullptr)
+    return IMP_ERROR_INVALID_ARGUMENT;
+  return guarded([&] {
+    QueryParams q;
+    if (imp_result r = resolve_query_config(config, q); r != IMP_OK) return r;
+    uint32_t f = 0;
+    *visibility = impostor::detail::scene_visibility(*scene, q, *shaft, f);
+    if (flags != nullptr) *flags = f;
+    return IMP_OK;
+  });
+}
+
+extern "C" imp_result imp_scene_query_batch(const imp_scene* scene, const imp_query_config* config,
+                                            const imp_shaft* shafts, size_t count,
+                                            float* visibility, uint32_t* flags) {
+  if (scene == nullptr || (count > 0 && (shafts == nullptr || visibility == nullptr)))
+    return IMP_ERROR_INVALID_ARGUMENT;
+  return guarded([&] {
+    QueryParams q;
+    if (imp_result r = resolve_query_config(config, q); r != IMP_OK) return r;
+    for (size_t i = 0; i < count; ++i) {
+      uint32_t f = 0;
+      visibility[i] = impostor::detail::scene_visibility(*scene, q, shafts[i], f);
+      if (flags != nullptr) flags[i] = f;
+    }
+    return IMP_OK;
+  });
+}

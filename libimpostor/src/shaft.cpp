@@ -1,0 +1,139 @@
+// Shaft constructors (DESIGN.md section 1, "Shaft" and "Two widths, not one").
+//
+// Computed in double from float inputs and rounded once, so the float shaft is as exact as
+// its inputs allow; every output is checked finite, so no NaN ever leaves a constructor.
+#include <cmath>
+#include <cstddef>
+#include <cstring>
+
+#include "impostor/impostor.h"
+
+namespace {
+
+bool finite3(const float v[3]) {
+  return std::isfinite(v[0]) && std::isfinite(v[1]) && std::isfinite(v[2]);
+}
+
+bool all_finite(const imp_shaft& s) {
+  // The first 13 fields are floats, laid out contiguously.
+  static_assert(offsetof(imp_shaft, c2) == 12 * sizeof(float), "imp_shaft layout");
+  static_assert(sizeof(imp_shaft) == 16 * sizeof(float), "imp_shaft layout");
+  float f[16];
+  std::memcpy(f, &s, sizeof f);
+  for (int i = 0; i < 13; ++i) {
+    if (!std::isfinite(f[i])) return false;
+  }
+  return true;
+}
+
+imp_result reject(imp_shaft* out) {
+  if (out != nullptr) std::memset(out, 0, sizeof *out);
+  return IMP_ERROR_INVALID_ARGUMENT;
+}
+
+// The canonical order of two balls: the smaller radius first; equal radii, the
+// lexicographically smaller centre first. Makes (A, B) and (B, A) build the same shaft.
+bool first_is_canonical(const float a[3], float ra, const float b[3], float rb) {
+  if (ra != rb) return ra < rb;
+  for (int i = 0; i < 3; ++i) {
+    if (a[i] != b[i]) return a[i] < b[i];
+  }
+  return true;
+}
+
+// w(t)^2 >= -tolerance and r(t) >= -tolerance over [t0, t1].
+bool widths_valid(double t0, double t1, double r0, double k, double c0, double c1, double c2) {
+  const double T = std::fmax(std::fabs(t0), std::fabs(t1));
+  const double r_tol = 1e-6 * (std::fabs(r0) + std::fabs(k) * T) + 1e-30;
+  if (r0 + k * t0 < -r_tol || r0 + k * t1 < -r_tol) return false;  // linear: ends suffice
+  const double w_tol = 1e-6 * (std::fabs(c0) + std::fabs(c1) * T + std::fabs(c2) * T * T) + 1e-30;
+  auto w2 = [&](double t) { return c0 + t * (c1 + t * c2); };
+  if (w2(t0) < -w_tol || w2(t1) < -w_tol) return false;
+  if (c2 > 0) {  // a convex quadratic's minimum may lie inside the interval
+    const double tv = -c1 / (2 * c2);
+    if (tv > t0 && tv < t1 && w2(tv) < -w_tol) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+extern "C" imp_result imp_shaft_sphere_to_sphere(const float a_in[3], float ra_in,
+                                                 const float b_in[3], float rb_in, imp_shaft* out) {
+  if (out == nullptr || a_in == nullptr || b_in == nullptr) return reject(out);
+  if (!finite3(a_in) || !finite3(b_in) || !std::isfinite(ra_in) || !std::isfinite(rb_in) ||
+      ra_in < 0.0f || rb_in < 0.0f) {
+    return reject(out);
+  }
+  const bool keep = first_is_canonical(a_in, ra_in, b_in, rb_in);
+  const float* a = keep ? a_in : b_in;
+  const float* b = keep ? b_in : a_in;
+  const double ra = keep ? ra_in : rb_in, rb = keep ? rb_in : ra_in;
+  const double e[3] = {double(b[0]) - a[0], double(b[1]) - a[1], double(b[2]) - a[2]};
+  const double D = std::sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]);
+  if (!(D > 0.0) || !std::isfinite(D)) return reject(out);
+
+  imp_shaft s;
+  std::memset(&s, 0, sizeof s);
+  for (int i = 0; i < 3; ++i) {
+    s.origin[i] = a[i];
+    s.dir[i] = static_cast<float>(e[i] / D);
+  }
+  s.t0 = 0.0f;
+  s.t1 = static_cast<float>(D);
+  // Envelope: the frustum tangent to both balls, r(t) = ra + (rb - ra) t / D.
+  s.r0 = static_cast<float>(ra);
+  s.k = static_cast<float>((rb - ra) / D);
+  // Footprint: w(t)^2 = ((1 - t/D) ra)^2 + (t/D rb)^2 expanded in t.
+  s.c0 = static_cast<float>(ra * ra);
+  s.c1 = static_cast<float>(-2.0 * ra * ra / D);
+  s.c2 = static_cast<float>((ra * ra + rb * rb) / (D * D));
+  if (!all_finite(s) || !(s.t1 > 0.0f)) return reject(out);
+  *out = s;
+  return IMP_OK;
+}
+
+extern "C" imp_result imp_shaft_point_to_sphere(const float a[3], const float b[3], float rb,
+                                                imp_shaft* out) {
+  return imp_shaft_sphere_to_sphere(a, 0.0f, b, rb, out);
+}
+
+extern "C" imp_result imp_shaft_point_to_point(const float a[3], const float b[3], imp_shaft* out) {
+  return imp_shaft_sphere_to_sphere(a, 0.0f, b, 0.0f, out);
+}
+
+extern "C" imp_result imp_shaft_general(const float origin[3], const float dir[3], float t0,
+                                        float t1, float r0, float k, float c0, float c1, float c2,
+                                        imp_shaft* out) {
+  if (out == nullptr || origin == nullptr || dir == nullptr) return reject(out);
+  imp_shaft s;
+  std::memset(&s, 0, sizeof s);
+  for (int i = 0; i < 3; ++i) {
+    s.origin[i] = origin[i];
+    s.dir[i] = dir[i];
+  }
+  s.t0 = t0;
+  s.t1 = t1;
+  s.r0 = r0;
+  s.k = k;
+  s.c0 = c0;
+  s.c1 = c1;
+  s.c2 = c2;
+  if (imp_shaft_check(&s) != IMP_OK) return reject(out);
+  const double len =
+      std::sqrt(double(dir[0]) * dir[0] + double(dir[1]) * dir[1] + double(dir[2]) * dir[2]);
+  for (int i = 0; i < 3; ++i) s.dir[i] = static_cast<float>(dir[i] / len);
+  *out = s;
+  return IMP_OK;
+}
+
+extern "C" imp_result imp_shaft_check(const imp_shaft* s) {
+  if (s == nullptr || !all_finite(*s)) return IMP_ERROR_INVALID_ARGUMENT;
+  const double len = std::sqrt(double(s->dir[0]) * s->dir[0] + double(s->dir[1]) * s->dir[1] +
+                               double(s->dir[2]) * s->dir[2]);
+  if (!(std::fabs(len - 1.0) <= 1e-3)) return IMP_ERROR_INVALID_ARGUMENT;
+  if (!(s->t0 < s->t1)) return IMP_ERROR_INVALID_ARGUMENT;
+  if (!widths_valid(s->t0, s->t1, s->r0, s->k, s->c0, s->c1, s->c2))
+    return IMP_ERROR_INVALID_ARGUMENT;
+  return IMP_OK;
+}

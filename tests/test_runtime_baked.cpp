@@ -1,0 +1,300 @@
+// libimpostor against impostors baked by the real baker (tools/baker): the analytic cases of
+// issue 3 (a square seen face-on) and instancing (an instance under rotation and uniform
+// scale answers like a bake of the transformed mesh).
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include "bake.h"
+#include "impostor/impostor.h"
+#include "impostor/impostor.hpp"
+
+namespace {
+
+using Mat34 = std::array<float, 12>;  // row-major object -> world
+
+pcso::LoadedMesh make_mesh(const std::vector<pcso::Vec3>& positions,
+                           const std::vector<std::array<uint32_t, 3>>& triangles) {
+  pcso::LoadedMesh m;
+  m.mesh.positions = positions;
+  m.mesh.triangles = triangles;
+  m.stats.triangles_read = triangles.size();
+  m.source_name = "generated";
+  return m;
+}
+
+// The square [-h, h]^2 in the plane z = 0.
+pcso::LoadedMesh square(double h) {
+  return make_mesh({{-h, -h, 0}, {h, -h, 0}, {h, h, 0}, {-h, h, 0}}, {{0, 1, 2}, {0, 2, 3}});
+}
+
+// An asymmetric closed shape: a 2 x 1 x 0.5 box with a 0.5 cube on one corner, so that no
+// rotation maps it onto itself.
+pcso::LoadedMesh boxes() {
+  std::vector<pcso::Vec3> p;
+  std::vector<std::array<uint32_t, 3>> t;
+  auto add_box = [&](pcso::Vec3 lo, pcso::Vec3 hi) {
+    const uint32_t base = uint32_t(p.size());
+    for (int i = 0; i < 8; ++i) {
+      p.push_back({(i & 1) ? hi.x : lo.x, (i & 2) ? hi.y : lo.y, (i & 4) ? hi.z : lo.z});
+    }
+    const uint32_t faces[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4},
+                                  {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
+    for (const auto& f : faces) {
+      t.push_back({base + f[0], base + f[1], base + f[2]});
+      t.push_back({base + f[0], base + f[2], base + f[3]});
+    }
+  };
+  add_box({-1, -0.5, -0.25}, {1, 0.5, 0.25});
+  add_box({0.5, 0.5, -0.25}, {1, 1, 0.25});
+  return make_mesh(p, t);
+}
+
+pcso::LoadedMesh transformed(pcso::LoadedMesh m, const Mat34& x) {
+  for (pcso::Vec3& v : m.mesh.positions) {
+    const pcso::Vec3 o = v;
+    v = {x[0] * o.x + x[1] * o.y + x[2] * o.z + x[3], x[4] * o.x + x[5] * o.y + x[6] * o.z + x[7],
+         x[8] * o.x + x[9] * o.y + x[10] * o.z + x[11]};
+  }
+  return m;
+}
+
+// Uniform scale s times the rotation by `angle` about the unit `axis`, then a translation.
+Mat34 similarity(double s, pcso::Vec3 axis, double angle, pcso::Vec3 t) {
+  axis = pcso::normalize(axis);
+  const double c = std::cos(angle), sn = std::sin(angle), C = 1 - c;
+  const double x = axis.x, y = axis.y, z = axis.z;
+  const double r[3][3] = {{c + x * x * C, x * y * C - z * sn, x * z * C + y * sn},
+                          {y * x * C + z * sn, c + y * y * C, y * z * C - x * sn},
+                          {z * x * C - y * sn, z * y * C + x * sn, c + z * z * C}};
+  const double tt[3] = {t.x, t.y, t.z};
+  Mat34 m;
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) m[size_t(4 * i + j)] = float(s * r[i][j]);
+    m[size_t(4 * i + 3)] = float(tt[i]);
+  }
+  return m;
+}
+
+struct Baked {
+  std::vector<uint8_t> bytes;
+  impostor::Asset asset;
+};
+
+Baked bake(const pcso::LoadedMesh& mesh, uint32_t planes, uint32_t resolution) {
+  pcso::BakeSettings settings;
+  settings.planes = planes;
+  settings.resolution = resolution;
+  Baked b;
+  b.bytes = pcso::bake_impostor(mesh, settings);
+  imp_open_options options = imp_open_options_default();
+  options.flags = IMP_OPEN_VERIFY_PAYLOADS;  // the baker's output must pass `pcso verify`
+  b.asset = impostor::Asset::open_memory(b.bytes.data(), b.bytes.size(), options);
+  return b;
+}
+
+TEST(RuntimeBaked, SquareFaceOnIsOccludedInTheMiddleAndNotOutside) {
+  const Baked b = bake(square(1.0), 16, 64);
+  // A ray and narrow cones through the middle, from either side.
+  EXPECT_LT(b.asset.query(impostor::Shaft::point_to_point({0, 0, -10}, {0, 0, 10})).value, 0.01f);
+  EXPECT_LT(
+      b.asset.query(impostor::Shaft::point_to_point({0.3f, -0.4f, 5}, {0.3f, -0.4f, -5})).value,
+      0.01f);
+  const impostor::Visibility cone =
+      b.asset.query(impostor::Shaft::point_to_sphere({0, 0, -10}, {0, 0, 10}, 0.2f));
+  EXPECT_LT(cone.value, 0.02f);
+  EXPECT_TRUE(cone.reliable()) << cone.flags;
+  EXPECT_LT(
+      b.asset.query(impostor::Shaft::sphere_to_sphere({0, 0, -10}, 0.1f, {0, 0, 10}, 0.2f)).value,
+      0.02f);
+  // Well outside: culled, exactly visible.
+  const impostor::Visibility out =
+      b.asset.query(impostor::Shaft::point_to_point({3, 3, -10}, {3, 3, 10}));
+  EXPECT_EQ(out.value, 1.0f);
+  EXPECT_EQ(out.flags, IMP_FLAG_CULLED);
+  // Beside the square but inside the box grown by the cone (radius 0.4 at the square, the box
+  // grown by 0.8 to x = 1.8): examined, and still unoccluded.
+  const impostor::Visibility beside =
+      b.asset.query(impostor::Shaft::point_to_sphere({1.6f, 0, -10}, {1.6f, 0, 10}, 0.8f));
+  EXPECT_EQ(beside.flags & IMP_FLAG_CULLED, 0u);
+  EXPECT_GT(beside.value, 0.98f);
+  // Edge-on, the square blocks nothing of a cone that passes over its middle.
+  EXPECT_GT(
+      b.asset.query(impostor::Shaft::point_to_sphere({-10, 0, 0.5f}, {10, 0, 0.5f}, 0.05f)).value,
+      0.98f);
+  // A cone as wide as the square, centred on it: partly blocked, neither 0 nor 1.
+  const float wide =
+      b.asset.query(impostor::Shaft::point_to_sphere({0, 0, -10}, {0, 0, 10}, 4.0f)).value;
+  EXPECT_GT(wide, 0.05f);
+  EXPECT_LT(wide, 0.95f);
+}
+
+TEST(RuntimeBaked, BakedAssetPassesVerification) {
+  const Baked b = bake(boxes(), 16, 32);
+  EXPECT_NO_THROW(b.asset.verify_payloads());
+  const imp_asset_info info = b.asset.info();
+  EXPECT_EQ(info.plane_count, 16u);
+  EXPECT_GE(info.level_count, 2u);
+  EXPECT_EQ(info.triangle_count, 24u);
+  EXPECT_GT(info.covering_similarity, 0.5f);
+}
+
+// Far-field cones and frusta around a world-space centre.
+std::vector<imp_shaft> far_field_queries(pcso::Vec3 center, double distance, int count,
+                                         uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> gauss;
+  std::uniform_real_distribution<float> radius(0.05f, 0.6f), offset(-0.8f, 0.8f);
+  std::vector<imp_shaft> shafts;
+  while (int(shafts.size()) < count) {
+    pcso::Vec3 d{gauss(rng), gauss(rng), gauss(rng)};
+    if (pcso::length(d) < 1e-3) continue;
+    d = pcso::normalize(d);
+    const pcso::Vec3 jitter{offset(rng), offset(rng), offset(rng)};
+    const pcso::Vec3 a = center + jitter - d * distance, b = center + jitter + d * distance;
+    const std::array<float, 3> fa = {float(a.x), float(a.y), float(a.z)};
+    const std::array<float, 3> fb = {float(b.x), float(b.y), float(b.z)};
+    const float ra = shafts.size() % 2 ? radius(rng) : 0.0f;
+    shafts.push_back(impostor::Shaft::sphere_to_sphere(fa, ra, fb, radius(rng)));
+  }
+  return shafts;
+}
+
+struct Agreement {
+  double rmse = 0, max_abs = 0;
+};
+
+Agreement compare(const impostor::Scene& scene, const impostor::Asset& reference,
+                  const std::vector<imp_shaft>& shafts) {
+  std::vector<float> got(shafts.size()), expected(shafts.size());
+  scene.query_batch(shafts, got.data());
+  reference.query_batch(shafts, expected.data());
+  Agreement a;
+  for (size_t i = 0; i < shafts.size(); ++i) {
+    const double e = double(got[i]) - expected[i];
+    a.rmse += e * e;
+    a.max_abs = std::max(a.max_abs, std::fabs(e));
+  }
+  a.rmse = std::sqrt(a.rmse / double(shafts.size()));
+  return a;
+}
+
+TEST(RuntimeBaked, InstanceUnderUniformScaleAndTranslationMatchesABakeOfTheMovedMesh) {
+  // Scale and translation keep the plane directions: the two impostors are the same up to
+  // rounding, so the answers agree to about one UNORM8 step.
+  const pcso::LoadedMesh mesh = boxes();
+  const Mat34 xform = similarity(1.5, {0, 0, 1}, 0.0, {2, -1, 0.5});
+  const Baked object = bake(mesh, 16, 64);
+  const Baked moved = bake(transformed(mesh, xform), 16, 64);
+  impostor::Scene scene;
+  scene.add(object.asset, xform);
+  const Agreement a = compare(scene, moved.asset, far_field_queries({2, -1, 0.5}, 8.0, 4000, 1));
+  EXPECT_LT(a.max_abs, 0.02) << "rmse " << a.rmse;
+}
+
+TEST(RuntimeBaked, InstanceUnderQuarterTurnAndUniformScaleMatchesABakeOfTheMovedMesh) {
+  // A quarter turn about z maps the baker's plane set (a concentric map of a square grid
+  // around z) onto itself: both impostors see the mesh along the same directions, and differ
+  // only by the resampling of their texel grids. Stated tolerance: RMSE < 0.01, worst < 0.25.
+  const pcso::LoadedMesh mesh = boxes();
+  const Mat34 xform = similarity(1.7, {0, 0, 1}, 3.14159265358979 / 2, {-3, 1, 2});
+  const Baked object = bake(mesh, 16, 64);
+  const Baked moved = bake(transformed(mesh, xform), 16, 64);
+  impostor::Scene scene;
+  scene.add(object.asset, xform);
+  const Agreement a = compare(scene, moved.asset, far_field_queries({-3, 1, 2}, 12.0, 4000, 3));
+  std::printf("quarter turn + scale 1.7, 4000 shafts: RMSE %.4f, worst %.4f\n", a.rmse, a.max_abs);
+  EXPECT_LT(a.rmse, 0.01);
+  EXPECT_LT(a.max_abs, 0.25);
+}
+
+// Exact visibility of a shaft by Monte Carlo rays against the triangles (the DESIGN.md
+// section 4 definition of p2c/c2c: mean over end points uniform in the balls).
+bool segment_blocked(const pcso::Mesh& mesh, pcso::Vec3 a, pcso::Vec3 b) {
+  const pcso::Vec3 d = b - a;
+  for (const auto& tri : mesh.triangles) {
+    const pcso::Vec3 p0 = mesh.positions[tri[0]], e1 = mesh.positions[tri[1]] - p0,
+                     e2 = mesh.positions[tri[2]] - p0;
+    const pcso::Vec3 h = pcso::cross(d, e2);
+    const double det = pcso::dot(e1, h);
+    if (std::fabs(det) < 1e-14) continue;
+    const double inv = 1.0 / det;
+    const pcso::Vec3 s0 = a - p0;
+    const double u = pcso::dot(s0, h) * inv;
+    if (u < 0 || u > 1) continue;
+    const pcso::Vec3 q = pcso::cross(s0, e1);
+    const double v = pcso::dot(d, q) * inv;
+    if (v < 0 || u + v > 1) continue;
+    const double t = pcso::dot(e2, q) * inv;
+    if (t > 0 && t < 1) return true;
+  }
+  return false;
+}
+
+pcso::Vec3 in_ball(std::mt19937& rng, pcso::Vec3 c, double r) {
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (;;) {
+    const pcso::Vec3 p{u(rng), u(rng), u(rng)};
+    if (pcso::dot(p, p) <= 1) return c + p * r;
+  }
+}
+
+struct Ball {
+  pcso::Vec3 center;
+  double radius;
+};
+
+TEST(RuntimeBaked, InstanceUnderRotationAndUniformScaleMatchesABakeOfTheMovedMesh) {
+  // A rotation moves the plane set relative to the mesh, so the two impostors sample other
+  // directions and agree only to the method's angular error, not to rounding. So the stated
+  // tolerance is against the truth: over far-field p2c/c2c shafts (64 planes), the instance's
+  // RMSE against Monte Carlo ground truth is within 0.03 of the fresh bake's, and the two
+  // differ by less than 0.1 RMSE.
+  const pcso::LoadedMesh mesh = boxes();
+  const Mat34 xform = similarity(1.7, {1, 2, 3}, 0.7, {-3, 1, 2});
+  const pcso::LoadedMesh moved_mesh = transformed(mesh, xform);
+  const Baked object = bake(mesh, 64, 64);
+  const Baked moved = bake(moved_mesh, 64, 64);
+  impostor::Scene scene;
+  scene.add(object.asset, xform);
+
+  std::mt19937 rng(2);
+  std::normal_distribution<double> gauss;
+  std::uniform_real_distribution<double> radius(0.1, 1.0), offset(-0.8, 0.8);
+  const int count = 1500, rays = 256;
+  double se_instance = 0, se_bake = 0, se_between = 0;
+  for (int i = 0; i < count; ++i) {
+    pcso::Vec3 d{gauss(rng), gauss(rng), gauss(rng)};
+    d = pcso::normalize(d);
+    const pcso::Vec3 center =
+        pcso::Vec3{-3, 1, 2} + pcso::Vec3{offset(rng), offset(rng), offset(rng)};
+    const Ball A{center - d * 10.0, i % 2 ? radius(rng) : 0.0}, B{center + d * 10.0, radius(rng)};
+    int visible = 0;
+    for (int k = 0; k < rays; ++k) {
+      visible += !segment_blocked(moved_mesh.mesh, in_ball(rng, A.center, A.radius),
+                                  in_ball(rng, B.center, B.radius));
+    }
+    const double truth = double(visible) / rays;
+    const imp_shaft s = impostor::Shaft::sphere_to_sphere(
+        {float(A.center.x), float(A.center.y), float(A.center.z)}, float(A.radius),
+        {float(B.center.x), float(B.center.y), float(B.center.z)}, float(B.radius));
+    const double v_instance = scene.query(s).value, v_bake = moved.asset.query(s).value;
+    se_instance += (v_instance - truth) * (v_instance - truth);
+    se_bake += (v_bake - truth) * (v_bake - truth);
+    se_between += (v_instance - v_bake) * (v_instance - v_bake);
+  }
+  const double rmse_instance = std::sqrt(se_instance / count);
+  const double rmse_bake = std::sqrt(se_bake / count);
+  const double rmse_between = std::sqrt(se_between / count);
+  std::printf(
+      "rotation + scale 1.7, %d shafts: RMSE vs truth %.4f (instance) %.4f (bake of the "
+      "moved mesh); between them %.4f\n",
+      count, rmse_instance, rmse_bake, rmse_between);
+  EXPECT_LT(rmse_instance, rmse_bake + 0.03);
+  EXPECT_LT(rmse_between, 0.1);
+}
+
+}  // namespace
