@@ -18,6 +18,9 @@ function(pcso_add_test name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
 endfunction()
 
+# Runtime-only suites: they need libimpostor and nothing of the baker.
+pcso_add_test(test_golden SOURCES test_golden.cpp LIBS impostor::impostor)
+
 if(PCSO_BUILD_TOOLS)
   pcso_add_test(test_baker SOURCES test_baker.cpp LIBS pcso_baker)
   pcso_add_test(test_bake_files SOURCES test_bake_files.cpp LIBS pcso_baker)
@@ -27,4 +30,16 @@ endif()
 
 if(PCSO_BUILD_TOOLS)
   pcso_add_test(test_mesh_loading SOURCES test_mesh_loading.cpp LIBS pcso_mesh_io)
+  pcso_add_test(test_batch SOURCES test_batch.cpp LIBS pcso_batch)
+  target_compile_definitions(test_batch PRIVATE PCSO_BINARY="$<TARGET_FILE:pcso>")
+  add_dependencies(test_batch pcso)
+  pcso_add_test(test_stability SOURCES test_stability.cpp LIBS pcso_eval)
+  pcso_add_test(test_exr SOURCES test_exr.cpp LIBS pcso_exr pcso_baker)
+endif()
+
+# libimpostor: reader, validation, shafts, queries, scenes, threads, C++ wrapper (issue 3).
+pcso_add_test(test_runtime_reader SOURCES test_runtime_reader.cpp LIBS impostor::impostor pcso_format)
+# libimpostor against the real baker (needs the tools).
+if(TARGET pcso_baker)
+  pcso_add_test(test_runtime_baked SOURCES test_runtime_baked.cpp LIBS impostor::impostor pcso_format pcso_baker)
 endif()

@@ -1,0 +1,147 @@
+// Golden files pin format version 1.0: files baked by pcso 0.1.0 and committed under
+// tests/golden/ must stay readable, with the same values, by every later version of
+// libimpostor. A change to the layout bumps the format version and adds new golden files;
+// it never edits these. Regenerate nothing here: the values below were read from the files
+// when they were made (`pcso bake tests/golden/golden_source.obj --planes 4 --resolution 16
+// [--encoding half]`).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "impostor/impostor.h"
+
+namespace {
+
+struct GoldenLevel {
+  uint32_t plane, level, width, height;
+  float origin_u, origin_v, texel_size, blur_radius;
+  double texel_sum;  // sum of decoded texels
+  double sample;     // imp_level_sample at (u, v) = (0.1, -0.2)
+};
+
+const GoldenLevel kUnorm8[] = {
+    {0, 0, 13, 16, -1.17942679f, -1.55442679f, 0.194303349f, 0.0f, 110.439218, 0.836356461},
+    {0, 1, 15, 18, -1.37373018f, -1.74873018f, 0.194303349f, 0.194303349f, 110.423534, 0.782539368},
+    {0, 2, 17, 20, -1.56803346f, -1.94303346f, 0.194303349f, 0.388606697f, 110.454908, 0.707059205},
+    {0, 3, 11, 12, -1.95664024f, -2.33164024f, 0.388606697f, 0.777213395f, 27.6117664, 0.684648871},
+    {0, 4, 8, 8, -2.73385358f, -3.10885358f, 0.777213395f, 1.55442679f, 6.88235334, 0.539007366},
+    {0, 5, 6, 6, -4.28828049f, -4.66328049f, 1.55442679f, 3.10885358f, 1.70980403, 0.204145446},
+    {1, 0, 12, 16, -1.17942679f, -1.55442679f, 0.186490849f, 0.0f, 118.831374, 0.676228642},
+    {1, 1, 14, 18, -1.36591768f, -1.74091768f, 0.186490849f, 0.186490849f, 118.827455, 0.690289676},
+    {1, 2, 16, 20, -1.55240846f, -1.92740846f, 0.186490849f, 0.372981697f, 118.8353, 0.724321723},
+    {1, 3, 10, 12, -1.92539024f, -2.30039024f, 0.372981697f, 0.745963395f, 29.6862764, 0.750291228},
+    {1, 4, 7, 8, -2.67135358f, -3.04635358f, 0.745963395f, 1.49192679f, 7.41176509, 0.575246632},
+    {1, 5, 6, 6, -4.16328049f, -4.53828049f, 1.49192679f, 2.98385358f, 1.85490206, 0.220065787},
+    {2, 0, 12, 16, -1.17942679f, -1.55442679f, 0.186490849f, 0.0f, 118.831374, 0.676228642},
+    {2, 1, 14, 18, -1.36591768f, -1.74091768f, 0.186490849f, 0.186490849f, 118.827455, 0.690289676},
+    {2, 2, 16, 20, -1.55240846f, -1.92740846f, 0.186490849f, 0.372981697f, 118.8353, 0.724321723},
+    {2, 3, 10, 12, -1.92539024f, -2.30039024f, 0.372981697f, 0.745963395f, 29.6862764, 0.750291228},
+    {2, 4, 7, 8, -2.67135358f, -3.04635358f, 0.745963395f, 1.49192679f, 7.41176509, 0.575246632},
+    {2, 5, 6, 6, -4.16328049f, -4.53828049f, 1.49192679f, 2.98385358f, 1.85490206, 0.220065787},
+    {3, 0, 13, 16, -1.17942679f, -1.55442679f, 0.194303349f, 0.0f, 110.439218, 0.836356461},
+    {3, 1, 15, 18, -1.37373018f, -1.74873018f, 0.194303349f, 0.194303349f, 110.423534, 0.782539368},
+    {3, 2, 17, 20, -1.56803346f, -1.94303346f, 0.194303349f, 0.388606697f, 110.454908, 0.707059205},
+    {3, 3, 11, 12, -1.95664024f, -2.33164024f, 0.388606697f, 0.777213395f, 27.6117664, 0.684648871},
+    {3, 4, 8, 8, -2.73385358f, -3.10885358f, 0.777213395f, 1.55442679f, 6.88235334, 0.539007366},
+    {3, 5, 6, 6, -4.28828049f, -4.66328049f, 1.55442679f, 3.10885358f, 1.70980403, 0.204145446}};
+
+const GoldenLevel kHalf[] = {
+    {0, 0, 13, 16, -1.17942679f, -1.55442679f, 0.194303349f, 0.0f, 110.436174, 0.837525904},
+    {0, 1, 15, 18, -1.37373018f, -1.74873018f, 0.194303349f, 0.194303349f, 110.4345, 0.78212142},
+    {0, 2, 17, 20, -1.56803346f, -1.94303346f, 0.194303349f, 0.388606697f, 110.437671, 0.707248092},
+    {0, 3, 11, 12, -1.95664024f, -2.33164024f, 0.388606697f, 0.777213395f, 27.6085728, 0.684340239},
+    {0, 4, 8, 8, -2.73385358f, -3.10885358f, 0.777213395f, 1.55442679f, 6.89369619, 0.540185928},
+    {0, 5, 6, 6, -4.28828049f, -4.66328049f, 1.55442679f, 3.10885358f, 1.72054511, 0.204243064},
+    {1, 0, 12, 16, -1.17942679f, -1.55442679f, 0.186490849f, 0.0f, 118.832242, 0.675898075},
+    {1, 1, 14, 18, -1.36591768f, -1.74091768f, 0.186490849f, 0.186490849f, 118.83155, 0.689891338},
+    {1, 2, 16, 20, -1.55240846f, -1.92740846f, 0.186490849f, 0.372981697f, 118.832785, 0.722793102},
+    {1, 3, 10, 12, -1.92539024f, -2.30039024f, 0.372981697f, 0.745963395f, 29.7084746, 0.749755561},
+    {1, 4, 7, 8, -2.67135358f, -3.04635358f, 0.745963395f, 1.49192679f, 7.41417569, 0.575655937},
+    {1, 5, 6, 6, -4.16328049f, -4.53828049f, 1.49192679f, 2.98385358f, 1.85350466, 0.219159275},
+    {2, 0, 12, 16, -1.17942679f, -1.55442679f, 0.186490849f, 0.0f, 118.832242, 0.675898075},
+    {2, 1, 14, 18, -1.36591768f, -1.74091768f, 0.186490849f, 0.186490849f, 118.83155, 0.689891338},
+    {2, 2, 16, 20, -1.55240846f, -1.92740846f, 0.186490849f, 0.372981697f, 118.832785, 0.722793102},
+    {2, 3, 10, 12, -1.92539024f, -2.30039024f, 0.372981697f, 0.745963395f, 29.7084746, 0.749755561},
+    {2, 4, 7, 8, -2.67135358f, -3.04635358f, 0.745963395f, 1.49192679f, 7.41417569, 0.575655937},
+    {2, 5, 6, 6, -4.16328049f, -4.53828049f, 1.49192679f, 2.98385358f, 1.85350466, 0.219159275},
+    {3, 0, 13, 16, -1.17942679f, -1.55442679f, 0.194303349f, 0.0f, 110.436174, 0.837525904},
+    {3, 1, 15, 18, -1.37373018f, -1.74873018f, 0.194303349f, 0.194303349f, 110.4345, 0.78212142},
+    {3, 2, 17, 20, -1.56803346f, -1.94303346f, 0.194303349f, 0.388606697f, 110.437671, 0.707248092},
+    {3, 3, 11, 12, -1.95664024f, -2.33164024f, 0.388606697f, 0.777213395f, 27.6085728, 0.684340239},
+    {3, 4, 8, 8, -2.73385358f, -3.10885358f, 0.777213395f, 1.55442679f, 6.89369619, 0.540185928},
+    {3, 5, 6, 6, -4.28828049f, -4.66328049f, 1.55442679f, 3.10885358f, 1.72054511, 0.204243064}};
+
+std::string golden(const char* name) {
+  return std::string(PCSO_SOURCE_DIR) + "/tests/golden/" + name;
+}
+
+void check_golden(const char* name, uint32_t encoding, const GoldenLevel* levels, size_t count) {
+  imp_open_options opts = imp_open_options_default();
+  opts.flags = IMP_OPEN_VERIFY_PAYLOADS;
+  imp_asset* asset = nullptr;
+  char err[256] = "";
+  ASSERT_EQ(imp_asset_open_file(golden(name).c_str(), &opts, &asset, err, sizeof err), IMP_OK)
+      << err;
+  imp_asset_info info;
+  ASSERT_EQ(imp_asset_get_info(asset, &info), IMP_OK);
+  EXPECT_EQ(info.version_major, 1u);
+  EXPECT_EQ(info.version_minor, 0u);
+  EXPECT_EQ(info.plane_count, 4u);
+  EXPECT_EQ(info.level_count, 6u);
+  EXPECT_EQ(info.triangle_count, 20u);
+  EXPECT_EQ(info.source_hash, 0x2c3dab86cf44cd7cull);
+  EXPECT_STREQ(info.source_name, "golden_source.obj");
+  EXPECT_EQ(info.setting_resolution, 16u);
+  EXPECT_EQ(info.setting_encoding, encoding);
+  const float lo[3] = {0, 0, 0}, hi[3] = {2, 3, 0.5f};
+  for (int c = 0; c < 3; ++c) {
+    EXPECT_EQ(info.bbox_min[c], lo[c]);
+    EXPECT_EQ(info.bbox_max[c], hi[c]);
+    EXPECT_EQ(info.center[c], 0.5f * (lo[c] + hi[c]));
+  }
+  EXPECT_FLOAT_EQ(info.sigma_scale, 0.5f);
+  ASSERT_EQ(count, size_t(info.plane_count) * info.level_count);
+  for (size_t k = 0; k < count; ++k) {
+    const GoldenLevel& g = levels[k];
+    imp_level_info li;
+    ASSERT_EQ(imp_asset_get_level(asset, g.plane, g.level, &li), IMP_OK);
+    EXPECT_EQ(li.width, g.width) << k;
+    EXPECT_EQ(li.height, g.height) << k;
+    EXPECT_EQ(li.encoding, encoding);
+    EXPECT_FLOAT_EQ(li.origin_u, g.origin_u) << k;
+    EXPECT_FLOAT_EQ(li.origin_v, g.origin_v) << k;
+    EXPECT_FLOAT_EQ(li.texel_size, g.texel_size) << k;
+    EXPECT_FLOAT_EQ(li.blur_radius, g.blur_radius) << k;
+    std::vector<float> row(li.width);
+    double sum = 0;
+    for (uint32_t y = 0; y < li.height; ++y) {
+      ASSERT_EQ(imp_level_decode_row(asset, g.plane, g.level, y, row.data()), IMP_OK);
+      for (float v : row) sum += v;
+    }
+    EXPECT_NEAR(sum, g.texel_sum, 1e-5) << k;
+    EXPECT_NEAR(imp_level_sample(asset, g.plane, g.level, 0.1f, -0.2f), g.sample, 1e-6) << k;
+  }
+  // Queries on the golden file stay well-formed (their values belong to the query algorithm,
+  // which may improve; the texels above belong to the format).
+  imp_shaft shaft;
+  const float a[3] = {0.5f, 1.5f, -5}, b[3] = {0.5f, 1.5f, 5};
+  ASSERT_EQ(imp_shaft_point_to_sphere(a, b, 0.3f, &shaft), IMP_OK);
+  float visibility = -1;
+  uint32_t flags = 0;
+  ASSERT_EQ(imp_asset_query(asset, nullptr, &shaft, &visibility, &flags), IMP_OK);
+  EXPECT_GE(visibility, 0.0f);
+  EXPECT_LT(visibility, 0.5f);  // straight through the thick arm of the L
+  imp_asset_close(asset);
+}
+
+TEST(GoldenFiles, Version1_0Unorm8StaysReadable) {
+  check_golden("pcso-v1.0-unorm8.pcso", IMP_ENCODING_UNORM8, kUnorm8, std::size(kUnorm8));
+}
+
+TEST(GoldenFiles, Version1_0HalfStaysReadable) {
+  check_golden("pcso-v1.0-half.pcso", IMP_ENCODING_HALF, kHalf, std::size(kHalf));
+}
+
+}  // namespace
