@@ -14,8 +14,9 @@ target_link_libraries(pcso_baker
   PRIVATE pcso_warnings TBB::tbb)
 target_compile_definitions(pcso_baker PUBLIC PCSO_VERSION_STRING="${PROJECT_VERSION}")
 
-# Mesh loaders live in their own library so that heavy parser headers (tinygltf, OpenMesh)
-# are compiled once, in the files that need them.
+# Mesh loaders live in their own library so that the heavy tinygltf header is compiled once,
+# in the file that needs it. OBJ, PLY, OFF and STL have parsers of our own (safe on untrusted
+# sizes, line-numbered errors); tests compare them against OpenMesh's readers.
 add_library(pcso_mesh_io STATIC
   mesh_loader.cpp
   mesh_validation.cpp
@@ -28,4 +29,4 @@ add_library(pcso_mesh_io STATIC
 target_include_directories(pcso_mesh_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(pcso_mesh_io
   PUBLIC impostor::impostor
-  PRIVATE pcso_warnings OpenMeshCore TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json)
+  PRIVATE pcso_warnings TinyGLTF::TinyGLTF)
