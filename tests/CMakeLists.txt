@@ -30,6 +30,11 @@ endif()
 
 if(PCSO_BUILD_TOOLS)
   pcso_add_test(test_mesh_loading SOURCES test_mesh_loading.cpp LIBS pcso_mesh_io)
+  pcso_add_test(test_mesh_loading_openmesh SOURCES test_mesh_loading_openmesh.cpp
+                LIBS pcso_mesh_io OpenMeshCore)
+  # OpenMesh's VectorT leaves its storage uninitialised by design; GCC flags the templates
+  # instantiated here.
+  target_compile_options(test_mesh_loading_openmesh PRIVATE -Wno-maybe-uninitialized)
   pcso_add_test(test_batch SOURCES test_batch.cpp LIBS pcso_batch)
   target_compile_definitions(test_batch PRIVATE PCSO_BINARY="$<TARGET_FILE:pcso>")
   add_dependencies(test_batch pcso)
