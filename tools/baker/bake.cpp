@@ -16,11 +16,16 @@
 #include "pcso_writer.h"
 #include "planes.h"
 #include "pyramid.h"
+#include "text_scan.h"
 
 namespace pcso {
 namespace {
 
 constexpr uint32_t kMaxLevels = 24;
+
+// The .pcso format stores floats: coordinates up to 1e18 keep every derived quantity (plane
+// coordinates, texel grids, covered areas up to (2e18)^2, a query's squared widths) finite.
+constexpr double kMaxCoordinate = 1e18;
 
 void check_settings(const BakeSettings& s) {
   auto bad = [](const std::string& what) { throw std::invalid_argument("bake settings: " + what); };
@@ -66,6 +71,12 @@ std::vector<uint8_t> bake_impostor(const LoadedMesh& loaded, const BakeSettings&
       lo = {std::min(lo.x, p.x), std::min(lo.y, p.y), std::min(lo.z, p.z)};
       hi = {std::max(hi.x, p.x), std::max(hi.y, p.y), std::max(hi.z, p.z)};
     }
+  }
+  const double magnitude = std::max({std::fabs(lo.x), std::fabs(lo.y), std::fabs(lo.z),
+                                     std::fabs(hi.x), std::fabs(hi.y), std::fabs(hi.z)});
+  if (!(magnitude <= kMaxCoordinate)) {
+    throw InputError(loaded.source_name + ": a vertex coordinate of magnitude " +
+                     detail::format_number(magnitude) + " is beyond the 1e18 that .pcso floats hold");
   }
   imp.bbox_min = lo;
   imp.bbox_max = hi;
@@ -123,7 +134,7 @@ std::vector<uint8_t> bake_impostor(const LoadedMesh& loaded, const BakeSettings&
 BakeReport bake_file(const std::string& mesh_path, const std::string& out_path,
                      const BakeSettings& settings) {
   const auto start = std::chrono::steady_clock::now();
-  const LoadedMesh loaded = load_mesh(mesh_path);
+  const LoadedMesh loaded = load_mesh(mesh_path, settings.load_limits);
   const std::vector<uint8_t> bytes = bake_impostor(loaded, settings);
   write_file_atomic(out_path, bytes);
   BakeReport r;

@@ -110,8 +110,11 @@ CoverageImage rasterize_coverage(const Mesh& mesh, Vec3 center, const PlaneFrame
 
   CoverageImage img;
   const double longer = std::max(umax - umin, vmax - vmin);
-  // A mesh seen exactly edge-on everywhere still gets a valid, one-texel-wide grid.
-  img.texel_size = longer > 0 ? longer / resolution : 1e-30;
+  // A mesh seen exactly edge-on everywhere still gets a valid, one-texel-wide grid; texels
+  // never shrink below that 1e-30 either, so that they stay normal floats in the file (a view
+  // narrower than 1e-30 * resolution, such as a needle seen end-on, covers almost nothing).
+  constexpr double kMinTexelSize = 1e-30;
+  img.texel_size = std::max(longer / resolution, kMinTexelSize);
   img.origin_u = umin;
   img.origin_v = vmin;
   auto texels_for = [&](double extent) {

@@ -80,6 +80,8 @@ constexpr const char* kImageSkipped = "pcso: image files are not read";
 struct FsContext {
   SourceHash* hash = nullptr;
   std::string main_name;
+  bool external_files = true;   // false for a load from memory: no file is ever read
+  uint64_t external_bytes = 0;  // what external buffers may still add (LoadLimits)
 };
 
 bool is_image_path(const std::string& path) {
@@ -92,7 +94,8 @@ bool is_image_path(const std::string& path) {
   return false;
 }
 
-bool fs_file_exists(const std::string& path, void*) {
+bool fs_file_exists(const std::string& path, void* user_data) {
+  if (!static_cast<const FsContext*>(user_data)->external_files) return false;
   // tinygltf also looks for a missing file in the current directory ("./name"); a relative
   // URI is relative to the glTF file only, so that second guess is refused (the first candidate
   // is always absolute: see base_dir below).
@@ -113,9 +116,14 @@ bool fs_read_whole_file(std::vector<unsigned char>* out, std::string* err, const
     if (err) *err += kImageSkipped;
     return false;  // tinygltf then keeps the image's URI and only warns
   }
+  if (!context->external_files) {
+    if (err) *err += "pcso: external files are not read when loading from memory";
+    return false;
+  }
   try {
-    const std::string bytes =
-        read_file_bytes(path, std::filesystem::path(path).filename().string());
+    const std::string bytes = read_file_bytes(
+        path, std::filesystem::path(path).filename().string(), context->external_bytes);
+    context->external_bytes -= bytes.size();
     context->hash->add(bytes.data(), bytes.size());
     out->assign(bytes.begin(), bytes.end());
     return true;
@@ -802,13 +810,15 @@ std::string first_lines(const std::string& text) {
 }  // namespace
 
 Mesh read_gltf(const std::string& path, const std::string& file_name, std::string_view bytes,
-               bool binary, LoadStats& stats, SourceHash& hash) {
+               bool binary, uint64_t external_bytes, LoadStats& stats, SourceHash& hash) {
   if (bytes.size() > std::numeric_limits<uint32_t>::max()) {
     throw InputError(file_name + ": glTF files of 4 GiB or more are not supported");
   }
   FsContext context;
   context.hash = &hash;
   context.main_name = file_name;
+  context.external_files = !path.empty();
+  context.external_bytes = external_bytes;
   tinygltf::TinyGLTF loader;
   loader.SetImageLoader(&skip_image, nullptr);
   loader.SetFsCallbacks(
@@ -816,7 +826,8 @@ Mesh read_gltf(const std::string& path, const std::string& file_name, std::strin
   // Absolute, so that the fs_file_exists rule above can tell our candidate from tinygltf's
   // current-directory guess.
   const std::string base_dir =
-      std::filesystem::absolute(std::filesystem::path(path)).parent_path().string();
+      path.empty() ? std::string()
+                   : std::filesystem::absolute(std::filesystem::path(path)).parent_path().string();
 
   tinygltf::Model model;
   std::string err, warn;

@@ -1,11 +1,25 @@
 // Loading a mesh file into the baker's triangle soup.
 #pragma once
 
+#include <cstdint>
 #include <string>
+#include <string_view>
 
 #include "mesh.h"
 
 namespace pcso {
+
+// What one mesh may make the loader read and keep. The defaults are far above any mesh an
+// impostor needs, and they bound the loader's memory: every reader allocates in proportion to
+// the bytes it was given (docs/robustness.md measures the multiple), so a file that claims
+// 10^9 triangles in a small file fails on its claim, and one that really holds them fails on
+// its size, before it is read.
+struct LoadLimits {
+  // Bytes of the main file plus every glTF external buffer it reads (default 2 GiB).
+  uint64_t max_file_bytes = uint64_t(1) << 31;
+  // Triangles after triangulation and glTF instancing (default 2^26, about 67 million).
+  uint64_t max_triangles = uint64_t(1) << 26;
+};
 
 // Loads the mesh at `path`, picking the parser by extension (case-insensitive):
 //   .obj            Wavefront OBJ (v and f records; polygons fan-triangulated)
@@ -23,7 +37,16 @@ namespace pcso {
 // Throws InputError, whose what() starts with the file name (and the line for text formats),
 // for every problem with the input, including an unknown extension and failures inside
 // third-party parsers. Safe for untrusted input: sizes claimed by a file are checked against
-// the file's size before anything is allocated. Thread-safe: loads may run concurrently.
-LoadedMesh load_mesh(const std::string& path);
+// the file's size before anything is allocated, and `limits` are enforced. Thread-safe: loads
+// may run concurrently.
+LoadedMesh load_mesh(const std::string& path, const LoadLimits& limits = {});
+
+// load_mesh() of a file held in memory: `bytes` is the whole content of a file called `name`,
+// whose extension picks the parser and whose file name (without directory) becomes
+// source_name. Nothing is read from disk: a .gltf must carry its buffers as data URIs (a .glb
+// in its BIN chunk); a reference to an external buffer fails the load. For callers that hold
+// the bytes already, and for the fuzz harnesses (tests/fuzz/).
+LoadedMesh load_mesh_from_memory(const std::string& name, std::string_view bytes,
+                                 const LoadLimits& limits = {});
 
 }  // namespace pcso

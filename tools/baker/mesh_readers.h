@@ -33,17 +33,20 @@ class SourceHash {
   bool first_ = true;
 };
 
-// Whole-file read; throws InputError (naming `file_name`) when the file cannot be read.
-std::string read_file_bytes(const std::string& path, const std::string& file_name);
+// Whole-file read; throws InputError (naming `file_name`) when the file cannot be read or
+// holds more than `max_bytes` (checked before anything is read).
+std::string read_file_bytes(const std::string& path, const std::string& file_name,
+                            uint64_t max_bytes);
 
 Mesh read_obj(const std::string& file_name, std::string_view bytes, LoadStats& stats);
 Mesh read_ply(const std::string& file_name, std::string_view bytes, LoadStats& stats);
 Mesh read_off(const std::string& file_name, std::string_view bytes, LoadStats& stats);
 Mesh read_stl(const std::string& file_name, std::string_view bytes, LoadStats& stats);
 
-// `path` locates external buffers (relative URIs resolve against its directory); each one read
-// is added to `hash`. `binary` selects .glb parsing.
+// `path` locates external buffers (relative URIs resolve against its directory); an empty
+// `path` (a load from memory) refuses them. Each one read is added to `hash` and must fit in
+// `external_bytes`, what is left of LoadLimits::max_file_bytes. `binary` selects .glb parsing.
 Mesh read_gltf(const std::string& path, const std::string& file_name, std::string_view bytes,
-               bool binary, LoadStats& stats, SourceHash& hash);
+               bool binary, uint64_t external_bytes, LoadStats& stats, SourceHash& hash);
 
 }  // namespace pcso::detail

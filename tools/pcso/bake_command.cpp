@@ -9,6 +9,7 @@
 
 #include "bake.h"
 #include "commands.h"
+#include "exr_layers.h"
 #include "texel_encoding.h"
 
 namespace pcso::cli {
@@ -22,6 +23,7 @@ struct BakeOptions {
   std::string encoding = "unorm8";
   BakeSettings settings;
   bool json = false;
+  bool exr = false;  // also write <stem>.exr beside each .pcso
 };
 
 // Where each mesh's impostor goes: -o FILE for a single mesh, else a directory (the current
@@ -66,6 +68,12 @@ int run_bake(BakeOptions& o) {
     }
     try {
       const BakeReport r = bake_file(o.meshes[i], outputs[i], o.settings);
+      std::string exr;
+      if (o.exr) {
+        exr = fs::path(outputs[i]).replace_extension(".exr").string();
+        if (exr == outputs[i]) exr += ".exr";  // never over the impostor itself
+        export_exr_file(outputs[i], exr);
+      }
       total_triangles += r.triangles;
       total_bytes += r.bytes;
       total_seconds += r.seconds;
@@ -83,6 +91,7 @@ int run_bake(BakeOptions& o) {
                             {"covering_similarity", r.covering_similarity},
                             {"bytes", r.bytes},
                             {"seconds", r.seconds}};
+        if (o.exr) j["exr"] = exr;
         std::printf("%s\n", j.dump().c_str());
       } else {
         std::printf(
@@ -91,6 +100,7 @@ int run_bake(BakeOptions& o) {
             r.input.c_str(), r.output.c_str(), (unsigned long long)r.triangles,
             (unsigned long long)r.degenerate, r.skipped_primitives, r.planes, r.levels,
             (unsigned long long)r.bytes, r.seconds);
+        if (o.exr) std::printf("%s -> %s\n", r.output.c_str(), exr.c_str());
       }
       std::fflush(stdout);
     } catch (const std::exception& e) {
@@ -145,6 +155,16 @@ void register_bake(CLI::App& app, int* status) {
   cmd->add_option("--threads", opts->settings.threads, "Worker threads (0: all cores)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--max-triangles", opts->settings.load_limits.max_triangles,
+                  "Refuse meshes with more triangles (after triangulation and glTF instancing)")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--max-mesh-bytes", opts->settings.load_limits.max_file_bytes,
+                  "Refuse mesh files (with their glTF buffers) larger than this, before reading")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  cmd->add_flag("--exr", opts->exr,
+                "Also write each impostor as a multi-part EXR beside it (<stem>.exr, docs/exr.md)");
   cmd->add_flag("--json", opts->json, "Print one JSON object per mesh instead of a summary line");
   cmd->callback([opts, status] { *status = run_bake(*opts); });
 }

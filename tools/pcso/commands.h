@@ -7,6 +7,12 @@
 namespace pcso::cli {
 
 void register_bake(CLI::App& app, int* status);
+void register_batch(CLI::App& app, int* status);
+void register_export_exr(CLI::App& app, int* status);
+void register_import_exr(CLI::App& app, int* status);
+void register_inspect(CLI::App& app, int* status);
+void register_verify(CLI::App& app, int* status);
+void register_eval(CLI::App& app, int* status);
 
 // True when standard error is a terminal (progress lines are drawn only there).
 bool stderr_is_terminal();

@@ -22,6 +22,12 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   int status = 0;
   pcso::cli::register_bake(app, &status);
+  pcso::cli::register_batch(app, &status);
+  pcso::cli::register_export_exr(app, &status);
+  pcso::cli::register_import_exr(app, &status);
+  pcso::cli::register_inspect(app, &status);
+  pcso::cli::register_verify(app, &status);
+  pcso::cli::register_eval(app, &status);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

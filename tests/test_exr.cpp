@@ -1,0 +1,750 @@
+// The EXR view of impostors (tools/exr): export and import round trips for every encoding, the
+// multi-part layout as OpenEXR itself reads it, refusals of damaged or edited EXRs, `pcso
+// verify` on damaged assets, contact sheets, and the real `pcso` binary where it is built.
+#include <ImfChannelList.h>
+#include <ImfFloatAttribute.h>
+#include <ImfFrameBuffer.h>
+#include <ImfHeader.h>
+#include <ImfInputPart.h>
+#include <ImfIntAttribute.h>
+#include <ImfMultiPartInputFile.h>
+#include <ImfMultiPartOutputFile.h>
+#include <ImfOutputPart.h>
+#include <ImfStringAttribute.h>
+#include <ImfVecAttribute.h>
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <limits>
+#include <memory>
+#include <ostream>
+#include <string>
+#include <vector>
+
+#include <sys/wait.h>
+
+#include "asset_verify.h"
+#include "atomic_file.h"
+#include "bake.h"
+#include "contact_sheet.h"
+#include "exr_layers.h"
+#include "impostor/impostor.h"
+#include "pcso_format.h"
+#include "testdata.h"
+#include "texel_encoding.h"
+
+namespace pcso {
+namespace {
+
+namespace fs = std::filesystem;
+
+// ---- a small impostor ------------------------------------------------------------------
+
+void add_box(Mesh& m, Vec3 lo, Vec3 hi) {
+  const uint32_t b = static_cast<uint32_t>(m.positions.size());
+  for (int i = 0; i < 8; ++i) {
+    m.positions.push_back({i & 1 ? hi.x : lo.x, i & 2 ? hi.y : lo.y, i & 4 ? hi.z : lo.z});
+  }
+  const uint32_t faces[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4},
+                                {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
+  for (const auto& f : faces) {
+    m.triangles.push_back({b + f[0], b + f[1], b + f[2]});
+    m.triangles.push_back({b + f[0], b + f[2], b + f[3]});
+  }
+}
+
+// A box and a thin slab beside it: silhouettes that differ from plane to plane, partial
+// coverage along every edge.
+LoadedMesh test_mesh() {
+  LoadedMesh loaded;
+  add_box(loaded.mesh, {-1.0, -0.5, -0.3}, {0.4, 0.7, 0.9});
+  add_box(loaded.mesh, {0.6, -0.9, -0.6}, {0.75, 0.8, 0.2});
+  loaded.source_name = "two-boxes.obj";
+  loaded.source_hash = 0x0123456789abcdefull;
+  return loaded;
+}
+
+BakeSettings small_settings(uint32_t encoding) {
+  BakeSettings s;
+  s.planes = 4;
+  s.resolution = 24;
+  s.levels = 5;
+  s.encoding = encoding;
+  s.supersample = 4;
+  return s;
+}
+
+constexpr uint32_t kPlanes = 4, kLevels = 5;
+
+std::string write_asset(const fs::path& dir, const std::string& name, uint32_t encoding) {
+  const std::string path = (dir / name).string();
+  write_file_atomic(path, bake_impostor(test_mesh(), small_settings(encoding)));
+  return path;
+}
+
+using AssetPtr = std::unique_ptr<imp_asset, void (*)(imp_asset*)>;
+
+AssetPtr open_asset(const std::string& path) {
+  imp_asset* a = nullptr;
+  char err[256];
+  EXPECT_EQ(imp_asset_open_file(path.c_str(), nullptr, &a, err, sizeof err), IMP_OK) << err;
+  return AssetPtr(a, imp_asset_close);
+}
+
+std::string exr_error(const std::string& exr_path) {
+  try {
+    pcso_from_exr(exr_path);
+  } catch (const ExrError& e) {
+    return e.what();
+  }
+  return "(accepted)";
+}
+
+bool contains(const std::string& s, const std::string& part) {
+  return s.find(part) != std::string::npos;
+}
+
+// ---- crafting EXRs with OpenEXR's own API -------------------------------------------------
+
+struct Part {
+  Imf::Header header;
+  int width = 0, height = 0;
+  std::vector<float> pixels;
+};
+
+std::vector<Part> read_parts(const std::string& path) {
+  Imf::MultiPartInputFile file(path.c_str());
+  std::vector<Part> parts;
+  for (int i = 0; i < file.parts(); ++i) {
+    Part part;
+    part.header = file.header(i);
+    const Imath::Box2i w = part.header.dataWindow();
+    part.width = w.max.x - w.min.x + 1;
+    part.height = w.max.y - w.min.y + 1;
+    part.pixels.assign(size_t(part.width) * part.height, 0.0f);
+    Imf::InputPart in(file, i);
+    Imf::FrameBuffer frame;
+    frame.insert("Y", Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(part.pixels.data()),
+                                 sizeof(float), sizeof(float) * part.width));
+    in.setFrameBuffer(frame);
+    in.readPixels(w.min.y, w.max.y);
+    parts.push_back(std::move(part));
+  }
+  return parts;
+}
+
+void write_parts(const std::string& path, std::vector<Part> parts) {
+  std::vector<Imf::Header> headers;
+  for (Part& p : parts) {
+    p.header.erase("chunkCount");
+    p.header.dataWindow() = Imath::Box2i(Imath::V2i(0, 0), Imath::V2i(p.width - 1, p.height - 1));
+    p.header.channels() = Imf::ChannelList();
+    p.header.channels().insert("Y", Imf::Channel(Imf::FLOAT));  // every value kept exactly
+    headers.push_back(p.header);
+  }
+  Imf::MultiPartOutputFile file(path.c_str(), headers.data(), static_cast<int>(headers.size()));
+  for (size_t i = 0; i < parts.size(); ++i) {
+    Imf::OutputPart out(file, static_cast<int>(i));
+    Imf::FrameBuffer frame;
+    frame.insert("Y", Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(parts[i].pixels.data()),
+                                 sizeof(float), sizeof(float) * parts[i].width));
+    out.setFrameBuffer(frame);
+    out.writePixels(parts[i].height);
+  }
+}
+
+Part& find_part(std::vector<Part>& parts, const std::string& name) {
+  for (Part& p : parts) {
+    if (p.header.name() == name) return p;
+  }
+  throw std::runtime_error("no part " + name);
+}
+
+class ExrTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = test::scratch_dir(::testing::UnitTest::GetInstance()->current_test_info()->name());
+    asset_ = write_asset(dir_, "asset.pcso", PCSO_ENCODING_UNORM8);
+    exr_ = (dir_ / "asset.exr").string();
+    export_exr_file(asset_, exr_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  // Rewrites the export with `edit` applied, returns the new file's path.
+  std::string craft(const std::string& name, const std::function<void(std::vector<Part>&)>& edit) {
+    std::vector<Part> parts = read_parts(exr_);
+    edit(parts);
+    const std::string path = (dir_ / name).string();
+    write_parts(path, std::move(parts));
+    return path;
+  }
+
+  fs::path dir_;
+  std::string asset_, exr_;
+};
+
+// ---- round trips ------------------------------------------------------------------------
+
+struct RoundTripCase {
+  uint32_t encoding;
+  bool all_float;
+  // gtest would otherwise print the struct's bytes, padding included.
+  friend void PrintTo(const RoundTripCase& c, std::ostream* os) {
+    *os << encoding_name(c.encoding) << (c.all_float ? " --float" : "");
+  }
+};
+
+class ExrRoundTrip : public ::testing::TestWithParam<RoundTripCase> {};
+
+TEST_P(ExrRoundTrip, ReproducesTheAssetByteForByte) {
+  const RoundTripCase c = GetParam();
+  const fs::path dir = test::scratch_dir(std::string("exr-roundtrip-") + encoding_name(c.encoding) +
+                                         (c.all_float ? "-float" : ""));
+  const std::string asset = write_asset(dir, "a.pcso", c.encoding);
+  ExrExportOptions options;
+  options.all_float = c.all_float;
+  const ExrExportReport report = export_exr_file(asset, (dir / "a.exr").string(), options);
+  EXPECT_EQ(report.parts, kPlanes * kLevels);
+  EXPECT_EQ(report.bytes, fs::file_size(dir / "a.exr"));
+  const uint64_t bytes = import_exr_file((dir / "a.exr").string(), (dir / "b.pcso").string());
+
+  const std::vector<uint8_t> original = read_file(asset);
+  const std::vector<uint8_t> back = read_file((dir / "b.pcso").string());
+  EXPECT_EQ(bytes, back.size());
+  // Half and float texels travel exactly; unorm8 (through HALF) and unorm16 (through FLOAT)
+  // re-quantize to the same integers, so the whole file comes back, checksums included.
+  ASSERT_EQ(original.size(), back.size());
+  EXPECT_TRUE(original == back) << "the re-imported asset differs from the original";
+
+  const AssetPtr a = open_asset(asset), b = open_asset((dir / "b.pcso").string());
+  for (uint32_t p = 0; p < kPlanes; ++p) {
+    for (uint32_t l = 0; l < kLevels; ++l) {
+      imp_level_info la, lb;
+      ASSERT_EQ(imp_asset_get_level(a.get(), p, l, &la), IMP_OK);
+      ASSERT_EQ(imp_asset_get_level(b.get(), p, l, &lb), IMP_OK);
+      ASSERT_EQ(la.width, lb.width);
+      ASSERT_EQ(la.height, lb.height);
+      for (uint32_t y = 0; y < la.height; ++y) {
+        for (uint32_t x = 0; x < la.width; ++x) {
+          ASSERT_EQ(imp_level_texel(a.get(), p, l, x, y), imp_level_texel(b.get(), p, l, x, y))
+              << "plane " << p << " level " << l << " texel " << x << "," << y;
+        }
+      }
+    }
+  }
+  fs::remove_all(dir);
+}
+
+INSTANTIATE_TEST_SUITE_P(Encodings, ExrRoundTrip,
+                         ::testing::Values(RoundTripCase{PCSO_ENCODING_UNORM8, false},
+                                           RoundTripCase{PCSO_ENCODING_UNORM16, false},
+                                           RoundTripCase{PCSO_ENCODING_HALF, false},
+                                           RoundTripCase{PCSO_ENCODING_FLOAT, false},
+                                           RoundTripCase{PCSO_ENCODING_UNORM8, true},
+                                           RoundTripCase{PCSO_ENCODING_UNORM16, true}),
+                         [](const ::testing::TestParamInfo<RoundTripCase>& param_info) {
+                           return std::string(encoding_name(param_info.param.encoding)) +
+                                  (param_info.param.all_float ? "_float" : "");
+                         });
+
+TEST_F(ExrTest, AnEditedTexelIsQuantizedWithTheLevelsEncoding) {
+  const std::string edited = craft("edited.exr", [](std::vector<Part>& parts) {
+    Part& p = find_part(parts, "plane01.level2");
+    p.pixels[3] = 0.3f;
+    p.pixels[4] = 1.0f;
+  });
+  const std::string out = (dir_ / "edited.pcso").string();
+  import_exr_file(edited, out);
+  const AssetPtr a = open_asset(out);
+  imp_level_info level;
+  ASSERT_EQ(imp_asset_get_level(a.get(), 1, 2, &level), IMP_OK);
+  // unorm8: within half a quantization step, and exactly the byte encode_texels gives.
+  EXPECT_NEAR(imp_level_texel(a.get(), 1, 2, 3, 0), 0.3f, 0.5f / 255.0f);
+  EXPECT_FLOAT_EQ(imp_level_texel(a.get(), 1, 2, 3, 0), 77.0f / 255.0f);
+  EXPECT_EQ(imp_level_texel(a.get(), 1, 2, 4, 0), 1.0f);
+  char err[256];
+  EXPECT_EQ(imp_asset_verify_payloads(a.get(), err, sizeof err), IMP_OK) << err;
+}
+
+TEST_F(ExrTest, AnEXRResavedWithEveryChannelAsFloatStillImportsExactly) {
+  // write_parts turns every channel into FLOAT and drops OpenEXR's chunkCount: what another
+  // tool re-saving the file might do.
+  const std::string resaved = craft("resaved.exr", [](std::vector<Part>&) {});
+  const std::string out = (dir_ / "resaved.pcso").string();
+  import_exr_file(resaved, out);
+  EXPECT_TRUE(read_file(out) == read_file(asset_));
+}
+
+// ---- the layout, as OpenEXR reads it ----------------------------------------------------------
+
+TEST_F(ExrTest, PartsAreNamedPerPlaneAndLevelWithTypedAttributes) {
+  const AssetPtr asset = open_asset(asset_);
+  imp_asset_info info;
+  ASSERT_EQ(imp_asset_get_info(asset.get(), &info), IMP_OK);
+
+  Imf::MultiPartInputFile file(exr_.c_str());
+  ASSERT_EQ(file.parts(), int(kPlanes * kLevels));
+  for (uint32_t p = 0; p < kPlanes; ++p) {
+    imp_plane_info plane;
+    ASSERT_EQ(imp_asset_get_plane(asset.get(), p, &plane), IMP_OK);
+    for (uint32_t l = 0; l < kLevels; ++l) {
+      const int index = int(p * kLevels + l);
+      const Imf::Header& h = file.header(index);
+      char name[32];
+      std::snprintf(name, sizeof name, "plane%02u.level%u", p, l);
+      ASSERT_TRUE(h.hasName());
+      EXPECT_EQ(h.name(), name);
+      EXPECT_EQ(exr_part_name(p, l), name);
+      EXPECT_EQ(h.compression(), Imf::ZIP_COMPRESSION);
+
+      imp_level_info level;
+      ASSERT_EQ(imp_asset_get_level(asset.get(), p, l, &level), IMP_OK);
+      EXPECT_EQ(h.dataWindow().min, Imath::V2i(0, 0));
+      EXPECT_EQ(h.dataWindow().max, Imath::V2i(int(level.width) - 1, int(level.height) - 1));
+      const Imf::Channel* y = h.channels().findChannel("Y");
+      ASSERT_NE(y, nullptr);
+      EXPECT_EQ(y->type, Imf::HALF);  // unorm8
+      int channels = 0;
+      for (auto it = h.channels().begin(); it != h.channels().end(); ++it) ++channels;
+      EXPECT_EQ(channels, 1);
+
+      const auto* ip = h.findTypedAttribute<Imf::IntAttribute>("pcso/plane");
+      const auto* il = h.findTypedAttribute<Imf::IntAttribute>("pcso/level");
+      ASSERT_NE(ip, nullptr);
+      ASSERT_NE(il, nullptr);
+      EXPECT_EQ(ip->value(), int(p));
+      EXPECT_EQ(il->value(), int(l));
+      const auto* normal = h.findTypedAttribute<Imf::V3fAttribute>("pcso/normal");
+      ASSERT_NE(normal, nullptr);
+      EXPECT_EQ(normal->value(), Imath::V3f(plane.normal[0], plane.normal[1], plane.normal[2]));
+      ASSERT_NE(h.findTypedAttribute<Imf::V3fAttribute>("pcso/axisU"), nullptr);
+      ASSERT_NE(h.findTypedAttribute<Imf::V3fAttribute>("pcso/axisV"), nullptr);
+      const auto* origin = h.findTypedAttribute<Imf::V2fAttribute>("pcso/origin");
+      ASSERT_NE(origin, nullptr);
+      EXPECT_EQ(origin->value(), Imath::V2f(level.origin_u, level.origin_v));
+      const auto* texel = h.findTypedAttribute<Imf::FloatAttribute>("pcso/texelSize");
+      const auto* blur = h.findTypedAttribute<Imf::FloatAttribute>("pcso/blurRadius");
+      const auto* sigma = h.findTypedAttribute<Imf::FloatAttribute>("pcso/sigma");
+      const auto* area = h.findTypedAttribute<Imf::FloatAttribute>("pcso/coveredArea");
+      ASSERT_TRUE(texel && blur && sigma && area);
+      EXPECT_EQ(texel->value(), level.texel_size);
+      EXPECT_EQ(blur->value(), level.blur_radius);
+      EXPECT_EQ(sigma->value(), level.sigma);
+      EXPECT_EQ(area->value(), plane.covered_area);
+      const auto* encoding = h.findTypedAttribute<Imf::StringAttribute>("pcso/encoding");
+      ASSERT_NE(encoding, nullptr);
+      EXPECT_EQ(encoding->value(), "unorm8");
+      // File-wide attributes on the first part only.
+      EXPECT_EQ(h.findTypedAttribute<Imf::IntAttribute>("pcso/planeCount") != nullptr, index == 0);
+    }
+  }
+
+  const Imf::Header& first = file.header(0);
+  EXPECT_EQ(first.typedAttribute<Imf::IntAttribute>("pcso/planeCount").value(), int(kPlanes));
+  EXPECT_EQ(first.typedAttribute<Imf::IntAttribute>("pcso/levelCount").value(), int(kLevels));
+  EXPECT_EQ(first.typedAttribute<Imf::V2iAttribute>("pcso/formatVersion").value(),
+            Imath::V2i(PCSO_VERSION_MAJOR, PCSO_VERSION_MINOR));
+  EXPECT_EQ(first.typedAttribute<Imf::V3fAttribute>("pcso/bboxMin").value(),
+            Imath::V3f(info.bbox_min[0], info.bbox_min[1], info.bbox_min[2]));
+  EXPECT_EQ(first.typedAttribute<Imf::V3fAttribute>("pcso/bboxMax").value(),
+            Imath::V3f(info.bbox_max[0], info.bbox_max[1], info.bbox_max[2]));
+  EXPECT_EQ(first.typedAttribute<Imf::V3fAttribute>("pcso/center").value(),
+            Imath::V3f(info.center[0], info.center[1], info.center[2]));
+  EXPECT_EQ(first.typedAttribute<Imf::StringAttribute>("pcso/kernelRule").value(), "gauss_pow2");
+  EXPECT_EQ(first.typedAttribute<Imf::FloatAttribute>("pcso/sigmaScale").value(), 0.5f);
+  EXPECT_EQ(first.typedAttribute<Imf::FloatAttribute>("pcso/coveringSimilarity").value(),
+            info.covering_similarity);
+  EXPECT_EQ(first.typedAttribute<Imf::StringAttribute>("pcso/sourceName").value(), "two-boxes.obj");
+  EXPECT_EQ(first.typedAttribute<Imf::StringAttribute>("pcso/sourceHash").value(),
+            "0123456789abcdef");
+  EXPECT_EQ(first.typedAttribute<Imf::StringAttribute>("pcso/triangleCount").value(), "24");
+  EXPECT_EQ(first.typedAttribute<Imf::IntAttribute>("pcso/settingResolution").value(), 24);
+  EXPECT_EQ(first.typedAttribute<Imf::StringAttribute>("pcso/settingEncoding").value(), "unorm8");
+  EXPECT_EQ(first.typedAttribute<Imf::StringAttribute>("pcso/toolVersion").value(),
+            std::string("pcso ") + PCSO_VERSION_STRING);
+}
+
+TEST_F(ExrTest, PixelsAreTheDecodedTexelsRowZeroFirst) {
+  const AssetPtr asset = open_asset(asset_);
+  const std::vector<Part> parts = read_parts(exr_);
+  for (uint32_t p = 0; p < kPlanes; ++p) {
+    for (uint32_t l = 0; l < kLevels; ++l) {
+      const Part& part = parts[p * kLevels + l];
+      for (int y = 0; y < part.height; ++y) {
+        for (int x = 0; x < part.width; ++x) {
+          const float texel = imp_level_texel(asset.get(), p, l, uint32_t(x), uint32_t(y));
+          // HALF holds q / 255 to within 2^-11 relative.
+          ASSERT_NEAR(part.pixels[size_t(y) * part.width + x], texel, 1e-3f * texel + 1e-7f);
+        }
+      }
+    }
+  }
+  float sum = 0;
+  for (float v : parts[0].pixels) sum += v;
+  EXPECT_GT(sum, 1.0f);  // a real silhouette, not an empty image
+}
+
+TEST_F(ExrTest, ChannelTypeFollowsTheEncodingRuleAndCompressionIsSelectable) {
+  const std::string u16 = write_asset(dir_, "u16.pcso", PCSO_ENCODING_UNORM16);
+  const std::string half = write_asset(dir_, "half.pcso", PCSO_ENCODING_HALF);
+  ExrExportOptions piz;
+  ASSERT_TRUE(exr_compression_from_name("piz", &piz.compression));
+  export_exr_file(u16, (dir_ / "u16.exr").string(), piz);
+  export_exr_file(half, (dir_ / "half.exr").string());
+  ExrExportOptions all_float;
+  all_float.all_float = true;
+  ASSERT_TRUE(exr_compression_from_name("none", &all_float.compression));
+  export_exr_file(asset_, (dir_ / "float.exr").string(), all_float);
+  ExrCompression ignored;
+  EXPECT_FALSE(exr_compression_from_name("b44", &ignored));
+
+  auto check = [](const fs::path& path, Imf::PixelType type, Imf::Compression compression) {
+    Imf::MultiPartInputFile file(path.c_str());
+    for (int i = 0; i < file.parts(); ++i) {
+      EXPECT_EQ(file.header(i).channels().findChannel("Y")->type, type) << path;
+      EXPECT_EQ(file.header(i).compression(), compression) << path;
+    }
+  };
+  check(dir_ / "u16.exr", Imf::FLOAT, Imf::PIZ_COMPRESSION);
+  check(dir_ / "half.exr", Imf::HALF, Imf::ZIP_COMPRESSION);
+  check(dir_ / "float.exr", Imf::FLOAT, Imf::NO_COMPRESSION);
+}
+
+// ---- refusals ---------------------------------------------------------------------------
+
+TEST_F(ExrTest, RefusesAMissingPart) {
+  const std::string bad = craft("missing.exr", [](std::vector<Part>& parts) {
+    parts.erase(parts.begin() + 1 * kLevels + 2);  // plane01.level2
+  });
+  const std::string e = exr_error(bad);
+  EXPECT_TRUE(contains(e, "missing.exr")) << e;
+  EXPECT_TRUE(contains(e, "part plane01.level2 is missing")) << e;
+}
+
+TEST_F(ExrTest, RefusesAnUnexpectedPart) {
+  const std::string bad = craft("extra.exr", [](std::vector<Part>& parts) {
+    Part extra = parts.back();
+    extra.header.setName("plane09.level0");
+    parts.push_back(extra);
+  });
+  const std::string e = exr_error(bad);
+  EXPECT_TRUE(contains(e, "unexpected part plane09.level0")) << e;
+}
+
+TEST_F(ExrTest, RefusesAnAttributeOfTheWrongType) {
+  const std::string bad = craft("wrong-type.exr", [](std::vector<Part>& parts) {
+    Imf::Header& h = find_part(parts, "plane02.level0").header;
+    h.erase("pcso/normal");  // insert() refuses to change an attribute's type
+    h.insert("pcso/normal", Imf::StringAttribute("up"));
+  });
+  const std::string e = exr_error(bad);
+  EXPECT_TRUE(contains(e,
+                       "wrong-type.exr: part plane02.level0: attribute pcso/normal has type "
+                       "string, expected v3f"))
+      << e;
+
+  const std::string bad_count = craft("wrong-count.exr", [](std::vector<Part>& parts) {
+    Imf::Header& h = find_part(parts, "plane00.level0").header;
+    h.erase("pcso/planeCount");
+    h.insert("pcso/planeCount", Imf::FloatAttribute(4));
+  });
+  const std::string e2 = exr_error(bad_count);
+  EXPECT_TRUE(contains(e2, "attribute pcso/planeCount has type float, expected int")) << e2;
+}
+
+TEST_F(ExrTest, RefusesPlaneAttributesThatDisagreeBetweenLevels) {
+  const std::string bad = craft("tilted.exr", [](std::vector<Part>& parts) {
+    find_part(parts, "plane02.level3")
+        .header.typedAttribute<Imf::V3fAttribute>("pcso/axisU")
+        .value()
+        .x += 0.01f;
+  });
+  const std::string e = exr_error(bad);
+  EXPECT_TRUE(
+      contains(e, "part plane02.level3: attribute pcso/axisU differs from plane02.level0's"))
+      << e;
+}
+
+TEST_F(ExrTest, RefusesAMissingAttribute) {
+  const std::string bad = craft("no-texel-size.exr", [](std::vector<Part>& parts) {
+    find_part(parts, "plane03.level4").header.erase("pcso/texelSize");
+  });
+  const std::string e = exr_error(bad);
+  EXPECT_TRUE(contains(e, "part plane03.level4: attribute pcso/texelSize is missing")) << e;
+}
+
+TEST_F(ExrTest, RefusesSizesThatBreakTheKernelRule) {
+  const std::string bad = craft("wide.exr", [](std::vector<Part>& parts) {
+    Part& p = find_part(parts, "plane01.level3");
+    std::vector<float> wider;
+    for (int y = 0; y < p.height; ++y) {
+      wider.insert(wider.end(), p.pixels.begin() + y * p.width,
+                   p.pixels.begin() + (y + 1) * p.width);
+      wider.push_back(0.0f);
+    }
+    p.pixels = wider;
+    p.width += 1;
+  });
+  const std::string e = exr_error(bad);
+  EXPECT_TRUE(contains(e, "part plane01.level3: data window is")) << e;
+  EXPECT_TRUE(contains(e, "kernel rule")) << e;
+}
+
+TEST_F(ExrTest, RefusesNonFiniteAndOutOfRangeTexels) {
+  const std::string nan = craft("nan.exr", [](std::vector<Part>& parts) {
+    find_part(parts, "plane02.level1").pixels[5] = std::numeric_limits<float>::quiet_NaN();
+  });
+  const std::string e = exr_error(nan);
+  EXPECT_TRUE(contains(e, "part plane02.level1: texel (5, 0)")) << e;
+  EXPECT_TRUE(contains(e, "not finite")) << e;
+
+  const std::string big = craft("big.exr", [](std::vector<Part>& parts) {
+    find_part(parts, "plane00.level0").pixels[0] = 1.5f;
+  });
+  const std::string e2 = exr_error(big);
+  EXPECT_TRUE(contains(e2, "part plane00.level0: texel (0, 0) = 1.5")) << e2;
+  EXPECT_TRUE(contains(e2, "outside [0, 1]")) << e2;
+}
+
+TEST_F(ExrTest, NeverCrashesOnABrokenFileAndLeavesTheTargetUntouched) {
+  const std::vector<uint8_t> exr = read_file(exr_);
+  const std::string target = (dir_ / "target.pcso").string();
+  const std::vector<uint8_t> sentinel = {'o', 'l', 'd'};
+  write_file_atomic(target, sentinel);
+  // Garbage, a .pcso, and the EXR truncated at many lengths (header, offsets, pixels).
+  std::vector<std::vector<uint8_t>> inputs = {{'n', 'o', 't', ' ', 'e', 'x', 'r'},
+                                              read_file(asset_)};
+  for (size_t cut : {size_t(0), size_t(4), size_t(100), size_t(1000), exr.size() / 3,
+                     exr.size() / 2, exr.size() - 1}) {
+    inputs.emplace_back(exr.begin(), exr.begin() + std::ptrdiff_t(cut));
+  }
+  for (size_t i = 0; i < inputs.size(); ++i) {
+    const std::string path = (dir_ / ("broken" + std::to_string(i) + ".exr")).string();
+    write_file_atomic(path, inputs[i]);
+    try {
+      import_exr_file(path, target);
+      ADD_FAILURE() << "input " << i << " was accepted";
+    } catch (const ExrError& e) {
+      EXPECT_TRUE(contains(e.what(), path)) << e.what();
+    }
+    EXPECT_TRUE(read_file(target) == sentinel);
+  }
+  const std::string e = exr_error((dir_ / "does-not-exist.exr").string());
+  EXPECT_TRUE(contains(e, "does-not-exist.exr")) << e;
+}
+
+TEST_F(ExrTest, RefusesAnAttributeSizePastTheEndBeforeAllocatingIt) {
+  std::vector<uint8_t> bytes = read_file(exr_);
+  const std::string key("pcso/axisU\0v3f\0", 15);  // name, type, then the size
+  const auto it = std::search(bytes.begin(), bytes.end(), key.begin(), key.end());
+  ASSERT_NE(it, bytes.end());
+  const int32_t huge = 0x5a00000c;
+  std::memcpy(&*(it + std::ptrdiff_t(key.size())), &huge, 4);
+  const std::string path = (dir_ / "huge-attribute.exr").string();
+  write_file_atomic(path, bytes);
+  const std::string e = exr_error(path);
+  EXPECT_TRUE(contains(e,
+                       "huge-attribute.exr: not a valid OpenEXR file: attribute pcso/axisU of "
+                       "part 0 declares 1509949452 bytes, past the end of the file"))
+      << e;
+}
+
+TEST_F(ExrTest, SurvivesCorruptedBytesAnywhereInTheFile) {
+  const std::vector<uint8_t> exr = read_file(exr_);
+  const std::string path = (dir_ / "flipped.exr").string();
+  int refused = 0, accepted = 0;
+  // Every byte of the headers and offset tables is hit at some stride, then the pixel data.
+  for (size_t at = 0; at < exr.size(); at += at < 8192 ? 7 : 997) {
+    std::vector<uint8_t> bytes = exr;
+    bytes[at] ^= static_cast<uint8_t>(0x5a);
+    std::ofstream(path, std::ios::binary | std::ios::trunc)
+        .write(reinterpret_cast<const char*>(bytes.data()), std::streamsize(bytes.size()));
+    try {
+      const std::vector<uint8_t> pcso = pcso_from_exr(path);
+      ++accepted;  // e.g. a changed pixel that is still in [0, 1]: a valid edit
+      imp_asset* a = nullptr;
+      imp_open_options options = imp_open_options_default();
+      options.flags |= IMP_OPEN_VERIFY_PAYLOADS;
+      EXPECT_EQ(imp_asset_open_memory(pcso.data(), pcso.size(), &options, &a, nullptr, 0), IMP_OK);
+      imp_asset_close(a);
+    } catch (const ExrError& err) {
+      ++refused;
+      EXPECT_TRUE(contains(err.what(), path)) << err.what();
+    }
+  }
+  EXPECT_GT(refused, 0);
+  SUCCEED() << refused << " refused, " << accepted << " accepted";
+}
+
+// ---- verify -----------------------------------------------------------------------------
+
+TEST_F(ExrTest, VerifyCatchesAFlippedPayloadBitAndATruncatedFile) {
+  EXPECT_TRUE(verify_asset(asset_).ok) << verify_asset(asset_).reason;
+  EXPECT_EQ(verify_asset(asset_).line(), "OK " + asset_);
+
+  std::vector<uint8_t> bytes = read_file(asset_);
+  pcso_file_header header;
+  std::memcpy(&header, bytes.data(), sizeof header);
+  std::vector<uint8_t> flipped = bytes;
+  flipped[header.payload_offset + 7] ^= 0x04;  // in plane 0 level 0's payload
+  const std::string bit = (dir_ / "bit.pcso").string();
+  write_file_atomic(bit, flipped);
+  const VerifyResult r = verify_asset(bit);
+  EXPECT_FALSE(r.ok);
+  EXPECT_TRUE(contains(r.reason, "checksum")) << r.reason;
+  EXPECT_TRUE(contains(r.line(), "FAIL " + bit + ": ")) << r.line();
+
+  const std::string cut = (dir_ / "cut.pcso").string();
+  write_file_atomic(cut, bytes.data(), bytes.size() - 100);
+  const VerifyResult t = verify_asset(cut);
+  EXPECT_FALSE(t.ok);
+  EXPECT_TRUE(contains(t.reason, "truncated")) << t.reason;
+
+  std::vector<uint8_t> records = bytes;
+  records[offsetof(pcso_file_header, plane_count)] ^= 0x01;  // caught by the records checksum
+  const std::string rec = (dir_ / "records.pcso").string();
+  write_file_atomic(rec, records);
+  EXPECT_FALSE(verify_asset(rec).ok);
+}
+
+TEST_F(ExrTest, VerifyWalksDirectoriesInOrderAndReportsEmptyOnes) {
+  const fs::path lib = dir_ / "library";
+  fs::create_directories(lib / "sub");
+  fs::create_directories(dir_ / "empty");
+  fs::copy_file(asset_, lib / "b.pcso");
+  fs::copy_file(asset_, lib / "sub" / "a.pcso");
+  write_file_atomic((lib / "notes.txt").string(), std::vector<uint8_t>{'x'});
+  const std::vector<AssetEntry> entries =
+      collect_assets({lib.string(), (dir_ / "empty").string(), (dir_ / "nope.pcso").string()});
+  ASSERT_EQ(entries.size(), 4u);
+  EXPECT_EQ(entries[0].path, (lib / "b.pcso").string());
+  EXPECT_EQ(entries[1].path, (lib / "sub" / "a.pcso").string());
+  EXPECT_TRUE(entries[0].problem.empty() && entries[1].problem.empty());
+  EXPECT_TRUE(contains(entries[2].problem, "no .pcso files")) << entries[2].problem;
+  EXPECT_TRUE(contains(entries[3].problem, "no such file")) << entries[3].problem;
+}
+
+// ---- contact sheets ---------------------------------------------------------------------
+
+std::array<uint32_t, 2> png_size(const std::string& path) {
+  const std::vector<uint8_t> b = read_file(path);
+  EXPECT_GE(b.size(), 24u);
+  EXPECT_EQ(std::memcmp(b.data(), "\x89PNG\r\n\x1a\n", 8), 0);
+  auto be32 = [&](size_t o) {
+    return uint32_t(b[o]) << 24 | uint32_t(b[o + 1]) << 16 | uint32_t(b[o + 2]) << 8 | b[o + 3];
+  };
+  return {be32(16), be32(20)};
+}
+
+TEST_F(ExrTest, ContactSheetTilesEveryPlaneAndLevel) {
+  const AssetPtr asset = open_asset(asset_);
+  ContactSheetOptions options;
+  options.cell_size = 32;
+  const std::string png = (dir_ / "sheet.png").string();
+  const ContactSheetReport r = write_contact_sheet(asset.get(), png, options);
+  EXPECT_EQ(png_size(png), (std::array<uint32_t, 2>{r.width, r.height}));
+  EXPECT_GT(r.width, kLevels * 32u);
+  EXPECT_GT(r.height, kPlanes * 32u);
+
+  // No font: tick marks, and the sheet is still written.
+  options.font = (dir_ / "no-such-font.ttf").string();
+  const std::string ticks = (dir_ / "ticks.png").string();
+  const ContactSheetReport t = write_contact_sheet(asset.get(), ticks, options);
+  EXPECT_FALSE(t.text_labels);
+  EXPECT_FALSE(t.font_note.empty());
+  EXPECT_EQ(png_size(ticks), (std::array<uint32_t, 2>{t.width, t.height}));
+}
+
+// ---- the real binary --------------------------------------------------------------------
+
+std::string pcso_binary() {
+  if (const char* env = std::getenv("PCSO_BINARY"); env && *env) return env;
+  return std::string(PCSO_BINARY_DIR) + "/tools/pcso/pcso";
+}
+
+// Runs a shell command, returns its exit status and fills `output` with stdout + stderr.
+int run(const std::string& command, std::string* output) {
+  output->clear();
+  FILE* pipe = ::popen((command + " 2>&1").c_str(), "r");
+  if (pipe == nullptr) return -1;
+  char buffer[4096];
+  while (size_t n = std::fread(buffer, 1, sizeof buffer, pipe)) output->append(buffer, n);
+  const int status = ::pclose(pipe);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+TEST_F(ExrTest, CommandLineVerifyExportImportAndBake) {
+  const std::string pcso = pcso_binary();
+  if (!fs::exists(pcso)) GTEST_SKIP() << "pcso binary not built at " << pcso;
+  std::string out;
+  const std::string good = asset_;
+  std::vector<uint8_t> bytes = read_file(asset_);
+  bytes[bytes.size() - 200] ^= 0x80;
+  const std::string bad = (dir_ / "bad.pcso").string();
+  write_file_atomic(bad, bytes);
+
+  EXPECT_EQ(run(pcso + " verify '" + good + "'", &out), 0) << out;
+  EXPECT_TRUE(contains(out, "OK " + good)) << out;
+  EXPECT_EQ(run(pcso + " verify '" + good + "' '" + bad + "'", &out), 1) << out;
+  EXPECT_TRUE(contains(out, "OK " + good)) << out;
+  EXPECT_TRUE(contains(out, "FAIL " + bad + ": ")) << out;
+
+  const std::string exr = (dir_ / "cli.exr").string(), back = (dir_ / "cli.pcso").string();
+  EXPECT_EQ(run(pcso + " export-exr '" + good + "' -o '" + exr + "' --compression piz", &out), 0)
+      << out;
+  EXPECT_EQ(run(pcso + " import-exr '" + exr + "' -o '" + back + "'", &out), 0) << out;
+  EXPECT_TRUE(read_file(back) == read_file(good));
+  const std::string missing = craft("cli-missing.exr", [](std::vector<Part>& parts) {
+    parts.pop_back();  // plane03.level4
+  });
+  EXPECT_EQ(run(pcso + " import-exr '" + missing + "' -o '" + back + "'", &out), 1) << out;
+  EXPECT_TRUE(contains(out, "plane03.level4 is missing")) << out;
+
+  EXPECT_EQ(run(pcso + " inspect '" + good + "' --json", &out), 0) << out;
+  EXPECT_TRUE(contains(out, "\"plane_count\":4")) << out;
+
+  // bake --exr writes the EXR beside the .pcso, and it converts back to the same bytes.
+  const std::string obj = (dir_ / "quad.obj").string();
+  std::ofstream(obj) << "v 0 0 0\nv 1 0 0\nv 1 1 0.2\nv 0 1 0\nf 1 2 3 4\n";
+  const std::string baked = (dir_ / "quad.pcso").string();
+  EXPECT_EQ(run(pcso + " bake '" + obj + "' -o '" + baked +
+                    "' --planes 4 --resolution 16 --levels 3 --exr",
+                &out),
+            0)
+      << out;
+  ASSERT_TRUE(fs::exists(dir_ / "quad.exr")) << out;
+  EXPECT_TRUE(pcso_from_exr((dir_ / "quad.exr").string()) == read_file(baked));
+}
+
+// ---- the shared meshes ------------------------------------------------------------------
+
+TEST(ExrTestdata, SharedMeshesRoundTripThroughEXR) {
+  PCSO_REQUIRE_TESTDATA();
+  const fs::path dir = test::scratch_dir("exr-testdata");
+  int baked = 0;
+  for (const char* mesh : {"meshes/suzanne.ply", "meshes/fuze.obj", "meshes/lsys_tree.obj"}) {
+    const fs::path path = test::testdata(mesh);
+    if (!fs::exists(path)) continue;
+    ++baked;
+    BakeSettings settings = small_settings(PCSO_ENCODING_UNORM8);
+    settings.resolution = 48;
+    const std::string pcso_path = (dir / path.filename().replace_extension(".pcso")).string();
+    bake_file(path.string(), pcso_path, settings);
+    const std::string exr = (dir / path.filename().replace_extension(".exr")).string();
+    export_exr_file(pcso_path, exr);
+    EXPECT_TRUE(pcso_from_exr(exr) == read_file(pcso_path)) << mesh;
+    EXPECT_TRUE(verify_asset(pcso_path).ok) << verify_asset(pcso_path).reason;
+  }
+  EXPECT_GT(baked, 0) << "none of the expected meshes is in " << test::testdata_dir();
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace pcso

@@ -1,0 +1,108 @@
+#include "incremental.h"
+
+#include <cstdio>
+#include <filesystem>
+#include <system_error>
+
+#include "asset_list.h"
+#include "atomic_file.h"
+#include "impostor/impostor.h"
+#include "pcso_format.h"
+#include "texel_encoding.h"
+
+namespace pcso::batch {
+namespace {
+
+std::string text(uint32_t v) {
+  return std::to_string(v);
+}
+std::string text(float v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", double(v));
+  return buf;
+}
+
+template <typename T>
+void compare(std::string& out, const char* name, T was, T now) {
+  if (was == now) return;
+  out += std::string(out.empty() ? "settings changed: " : ", ") + name + " " + text(was) + " -> " +
+         text(now);
+}
+
+}  // namespace
+
+bool read_output_record(const std::string& path, bool verify_payloads, OutputRecord* record,
+                        std::string* why) {
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) {
+    *why = "new";
+    return false;
+  }
+  imp_open_options options = imp_open_options_default();
+  if (verify_payloads) options.flags |= IMP_OPEN_VERIFY_PAYLOADS;
+  imp_asset* asset = nullptr;
+  char err[512] = "";
+  if (imp_asset_open_file(path.c_str(), &options, &asset, err, sizeof err) != IMP_OK) {
+    *why = std::string("existing output does not open: ") + err;
+    return false;
+  }
+  imp_asset_info info;
+  const imp_result r = imp_asset_get_info(asset, &info);
+  if (r == IMP_OK) {
+    record->version_major = info.version_major;
+    record->version_minor = info.version_minor;
+    record->file_size = info.file_size;
+    record->source_hash = info.source_hash;
+    record->triangle_count = info.triangle_count;
+    record->planes = info.setting_planes;
+    record->resolution = info.setting_resolution;
+    record->levels = info.setting_levels;
+    record->encoding = info.setting_encoding;
+    record->supersample = info.setting_supersample;
+    record->sigma_scale = info.sigma_scale;
+  }
+  imp_asset_close(asset);
+  if (r != IMP_OK) {
+    *why = std::string("existing output: ") + imp_result_string(r);
+    return false;
+  }
+  return true;
+}
+
+std::string stale_reason(const OutputRecord& record, const BakeSettings& settings) {
+  if (record.version_major != PCSO_VERSION_MAJOR || record.version_minor != PCSO_VERSION_MINOR) {
+    return "format version " + std::to_string(record.version_major) + "." +
+           std::to_string(record.version_minor) + " -> " + std::to_string(PCSO_VERSION_MAJOR) +
+           "." + std::to_string(PCSO_VERSION_MINOR);
+  }
+  const uint32_t levels =
+      settings.levels ? settings.levels : default_level_count(settings.resolution);
+  std::string out;
+  compare(out, "planes", record.planes, settings.planes);
+  compare(out, "resolution", record.resolution, settings.resolution);
+  compare(out, "levels", record.levels, levels);
+  if (record.encoding != settings.encoding) {
+    out += std::string(out.empty() ? "settings changed: " : ", ") + "encoding " +
+           encoding_name(record.encoding) + " -> " + encoding_name(settings.encoding);
+  }
+  compare(out, "supersample", record.supersample, settings.supersample);
+  // The header stores the float the baker was given, so exact comparison is the right one.
+  compare(out, "sigma_scale", record.sigma_scale, settings.sigma_scale);
+  return out;
+}
+
+std::optional<uint64_t> single_file_source_hash(const std::string& mesh_path, uint64_t max_bytes) {
+  const std::string ext = lower_extension(mesh_path);
+  if (!is_mesh_path(mesh_path) || ext == ".gltf" || ext == ".glb") return std::nullopt;
+  std::error_code ec;
+  const uintmax_t size = std::filesystem::file_size(mesh_path, ec);
+  if (ec || size > max_bytes) return std::nullopt;
+  try {
+    const std::vector<uint8_t> bytes = read_file(mesh_path);
+    return imp_checksum64(bytes.data(), bytes.size(), 0);
+  } catch (const std::exception&) {
+    return std::nullopt;
+  }
+}
+
+}  // namespace pcso::batch

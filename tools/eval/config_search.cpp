@@ -1,0 +1,144 @@
+#include "config_search.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace pcso::eval {
+namespace {
+
+// The widest footprint radius of the set's shafts at the point of the centre line nearest
+// the box centre: what the top pyramid level has to cover.
+double max_footprint(const GroundTruthSet& set, Vec3 center) {
+  double widest = 0;
+  for (const ShaftQuery& q : set.shafts) {
+    imp_shaft s;
+    if (make_shaft(q, &s) != IMP_OK) continue;
+    const double t =
+        std::clamp((center.x - s.origin[0]) * s.dir[0] + (center.y - s.origin[1]) * s.dir[1] +
+                       (center.z - s.origin[2]) * s.dir[2],
+                   static_cast<double>(s.t0), static_cast<double>(s.t1));
+    const double w2 = s.c0 + t * (s.c1 + t * s.c2);
+    widest = std::max(widest, std::sqrt(std::max(0.0, w2)));
+  }
+  return widest;
+}
+
+// The fewest levels whose top blur radius 2^(L-2) level-0 texels reaches `width` on every
+// plane of the baked asset (level i >= 1 has radius 2^(i-1) texels).
+uint32_t levels_for_width(const std::vector<uint8_t>& bytes, double width) {
+  imp_asset* asset = nullptr;
+  if (imp_asset_open_memory(bytes.data(), bytes.size(), nullptr, &asset, nullptr, 0) != IMP_OK) {
+    return 0;
+  }
+  imp_asset_info info;
+  imp_asset_get_info(asset, &info);
+  double smallest_texel = INFINITY;
+  for (uint32_t p = 0; p < info.plane_count; ++p) {
+    imp_level_info level;
+    if (imp_asset_get_level(asset, p, 0, &level) == IMP_OK) {
+      smallest_texel = std::min(smallest_texel, static_cast<double>(level.texel_size));
+    }
+  }
+  imp_asset_close(asset);
+  uint32_t levels = 1;
+  while (levels < info.level_count &&
+         std::ldexp(smallest_texel, static_cast<int>(levels) - 2) < width) {
+    ++levels;
+  }
+  return levels;
+}
+
+}  // namespace
+
+EvalOptions search_eval_options(const EvalOptions& base, const SearchOptions& search) {
+  EvalOptions o = base;
+  o.queries.regimes = {Regime::far};
+  if (search.max_cone_angle_deg > 0) {
+    o.queries.max_half_angle_deg = search.max_cone_angle_deg;
+    o.queries.min_half_angle_deg = std::min(0.5, search.max_cone_angle_deg / 10);
+  }
+  return o;
+}
+
+SearchResult search_smallest_config(const LoadedMesh& mesh, const GroundTruthSet& set,
+                                    const EvalOptions& options, const SearchOptions& search,
+                                    const BakeSettings& base, const imp_query_config& query) {
+  SearchResult r;
+  Config baseline;
+  baseline.group = "default";
+  baseline.bake = BakeSettings{};
+  baseline.bake.threads = base.threads;
+  baseline.query = query;
+  r.baseline = evaluate_config(mesh, baseline, set, options);
+
+  Vec3 lo{INFINITY, INFINITY, INFINITY}, hi{-INFINITY, -INFINITY, -INFINITY};
+  for (const Vec3& p : mesh.mesh.positions) {
+    lo = {std::min(lo.x, p.x), std::min(lo.y, p.y), std::min(lo.z, p.z)};
+    hi = {std::max(hi.x, p.x), std::max(hi.y, p.y), std::max(hi.z, p.z)};
+  }
+  r.max_footprint = max_footprint(set, (lo + hi) * 0.5);
+
+  struct Candidate {
+    Config config;
+    double predicted;  // planes x texels x bytes: proportional to the file size
+  };
+  std::vector<Candidate> candidates;
+  for (uint32_t planes : search.planes) {
+    for (uint32_t res : search.resolutions) {
+      for (uint32_t enc : search.encodings) {
+        Candidate c;
+        c.config.group = "search";
+        c.config.bake = base;
+        c.config.bake.planes = planes;
+        c.config.bake.resolution = res;
+        c.config.bake.levels = 0;
+        c.config.bake.encoding = enc;
+        c.config.query = query;
+        c.config.threshold_from_covering = true;
+        c.predicted = double(planes) * res * res * pcso_encoding_texel_bytes(enc);
+        candidates.push_back(c);
+      }
+    }
+  }
+  std::stable_sort(
+      candidates.begin(), candidates.end(),
+      [](const Candidate& a, const Candidate& b) { return a.predicted < b.predicted; });
+
+  double best_predicted = INFINITY;
+  auto consider = [&](const Config& c) {
+    ConfigResult res = evaluate_config(mesh, c, set, options);
+    r.tried.push_back(res);
+    const int index = static_cast<int>(r.tried.size()) - 1;
+    if (res.far.error.rmse <= search.target_rmse &&
+        (r.chosen < 0 || res.bytes < r.tried[r.chosen].bytes)) {
+      r.chosen = index;
+    }
+    return res.far.error.rmse <= search.target_rmse;
+  };
+  for (const Candidate& c : candidates) {
+    // Past the first success only candidates that could still be smaller are worth a bake.
+    if (c.predicted > 1.5 * best_predicted) break;
+    if (!consider(c.config)) continue;
+    best_predicted = std::min(best_predicted, c.predicted);
+    if (search.try_fewer_levels) {
+      BakeSettings s = c.config.bake;
+      s.threads = options.threads;
+      const uint32_t levels = levels_for_width(bake_impostor(mesh, s), r.max_footprint);
+      if (levels > 0 && levels < default_level_count(s.resolution)) {
+        Config fewer = c.config;
+        fewer.group = "search, fewer levels";
+        fewer.bake.levels = levels;
+        consider(fewer);
+      }
+    }
+  }
+  if (r.chosen >= 0) {
+    BakeSettings s = r.tried[r.chosen].config.bake;
+    s.threads = options.threads;
+    r.chosen_bytes = bake_impostor(mesh, s);
+  }
+  return r;
+}
+
+}  // namespace pcso::eval

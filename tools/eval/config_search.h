@@ -1,0 +1,43 @@
+// "Model no more than a scene needs" (issue 4, item 5): the smallest impostor whose measured
+// far-field RMSE (p2c and c2c) stays under a target for the shaft sizes a scene declares.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "evaluation.h"
+
+namespace pcso::eval {
+
+struct SearchOptions {
+  double target_rmse = 0.05;
+  double max_cone_angle_deg = 0;  // 0: the far regime's default range (0.5-10 degrees)
+  std::vector<uint32_t> planes = {16, 36, 64, 100, 144, 196, 256};
+  std::vector<uint32_t> resolutions = {32, 64, 128};
+  std::vector<uint32_t> encodings = {PCSO_ENCODING_UNORM8};
+  bool try_fewer_levels = true;  // also the fewest levels the declared shafts need
+};
+
+struct SearchResult {
+  std::vector<ConfigResult> tried;  // every candidate, in the order measured
+  int chosen = -1;                  // index in `tried`, -1 when none reaches the target
+  ConfigResult baseline;            // the default bake on the same queries
+  std::vector<uint8_t> chosen_bytes;
+  double max_footprint = 0;  // widest footprint radius of the declared shafts at the box
+};
+
+// The far-field query set for the declared shafts: `options.queries` restricted to the far
+// regime and, when max_cone_angle_deg > 0, half-angles in [min(0.5, A / 10), A].
+EvalOptions search_eval_options(const EvalOptions& base, const SearchOptions& search);
+
+// Bakes and scores every candidate on `set` (built with search_eval_options) and keeps the
+// smallest file under the target; `baseline` is the default bake (BakeSettings{}) under
+// `query`. Candidates are tried in order of increasing texel count, each queried at its own
+// covering similarity as the threshold (the threshold that suits a plane count; it is a query
+// setting, not stored in the file, so the caller must use it: see the chosen config).
+SearchResult search_smallest_config(const LoadedMesh& mesh, const GroundTruthSet& set,
+                                    const EvalOptions& options, const SearchOptions& search,
+                                    const BakeSettings& base, const imp_query_config& query);
+
+}  // namespace pcso::eval

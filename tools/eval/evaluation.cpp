@@ -1,0 +1,382 @@
+#include "evaluation.h"
+
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <stdexcept>
+
+#include "texel_encoding.h"
+
+namespace pcso::eval {
+namespace {
+
+using clock_type = std::chrono::steady_clock;
+
+double seconds_since(clock_type::time_point t) {
+  return std::chrono::duration<double>(clock_type::now() - t).count();
+}
+
+void say(const EvalOptions& o, const std::string& line) {
+  if (o.progress) o.progress(line);
+}
+
+template <class F>
+void in_arena(int threads, F&& f) {
+  if (threads > 0) {
+    tbb::task_arena arena(threads);
+    arena.execute(f);
+  } else {
+    f();
+  }
+}
+
+}  // namespace
+
+GroundTruthSet build_ground_truth(const Mesh& mesh, const GroundTruth& gt,
+                                  const EvalOptions& options) {
+  GroundTruthSet set;
+  set.mc_rays = options.mc_rays;
+  auto t = clock_type::now();
+  set.queries = generate_queries(mesh, gt, options.queries);
+  set.seconds_queries = seconds_since(t);
+  const size_t n = set.queries.size();
+  set.shafts.reserve(n);
+  for (const Query& q : set.queries) set.shafts.push_back(q.shaft);
+  for (size_t i = 0; i < n;) {
+    GroundTruthSet::Group g;
+    g.regime = set.queries[i].regime;
+    g.kind = set.queries[i].shaft.kind;
+    g.begin = i;
+    while (i < n && set.queries[i].regime == g.regime && set.queries[i].shaft.kind == g.kind) ++i;
+    g.end = i;
+    set.groups.push_back(std::move(g));
+  }
+  say(options, std::to_string(n) + " queries in " + std::to_string(set.groups.size()) +
+                   " groups; reference with " + std::to_string(options.reference_rays) +
+                   " rays per query ...");
+
+  t = clock_type::now();
+  set.reference.resize(n);
+  in_arena(options.threads, [&] {
+    tbb::parallel_for(size_t(0), n, [&](size_t i) {
+      set.reference[i] = gt.reference(set.shafts[i], options.reference_rays,
+                                      stream_seed(options.queries.seed, i, 0x5eed));
+    });
+  });
+  set.seconds_reference = seconds_since(t);
+  set.reference_value.resize(n);
+  for (size_t i = 0; i < n; ++i) set.reference_value[i] = set.reference[i].value;
+
+  say(options, "Monte Carlo curves (one thread) ...");
+  t = clock_type::now();
+  for (size_t gi = 0; gi < set.groups.size(); ++gi) {
+    GroundTruthSet::Group& g = set.groups[gi];
+    const std::vector<ShaftQuery> qs(set.shafts.begin() + g.begin, set.shafts.begin() + g.end);
+    const std::vector<double> ref(set.reference_value.begin() + g.begin,
+                                  set.reference_value.begin() + g.end);
+    for (uint32_t rays : options.mc_rays) {
+      g.mc.push_back(run_monte_carlo(
+          gt, qs, ref, rays, stream_seed(options.queries.seed, gi + 1, rays), options.mc_timing));
+    }
+  }
+  set.seconds_mc = seconds_since(t);
+  return set;
+}
+
+ImpostorResult evaluate_impostor(const imp_asset* asset, const imp_query_config& config,
+                                 const GroundTruthSet& set, const EvalOptions& options) {
+  ImpostorResult r;
+  r.visibility.resize(set.queries.size());
+  r.flags.resize(set.queries.size());
+  for (const GroundTruthSet::Group& g : set.groups) {
+    const std::vector<ShaftQuery> qs(set.shafts.begin() + g.begin, set.shafts.begin() + g.end);
+    ImpostorRun run = run_impostor(asset, config, qs, options.impostor_timing);
+    for (size_t i = 0; i < qs.size(); ++i) {
+      r.visibility[g.begin + i] = run.visibility[i];
+      r.flags[g.begin + i] = run.flags[i];
+    }
+    r.group_ns.push_back(run.ns_per_query);
+    r.group_query_only_ns.push_back(run.query_only_ns);
+  }
+  return r;
+}
+
+Row make_row(const GroundTruthSet& set, const ImpostorResult& result,
+             const std::vector<size_t>& members, const std::string& regime,
+             const std::string& kind) {
+  Row row;
+  row.regime = regime;
+  row.kind = kind;
+  row.count = members.size();
+  if (members.empty()) return row;
+  // Which group each member belongs to, for the pooled timings.
+  std::vector<size_t> group_of(set.queries.size(), 0);
+  for (size_t gi = 0; gi < set.groups.size(); ++gi) {
+    for (size_t i = set.groups[gi].begin; i < set.groups[gi].end; ++i) group_of[i] = gi;
+  }
+  std::vector<double> errors;
+  errors.reserve(members.size());
+  double se2 = 0, ref_sum = 0;
+  size_t culled = 0, culled_blocked = 0, unreliable = 0, no_candidate = 0, partial = 0;
+  const size_t nmc = set.mc_rays.size();
+  std::vector<double> mc_sq(nmc, 0.0), mc_ns(nmc, 0.0);
+  for (size_t i : members) {
+    const double ref = set.reference_value[i];
+    errors.push_back(result.visibility[i] - ref);
+    se2 += set.reference[i].std_error * set.reference[i].std_error;
+    ref_sum += ref;
+    const uint32_t f = result.flags[i];
+    if (f & IMP_FLAG_CULLED) {
+      ++culled;
+      if (ref < 1.0) ++culled_blocked;
+    }
+    if (f & IMP_FLAG_UNRELIABLE_MASK) ++unreliable;
+    if (f & IMP_FLAG_NO_CANDIDATE) ++no_candidate;
+    if (ref > 0.02 && ref < 0.98) ++partial;
+    const GroundTruthSet::Group& g = set.groups[group_of[i]];
+    row.ns += result.group_ns[group_of[i]];
+    row.query_only_ns += result.group_query_only_ns[group_of[i]];
+    for (size_t m = 0; m < nmc; ++m) {
+      mc_sq[m] += g.mc[m].squared_error[i - g.begin];
+      mc_ns[m] += g.mc[m].ns_per_query;
+    }
+  }
+  const double n = static_cast<double>(members.size());
+  row.error = error_stats(errors);
+  row.ns /= n;
+  row.query_only_ns /= n;
+  for (size_t m = 0; m < nmc; ++m) {
+    row.mc.push_back({set.mc_rays[m], std::sqrt(mc_sq[m] / n), mc_ns[m] / n});
+  }
+  row.speedup = equal_error_speedup(row.mc, row.error.rmse, row.ns);
+  row.culled = static_cast<double>(culled) / n;
+  row.culled_but_blocked = static_cast<double>(culled_blocked) / n;
+  row.unreliable = static_cast<double>(unreliable) / n;
+  row.no_candidate = static_cast<double>(no_candidate) / n;
+  row.reference_se_rms = std::sqrt(se2 / n);
+  row.mean_reference = ref_sum / n;
+  row.partial = static_cast<double>(partial) / n;
+  return row;
+}
+
+std::vector<size_t> far_field_cluster_queries(const GroundTruthSet& set) {
+  std::vector<size_t> out;
+  for (size_t i = 0; i < set.queries.size(); ++i) {
+    if (set.queries[i].regime == Regime::far && set.queries[i].shaft.kind != Kind::p2p) {
+      out.push_back(i);
+    }
+  }
+  return out;
+}
+
+std::vector<Row> summarize(const GroundTruthSet& set, const ImpostorResult& result) {
+  std::vector<Row> rows;
+  for (const GroundTruthSet::Group& g : set.groups) {
+    std::vector<size_t> members;
+    for (size_t i = g.begin; i < g.end; ++i) members.push_back(i);
+    rows.push_back(make_row(set, result, members, regime_name(g.regime), kind_name(g.kind)));
+  }
+  rows.push_back(make_row(set, result, far_field_cluster_queries(set), "far", "p2c+c2c"));
+  for (int k = 0; k < kKindCount; ++k) {
+    std::vector<size_t> all, reliable, unreliable;
+    for (size_t i = 0; i < set.queries.size(); ++i) {
+      if (static_cast<int>(set.queries[i].shaft.kind) != k) continue;
+      all.push_back(i);
+      ((result.flags[i] & IMP_FLAG_UNRELIABLE_MASK) ? unreliable : reliable).push_back(i);
+    }
+    const char* kind = kind_name(static_cast<Kind>(k));
+    if (all.empty()) continue;
+    rows.push_back(make_row(set, result, all, "all", kind));
+    rows.push_back(make_row(set, result, reliable, "reliable", kind));
+    rows.push_back(make_row(set, result, unreliable, "unreliable", kind));
+  }
+  return rows;
+}
+
+std::string Config::label() const {
+  std::string s = std::to_string(bake.planes) + "x" + std::to_string(bake.resolution);
+  if (bake.encoding != PCSO_ENCODING_UNORM8) s += std::string(" ") + encoding_name(bake.encoding);
+  const imp_query_config d = imp_query_config_default();
+  char buf[64];
+  if (threshold_from_covering) {
+    s += " t=cover";
+  } else if (query.similarity_threshold != d.similarity_threshold) {
+    std::snprintf(buf, sizeof buf, " t%.3g", static_cast<double>(query.similarity_threshold));
+    s += buf;
+  }
+  if (query.level_selection != d.level_selection) {
+    s += query.level_selection == IMP_LEVEL_BY_ENVELOPE ? " envelope" : " footprint";
+  }
+  if (query.fallback != d.fallback) s += " fallback-unoccluded";
+  if (query.fallback_plane_count != d.fallback_plane_count) {
+    s += " fb" + std::to_string(query.fallback_plane_count);
+  }
+  if (query.wide_rule != d.wide_rule) s += " clamp-top";
+  if (bake.sigma_scale != BakeSettings{}.sigma_scale) {
+    std::snprintf(buf, sizeof buf, " s%.2f", static_cast<double>(bake.sigma_scale));
+    s += buf;
+  }
+  if (bake.levels != 0) s += " L" + std::to_string(bake.levels);
+  return s;
+}
+
+const std::vector<uint8_t>& BakeCache::get(const LoadedMesh& mesh, const BakeSettings& s,
+                                           int threads, double* seconds) {
+  char key[160];
+  std::snprintf(key, sizeof key, "%u/%u/%u/%u/%u/%.9g", s.planes, s.resolution, s.levels,
+                s.encoding, s.supersample, static_cast<double>(s.sigma_scale));
+  auto it = entries_.find(key);
+  if (it == entries_.end()) {
+    BakeSettings b = s;
+    b.threads = threads;
+    const auto t = clock_type::now();
+    Entry e;
+    e.bytes = bake_impostor(mesh, b);
+    e.seconds = seconds_since(t);
+    it = entries_.emplace(key, std::move(e)).first;
+  }
+  if (seconds) *seconds = it->second.seconds;
+  return it->second.bytes;
+}
+
+ConfigResult evaluate_config(const LoadedMesh& mesh, const Config& config,
+                             const GroundTruthSet& set, const EvalOptions& options,
+                             BakeCache* cache) {
+  ConfigResult r;
+  r.config = config;
+  BakeCache local;
+  const std::vector<uint8_t>& bytes =
+      (cache ? *cache : local).get(mesh, config.bake, options.threads, &r.bake_seconds);
+  r.bytes = bytes.size();
+  imp_asset* asset = nullptr;
+  char err[256] = {0};
+  if (imp_asset_open_memory(bytes.data(), bytes.size(), nullptr, &asset, err, sizeof err) !=
+      IMP_OK) {
+    throw std::runtime_error("opening the baked impostor " + config.label() + ": " + err);
+  }
+  imp_query_config query = config.query;
+  if (config.threshold_from_covering) {
+    imp_asset_info info;
+    imp_asset_get_info(asset, &info);
+    query.similarity_threshold = std::max(0.0f, info.covering_similarity - 1e-4f);
+    r.config.query.similarity_threshold = query.similarity_threshold;
+  }
+  const ImpostorResult res = evaluate_impostor(asset, query, set, options);
+  imp_asset_close(asset);
+  r.rows = summarize(set, res);
+  r.far = make_row(set, res, far_field_cluster_queries(set), "far", "p2c+c2c");
+  std::vector<size_t> all(set.queries.size());
+  for (size_t i = 0; i < all.size(); ++i) all[i] = i;
+  r.all = make_row(set, res, all, "all", "all");
+  return r;
+}
+
+std::vector<Config> sweep_configs(const BakeSettings& base, const imp_query_config& base_query,
+                                  const std::string& set) {
+  if (set != "full" && set != "defaults") {
+    throw std::invalid_argument("unknown sweep set '" + set + "' (full, defaults)");
+  }
+  std::vector<Config> out;
+  auto add = [&](const std::string& group, uint32_t planes, uint32_t res, uint32_t encoding,
+                 imp_query_config q, float sigma) {
+    Config c;
+    c.group = group;
+    c.bake = base;
+    c.bake.planes = planes;
+    c.bake.resolution = res;
+    c.bake.levels = 0;
+    c.bake.encoding = encoding;
+    c.bake.sigma_scale = sigma;
+    c.query = q;
+    out.push_back(c);
+  };
+  auto with_threshold = [&](float t) {
+    imp_query_config q = base_query;
+    q.similarity_threshold = t;
+    return q;
+  };
+  const float s0 = base.sigma_scale;
+  const uint32_t u8 = PCSO_ENCODING_UNORM8;
+  // The candidates for the default bake: the previous default (16 x 256 at threshold 0.85,
+  // and with the paper's envelope rule) and denser layouts at their covering similarity.
+  {
+    const std::string g = "candidate defaults";
+    add(g, 16, 256, u8, with_threshold(0.85f), s0);
+    imp_query_config paper = with_threshold(0.85f);
+    paper.level_selection = IMP_LEVEL_BY_ENVELOPE;
+    add(g, 16, 256, u8, paper, s0);
+    for (uint32_t planes : {64u, 100u, 144u, 196u, 256u}) {
+      for (uint32_t res : {32u, 64u}) {
+        if (res == 32 && planes != 144 && planes != 256) continue;
+        add(g, planes, res, u8, base_query, s0);
+        out.back().threshold_from_covering = true;
+      }
+    }
+  }
+  if (set == "defaults") return out;
+  // What the issue asks to chart: planes 8/16/32 x resolution, and each encoding.
+  for (uint32_t planes : {8u, 16u, 32u}) {
+    for (uint32_t res : {64u, 128u, 256u, 512u}) {
+      add("planes x resolution", planes, res, u8, base_query, s0);
+    }
+  }
+  for (uint32_t enc : {PCSO_ENCODING_UNORM16, PCSO_ENCODING_HALF, PCSO_ENCODING_FLOAT}) {
+    add("encodings at 16x256", 16, 256, enc, base_query, s0);
+  }
+  // DESIGN.md section 4: angular density is worth more than texels. The similarity threshold
+  // has to follow the plane count (a low threshold averages far-off planes); "t=cover" sets it
+  // to each asset's covering similarity.
+  auto add_cover = [&](const std::string& group, uint32_t planes, uint32_t res, float sigma) {
+    add(group, planes, res, u8, base_query, sigma);
+    out.back().threshold_from_covering = true;
+  };
+  for (uint32_t planes : {16u, 64u, 144u, 256u}) {
+    for (float t : {0.90f, 0.95f, 0.97f, 0.98f, 0.99f}) {
+      if (planes == 16 && t > 0.95f) continue;
+      add("threshold at P x 64", planes, 64, u8, with_threshold(t), s0);
+    }
+  }
+  for (uint32_t planes : {16u, 36u, 64u, 100u, 144u, 196u, 256u}) {
+    for (uint32_t res : {32u, 64u, 128u}) {
+      if (res == 128 && planes != 144) continue;
+      const bool candidate =
+          res == 64 ? planes >= 64 : (res == 32 && (planes == 144 || planes == 256));
+      if (!candidate) add_cover("planes x resolution, t=cover", planes, res, s0);
+    }
+  }
+  // Level rule, blur width and fallback, at the default and at a dense configuration.
+  for (uint32_t planes : {16u, 144u}) {
+    const uint32_t res = planes == 16 ? 256u : 64u;
+    auto add_variant = [&](imp_query_config q, float sigma) {
+      if (planes == 16) {
+        add("level rule / sigma at 16x256", planes, res, u8, q, sigma);
+      } else {
+        add_cover("level rule / sigma at 144x64 t=cover", planes, res, sigma);
+        out.back().query.level_selection = q.level_selection;
+      }
+    };
+    imp_query_config q = base_query;
+    q.level_selection = base_query.level_selection == IMP_LEVEL_BY_FOOTPRINT
+                            ? IMP_LEVEL_BY_ENVELOPE
+                            : IMP_LEVEL_BY_FOOTPRINT;
+    add_variant(q, s0);
+    for (float sigma : {0.25f, 0.35f, 0.7f, 1.0f}) add_variant(base_query, sigma);
+  }
+  for (uint32_t count : {1u, 3u, 8u}) {
+    for (uint32_t policy :
+         {uint32_t(IMP_FALLBACK_NEAREST_PLANES), uint32_t(IMP_FALLBACK_UNOCCLUDED)}) {
+      if (policy == IMP_FALLBACK_UNOCCLUDED && count != 3) continue;
+      imp_query_config q = with_threshold(0.995f);
+      q.fallback = policy;
+      q.fallback_plane_count = count;
+      add("fallback at 144x64 t0.995", 144, 64, u8, q, s0);
+    }
+  }
+  return out;
+}
+
+}  // namespace pcso::eval

@@ -1,0 +1,244 @@
+// .pcso -> multi-part EXR: one scanline part per plane and level, typed `pcso/...`
+// attributes (exr_schema.h), written in memory and then atomically to disk.
+#include <ImfChannelList.h>
+#include <ImfCompression.h>
+#include <ImfFloatAttribute.h>
+#include <ImfFrameBuffer.h>
+#include <ImfHeader.h>
+#include <ImfIO.h>
+#include <ImfIntAttribute.h>
+#include <ImfMultiPartOutputFile.h>
+#include <ImfOutputPart.h>
+#include <ImfPartType.h>
+#include <ImfStringAttribute.h>
+#include <ImfVecAttribute.h>
+
+#include <cinttypes>
+#include <cstdio>
+#include <cstring>
+#include <exception>
+#include <memory>
+
+#include "atomic_file.h"
+#include "exr_layers.h"
+#include "exr_schema.h"
+#include "pcso_format.h"
+#include "texel_encoding.h"
+
+namespace pcso {
+namespace {
+
+namespace s = exr_schema;
+
+// An Imf::OStream into a byte vector, so the file reaches the disk through write_file_atomic.
+class MemoryOStream : public Imf::OStream {
+ public:
+  explicit MemoryOStream(const std::string& name) : Imf::OStream(name.c_str()) {}
+
+  void write(const char c[], int n) override {
+    const size_t count = static_cast<size_t>(n);
+    if (position_ + count > bytes_.size()) bytes_.resize(position_ + count);
+    std::memcpy(bytes_.data() + position_, c, count);
+    position_ += count;
+  }
+  uint64_t tellp() override { return position_; }
+  void seekp(uint64_t pos) override { position_ = static_cast<size_t>(pos); }
+
+  const std::vector<uint8_t>& bytes() const { return bytes_; }
+
+ private:
+  std::vector<uint8_t> bytes_;
+  size_t position_ = 0;
+};
+
+Imath::V3f v3f(const float v[3]) {
+  return Imath::V3f(v[0], v[1], v[2]);
+}
+
+std::string hex64(uint64_t value) {
+  char buffer[17];
+  std::snprintf(buffer, sizeof buffer, "%016" PRIx64, value);
+  return buffer;
+}
+
+Imf::Compression to_imf(ExrCompression c) {
+  switch (c) {
+    case ExrCompression::kNone: return Imf::NO_COMPRESSION;
+    case ExrCompression::kPiz: return Imf::PIZ_COMPRESSION;
+    case ExrCompression::kZip: break;
+  }
+  return Imf::ZIP_COMPRESSION;
+}
+
+// HALF resolves every unorm8 step (re-quantizing gives back the same byte) and holds half
+// levels bit for bit; unorm16 and float levels need FLOAT.
+Imf::PixelType channel_type(uint32_t encoding, bool all_float) {
+  if (all_float) return Imf::FLOAT;
+  return encoding == PCSO_ENCODING_UNORM8 || encoding == PCSO_ENCODING_HALF ? Imf::HALF
+                                                                            : Imf::FLOAT;
+}
+
+void add_file_attributes(Imf::Header& h, const imp_asset_info& info) {
+  h.insert(s::kFormatVersion,
+           Imf::V2iAttribute(Imath::V2i(int(info.version_major), int(info.version_minor))));
+  h.insert(s::kPlaneCount, Imf::IntAttribute(int(info.plane_count)));
+  h.insert(s::kLevelCount, Imf::IntAttribute(int(info.level_count)));
+  h.insert(s::kBboxMin, Imf::V3fAttribute(v3f(info.bbox_min)));
+  h.insert(s::kBboxMax, Imf::V3fAttribute(v3f(info.bbox_max)));
+  h.insert(s::kCenter, Imf::V3fAttribute(v3f(info.center)));
+  h.insert(s::kKernelRule, Imf::StringAttribute(info.kernel_rule == IMP_KERNEL_GAUSS_POW2
+                                                    ? s::kKernelGaussPow2
+                                                    : std::to_string(info.kernel_rule)));
+  h.insert(s::kSigmaScale, Imf::FloatAttribute(info.sigma_scale));
+  h.insert(s::kCoveringSimilarity, Imf::FloatAttribute(info.covering_similarity));
+  h.insert(s::kSourceName, Imf::StringAttribute(info.source_name));
+  h.insert(s::kSourceHash, Imf::StringAttribute(hex64(info.source_hash)));
+  h.insert(s::kTriangleCount, Imf::StringAttribute(std::to_string(info.triangle_count)));
+  h.insert(s::kDegenerateCount, Imf::StringAttribute(std::to_string(info.degenerate_count)));
+  h.insert(s::kSkippedPrimitives, Imf::IntAttribute(int(info.skipped_primitives)));
+  h.insert(s::kSettingPlanes, Imf::IntAttribute(int(info.setting_planes)));
+  h.insert(s::kSettingResolution, Imf::IntAttribute(int(info.setting_resolution)));
+  h.insert(s::kSettingLevels, Imf::IntAttribute(int(info.setting_levels)));
+  h.insert(s::kSettingEncoding, Imf::StringAttribute(encoding_name(info.setting_encoding)));
+  h.insert(s::kSettingSupersample, Imf::IntAttribute(int(info.setting_supersample)));
+  h.insert(s::kToolVersion, Imf::StringAttribute(info.tool_version));
+}
+
+void add_level_attributes(Imf::Header& h, const imp_plane_info& plane,
+                          const imp_level_info& level) {
+  h.insert(s::kPlane, Imf::IntAttribute(int(level.plane)));
+  h.insert(s::kLevel, Imf::IntAttribute(int(level.level)));
+  h.insert(s::kNormal, Imf::V3fAttribute(v3f(plane.normal)));
+  h.insert(s::kAxisU, Imf::V3fAttribute(v3f(plane.axis_u)));
+  h.insert(s::kAxisV, Imf::V3fAttribute(v3f(plane.axis_v)));
+  h.insert(s::kCoveredArea, Imf::FloatAttribute(plane.covered_area));
+  h.insert(s::kOrigin, Imf::V2fAttribute(Imath::V2f(level.origin_u, level.origin_v)));
+  h.insert(s::kTexelSize, Imf::FloatAttribute(level.texel_size));
+  h.insert(s::kBlurRadius, Imf::FloatAttribute(level.blur_radius));
+  h.insert(s::kSigma, Imf::FloatAttribute(level.sigma));
+  h.insert(s::kEncoding, Imf::StringAttribute(encoding_name(level.encoding)));
+  h.insert(s::kPayloadChecksum, Imf::StringAttribute(hex64(level.payload_checksum)));
+}
+
+void check(imp_result r, const std::string& what) {
+  if (r != IMP_OK) throw ExrError(what + ": " + imp_result_string(r));
+}
+
+}  // namespace
+
+bool exr_compression_from_name(const std::string& name, ExrCompression* out) {
+  if (name == "zip")
+    *out = ExrCompression::kZip;
+  else if (name == "piz")
+    *out = ExrCompression::kPiz;
+  else if (name == "none")
+    *out = ExrCompression::kNone;
+  else
+    return false;
+  return true;
+}
+
+std::string exr_part_name(uint32_t plane, uint32_t level) {
+  char buffer[48];
+  std::snprintf(buffer, sizeof buffer, "plane%02u.level%u", plane, level);
+  return buffer;
+}
+
+ExrExportReport export_exr(const imp_asset* asset, const std::string& exr_path,
+                           const ExrExportOptions& options) {
+  imp_asset_info info;
+  check(imp_asset_get_info(asset, &info), exr_path + ": imp_asset_get_info");
+  const uint32_t part_count = info.plane_count * info.level_count;
+
+  // The display window is shared by every part of a multi-part file: the smallest box that
+  // holds every level.
+  Imath::Box2i display(Imath::V2i(0, 0), Imath::V2i(0, 0));
+  for (uint32_t p = 0; p < info.plane_count; ++p) {
+    for (uint32_t l = 0; l < info.level_count; ++l) {
+      imp_level_info level;
+      check(imp_asset_get_level(asset, p, l, &level), exr_path + ": imp_asset_get_level");
+      display.extendBy(Imath::V2i(int(level.width) - 1, int(level.height) - 1));
+    }
+  }
+
+  std::vector<Imf::Header> headers;
+  std::vector<std::vector<float>> pixels;  // decoded coverage, one buffer per part
+  headers.reserve(part_count);
+  pixels.reserve(part_count);
+  for (uint32_t p = 0; p < info.plane_count; ++p) {
+    imp_plane_info plane;
+    check(imp_asset_get_plane(asset, p, &plane), exr_path + ": imp_asset_get_plane");
+    for (uint32_t l = 0; l < info.level_count; ++l) {
+      imp_level_info level;
+      check(imp_asset_get_level(asset, p, l, &level), exr_path + ": imp_asset_get_level");
+      const int w = static_cast<int>(level.width), h = static_cast<int>(level.height);
+      // The data window is the level's grid: pixel (x, y) is texel (x, y).
+      Imf::Header header(display, Imath::Box2i(Imath::V2i(0, 0), Imath::V2i(w - 1, h - 1)), 1.0f,
+                         Imath::V2f(0, 0), 1.0f, Imf::INCREASING_Y, to_imf(options.compression));
+      header.setName(exr_part_name(p, l));
+      header.setType(Imf::SCANLINEIMAGE);
+      header.channels().insert(s::kChannel,
+                               Imf::Channel(channel_type(level.encoding, options.all_float)));
+      add_level_attributes(header, plane, level);
+      if (p == 0 && l == 0) add_file_attributes(header, info);
+      headers.push_back(header);
+
+      std::vector<float> texels(size_t(level.width) * level.height);
+      for (uint32_t y = 0; y < level.height; ++y) {
+        check(imp_level_decode_row(asset, p, l, y, texels.data() + size_t(y) * level.width),
+              exr_path + ": imp_level_decode_row");
+      }
+      pixels.push_back(std::move(texels));
+    }
+  }
+
+  MemoryOStream stream(exr_path);
+  try {
+    Imf::MultiPartOutputFile file(stream, headers.data(), static_cast<int>(headers.size()));
+    for (uint32_t i = 0; i < part_count; ++i) {
+      Imf::OutputPart part(file, static_cast<int>(i));
+      const Imath::Box2i window = headers[i].dataWindow();
+      const size_t width = size_t(window.max.x) + 1;
+      // OpenEXR converts pixel types when reading, not when writing: HALF channels get a
+      // half buffer (rounded to nearest even).
+      std::vector<Imath::half> halves;
+      Imf::FrameBuffer frame;
+      if (headers[i].channels().findChannel(s::kChannel)->type == Imf::HALF) {
+        halves.assign(pixels[i].begin(), pixels[i].end());
+        frame.insert(s::kChannel, Imf::Slice(Imf::HALF, reinterpret_cast<char*>(halves.data()),
+                                             sizeof(Imath::half), sizeof(Imath::half) * width));
+      } else {
+        frame.insert(s::kChannel, Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(pixels[i].data()),
+                                             sizeof(float), sizeof(float) * width));
+      }
+      part.setFrameBuffer(frame);
+      part.writePixels(window.max.y + 1);
+    }
+  } catch (const std::exception& e) {
+    throw ExrError(exr_path + ": cannot write the EXR: " + e.what());
+  }
+  try {
+    write_file_atomic(exr_path, stream.bytes());
+  } catch (const std::exception& e) {
+    throw ExrError(e.what());
+  }
+  ExrExportReport report;
+  report.parts = part_count;
+  report.bytes = stream.bytes().size();
+  return report;
+}
+
+ExrExportReport export_exr_file(const std::string& pcso_path, const std::string& exr_path,
+                                const ExrExportOptions& options) {
+  imp_open_options open = imp_open_options_default();
+  open.flags |= IMP_OPEN_VERIFY_PAYLOADS;  // never export a damaged payload
+  imp_asset* asset = nullptr;
+  char err[512];
+  if (imp_asset_open_file(pcso_path.c_str(), &open, &asset, err, sizeof err) != IMP_OK) {
+    throw ExrError(err);
+  }
+  std::unique_ptr<imp_asset, void (*)(imp_asset*)> guard(asset, imp_asset_close);
+  return export_exr(asset, exr_path, options);
+}
+
+}  // namespace pcso

@@ -1,0 +1,522 @@
+// Multi-part EXR -> .pcso: every part and attribute checked (names, types, sizes against the
+// kernel rule, texel values), then the one writer, serialize_pcso, and libimpostor's own
+// validation of the result. Every OpenEXR exception becomes an ExrError naming the file.
+#include <IexBaseExc.h>
+#include <ImfChannelList.h>
+#include <ImfFloatAttribute.h>
+#include <ImfFrameBuffer.h>
+#include <ImfHeader.h>
+#include <ImfIO.h>
+#include <ImfInputPart.h>
+#include <ImfIntAttribute.h>
+#include <ImfMultiPartInputFile.h>
+#include <ImfPartType.h>
+#include <ImfStringAttribute.h>
+#include <ImfVecAttribute.h>
+
+#include <charconv>
+#include <cmath>
+#include <cstring>
+#include <exception>
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <set>
+
+#include "atomic_file.h"
+#include "exr_layers.h"
+#include "exr_schema.h"
+#include "pcso_format.h"
+#include "pcso_writer.h"
+#include "pyramid.h"
+#include "texel_encoding.h"
+
+namespace pcso {
+namespace {
+
+namespace s = exr_schema;
+
+// What a file may declare before anything is allocated for it; libimpostor's defaults.
+constexpr int kMaxPlanes = 1024;
+constexpr int kMaxLevels = 32;
+constexpr int kMaxDimension = 65536;
+constexpr uint64_t kMaxTotalTexels = uint64_t(1) << 30;
+constexpr uint64_t kMaxFileSize = uint64_t(1) << 33;  // 2^30 float texels and headers
+
+// The file's bytes as an Imf::IStream: one read of the file, and a read past the end fails
+// at once (as OpenEXR's own streams do, with Iex::InputExc).
+class MemoryIStream : public Imf::IStream {
+ public:
+  MemoryIStream(const std::string& name, const std::vector<uint8_t>& bytes)
+      : Imf::IStream(name.c_str()), bytes_(bytes) {}
+
+  bool read(char c[], int n) override {
+    if (n < 0 || position_ > bytes_.size() || size_t(n) > bytes_.size() - position_) {
+      throw Iex::InputExc("Early end of file: " + std::to_string(n) + " bytes requested at " +
+                          std::to_string(position_) + " of " + std::to_string(bytes_.size()));
+    }
+    std::memcpy(c, bytes_.data() + position_, size_t(n));
+    position_ += size_t(n);
+    return position_ < bytes_.size();
+  }
+  uint64_t tellg() override { return position_; }
+  void seekg(uint64_t pos) override { position_ = static_cast<size_t>(pos); }
+
+ private:
+  const std::vector<uint8_t>& bytes_;
+  size_t position_ = 0;
+};
+
+// Walks the header attributes (name, type, int32 size, value) of every part and refuses a
+// size past the end of the file before OpenEXR sees it: OpenEXR 3.1 allocates an attribute's
+// declared size up front, so one flipped size byte would cost gigabytes and seconds.
+void check_header_sizes(const std::string& path, const std::vector<uint8_t>& b) {
+  auto fail = [&](const std::string& what) {
+    throw ExrError(path + ": not a valid OpenEXR file: " + what);
+  };
+  static const uint8_t kMagic[4] = {0x76, 0x2f, 0x31, 0x01};
+  if (b.size() < 8 || std::memcmp(b.data(), kMagic, 4) != 0) fail("no OpenEXR magic number");
+  const bool multipart = (b[5] & 0x10) != 0;  // version flags 0x1000
+  size_t pos = 8;
+  auto c_string = [&](const char* what) {
+    const size_t start = pos;
+    while (pos < b.size() && b[pos] != 0 && pos - start < 256) ++pos;
+    if (pos >= b.size() || b[pos] != 0) {
+      fail(std::string("header ") + what + " at byte " + std::to_string(start) +
+           " is not terminated");
+    }
+    return std::string(reinterpret_cast<const char*>(b.data() + start), pos++ - start);
+  };
+  for (int part = 0;; ++part) {
+    if (pos >= b.size()) fail("the headers end past the end of the file");
+    if (b[pos] == 0) {  // an empty header ends a multi-part list
+      if (part == 0) fail("part 0 has an empty header");
+      break;
+    }
+    while (true) {
+      if (pos >= b.size()) fail("part " + std::to_string(part) + "'s header is not terminated");
+      if (b[pos] == 0) {
+        ++pos;
+        break;
+      }
+      const std::string name = c_string("attribute name");
+      c_string("attribute type");
+      if (pos + 4 > b.size()) fail("attribute " + name + " has no size");
+      int32_t size;
+      std::memcpy(&size, b.data() + pos, 4);
+      pos += 4;
+      if (size < 0 || uint64_t(size) > b.size() - pos) {
+        fail("attribute " + name + " of part " + std::to_string(part) + " declares " +
+             std::to_string(size) + " bytes, past the end of the file (" +
+             std::to_string(b.size()) + " bytes)");
+      }
+      pos += size_t(size);
+    }
+    if (!multipart) break;
+  }
+}
+
+// Reads one part's attributes, naming the file and the part in every error.
+class PartReader {
+ public:
+  PartReader(const std::string& file, const std::string& part, const Imf::Header& header)
+      : file_(file), part_(part), header_(header) {}
+
+  [[noreturn]] void fail(const std::string& message) const {
+    throw ExrError(file_ + ": part " + part_ + ": " + message);
+  }
+
+  // The value of attribute `name`, which must exist with type T.
+  template <class T>
+  const T& get(const char* name) const {
+    const Imf::Header::ConstIterator it = header_.find(name);
+    if (it == header_.end()) fail(std::string("attribute ") + name + " is missing");
+    const auto* typed = dynamic_cast<const Imf::TypedAttribute<T>*>(&it.attribute());
+    if (typed == nullptr) {
+      fail(std::string("attribute ") + name + " has type " + it.attribute().typeName() +
+           ", expected " + Imf::TypedAttribute<T>::staticTypeName());
+    }
+    return typed->value();
+  }
+
+  float finite_float(const char* name) const {
+    const float v = get<float>(name);
+    if (!std::isfinite(v)) fail(std::string("attribute ") + name + " is not finite");
+    return v;
+  }
+
+  Vec3 finite_v3(const char* name) const {
+    const Imath::V3f& v = get<Imath::V3f>(name);
+    if (!std::isfinite(v.x) || !std::isfinite(v.y) || !std::isfinite(v.z)) {
+      fail(std::string("attribute ") + name + " is not finite");
+    }
+    return {v.x, v.y, v.z};
+  }
+
+  uint32_t count(const char* name, int lo, int hi) const {
+    const int v = get<int>(name);
+    if (v < lo || v > hi) {
+      fail(std::string("attribute ") + name + " = " + std::to_string(v) + " is outside [" +
+           std::to_string(lo) + ", " + std::to_string(hi) + "]");
+    }
+    return static_cast<uint32_t>(v);
+  }
+
+  uint64_t u64(const char* name, int base) const {
+    const std::string& text = get<std::string>(name);
+    const char* first = text.data();
+    const char* last = text.data() + text.size();
+    if (base == 16 && text.size() > 2 && text[0] == '0' && (text[1] == 'x' || text[1] == 'X')) {
+      first += 2;
+    }
+    uint64_t v = 0;
+    const auto [end, ec] = std::from_chars(first, last, v, base);
+    if (first == last || ec != std::errc() || end != last) {
+      fail(std::string("attribute ") + name + " = \"" + text + "\" is not a 64-bit " +
+           (base == 16 ? "hexadecimal" : "decimal") + " number");
+    }
+    return v;
+  }
+
+  uint32_t encoding(const char* name) const {
+    const std::string& text = get<std::string>(name);
+    const uint32_t e = encoding_from_name(text);
+    if (e == 0) {
+      fail(std::string("attribute ") + name + " = \"" + text +
+           "\" is not an encoding (unorm8, unorm16, half, float)");
+    }
+    return e;
+  }
+
+  void string_into(const char* name, char* dst, size_t size) const {
+    const std::string& text = get<std::string>(name);
+    if (text.size() >= size || std::memchr(text.data(), '\0', text.size()) != nullptr) {
+      fail(std::string("attribute ") + name + " must be at most " + std::to_string(size - 1) +
+           " bytes without NUL, got " + std::to_string(text.size()));
+    }
+    std::memset(dst, 0, size);
+    std::memcpy(dst, text.data(), text.size());
+  }
+
+ private:
+  const std::string& file_;
+  std::string part_;
+  const Imf::Header& header_;
+};
+
+bool near(double a, double b, double tolerance) {
+  return std::fabs(a - b) <= tolerance;
+}
+
+std::string size_text(uint32_t w, uint32_t h) {
+  return std::to_string(w) + "x" + std::to_string(h);
+}
+
+// The file-wide header and bake record, from the first part.
+void read_file_attributes(const PartReader& r, BakedImpostor& imp, uint32_t* plane_count,
+                          uint32_t* level_count) {
+  const Imath::V2i& version = r.get<Imath::V2i>(s::kFormatVersion);
+  if (version.x < 1 || version.x > PCSO_VERSION_MAJOR) {
+    r.fail("attribute " + std::string(s::kFormatVersion) + " = (" + std::to_string(version.x) +
+           ", " + std::to_string(version.y) + "): this tool reads format major version " +
+           std::to_string(PCSO_VERSION_MAJOR));
+  }
+  *plane_count = r.count(s::kPlaneCount, 1, kMaxPlanes);
+  *level_count = r.count(s::kLevelCount, 1, kMaxLevels);
+  imp.bbox_min = r.finite_v3(s::kBboxMin);
+  imp.bbox_max = r.finite_v3(s::kBboxMax);
+  imp.center = r.finite_v3(s::kCenter);
+  const std::string& rule = r.get<std::string>(s::kKernelRule);
+  if (rule != s::kKernelGaussPow2) {
+    r.fail("attribute " + std::string(s::kKernelRule) + " = \"" + rule +
+           "\" is not a known kernel rule (" + s::kKernelGaussPow2 + ")");
+  }
+  imp.sigma_scale = r.finite_float(s::kSigmaScale);
+  if (!(imp.sigma_scale > 0)) r.fail("attribute " + std::string(s::kSigmaScale) + " must be > 0");
+  imp.covering_similarity = r.finite_float(s::kCoveringSimilarity);
+
+  pcso_bake_info& b = imp.bake_info;
+  r.string_into(s::kSourceName, b.source_name, sizeof b.source_name);
+  b.source_hash = r.u64(s::kSourceHash, 16);
+  b.triangle_count = r.u64(s::kTriangleCount, 10);
+  b.degenerate_count = r.u64(s::kDegenerateCount, 10);
+  constexpr int kIntMax = 0x7fffffff;
+  b.skipped_primitives = r.count(s::kSkippedPrimitives, 0, kIntMax);
+  b.setting_planes = r.count(s::kSettingPlanes, 0, kIntMax);
+  b.setting_resolution = r.count(s::kSettingResolution, 0, kIntMax);
+  b.setting_levels = r.count(s::kSettingLevels, 0, kIntMax);
+  b.setting_encoding = r.encoding(s::kSettingEncoding);
+  b.setting_supersample = r.count(s::kSettingSupersample, 0, kIntMax);
+  r.string_into(s::kToolVersion, b.tool_version, sizeof b.tool_version);
+}
+
+// A part's layout: a scanline image with a single-sampled Y channel over [0, w) x [0, h).
+void read_part_layout(const PartReader& r, const Imf::Header& h, uint32_t* width,
+                      uint32_t* height) {
+  if (h.hasType() && h.type() != Imf::SCANLINEIMAGE) {
+    r.fail("has type " + h.type() + ", expected " + Imf::SCANLINEIMAGE +
+           " (tiled and deep parts are not read)");
+  }
+  if (!h.hasType() && h.hasTileDescription()) r.fail("is tiled, expected scanlines");
+  const Imath::Box2i& window = h.dataWindow();
+  if (window.min.x != 0 || window.min.y != 0) {
+    r.fail("data window starts at (" + std::to_string(window.min.x) + ", " +
+           std::to_string(window.min.y) + "), expected (0, 0)");
+  }
+  const int64_t w = int64_t(window.max.x) + 1, hh = int64_t(window.max.y) + 1;
+  if (w < 1 || hh < 1 || w > kMaxDimension || hh > kMaxDimension) {
+    r.fail("data window is " + std::to_string(w) + "x" + std::to_string(hh) +
+           " texels, each side must be in [1, " + std::to_string(kMaxDimension) + "]");
+  }
+  const Imf::Channel* y = h.channels().findChannel(s::kChannel);
+  if (y == nullptr) r.fail(std::string("has no channel ") + s::kChannel);
+  if (y->type != Imf::HALF && y->type != Imf::FLOAT) {
+    r.fail(std::string("channel ") + s::kChannel + " is uint, expected half or float");
+  }
+  if (y->xSampling != 1 || y->ySampling != 1) {
+    r.fail(std::string("channel ") + s::kChannel + " is subsampled, expected 1x1 sampling");
+  }
+  *width = static_cast<uint32_t>(w);
+  *height = static_cast<uint32_t>(hh);
+}
+
+// A level's mapping, checked against the kernel rule and level 0 of its plane.
+void read_level_attributes(const PartReader& r, uint32_t p, uint32_t l, const BakedPlane& plane,
+                           PyramidLevel& level, uint32_t* encoding) {
+  if (r.count(s::kPlane, 0, kMaxPlanes) != p || r.count(s::kLevel, 0, kMaxLevels) != l) {
+    r.fail("attributes " + std::string(s::kPlane) + " and " + s::kLevel + " say plane " +
+           std::to_string(r.get<int>(s::kPlane)) + " level " +
+           std::to_string(r.get<int>(s::kLevel)) + ", but the part's name says " + "plane " +
+           std::to_string(p) + " level " + std::to_string(l));
+  }
+  const Imath::V2f& origin = r.get<Imath::V2f>(s::kOrigin);
+  if (!std::isfinite(origin.x) || !std::isfinite(origin.y)) {
+    r.fail("attribute " + std::string(s::kOrigin) + " is not finite");
+  }
+  CoverageImage& img = level.image;
+  img.origin_u = origin.x;
+  img.origin_v = origin.y;
+  img.texel_size = r.finite_float(s::kTexelSize);
+  level.blur_radius = r.finite_float(s::kBlurRadius);
+  level.sigma = r.finite_float(s::kSigma);
+  *encoding = r.encoding(s::kEncoding);
+  if (!(img.texel_size > 0)) r.fail("attribute " + std::string(s::kTexelSize) + " must be > 0");
+  if (l == 0) {
+    if (level.blur_radius != 0) {
+      r.fail("attribute " + std::string(s::kBlurRadius) + " must be 0 at level 0");
+    }
+    return;
+  }
+  // PCSO_KERNEL_GAUSS_POW2 (format/SPEC.md): padded by R_l level-0 texels, strided by s_l.
+  const CoverageImage& l0 = plane.levels[0].image;
+  const uint32_t pad = static_cast<uint32_t>(level_radius_texels(l));
+  const uint32_t stride = level_stride(l);
+  const uint32_t want_w = (l0.width + 2 * pad + stride - 1) / stride;
+  const uint32_t want_h = (l0.height + 2 * pad + stride - 1) / stride;
+  if (img.width != want_w || img.height != want_h) {
+    r.fail("data window is " + size_text(img.width, img.height) + " texels, but the kernel rule " +
+           "gives " + size_text(want_w, want_h) + " from level 0 (" +
+           size_text(l0.width, l0.height) + ")");
+  }
+  const double t0 = l0.texel_size, radius = pad * t0;
+  const double tolerance = 1e-4 * t0 * stride;
+  if (!near(img.texel_size, stride * t0, tolerance)) {
+    r.fail("attribute " + std::string(s::kTexelSize) + " = " + std::to_string(img.texel_size) +
+           ", but the kernel rule gives " + std::to_string(stride * t0));
+  }
+  if (!near(level.blur_radius, radius, tolerance)) {
+    r.fail("attribute " + std::string(s::kBlurRadius) + " = " + std::to_string(level.blur_radius) +
+           ", but the kernel rule gives " + std::to_string(radius));
+  }
+  if (!near(img.origin_u, l0.origin_u - radius, tolerance) ||
+      !near(img.origin_v, l0.origin_v - radius, tolerance)) {
+    r.fail("attribute " + std::string(s::kOrigin) + " is not level 0's origin minus the blur " +
+           "radius " + std::to_string(radius));
+  }
+}
+
+void read_texels(const PartReader& r, Imf::MultiPartInputFile& file, int index,
+                 CoverageImage& img) {
+  img.texels.assign(size_t(img.width) * img.height, 0.0f);
+  Imf::InputPart part(file, index);
+  Imf::FrameBuffer frame;
+  frame.insert(s::kChannel, Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(img.texels.data()),
+                                       sizeof(float), sizeof(float) * img.width));
+  part.setFrameBuffer(frame);
+  part.readPixels(0, static_cast<int>(img.height) - 1);
+  for (uint32_t y = 0; y < img.height; ++y) {
+    for (uint32_t x = 0; x < img.width; ++x) {
+      const float v = img.texels[size_t(y) * img.width + x];
+      if (!(v >= 0.0f && v <= 1.0f)) {  // NaN fails too
+        r.fail("texel (" + std::to_string(x) + ", " + std::to_string(y) + ") = " +
+               std::to_string(v) + (std::isfinite(v) ? " is outside [0, 1]" : " is not finite"));
+      }
+    }
+  }
+}
+
+std::vector<uint8_t> convert(const std::string& path) {
+  // OpenEXR's own guard against absurd windows in untrusted headers (process-wide, and far
+  // above anything pcso writes); our limits below are checked before any pixel is read.
+  Imf::Header::setMaxImageSize(kMaxDimension, kMaxDimension);
+  std::error_code ec;
+  const uint64_t file_size = std::filesystem::file_size(path, ec);
+  if (!ec && file_size > kMaxFileSize) {
+    throw ExrError(path + ": " + std::to_string(file_size) + " bytes is more than an impostor " +
+                   "needs; refusing to import");
+  }
+  std::vector<uint8_t> exr_bytes;
+  try {
+    exr_bytes = read_file(path);
+  } catch (const std::exception& e) {
+    throw ExrError(e.what());
+  }
+  check_header_sizes(path, exr_bytes);
+  MemoryIStream stream(path, exr_bytes);
+  std::unique_ptr<Imf::MultiPartInputFile> file;
+  try {
+    file = std::make_unique<Imf::MultiPartInputFile>(stream);
+  } catch (const std::exception& e) {
+    throw ExrError(path + ": not a readable OpenEXR file: " + e.what());
+  }
+
+  // Parts by name.
+  std::map<std::string, int> index;
+  for (int i = 0; i < file->parts(); ++i) {
+    const Imf::Header& h = file->header(i);
+    if (!h.hasName()) {
+      throw ExrError(path + ": part " + std::to_string(i) +
+                     " has no name (pcso export-exr names them planePP.levelL)");
+    }
+    if (!index.emplace(h.name(), i).second) {
+      throw ExrError(path + ": two parts are named " + h.name());
+    }
+  }
+  const std::string first = exr_part_name(0, 0);
+  const auto first_it = index.find(first);
+  if (first_it == index.end()) {
+    throw ExrError(path + ": part " + first +
+                   " is missing (is this an EXR written by pcso export-exr?)");
+  }
+
+  BakedImpostor imp;
+  uint32_t plane_count = 0, level_count = 0;
+  read_file_attributes(PartReader(path, first, file->header(first_it->second)), imp, &plane_count,
+                       &level_count);
+  const std::string shape =
+      std::to_string(plane_count) + " planes x " + std::to_string(level_count) + " levels";
+  for (uint32_t p = 0; p < plane_count; ++p) {
+    for (uint32_t l = 0; l < level_count; ++l) {
+      if (index.count(exr_part_name(p, l)) == 0) {
+        throw ExrError(path + ": part " + exr_part_name(p, l) + " is missing (" + first +
+                       " declares " + shape + ")");
+      }
+    }
+  }
+  if (index.size() != size_t(plane_count) * level_count) {
+    std::set<std::string> expected;
+    for (uint32_t p = 0; p < plane_count; ++p) {
+      for (uint32_t l = 0; l < level_count; ++l) expected.insert(exr_part_name(p, l));
+    }
+    for (const auto& entry : index) {
+      if (expected.count(entry.first) == 0) {
+        throw ExrError(path + ": unexpected part " + entry.first + " (" + first + " declares " +
+                       shape + ")");
+      }
+    }
+  }
+
+  // Layouts and attributes of every part before any pixel is read: the sizes are bounded.
+  imp.planes.resize(plane_count);
+  uint64_t total_texels = 0;
+  for (uint32_t p = 0; p < plane_count; ++p) {
+    BakedPlane& plane = imp.planes[p];
+    plane.levels.resize(level_count);
+    plane.encodings.resize(level_count);
+    for (uint32_t l = 0; l < level_count; ++l) {
+      const std::string name = exr_part_name(p, l);
+      const Imf::Header& h = file->header(index.at(name));
+      const PartReader r(path, name, h);
+      CoverageImage& img = plane.levels[l].image;
+      read_part_layout(r, h, &img.width, &img.height);
+      // The plane's attributes are on every level; they must agree with level 0's.
+      const Vec3 normal = r.finite_v3(s::kNormal), axis_u = r.finite_v3(s::kAxisU),
+                 axis_v = r.finite_v3(s::kAxisV);
+      const double area = r.finite_float(s::kCoveredArea);
+      if (l == 0) {
+        plane.frame = {normal, axis_u, axis_v};
+        plane.covered_area = area;
+      } else {
+        const PlaneFrame& f = plane.frame;
+        auto same = [](Vec3 a, Vec3 b) { return a.x == b.x && a.y == b.y && a.z == b.z; };
+        const char* differs = !same(normal, f.normal)      ? s::kNormal
+                              : !same(axis_u, f.axis_u)    ? s::kAxisU
+                              : !same(axis_v, f.axis_v)    ? s::kAxisV
+                              : area != plane.covered_area ? s::kCoveredArea
+                                                           : nullptr;
+        if (differs != nullptr) {
+          r.fail(std::string("attribute ") + differs + " differs from " + exr_part_name(p, 0) +
+                 "'s: a plane's attributes must be the same on all its levels");
+        }
+      }
+      read_level_attributes(r, p, l, plane, plane.levels[l], &plane.encodings[l]);
+      total_texels += uint64_t(img.width) * img.height;
+      if (total_texels > kMaxTotalTexels) {
+        throw ExrError(path + ": more than " + std::to_string(kMaxTotalTexels) +
+                       " texels in all; refusing to import");
+      }
+    }
+  }
+
+  for (uint32_t p = 0; p < plane_count; ++p) {
+    for (uint32_t l = 0; l < level_count; ++l) {
+      const std::string name = exr_part_name(p, l);
+      const PartReader r(path, name, file->header(index.at(name)));
+      try {
+        read_texels(r, *file, index.at(name), imp.planes[p].levels[l].image);
+      } catch (const ExrError&) {
+        throw;
+      } catch (const std::exception& e) {
+        r.fail(std::string("cannot read the pixels: ") + e.what());
+      }
+    }
+  }
+
+  std::vector<uint8_t> bytes = serialize_pcso(imp);
+  // The last word is libimpostor's: the file it will be asked to open must pass.
+  imp_open_options open = imp_open_options_default();
+  open.flags |= IMP_OPEN_VERIFY_PAYLOADS;
+  imp_asset* asset = nullptr;
+  char err[512];
+  if (imp_asset_open_memory(bytes.data(), bytes.size(), &open, &asset, err, sizeof err) != IMP_OK) {
+    throw ExrError(path + ": the converted asset is not valid: " + err);
+  }
+  imp_asset_close(asset);
+  return bytes;
+}
+
+}  // namespace
+
+std::vector<uint8_t> pcso_from_exr(const std::string& exr_path) {
+  try {
+    return convert(exr_path);
+  } catch (const ExrError&) {
+    throw;
+  } catch (const std::exception& e) {
+    throw ExrError(exr_path + ": " + e.what());
+  } catch (...) {
+    throw ExrError(exr_path + ": unknown error while reading the EXR");
+  }
+}
+
+uint64_t import_exr_file(const std::string& exr_path, const std::string& pcso_path) {
+  const std::vector<uint8_t> bytes = pcso_from_exr(exr_path);
+  try {
+    write_file_atomic(pcso_path, bytes);
+  } catch (const std::exception& e) {
+    throw ExrError(e.what());
+  }
+  return bytes.size();
+}
+
+}  // namespace pcso

@@ -1,0 +1,47 @@
+// Names of the EXR parts' channel and `pcso/...` header attributes, shared by the exporter and
+// the importer (docs/exr.md lists their types). Private to tools/exr.
+#pragma once
+
+namespace pcso::exr_schema {
+
+constexpr const char* kChannel = "Y";
+
+// Every part: the plane and the level it holds.
+constexpr const char* kPlane = "pcso/plane";              // int
+constexpr const char* kLevel = "pcso/level";              // int
+constexpr const char* kNormal = "pcso/normal";            // v3f
+constexpr const char* kAxisU = "pcso/axisU";              // v3f
+constexpr const char* kAxisV = "pcso/axisV";              // v3f
+constexpr const char* kCoveredArea = "pcso/coveredArea";  // float
+constexpr const char* kOrigin = "pcso/origin";            // v2f (origin_u, origin_v)
+constexpr const char* kTexelSize = "pcso/texelSize";      // float
+constexpr const char* kBlurRadius = "pcso/blurRadius";    // float
+constexpr const char* kSigma = "pcso/sigma";              // float
+constexpr const char* kEncoding = "pcso/encoding";        // string: unorm8 unorm16 half float
+constexpr const char* kPayloadChecksum = "pcso/payloadChecksum";  // string, 16 hex digits
+
+// The first part (plane00.level0): the file-wide header and bake record.
+constexpr const char* kFormatVersion = "pcso/formatVersion";            // v2i (major, minor)
+constexpr const char* kPlaneCount = "pcso/planeCount";                  // int
+constexpr const char* kLevelCount = "pcso/levelCount";                  // int
+constexpr const char* kBboxMin = "pcso/bboxMin";                        // v3f
+constexpr const char* kBboxMax = "pcso/bboxMax";                        // v3f
+constexpr const char* kCenter = "pcso/center";                          // v3f
+constexpr const char* kKernelRule = "pcso/kernelRule";                  // string: gauss_pow2
+constexpr const char* kSigmaScale = "pcso/sigmaScale";                  // float
+constexpr const char* kCoveringSimilarity = "pcso/coveringSimilarity";  // float
+constexpr const char* kSourceName = "pcso/sourceName";                  // string
+constexpr const char* kSourceHash = "pcso/sourceHash";            // string, 16 hex digits (XXH64)
+constexpr const char* kTriangleCount = "pcso/triangleCount";      // string, decimal (64-bit)
+constexpr const char* kDegenerateCount = "pcso/degenerateCount";  // string, decimal
+constexpr const char* kSkippedPrimitives = "pcso/skippedPrimitives";    // int
+constexpr const char* kSettingPlanes = "pcso/settingPlanes";            // int
+constexpr const char* kSettingResolution = "pcso/settingResolution";    // int
+constexpr const char* kSettingLevels = "pcso/settingLevels";            // int
+constexpr const char* kSettingEncoding = "pcso/settingEncoding";        // string
+constexpr const char* kSettingSupersample = "pcso/settingSupersample";  // int
+constexpr const char* kToolVersion = "pcso/toolVersion";                // string
+
+constexpr const char* kKernelGaussPow2 = "gauss_pow2";
+
+}  // namespace pcso::exr_schema
