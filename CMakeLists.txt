@@ -36,6 +36,19 @@ elseif(NOT PCSO_SANITIZE STREQUAL "")
   message(FATAL_ERROR "PCSO_SANITIZE must be empty, 'address' or 'thread', not '${PCSO_SANITIZE}'")
 endif()
 
+# Fuzzers (tests/fuzz, scripts/fuzz.sh): libFuzzer ships with clang only. Everything is built
+# with its coverage instrumentation; only the harness executables link libFuzzer's main.
+if(PCSO_BUILD_FUZZERS)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "PCSO_BUILD_FUZZERS needs clang (libFuzzer), not "
+                        "${CMAKE_CXX_COMPILER_ID}: configure with CC=clang CXX=clang++")
+  endif()
+  if(NOT PCSO_BUILD_TOOLS)
+    message(FATAL_ERROR "PCSO_BUILD_FUZZERS needs PCSO_BUILD_TOOLS (the mesh loaders, the EXR importer)")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
+
 # The .pcso contract: a header-only POD target shared by producers and readers.
 add_library(pcso_format INTERFACE)
 target_include_directories(pcso_format INTERFACE
@@ -52,4 +65,14 @@ if(PCSO_BUILD_TESTS)
 endif()
 if(PCSO_BUILD_SAMPLES)
   add_subdirectory(samples)
+endif()
+if(PCSO_BUILD_FUZZERS)
+  add_subdirectory(tests/fuzz)
+endif()
+if(PCSO_BUILD_BENCHMARKS)
+  # The benchmarks bake their assets with the baker, so they need the tools.
+  if(NOT PCSO_BUILD_TOOLS)
+    message(FATAL_ERROR "PCSO_BUILD_BENCHMARKS needs PCSO_BUILD_TOOLS")
+  endif()
+  add_subdirectory(benchmarks)
 endif()

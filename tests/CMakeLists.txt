@@ -51,3 +51,15 @@ pcso_add_test(test_runtime_reader SOURCES test_runtime_reader.cpp LIBS impostor:
 if(TARGET pcso_baker)
   pcso_add_test(test_runtime_baked SOURCES test_runtime_baked.cpp LIBS impostor::impostor pcso_format pcso_baker)
 endif()
+# The kept fuzzer findings (tests/fuzz/regressions/), replayed through the harnesses' entry
+# functions, which are compiled in here with any compiler (issue 6, docs/robustness.md).
+if(PCSO_BUILD_TOOLS)
+  pcso_add_test(test_fuzz_regressions
+                SOURCES test_fuzz_regressions.cpp fuzz/fuzz_check.cpp fuzz/fuzz_pcso_reader.cpp
+                        fuzz/fuzz_mesh_loaders.cpp fuzz/fuzz_exr_import.cpp
+                LIBS pcso_exr pcso_baker pcso_format)
+  # `pcso query` end to end: the real binary against the C API (issue 3).
+  pcso_add_test(test_query_command SOURCES test_query_command.cpp LIBS pcso_baker)
+  target_compile_definitions(test_query_command PRIVATE PCSO_BINARY="$<TARGET_FILE:pcso>")
+  add_dependencies(test_query_command pcso)
+endif()

@@ -894,5 +894,125 @@ TEST(MeshLoadingTestdata, MalformedFilesAreRejectedOrLoadCleanly) {
   EXPECT_EQ(seen, expectations.size());
 }
 
+// --- limits and loading from memory (issue 6, docs/robustness.md) --------------------------
+
+// load_error under `limits`.
+std::string limited_load_error(const std::string& path, const LoadLimits& limits) {
+  try {
+    load_mesh(path, limits);
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  ADD_FAILURE() << path << " loaded, expected an InputError";
+  return "";
+}
+
+TEST_F(MeshLoading, LoadFromMemoryMatchesLoadFromFile) {
+  const std::string obj = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n";
+  const LoadedMesh from_file = load_mesh(write("quad.obj", obj));
+  const LoadedMesh from_memory = load_mesh_from_memory("some/dir/quad.obj", obj);
+  EXPECT_EQ(from_memory.source_name, "quad.obj");
+  EXPECT_EQ(from_memory.source_hash, from_file.source_hash);
+  EXPECT_EQ(triangle_set(from_memory.mesh), triangle_set(from_file.mesh));
+
+  // A glTF from memory reads no file: data URIs load, external buffers are refused.
+  const std::string embedded = tetrahedron_gltf(
+      R"("scenes": [{"nodes": [0]}], "nodes": [{"mesh": 0}])", data_uri(tetrahedron_buffer()));
+  EXPECT_EQ(load_mesh_from_memory("t.gltf", embedded).mesh.triangles.size(), 4u);
+  write("t.bin", tetrahedron_buffer());
+  const std::string external =
+      tetrahedron_gltf(R"("scenes": [{"nodes": [0]}], "nodes": [{"mesh": 0}])", "t.bin");
+  EXPECT_EQ(load_mesh(write("t.gltf", external)).mesh.triangles.size(), 4u);
+  try {
+    load_mesh_from_memory((dir_ / "t.gltf").string(), external);
+    ADD_FAILURE() << "a glTF loaded from memory read an external buffer";
+  } catch (const InputError& e) {
+    EXPECT_CONTAINS(e.what(), "t.gltf: ");
+  }
+}
+
+TEST_F(MeshLoading, LimitsRefuseLargeFilesBeforeReadingAndTooManyTriangles) {
+  const std::string obj = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n";
+  const std::string path = write("quad.obj", obj);
+  LoadLimits limits;
+  limits.max_file_bytes = obj.size() - 1;
+  try {
+    load_mesh(path, limits);
+    ADD_FAILURE() << "loaded a file over max_file_bytes";
+  } catch (const InputError& e) {
+    EXPECT_CONTAINS(e.what(), "quad.obj: " + path + " is " + std::to_string(obj.size()) +
+                                  " bytes, over the limit of " + std::to_string(obj.size() - 1));
+  }
+  try {
+    load_mesh_from_memory("quad.obj", obj, limits);
+    ADD_FAILURE() << "loaded bytes over max_file_bytes";
+  } catch (const InputError& e) {
+    EXPECT_CONTAINS(e.what(), "quad.obj: " + std::to_string(obj.size()) + " bytes, over the limit");
+  }
+  limits.max_file_bytes = obj.size();
+  EXPECT_EQ(load_mesh(path, limits).mesh.triangles.size(), 2u);
+
+  limits.max_triangles = 1;
+  try {
+    load_mesh(path, limits);
+    ADD_FAILURE() << "loaded more triangles than max_triangles";
+  } catch (const InputError& e) {
+    EXPECT_CONTAINS(e.what(), "quad.obj: 2 triangles, over the limit of 1");
+  }
+
+  // glTF external buffers count against max_file_bytes together with the main file.
+  write("t.bin", tetrahedron_buffer());
+  const std::string gltf =
+      tetrahedron_gltf(R"("scenes": [{"nodes": [0]}], "nodes": [{"mesh": 0}])", "t.bin");
+  LoadLimits gltf_limits;
+  gltf_limits.max_file_bytes = gltf.size() + tetrahedron_buffer().size() - 1;
+  EXPECT_CONTAINS(limited_load_error(write("t.gltf", gltf), gltf_limits),
+                  "t.bin is 72 bytes, over the limit");
+  gltf_limits.max_file_bytes += 1;
+  EXPECT_EQ(load_mesh(write("t.gltf", gltf), gltf_limits).mesh.triangles.size(), 4u);
+}
+
+TEST_F(MeshLoading, GltfInstancingStopsAtTheTriangleLimitBeforeCopying) {
+  // 64 instances of the 4-triangle tetrahedron: 256 triangles from a file of a few hundred
+  // bytes. Instancing multiplies triangles without bytes, so it is checked as it expands.
+  std::string nodes = R"("scenes": [{"nodes": [0]}], "nodes": [{"children": [)";
+  for (int i = 1; i <= 64; ++i) nodes += std::to_string(i) + (i < 64 ? ", " : "]}");
+  for (int i = 1; i <= 64; ++i)
+    nodes += R"(, {"mesh": 0, "translation": [)" + std::to_string(i) + ", 0, 0]}";
+  nodes += "]";
+  const std::string path =
+      write("many.gltf", tetrahedron_gltf(nodes, data_uri(tetrahedron_buffer())));
+  EXPECT_EQ(load_mesh(path).mesh.triangles.size(), 256u);
+  LoadLimits limits;
+  limits.max_triangles = 100;
+  EXPECT_CONTAINS(limited_load_error(path, limits),
+                  "many.gltf: the scene expands to more than 100 triangles");
+}
+
+TEST_F(MeshLoading, HeadersClaimingABillionTrianglesAreRefusedBeforeAllocating) {
+  const auto start = std::chrono::steady_clock::now();
+  std::string stl(80, ' ');
+  append(stl, uint32_t(1000000000));
+  stl += std::string(50, '\0');
+  EXPECT_CONTAINS(load_error(write("huge.stl", stl)),
+                  "huge.stl: binary STL header claims 1000000000 triangles");
+  EXPECT_CONTAINS(
+      load_error(write("faces.ply",
+                       "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\n"
+                       "property float y\nproperty float z\nelement face 1000000000\n"
+                       "property list uchar int vertex_indices\nend_header\n" +
+                           std::string(36 + 13, '\0'))),
+      "faces.ply:7: element 'face' claims 1000000000 items");
+  EXPECT_CONTAINS(
+      load_error(write("faces.off", "OFF\n3 1000000000 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n")),
+      "faces.off:2: header claims");
+  std::string gltf = tetrahedron_gltf(R"("scenes": [{"nodes": [0]}], "nodes": [{"mesh": 0}])",
+                                      data_uri(tetrahedron_buffer()));
+  gltf.replace(gltf.find(R"("count": 12)"), 11, R"("count": 3000000000)");
+  EXPECT_CONTAINS(load_error(write("indices.gltf", gltf)),
+                  "do not fit in the 24 bytes of buffer view 1");
+  EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(2));
+}
+
 }  // namespace
 }  // namespace pcso

@@ -297,4 +297,55 @@ TEST(RuntimeBaked, InstanceUnderRotationAndUniformScaleMatchesABakeOfTheMovedMes
   EXPECT_LT(rmse_between, 0.1);
 }
 
+// The batch entry points run their own loops (a software pipeline for shafts that are not
+// rays, chosen by the first shaft of the batch) and must answer every shaft exactly as a
+// single query does, for every encoding, every kind, and batches that mix kinds.
+TEST(RuntimeBaked, BatchesAnswerExactlyLikeSingleQueriesForEveryEncodingAndKind) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> unit(-1.0f, 1.0f), radius(0.0f, 0.6f);
+  std::vector<imp_shaft> by_kind[3];  // p2p, p2c, c2c through and around the boxes
+  for (int i = 0; i < 600; ++i) {
+    const std::array<float, 3> a = {4 * unit(rng), 4 * unit(rng), 4 * unit(rng)};
+    const std::array<float, 3> b = {-a[0] + unit(rng), -a[1] + unit(rng), -a[2] + unit(rng)};
+    by_kind[0].push_back(impostor::Shaft::point_to_point(a, b));
+    by_kind[1].push_back(impostor::Shaft::point_to_sphere(a, b, radius(rng)));
+    by_kind[2].push_back(impostor::Shaft::sphere_to_sphere(a, radius(rng), b, radius(rng)));
+  }
+  std::vector<imp_shaft> mixed;  // starts with a cone: the pipeline, with rays inside
+  for (size_t i = 0; i < by_kind[0].size(); ++i) mixed.push_back(by_kind[(i + 1) % 3][i]);
+  std::vector<imp_shaft> mixed_ray_first = mixed;  // starts with a ray: the direct loop
+  mixed_ray_first.insert(mixed_ray_first.begin(), by_kind[0][0]);
+
+  for (uint32_t encoding :
+       {PCSO_ENCODING_UNORM8, PCSO_ENCODING_UNORM16, PCSO_ENCODING_HALF, PCSO_ENCODING_FLOAT}) {
+    pcso::BakeSettings settings;
+    settings.planes = 16;
+    settings.resolution = 48;
+    settings.encoding = encoding;
+    const std::vector<uint8_t> bytes = pcso::bake_impostor(boxes(), settings);
+    const impostor::Asset asset = impostor::Asset::open_memory(bytes.data(), bytes.size());
+    impostor::Scene scene;
+    scene.add(asset, similarity(1.3, {0, 0, 1}, 0.4, {0.5, 0, 0}));
+    scene.add(asset, impostor::Scene::identity());
+    for (const std::vector<imp_shaft>* set :
+         {&by_kind[0], &by_kind[1], &by_kind[2], &mixed, &mixed_ray_first}) {
+      std::vector<float> values(set->size()), scene_values(set->size());
+      std::vector<uint32_t> flags(set->size()), scene_flags(set->size());
+      asset.query_batch(*set, values.data(), flags.data());
+      scene.query_batch(*set, scene_values.data(), scene_flags.data());
+      int met = 0;
+      for (size_t i = 0; i < set->size(); ++i) {
+        const impostor::Visibility one = asset.query((*set)[i]);
+        ASSERT_EQ(values[i], one.value) << "encoding " << encoding << ", shaft " << i;
+        ASSERT_EQ(flags[i], one.flags) << "encoding " << encoding << ", shaft " << i;
+        const impostor::Visibility in_scene = scene.query((*set)[i]);
+        ASSERT_EQ(scene_values[i], in_scene.value) << "encoding " << encoding << ", " << i;
+        ASSERT_EQ(scene_flags[i], in_scene.flags) << "encoding " << encoding << ", " << i;
+        met += (one.flags & IMP_FLAG_CULLED) == 0 && one.value < 1.0f;
+      }
+      EXPECT_GT(met, 50) << "the set should reach the occluding path";
+    }
+  }
+}
+
 }  // namespace

@@ -14,27 +14,48 @@
 namespace impostor::detail {
 
 // One pyramid level, ready to sample. width/height are at most 2^24 (validated), so texel
-// indices and their float forms are exact.
-struct Level {
+// indices and their float forms are exact. The vectors come first: the query's lookup
+// (sampling.h) reads them, `texels` and `stride`, all in the first 64 bytes.
+struct alignas(16) Level {
+  // The lookup's constants in lanes 1 and 2 (u, v), lanes 0 and 3 zero: continuous texel
+  // coordinates with centres on integers are f = p * scale4 + offset4, and all four taps are
+  // inside the grid when 0 <= f < last4.
+  float scale4[4];              // (0, inv_texel, inv_texel, 0)
+  float offset4[4];             // (0, offset_u, offset_v, 0)
+  float last4[4];               // (0, last_x, last_y, 0)
   const unsigned char* texels;  // payload, row-major, not necessarily aligned
-  uint32_t encoding;            // pcso_encoding
-  int32_t width, height;
-  float width_f, height_f;   // the same as floats, for the sampler's range test
-  float origin_u, origin_v;  // outer corner of texel (0, 0)
+  uint64_t stride;              // texels per row (= width)
+  // The same, as scalars, for the portable and border paths.
   float inv_texel;           // 1 / texel_size
-  // Continuous texel coordinates with centres on integers: fx = u * inv_texel + offset_u.
   float offset_u, offset_v;  // -origin * inv_texel - 0.5
+  float last_x, last_y;      // width - 1, height - 1
+  int32_t width, height;
+  float width_f, height_f;   // width, height as floats, for the border path's range test
+  float radius;              // blur radius, length units; 0 at level 0
+  uint32_t encoding;         // pcso_encoding
+  float origin_u, origin_v;  // outer corner of texel (0, 0)
   float texel_size;
-  float radius;  // blur radius, length units; 0 at level 0
 };
 
-struct Plane {
-  float normal[3], axis_u[3], axis_v[3];
+// A plane and what its query needs; the first 64 bytes are all that a candidate reads
+// before it touches texels (the rest only for shafts wider than the pyramid).
+struct alignas(64) Plane {
+  // The columns of the 3x3 matrix whose rows are normal, axis_u and axis_v, each padded to
+  // four floats: M x = sum_k x_k frame[k] gives (dot(n, x), dot(u, x), dot(v, x)) in three
+  // lanes of one SSE register (the fourth lane is 0).
+  alignas(16) float frame[3][4];
+  const Level* levels;  // its level_count levels, &Asset::levels[first_level]
+  float inv_radius1;    // 1 / blur radius of level 1 (0 if none): a first guess of the level
+  float wide_radius;    // where the wide-shaft rule takes over: max(top_radius, top texel / 2)
   float covered_area;
   float top_radius;      // blur radius of the last level
-  float wide_radius;     // where the wide-shaft rule takes over: max(top_radius, top texel / 2)
-  float inv_radius1;     // 1 / blur radius of level 1 (0 if none): a first guess of the level
   uint32_t first_level;  // index of level 0 in Asset::levels
+};
+
+// A box in the layout of the cull: x, y, z and a zero lane, 16-byte aligned, so that the
+// three axes are tested in one SSE register.
+struct alignas(16) Box4 {
+  float lo[4], hi[4], center[4];
 };
 
 }  // namespace impostor::detail
@@ -49,13 +70,17 @@ struct imp_asset {
   std::string source_name, tool_version;  // NUL-terminated copies of the bake strings
 
   uint32_t plane_count = 0, level_count = 0;
+  // The encoding of every level when they all share one (what the baker writes), else 0:
+  // queries pick a sampler specialised for it once per query instead of once per texel.
+  uint32_t encoding = 0;
   float bbox_min[3]{}, bbox_max[3]{}, center[3]{};
-  float bbox_center[3]{};  // for the cull's t*; header.center is where the planes pass
-  float diagonal = 0;      // |bbox_max - bbox_min|, for IMP_FLAG_SHORT_SHAFT
+  impostor::detail::Box4 box{};  // the bbox and its centre (the cull's t*) for the cull;
+                                 // header.center is where the planes pass
+  float diagonal = 0;            // |bbox_max - bbox_min|, for IMP_FLAG_SHORT_SHAFT
 
   std::vector<impostor::detail::Plane> planes;
-  // Normals again, structure-of-arrays and zero-padded to a multiple of 8 planes, so the
-  // similarity loop over all planes vectorises.
+  // Normals again, structure-of-arrays and zero-padded to a multiple of 16 planes, so the
+  // similarity loop over all planes runs in SSE registers with no scalar tail.
   std::vector<float> normal_x, normal_y, normal_z;
   std::vector<impostor::detail::Level> levels;   // plane-major, p * L + l
   std::vector<pcso_level_record> level_records;  // verbatim, for introspection

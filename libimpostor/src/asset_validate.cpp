@@ -431,7 +431,9 @@ imp_result validate_and_unpack(imp_asset& a, const OpenLimits& lim, ErrorSink& e
     a.bbox_min[i] = h.bbox_min[i];
     a.bbox_max[i] = h.bbox_max[i];
     a.center[i] = h.center[i];
-    a.bbox_center[i] = 0.5f * (h.bbox_min[i] + h.bbox_max[i]);
+    a.box.lo[i] = h.bbox_min[i];
+    a.box.hi[i] = h.bbox_max[i];
+    a.box.center[i] = 0.5f * (h.bbox_min[i] + h.bbox_max[i]);
   }
   const double dx = double(h.bbox_max[0]) - h.bbox_min[0],
                dy = double(h.bbox_max[1]) - h.bbox_min[1],
@@ -440,7 +442,7 @@ imp_result validate_and_unpack(imp_asset& a, const OpenLimits& lim, ErrorSink& e
 
   a.plane_records.resize(P);
   a.planes.resize(P);
-  const size_t padded = (size_t(P) + 7) / 8 * 8;  // the query reads normals in blocks of 8
+  const size_t padded = (size_t(P) + 15) / 16 * 16;  // the query reads normals 16 at a time
   a.normal_x.assign(padded, 0.0f);
   a.normal_y.assign(padded, 0.0f);
   a.normal_z.assign(padded, 0.0f);
@@ -453,10 +455,11 @@ imp_result validate_and_unpack(imp_asset& a, const OpenLimits& lim, ErrorSink& e
     if (imp_result r = validate_plane(p, pr, lim, err); r != IMP_OK) return r;
 
     detail::Plane& plane = a.planes[p];
-    for (int i = 0; i < 3; ++i) {
-      plane.normal[i] = pr.normal[i];
-      plane.axis_u[i] = pr.axis_u[i];
-      plane.axis_v[i] = pr.axis_v[i];
+    for (int k = 0; k < 3; ++k) {
+      plane.frame[k][0] = pr.normal[k];
+      plane.frame[k][1] = pr.axis_u[k];
+      plane.frame[k][2] = pr.axis_v[k];
+      plane.frame[k][3] = 0.0f;
     }
     plane.covered_area = pr.covered_area;
     plane.first_level = p * L;
@@ -497,15 +500,26 @@ imp_result validate_and_unpack(imp_asset& a, const OpenLimits& lim, ErrorSink& e
       level.inv_texel = 1.0f / lr.texel_size;
       level.width_f = static_cast<float>(lr.width);
       level.height_f = static_cast<float>(lr.height);
+      level.last_x = static_cast<float>(lr.width - 1);
+      level.last_y = static_cast<float>(lr.height - 1);
+      a.encoding = (p == 0 && l == 0) || a.encoding == lr.encoding ? lr.encoding : 0u;
       level.offset_u = -lr.origin_u * level.inv_texel - 0.5f;
       level.offset_v = -lr.origin_v * level.inv_texel - 0.5f;
       level.radius = lr.blur_radius;
+      level.stride = lr.width;
+      const float scale4[4] = {0.0f, level.inv_texel, level.inv_texel, 0.0f};
+      const float offset4[4] = {0.0f, level.offset_u, level.offset_v, 0.0f};
+      const float last4[4] = {0.0f, level.last_x, level.last_y, 0.0f};
+      std::memcpy(level.scale4, scale4, sizeof scale4);
+      std::memcpy(level.offset4, offset4, sizeof offset4);
+      std::memcpy(level.last4, last4, sizeof last4);
     }
     const detail::Level& top = a.levels[size_t(p) * L + L - 1];
     plane.top_radius = top.radius;
     plane.wide_radius = std::max(top.radius, 0.5f * top.texel_size);
     const float radius1 = L > 1 ? a.levels[size_t(p) * L + 1].radius : 0.0f;
     plane.inv_radius1 = radius1 >= FLT_MIN ? 1.0f / radius1 : 0.0f;
+    plane.levels = &a.levels[size_t(p) * L];
   }
 
   std::memcpy(&a.bake, a.bytes + h.bake_info_offset, sizeof a.bake);

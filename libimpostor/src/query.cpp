@@ -1,25 +1,31 @@
 // The shaft query against one impostor, and the asset query entry points.
 //
 // Hot path: no allocation, no virtual call, no validation (the asset was validated at open,
-// the shaft's invariants are the constructors'), one pass over the planes. Everything is in
-// float: inputs are float, and the answer is an estimate good to about 1e-2 anyway.
+// the shaft's invariants are the constructors'), one pass over the planes, and no switch on
+// the encoding below the per-query (or per-batch) dispatch: the whole query is instantiated
+// per encoding. Everything is in float: inputs are float, and the answer is an estimate good
+// to about 1e-2 anyway. The SSE2 paths (every x86-64 build) and the portable ones compute
+// the same values; the SSE2 ones keep x, y, z (or t, u, v) in the lanes of one register.
 #include <cmath>
 #include <cstring>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #include "error.h"
 #include "query.h"
 #include "sampling.h"
 
+#if defined(__GNUC__)
+#define IMP_ALWAYS_INLINE inline __attribute__((always_inline))
+#else
+#define IMP_ALWAYS_INLINE inline
+#endif
+
 namespace impostor::detail {
 namespace {
 
 constexpr float kPi = 3.14159265358979f;
-
-constexpr uint32_t kBit[32] = {1u << 0,  1u << 1,  1u << 2,  1u << 3,  1u << 4,  1u << 5,  1u << 6,
-                               1u << 7,  1u << 8,  1u << 9,  1u << 10, 1u << 11, 1u << 12, 1u << 13,
-                               1u << 14, 1u << 15, 1u << 16, 1u << 17, 1u << 18, 1u << 19, 1u << 20,
-                               1u << 21, 1u << 22, 1u << 23, 1u << 24, 1u << 25, 1u << 26, 1u << 27,
-                               1u << 28, 1u << 29, 1u << 30, 1u << 31};
 
 // Index of the lowest set bit of a non-zero mask.
 inline uint32_t lowest_bit(uint32_t mask) {
@@ -38,74 +44,142 @@ inline uint32_t lowest_bit(uint32_t mask) {
 // Step 1: the Minkowski cull, plus the regime flags that depend on the box. Returns false
 // when the centre line misses the grown box within [t0, t1].
 inline bool cull_and_classify(const imp_asset& a, const imp_shaft& s, uint32_t& flags) {
-  float lo[3], hi[3];
-  if (!grown_box_hit(a.bbox_min, a.bbox_max, a.bbox_center, s, lo, hi)) return false;
-  bool inside0 = true, inside1 = true;
-  for (int i = 0; i < 3; ++i) {
-    const float p0 = s.origin[i] + s.t0 * s.dir[i], p1 = s.origin[i] + s.t1 * s.dir[i];
-    inside0 = inside0 && p0 >= lo[i] && p0 <= hi[i];
-    inside1 = inside1 && p1 >= lo[i] && p1 <= hi[i];
-  }
-  if (inside0 || inside1) flags |= IMP_FLAG_ENDPOINT_INSIDE;
+  const CullResult cull = cull_box<true>(a.box, s);
+  if (cull == kCulled) return false;
+  if (cull == kMetEndpointInside) flags |= IMP_FLAG_ENDPOINT_INSIDE;
   if (s.t1 - s.t0 < a.diagonal) flags |= IMP_FLAG_SHORT_SHAFT;
   return true;
 }
 
-// Step 3, the pyramid part: coverage at plane coordinates (u, v) for a shaft of `width`.
-inline float pyramid_coverage(const imp_asset& a, const Plane& plane, float u, float v, float width,
-                              const QueryParams& q, uint32_t& flags) {
-  const Level* levels = &a.levels[plane.first_level];
-  const uint32_t count = a.level_count;
-  if (!(width > 0.0f)) return sample_bilinear(levels[0], u, v);
-  if (width > plane.wide_radius) {
-    // Wider than the pyramid. The top level alone would stop the value at a blur of R_top
-    // and over-estimate occlusion for ever wider shafts; the shaft's disc covers the whole
-    // silhouette in the limit, so occlusion tends to A / (pi w^2). With q = R_top / w:
-    //   c = q^4 c_top + (1 - q^2) min(1, A / (pi w^2))
-    // is c_top at w = R_top, within [0, 1] (q^4 <= q^2), and its q^4 term vanishes faster
-    // than the limit, so c / limit -> 1.
-    flags |= IMP_FLAG_WIDER_THAN_PYRAMID;
-    const float top = sample_bilinear(levels[count - 1], u, v);
-    if (q.wide_clamp_top) return top;
-    const float ratio = plane.wide_radius / width;
-    const float q2 = ratio * ratio;
-    const float area_ratio = plane.covered_area / (kPi * width * width);
-    const float limit = area_ratio < 1.0f ? area_ratio : 1.0f;
-    return q2 * q2 * top + (1.0f - q2) * limit;
+// What every plane of one query needs from the shaft: oc = origin - centre and the
+// direction d, once per query.
+struct ShaftFrame {
+  float ocx, ocy, ocz;
+#if defined(__SSE2__)
+  __m128 oc, d;  // (x, y, z, 0)
+#else
+  float d[3];
+#endif
+  ShaftFrame(const imp_asset& a, const imp_shaft& s)
+      : ocx(s.origin[0] - a.center[0]),
+        ocy(s.origin[1] - a.center[1]),
+        ocz(s.origin[2] - a.center[2]) {
+#if defined(__SSE2__)
+    oc = _mm_setr_ps(ocx, ocy, ocz, 0.0f);
+    d = _mm_setr_ps(s.dir[0], s.dir[1], s.dir[2], 0.0f);
+#else
+    for (int k = 0; k < 3; ++k) d[k] = s.dir[k];
+#endif
   }
-  // The two levels whose blur radii bracket the width: radii are non-decreasing (equal
-  // neighbours are stepped over, so the division below is by a positive number). Under the
-  // kernel rule R_l = 2^(l-1) R_1, so the exponent of width / R_1 guesses l; the loops only
-  // correct it (for radii that are not exact powers of two) and normally run zero times.
-  uint32_t l = 0;
-  const float ratio = width * plane.inv_radius1;
-  if (ratio >= 1.0f) {
-    const int32_t exponent = static_cast<int32_t>((float_to_bits(ratio) >> 23) & 0xffu) - 127;
-    l = static_cast<uint32_t>(exponent) + 1u < count ? static_cast<uint32_t>(exponent) + 1u
-                                                     : count - 1;
+};
+
+// Step 2 for planes [first, first + n), n <= kChunk: dn[j] = dot(d, n_{first+j}) and the
+// bit set of candidates (|dn| >= threshold), 16 planes per round: normals are stored SoA
+// and zero-padded to a multiple of 16, and the padding's bits are masked off. The SSE2 path
+// and the portable one compute the same products in the same order.
+constexpr uint32_t kChunk = 32;
+
+IMP_ALWAYS_INLINE uint32_t similarities(const imp_asset& a, uint32_t first, uint32_t n,
+                                        const imp_shaft& s, float threshold, float* dn) {
+  uint32_t mask = 0;
+#if defined(__SSE2__)
+  const __m128 dx = _mm_set1_ps(s.dir[0]), dy = _mm_set1_ps(s.dir[1]), dz = _mm_set1_ps(s.dir[2]);
+  const __m128 vt = _mm_set1_ps(threshold);
+  const __m128 magnitude = _mm_castsi128_ps(_mm_set1_epi32(0x7fffffff));
+  for (uint32_t j0 = 0; j0 < n; j0 += 16) {
+    const float* nx = a.normal_x.data() + first + j0;
+    const float* ny = a.normal_y.data() + first + j0;
+    const float* nz = a.normal_z.data() + first + j0;
+    uint32_t round = 0;
+    for (uint32_t j = 0; j < 16; j += 4) {  // unrolled: constant shifts
+      const __m128 d = _mm_add_ps(
+          _mm_add_ps(_mm_mul_ps(dx, _mm_loadu_ps(nx + j)), _mm_mul_ps(dy, _mm_loadu_ps(ny + j))),
+          _mm_mul_ps(dz, _mm_loadu_ps(nz + j)));
+      _mm_storeu_ps(dn + j0 + j, d);
+      // movemask: one bit per lane, the candidate set without a branch per plane (which
+      // plane passes is unpredictable).
+      round |= static_cast<uint32_t>(_mm_movemask_ps(_mm_cmpge_ps(_mm_and_ps(d, magnitude), vt)))
+               << j;
+    }
+    mask |= round << j0;
   }
-  while (l > 0 && levels[l].radius > width) --l;
-  while (l + 1 < count && levels[l + 1].radius <= width) ++l;
-  if (l + 1 >= count) return sample_bilinear(levels[count - 1], u, v);
-  const float r_lo = levels[l].radius, r_hi = levels[l + 1].radius;
-  const float f = (width - r_lo) / (r_hi - r_lo);
-  const float c_lo = sample_bilinear(levels[l], u, v);
-  if (f <= 0.0f) return c_lo;
-  const float c_hi = sample_bilinear(levels[l + 1], u, v);
-  return c_lo + f * (c_hi - c_lo);
+#else
+  const float* nx = a.normal_x.data() + first;
+  const float* ny = a.normal_y.data() + first;
+  const float* nz = a.normal_z.data() + first;
+  for (uint32_t j = 0; j < (n + 15) / 16 * 16; ++j) {
+    dn[j] = s.dir[0] * nx[j] + s.dir[1] * ny[j] + s.dir[2] * nz[j];
+    mask |= std::fabs(dn[j]) >= threshold ? 1u << j : 0u;
+  }
+#endif
+  return n < kChunk ? mask & ((1u << n) - 1u) : mask;
 }
 
-// Step 3: one plane's coverage c_j. `dn` = dot(d, n_j), `oc` = origin - centre.
-inline float plane_coverage(const imp_asset& a, const QueryParams& q, const imp_shaft& s,
-                            uint32_t j, float dn, const float oc[3], uint32_t& flags) {
-  const Plane& plane = a.planes[j];
-  if (std::fabs(dn) < 1e-8f) return 0.0f;  // centre line parallel to the plane
-  const float t =
-      -(oc[0] * plane.normal[0] + oc[1] * plane.normal[1] + oc[2] * plane.normal[2]) / dn;
-  if (!(t >= s.t0 && t <= s.t1)) return 0.0f;
-  const float x = oc[0] + t * s.dir[0], y = oc[1] + t * s.dir[1], z = oc[2] + t * s.dir[2];
-  const float u = x * plane.axis_u[0] + y * plane.axis_u[1] + z * plane.axis_u[2];
-  const float v = x * plane.axis_v[0] + y * plane.axis_v[1] + z * plane.axis_v[2];
+// Where the centre line meets plane j (dn = dot(d, n_j) != 0): at t = -dot(oc, n) / dn, at
+// x = oc + t d, whose plane coordinates are u = dot(x, axis_u) and v = dot(x, axis_v); the
+// plane's frame (columns of the rows n, axis_u, axis_v) times a vector gives the three dot
+// products at once. False when t is outside [t0, t1] (the plane contributes nothing).
+// Computed in the order of the scalar formulas above, so both paths give the same bits.
+inline bool hit_plane(const ShaftFrame& f, const Plane& plane, float dn, const imp_shaft& s,
+                      float& t, PlanePoint& p) {
+#if defined(__SSE2__)
+  const float on =
+      plane.frame[0][0] * f.ocx + plane.frame[1][0] * f.ocy + plane.frame[2][0] * f.ocz;
+  t = -on / dn;
+  if (!(t >= s.t0 && t <= s.t1)) return false;
+  const __m128 c0 = _mm_load_ps(plane.frame[0]), c1 = _mm_load_ps(plane.frame[1]),
+               c2 = _mm_load_ps(plane.frame[2]);
+  const __m128 x = _mm_add_ps(f.oc, _mm_mul_ps(_mm_set1_ps(t), f.d));
+  p = _mm_add_ps(_mm_add_ps(_mm_mul_ps(c0, _mm_shuffle_ps(x, x, _MM_SHUFFLE(0, 0, 0, 0))),
+                            _mm_mul_ps(c1, _mm_shuffle_ps(x, x, _MM_SHUFFLE(1, 1, 1, 1)))),
+                 _mm_mul_ps(c2, _mm_shuffle_ps(x, x, _MM_SHUFFLE(2, 2, 2, 2))));  // (., u, v, 0)
+#else
+  const float on =
+      plane.frame[0][0] * f.ocx + plane.frame[1][0] * f.ocy + plane.frame[2][0] * f.ocz;
+  t = -on / dn;
+  if (!(t >= s.t0 && t <= s.t1)) return false;
+  const float x[3] = {f.ocx + t * f.d[0], f.ocy + t * f.d[1], f.ocz + t * f.d[2]};
+  p.u = x[0] * plane.frame[0][1] + x[1] * plane.frame[1][1] + x[2] * plane.frame[2][1];
+  p.v = x[0] * plane.frame[0][2] + x[1] * plane.frame[1][2] + x[2] * plane.frame[2][2];
+#endif
+  return true;
+}
+
+// A shaft wider than the pyramid. The top level alone would stop the value at a blur of R_top
+// and over-estimate occlusion for ever wider shafts; the shaft's disc covers the whole
+// silhouette in the limit, so occlusion tends to A / (pi w^2). With q = R_top / w:
+//   c = q^4 c_top + (1 - q^2) min(1, A / (pi w^2))
+// is c_top at w = R_top, within [0, 1] (q^4 <= q^2), and its q^4 term vanishes faster than
+// the limit, so c / limit -> 1. Out of line: rare, and it keeps the common path short.
+template <uint32_t Encoding>
+IMP_NOINLINE float wide_coverage(const Plane& plane, uint32_t count, PlanePoint p, float width,
+                                 const QueryParams& q, uint32_t& flags) {
+  flags |= IMP_FLAG_WIDER_THAN_PYRAMID;
+  const float top = lookup<Encoding>(plane.levels[count - 1], p);
+  if (q.wide_clamp_top) return top;
+  const float ratio = plane.wide_radius / width;
+  const float q2 = ratio * ratio;
+  const float area_ratio = plane.covered_area / (kPi * width * width);
+  const float limit = area_ratio < 1.0f ? area_ratio : 1.0f;
+  return q2 * q2 * top + (1.0f - q2) * limit;
+}
+
+// Step 3: one candidate plane's coverage c_j (dn = dot(d, n_j)), handed to `sink` as the
+// lookups that make it: sink.value(c) for a coverage known without a lookup, sink.one(L, p)
+// for the bilinear value of level L at p, sink.two(L, L + 1, p, b) for the blend
+// (1 - b) L + b (L + 1). DirectSink evaluates at once; the batch's DeferredSink records the
+// lookups to load their texels later. kRay: the shaft's selecting width is 0 everywhere,
+// so level 0 answers.
+template <uint32_t Encoding, bool kRay, class Sink>
+IMP_ALWAYS_INLINE void plane_coverage(const imp_asset& a, const QueryParams& q, const imp_shaft& s,
+                                      const ShaftFrame& f, const Plane& plane, float dn,
+                                      uint32_t& flags, Sink& sink) {
+  float t;
+  PlanePoint p;
+  // (A centre line parallel to the plane contributes nothing.)
+  if (std::fabs(dn) < 1e-8f || !hit_plane(f, plane, dn, s, t, p)) return sink.value(0.0f);
+  const Level* levels = plane.levels;
+  if constexpr (kRay) return sink.one(levels[0], p);
   float width;
   if (q.level_by_envelope) {
     width = s.r0 + s.k * t;
@@ -113,81 +187,67 @@ inline float plane_coverage(const imp_asset& a, const QueryParams& q, const imp_
     const float w2 = s.c0 + t * (s.c1 + t * s.c2);
     width = w2 > 0.0f ? std::sqrt(w2) : 0.0f;
   }
-  return pyramid_coverage(a, plane, u, v, width, q, flags);
+  if (!(width > 0.0f)) return sink.one(levels[0], p);
+  const uint32_t count = a.level_count;
+  if (width > plane.wide_radius)
+    return sink.value(wide_coverage<Encoding>(plane, count, p, width, q, flags));
+  // The two levels whose blur radii bracket the width: radii are non-decreasing (equal
+  // neighbours are stepped over, so the division below is by a positive number). Under the
+  // kernel rule R_l = 2^(l-1) R_1, so the exponent of width / R_1 gives l without a loop or
+  // a branch (a select); the loops only correct it for radii that are not exact powers of
+  // two, and normally run zero times.
+  const float ratio = width * plane.inv_radius1;
+  const uint32_t guess = (float_to_bits(ratio) >> 23) - 126u;  // exponent + 1 when ratio >= 1
+  const uint32_t top = count - 1;
+  uint32_t l = ratio >= 1.0f ? (guess < top ? guess : top) : 0u;
+  while (l > 0 && levels[l].radius > width) --l;
+  while (l < top && levels[l + 1].radius <= width) ++l;
+  if (l >= top) return sink.one(levels[top], p);
+  const float r_lo = levels[l].radius, r_hi = levels[l + 1].radius;
+  const float blend = (width - r_lo) / (r_hi - r_lo);
+  if (blend <= 0.0f) return sink.one(levels[l], p);
+  sink.two(levels[l], levels[l + 1], p, blend);
 }
 
-}  // namespace
+template <uint32_t Encoding>
+struct DirectSink {
+  float c;
+  void value(float v) { c = v; }
+  void one(const Level& level, PlanePoint p) { c = lookup<Encoding>(level, p); }
+  void two(const Level& lo, const Level& hi, PlanePoint p, float blend) {
+    const float c_lo = lookup<Encoding>(lo, p);
+    const float c_hi = lookup<Encoding>(hi, p);
+    c = c_lo + blend * (c_hi - c_lo);
+  }
+};
 
-imp_result resolve_query_config(const imp_query_config* config, QueryParams& params) {
-  imp_query_config c = imp_query_config_default();
-  if (config != nullptr) {
-    if (config->struct_size < 2 * sizeof(uint32_t)) return IMP_ERROR_INVALID_ARGUMENT;
-    std::memcpy(&c, config, config->struct_size < sizeof c ? config->struct_size : sizeof c);
-  }
-  if (!(c.similarity_threshold >= 0.0f && c.similarity_threshold <= 1.0f) ||
-      c.level_selection > IMP_LEVEL_BY_ENVELOPE || c.fallback > IMP_FALLBACK_UNOCCLUDED ||
-      c.fallback_plane_count < 1 || c.fallback_plane_count > kMaxFallbackPlanes ||
-      c.wide_rule > IMP_WIDE_CLAMP_TOP) {
-    return IMP_ERROR_INVALID_ARGUMENT;
-  }
-  params.threshold = c.similarity_threshold;
-  params.level_by_envelope = c.level_selection == IMP_LEVEL_BY_ENVELOPE;
-  params.fallback_unoccluded = c.fallback == IMP_FALLBACK_UNOCCLUDED;
-  params.fallback_plane_count = c.fallback_plane_count;
-  params.wide_clamp_top = c.wide_rule == IMP_WIDE_CLAMP_TOP;
-  return IMP_OK;
+template <uint32_t Encoding, bool kRay>
+IMP_ALWAYS_INLINE float plane_coverage(const imp_asset& a, const QueryParams& q, const imp_shaft& s,
+                                       const ShaftFrame& f, const Plane& plane, float dn,
+                                       uint32_t& flags) {
+  DirectSink<Encoding> sink;
+  plane_coverage<Encoding, kRay>(a, q, s, f, plane, dn, flags, sink);
+  return sink.c;
 }
 
-float occlusion(const imp_asset& a, const QueryParams& q, const imp_shaft& s, uint32_t& flags) {
-  if (!cull_and_classify(a, s, flags)) {
-    flags |= IMP_FLAG_CULLED;
-    return 0.0f;
-  }
-  const float oc[3] = {s.origin[0] - a.center[0], s.origin[1] - a.center[1],
-                       s.origin[2] - a.center[2]};
+// No plane reaches the threshold (a direction in a gap of the plane set): the most similar
+// planes, same weighting, and a flag so the caller can choose rays instead. Out of line: it
+// only runs for directions the plane set does not cover.
+template <uint32_t Encoding>
+IMP_NOINLINE float fallback_occlusion(const imp_asset& a, const QueryParams& q, const imp_shaft& s,
+                                      const ShaftFrame& frame, uint32_t& flags) {
+  flags |= IMP_FLAG_NO_CANDIDATE;
+  if (q.fallback_unoccluded) return 0.0f;
   const float dx = s.dir[0], dy = s.dir[1], dz = s.dir[2];
   const float* nx = a.normal_x.data();
   const float* ny = a.normal_y.data();
   const float* nz = a.normal_z.data();
-  const uint32_t count = a.plane_count;
-
-  // Steps 2 and 4: occlusion = sum(s_j c_j) / sum(s_j) over the candidates. Candidates are
-  // gathered without a branch (which plane passes is unpredictable, and a mispredicted branch
-  // per plane costs more than the dot product), a chunk of planes at a time.
-  float weighted = 0.0f, weight_sum = 0.0f;
-  // Normals are stored SoA and zero-padded to a multiple of 8, so the dot products vectorise
-  // without a scalar tail.
-  constexpr uint32_t kChunk = 32, kBlock = 8;
-  for (uint32_t first = 0; first < count; first += kChunk) {
-    const uint32_t n = count - first < kChunk ? count - first : kChunk;
-    float dn[kChunk] = {};  // (only [0, end - first) is read; GCC cannot tell)
-    uint32_t mask = 0;
-    const uint32_t end = first + (n + kBlock - 1) / kBlock * kBlock;
-    for (uint32_t j = first; j < end; ++j) dn[j - first] = dx * nx[j] + dy * ny[j] + dz * nz[j];
-    for (uint32_t j = 0; j < end - first; ++j) {  // a select and an OR reduction: vectorises
-      mask |= std::fabs(dn[j]) >= q.threshold ? kBit[j] : 0u;
-    }
-    if (n < kChunk) mask &= (1u << n) - 1u;  // the zero padding passes a threshold of 0
-    while (mask != 0) {
-      const uint32_t j = lowest_bit(mask);
-      mask &= mask - 1;
-      const float sim = std::fabs(dn[j]);
-      weight_sum += sim;
-      weighted += sim * plane_coverage(a, q, s, first + j, dn[j], oc, flags);
-    }
-  }
-  if (weight_sum > 0.0f) return clamp01(weighted / weight_sum);
-
-  // No plane reaches the threshold (a direction in a gap of the plane set): the most similar
-  // planes, same weighting, and a flag so the caller can choose rays instead.
-  flags |= IMP_FLAG_NO_CANDIDATE;
-  if (q.fallback_unoccluded) return 0.0f;
   float best_sim[kMaxFallbackPlanes];
   float best_dn[kMaxFallbackPlanes];
   uint32_t best_index[kMaxFallbackPlanes];
   uint32_t best_count = 0;
   const uint32_t k = q.fallback_plane_count;
-  for (uint32_t j = 0; j < count; ++j) {
+  for (uint32_t j = 0; j < a.plane_count; ++j) {
     const float dn = dx * nx[j] + dy * ny[j] + dz * nz[j];
     const float sim = std::fabs(dn);
     if (best_count == k && !(sim > best_sim[k - 1])) continue;
@@ -202,12 +262,282 @@ float occlusion(const imp_asset& a, const QueryParams& q, const imp_shaft& s, ui
     best_dn[pos] = dn;
     best_index[pos] = j;
   }
+  float weighted = 0.0f, weight_sum = 0.0f;
   for (uint32_t i = 0; i < best_count; ++i) {
     weight_sum += best_sim[i];
-    weighted += best_sim[i] * plane_coverage(a, q, s, best_index[i], best_dn[i], oc, flags);
+    weighted += best_sim[i] * plane_coverage<Encoding, false>(
+                                  a, q, s, frame, a.planes[best_index[i]], best_dn[i], flags);
   }
   return weight_sum > 0.0f ? clamp01(weighted / weight_sum) : 0.0f;
 }
+
+// A shaft whose selecting width is 0 everywhere (a ray: every point-to-point shaft) reads
+// level 0 at every plane, so its candidates can skip the width and the level choice. Exact:
+// the general path computes width 0 for it too.
+inline bool is_ray(const QueryParams& q, const imp_shaft& s) {
+  return q.level_by_envelope ? (s.r0 == 0.0f && s.k == 0.0f)
+                             : (s.c0 == 0.0f && s.c1 == 0.0f && s.c2 == 0.0f);
+}
+
+// Steps 2 and 4 over every plane: adds s_j c_j to `weighted` and s_j to `weight_sum` for
+// each candidate, in plane order, a chunk of planes at a time (one chunk for up to 32).
+template <uint32_t Encoding, bool kRay>
+IMP_ALWAYS_INLINE void accumulate_candidates(const imp_asset& a, const QueryParams& q,
+                                             const imp_shaft& s, const ShaftFrame& frame,
+                                             float& weighted, float& weight_sum, uint32_t& flags) {
+  const Plane* planes = a.planes.data();
+  for (uint32_t first = 0; first < a.plane_count; first += kChunk) {
+    const uint32_t n = a.plane_count - first < kChunk ? a.plane_count - first : kChunk;
+    float dn[kChunk];  // [0, n) written by similarities()
+    uint32_t mask = similarities(a, first, n, s, q.threshold, dn);
+    while (mask != 0) {
+      const uint32_t j = lowest_bit(mask);
+      mask &= mask - 1;
+      const float sim = std::fabs(dn[j]);
+      weight_sum += sim;
+      weighted +=
+          sim * plane_coverage<Encoding, kRay>(a, q, s, frame, planes[first + j], dn[j], flags);
+    }
+  }
+}
+
+// The whole query against one impostor; inlined into the single-query dispatch and into
+// the batch loop (one copy per encoding each), so a batch pays no call per shaft.
+template <uint32_t Encoding>
+IMP_ALWAYS_INLINE float occlusion_as(const imp_asset& a, const QueryParams& q, const imp_shaft& s,
+                                     uint32_t& flags) {
+  if (!cull_and_classify(a, s, flags)) {
+    flags |= IMP_FLAG_CULLED;
+    return 0.0f;
+  }
+  const ShaftFrame frame(a, s);
+  float weighted = 0.0f, weight_sum = 0.0f;
+  if (is_ray(q, s)) {
+    accumulate_candidates<Encoding, true>(a, q, s, frame, weighted, weight_sum, flags);
+  } else {
+    accumulate_candidates<Encoding, false>(a, q, s, frame, weighted, weight_sum, flags);
+  }
+  if (weight_sum > 0.0f) return clamp01(weighted / weight_sum);
+  return fallback_occlusion<Encoding>(a, q, s, frame, flags);
+}
+
+#if defined(__SSE2__)
+// The batch's software pipeline. A random shaft's texels are mostly not in cache (an asset
+// holds megabytes of them), and a query cannot load them before its own arithmetic has
+// found them. So the batch runs each query in two halves: the first (cull, candidates,
+// plane hits, levels, texel addresses, and a prefetch of every texel row) one shaft ahead
+// of the second (loads and blends), which finds its texels on their way. Both halves do the
+// arithmetic of the direct query in the same order, so the answers are the same bit for bit.
+struct PendingCandidate {
+  float sim;
+  float blend;       // lookups == 2: c = first + blend (second - first)
+  float value;       // lookups == 0: c itself
+  uint32_t lookups;  // 0, 1 or 2, in slots 2i and 2i + 1
+};
+
+struct PendingQuery {
+  uint32_t flags;
+  bool done;  // `occlusion` is the answer (culled, no candidate, or more than a chunk)
+  float occlusion;
+  float weight_sum;
+  uint32_t count;
+  PendingCandidate candidates[kChunk];
+  PendingLookup lookups[2 * kChunk];
+};
+
+template <uint32_t Encoding>
+struct DeferredSink {
+  PendingCandidate& c;
+  PendingLookup* slots;
+  void value(float v) {
+    c.value = v;
+    c.lookups = 0;
+  }
+  void one(const Level& level, PlanePoint p) {
+    start_lookup<Encoding>(level, p, slots[0]);
+    c.lookups = 1;
+  }
+  void two(const Level& lo, const Level& hi, PlanePoint p, float blend) {
+    start_lookup<Encoding>(lo, p, slots[0]);
+    start_lookup<Encoding>(hi, p, slots[1]);
+    c.blend = blend;
+    c.lookups = 2;
+  }
+};
+
+template <uint32_t Encoding, bool kRay>
+IMP_ALWAYS_INLINE void start_candidates(const imp_asset& a, const QueryParams& q,
+                                        const imp_shaft& s, const ShaftFrame& frame,
+                                        PendingQuery& out) {
+  float dn[kChunk];
+  // (Clamped to the chunk for the compiler's sake: the caller guarantees it already.)
+  const uint32_t n = a.plane_count < kChunk ? a.plane_count : kChunk;
+  uint32_t mask = similarities(a, 0, n, s, q.threshold, dn);
+  float weight_sum = 0.0f;
+  uint32_t count = 0;
+  while (mask != 0) {
+    const uint32_t j = lowest_bit(mask);
+    mask &= mask - 1;
+    PendingCandidate& c = out.candidates[count];
+    c.sim = std::fabs(dn[j]);
+    weight_sum += c.sim;
+    DeferredSink<Encoding> sink{c, &out.lookups[2 * count]};
+    plane_coverage<Encoding, kRay>(a, q, s, frame, a.planes[j], dn[j], out.flags, sink);
+    ++count;
+  }
+  out.weight_sum = weight_sum;
+  out.count = count;
+}
+
+// First half. Precondition: a.plane_count <= kChunk.
+template <uint32_t Encoding>
+IMP_ALWAYS_INLINE void start_query(const imp_asset& a, const QueryParams& q, const imp_shaft& s,
+                                   PendingQuery& out) {
+  out.flags = 0;
+  out.done = true;
+  out.occlusion = 0.0f;
+  if (!cull_and_classify(a, s, out.flags)) {
+    out.flags |= IMP_FLAG_CULLED;
+    return;
+  }
+  const ShaftFrame frame(a, s);
+  start_candidates<Encoding, false>(a, q, s, frame, out);
+  if (out.weight_sum > 0.0f) {
+    out.done = false;
+  } else {
+    out.occlusion = fallback_occlusion<Encoding>(a, q, s, frame, out.flags);
+  }
+}
+
+// Second half: the occlusion of a started query.
+template <uint32_t Encoding>
+IMP_ALWAYS_INLINE float finish_query(const PendingQuery& pending) {
+  if (pending.done) return pending.occlusion;
+  float weighted = 0.0f;
+  for (uint32_t i = 0; i < pending.count; ++i) {
+    const PendingCandidate& c = pending.candidates[i];
+    float coverage = c.value;
+    if (c.lookups != 0) {
+      const float first = finish_lookup<Encoding>(pending.lookups[2 * i]);
+      coverage = first;
+      if (c.lookups == 2) {
+        const float second = finish_lookup<Encoding>(pending.lookups[2 * i + 1]);
+        coverage = first + c.blend * (second - first);
+      }
+    }
+    weighted += c.sim * coverage;
+  }
+  return clamp01(weighted / pending.weight_sum);
+}
+#endif
+
+template <uint32_t Encoding>
+void batch_as(const imp_asset& a, const QueryParams& q, const imp_shaft* shafts, size_t count,
+              float* visibility, uint32_t* flags) {
+#if defined(__SSE2__)
+  // Trilinear shafts, two lookups per candidate, gain from the pipeline. Rays are answered
+  // directly: they make one level-0 lookup per candidate after short arithmetic, and
+  // measured faster that way (the deferral's stores and reloads cost more than the wait
+  // they hide). Batches are usually of one kind, so the first shaft decides for the batch;
+  // both ways give the same answers for any shaft.
+  if constexpr (Encoding != 0) {
+    if (a.plane_count <= kChunk && count > 1 && !is_ray(q, shafts[0])) {
+      PendingQuery pending[2];
+      start_query<Encoding>(a, q, shafts[0], pending[0]);
+      for (size_t i = 0; i < count; ++i) {
+        if (i + 1 < count) start_query<Encoding>(a, q, shafts[i + 1], pending[(i + 1) & 1]);
+        const PendingQuery& done = pending[i & 1];
+        visibility[i] = clamp01(1.0f - finish_query<Encoding>(done));
+        if (flags != nullptr) flags[i] = done.flags;
+      }
+      return;
+    }
+  }
+#endif
+  for (size_t i = 0; i < count; ++i) {
+    uint32_t f = 0;
+    visibility[i] = clamp01(1.0f - occlusion_as<Encoding>(a, q, shafts[i], f));
+    if (flags != nullptr) flags[i] = f;
+  }
+}
+
+}  // namespace
+
+namespace {
+
+QueryParams params_from(const imp_query_config& c) {
+  QueryParams params;
+  params.threshold = c.similarity_threshold;
+  params.level_by_envelope = c.level_selection == IMP_LEVEL_BY_ENVELOPE;
+  params.fallback_unoccluded = c.fallback == IMP_FALLBACK_UNOCCLUDED;
+  params.fallback_plane_count = c.fallback_plane_count;
+  params.wide_clamp_top = c.wide_rule == IMP_WIDE_CLAMP_TOP;
+  return params;
+}
+
+}  // namespace
+
+imp_result resolve_query_config(const imp_query_config* config, QueryParams& params) {
+  if (config == nullptr) {
+    // The common case, decoded once (a function-local static: thread-safe initialisation).
+    static const QueryParams defaults = params_from(imp_query_config_default());
+    params = defaults;
+    return IMP_OK;
+  }
+  if (config->struct_size < 2 * sizeof(uint32_t)) return IMP_ERROR_INVALID_ARGUMENT;
+  imp_query_config c = imp_query_config_default();
+  std::memcpy(&c, config, config->struct_size < sizeof c ? config->struct_size : sizeof c);
+  if (!(c.similarity_threshold >= 0.0f && c.similarity_threshold <= 1.0f) ||
+      c.level_selection > IMP_LEVEL_BY_ENVELOPE || c.fallback > IMP_FALLBACK_UNOCCLUDED ||
+      c.fallback_plane_count < 1 || c.fallback_plane_count > kMaxFallbackPlanes ||
+      c.wide_rule > IMP_WIDE_CLAMP_TOP) {
+    return IMP_ERROR_INVALID_ARGUMENT;
+  }
+  params = params_from(c);
+  return IMP_OK;
+}
+
+namespace {
+
+// One function per encoding for single queries (the scene's too), each with the whole
+// query inlined into it.
+template <uint32_t Encoding>
+IMP_NOINLINE float occlusion_one(const imp_asset& a, const QueryParams& q, const imp_shaft& s,
+                                 uint32_t& flags) {
+  return occlusion_as<Encoding>(a, q, s, flags);
+}
+
+}  // namespace
+
+float occlusion(const imp_asset& a, const QueryParams& q, const imp_shaft& s, uint32_t& flags) {
+  switch (a.encoding) {
+    case PCSO_ENCODING_UNORM8: return occlusion_one<PCSO_ENCODING_UNORM8>(a, q, s, flags);
+    case PCSO_ENCODING_UNORM16: return occlusion_one<PCSO_ENCODING_UNORM16>(a, q, s, flags);
+    case PCSO_ENCODING_HALF: return occlusion_one<PCSO_ENCODING_HALF>(a, q, s, flags);
+    case PCSO_ENCODING_FLOAT: return occlusion_one<PCSO_ENCODING_FLOAT>(a, q, s, flags);
+    default: return occlusion_one<0>(a, q, s, flags);
+  }
+}
+
+namespace {
+
+// The batch loop instantiated per encoding: the dispatch happens once per batch.
+void query_batch(const imp_asset& a, const QueryParams& q, const imp_shaft* shafts, size_t count,
+                 float* visibility, uint32_t* flags) {
+  switch (a.encoding) {
+    case PCSO_ENCODING_UNORM8:
+      return batch_as<PCSO_ENCODING_UNORM8>(a, q, shafts, count, visibility, flags);
+    case PCSO_ENCODING_UNORM16:
+      return batch_as<PCSO_ENCODING_UNORM16>(a, q, shafts, count, visibility, flags);
+    case PCSO_ENCODING_HALF:
+      return batch_as<PCSO_ENCODING_HALF>(a, q, shafts, count, visibility, flags);
+    case PCSO_ENCODING_FLOAT:
+      return batch_as<PCSO_ENCODING_FLOAT>(a, q, shafts, count, visibility, flags);
+    default: return batch_as<0>(a, q, shafts, count, visibility, flags);
+  }
+}
+
+}  // namespace
 
 }  // namespace impostor::detail
 
@@ -236,11 +566,7 @@ extern "C" imp_result imp_asset_query_batch(const imp_asset* asset, const imp_qu
   return impostor::detail::guarded([&] {
     QueryParams q;
     if (imp_result r = resolve_query_config(config, q); r != IMP_OK) return r;
-    for (size_t i = 0; i < count; ++i) {
-      uint32_t f = 0;
-      visibility[i] = clamp01(1.0f - impostor::detail::occlusion(*asset, q, shafts[i], f));
-      if (flags != nullptr) flags[i] = f;
-    }
+    impostor::detail::query_batch(*asset, q, shafts, count, visibility, flags);
     return IMP_OK;
   });
 }

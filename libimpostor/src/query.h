@@ -2,9 +2,19 @@
 // against one impostor"), shared by asset and scene queries.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #include "asset.h"
+
+#if defined(__GNUC__)
+#define IMP_CULL_NOINLINE __attribute__((noinline))
+#else
+#define IMP_CULL_NOINLINE
+#endif
 
 namespace impostor::detail {
 
@@ -27,33 +37,100 @@ imp_result resolve_query_config(const imp_query_config* config, QueryParams& par
 float occlusion(const imp_asset& asset, const QueryParams& params, const imp_shaft& shaft,
                 uint32_t& flags);
 
-// Does the centre line of `s`, within [t0, t1], meet the box [lo, hi] grown on every side by
-// the envelope's diameter 2 r(t*), t* = dot(center - o, d) clamped to [t0, t1]? (The
-// paper's Minkowski cull.) Writes the grown box.
-inline bool grown_box_hit(const float lo_in[3], const float hi_in[3], const float center[3],
-                          const imp_shaft& s, float lo[3], float hi[3]) {
+// The outcome of the cull.
+enum CullResult : uint32_t {
+  kCulled = 0,
+  kMet = 1,                // the centre line meets the grown box within [t0, t1]
+  kMetEndpointInside = 3,  // ... and an end of it lies inside the grown box
+};
+
+// Does the centre line of `s`, within [t0, t1], meet `box` grown on every side by the
+// envelope's diameter 2 r(t*), t* = dot(center - o, d) clamped to [t0, t1]? (The paper's
+// Minkowski cull.) With kEndpoints, also whether o + t0 d or o + t1 d lies inside the grown
+// box (IMP_FLAG_ENDPOINT_INSIDE): the slab test's entry and exit bracket t0 (or t1).
+//
+// The portable form, and the SSE path's fallback for directions with a zero component
+// (whose axis has no slab: it passes when the origin lies within [lo, hi] on it).
+template <bool kEndpoints>
+inline CullResult cull_box_portable(const Box4& box, const imp_shaft& s) {
   const float* o = s.origin;
   const float* d = s.dir;
-  float t_star = (center[0] - o[0]) * d[0] + (center[1] - o[1]) * d[1] + (center[2] - o[2]) * d[2];
-  t_star = t_star < s.t0 ? s.t0 : (t_star > s.t1 ? s.t1 : t_star);
+  float t_star =
+      (box.center[0] - o[0]) * d[0] + (box.center[1] - o[1]) * d[1] + (box.center[2] - o[2]) * d[2];
+  t_star = t_star > s.t0 ? t_star : s.t0;
+  t_star = t_star < s.t1 ? t_star : s.t1;
   const float r = s.r0 + s.k * t_star;
   const float grow = r > 0.0f ? 2.0f * r : 0.0f;
-  float t_near = s.t0, t_far = s.t1;
-  bool hit = true;
+  float enter = -INFINITY, exit = INFINITY;
   for (int i = 0; i < 3; ++i) {
-    lo[i] = lo_in[i] - grow;
-    hi[i] = hi_in[i] + grow;
+    const float lo = box.lo[i] - grow, hi = box.hi[i] + grow;
     if (d[i] != 0.0f) {
       const float inv = 1.0f / d[i];
-      const float ta = (lo[i] - o[i]) * inv, tb = (hi[i] - o[i]) * inv;
-      const float t_min = ta < tb ? ta : tb, t_max = ta < tb ? tb : ta;
-      t_near = t_min > t_near ? t_min : t_near;
-      t_far = t_max < t_far ? t_max : t_far;
-    } else if (o[i] < lo[i] || o[i] > hi[i]) {
-      hit = false;
+      const float ta = (lo - o[i]) * inv, tb = (hi - o[i]) * inv;
+      const float t_min = ta < tb ? ta : tb, t_max = tb > ta ? tb : ta;
+      enter = t_min > enter ? t_min : enter;
+      exit = t_max < exit ? t_max : exit;
+    } else if (o[i] < lo || o[i] > hi) {
+      return kCulled;
     }
   }
-  return hit && t_near <= t_far;
+  const float t_near = enter > s.t0 ? enter : s.t0, t_far = exit < s.t1 ? exit : s.t1;
+  if (!(t_near <= t_far)) return kCulled;
+  if constexpr (kEndpoints) {
+    if ((enter <= s.t0 && s.t0 <= exit) || (enter <= s.t1 && s.t1 <= exit))
+      return kMetEndpointInside;
+  }
+  return kMet;
+}
+
+template <bool kEndpoints>
+IMP_CULL_NOINLINE CullResult cull_box_parallel(const Box4& box, const imp_shaft& s) {
+  return cull_box_portable<kEndpoints>(box, s);
+}
+
+// The same with the three slabs in one SSE register, lane for lane the same arithmetic.
+template <bool kEndpoints>
+inline CullResult cull_box(const Box4& box, const imp_shaft& s) {
+  static_assert(sizeof(imp_shaft) == 16 * sizeof(float), "imp_shaft is 16 packed floats");
+#if defined(__SSE2__)
+  // Four-float loads from the shaft: origin[0..2] + dir[0], and dir[0..2] + t0 (the fourth
+  // lane is never used). Both stay inside the 64-byte struct.
+  const __m128 o = _mm_loadu_ps(s.origin);
+  const __m128 d = _mm_loadu_ps(s.dir);
+  if ((_mm_movemask_ps(_mm_cmpeq_ps(d, _mm_setzero_ps())) & 7) != 0)
+    return cull_box_parallel<kEndpoints>(box, s);  // an axis without a slab: rare
+  const __m128 p = _mm_mul_ps(_mm_sub_ps(_mm_load_ps(box.center), o), d);
+  // ((x + y) + z), the order of the portable path; then the clamp to [t0, t1].
+  __m128 t_star =
+      _mm_add_ss(_mm_add_ss(p, _mm_shuffle_ps(p, p, _MM_SHUFFLE(1, 1, 1, 1))), _mm_movehl_ps(p, p));
+  t_star = _mm_min_ss(_mm_max_ss(t_star, _mm_load_ss(&s.t0)), _mm_load_ss(&s.t1));
+  const __m128 r = _mm_add_ss(_mm_load_ss(&s.r0), _mm_mul_ss(_mm_load_ss(&s.k), t_star));
+  const __m128 grow2 = _mm_max_ss(_mm_add_ss(r, r), _mm_setzero_ps());  // r > 0 ? 2 r : 0
+  const __m128 grow = _mm_shuffle_ps(grow2, grow2, _MM_SHUFFLE(0, 0, 0, 0));
+  const __m128 lo = _mm_sub_ps(_mm_load_ps(box.lo), grow);
+  const __m128 hi = _mm_add_ps(_mm_load_ps(box.hi), grow);
+  const __m128 inv = _mm_div_ps(_mm_set1_ps(1.0f), d);
+  const __m128 ta = _mm_mul_ps(_mm_sub_ps(lo, o), inv);
+  const __m128 tb = _mm_mul_ps(_mm_sub_ps(hi, o), inv);
+  // min_ps(a, b) is a < b ? a : b and max_ps(b, a) is b > a ? b : a, the portable selects.
+  const __m128 t_min = _mm_min_ps(ta, tb), t_max = _mm_max_ps(tb, ta);
+  const __m128 enter =
+      _mm_max_ss(_mm_max_ss(t_min, _mm_shuffle_ps(t_min, t_min, _MM_SHUFFLE(1, 1, 1, 1))),
+                 _mm_movehl_ps(t_min, t_min));
+  const __m128 exit =
+      _mm_min_ss(_mm_min_ss(t_max, _mm_shuffle_ps(t_max, t_max, _MM_SHUFFLE(1, 1, 1, 1))),
+                 _mm_movehl_ps(t_max, t_max));
+  const float t_enter = _mm_cvtss_f32(enter), t_exit = _mm_cvtss_f32(exit);
+  const float t_near = t_enter > s.t0 ? t_enter : s.t0, t_far = t_exit < s.t1 ? t_exit : s.t1;
+  if (!(t_near <= t_far)) return kCulled;
+  if constexpr (kEndpoints) {
+    if ((t_enter <= s.t0 && s.t0 <= t_exit) || (t_enter <= s.t1 && s.t1 <= t_exit))
+      return kMetEndpointInside;
+  }
+  return kMet;
+#else
+  return cull_box_portable<kEndpoints>(box, s);
+#endif
 }
 
 // [0, 1], NaN -> 0: the last line of defence for hand-made shafts and odd payloads.

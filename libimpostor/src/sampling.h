@@ -1,54 +1,92 @@
 // Bilinear lookup in one pyramid level: between texel centres, zero outside the grid (the
-// format pads every level with a zero border, so this only matters off the padding). Never
-// reads outside the payload whatever (u, v) is, NaN included.
+// format pads every level above 0 with a zero border, so this only matters off the padding).
+// Never reads outside the payload whatever (u, v) is, NaN included.
+//
+// Two forms that compute the same value bit for bit:
+// - sample_bilinear(level, u, v): scalar, any encoding (a switch); for introspection and
+//   the portable build;
+// - lookup<Encoding>(level, uv): the query's hot path, specialised per encoding, with u and
+//   v in lanes 1 and 2 of an SSE register (where the plane frame of the query leaves them).
+// In both, the interior case (all four taps inside the grid, nearly every lookup) is a
+// short inlined path and the border case is out of line.
 #pragma once
 
 #include <cstdint>
+#include <cstring>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #include "asset.h"
 #include "texel_decode.h"
 
+#if defined(__GNUC__)
+#define IMP_NOINLINE __attribute__((noinline))
+// The query's lookup is a handful of instructions: always worth inlining into its caller.
+#define IMP_LOOKUP_INLINE inline __attribute__((always_inline))
+#else
+#define IMP_NOINLINE
+#define IMP_LOOKUP_INLINE inline
+#endif
+
 namespace impostor::detail {
 
+// Bilinear blend of the raw taps, then the encoding's scale (interpolation is linear, so the
+// UNORM scale is applied once instead of per tap).
 template <uint32_t Encoding>
-inline float sample_bilinear_as(const Level& level, float u, float v) {
-  const float fx = u * level.inv_texel + level.offset_u;
-  const float fy = v * level.inv_texel + level.offset_v;
-  // Written so that NaN fails too: no texel within reach, and no float->int conversion of an
-  // out-of-range value below.
-  if (!(fx > -1.0f && fx < level.width_f && fy > -1.0f && fy < level.height_f)) return 0.0f;
-  // fx + 1 > 0, so truncation is floor; rounding of fx + 1 may land one past the grid, which
-  // the border path absorbs.
-  const int32_t ix = static_cast<int32_t>(fx + 1.0f) - 1;
-  const int32_t iy = static_cast<int32_t>(fy + 1.0f) - 1;
-  const float ax = fx - static_cast<float>(ix), ay = fy - static_cast<float>(iy);
-  const unsigned char* t = level.texels;
-  const uint64_t stride = static_cast<uint32_t>(level.width);
-  float c00, c10, c01, c11;
-  if (ix >= 0 && iy >= 0 && ix + 1 < level.width && iy + 1 < level.height) {
-    // Interior, the common case: four unconditional loads.
-    const uint64_t i00 = static_cast<uint64_t>(iy) * stride + static_cast<uint64_t>(ix);
-    c00 = raw_texel<Encoding>(t, i00);
-    c10 = raw_texel<Encoding>(t, i00 + 1);
-    c01 = raw_texel<Encoding>(t, i00 + stride);
-    c11 = raw_texel<Encoding>(t, i00 + stride + 1);
-  } else {
-    // Border: texels outside the grid read as 0. Indices are formed only for texels inside.
-    const bool x0 = ix >= 0 && ix < level.width, x1 = ix + 1 >= 0 && ix + 1 < level.width;
-    const bool y0 = iy >= 0 && iy < level.height, y1 = iy + 1 >= 0 && iy + 1 < level.height;
-    auto at = [&](int32_t x, int32_t y) {
-      return raw_texel<Encoding>(t, static_cast<uint64_t>(y) * stride + static_cast<uint64_t>(x));
-    };
-    c00 = (x0 && y0) ? at(ix, iy) : 0.0f;
-    c10 = (x1 && y0) ? at(ix + 1, iy) : 0.0f;
-    c01 = (x0 && y1) ? at(ix, iy + 1) : 0.0f;
-    c11 = (x1 && y1) ? at(ix + 1, iy + 1) : 0.0f;
-  }
+inline float blend(float c00, float c10, float c01, float c11, float ax, float ay) {
   const float top = c00 + ax * (c10 - c00);
   const float bottom = c01 + ax * (c11 - c01);
   return (top + ay * (bottom - top)) * raw_scale<Encoding>();
 }
 
+// The lookup at continuous texel coordinates (fx, fy) when a tap may lie outside the grid.
+template <uint32_t Encoding>
+IMP_NOINLINE float sample_border(const Level& level, float fx, float fy) {
+  // Written so that NaN fails too: no texel within reach, and no float->int conversion of an
+  // out-of-range value below.
+  if (!(fx > -1.0f && fx < level.width_f && fy > -1.0f && fy < level.height_f)) return 0.0f;
+  // fx + 1 > 0, so truncation is floor; rounding of fx + 1 may land one past the grid, which
+  // the tests below absorb.
+  const int32_t ix = static_cast<int32_t>(fx + 1.0f) - 1;
+  const int32_t iy = static_cast<int32_t>(fy + 1.0f) - 1;
+  const float ax = fx - static_cast<float>(ix), ay = fy - static_cast<float>(iy);
+  const unsigned char* t = level.texels;
+  const uint64_t stride = static_cast<uint32_t>(level.width);
+  // Texels outside the grid read as 0. Indices are formed only for texels inside.
+  const bool x0 = ix >= 0 && ix < level.width, x1 = ix + 1 >= 0 && ix + 1 < level.width;
+  const bool y0 = iy >= 0 && iy < level.height, y1 = iy + 1 >= 0 && iy + 1 < level.height;
+  auto at = [&](int32_t x, int32_t y) {
+    return raw_texel<Encoding>(t, static_cast<uint64_t>(y) * stride + static_cast<uint64_t>(x));
+  };
+  const float c00 = (x0 && y0) ? at(ix, iy) : 0.0f;
+  const float c10 = (x1 && y0) ? at(ix + 1, iy) : 0.0f;
+  const float c01 = (x0 && y1) ? at(ix, iy + 1) : 0.0f;
+  const float c11 = (x1 && y1) ? at(ix + 1, iy + 1) : 0.0f;
+  return blend<Encoding>(c00, c10, c01, c11, ax, ay);
+}
+
+template <uint32_t Encoding>
+inline float sample_bilinear_as(const Level& level, float u, float v) {
+  const float fx = u * level.inv_texel + level.offset_u;
+  const float fy = v * level.inv_texel + level.offset_v;
+  // Interior: fx in [0, width - 1) puts both columns inside, and truncation is floor (NaN
+  // fails the test). Four unconditional loads.
+  if (fx >= 0.0f && fx < level.last_x && fy >= 0.0f && fy < level.last_y) {
+    const int32_t ix = static_cast<int32_t>(fx), iy = static_cast<int32_t>(fy);
+    const float ax = fx - static_cast<float>(ix), ay = fy - static_cast<float>(iy);
+    const uint64_t stride = static_cast<uint32_t>(level.width);
+    const uint64_t i00 = static_cast<uint64_t>(iy) * stride + static_cast<uint64_t>(ix);
+    const unsigned char* t = level.texels;
+    return blend<Encoding>(raw_texel<Encoding>(t, i00), raw_texel<Encoding>(t, i00 + 1),
+                           raw_texel<Encoding>(t, i00 + stride),
+                           raw_texel<Encoding>(t, i00 + stride + 1), ax, ay);
+  }
+  return sample_border<Encoding>(level, fx, fy);
+}
+
+// The switch on the level's own encoding: for assets whose levels mix encodings, and for
+// callers off the hot path.
 inline float sample_bilinear(const Level& level, float u, float v) {
   switch (level.encoding) {
     case PCSO_ENCODING_UNORM8: return sample_bilinear_as<PCSO_ENCODING_UNORM8>(level, u, v);
@@ -57,5 +95,180 @@ inline float sample_bilinear(const Level& level, float u, float v) {
     default: return sample_bilinear_as<PCSO_ENCODING_FLOAT>(level, u, v);
   }
 }
+
+// Plane coordinates as the query carries them: u and v in lanes 1 and 2 (SSE), or a pair.
+#if defined(__SSE2__)
+using PlanePoint = __m128;
+inline float point_u(PlanePoint p) {
+  return _mm_cvtss_f32(_mm_shuffle_ps(p, p, _MM_SHUFFLE(1, 1, 1, 1)));
+}
+inline float point_v(PlanePoint p) {
+  return _mm_cvtss_f32(_mm_movehl_ps(p, p));
+}
+#else
+struct PlanePoint {
+  float u, v;
+};
+inline float point_u(PlanePoint p) {
+  return p.u;
+}
+inline float point_v(PlanePoint p) {
+  return p.v;
+}
+#endif
+
+template <uint32_t Encoding>
+constexpr uint64_t bytes_per_texel() {
+  return Encoding == PCSO_ENCODING_UNORM8 ? 1 : Encoding == PCSO_ENCODING_FLOAT ? 4 : 2;
+}
+
+#if defined(__SSE2__)
+inline uint32_t load_u32(const unsigned char* p) {
+  uint32_t v;
+  std::memcpy(&v, p, 4);
+  return v;
+}
+
+// The four taps c00, c10, c01, c11 of the texel pair at `t` and the pair one row below, as
+// raw values (see raw_texel) in the lanes of one register: one conversion for all four.
+template <uint32_t Encoding>
+inline __m128 load_quad(const unsigned char* t, uint64_t stride) {
+  const __m128i zero = _mm_setzero_si128();
+  if constexpr (Encoding == PCSO_ENCODING_UNORM8) {
+    const uint32_t pairs = uint32_t{load_u16(t)} | uint32_t{load_u16(t + stride)} << 16;
+    const __m128i bytes = _mm_cvtsi32_si128(static_cast<int>(pairs));
+    return _mm_cvtepi32_ps(_mm_unpacklo_epi16(_mm_unpacklo_epi8(bytes, zero), zero));
+  } else {
+    if constexpr (Encoding == PCSO_ENCODING_FLOAT) {
+      return _mm_castsi128_ps(
+          _mm_unpacklo_epi64(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(t)),
+                             _mm_loadl_epi64(reinterpret_cast<const __m128i*>(t + stride))));
+    } else {
+      const __m128i halves = _mm_unpacklo_epi16(
+          _mm_unpacklo_epi32(_mm_cvtsi32_si128(static_cast<int>(load_u32(t))),
+                             _mm_cvtsi32_si128(static_cast<int>(load_u32(t + stride)))),
+          zero);  // four zero-extended 16-bit words
+      if constexpr (Encoding == PCSO_ENCODING_UNORM16) {
+        return _mm_cvtepi32_ps(halves);
+      } else {
+        static_assert(Encoding == PCSO_ENCODING_HALF, "unknown encoding");
+        // half_to_float, four at a time.
+        const __m128i sign = _mm_slli_epi32(_mm_and_si128(halves, _mm_set1_epi32(0x8000)), 16);
+        const __m128i magnitude = _mm_and_si128(halves, _mm_set1_epi32(0x7fff));
+        const __m128i finite = _mm_castps_si128(
+            _mm_mul_ps(_mm_castsi128_ps(_mm_slli_epi32(magnitude, 13)), _mm_set1_ps(0x1p112f)));
+        const __m128i special =
+            _mm_or_si128(_mm_set1_epi32(0x7f800000),
+                         _mm_slli_epi32(_mm_and_si128(magnitude, _mm_set1_epi32(0x3ff)), 13));
+        const __m128i is_special = _mm_cmpgt_epi32(magnitude, _mm_set1_epi32(0x7bff));
+        return _mm_castsi128_ps(
+            _mm_or_si128(sign, _mm_or_si128(_mm_and_si128(is_special, special),
+                                            _mm_andnot_si128(is_special, finite))));
+      }
+    }
+  }
+}
+
+// blend() on a quad, with ax and ay in lanes 1 and 2 of `frac`: the same operations.
+template <uint32_t Encoding>
+inline float blend_quad(__m128 quad, __m128 frac) {
+  const __m128 right = _mm_shuffle_ps(quad, quad, _MM_SHUFFLE(3, 3, 1, 1));  // c10 . c11 .
+  const __m128 ax = _mm_shuffle_ps(frac, frac, _MM_SHUFFLE(1, 1, 1, 1));
+  const __m128 rows = _mm_add_ps(quad, _mm_mul_ps(ax, _mm_sub_ps(right, quad)));  // top . bottom
+  const __m128 bottom = _mm_movehl_ps(rows, rows);
+  const __m128 ay = _mm_movehl_ps(frac, frac);
+  const __m128 value = _mm_add_ss(rows, _mm_mul_ss(ay, _mm_sub_ss(bottom, rows)));
+  return _mm_cvtss_f32(value) * raw_scale<Encoding>();
+}
+#endif
+
+template <uint32_t Encoding>
+inline float lookup(const Level& level, PlanePoint p);
+
+// Encoding 0 stands for "whatever each level says": assets whose levels mix encodings.
+template <>
+inline float lookup<0>(const Level& level, PlanePoint p) {
+  return sample_bilinear(level, point_u(p), point_v(p));
+}
+
+#if defined(__SSE2__)
+// The pieces of lookup(). Continuous texel coordinates f = p * scale4 + offset4 (fx, fy in
+// lanes 1 and 2, computed as in sample_bilinear_as; lanes 0 and 3 are ignored), and whether
+// all four taps are inside the grid.
+inline __m128 texel_coordinates(const Level& level, PlanePoint p, bool& interior) {
+  const __m128 f = _mm_add_ps(_mm_mul_ps(p, _mm_load_ps(level.scale4)), _mm_load_ps(level.offset4));
+  const __m128 inside =
+      _mm_and_ps(_mm_cmpge_ps(f, _mm_setzero_ps()), _mm_cmplt_ps(f, _mm_load_ps(level.last4)));
+  interior = (_mm_movemask_ps(inside) & 6) == 6;
+  return f;
+}
+
+// For an interior lookup: the address of tap (ix, iy) and (ax, ay) in lanes 1 and 2 of frac.
+template <uint32_t Encoding>
+inline const unsigned char* tap_address(const Level& level, __m128 f, __m128& frac) {
+  const __m128i i = _mm_cvttps_epi32(f);  // floor: f >= 0 in the lanes that count
+  frac = _mm_sub_ps(f, _mm_cvtepi32_ps(i));
+  const uint64_t ix = static_cast<uint32_t>(_mm_cvtsi128_si32(_mm_shuffle_epi32(i, 1)));
+  const uint64_t iy = static_cast<uint32_t>(_mm_cvtsi128_si32(_mm_shuffle_epi32(i, 2)));
+  return level.texels + (iy * level.stride + ix) * bytes_per_texel<Encoding>();
+}
+
+template <uint32_t Encoding>
+inline float border_lookup(const Level& level, __m128 f) {
+  return sample_border<Encoding>(level,
+                                 _mm_cvtss_f32(_mm_shuffle_ps(f, f, _MM_SHUFFLE(1, 1, 1, 1))),
+                                 _mm_cvtss_f32(_mm_movehl_ps(f, f)));
+}
+#endif
+
+template <uint32_t Encoding>
+IMP_LOOKUP_INLINE float lookup(const Level& level, PlanePoint p) {
+#if defined(__SSE2__)
+  bool interior;
+  const __m128 f = texel_coordinates(level, p, interior);
+  if (interior) {
+    __m128 frac;
+    const unsigned char* t = tap_address<Encoding>(level, f, frac);
+    return blend_quad<Encoding>(load_quad<Encoding>(t, level.stride * bytes_per_texel<Encoding>()),
+                                frac);
+  }
+  return border_lookup<Encoding>(level, f);
+#else
+  return sample_bilinear_as<Encoding>(level, p.u, p.v);
+#endif
+}
+
+#if defined(__SSE2__)
+// lookup() split in two, for the batch query's software pipeline (query.cpp): the first
+// half works out the texel address and prefetches its two rows (a border lookup, rare, is
+// done at once), the second, a query later, loads and blends.
+struct alignas(16) PendingLookup {
+  __m128 frac;                 // (ax, ay) in lanes 1 and 2
+  const unsigned char* texel;  // tap (ix, iy); nullptr when `value` holds the lookup
+  uint64_t stride;             // bytes per row
+  float value;
+};
+
+template <uint32_t Encoding>
+inline void start_lookup(const Level& level, PlanePoint p, PendingLookup& out) {
+  bool interior;
+  const __m128 f = texel_coordinates(level, p, interior);
+  if (interior) {
+    out.texel = tap_address<Encoding>(level, f, out.frac);
+    out.stride = level.stride * bytes_per_texel<Encoding>();
+    _mm_prefetch(reinterpret_cast<const char*>(out.texel), _MM_HINT_T0);
+    _mm_prefetch(reinterpret_cast<const char*>(out.texel + out.stride), _MM_HINT_T0);
+  } else {
+    out.texel = nullptr;
+    out.value = border_lookup<Encoding>(level, f);
+  }
+}
+
+template <uint32_t Encoding>
+inline float finish_lookup(const PendingLookup& l) {
+  if (l.texel == nullptr) return l.value;
+  return blend_quad<Encoding>(load_quad<Encoding>(l.texel, l.stride), l.frac);
+}
+#endif
 
 }  // namespace impostor::detail

@@ -23,7 +23,7 @@ struct Instance {
   float envelope_scale;        // largest singular value of A^-1: bounds how far any world length
                                // can stretch, so the culling envelope never shrinks too much
   float footprint_area_scale;  // |det A^-1|: with 1 / |A^-1 d| it maps cross-section areas
-  float world_min[3], world_max[3], world_center[3];  // box of the transformed bbox
+  Box4 world;                  // box of the transformed bbox, for the world-space cull
 };
 
 // Largest eigenvalue of a symmetric 3x3 matrix (the closed form of Smith, 1961).
@@ -89,8 +89,7 @@ inline float scene_visibility(const imp_scene& scene, const QueryParams& q, cons
   float visibility = 1.0f;
   bool met_any = false;
   for (const Instance& inst : scene.instances) {
-    float lo[3], hi[3];
-    if (!grown_box_hit(inst.world_min, inst.world_max, inst.world_center, s, lo, hi)) continue;
+    if (cull_box<false>(inst.world, s) == kCulled) continue;
     const imp_shaft local = to_object_space(inst, s);
     uint32_t f = 0;
     const float occ = occlusion(*inst.asset, q, local, f);
@@ -156,7 +155,7 @@ extern "C" imp_result imp_scene_add_instance(imp_scene* scene, const imp_asset* 
   inv[2][1] = (a[0][1] * a[2][0] - a[0][0] * a[2][1]) / det;
   inv[2][2] = (a[0][0] * a[1][1] - a[0][1] * a[1][0]) / det;
 
-  Instance inst;
+  Instance inst{};  // zeroes the padding lanes of the world box
   inst.asset = asset;
   for (int i = 0; i < 3; ++i) {
     double translation = 0.0;
@@ -181,8 +180,8 @@ extern "C" imp_result imp_scene_add_instance(imp_scene* scene, const imp_asset* 
 
   // World box: the 8 transformed corners of the object box.
   for (int i = 0; i < 3; ++i) {
-    inst.world_min[i] = INFINITY;
-    inst.world_max[i] = -INFINITY;
+    inst.world.lo[i] = INFINITY;
+    inst.world.hi[i] = -INFINITY;
   }
   for (int corner = 0; corner < 8; ++corner) {
     const double p[3] = {(corner & 1) ? asset->bbox_max[0] : asset->bbox_min[0],
@@ -193,15 +192,15 @@ extern "C" imp_result imp_scene_add_instance(imp_scene* scene, const imp_asset* 
       // Round outwards so the float box contains the exact one.
       const float w_lo = std::nextafter(static_cast<float>(w), -INFINITY);
       const float w_hi = std::nextafter(static_cast<float>(w), INFINITY);
-      inst.world_min[i] = std::fmin(inst.world_min[i], w_lo);
-      inst.world_max[i] = std::fmax(inst.world_max[i], w_hi);
+      inst.world.lo[i] = std::fmin(inst.world.lo[i], w_lo);
+      inst.world.hi[i] = std::fmax(inst.world.hi[i], w_hi);
     }
   }
   for (int i = 0; i < 3; ++i) {
-    if (!std::isfinite(inst.world_min[i]) || !std::isfinite(inst.world_max[i]) ||
+    if (!std::isfinite(inst.world.lo[i]) || !std::isfinite(inst.world.hi[i]) ||
         !std::isfinite(inst.inv_translation[i]))
       return IMP_ERROR_INVALID_ARGUMENT;
-    inst.world_center[i] = 0.5f * (inst.world_min[i] + inst.world_max[i]);
+    inst.world.center[i] = 0.5f * (inst.world.lo[i] + inst.world.hi[i]);
   }
   if (!std::isfinite(inst.envelope_scale) || !std::isfinite(inst.footprint_area_scale))
     return IMP_ERROR_INVALID_ARGUMENT;

@@ -88,7 +88,11 @@ extern "C" imp_result imp_shaft_sphere_to_sphere(const float a_in[3], float ra_i
   s.c0 = static_cast<float>(ra * ra);
   s.c1 = static_cast<float>(-2.0 * ra * ra / D);
   s.c2 = static_cast<float>((ra * ra + rb * rb) / (D * D));
-  if (!all_finite(s) || !(s.t1 > 0.0f)) return reject(out);
+  // Rounding to float can break the invariants of absurd proportions (balls 1e25 times
+  // smaller than their distance: c2 underflows to 0 and w(t)^2 turns negative), so the shaft
+  // is checked like a hand-made one: a constructor never returns a shaft that
+  // imp_shaft_check refuses. The check also covers finiteness and t0 < t1.
+  if (imp_shaft_check(&s) != IMP_OK) return reject(out);
   *out = s;
   return IMP_OK;
 }

@@ -76,7 +76,8 @@ std::vector<uint8_t> bake_impostor(const LoadedMesh& loaded, const BakeSettings&
                                      std::fabs(hi.x), std::fabs(hi.y), std::fabs(hi.z)});
   if (!(magnitude <= kMaxCoordinate)) {
     throw InputError(loaded.source_name + ": a vertex coordinate of magnitude " +
-                     detail::format_number(magnitude) + " is beyond the 1e18 that .pcso floats hold");
+                     detail::format_number(magnitude) +
+                     " is beyond the 1e18 that .pcso floats hold");
   }
   imp.bbox_min = lo;
   imp.bbox_max = hi;

@@ -121,8 +121,8 @@ bool fs_read_whole_file(std::vector<unsigned char>* out, std::string* err, const
     return false;
   }
   try {
-    const std::string bytes = read_file_bytes(
-        path, std::filesystem::path(path).filename().string(), context->external_bytes);
+    const std::string bytes = read_file_bytes(path, std::filesystem::path(path).filename().string(),
+                                              context->external_bytes);
     context->external_bytes -= bytes.size();
     context->hash->add(bytes.data(), bytes.size());
     out->assign(bytes.begin(), bytes.end());
@@ -300,8 +300,13 @@ struct Occurrences {
 
 class GltfScene {
  public:
-  GltfScene(const std::string& name, const tinygltf::Model& model, LoadStats& stats)
-      : name_(name), model_(model), stats_(stats), meshes_(model.meshes.size()) {}
+  GltfScene(const std::string& name, const tinygltf::Model& model, uint64_t max_triangles,
+            LoadStats& stats)
+      : name_(name),
+        model_(model),
+        max_triangles_(max_triangles),
+        stats_(stats),
+        meshes_(model.meshes.size()) {}
 
   Mesh build() {
     check_extensions();
@@ -516,6 +521,12 @@ class GltfScene {
         fail("the scene expands to more than " + std::to_string(kMaxSceneVertices) +
              " vertices (at node " + std::to_string(node) + ", mesh " + std::to_string(mesh_index) +
              ")");
+      }
+      // Instancing multiplies triangles without adding bytes: checked before they are copied.
+      if (out_.triangles.size() + p.triangles.size() > max_triangles_) {
+        fail("the scene expands to more than " + std::to_string(max_triangles_) +
+             " triangles (LoadLimits::max_triangles; at node " + std::to_string(node) + ", mesh " +
+             std::to_string(mesh_index) + ")");
       }
       for (const Vec3& v : p.positions) out_.positions.push_back(transform_point(world, v));
       const auto b = uint32_t(base);
@@ -776,6 +787,7 @@ class GltfScene {
 
   const std::string& name_;
   const tinygltf::Model& model_;
+  uint64_t max_triangles_;  // LoadLimits::max_triangles
   LoadStats& stats_;
   std::vector<MeshCache> meshes_;
   std::map<int, std::vector<double>> position_cache_;
@@ -810,7 +822,7 @@ std::string first_lines(const std::string& text) {
 }  // namespace
 
 Mesh read_gltf(const std::string& path, const std::string& file_name, std::string_view bytes,
-               bool binary, uint64_t external_bytes, LoadStats& stats, SourceHash& hash) {
+               bool binary, const LoadLimits& limits, LoadStats& stats, SourceHash& hash) {
   if (bytes.size() > std::numeric_limits<uint32_t>::max()) {
     throw InputError(file_name + ": glTF files of 4 GiB or more are not supported");
   }
@@ -818,7 +830,8 @@ Mesh read_gltf(const std::string& path, const std::string& file_name, std::strin
   context.hash = &hash;
   context.main_name = file_name;
   context.external_files = !path.empty();
-  context.external_bytes = external_bytes;
+  // load_mesh checked the main file against the limit.
+  context.external_bytes = limits.max_file_bytes - bytes.size();
   tinygltf::TinyGLTF loader;
   loader.SetImageLoader(&skip_image, nullptr);
   loader.SetFsCallbacks(
@@ -843,7 +856,7 @@ Mesh read_gltf(const std::string& path, const std::string& file_name, std::strin
   }
   if (!ok) throw InputError(file_name + ": " + first_lines(err.empty() ? warn : err));
   add_tinygltf_warnings(file_name, warn, stats);
-  return GltfScene(file_name, model, stats).build();
+  return GltfScene(file_name, model, limits.max_triangles, stats).build();
 }
 
 }  // namespace pcso::detail

@@ -79,9 +79,7 @@ Mesh read_by_extension(const std::string& path, const std::string& ext, const st
   if (ext == ".ply") return detail::read_ply(name, bytes, stats);
   if (ext == ".off") return detail::read_off(name, bytes, stats);
   if (ext == ".stl") return detail::read_stl(name, bytes, stats);
-  const uint64_t external_bytes = limits.max_file_bytes - bytes.size();  // bytes fit the limit
-  return detail::read_gltf(path, name, bytes, /*binary=*/ext == ".glb", external_bytes, stats,
-                           hash);
+  return detail::read_gltf(path, name, bytes, /*binary=*/ext == ".glb", limits, stats, hash);
 }
 
 // The common part of load_mesh and load_mesh_from_memory: `read_bytes` returns the main file.

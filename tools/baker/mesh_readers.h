@@ -17,6 +17,7 @@
 #include <string_view>
 
 #include "mesh.h"
+#include "mesh_loader.h"
 
 namespace pcso::detail {
 
@@ -44,9 +45,10 @@ Mesh read_off(const std::string& file_name, std::string_view bytes, LoadStats& s
 Mesh read_stl(const std::string& file_name, std::string_view bytes, LoadStats& stats);
 
 // `path` locates external buffers (relative URIs resolve against its directory); an empty
-// `path` (a load from memory) refuses them. Each one read is added to `hash` and must fit in
-// `external_bytes`, what is left of LoadLimits::max_file_bytes. `binary` selects .glb parsing.
+// `path` (a load from memory) refuses them. Each one read is added to `hash`; with the main
+// file they must fit in limits.max_file_bytes, and node instancing stops at
+// limits.max_triangles (it multiplies triangles without more bytes). `binary` selects .glb.
 Mesh read_gltf(const std::string& path, const std::string& file_name, std::string_view bytes,
-               bool binary, uint64_t external_bytes, LoadStats& stats, SourceHash& hash);
+               bool binary, const LoadLimits& limits, LoadStats& stats, SourceHash& hash);
 
 }  // namespace pcso::detail

@@ -7,6 +7,7 @@ add_executable(pcso
   export_exr_command.cpp
   import_exr_command.cpp
   inspect_command.cpp
+  query_command.cpp
   verify_command.cpp)
 target_link_libraries(pcso PRIVATE pcso_baker pcso_batch pcso_exr pcso_eval pcso_warnings CLI11::CLI11 nlohmann_json::nlohmann_json)
 install(TARGETS pcso RUNTIME DESTINATION bin)

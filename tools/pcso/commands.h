@@ -13,6 +13,7 @@ void register_import_exr(CLI::App& app, int* status);
 void register_inspect(CLI::App& app, int* status);
 void register_verify(CLI::App& app, int* status);
 void register_eval(CLI::App& app, int* status);
+void register_query(CLI::App& app, int* status);
 
 // True when standard error is a terminal (progress lines are drawn only there).
 bool stderr_is_terminal();

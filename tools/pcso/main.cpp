@@ -28,6 +28,7 @@ int main(int argc, char** argv) {
   pcso::cli::register_inspect(app, &status);
   pcso::cli::register_verify(app, &status);
   pcso::cli::register_eval(app, &status);
+  pcso::cli::register_query(app, &status);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

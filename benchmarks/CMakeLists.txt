@@ -1,0 +1,8 @@
+# Speed figures (Google Benchmark), not tests: built with -DPCSO_BUILD_BENCHMARKS=ON and run
+# by hand (docs/results.md, "Query speed", says how).
+find_package(benchmark REQUIRED)
+
+add_executable(pcso_query_benchmark query_benchmark.cpp)
+# The baker bakes the timed assets at start-up; libimpostor is what is timed.
+target_link_libraries(pcso_query_benchmark PRIVATE
+  impostor::impostor pcso_baker pcso_mesh_io benchmark::benchmark pcso_warnings)
