@@ -109,40 +109,40 @@ typedef struct pcso_file_header {
 } pcso_file_header;
 
 typedef struct pcso_plane_record {
-  float normal[3];     /* unit normal; the plane serves n and -n */
-  float axis_u[3];     /* unit in-plane axis, texel columns grow along it */
-  float axis_v[3];     /* unit in-plane axis = cross(normal, axis_u), rows grow along it */
-  float covered_area;  /* world units^2: integral of level-0 coverage over the plane */
+  float normal[3];    /* unit normal; the plane serves n and -n */
+  float axis_u[3];    /* unit in-plane axis, texel columns grow along it */
+  float axis_v[3];    /* unit in-plane axis = cross(normal, axis_u), rows grow along it */
+  float covered_area; /* world units^2: integral of level-0 coverage over the plane */
   uint32_t reserved[6];
 } pcso_plane_record;
 
 typedef struct pcso_level_record {
-  uint32_t plane;          /* index of the plane this level belongs to */
-  uint32_t level;          /* 0 = silhouette, i >= 1 blurred */
-  uint32_t width;          /* texels along axis_u */
-  uint32_t height;         /* texels along axis_v */
-  uint32_t encoding;       /* enum pcso_encoding */
-  float origin_u;          /* plane coordinates (relative to center) of the outer */
-  float origin_v;          /*   corner of texel (0, 0) */
-  float texel_size;        /* world units per texel, square texels */
-  float blur_radius;       /* world units: R_i * level0_texel_size, 0 at level 0 */
-  float sigma;             /* world units: sigma_scale * blur_radius */
-  uint64_t payload_offset; /* absolute, multiple of PCSO_ALIGNMENT */
-  uint64_t payload_size;   /* width * height * bytes per texel */
+  uint32_t plane;            /* index of the plane this level belongs to */
+  uint32_t level;            /* 0 = silhouette, i >= 1 blurred */
+  uint32_t width;            /* texels along axis_u */
+  uint32_t height;           /* texels along axis_v */
+  uint32_t encoding;         /* enum pcso_encoding */
+  float origin_u;            /* plane coordinates (relative to center) of the outer */
+  float origin_v;            /*   corner of texel (0, 0) */
+  float texel_size;          /* world units per texel, square texels */
+  float blur_radius;         /* world units: R_i * level0_texel_size, 0 at level 0 */
+  float sigma;               /* world units: sigma_scale * blur_radius */
+  uint64_t payload_offset;   /* absolute, multiple of PCSO_ALIGNMENT */
+  uint64_t payload_size;     /* width * height * bytes per texel */
   uint64_t payload_checksum; /* XXH64 of the payload bytes */
 } pcso_level_record;
 
 typedef struct pcso_bake_info {
-  char source_name[PCSO_SOURCE_NAME_SIZE]; /* UTF-8 file name of the mesh, NUL-padded */
-  uint64_t source_hash;                    /* XXH64 of the mesh file's bytes */
-  uint64_t triangle_count;                 /* triangles rasterized */
-  uint64_t degenerate_count;               /* zero-area triangles dropped */
-  uint32_t skipped_primitives;             /* points/lines primitives not rasterized */
-  uint32_t setting_planes;                 /* requested plane count */
-  uint32_t setting_resolution;             /* level-0 texels along the longer side */
-  uint32_t setting_levels;                 /* requested level count */
-  uint32_t setting_encoding;               /* enum pcso_encoding */
-  uint32_t setting_supersample;            /* sub-rows per texel in the rasterizer */
+  char source_name[PCSO_SOURCE_NAME_SIZE];   /* UTF-8 file name of the mesh, NUL-padded */
+  uint64_t source_hash;                      /* XXH64 of the mesh file's bytes */
+  uint64_t triangle_count;                   /* triangles rasterized */
+  uint64_t degenerate_count;                 /* zero-area triangles dropped */
+  uint32_t skipped_primitives;               /* points/lines primitives not rasterized */
+  uint32_t setting_planes;                   /* requested plane count */
+  uint32_t setting_resolution;               /* level-0 texels along the longer side */
+  uint32_t setting_levels;                   /* requested level count */
+  uint32_t setting_encoding;                 /* enum pcso_encoding */
+  uint32_t setting_supersample;              /* sub-rows per texel in the rasterizer */
   char tool_version[PCSO_TOOL_VERSION_SIZE]; /* producer, e.g. "pcso 0.1.0" */
   uint64_t reserved[22];
 } pcso_bake_info;

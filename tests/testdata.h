@@ -18,7 +18,9 @@ inline std::filesystem::path testdata_dir() {
   return PCSO_TESTDATA_DEFAULT;
 }
 
-inline bool have_testdata() { return std::filesystem::is_directory(testdata_dir()); }
+inline bool have_testdata() {
+  return std::filesystem::is_directory(testdata_dir());
+}
 
 inline std::filesystem::path testdata(const std::string& relative) {
   return testdata_dir() / relative;
@@ -35,9 +37,9 @@ inline std::filesystem::path scratch_dir(const std::string& name) {
 
 }  // namespace pcso::test
 
-#define PCSO_REQUIRE_TESTDATA()                                                        \
-  do {                                                                                 \
-    if (!::pcso::test::have_testdata())                                                \
-      GTEST_SKIP() << "testdata not found at " << ::pcso::test::testdata_dir()         \
-                   << " (set PCSO_TESTDATA)";                                          \
+#define PCSO_REQUIRE_TESTDATA()                                                \
+  do {                                                                         \
+    if (!::pcso::test::have_testdata())                                        \
+      GTEST_SKIP() << "testdata not found at " << ::pcso::test::testdata_dir() \
+                   << " (set PCSO_TESTDATA)";                                  \
   } while (0)

@@ -28,8 +28,8 @@ struct LoadStats {
 struct LoadedMesh {
   Mesh mesh;
   LoadStats stats;
-  std::string source_name;  // file name (no directory) of the mesh
-  uint64_t source_hash = 0; // imp_checksum64 over the bytes of every file the load read
+  std::string source_name;   // file name (no directory) of the mesh
+  uint64_t source_hash = 0;  // imp_checksum64 over the bytes of every file the load read
 };
 
 // A problem with an input file. what() names the file (and the line for text formats):

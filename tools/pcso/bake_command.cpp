@@ -112,7 +112,8 @@ int run_bake(BakeOptions& o) {
   if (o.meshes.size() > 1 && !o.json) {
     std::printf("baked %zu of %zu meshes: %llu triangles, %llu bytes, %.3f s\n",
                 o.meshes.size() - size_t(failed), o.meshes.size(),
-                (unsigned long long)total_triangles, (unsigned long long)total_bytes, total_seconds);
+                (unsigned long long)total_triangles, (unsigned long long)total_bytes,
+                total_seconds);
   }
   if (failed > 0 && o.meshes.size() > 1) {
     std::fprintf(stderr, "pcso bake: %d of %zu meshes failed\n", failed, o.meshes.size());
