@@ -109,6 +109,16 @@ const BakedAsset& baked(uint32_t encoding) {
     slot = std::make_unique<BakedAsset>();
     slot->bytes = pcso::bake_impostor(mesh(), settings);
     slot->asset = impostor::Asset::open_memory(slot->bytes.data(), slot->bytes.size());
+    // What is timed, on stderr (the benchmark table goes to stdout).
+    const imp_asset_info info = slot->asset.info();
+    std::fprintf(stderr,
+                 "baked %s (%llu triangles, box %.3g x %.3g x %.3g), encoding %u: %u planes x %u "
+                 "levels, %.2f MB\n",
+                 info.source_name, static_cast<unsigned long long>(info.triangle_count),
+                 double(info.bbox_max[0] - info.bbox_min[0]),
+                 double(info.bbox_max[1] - info.bbox_min[1]),
+                 double(info.bbox_max[2] - info.bbox_min[2]), encoding, info.plane_count,
+                 info.level_count, double(info.file_size) / 1e6);
     // A rotated, uniformly scaled and moved instance: the scene path carries every shaft
     // into object space, which is what is timed. The shafts are generated in world space.
     const float c = std::cos(0.5f), s = std::sin(0.5f), k = 1.5f;

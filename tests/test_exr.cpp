@@ -113,6 +113,17 @@ bool contains(const std::string& s, const std::string& part) {
 
 // ---- crafting EXRs with OpenEXR's own API -------------------------------------------------
 
+// Header::erase of OpenEXR 3.1 (Debian 12) drops an attribute without deleting it, which
+// LeakSanitizer reports (fixed upstream in 3.2, AcademySoftwareFoundation/openexr#1520): the
+// header is rebuilt without it instead. For attributes a default Imf::Header does not have.
+void erase_attribute(Imf::Header& header, const char* name) {
+  Imf::Header rebuilt;
+  for (Imf::Header::ConstIterator it = header.begin(); it != header.end(); ++it) {
+    if (std::strcmp(it.name(), name) != 0) rebuilt.insert(it.name(), it.attribute());
+  }
+  header = rebuilt;
+}
+
 struct Part {
   Imf::Header header;
   int width = 0, height = 0;
@@ -143,7 +154,7 @@ std::vector<Part> read_parts(const std::string& path) {
 void write_parts(const std::string& path, std::vector<Part> parts) {
   std::vector<Imf::Header> headers;
   for (Part& p : parts) {
-    p.header.erase("chunkCount");
+    erase_attribute(p.header, "chunkCount");
     p.header.dataWindow() = Imath::Box2i(Imath::V2i(0, 0), Imath::V2i(p.width - 1, p.height - 1));
     p.header.channels() = Imf::ChannelList();
     p.header.channels().insert("Y", Imf::Channel(Imf::FLOAT));  // every value kept exactly
@@ -441,7 +452,7 @@ TEST_F(ExrTest, RefusesAnUnexpectedPart) {
 TEST_F(ExrTest, RefusesAnAttributeOfTheWrongType) {
   const std::string bad = craft("wrong-type.exr", [](std::vector<Part>& parts) {
     Imf::Header& h = find_part(parts, "plane02.level0").header;
-    h.erase("pcso/normal");  // insert() refuses to change an attribute's type
+    erase_attribute(h, "pcso/normal");  // insert() refuses to change an attribute's type
     h.insert("pcso/normal", Imf::StringAttribute("up"));
   });
   const std::string e = exr_error(bad);
@@ -452,7 +463,7 @@ TEST_F(ExrTest, RefusesAnAttributeOfTheWrongType) {
 
   const std::string bad_count = craft("wrong-count.exr", [](std::vector<Part>& parts) {
     Imf::Header& h = find_part(parts, "plane00.level0").header;
-    h.erase("pcso/planeCount");
+    erase_attribute(h, "pcso/planeCount");
     h.insert("pcso/planeCount", Imf::FloatAttribute(4));
   });
   const std::string e2 = exr_error(bad_count);
@@ -474,7 +485,7 @@ TEST_F(ExrTest, RefusesPlaneAttributesThatDisagreeBetweenLevels) {
 
 TEST_F(ExrTest, RefusesAMissingAttribute) {
   const std::string bad = craft("no-texel-size.exr", [](std::vector<Part>& parts) {
-    find_part(parts, "plane03.level4").header.erase("pcso/texelSize");
+    erase_attribute(find_part(parts, "plane03.level4").header, "pcso/texelSize");
   });
   const std::string e = exr_error(bad);
   EXPECT_TRUE(contains(e, "part plane03.level4: attribute pcso/texelSize is missing")) << e;

@@ -119,7 +119,8 @@ IMP_ALWAYS_INLINE uint32_t similarities(const imp_asset& a, uint32_t first, uint
 // x = oc + t d, whose plane coordinates are u = dot(x, axis_u) and v = dot(x, axis_v); the
 // plane's frame (columns of the rows n, axis_u, axis_v) times a vector gives the three dot
 // products at once. False when t is outside [t0, t1] (the plane contributes nothing).
-// Computed in the order of the scalar formulas above, so both paths give the same bits.
+// Both paths evaluate the formulas in the same order (that of the scalar code before the SSE
+// one), so they give the same bits.
 inline bool hit_plane(const ShaftFrame& f, const Plane& plane, float dn, const imp_shaft& s,
                       float& t, PlanePoint& p) {
 #if defined(__SSE2__)
@@ -301,15 +302,10 @@ IMP_ALWAYS_INLINE void accumulate_candidates(const imp_asset& a, const QueryPara
   }
 }
 
-// The whole query against one impostor; inlined into the single-query dispatch and into
-// the batch loop (one copy per encoding each), so a batch pays no call per shaft.
+// Steps 2 to 4, for a shaft the cull let through.
 template <uint32_t Encoding>
-IMP_ALWAYS_INLINE float occlusion_as(const imp_asset& a, const QueryParams& q, const imp_shaft& s,
-                                     uint32_t& flags) {
-  if (!cull_and_classify(a, s, flags)) {
-    flags |= IMP_FLAG_CULLED;
-    return 0.0f;
-  }
+IMP_ALWAYS_INLINE float occlusion_met(const imp_asset& a, const QueryParams& q, const imp_shaft& s,
+                                      uint32_t& flags) {
   const ShaftFrame frame(a, s);
   float weighted = 0.0f, weight_sum = 0.0f;
   if (is_ray(q, s)) {
@@ -319,6 +315,18 @@ IMP_ALWAYS_INLINE float occlusion_as(const imp_asset& a, const QueryParams& q, c
   }
   if (weight_sum > 0.0f) return clamp01(weighted / weight_sum);
   return fallback_occlusion<Encoding>(a, q, s, frame, flags);
+}
+
+// The whole query against one impostor, inlined into the batch loop (one copy per
+// encoding), so a batch pays no call per shaft.
+template <uint32_t Encoding>
+IMP_ALWAYS_INLINE float occlusion_as(const imp_asset& a, const QueryParams& q, const imp_shaft& s,
+                                     uint32_t& flags) {
+  if (!cull_and_classify(a, s, flags)) {
+    flags |= IMP_FLAG_CULLED;
+    return 0.0f;
+  }
+  return occlusion_met<Encoding>(a, q, s, flags);
 }
 
 #if defined(__SSE2__)
@@ -499,23 +507,29 @@ imp_result resolve_query_config(const imp_query_config* config, QueryParams& par
 
 namespace {
 
-// One function per encoding for single queries (the scene's too), each with the whole
-// query inlined into it.
+// One function per encoding for single queries (the scene's too), each with steps 2 to 4
+// inlined into it.
 template <uint32_t Encoding>
-IMP_NOINLINE float occlusion_one(const imp_asset& a, const QueryParams& q, const imp_shaft& s,
-                                 uint32_t& flags) {
-  return occlusion_as<Encoding>(a, q, s, flags);
+IMP_NOINLINE float occlusion_met_one(const imp_asset& a, const QueryParams& q, const imp_shaft& s,
+                                     uint32_t& flags) {
+  return occlusion_met<Encoding>(a, q, s, flags);
 }
 
 }  // namespace
 
 float occlusion(const imp_asset& a, const QueryParams& q, const imp_shaft& s, uint32_t& flags) {
+  // The cull first, here: a culled shaft (most of a scene's instances) costs neither the call
+  // nor the frame set-up of the big function.
+  if (!cull_and_classify(a, s, flags)) {
+    flags |= IMP_FLAG_CULLED;
+    return 0.0f;
+  }
   switch (a.encoding) {
-    case PCSO_ENCODING_UNORM8: return occlusion_one<PCSO_ENCODING_UNORM8>(a, q, s, flags);
-    case PCSO_ENCODING_UNORM16: return occlusion_one<PCSO_ENCODING_UNORM16>(a, q, s, flags);
-    case PCSO_ENCODING_HALF: return occlusion_one<PCSO_ENCODING_HALF>(a, q, s, flags);
-    case PCSO_ENCODING_FLOAT: return occlusion_one<PCSO_ENCODING_FLOAT>(a, q, s, flags);
-    default: return occlusion_one<0>(a, q, s, flags);
+    case PCSO_ENCODING_UNORM8: return occlusion_met_one<PCSO_ENCODING_UNORM8>(a, q, s, flags);
+    case PCSO_ENCODING_UNORM16: return occlusion_met_one<PCSO_ENCODING_UNORM16>(a, q, s, flags);
+    case PCSO_ENCODING_HALF: return occlusion_met_one<PCSO_ENCODING_HALF>(a, q, s, flags);
+    case PCSO_ENCODING_FLOAT: return occlusion_met_one<PCSO_ENCODING_FLOAT>(a, q, s, flags);
+    default: return occlusion_met_one<0>(a, q, s, flags);
   }
 }
 

@@ -31,6 +31,7 @@ uint64_t line_of_offset(std::string_view text, size_t offset) {
 }
 
 void reject_nul(const std::string& file_name, std::string_view text, const char* how) {
+  if (text.empty()) return;  // an empty view's data() may be NULL, which memchr must not get
   const void* nul = std::memchr(text.data(), '\0', text.size());
   if (!nul) return;
   const size_t offset = size_t(static_cast<const char*>(nul) - text.data());
