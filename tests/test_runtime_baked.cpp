@@ -252,7 +252,9 @@ TEST(RuntimeBaked, InstanceUnderRotationAndUniformScaleMatchesABakeOfTheMovedMes
   // directions and agree only to the method's angular error, not to rounding. So the stated
   // tolerance is against the truth: over far-field p2c/c2c shafts (64 planes), the instance's
   // RMSE against Monte Carlo ground truth is within 0.03 of the fresh bake's, and the two
-  // differ by less than 0.1 RMSE.
+  // differ by less than 0.15 RMSE. (Measured with the default query: 0.117 and 0.091 against
+  // the truth, 0.110 between them; the automatic threshold averages fewer planes than 0.85
+  // did (0.121 / 0.099 / 0.062), so each is closer to the truth and they differ more.)
   const pcso::LoadedMesh mesh = boxes();
   const Mat34 xform = similarity(1.7, {1, 2, 3}, 0.7, {-3, 1, 2});
   const pcso::LoadedMesh moved_mesh = transformed(mesh, xform);
@@ -294,7 +296,7 @@ TEST(RuntimeBaked, InstanceUnderRotationAndUniformScaleMatchesABakeOfTheMovedMes
       "moved mesh); between them %.4f\n",
       count, rmse_instance, rmse_bake, rmse_between);
   EXPECT_LT(rmse_instance, rmse_bake + 0.03);
-  EXPECT_LT(rmse_between, 0.1);
+  EXPECT_LT(rmse_between, 0.15);
 }
 
 // The batch entry points run their own loops (a software pipeline for shafts that are not

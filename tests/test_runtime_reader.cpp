@@ -1125,6 +1125,72 @@ TEST(RuntimeQuery, FallsBackWhenNoPlaneIsSimilarEnough) {
   EXPECT_EQ(flags & IMP_FLAG_NO_CANDIDATE, 0u);
 }
 
+TEST(RuntimeQuery, AutomaticThresholdFollowsTheCoveringSimilarity) {
+  // The reference file's planes cover every direction with similarity 0.7 (header): the
+  // automatic threshold stays at its floor, 0.85.
+  impostor::Asset asset = open_reference();
+  EXPECT_FLOAT_EQ(imp_asset_similarity_threshold(asset.get(), nullptr), 0.85f);
+  EXPECT_FLOAT_EQ(asset.similarity_threshold(), 0.85f);
+  // A dense layout's covering, less the margin for the baker's sampled estimate.
+  std::vector<uint8_t> dense = reference_bytes();
+  edit_header(dense, [](auto& h) { h.covering_similarity = 0.985f; });
+  reseal(dense);
+  impostor::Asset dense_asset = impostor::Asset::open_memory(dense.data(), dense.size());
+  const imp_asset* opened = dense_asset.get();
+  EXPECT_NEAR(imp_asset_similarity_threshold(opened, nullptr), 0.983f, 1e-6f);
+  // A threshold of the caller's own is used as given; a bad one is refused.
+  imp_query_config config = imp_query_config_default();
+  config.similarity_threshold = 0.5f;
+  EXPECT_EQ(imp_asset_similarity_threshold(opened, &config), 0.5f);
+  config.similarity_threshold = -0.5f;
+  EXPECT_LT(imp_asset_similarity_threshold(opened, &config), 0.0f);
+  EXPECT_LT(imp_asset_similarity_threshold(nullptr, nullptr), 0.0f);
+  // Along z (plane 0 has similarity 1, plane 1 has 0) both thresholds give plane 0 alone.
+  const imp_shaft s = p2p({0.1f, -0.3f, 3}, {0.1f, -0.3f, -3});
+  float a = -1, b = -1;
+  ASSERT_EQ(imp_asset_query(opened, nullptr, &s, &a, nullptr), IMP_OK);
+  ASSERT_EQ(imp_asset_query(asset.get(), nullptr, &s, &b, nullptr), IMP_OK);
+  EXPECT_EQ(a, b);
+}
+
+TEST(RuntimeQuery, AnswersAreContinuousAsAPlaneEntersTheCandidates) {
+  // The direction turns from +z (plane 0) towards +x (plane 1) in the xz-plane; at threshold
+  // 0.6 plane 1 becomes a candidate at sin(theta) = 0.6 while plane 0 (cos = 0.8) still is
+  // one. With the default weights (s_j - T) it enters with weight 0, so the answer moves by
+  // no more than the texture does over the step; the paper's weights (s_j) jump there.
+  impostor::Asset asset = open_reference();
+  const float entry = std::asin(0.6f), step = 2e-4f;
+  auto visibility_at = [&](float theta, uint32_t weighting) {
+    imp_query_config config = imp_query_config_default();
+    config.similarity_threshold = 0.6f;
+    config.weighting = weighting;
+    // The line meets plane 1 (x = 0) at (u, v) = (0.1, -0.9), on its empty border, and
+    // plane 0 (z = 0) near (0.675, 0.1), inside its pattern: their coverages differ.
+    const std::array<float, 3> c{0.0f, 0.1f, -0.9f};
+    const std::array<float, 3> d{std::sin(theta), 0.0f, std::cos(theta)};
+    uint32_t flags = 0;
+    const float v = query(
+        asset.get(),
+        p2p({c[0] - 5 * d[0], c[1], c[2] - 5 * d[2]}, {c[0] + 5 * d[0], c[1], c[2] + 5 * d[2]}),
+        &flags, &config);
+    EXPECT_EQ(flags & IMP_FLAG_NO_CANDIDATE, 0u) << theta;
+    return v;
+  };
+  const float before = visibility_at(entry - step, IMP_WEIGHT_ABOVE_THRESHOLD);
+  const float after = visibility_at(entry + step, IMP_WEIGHT_ABOVE_THRESHOLD);
+  EXPECT_LT(std::fabs(after - before), 0.01f) << before << " -> " << after;
+  const float jump_before = visibility_at(entry - step, IMP_WEIGHT_SIMILARITY);
+  const float jump_after = visibility_at(entry + step, IMP_WEIGHT_SIMILARITY);
+  EXPECT_GT(std::fabs(jump_after - jump_before), 0.05f)
+      << "the two planes' coverages must differ for this test to say anything";
+  // Invalid weightings are refused.
+  imp_query_config bad = imp_query_config_default();
+  bad.weighting = 2;
+  float v = 0;
+  const imp_shaft s = p2p({0, 0, -3}, {0, 0, 3});
+  EXPECT_EQ(imp_asset_query(asset.get(), &bad, &s, &v, nullptr), IMP_ERROR_INVALID_ARGUMENT);
+}
+
 TEST(RuntimeQuery, FlagsTheUnreliableRegimes) {
   impostor::Asset asset = open_reference();
   uint32_t flags = 0;

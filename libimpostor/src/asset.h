@@ -77,6 +77,9 @@ struct imp_asset {
   impostor::detail::Box4 box{};  // the bbox and its centre (the cull's t*) for the cull;
                                  // header.center is where the planes pass
   float diagonal = 0;            // |bbox_max - bbox_min|, for IMP_FLAG_SHORT_SHAFT
+  float contact_margin = 0;      // 1e-3 diagonal: an end this near the box is in contact
+  // The similarity threshold IMP_SIMILARITY_AUTO resolves to for this asset.
+  float auto_threshold = 0;
 
   std::vector<impostor::detail::Plane> planes;
   // Normals again, structure-of-arrays and zero-padded to a multiple of 16 planes, so the

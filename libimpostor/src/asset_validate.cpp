@@ -14,6 +14,7 @@
 
 #include "asset_validate.h"
 #include "checksum.h"
+#include "query.h"
 #include "texel_decode.h"
 
 namespace impostor::detail {
@@ -439,6 +440,8 @@ imp_result validate_and_unpack(imp_asset& a, const OpenLimits& lim, ErrorSink& e
                dy = double(h.bbox_max[1]) - h.bbox_min[1],
                dz = double(h.bbox_max[2]) - h.bbox_min[2];
   a.diagonal = static_cast<float>(std::sqrt(dx * dx + dy * dy + dz * dz));
+  a.contact_margin = 1e-3f * a.diagonal;
+  a.auto_threshold = impostor::detail::auto_similarity_threshold(h.covering_similarity);
 
   a.plane_records.resize(P);
   a.planes.resize(P);

@@ -44,9 +44,8 @@ inline uint32_t lowest_bit(uint32_t mask) {
 // Step 1: the Minkowski cull, plus the regime flags that depend on the box. Returns false
 // when the centre line misses the grown box within [t0, t1].
 inline bool cull_and_classify(const imp_asset& a, const imp_shaft& s, uint32_t& flags) {
-  const CullResult cull = cull_box<true>(a.box, s);
-  if (cull == kCulled) return false;
-  if (cull == kMetEndpointInside) flags |= IMP_FLAG_ENDPOINT_INSIDE;
+  if (cull_box(a.box, s) == kCulled) return false;
+  if (endpoint_inside(a.box, s, a.contact_margin)) flags |= IMP_FLAG_ENDPOINT_INSIDE;
   if (s.t1 - s.t0 < a.diagonal) flags |= IMP_FLAG_SHORT_SHAFT;
   return true;
 }
@@ -287,17 +286,19 @@ IMP_ALWAYS_INLINE void accumulate_candidates(const imp_asset& a, const QueryPara
                                              const imp_shaft& s, const ShaftFrame& frame,
                                              float& weighted, float& weight_sum, uint32_t& flags) {
   const Plane* planes = a.planes.data();
+  const float threshold = similarity_threshold(a, q);
+  const float offset = weight_offset(q, threshold);
   for (uint32_t first = 0; first < a.plane_count; first += kChunk) {
     const uint32_t n = a.plane_count - first < kChunk ? a.plane_count - first : kChunk;
     float dn[kChunk];  // [0, n) written by similarities()
-    uint32_t mask = similarities(a, first, n, s, q.threshold, dn);
+    uint32_t mask = similarities(a, first, n, s, threshold, dn);
     while (mask != 0) {
       const uint32_t j = lowest_bit(mask);
       mask &= mask - 1;
-      const float sim = std::fabs(dn[j]);
-      weight_sum += sim;
+      const float w = std::fabs(dn[j]) - offset;
+      weight_sum += w;
       weighted +=
-          sim * plane_coverage<Encoding, kRay>(a, q, s, frame, planes[first + j], dn[j], flags);
+          w * plane_coverage<Encoding, kRay>(a, q, s, frame, planes[first + j], dn[j], flags);
     }
   }
 }
@@ -337,7 +338,7 @@ IMP_ALWAYS_INLINE float occlusion_as(const imp_asset& a, const QueryParams& q, c
 // of the second (loads and blends), which finds its texels on their way. Both halves do the
 // arithmetic of the direct query in the same order, so the answers are the same bit for bit.
 struct PendingCandidate {
-  float sim;
+  float weight;
   float blend;       // lookups == 2: c = first + blend (second - first)
   float value;       // lookups == 0: c itself
   uint32_t lookups;  // 0, 1 or 2, in slots 2i and 2i + 1
@@ -380,15 +381,17 @@ IMP_ALWAYS_INLINE void start_candidates(const imp_asset& a, const QueryParams& q
   float dn[kChunk];
   // (Clamped to the chunk for the compiler's sake: the caller guarantees it already.)
   const uint32_t n = a.plane_count < kChunk ? a.plane_count : kChunk;
-  uint32_t mask = similarities(a, 0, n, s, q.threshold, dn);
+  const float threshold = similarity_threshold(a, q);
+  const float offset = weight_offset(q, threshold);
+  uint32_t mask = similarities(a, 0, n, s, threshold, dn);
   float weight_sum = 0.0f;
   uint32_t count = 0;
   while (mask != 0) {
     const uint32_t j = lowest_bit(mask);
     mask &= mask - 1;
     PendingCandidate& c = out.candidates[count];
-    c.sim = std::fabs(dn[j]);
-    weight_sum += c.sim;
+    c.weight = std::fabs(dn[j]) - offset;
+    weight_sum += c.weight;
     DeferredSink<Encoding> sink{c, &out.lookups[2 * count]};
     plane_coverage<Encoding, kRay>(a, q, s, frame, a.planes[j], dn[j], out.flags, sink);
     ++count;
@@ -433,7 +436,7 @@ IMP_ALWAYS_INLINE float finish_query(const PendingQuery& pending) {
         coverage = first + c.blend * (second - first);
       }
     }
-    weighted += c.sim * coverage;
+    weighted += c.weight * coverage;
   }
   return clamp01(weighted / pending.weight_sum);
 }
@@ -475,11 +478,13 @@ namespace {
 
 QueryParams params_from(const imp_query_config& c) {
   QueryParams params;
-  params.threshold = c.similarity_threshold;
+  params.auto_threshold = c.similarity_threshold == IMP_SIMILARITY_AUTO;
+  params.threshold = params.auto_threshold ? 0.0f : c.similarity_threshold;
   params.level_by_envelope = c.level_selection == IMP_LEVEL_BY_ENVELOPE;
   params.fallback_unoccluded = c.fallback == IMP_FALLBACK_UNOCCLUDED;
   params.fallback_plane_count = c.fallback_plane_count;
   params.wide_clamp_top = c.wide_rule == IMP_WIDE_CLAMP_TOP;
+  params.similarity_weights = c.weighting == IMP_WEIGHT_SIMILARITY;
   return params;
 }
 
@@ -495,10 +500,12 @@ imp_result resolve_query_config(const imp_query_config* config, QueryParams& par
   if (config->struct_size < 2 * sizeof(uint32_t)) return IMP_ERROR_INVALID_ARGUMENT;
   imp_query_config c = imp_query_config_default();
   std::memcpy(&c, config, config->struct_size < sizeof c ? config->struct_size : sizeof c);
-  if (!(c.similarity_threshold >= 0.0f && c.similarity_threshold <= 1.0f) ||
-      c.level_selection > IMP_LEVEL_BY_ENVELOPE || c.fallback > IMP_FALLBACK_UNOCCLUDED ||
-      c.fallback_plane_count < 1 || c.fallback_plane_count > kMaxFallbackPlanes ||
-      c.wide_rule > IMP_WIDE_CLAMP_TOP) {
+  const bool threshold_ok = c.similarity_threshold == IMP_SIMILARITY_AUTO ||
+                            (c.similarity_threshold >= 0.0f && c.similarity_threshold <= 1.0f);
+  if (!threshold_ok || c.level_selection > IMP_LEVEL_BY_ENVELOPE ||
+      c.fallback > IMP_FALLBACK_UNOCCLUDED || c.fallback_plane_count < 1 ||
+      c.fallback_plane_count > kMaxFallbackPlanes || c.wide_rule > IMP_WIDE_CLAMP_TOP ||
+      c.weighting > IMP_WEIGHT_SIMILARITY) {
     return IMP_ERROR_INVALID_ARGUMENT;
   }
   params = params_from(c);
@@ -570,6 +577,13 @@ extern "C" imp_result imp_asset_query(const imp_asset* asset, const imp_query_co
     if (flags != nullptr) *flags = f;
     return IMP_OK;
   });
+}
+
+extern "C" float imp_asset_similarity_threshold(const imp_asset* asset,
+                                                const imp_query_config* config) {
+  impostor::detail::QueryParams q;
+  if (asset == nullptr || impostor::detail::resolve_query_config(config, q) != IMP_OK) return -1.0f;
+  return impostor::detail::similarity_threshold(*asset, q);
 }
 
 extern "C" imp_result imp_asset_query_batch(const imp_asset* asset, const imp_query_config* config,

@@ -20,14 +20,38 @@ namespace impostor::detail {
 
 // imp_query_config, checked and resolved once per call (or per batch).
 struct QueryParams {
-  float threshold;
+  float threshold;      // when !auto_threshold
+  bool auto_threshold;  // IMP_SIMILARITY_AUTO: each asset's own imp_asset::auto_threshold
   bool level_by_envelope;
   bool fallback_unoccluded;
   uint32_t fallback_plane_count;  // 1 .. kMaxFallbackPlanes
   bool wide_clamp_top;
+  bool similarity_weights;  // IMP_WEIGHT_SIMILARITY
 };
 
 constexpr uint32_t kMaxFallbackPlanes = 8;
+
+// What IMP_SIMILARITY_AUTO means for an asset whose planes cover every direction with
+// similarity `covering` (impostor.h): the plane set's own covering, less a margin for the
+// baker's sampled estimate of it (100,000 directions, within about 1e-3 of the true
+// minimum), and never below the paper's 0.85.
+constexpr float kAutoThresholdFloor = 0.85f;
+constexpr float kAutoThresholdMargin = 0.002f;
+inline float auto_similarity_threshold(float covering) {
+  const float t = covering - kAutoThresholdMargin;
+  return t > kAutoThresholdFloor ? (t < 1.0f ? t : 1.0f) : kAutoThresholdFloor;
+}
+
+inline float similarity_threshold(const imp_asset& a, const QueryParams& q) {
+  return q.auto_threshold ? a.auto_threshold : q.threshold;
+}
+
+// A candidate's weight is its similarity less this (imp_weighting): the threshold by
+// default, so that a plane enters and leaves the candidate set with weight 0 and the
+// estimate is continuous in the direction; 0 for the paper's weights.
+inline float weight_offset(const QueryParams& q, float threshold) {
+  return q.similarity_weights ? 0.0f : threshold;
+}
 
 // IMP_OK, or IMP_ERROR_INVALID_ARGUMENT for a config outside its documented ranges.
 imp_result resolve_query_config(const imp_query_config* config, QueryParams& params);
@@ -40,18 +64,15 @@ float occlusion(const imp_asset& asset, const QueryParams& params, const imp_sha
 // The outcome of the cull.
 enum CullResult : uint32_t {
   kCulled = 0,
-  kMet = 1,                // the centre line meets the grown box within [t0, t1]
-  kMetEndpointInside = 3,  // ... and an end of it lies inside the grown box
+  kMet = 1,  // the centre line meets the grown box within [t0, t1]
 };
 
 // Does the centre line of `s`, within [t0, t1], meet `box` grown on every side by the
 // envelope's diameter 2 r(t*), t* = dot(center - o, d) clamped to [t0, t1]? (The paper's
-// Minkowski cull.) With kEndpoints, also whether o + t0 d or o + t1 d lies inside the grown
-// box (IMP_FLAG_ENDPOINT_INSIDE): the slab test's entry and exit bracket t0 (or t1).
+// Minkowski cull.)
 //
 // The portable form, and the SSE path's fallback for directions with a zero component
 // (whose axis has no slab: it passes when the origin lies within [lo, hi] on it).
-template <bool kEndpoints>
 inline CullResult cull_box_portable(const Box4& box, const imp_shaft& s) {
   const float* o = s.origin;
   const float* d = s.dir;
@@ -75,21 +96,14 @@ inline CullResult cull_box_portable(const Box4& box, const imp_shaft& s) {
     }
   }
   const float t_near = enter > s.t0 ? enter : s.t0, t_far = exit < s.t1 ? exit : s.t1;
-  if (!(t_near <= t_far)) return kCulled;
-  if constexpr (kEndpoints) {
-    if ((enter <= s.t0 && s.t0 <= exit) || (enter <= s.t1 && s.t1 <= exit))
-      return kMetEndpointInside;
-  }
-  return kMet;
+  return t_near <= t_far ? kMet : kCulled;
 }
 
-template <bool kEndpoints>
-IMP_CULL_NOINLINE CullResult cull_box_parallel(const Box4& box, const imp_shaft& s) {
-  return cull_box_portable<kEndpoints>(box, s);
+IMP_CULL_NOINLINE inline CullResult cull_box_parallel(const Box4& box, const imp_shaft& s) {
+  return cull_box_portable(box, s);
 }
 
 // The same with the three slabs in one SSE register, lane for lane the same arithmetic.
-template <bool kEndpoints>
 inline CullResult cull_box(const Box4& box, const imp_shaft& s) {
   static_assert(sizeof(imp_shaft) == 16 * sizeof(float), "imp_shaft is 16 packed floats");
 #if defined(__SSE2__)
@@ -98,7 +112,7 @@ inline CullResult cull_box(const Box4& box, const imp_shaft& s) {
   const __m128 o = _mm_loadu_ps(s.origin);
   const __m128 d = _mm_loadu_ps(s.dir);
   if ((_mm_movemask_ps(_mm_cmpeq_ps(d, _mm_setzero_ps())) & 7) != 0)
-    return cull_box_parallel<kEndpoints>(box, s);  // an axis without a slab: rare
+    return cull_box_parallel(box, s);  // an axis without a slab: rare
   const __m128 p = _mm_mul_ps(_mm_sub_ps(_mm_load_ps(box.center), o), d);
   // ((x + y) + z), the order of the portable path; then the clamp to [t0, t1].
   __m128 t_star =
@@ -122,15 +136,28 @@ inline CullResult cull_box(const Box4& box, const imp_shaft& s) {
                  _mm_movehl_ps(t_max, t_max));
   const float t_enter = _mm_cvtss_f32(enter), t_exit = _mm_cvtss_f32(exit);
   const float t_near = t_enter > s.t0 ? t_enter : s.t0, t_far = t_exit < s.t1 ? t_exit : s.t1;
-  if (!(t_near <= t_far)) return kCulled;
-  if constexpr (kEndpoints) {
-    if ((t_enter <= s.t0 && s.t0 <= t_exit) || (t_enter <= s.t1 && s.t1 <= t_exit))
-      return kMetEndpointInside;
-  }
-  return kMet;
+  return t_near <= t_far ? kMet : kCulled;
 #else
-  return cull_box_portable<kEndpoints>(box, s);
+  return cull_box_portable(box, s);
 #endif
+}
+
+// IMP_FLAG_ENDPOINT_INSIDE: does an end of the shaft, the ball of radius r(t) about
+// o + t d for t = t0 and t = t1, reach into `box` grown by `margin`? (Contact and self
+// shadow: the end is on or in the object.) The margin catches points a renderer has offset
+// off a surface; the grown box of the cull would also flag the far ends of wide cones.
+inline bool endpoint_inside(const Box4& box, const imp_shaft& s, float margin) {
+  for (const float t : {s.t0, s.t1}) {
+    const float r = s.r0 + s.k * t;
+    const float grow = (r > 0.0f ? r : 0.0f) + margin;
+    bool inside = true;
+    for (int i = 0; i < 3; ++i) {
+      const float x = s.origin[i] + t * s.dir[i];
+      inside = inside && x >= box.lo[i] - grow && x <= box.hi[i] + grow;
+    }
+    if (inside) return true;
+  }
+  return false;
 }
 
 // [0, 1], NaN -> 0: the last line of defence for hand-made shafts and odd payloads.

@@ -89,7 +89,7 @@ inline float scene_visibility(const imp_scene& scene, const QueryParams& q, cons
   float visibility = 1.0f;
   bool met_any = false;
   for (const Instance& inst : scene.instances) {
-    if (cull_box<false>(inst.world, s) == kCulled) continue;
+    if (cull_box(inst.world, s) == kCulled) continue;
     const imp_shaft local = to_object_space(inst, s);
     uint32_t f = 0;
     const float occ = occlusion(*inst.asset, q, local, f);

@@ -12,9 +12,9 @@
 namespace pcso {
 
 struct BakeSettings {
-  uint32_t planes = 16;       // plane count P
-  uint32_t resolution = 256;  // level-0 texels along the longer side of each plane's extent
-  uint32_t levels = 0;        // levels per plane; 0 = enough for shafts as wide as the object
+  uint32_t planes = 144;     // plane count P (docs/results.md: why 144 x 64)
+  uint32_t resolution = 64;  // level-0 texels along the longer side of each plane's extent
+  uint32_t levels = 0;       // levels per plane; 0 = enough for shafts as wide as the object
   uint32_t encoding = PCSO_ENCODING_UNORM8;
   uint32_t supersample = 16;  // rasterizer sub-rows per texel (coverage is exact along rows)
   float sigma_scale = 0.5f;   // sigma_i = sigma_scale * R_i

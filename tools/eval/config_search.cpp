@@ -95,7 +95,6 @@ SearchResult search_smallest_config(const LoadedMesh& mesh, const GroundTruthSet
         c.config.bake.levels = 0;
         c.config.bake.encoding = enc;
         c.config.query = query;
-        c.config.threshold_from_covering = true;
         c.predicted = double(planes) * res * res * pcso_encoding_texel_bytes(enc);
         candidates.push_back(c);
       }

@@ -33,9 +33,8 @@ EvalOptions search_eval_options(const EvalOptions& base, const SearchOptions& se
 
 // Bakes and scores every candidate on `set` (built with search_eval_options) and keeps the
 // smallest file under the target; `baseline` is the default bake (BakeSettings{}) under
-// `query`. Candidates are tried in order of increasing texel count, each queried at its own
-// covering similarity as the threshold (the threshold that suits a plane count; it is a query
-// setting, not stored in the file, so the caller must use it: see the chosen config).
+// `query`. Candidates are tried in order of increasing texel count, each with `query` (whose
+// default similarity threshold, IMP_SIMILARITY_AUTO, follows each candidate's plane count).
 SearchResult search_smallest_config(const LoadedMesh& mesh, const GroundTruthSet& set,
                                     const EvalOptions& options, const SearchOptions& search,
                                     const BakeSettings& base, const imp_query_config& query);

@@ -202,12 +202,11 @@ std::string Config::label() const {
   if (bake.encoding != PCSO_ENCODING_UNORM8) s += std::string(" ") + encoding_name(bake.encoding);
   const imp_query_config d = imp_query_config_default();
   char buf[64];
-  if (threshold_from_covering) {
-    s += " t=cover";
-  } else if (query.similarity_threshold != d.similarity_threshold) {
+  if (query.similarity_threshold != d.similarity_threshold) {
     std::snprintf(buf, sizeof buf, " t%.3g", static_cast<double>(query.similarity_threshold));
     s += buf;
   }
+  if (query.weighting != d.weighting) s += " s-weights";
   if (query.level_selection != d.level_selection) {
     s += query.level_selection == IMP_LEVEL_BY_ENVELOPE ? " envelope" : " footprint";
   }
@@ -258,12 +257,11 @@ ConfigResult evaluate_config(const LoadedMesh& mesh, const Config& config,
       IMP_OK) {
     throw std::runtime_error("opening the baked impostor " + config.label() + ": " + err);
   }
-  imp_query_config query = config.query;
-  if (config.threshold_from_covering) {
-    imp_asset_info info;
-    imp_asset_get_info(asset, &info);
-    query.similarity_threshold = std::max(0.0f, info.covering_similarity - 1e-4f);
-    r.config.query.similarity_threshold = query.similarity_threshold;
+  const imp_query_config& query = config.query;
+  r.threshold = imp_asset_similarity_threshold(asset, &query);
+  if (r.threshold < 0.0f) {
+    imp_asset_close(asset);
+    throw std::invalid_argument("invalid query settings for " + config.label());
   }
   const ImpostorResult res = evaluate_impostor(asset, query, set, options);
   imp_asset_close(asset);
@@ -301,19 +299,23 @@ std::vector<Config> sweep_configs(const BakeSettings& base, const imp_query_conf
   };
   const float s0 = base.sigma_scale;
   const uint32_t u8 = PCSO_ENCODING_UNORM8;
-  // The candidates for the default bake: the previous default (16 x 256 at threshold 0.85,
-  // and with the paper's envelope rule) and denser layouts at their covering similarity.
+  // The candidates for the default bake. The defaults before the measurements of
+  // docs/results.md: 16 x 256 at threshold 0.85 with the paper's similarity weights (and the
+  // paper's envelope rule besides); then denser layouts with the library's query defaults
+  // (the threshold follows each layout's covering similarity), 144 x 64 among them.
   {
     const std::string g = "candidate defaults";
-    add(g, 16, 256, u8, with_threshold(0.85f), s0);
-    imp_query_config paper = with_threshold(0.85f);
+    imp_query_config before = with_threshold(0.85f);
+    before.weighting = IMP_WEIGHT_SIMILARITY;
+    add(g, 16, 256, u8, before, s0);
+    imp_query_config paper = before;
     paper.level_selection = IMP_LEVEL_BY_ENVELOPE;
     add(g, 16, 256, u8, paper, s0);
+    add(g, 16, 256, u8, base_query, s0);
     for (uint32_t planes : {64u, 100u, 144u, 196u, 256u}) {
       for (uint32_t res : {32u, 64u}) {
         if (res == 32 && planes != 144 && planes != 256) continue;
         add(g, planes, res, u8, base_query, s0);
-        out.back().threshold_from_covering = true;
       }
     }
   }
@@ -321,21 +323,18 @@ std::vector<Config> sweep_configs(const BakeSettings& base, const imp_query_conf
   // What the issue asks to chart: planes 8/16/32 x resolution, and each encoding.
   for (uint32_t planes : {8u, 16u, 32u}) {
     for (uint32_t res : {64u, 128u, 256u, 512u}) {
+      if (planes == 16 && res == 256) continue;  // in "candidate defaults"
       add("planes x resolution", planes, res, u8, base_query, s0);
     }
   }
   for (uint32_t enc : {PCSO_ENCODING_UNORM16, PCSO_ENCODING_HALF, PCSO_ENCODING_FLOAT}) {
-    add("encodings at 16x256", 16, 256, enc, base_query, s0);
+    add("encodings at 144x64", 144, 64, enc, base_query, s0);
   }
   // DESIGN.md section 4: angular density is worth more than texels. The similarity threshold
-  // has to follow the plane count (a low threshold averages far-off planes); "t=cover" sets it
-  // to each asset's covering similarity.
-  auto add_cover = [&](const std::string& group, uint32_t planes, uint32_t res, float sigma) {
-    add(group, planes, res, u8, base_query, sigma);
-    out.back().threshold_from_covering = true;
-  };
+  // has to follow the plane count (a low threshold averages far-off planes): fixed thresholds
+  // against the automatic one, and more plane counts and resolutions with the automatic one.
   for (uint32_t planes : {16u, 64u, 144u, 256u}) {
-    for (float t : {0.90f, 0.95f, 0.97f, 0.98f, 0.99f}) {
+    for (float t : {0.85f, 0.90f, 0.95f, 0.97f, 0.98f, 0.99f}) {
       if (planes == 16 && t > 0.95f) continue;
       add("threshold at P x 64", planes, 64, u8, with_threshold(t), s0);
     }
@@ -345,26 +344,24 @@ std::vector<Config> sweep_configs(const BakeSettings& base, const imp_query_conf
       if (res == 128 && planes != 144) continue;
       const bool candidate =
           res == 64 ? planes >= 64 : (res == 32 && (planes == 144 || planes == 256));
-      if (!candidate) add_cover("planes x resolution, t=cover", planes, res, s0);
+      if (!candidate) add("planes x resolution, auto threshold", planes, res, u8, base_query, s0);
     }
   }
-  // Level rule, blur width and fallback, at the default and at a dense configuration.
+  // Level rule, blur width and candidate weights, at the old and the new default layout.
   for (uint32_t planes : {16u, 144u}) {
     const uint32_t res = planes == 16 ? 256u : 64u;
-    auto add_variant = [&](imp_query_config q, float sigma) {
-      if (planes == 16) {
-        add("level rule / sigma at 16x256", planes, res, u8, q, sigma);
-      } else {
-        add_cover("level rule / sigma at 144x64 t=cover", planes, res, sigma);
-        out.back().query.level_selection = q.level_selection;
-      }
-    };
+    const std::string g =
+        "level rule / sigma / weights at " + std::to_string(planes) + "x" + std::to_string(res);
     imp_query_config q = base_query;
     q.level_selection = base_query.level_selection == IMP_LEVEL_BY_FOOTPRINT
                             ? IMP_LEVEL_BY_ENVELOPE
                             : IMP_LEVEL_BY_FOOTPRINT;
-    add_variant(q, s0);
-    for (float sigma : {0.25f, 0.35f, 0.7f, 1.0f}) add_variant(base_query, sigma);
+    add(g, planes, res, u8, q, s0);
+    for (float sigma : {0.25f, 0.35f, 0.7f, 1.0f}) add(g, planes, res, u8, base_query, sigma);
+    imp_query_config w = base_query;
+    w.weighting = base_query.weighting == IMP_WEIGHT_ABOVE_THRESHOLD ? IMP_WEIGHT_SIMILARITY
+                                                                     : IMP_WEIGHT_ABOVE_THRESHOLD;
+    add(g, planes, res, u8, w, s0);
   }
   for (uint32_t count : {1u, 3u, 8u}) {
     for (uint32_t policy :

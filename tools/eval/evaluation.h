@@ -96,9 +96,6 @@ struct Config {
   std::string group;  // what the configuration varies ("planes x resolution", ...)
   BakeSettings bake;
   imp_query_config query = imp_query_config_default();
-  // Use the baked asset's covering similarity (less 1e-4) as the similarity threshold: only
-  // the planes of the direction's own cell of the layout, never none.
-  bool threshold_from_covering = false;
   std::string label() const;  // "16x256 unorm8", plus any non-default setting
 };
 
@@ -106,8 +103,9 @@ struct ConfigResult {
   Config config;
   uint64_t bytes = 0;
   double bake_seconds = 0;
-  Row far;  // far p2c+c2c
-  Row all;  // every query of every kind
+  float threshold = 0;  // the similarity threshold the queries used (IMP_SIMILARITY_AUTO resolved)
+  Row far;              // far p2c+c2c
+  Row all;              // every query of every kind
   std::vector<Row> rows;
 };
 

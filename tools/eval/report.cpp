@@ -153,7 +153,7 @@ nlohmann::json config_json(const ConfigResult& r) {
           {"levels", c.bake.levels},
           {"encoding", c.bake.encoding},
           {"sigma_scale", c.bake.sigma_scale},
-          {"threshold", c.query.similarity_threshold},
+          {"threshold", r.threshold},
           {"level_selection",
            c.query.level_selection == IMP_LEVEL_BY_ENVELOPE ? "envelope" : "footprint"},
           {"fallback", c.query.fallback == IMP_FALLBACK_UNOCCLUDED ? "unoccluded" : "nearest"},

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -40,10 +41,9 @@ struct EvalCliOptions {
   BakeSettings bake;
   std::string encoding = "unorm8";
   imp_query_config query = imp_query_config_default();
-  std::string level_rule, fallback, wide_rule;
+  std::string threshold = "auto", level_rule, fallback, wide_rule, weighting;
   uint64_t seed = 1;
   int threads = 2;
-  bool threshold_from_covering = false;
   bool collect = false;
   std::string collect_table = "far";
   std::string sweep_set = "full";
@@ -64,6 +64,27 @@ void progress(const EvalCliOptions& o, const std::string& line) {
 }
 
 bool parse_query_enums(EvalCliOptions& o) {
+  if (o.threshold == "auto") {
+    o.query.similarity_threshold = IMP_SIMILARITY_AUTO;
+  } else {
+    char* end = nullptr;
+    const float t = std::strtof(o.threshold.c_str(), &end);
+    if (o.threshold.empty() || *end != '\0' || !(t >= 0.0f && t <= 1.0f)) {
+      std::fprintf(stderr, "pcso eval: error: --threshold must be auto or a number in [0, 1]\n");
+      return false;
+    }
+    o.query.similarity_threshold = t;
+  }
+  if (!o.weighting.empty()) {
+    if (o.weighting == "above-threshold") {
+      o.query.weighting = IMP_WEIGHT_ABOVE_THRESHOLD;
+    } else if (o.weighting == "similarity") {
+      o.query.weighting = IMP_WEIGHT_SIMILARITY;
+    } else {
+      std::fprintf(stderr, "pcso eval: error: --weighting must be above-threshold or similarity\n");
+      return false;
+    }
+  }
   if (!o.level_rule.empty()) {
     if (o.level_rule == "footprint") {
       o.query.level_selection = IMP_LEVEL_BY_FOOTPRINT;
@@ -165,11 +186,10 @@ void print_search(const SearchResult& s, const SearchOptions& so) {
   const ConfigResult& c = s.tried[s.chosen];
   std::printf(
       "  chosen: %s, %llu bytes, %.1f%% of the default's %llu bytes (RMSE %.4f vs %.4f);\n"
-      "  query it with similarity threshold %.4f (its covering similarity)\n",
+      "  its queries use similarity threshold %.4f\n",
       c.config.label().c_str(), (unsigned long long)c.bytes,
       100.0 * double(c.bytes) / double(s.baseline.bytes), (unsigned long long)s.baseline.bytes,
-      c.far.error.rmse, s.baseline.far.error.rmse,
-      static_cast<double>(c.config.query.similarity_threshold));
+      c.far.error.rmse, s.baseline.far.error.rmse, static_cast<double>(c.threshold));
 }
 
 int run_eval(EvalCliOptions& o) {
@@ -233,10 +253,6 @@ int run_eval(EvalCliOptions& o) {
   tested.bake.resolution = info.setting_resolution;
   tested.bake.encoding = info.setting_encoding;
   tested.bake.sigma_scale = info.sigma_scale;
-  if (o.threshold_from_covering) {
-    o.query.similarity_threshold = std::max(0.0f, info.covering_similarity - 1e-4f);
-    tested.threshold_from_covering = true;
-  }
   tested.query = o.query;
 
   t = clock_type::now();
@@ -419,11 +435,13 @@ void register_eval(CLI::App& app, int* status) {
                   "Bake: sigma as a fraction of the blur radius")
       ->capture_default_str()
       ->check(CLI::Range(0.01, 4.0));
-  cmd->add_option("--threshold", o->query.similarity_threshold, "Query: similarity threshold")
-      ->capture_default_str()
-      ->check(CLI::Range(0.0, 1.0));
-  cmd->add_flag("--threshold-from-covering", o->threshold_from_covering,
-                "Query: use the impostor's covering similarity as the threshold (\"t=cover\")");
+  cmd->add_option("--threshold", o->threshold,
+                  "Query: similarity threshold in [0, 1], or auto (the impostor's covering "
+                  "similarity, at least 0.85)")
+      ->capture_default_str();
+  cmd->add_option("--weighting", o->weighting,
+                  "Query: above-threshold or similarity (the paper's) candidate weights "
+                  "(default: the library's)");
   cmd->add_option("--level-rule", o->level_rule,
                   "Query: footprint or envelope (default: the library's)");
   cmd->add_option("--fallback", o->fallback,

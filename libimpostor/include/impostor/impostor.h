@@ -314,24 +314,43 @@ typedef enum imp_wide_rule {
   IMP_WIDE_CLAMP_TOP = 1   /* keep the top level's value (the paper's behaviour) */
 } imp_wide_rule;
 
+/* The default similarity threshold: for each asset, its own covering similarity (see
+ * imp_asset_info) less 0.002, and at least 0.85. The plane set's angular density then decides
+ * how far from the shaft a plane may lie: a dense set (e.g. 144 planes, covering 0.985) only
+ * averages planes within about 10 degrees, a sparse one (16 planes, 0.869) keeps the paper's
+ * 0.85. imp_asset_similarity_threshold says what it resolves to. */
+#define IMP_SIMILARITY_AUTO (-1.0f)
+
+/* How candidate planes are weighted (T: the similarity threshold, s_j = |dot(d, n_j)|). */
+typedef enum imp_weighting {
+  IMP_WEIGHT_ABOVE_THRESHOLD = 0, /* s_j - T (default): a plane enters and leaves the
+                                     candidates with weight 0, so answers are continuous in
+                                     the direction */
+  IMP_WEIGHT_SIMILARITY = 1       /* s_j (the paper's): jumps by T as a plane crosses the
+                                     threshold, a visible seam in soft shadows */
+} imp_weighting;
+
 /* Query settings. NULL in a query means imp_query_config_default(). */
 typedef struct imp_query_config {
   uint32_t struct_size;          /* sizeof(imp_query_config) */
-  float similarity_threshold;    /* candidates have |dot(d, n)| >= this; default 0.85 */
+  float similarity_threshold;    /* candidates have |dot(d, n)| >= this, in [0, 1], or
+                                    IMP_SIMILARITY_AUTO (default) */
   uint32_t level_selection;      /* imp_level_selection */
   uint32_t fallback;             /* imp_fallback */
   uint32_t fallback_plane_count; /* 1..8, default 3 */
   uint32_t wide_rule;            /* imp_wide_rule */
+  uint32_t weighting;            /* imp_weighting */
 } imp_query_config;
 
 static inline imp_query_config imp_query_config_default(void) {
   imp_query_config c;
   c.struct_size = (uint32_t)sizeof(imp_query_config);
-  c.similarity_threshold = 0.85f;
+  c.similarity_threshold = IMP_SIMILARITY_AUTO;
   c.level_selection = IMP_LEVEL_BY_FOOTPRINT;
   c.fallback = IMP_FALLBACK_NEAREST_PLANES;
   c.fallback_plane_count = 3;
   c.wide_rule = IMP_WIDE_AREA_LIMIT;
+  c.weighting = IMP_WEIGHT_ABOVE_THRESHOLD;
   return c;
 }
 
@@ -346,10 +365,11 @@ static inline imp_query_config imp_query_config_default(void) {
 #define IMP_FLAG_WIDER_THAN_PYRAMID                        \
   0x4u /* the width at a plane hit exceeds the top level's \
           blur radius; the wide rule answered */
-#define IMP_FLAG_ENDPOINT_INSIDE                           \
-  0x8u /* an end of the centre line lies inside an         \
-          impostor's expanded box: self or contact shadow, \
-          where cross-sections are a poor model */
+#define IMP_FLAG_ENDPOINT_INSIDE                               \
+  0x8u /* an end of the shaft (its ball of radius r(t0) or     \
+          r(t1)) reaches into an impostor's box, grown by 1e-3 \
+          of its diagonal: self or contact shadow, where       \
+          cross-sections are a poor model */
 #define IMP_FLAG_SHORT_SHAFT                                \
   0x10u /* the shaft is shorter than the box diagonal of an \
            impostor it meets: perspective effects that the  \
@@ -362,7 +382,8 @@ static inline imp_query_config imp_query_config_default(void) {
  * the reliability flags (flags may be NULL). The algorithm (DESIGN.md section 1):
  * 1. cull: t* = dot(c - o, d) clamped to [t0, t1]; the bbox grown by 2 r(t*) on every side;
  *    a centre line that misses it within [t0, t1] sees visibility 1 (IMP_FLAG_CULLED);
- * 2. candidates: planes with s_j = |dot(d, n_j)| >= threshold, weights s_j / sum s;
+ * 2. candidates: planes with s_j = |dot(d, n_j)| >= threshold T, weighted by imp_weighting
+ *    (normalised to sum 1);
  * 3. per candidate: the centre line meets the plane at t_j (no contribution outside
  *    [t0, t1]); the width w at t_j picks the two levels whose blur radii bracket it
  *    (level 0 has radius 0), each sampled bilinearly, blended linearly in the radius;
@@ -376,9 +397,16 @@ static inline imp_query_config imp_query_config_default(void) {
  * the shaft's disc covers the whole silhouette, so wide shafts passing beside the object
  * over-estimate occlusion; they are flagged IMP_FLAG_WIDER_THAN_PYRAMID.
  * Preconditions: asset, shaft, visibility non-NULL; config NULL or valid (threshold in
- * [0, 1], enums known, fallback_plane_count 1..8; else IMP_ERROR_INVALID_ARGUMENT). */
+ * [0, 1] or IMP_SIMILARITY_AUTO, enums known, fallback_plane_count 1..8; else
+ * IMP_ERROR_INVALID_ARGUMENT). */
 IMP_API imp_result imp_asset_query(const imp_asset* asset, const imp_query_config* config,
                                    const imp_shaft* shaft, float* visibility, uint32_t* flags);
+
+/* The similarity threshold that queries of `asset` with `config` (NULL: the default) use:
+ * config's own, or what IMP_SIMILARITY_AUTO resolves to for this asset. Negative for a
+ * NULL asset or an invalid config. */
+IMP_API float imp_asset_similarity_threshold(const imp_asset* asset,
+                                             const imp_query_config* config);
 
 /* imp_asset_query over count shafts: visibility[i] and flags[i] (flags may be NULL) answer
  * shafts[i]. Arrays are tightly packed (stride sizeof(imp_shaft), 4, 4 bytes) and must not

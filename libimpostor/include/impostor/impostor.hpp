@@ -143,6 +143,13 @@ class Asset {
     detail::check_message(imp_asset_verify_payloads(handle_, err, sizeof err), err);
   }
 
+  // What the query's similarity threshold resolves to for this asset (IMP_SIMILARITY_AUTO).
+  float similarity_threshold(const imp_query_config* config = nullptr) const {
+    const float t = imp_asset_similarity_threshold(handle_, config);
+    if (t < 0.0f) detail::check(IMP_ERROR_INVALID_ARGUMENT, "imp_asset_similarity_threshold");
+    return t;
+  }
+
   Visibility query(const imp_shaft& shaft, const imp_query_config* config = nullptr) const {
     Visibility v;
     detail::check(imp_asset_query(handle_, config, &shaft, &v.value, &v.flags), "imp_asset_query");
