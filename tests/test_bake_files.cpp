@@ -219,5 +219,100 @@ TEST(BakeFiles, BakeCommandFailsCleanlyOnAMissingOrUnknownFile) {
   EXPECT_NE(slurp(dir / "err.txt").find("missing.obj"), std::string::npos);
 }
 
+// Runs `pcso ARGS` through the shell: the exit status; stdout and stderr in the files given.
+int run_pcso(const std::string& args, const fs::path& out_file, const fs::path& err_file) {
+  const std::string cmd = std::string("'") + PCSO_BINARY + "' " + args + " > '" +
+                          out_file.string() + "' 2> '" + err_file.string() + "'";
+  const int status = std::system(cmd.c_str());
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128;
+}
+
+// The number after "key": in a JSON line (NaN when absent).
+double json_number(const std::string& json, const std::string& key) {
+  const size_t at = json.find("\"" + key + "\":");
+  if (at == std::string::npos) return NAN;
+  return std::strtod(json.c_str() + at + key.size() + 3, nullptr);
+}
+
+TEST(BakeFiles, UsageErrorsExitWithTwo) {
+  const fs::path dir = test::scratch_dir("usage");
+  std::ofstream(dir / "tri.obj") << "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
+  const fs::path out = dir / "out.txt", err = dir / "err.txt";
+  EXPECT_EQ(run_pcso("--version", out, err), 0);
+  EXPECT_EQ(run_pcso("bake --help", out, err), 0);
+  EXPECT_EQ(run_pcso("", out, err), 2);
+  EXPECT_EQ(run_pcso("bake", out, err), 2);
+  EXPECT_EQ(run_pcso("bake '" + (dir / "tri.obj").string() + "' --planes 0", out, err), 2);
+  EXPECT_NE(slurp(err).find("--planes"), std::string::npos) << slurp(err);
+  EXPECT_EQ(run_pcso("bake '" + (dir / "tri.obj").string() + "' --no-such-option", out, err), 2);
+  EXPECT_EQ(run_pcso("bake '" + (dir / "tri.obj").string() + "' --target-error 0.1 --planes 16",
+                     out, err),
+            2)
+      << "the search chooses the plane count itself";
+  EXPECT_EQ(run_pcso("bake '" + (dir / "tri.obj").string() + "' --max-cone-angle 5", out, err), 2);
+  EXPECT_TRUE(files_in(dir).size() == 3u) << "nothing baked by a refused command";
+}
+
+// A two-box shape as OBJ text (24 triangles).
+std::string boxes_obj() {
+  std::string obj;
+  int base = 1;
+  auto box = [&](double x0, double y0, double z0, double x1, double y1, double z1) {
+    for (int i = 0; i < 8; ++i) {
+      obj += "v " + std::to_string(i & 1 ? x1 : x0) + " " + std::to_string(i & 2 ? y1 : y0) + " " +
+             std::to_string(i & 4 ? z1 : z0) + "\n";
+    }
+    const int faces[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4},
+                             {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
+    for (const auto& f : faces) {
+      obj += "f " + std::to_string(base + f[0]) + " " + std::to_string(base + f[1]) + " " +
+             std::to_string(base + f[2]) + " " + std::to_string(base + f[3]) + "\n";
+    }
+    base += 8;
+  };
+  box(-1, -0.5, -0.25, 1, 0.5, 0.25);
+  box(0.5, 0.5, -0.25, 1, 1, 0.25);
+  return obj;
+}
+
+TEST(BakeFiles, TargetErrorWritesTheSmallestBakeThatMeetsIt) {
+  // A loose target on a simple shape: the search must stop at a bake far smaller than the
+  // default one, whose measured far-field RMSE it reports and which is what was written.
+  const fs::path dir = test::scratch_dir("target-error");
+  std::ofstream(dir / "boxes.obj") << boxes_obj();
+  const fs::path out = dir / "out.txt", err = dir / "err.txt", pcso = dir / "boxes.pcso";
+  ASSERT_EQ(run_pcso("bake '" + (dir / "boxes.obj").string() + "' --target-error 0.15 --json -o '" +
+                         pcso.string() + "'",
+                     out, err),
+            0)
+      << slurp(err);
+  const std::string json = slurp(out);
+  const double rmse = json_number(json, "rmse"), bytes = json_number(json, "bytes");
+  EXPECT_LE(rmse, 0.15) << json;
+  EXPECT_GT(json_number(json, "queries"), 100) << json;
+  EXPECT_LT(bytes, json_number(json, "default_bytes")) << json;
+  const std::vector<uint8_t> file = read_file(pcso.string());
+  EXPECT_EQ(double(file.size()), bytes);
+  const AssetPtr asset = open_bytes(file);
+  ASSERT_TRUE(asset);
+  imp_asset_info info;
+  ASSERT_EQ(imp_asset_get_info(asset.get(), &info), IMP_OK);
+  EXPECT_EQ(double(info.plane_count), json_number(json, "planes")) << json;
+  EXPECT_EQ(double(info.setting_resolution), json_number(json, "resolution")) << json;
+}
+
+TEST(BakeFiles, UnreachableTargetErrorWritesNothing) {
+  const fs::path dir = test::scratch_dir("target-unreachable");
+  std::ofstream(dir / "boxes.obj") << boxes_obj();
+  const fs::path out = dir / "out.txt", err = dir / "err.txt", pcso = dir / "boxes.pcso";
+  EXPECT_EQ(run_pcso("bake '" + (dir / "boxes.obj").string() + "' --target-error 0.000001 -o '" +
+                         pcso.string() + "'",
+                     out, err),
+            1);
+  const std::string e = slurp(err);
+  EXPECT_NE(e.find("boxes.obj: no bake of up to"), std::string::npos) << e;
+  EXPECT_FALSE(fs::exists(pcso));
+}
+
 }  // namespace
 }  // namespace pcso

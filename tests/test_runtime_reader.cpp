@@ -686,6 +686,35 @@ TEST(RuntimeReader, VerifiesPayloadsOnRequest) {
   EXPECT_EQ(open_bytes(reference_bytes(), &options).result, IMP_OK);
 }
 
+TEST(RuntimeReader, VerifyRejectsNonZeroPadding) {
+  // Neither checksum covers the padding after a payload (to the next multiple of 64), so a
+  // damaged byte there is what only the padding check catches.
+  std::vector<uint8_t> bytes = reference_bytes();
+  const pcso_file_header h = read_at<pcso_file_header>(bytes, 0);
+  std::vector<bool> covered(bytes.size(), false);
+  for (uint64_t i = 0; i < h.records_size; ++i) covered[size_t(i)] = true;
+  for (uint32_t p = 0; p < 2; ++p) {
+    for (uint32_t l = 0; l < 2; ++l) {
+      const pcso_level_record r =
+          read_at<pcso_level_record>(bytes, level_record_offset(bytes, p, l));
+      for (uint64_t i = 0; i < r.payload_size; ++i) covered[size_t(r.payload_offset + i)] = true;
+    }
+  }
+  const auto gap = std::find(covered.begin(), covered.end(), false);
+  ASSERT_NE(gap, covered.end()) << "the reference file must have padding";
+  bytes[size_t(gap - covered.begin())] = 0x20;
+  EXPECT_EQ(open_bytes(bytes).result, IMP_OK);
+  imp_open_options options = imp_open_options_default();
+  options.flags = IMP_OPEN_VERIFY_PAYLOADS;
+  const Opened o = open_bytes(bytes, &options);
+  EXPECT_EQ(o.result, IMP_ERROR_CORRUPT);
+  EXPECT_NE(o.message.find("not zero"), std::string::npos) << o.message;
+  // A file of a newer minor version may keep data there.
+  edit_header(bytes, [](auto& hh) { hh.version_minor = PCSO_VERSION_MINOR + 1; });
+  reseal(bytes);
+  EXPECT_EQ(open_bytes(bytes, &options).result, IMP_OK);
+}
+
 TEST(RuntimeReader, VerifyRejectsTexelsOutsideTheUnitRange) {
   std::vector<uint8_t> bytes = reference_bytes();
   const uint64_t at = level_record_offset(bytes, 0, 0);  // FLOAT

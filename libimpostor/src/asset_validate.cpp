@@ -11,6 +11,8 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <utility>
+#include <vector>
 
 #include "asset_validate.h"
 #include "checksum.h"
@@ -533,6 +535,42 @@ imp_result validate_and_unpack(imp_asset& a, const OpenLimits& lim, ErrorSink& e
   return IMP_OK;
 }
 
+namespace {
+
+// SPEC.md: in a file of a minor version this reader knows, every byte after the records that
+// no payload covers is zero padding. Neither checksum covers it, so this is what catches a
+// damaged or appended-to gap. (A newer minor version may keep data there.)
+imp_result verify_padding(const imp_asset& a, ErrorSink& err) {
+  if (a.header.version_minor > PCSO_VERSION_MINOR) return IMP_OK;
+  std::vector<std::pair<uint64_t, uint64_t>> covered;  // payload [begin, end)
+  covered.reserve(a.level_records.size());
+  for (const pcso_level_record& r : a.level_records) {
+    covered.emplace_back(r.payload_offset, r.payload_offset + r.payload_size);
+  }
+  std::sort(covered.begin(), covered.end());
+  uint64_t at = a.header.records_size;
+  auto check_gap = [&](uint64_t begin, uint64_t end) {
+    for (uint64_t i = begin; i < end; ++i) {
+      if (a.bytes[i] != 0) {
+        return err.fail(IMP_ERROR_CORRUPT,
+                        "byte 0x%llx (in padding [0x%llx, 0x%llx) that no payload covers) is "
+                        "0x%02x, not zero",
+                        ull(i), ull(begin), ull(end), unsigned(a.bytes[i]));
+      }
+    }
+    return IMP_OK;
+  };
+  for (const auto& [begin, end] : covered) {
+    if (begin > at) {
+      if (imp_result r = check_gap(at, begin); r != IMP_OK) return r;
+    }
+    at = std::max(at, end);
+  }
+  return at < a.size ? check_gap(at, a.size) : IMP_OK;
+}
+
+}  // namespace
+
 imp_result verify_payloads(const imp_asset& a, ErrorSink& err) {
   for (size_t index = 0; index < a.level_records.size(); ++index) {
     const pcso_level_record& r = a.level_records[index];
@@ -557,7 +595,7 @@ imp_result verify_payloads(const imp_asset& a, ErrorSink& err) {
       }
     }
   }
-  return IMP_OK;
+  return verify_padding(a, err);
 }
 
 }  // namespace impostor::detail

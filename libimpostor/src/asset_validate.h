@@ -27,7 +27,8 @@ imp_result resolve_open_options(const imp_open_options* options, OpenLimits& lim
 // outside the image, whatever it contains.
 imp_result validate_and_unpack(imp_asset& asset, const OpenLimits& limits, ErrorSink& err);
 
-// Payload checksums and texel ranges (IMP_OPEN_VERIFY_PAYLOADS, imp_asset_verify_payloads).
+// Payload checksums, texel ranges and zero padding (IMP_OPEN_VERIFY_PAYLOADS,
+// imp_asset_verify_payloads).
 imp_result verify_payloads(const imp_asset& asset, ErrorSink& err);
 
 }  // namespace impostor::detail

@@ -61,6 +61,15 @@ EvalOptions search_eval_options(const EvalOptions& base, const SearchOptions& se
   return o;
 }
 
+SearchResult search_for_target(const LoadedMesh& mesh, const GroundTruth& gt,
+                               const EvalOptions& options, const SearchOptions& search,
+                               const BakeSettings& base, const imp_query_config& query) {
+  const EvalOptions o = search_eval_options(options, search);
+  if (o.progress) o.progress("target error: far-field queries for the declared shafts ...");
+  const GroundTruthSet set = build_ground_truth(mesh.mesh, gt, o);
+  return search_smallest_config(mesh, set, o, search, base, query);
+}
+
 SearchResult search_smallest_config(const LoadedMesh& mesh, const GroundTruthSet& set,
                                     const EvalOptions& options, const SearchOptions& search,
                                     const BakeSettings& base, const imp_query_config& query) {

@@ -39,4 +39,11 @@ SearchResult search_smallest_config(const LoadedMesh& mesh, const GroundTruthSet
                                     const EvalOptions& options, const SearchOptions& search,
                                     const BakeSettings& base, const imp_query_config& query);
 
+// The whole of `--target-error` (pcso bake and pcso eval): the far-field queries for the
+// declared shafts (search_eval_options of `options`), their reference through `gt`, and
+// search_smallest_config over them with `base` and `query`.
+SearchResult search_for_target(const LoadedMesh& mesh, const GroundTruth& gt,
+                               const EvalOptions& options, const SearchOptions& search,
+                               const BakeSettings& base, const imp_query_config& query);
+
 }  // namespace pcso::eval

@@ -1,15 +1,21 @@
 // `pcso bake MESH... [-o FILE_OR_DIR] [options]`
+#include <chrono>
 #include <cstdint>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
+#include "atomic_file.h"
 #include "bake.h"
 #include "commands.h"
+#include "config_search.h"
 #include "exr_layers.h"
+#include "ground_truth.h"
+#include "mesh_loader.h"
 #include "texel_encoding.h"
 
 namespace pcso::cli {
@@ -24,7 +30,74 @@ struct BakeOptions {
   BakeSettings settings;
   bool json = false;
   bool exr = false;  // also write <stem>.exr beside each .pcso
+  // --target-error: planes, resolution and levels measured per mesh (tools/eval).
+  double target_error = 0, max_cone_angle = 0;
 };
+
+// What `--target-error` chose, for the report.
+struct TargetChoice {
+  std::string label;  // "100x32", "144x64 L5", ...
+  uint32_t resolution = 0;
+  double rmse = 0;  // far-field p2c + c2c
+  size_t queries = 0;
+  double default_rmse = 0;  // the default bake on the same queries
+  uint64_t default_bytes = 0;
+};
+
+// `--target-error`: the smallest bake whose far-field p2c/c2c RMSE against Embree ground
+// truth stays under the target for the declared shafts. Throws InputError when no candidate
+// reaches it (nothing is written).
+BakeReport bake_to_target(const BakeOptions& o, const std::string& mesh_path,
+                          const std::string& out_path, TargetChoice* chosen) {
+  const auto start = std::chrono::steady_clock::now();
+  const LoadedMesh mesh = load_mesh(mesh_path, o.settings.load_limits);
+  const int threads = o.settings.threads > 0 ? o.settings.threads : 2;
+  const eval::GroundTruth gt(mesh.mesh, threads);
+  eval::EvalOptions eo;
+  eo.threads = threads;
+  eval::SearchOptions so;
+  so.target_rmse = o.target_error;
+  so.max_cone_angle_deg = o.max_cone_angle;
+  so.encodings = {o.settings.encoding};
+  const eval::SearchResult s =
+      eval::search_for_target(mesh, gt, eo, so, o.settings, imp_query_config_default());
+  if (s.chosen < 0) {
+    const eval::ConfigResult* best = nullptr;
+    for (const eval::ConfigResult& r : s.tried) {
+      if (!best || r.far.error.rmse < best->far.error.rmse) best = &r;
+    }
+    char buf[256];
+    std::snprintf(buf, sizeof buf,
+                  "no bake of up to %u planes x %u texels reaches far-field RMSE %.4g "
+                  "(the best, %s, measured %.4f); raise --target-error",
+                  so.planes.back(), so.resolutions.back(), o.target_error,
+                  best ? best->config.label().c_str() : "none", best ? best->far.error.rmse : 0.0);
+    throw InputError(mesh_path + ": " + buf);
+  }
+  const eval::ConfigResult& c = s.tried[size_t(s.chosen)];
+  write_file_atomic(out_path, s.chosen_bytes);
+  chosen->label = c.config.label();
+  chosen->resolution = c.config.bake.resolution;
+  chosen->rmse = c.far.error.rmse;
+  chosen->queries = c.far.count;
+  chosen->default_rmse = s.baseline.far.error.rmse;
+  chosen->default_bytes = s.baseline.bytes;
+  BakeReport r;
+  r.input = mesh_path;
+  r.output = out_path;
+  r.triangles = mesh.mesh.triangles.size();
+  r.degenerate = mesh.stats.degenerate_dropped;
+  r.skipped_primitives = mesh.stats.primitives_skipped;
+  r.planes = c.config.bake.planes;
+  r.levels =
+      c.config.bake.levels ? c.config.bake.levels : default_level_count(c.config.bake.resolution);
+  r.bytes = s.chosen_bytes.size();
+  pcso_file_header header;
+  std::memcpy(&header, s.chosen_bytes.data(), sizeof header);
+  r.covering_similarity = header.covering_similarity;
+  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return r;
+}
 
 // Where each mesh's impostor goes: -o FILE for a single mesh, else a directory (the current
 // one by default) holding <stem>.pcso per mesh.
@@ -67,7 +140,9 @@ int run_bake(BakeOptions& o) {
       std::fflush(stderr);
     }
     try {
-      const BakeReport r = bake_file(o.meshes[i], outputs[i], o.settings);
+      TargetChoice chosen;
+      const BakeReport r = o.target_error > 0 ? bake_to_target(o, o.meshes[i], outputs[i], &chosen)
+                                              : bake_file(o.meshes[i], outputs[i], o.settings);
       std::string exr;
       if (o.exr) {
         exr = fs::path(outputs[i]).replace_extension(".exr").string();
@@ -92,6 +167,15 @@ int run_bake(BakeOptions& o) {
                             {"bytes", r.bytes},
                             {"seconds", r.seconds}};
         if (o.exr) j["exr"] = exr;
+        if (o.target_error > 0) {
+          j["resolution"] = chosen.resolution;
+          j["target_error"] = {{"target", o.target_error},
+                               {"chosen", chosen.label},
+                               {"rmse", chosen.rmse},
+                               {"queries", chosen.queries},
+                               {"default_rmse", chosen.default_rmse},
+                               {"default_bytes", chosen.default_bytes}};
+        }
         std::printf("%s\n", j.dump().c_str());
       } else {
         std::printf(
@@ -100,6 +184,13 @@ int run_bake(BakeOptions& o) {
             r.input.c_str(), r.output.c_str(), (unsigned long long)r.triangles,
             (unsigned long long)r.degenerate, r.skipped_primitives, r.planes, r.levels,
             (unsigned long long)r.bytes, r.seconds);
+        if (o.target_error > 0) {
+          std::printf(
+              "  chosen for --target-error %.4g: %s, far-field RMSE %.4f on %zu queries (the "
+              "default bake: %.4f, %llu bytes)\n",
+              o.target_error, chosen.label.c_str(), chosen.rmse, chosen.queries,
+              chosen.default_rmse, (unsigned long long)chosen.default_bytes);
+        }
         if (o.exr) std::printf("%s -> %s\n", r.output.c_str(), exr.c_str());
       }
       std::fflush(stdout);
@@ -132,17 +223,34 @@ void register_bake(CLI::App& app, int* status) {
       ->check(CLI::ExistingFile);
   cmd->add_option("-o,--output", opts->output,
                   "Output file (one mesh) or directory (default: current directory, <stem>.pcso)");
-  cmd->add_option("--planes", opts->settings.planes, "Number of cross-section planes")
-      ->capture_default_str()
-      ->check(CLI::Range(1, 1024));
-  cmd->add_option("--resolution", opts->settings.resolution,
-                  "Level-0 texels along the longer side of each plane's extent")
-      ->capture_default_str()
-      ->check(CLI::Range(4, 8192));
-  cmd->add_option("--levels", opts->settings.levels,
-                  "Pyramid levels per plane (0: enough for shafts as wide as the object)")
-      ->capture_default_str()
-      ->check(CLI::Range(0, 24));
+  CLI::Option* planes =
+      cmd->add_option("--planes", opts->settings.planes, "Number of cross-section planes")
+          ->capture_default_str()
+          ->check(CLI::Range(1, 1024));
+  CLI::Option* resolution =
+      cmd->add_option("--resolution", opts->settings.resolution,
+                      "Level-0 texels along the longer side of each plane's extent")
+          ->capture_default_str()
+          ->check(CLI::Range(4, 8192));
+  CLI::Option* levels =
+      cmd->add_option("--levels", opts->settings.levels,
+                      "Pyramid levels per plane (0: enough for shafts as wide as the object)")
+          ->capture_default_str()
+          ->check(CLI::Range(0, 24));
+  CLI::Option* target =
+      cmd->add_option("--target-error", opts->target_error,
+                      "Choose planes, resolution and levels per mesh: the smallest bake whose "
+                      "far-field p2c/c2c RMSE against ray-traced ground truth stays under this "
+                      "(measured, tens of seconds per mesh)")
+          ->check(CLI::Range(1e-6, 1.0))
+          ->excludes(planes)
+          ->excludes(resolution)
+          ->excludes(levels);
+  cmd->add_option("--max-cone-angle", opts->max_cone_angle,
+                  "With --target-error: the widest shaft half-angle (degrees) the scene asks "
+                  "(default: the far regime's 0.5-10)")
+      ->check(CLI::Range(0.01, 60.0))
+      ->needs(target);
   cmd->add_option("--encoding", opts->encoding, "Texel encoding: unorm8, unorm16, half, float")
       ->capture_default_str();
   cmd->add_option("--supersample", opts->settings.supersample,

@@ -359,10 +359,7 @@ int run_eval(EvalCliOptions& o) {
     SearchOptions so;
     so.target_rmse = o.target_error;
     so.max_cone_angle_deg = o.max_cone_angle;
-    const EvalOptions seo = search_eval_options(eo, so);
-    progress(o, "target error: far-field queries for the declared shafts ...");
-    const GroundTruthSet sset = build_ground_truth(mesh.mesh, gt, seo);
-    const SearchResult s = search_smallest_config(mesh, sset, seo, so, BakeSettings{}, o.query);
+    const SearchResult s = search_for_target(mesh, gt, eo, so, BakeSettings{}, o.query);
     print_search(s, so);
     nlohmann::json js;
     js["target_rmse"] = so.target_rmse;

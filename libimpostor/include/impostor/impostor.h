@@ -146,9 +146,11 @@ IMP_API imp_result imp_asset_open_memory(const void* data, size_t size,
  * the asset is used afterwards and no query on it is in flight. */
 IMP_API void imp_asset_close(imp_asset* asset);
 
-/* Checks every level payload against its recorded checksum and decodes every texel (finite,
- * in [0, 1]); what `pcso verify` runs. Touches the whole file, so it costs a full read.
- * Returns IMP_ERROR_CHECKSUM or IMP_ERROR_CORRUPT naming the first bad level. */
+/* Checks every level payload against its recorded checksum, decodes every texel (finite,
+ * in [0, 1]) and checks that the bytes no payload covers are zero (format/SPEC.md; files of a
+ * newer minor version are exempt); what `pcso verify` runs. Touches the whole file, so it
+ * costs a full read. Returns IMP_ERROR_CHECKSUM or IMP_ERROR_CORRUPT naming the first bad
+ * level or byte. */
 IMP_API imp_result imp_asset_verify_payloads(const imp_asset* asset, char* err, size_t err_size);
 
 /* ------------------------------------------------------------------------------------------ */
