@@ -17,13 +17,13 @@ plot mc using 1:2 with linespoints ls 1 title 'Monte Carlo, N rays', \
      imp index 0 using 1:2:3 with labels offset 0,-0.7 font ',7' tc rgb '#1f77b4' noenhanced notitle, \
      imp index 1 using 1:2 with points pt 9 ps 1.0 lc rgb '#d62728' title "planes x resolution" noenhanced, \
      imp index 1 using 1:2:3 with labels offset 0,-0.7 font ',7' tc rgb '#d62728' noenhanced notitle, \
-     imp index 2 using 1:2 with points pt 13 ps 1.0 lc rgb '#2ca02c' title "encodings at 16x256" noenhanced, \
+     imp index 2 using 1:2 with points pt 13 ps 1.0 lc rgb '#2ca02c' title "encodings at 144x64" noenhanced, \
      imp index 3 using 1:2 with points pt 11 ps 1.0 lc rgb '#9467bd' title "threshold at P x 64" noenhanced, \
-     imp index 4 using 1:2 with points pt 7 ps 1.0 lc rgb '#ff7f0e' title "planes x resolution, t=cover" noenhanced, \
-     imp index 5 using 1:2 with points pt 15 ps 1.0 lc rgb '#8c564b' title "level rule / sigma at 16x256" noenhanced, \
-     imp index 6 using 1:2 with points pt 3 ps 1.0 lc rgb '#e377c2' title "level rule / sigma at 144x64 t=cover" noenhanced, \
+     imp index 4 using 1:2 with points pt 7 ps 1.0 lc rgb '#ff7f0e' title "planes x resolution, auto threshold" noenhanced, \
+     imp index 5 using 1:2 with points pt 15 ps 1.0 lc rgb '#8c564b' title "level rule / sigma / weights at 16x256" noenhanced, \
+     imp index 6 using 1:2 with points pt 3 ps 1.0 lc rgb '#e377c2' title "level rule / sigma / weights at 144x64" noenhanced, \
      imp index 7 using 1:2 with points pt 1 ps 1.0 lc rgb '#17becf' title "fallback at 144x64 t0.995" noenhanced, \
-     imp index 8 using 1:2 with points pt 6 ps 2.2 lc rgb '#000000' title "evaluated impostor (16x256)" noenhanced
+     imp index 8 using 1:2 with points pt 6 ps 2.2 lc rgb '#000000' title "evaluated impostor (144x64)" noenhanced
 set terminal svg size 1200,800 dynamic font ',11'
 set output "eval-lsys_tree.svg"
 replot
