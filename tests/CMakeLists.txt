@@ -40,8 +40,9 @@ if(PCSO_BUILD_TOOLS)
   add_dependencies(test_batch pcso)
   pcso_add_test(test_stability SOURCES test_stability.cpp LIBS pcso_eval)
   pcso_add_test(test_exr SOURCES test_exr.cpp LIBS pcso_exr pcso_baker)
-  if(PCSO_BUILD_SAMPLES)  # the soft-shadow renderer library lives in samples/softshadows
+  if(PCSO_BUILD_SAMPLES)  # the renderer libraries live in samples/softshadows, samples/lightcuts
     pcso_add_test(test_softshadows SOURCES test_softshadows.cpp LIBS pcso_softshadows)
+    pcso_add_test(test_lightcuts SOURCES test_lightcuts.cpp LIBS pcso_lightcuts)
   endif()
 endif()
 

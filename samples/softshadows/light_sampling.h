@@ -13,11 +13,13 @@
 #include <cmath>
 #include <cstdint>
 
+#include "sampling.h"
 #include "vec3.h"
 
 namespace pcso::softshadows {
 
-constexpr double kPi = 3.14159265358979323846;
+using samples::concentric_disk;
+using samples::kPi;
 
 struct SphereLight {
   Vec3 center{-4, 9, -3};
@@ -47,26 +49,6 @@ inline LightCone light_cone(Vec3 p, const SphereLight& light) {
   c.u = normalize(cross(helper, c.axis));
   c.v = cross(c.axis, c.u);
   return c;
-}
-
-// Shirley and Chiu's concentric map of the unit square [0, 1)^2 onto the unit disk: area
-// preserving and low in distortion, so square strata become disk strata of equal area.
-inline void concentric_disk(double a, double b, double* x, double* y) {
-  const double sa = 2 * a - 1, sb = 2 * b - 1;
-  if (sa == 0 && sb == 0) {
-    *x = *y = 0;
-    return;
-  }
-  double r, phi;
-  if (std::fabs(sa) > std::fabs(sb)) {
-    r = sa;
-    phi = (kPi / 4) * (sb / sa);
-  } else {
-    r = sb;
-    phi = kPi / 2 - (kPi / 4) * (sa / sb);
-  }
-  *x = r * std::cos(phi);
-  *y = r * std::sin(phi);
 }
 
 // The unit direction in the cone of the disk point (x, y), x^2 + y^2 <= 1. The map

@@ -3,9 +3,6 @@
 // method an EXR (linear radiance R, G, B; visibility V; its error dV against the reference;
 // `fallback` where rays replaced the impostor), a PNG, a difference PNG, and one line of
 // time and error; results.csv collects the lines.
-#include <spawn.h>
-#include <sys/wait.h>
-
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
@@ -22,11 +19,13 @@
 #include "image_output.h"
 #include "mesh_loader.h"
 #include "render.h"
-
-extern char** environ;
+#include "sample_assets.h"
 
 namespace fs = std::filesystem;
 using namespace pcso::softshadows;
+using pcso::samples::read_exr_channel;
+using pcso::samples::write_exr;
+using pcso::samples::write_png;
 
 namespace {
 
@@ -66,30 +65,6 @@ double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   const size_t n = v.size();
   return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
-
-// Runs the project's asset generator (the one source of the sample tree) into `dir`.
-std::string generate_sample_tree(const fs::path& dir) {
-#ifdef PCSO_MAKE_SAMPLES_PATH
-  const fs::path tree = dir / "tree.obj";
-  if (fs::exists(tree)) return tree.string();
-  fs::create_directories(dir);
-  std::string program = PCSO_MAKE_SAMPLES_PATH, out = dir.string();
-  char* argv[] = {program.data(), out.data(), nullptr};
-  pid_t pid = 0;
-  if (posix_spawn(&pid, program.c_str(), nullptr, nullptr, argv, environ) != 0) {
-    throw std::runtime_error("cannot run " + program + " (pass --mesh)");
-  }
-  int status = 0;
-  if (waitpid(pid, &status, 0) != pid || !WIFEXITED(status) || WEXITSTATUS(status) != 0) {
-    throw std::runtime_error(program + " failed (pass --mesh)");
-  }
-  std::printf("generated the sample assets into %s\n", out.c_str());
-  return tree.string();
-#else
-  (void)dir;
-  throw std::runtime_error("no --mesh given and pcso-make-samples is not built");
-#endif
 }
 
 struct MethodRun {
@@ -212,7 +187,10 @@ int run(Options& o) {
     }
   }
 
-  if (o.mesh.empty()) o.mesh = generate_sample_tree(fs::path(o.out) / "assets");
+  if (o.mesh.empty()) {
+    o.mesh =
+        (pcso::samples::ensure_sample_assets(fs::path(o.out) / "assets") / "tree.obj").string();
+  }
   pcso::LoadedMesh mesh = pcso::load_mesh(o.mesh);
   const Placement placement =
       o.fit_height > 0 || o.up != "y" ? fit_on_ground(mesh.mesh, o.fit_height, o.up) : Placement{};

@@ -1,66 +1,24 @@
 #include "render.h"
 
 #include <algorithm>
-#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
-#include <thread>
 
-#include <time.h>
-
+#include "camera.h"
+#include "parallel.h"
 #include "random.h"
 
 namespace pcso::softshadows {
 namespace {
 
+using samples::parallel_chunks;
+using samples::worker_count;
+
 // Set in a pixel's flags when libimpostor refused a shaft (it never should for the points a
 // camera finds); counted as unreliable so that the fallback covers it.
 constexpr uint32_t kQueryFailed = 0x80000000u;
-
-unsigned worker_count(int threads) {
-  if (threads > 0) return static_cast<unsigned>(threads);
-  return std::max(1u, std::thread::hardware_concurrency());
-}
-
-double thread_cpu_seconds() {
-  timespec ts{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
-}
-
-// Runs fn(begin, end, worker) over [0, count) in chunks of `chunk`, handed out dynamically to
-// `threads` workers (each image row costs differently: the tree's shadow is in a few rows).
-// Returns the CPU time the workers spent, summed: on a shared machine it does not count the
-// time other processes held the cores, so it is the steadier measure of the work.
-template <typename Fn>
-double parallel_chunks(size_t count, size_t chunk, int threads, Fn fn) {
-  const size_t chunks = (count + chunk - 1) / chunk;
-  const unsigned n = static_cast<unsigned>(std::min<size_t>(worker_count(threads), chunks));
-  std::atomic<size_t> next{0};
-  std::vector<double> cpu(std::max(1u, n), 0.0);
-  auto work = [&](unsigned worker) {
-    const double start = thread_cpu_seconds();
-    for (;;) {
-      const size_t c = next.fetch_add(1, std::memory_order_relaxed);
-      if (c >= chunks) break;
-      fn(c * chunk, std::min(count, (c + 1) * chunk), worker);
-    }
-    cpu[worker] = thread_cpu_seconds() - start;
-  };
-  if (n <= 1) {
-    work(0);
-  } else {
-    std::vector<std::thread> pool;
-    pool.reserve(n);
-    for (unsigned w = 0; w < n; ++w) pool.emplace_back(work, w);
-    for (std::thread& t : pool) t.join();
-  }
-  double total = 0;
-  for (double c : cpu) total += c;
-  return total;
-}
 
 size_t chunk_size(const ShadingPoints& points) {
   return points.height > 1 ? static_cast<size_t>(points.width) : 256;
@@ -79,51 +37,6 @@ double reference_irradiance(const SphereLight& light) {
 }
 
 }  // namespace
-
-Vec3 Placement::apply(Vec3 p) const {
-  const std::array<double, 9>& r = rotation;
-  return Vec3{r[0] * p.x + r[1] * p.y + r[2] * p.z, r[3] * p.x + r[4] * p.y + r[5] * p.z,
-              r[6] * p.x + r[7] * p.y + r[8] * p.z} *
-             scale +
-         offset;
-}
-
-std::array<float, 12> Placement::matrix() const {
-  std::array<float, 12> m{};
-  const double t[3] = {offset.x, offset.y, offset.z};
-  for (size_t i = 0; i < 3; ++i) {
-    for (size_t j = 0; j < 3; ++j) m[4 * i + j] = static_cast<float>(scale * rotation[3 * i + j]);
-    m[4 * i + 3] = static_cast<float>(t[i]);
-  }
-  return m;
-}
-
-std::array<double, 9> rotation_to_y_up(const std::string& up) {
-  // Each is a rotation (determinant +1) whose middle row picks the `up` axis.
-  if (up == "y") return {1, 0, 0, 0, 1, 0, 0, 0, 1};
-  if (up == "-y") return {-1, 0, 0, 0, -1, 0, 0, 0, 1};  // 180 degrees about z
-  if (up == "z") return {1, 0, 0, 0, 0, 1, 0, -1, 0};    // -90 degrees about x
-  if (up == "-z") return {1, 0, 0, 0, 0, -1, 0, 1, 0};   // +90 degrees about x
-  if (up == "x") return {0, -1, 0, 1, 0, 0, 0, 0, 1};    // +90 degrees about z
-  if (up == "-x") return {0, 1, 0, -1, 0, 0, 0, 0, 1};   // -90 degrees about z
-  throw std::invalid_argument("up axis '" + up + "' is none of x, y, z, -x, -y, -z");
-}
-
-Placement fit_on_ground(const Mesh& mesh, double height, const std::string& up) {
-  Placement placement;
-  placement.rotation = rotation_to_y_up(up);
-  Vec3 lo{INFINITY, INFINITY, INFINITY}, hi{-INFINITY, -INFINITY, -INFINITY};
-  for (const Vec3& object : mesh.positions) {
-    const Vec3 p = placement.apply(object);
-    lo = {std::min(lo.x, p.x), std::min(lo.y, p.y), std::min(lo.z, p.z)};
-    hi = {std::max(hi.x, p.x), std::max(hi.y, p.y), std::max(hi.z, p.z)};
-  }
-  if (!(hi.y > lo.y)) throw std::invalid_argument("the mesh has no height to fit");
-  placement.scale = height > 0 ? height / (hi.y - lo.y) : 1.0;
-  placement.offset = {-0.5 * (lo.x + hi.x) * placement.scale, -lo.y * placement.scale,
-                      -0.5 * (lo.z + hi.z) * placement.scale};
-  return placement;
-}
 
 ShadowScene::ShadowScene(const Mesh& object_mesh, const Placement& placement,
                          const impostor::Asset& asset, const SphereLight& light,
@@ -156,11 +69,8 @@ ShadingPoints trace_camera(const ShadowScene& scene, const Camera& camera, int w
   points.normal.assign(count, Vec3{});
   points.direct.assign(count, 0.0f);
 
-  const Vec3 forward = normalize(camera.target - camera.eye);
-  const Vec3 right = normalize(cross(forward, camera.up));
-  const Vec3 up = cross(right, forward);
-  const double tan_half = std::tan(0.5 * camera.fov_y_degrees * kPi / 180.0);
-  const double aspect = static_cast<double>(width) / height;
+  const samples::PinholeCamera rays(camera.eye, camera.target, camera.up, camera.fov_y_degrees,
+                                    width, height);
   const SphereLight& light = scene.light();
   const double e0 = reference_irradiance(light);
 
@@ -170,9 +80,7 @@ ShadingPoints trace_camera(const ShadowScene& scene, const Camera& camera, int w
         for (size_t i = begin; i < end; ++i) {
           const double px = static_cast<double>(i % static_cast<size_t>(width)) + 0.5;
           const double py = static_cast<double>(i / static_cast<size_t>(width)) + 0.5;
-          const double sx = (2 * px / width - 1) * tan_half * aspect;
-          const double sy = (1 - 2 * py / height) * tan_half;
-          const Vec3 dir = normalize(forward + right * sx + up * sy);
+          const Vec3 dir = rays.direction(px, py);
           const RayScene::Hit hit =
               scene.rays().intersect(camera.eye, dir, std::numeric_limits<double>::infinity());
           if (hit.geometry == RayScene::kNone) continue;
@@ -415,6 +323,29 @@ std::vector<float> shade(const ShadingPoints& points, const std::vector<float>& 
                            : albedo[c] * (materials.ambient + (1.0f - materials.ambient) *
                                                                   points.direct[i] * visibility[i]);
     }
+  }
+  return rgb;
+}
+
+std::vector<float> difference_colors(const ShadingPoints& points,
+                                     const std::vector<float>& visibility,
+                                     const std::vector<float>& reference, float scale) {
+  std::vector<float> rgb(3 * points.size());
+  for (size_t i = 0; i < points.size(); ++i) {
+    float r = 0.5f, g = 0.5f, b = 0.5f;
+    if (points.surface[i] != Surface::background) {
+      if (!(points.direct[i] > 0.0f)) {
+        r = g = b = 0.85f;
+      } else {
+        const float e = std::clamp((visibility[i] - reference[i]) * scale, -1.0f, 1.0f);
+        r = e > 0 ? 1.0f - e : 1.0f;  // too bright: towards blue
+        g = 1.0f - std::fabs(e);
+        b = e < 0 ? 1.0f + e : 1.0f;  // too dark: towards red
+      }
+    }
+    rgb[3 * i + 0] = r;
+    rgb[3 * i + 1] = g;
+    rgb[3 * i + 2] = b;
   }
   return rgb;
 }

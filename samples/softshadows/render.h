@@ -25,29 +25,17 @@
 #include "impostor/impostor.hpp"
 #include "light_sampling.h"
 #include "mesh.h"
+#include "placement.h"
 #include "ray_scene.h"
 #include "vec3.h"
 
 namespace pcso::softshadows {
 
-// Where the mesh stands in the world: world = scale * rotation * object + offset, with a
-// proper rotation (libimpostor instances take any similarity).
-struct Placement {
-  double scale = 1;
-  std::array<double, 9> rotation{1, 0, 0, 0, 1, 0, 0, 0, 1};  // row-major
-  Vec3 offset;
+using samples::RayScene;
 
-  Vec3 apply(Vec3 p) const;
-  std::array<float, 12> matrix() const;  // for imp_scene_add_instance
-};
-
-// The rotation that turns the object axis `up` ("x", "y", "z", "-x", "-y" or "-z") to the
-// world's +y. Throws std::invalid_argument for anything else.
-std::array<double, 9> rotation_to_y_up(const std::string& up);
-
-// The placement that turns `up` to +y, then makes `mesh` `height` units tall (height <= 0:
-// its own size), its lowest point on y = 0 and its bounding box centred on the y axis.
-Placement fit_on_ground(const Mesh& mesh, double height, const std::string& up = "y");
+using samples::fit_on_ground;
+using samples::Placement;
+using samples::rotation_to_y_up;
 
 // The mesh (Embree, in world space) and its impostor (one libimpostor instance under the same
 // placement) under one spherical light.
@@ -174,5 +162,13 @@ struct Materials {
 // Linear RGB radiance, 3 floats per pixel: albedo * (ambient + (1 - ambient) direct V).
 std::vector<float> shade(const ShadingPoints& points, const std::vector<float>& visibility,
                          const Materials& materials = {});
+
+// The signed visibility error as colours: white where the method matches the reference, red
+// where it is too dark (visibility below the reference), blue where too bright, saturating at
+// |error| >= 1 / scale; the background is mid grey, unlit pixels light grey. RGB, display
+// values.
+std::vector<float> difference_colors(const ShadingPoints& points,
+                                     const std::vector<float>& visibility,
+                                     const std::vector<float>& reference, float scale);
 
 }  // namespace pcso::softshadows

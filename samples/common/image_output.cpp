@@ -9,7 +9,7 @@
 
 #include "atomic_file.h"
 
-namespace pcso::softshadows {
+namespace pcso::samples {
 namespace {
 
 // Encodes in memory, then replaces the file atomically.
@@ -89,27 +89,4 @@ void write_png(const std::string& path, int width, int height, int channels,
   write_image(path, spec, OIIO::TypeDesc::UINT8, bytes.data());
 }
 
-std::vector<float> difference_colors(const ShadingPoints& points,
-                                     const std::vector<float>& visibility,
-                                     const std::vector<float>& reference, float scale) {
-  std::vector<float> rgb(3 * points.size());
-  for (size_t i = 0; i < points.size(); ++i) {
-    float r = 0.5f, g = 0.5f, b = 0.5f;
-    if (points.surface[i] != Surface::background) {
-      if (!(points.direct[i] > 0.0f)) {
-        r = g = b = 0.85f;
-      } else {
-        const float e = std::clamp((visibility[i] - reference[i]) * scale, -1.0f, 1.0f);
-        r = e > 0 ? 1.0f - e : 1.0f;  // too bright: towards blue
-        g = 1.0f - std::fabs(e);
-        b = e < 0 ? 1.0f + e : 1.0f;  // too dark: towards red
-      }
-    }
-    rgb[3 * i + 0] = r;
-    rgb[3 * i + 1] = g;
-    rgb[3 * i + 2] = b;
-  }
-  return rgb;
-}
-
-}  // namespace pcso::softshadows
+}  // namespace pcso::samples

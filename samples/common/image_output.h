@@ -1,4 +1,4 @@
-// The sample's images, written with OpenImageIO (atomically, like every pcso output): linear
+// The samples' images, written with OpenImageIO (atomically, like every pcso output): linear
 // float EXR with named channels, and 8-bit PNG for looking at. This header includes no
 // OpenImageIO.
 #pragma once
@@ -6,9 +6,7 @@
 #include <string>
 #include <vector>
 
-#include "render.h"
-
-namespace pcso::softshadows {
+namespace pcso::samples {
 
 // `pixels` holds channels.size() floats per pixel, row 0 at the top. Throws
 // std::runtime_error naming the path.
@@ -26,12 +24,4 @@ std::vector<float> read_exr_channel(const std::string& path, const std::string& 
 void write_png(const std::string& path, int width, int height, int channels,
                const std::vector<float>& pixels, bool srgb);
 
-// The signed visibility error as colours: white where the method matches the reference, red
-// where it is too dark (visibility below the reference), blue where too bright, saturating at
-// |error| >= 1 / scale; the background is mid grey, unlit pixels light grey. RGB, display
-// values.
-std::vector<float> difference_colors(const ShadingPoints& points,
-                                     const std::vector<float>& visibility,
-                                     const std::vector<float>& reference, float scale);
-
-}  // namespace pcso::softshadows
+}  // namespace pcso::samples

@@ -8,7 +8,7 @@
 #include <stdexcept>
 #include <string>
 
-namespace pcso::softshadows {
+namespace pcso::samples {
 
 struct RayScene::Impl {
   RTCDevice device = nullptr;
@@ -119,6 +119,7 @@ RayScene::Hit RayScene::intersect(Vec3 origin, Vec3 dir, double tfar) const {
   if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return hit;
   hit.t = static_cast<double>(rh.ray.tfar);
   hit.geometry = rh.hit.geomID;
+  hit.primitive = rh.hit.primID;
   const Vec3 n{rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z};
   const double len = length(n);
   hit.normal = len > 0 ? n * (1.0 / len) : Vec3{0, 1, 0};
@@ -133,4 +134,4 @@ bool RayScene::occluded(Vec3 origin, Vec3 dir, double tnear, double tfar) const 
   return ray.tfar == -std::numeric_limits<float>::infinity();
 }
 
-}  // namespace pcso::softshadows
+}  // namespace pcso::samples

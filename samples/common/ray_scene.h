@@ -1,5 +1,6 @@
-// The exact side of the soft-shadow sample: the mesh and the ground quad in one Embree 3
-// scene, for camera rays (closest hit with its normal) and shadow rays (any hit).
+// The exact side of the sample renderers: a world-space mesh and the ground quad in one
+// Embree 3 scene, for camera rays (closest hit with its normal and triangle) and shadow rays
+// (any hit). Shared by samples/softshadows and samples/lightcuts.
 //
 // Local rather than tools/eval's GroundTruth: the renderer needs the hit's geometry and normal
 // for camera rays and a ground quad beside the mesh, and GroundTruth builds a robust,
@@ -13,7 +14,7 @@
 #include "mesh.h"
 #include "vec3.h"
 
-namespace pcso::softshadows {
+namespace pcso::samples {
 
 class RayScene {
  public:
@@ -23,6 +24,7 @@ class RayScene {
     double t = -1;              // distance along the (unit) ray direction
     uint32_t geometry = kNone;  // kMesh, kGround or kNone
     Vec3 normal;                // unit geometric normal, as wound (not yet facing the ray)
+    uint32_t primitive = 0;     // the triangle's index in its geometry (the mesh's triangles)
   };
 
   // `world_mesh` in world space; the ground is the square |x|, |z| <= ground_half_size in the
@@ -48,4 +50,4 @@ class RayScene {
   Vec3 lo_, hi_;
 };
 
-}  // namespace pcso::softshadows
+}  // namespace pcso::samples

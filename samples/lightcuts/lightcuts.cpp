@@ -1,0 +1,483 @@
+#include "lightcuts.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+#include "camera.h"
+#include "parallel.h"
+#include "sampling.h"
+
+namespace pcso::lightcuts {
+namespace {
+
+using samples::kPi;
+
+constexpr double kHalfPi = 0.5 * kPi;
+// Directional clusters wider than this get no shaft (a cone of 75 degrees half-angle is
+// wider than any pyramid level; libimpostor would flag it anyway).
+constexpr double kMaxShaftHalfAngle = 1.3;
+
+double angle_between(Vec3 a, Vec3 b) {
+  return std::acos(std::clamp(dot(a, b), -1.0, 1.0));
+}
+
+Rgb brdf(const ShadingPoint& p, Vec3 wi) {
+  const Material& m = p.material;
+  Rgb f = m.diffuse * (1 / kPi);
+  if (m.specular > 0) {
+    const Vec3 h = normalize(wi + p.wo);
+    const double c = std::max(0.0, dot(h, p.normal));
+    const double s = m.specular * (m.exponent + 8) / (8 * kPi) * std::pow(c, m.exponent);
+    f = f + Rgb{s, s, s};
+  }
+  return f;
+}
+
+// An upper bound of f(wi, wo) cos(theta_i) over the incoming directions wi within `beta` of
+// the unit `axis`. cos(theta_i) <= cos(max(0, angle(n, axis) - beta)). For the lobe: the
+// angle between wi and the mirror direction r of wo is at most twice the angle between the
+// half vector and n (reflections about h and about n compose to a rotation by twice their
+// angle), so n.h <= cos(max(0, angle(r, axis) - beta) / 2).
+Rgb material_bound(const ShadingPoint& p, Vec3 axis, double beta) {
+  const double a = std::max(0.0, angle_between(p.normal, axis) - beta);
+  if (a >= kHalfPi) return {};
+  const Material& m = p.material;
+  Rgb f = m.diffuse * (1 / kPi);
+  if (m.specular > 0) {
+    const Vec3 r = p.normal * (2 * dot(p.normal, p.wo)) - p.wo;
+    const double phi = std::max(0.0, angle_between(r, axis) - beta);
+    const double s =
+        m.specular * (m.exponent + 8) / (8 * kPi) * std::pow(std::cos(0.5 * phi), m.exponent);
+    f = f + Rgb{s, s, s};
+  }
+  return f * std::cos(a);
+}
+
+double box_distance2(Vec3 x, Vec3 lo, Vec3 hi) {
+  const double dx = std::max({lo.x - x.x, 0.0, x.x - hi.x});
+  const double dy = std::max({lo.y - x.y, 0.0, x.y - hi.y});
+  const double dz = std::max({lo.z - x.z, 0.0, x.z - hi.z});
+  return dx * dx + dy * dy + dz * dz;
+}
+
+using TreeKind = LightKind;
+
+struct Evaluation {
+  Rgb estimate;
+  double bound = 0;
+  double ray_visibility = -1;  // the representative's ray, when one was cast (for reuse)
+};
+
+struct CutEntry {
+  double bound;
+  int32_t node;
+  TreeKind kind;
+  Evaluation eval;
+};
+
+Rgb directional_mg(const ShadingPoint& p, const DirectionalLight& l) {
+  const double c = dot(p.normal, l.direction);
+  return c > 0 ? brdf(p, l.direction) * c : Rgb{};
+}
+
+Rgb point_mg(const ShadingPoint& p, const PointLight& l, double clamp_distance) {
+  const Vec3 to = l.position - p.position;
+  const double d2 = dot(to, to);
+  if (!(d2 > 0)) return {};
+  const Vec3 wi = to * (1 / std::sqrt(d2));
+  const double cx = dot(p.normal, wi), cl = -dot(l.normal, wi);
+  if (!(cx > 0 && cl > 0)) return {};
+  return brdf(p, wi) * (cx * cl / std::max(d2, clamp_distance * clamp_distance));
+}
+
+}  // namespace
+
+Rgb unoccluded_contribution(const LightHierarchy& h, LightKind kind, uint32_t light,
+                            const ShadingPoint& p) {
+  if (kind == LightKind::directional) {
+    const DirectionalLight& l = h.lights.directional[light];
+    return l.irradiance * directional_mg(p, l);
+  }
+  const PointLight& l = h.lights.vpls[light];
+  return l.intensity * point_mg(p, l, h.lights.clamp_distance);
+}
+
+double unoccluded_bound(const LightHierarchy& h, LightKind kind, const LightNode& node,
+                        const ShadingPoint& p) {
+  if (kind == LightKind::directional) {
+    return (node.intensity * material_bound(p, node.axis, node.half_angle)).luminance();
+  }
+  // The cone of directions from p to the ball around the cluster's box.
+  const Vec3 c = (node.lo + node.hi) * 0.5;
+  const double radius = 0.5 * length(node.hi - node.lo);
+  const Vec3 to = c - p.position;
+  const double dist = length(to);
+  Vec3 w{0, 1, 0};
+  double beta = kPi;
+  if (dist > radius && dist > 0) {
+    w = to * (1 / dist);
+    beta = std::asin(std::min(1.0, radius / dist));
+  }
+  const Rgb f = material_bound(p, w, beta);
+  // The emitters' cosine: their normals within half_angle of the axis, the directions from
+  // them to p within beta of -w.
+  double cos_l = 1;
+  if (beta < kPi) {
+    const double a = std::max(0.0, angle_between(node.axis, w * -1.0) - node.half_angle - beta);
+    cos_l = a >= kHalfPi ? 0.0 : std::cos(a);
+  }
+  const double dmin = h.lights.clamp_distance;
+  const double g = cos_l / std::max(box_distance2(p.position, node.lo, node.hi), dmin * dmin);
+  return (node.intensity * f).luminance() * g;
+}
+
+namespace {
+
+class PixelCut {
+ public:
+  PixelCut(const LightcutsScene& scene, const LightHierarchy& h, const ShadingPoint& p,
+           const RenderOptions& o, PixelStats& stats)
+      : scene_(scene), h_(h), p_(p), o_(o), stats_(stats) {
+    origin_ = p.position + p.normal * (4 * scene.ray_epsilon());
+  }
+
+  Rgb run() {
+    Rgb total;
+    std::vector<CutEntry>& heap = heap_;
+    heap.clear();
+    uint32_t cut = 0;
+    auto push = [&](TreeKind kind, int32_t node, const Evaluation& e) {
+      total += e.estimate;
+      ++cut;
+      const LightTree& tree = kind == TreeKind::directional ? h_.directional : h_.points;
+      if (kind == TreeKind::directional) ++directional_;
+      if (tree.nodes[static_cast<size_t>(node)].leaf()) ++leaves_;
+      if (!tree.nodes[static_cast<size_t>(node)].leaf() && e.bound > 0) {
+        heap.push_back({e.bound, node, kind, e});
+        std::push_heap(heap.begin(), heap.end(), less);
+      }
+    };
+    if (!h_.directional.empty())
+      push(TreeKind::directional, 0, evaluate(TreeKind::directional, 0, nullptr));
+    if (!h_.points.empty()) push(TreeKind::points, 0, evaluate(TreeKind::points, 0, nullptr));
+    while (!heap.empty() && cut < o_.max_cut) {
+      if (!(heap.front().bound > o_.error_threshold * std::max(0.0, total.luminance()))) break;
+      std::pop_heap(heap.begin(), heap.end(), less);
+      const CutEntry top = heap.back();
+      heap.pop_back();
+      total -= top.eval.estimate;
+      --cut;
+      if (top.kind == TreeKind::directional) --directional_;
+      const LightTree& tree = top.kind == TreeKind::directional ? h_.directional : h_.points;
+      const LightNode& node = tree.nodes[static_cast<size_t>(top.node)];
+      for (int32_t child : {node.left, node.right}) {
+        const LightNode& c = tree.nodes[static_cast<size_t>(child)];
+        const Evaluation* parent = c.rep == node.rep ? &top.eval : nullptr;
+        push(top.kind, child, evaluate(top.kind, child, parent));
+      }
+    }
+    stats_.cut_size = cut;
+    stats_.cut_directional = directional_;
+    stats_.cut_leaves = leaves_;
+    return total;
+  }
+
+  // Every light, a ray each (where it could contribute).
+  Rgb brute_force() {
+    Rgb total;
+    for (const DirectionalLight& l : h_.lights.directional) {
+      const Rgb mg = directional_mg(l);
+      if (mg.max() > 0 && ray_to_directional(l) > 0) total += mg * l.irradiance;
+    }
+    for (const PointLight& l : h_.lights.vpls) {
+      const Rgb mg = point_mg(l);
+      if (mg.max() > 0 && ray_to_point(l) > 0) total += mg * l.intensity;
+    }
+    stats_.cut_size = static_cast<uint32_t>(h_.lights.size());
+    return total;
+  }
+
+ private:
+  static bool less(const CutEntry& a, const CutEntry& b) { return a.bound < b.bound; }
+
+  Rgb directional_mg(const DirectionalLight& l) const { return lightcuts::directional_mg(p_, l); }
+  Rgb point_mg(const PointLight& l) const {
+    return lightcuts::point_mg(p_, l, h_.lights.clamp_distance);
+  }
+  double ray_to_directional(const DirectionalLight& l) {
+    ++stats_.rays;
+    return scene_.rays().occluded(origin_, l.direction, 0.0,
+                                  std::numeric_limits<double>::infinity())
+               ? 0.0
+               : 1.0;
+  }
+  double ray_to_point(const PointLight& l) {
+    ++stats_.rays;
+    const Vec3 to = l.position - origin_;
+    const double d = length(to);
+    if (!(d > 2 * scene_.ray_epsilon())) return 1.0;
+    return scene_.rays().occluded(origin_, to * (1 / d), 0.0, d - 2 * scene_.ray_epsilon()) ? 0.0
+                                                                                            : 1.0;
+  }
+
+  // The impostors' visibility of a shaft; false when there is none to ask or it is flagged.
+  bool shaft(Vec3 end, double radius, double* v) {
+    if (!p_.impostors) return false;
+    const float a[3] = {static_cast<float>(origin_.x), static_cast<float>(origin_.y),
+                        static_cast<float>(origin_.z)};
+    const float b[3] = {static_cast<float>(end.x), static_cast<float>(end.y),
+                        static_cast<float>(end.z)};
+    imp_shaft s;
+    float vis = 1;
+    uint32_t flags = 0;
+    ++stats_.shafts;
+    const bool answered =
+        imp_shaft_point_to_sphere(a, b, static_cast<float>(radius), &s) == IMP_OK &&
+        imp_scene_query(p_.impostors, &o_.query, &s, &vis, &flags) == IMP_OK;
+    for (size_t bit = 0; bit < stats_.flagged.size(); ++bit) {
+      if (flags & (1u << bit)) ++stats_.flagged[bit];
+    }
+    if (!answered || (flags & o_.fallback_flags) != 0) {
+      ++stats_.fallbacks;
+      return false;
+    }
+    *v = vis;
+    return true;
+  }
+
+  Evaluation evaluate(TreeKind kind, int32_t index, const Evaluation* parent) {
+    const bool directional = kind == TreeKind::directional;
+    const LightTree& tree = directional ? h_.directional : h_.points;
+    const LightNode& node = tree.nodes[static_cast<size_t>(index)];
+    Evaluation e;
+    Rgb mg;
+    double base = 0;  // the bound without its visibility term
+    Vec3 shaft_end;
+    double shaft_radius = -1;  // < 0: no shaft for this node
+    if (directional) {
+      const DirectionalLight& rep = h_.lights.directional[node.rep];
+      mg = directional_mg(rep);
+      if (!node.leaf()) {
+        base = unoccluded_bound(h_, LightKind::directional, node, p_);
+        if (node.half_angle < kMaxShaftHalfAngle) {
+          // Out to where the centre line leaves the scene's bounding ball.
+          const Vec3 rel = origin_ - scene_.bounds_center();
+          const double b = dot(node.axis, rel);
+          const double c = dot(rel, rel) - scene_.bounds_radius() * scene_.bounds_radius();
+          const double reach = 1.01 * (-b + std::sqrt(std::max(0.0, b * b - c))) + 1e-3;
+          shaft_end = origin_ + node.axis * reach;
+          shaft_radius = reach * std::tan(node.half_angle);
+        }
+      }
+    } else {
+      const PointLight& rep = h_.lights.vpls[node.rep];
+      mg = point_mg(rep);
+      if (!node.leaf()) {
+        base = unoccluded_bound(h_, LightKind::points, node, p_);
+        const Vec3 c = (node.lo + node.hi) * 0.5;
+        const double radius = 0.5 * length(node.hi - node.lo);
+        const double dist = length(c - p_.position);
+        if (dist > 1.5 * radius && radius > 0) {
+          shaft_end = c;
+          shaft_radius = radius;
+        }
+      }
+    }
+    const bool need_estimate = mg.max() > 0;
+    if (node.leaf()) {  // exact: a ray, and no error
+      if (need_estimate) {
+        e.ray_visibility = parent && parent->ray_visibility >= 0 ? parent->ray_visibility
+                           : directional ? ray_to_directional(h_.lights.directional[node.rep])
+                                         : ray_to_point(h_.lights.vpls[node.rep]);
+        e.estimate = node.intensity * mg * e.ray_visibility;
+      }
+      return e;
+    }
+    if (!need_estimate && !(base > 0)) return e;
+    double v = 1, v_bound = 1;
+    bool by_shaft = false;
+    if (o_.mode != Mode::accurate && shaft_radius >= 0 &&
+        (need_estimate || (o_.mode == Mode::bound && base > 0))) {
+      by_shaft = shaft(shaft_end, shaft_radius, &v);
+      if (by_shaft && o_.mode == Mode::bound) v_bound = std::min(1.0, v + o_.bound_offset);
+    }
+    if (!by_shaft && need_estimate) {
+      v = parent && parent->ray_visibility >= 0 ? parent->ray_visibility
+          : directional ? ray_to_directional(h_.lights.directional[node.rep])
+                        : ray_to_point(h_.lights.vpls[node.rep]);
+      e.ray_visibility = v;
+    }
+    e.estimate = need_estimate ? node.intensity * mg * v : Rgb{};
+    e.bound = base * v_bound;
+    return e;
+  }
+
+  const LightcutsScene& scene_;
+  const LightHierarchy& h_;
+  const ShadingPoint& p_;
+  const RenderOptions& o_;
+  PixelStats& stats_;
+  Vec3 origin_;
+  std::vector<CutEntry> heap_;
+  uint32_t directional_ = 0, leaves_ = 0;
+};
+
+}  // namespace
+
+const char* mode_name(Mode mode) {
+  switch (mode) {
+    case Mode::accurate: return "accurate";
+    case Mode::smooth: return "smooth";
+    case Mode::bound: return "bound";
+    case Mode::brute_force: return "brute";
+  }
+  return "?";
+}
+
+Mode parse_mode(const std::string& text) {
+  for (Mode m : {Mode::accurate, Mode::smooth, Mode::bound, Mode::brute_force}) {
+    if (text == mode_name(m)) return m;
+  }
+  throw std::invalid_argument("unknown mode '" + text +
+                              "' (expected accurate, smooth, bound or brute)");
+}
+
+LightHierarchy build_light_hierarchy(LightSet lights, double orientation_scale, uint64_t seed) {
+  LightHierarchy h;
+  h.lights = std::move(lights);
+  h.directional = build_directional_tree(h.lights.directional, seed);
+  h.points = build_point_tree(h.lights.vpls, orientation_scale, seed + 1);
+  return h;
+}
+
+LightHierarchy make_lights(const LightcutsScene& scene, const LightCounts& counts, uint64_t seed) {
+  const SceneDescription& d = scene.description();
+  LightSet set;
+  set.directional = environment_lights(d.sky, counts.sky, counts.sun, seed);
+  set.vpls = trace_vpls(scene, set.directional, counts.vpls, seed);
+  set.clamp_distance = d.vpl_clamp_distance;
+  return build_light_hierarchy(std::move(set), 2 * d.light_region_radius, seed);
+}
+
+Rgb shade_point(const LightcutsScene& scene, const LightHierarchy& lights, const ShadingPoint& p,
+                const RenderOptions& options, PixelStats* stats) {
+  PixelStats local;
+  PixelStats& s = stats ? *stats : local;
+  s = PixelStats{};
+  PixelCut cut(scene, lights, p, options, s);
+  return options.mode == Mode::brute_force ? cut.brute_force() : cut.run();
+}
+
+double Image::mean_cut() const {
+  uint64_t sum = 0;
+  for (size_t i = 0; i < cut_size.size(); ++i) {
+    if (surface[i]) sum += cut_size[i];
+  }
+  return shaded > 0 ? static_cast<double>(sum) / static_cast<double>(shaded) : 0.0;
+}
+
+Image render(const LightcutsScene& scene, const LightHierarchy& lights, int width, int height,
+             const RenderOptions& options) {
+  if (width <= 0 || height <= 0) throw std::invalid_argument("the image size must be positive");
+  const CameraView& view = scene.description().camera;
+  const samples::PinholeCamera camera(view.eye, view.target, view.up, view.fov_y_degrees, width,
+                                      height);
+  Image img;
+  img.width = width;
+  img.height = height;
+  const size_t count = static_cast<size_t>(width) * static_cast<size_t>(height);
+  img.radiance.assign(count, Rgb{});
+  img.cut_size.assign(count, 0);
+  img.surface.assign(count, 0);
+  struct Counters {
+    uint64_t rays = 0, shafts = 0, fallbacks = 0, shaded = 0, rays_only = 0;
+    std::array<uint64_t, 5> flagged{};
+  };
+  std::vector<Counters> counters(samples::worker_count(options.threads));
+  const auto start = std::chrono::steady_clock::now();
+  img.cpu_seconds = samples::parallel_chunks(
+      count, static_cast<size_t>(width), options.threads,
+      [&](size_t begin, size_t end, unsigned worker) {
+        Counters& acc = counters[worker];
+        for (size_t i = begin; i < end; ++i) {
+          const double px = static_cast<double>(i % static_cast<size_t>(width)) + 0.5;
+          const double py = static_cast<double>(i / static_cast<size_t>(width)) + 0.5;
+          const Vec3 dir = camera.direction(px, py);
+          const RayScene::Hit hit =
+              scene.rays().intersect(camera.eye(), dir, std::numeric_limits<double>::infinity());
+          if (hit.geometry == RayScene::kNone) {
+            img.radiance[i] = scene.description().sky.background(dir);
+            continue;
+          }
+          ShadingPoint p;
+          p.position = camera.eye() + dir * hit.t;
+          p.normal = dot(hit.normal, dir) > 0 ? hit.normal * -1.0 : hit.normal;
+          p.wo = dir * -1.0;
+          p.material = scene.material_of_hit(hit);
+          if (hit.geometry == RayScene::kGround) {
+            p.impostors = scene.impostors();
+          } else {
+            p.impostors = scene.impostors_seen_from(scene.instance_of_triangle(hit.primitive));
+            if (!p.impostors) ++acc.rays_only;
+          }
+          PixelStats s;
+          img.radiance[i] = shade_point(scene, lights, p, options, &s);
+          img.cut_size[i] = s.cut_size;
+          img.surface[i] = 1;
+          ++acc.shaded;
+          acc.rays += s.rays;
+          acc.shafts += s.shafts;
+          acc.fallbacks += s.fallbacks;
+          for (size_t k = 0; k < acc.flagged.size(); ++k) acc.flagged[k] += s.flagged[k];
+        }
+      });
+  img.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  for (const Counters& c : counters) {
+    img.rays += c.rays;
+    img.shafts += c.shafts;
+    img.fallbacks += c.fallbacks;
+    img.shaded += c.shaded;
+    img.rays_only += c.rays_only;
+    for (size_t k = 0; k < img.flagged.size(); ++k) img.flagged[k] += c.flagged[k];
+  }
+  return img;
+}
+
+ErrorStats compare(const Image& image, const Image& reference, double threshold) {
+  if (image.radiance.size() != reference.radiance.size()) {
+    throw std::invalid_argument("compare: images of different sizes");
+  }
+  ErrorStats e;
+  double sum2 = 0, sum_ref = 0, sum_rel = 0, sum_signed = 0;
+  uint64_t rel_count = 0, over = 0;
+  for (size_t i = 0; i < image.radiance.size(); ++i) {
+    if (!reference.surface[i]) continue;
+    const double y = image.radiance[i].luminance(), y_ref = reference.radiance[i].luminance();
+    sum2 += (y - y_ref) * (y - y_ref);
+    sum_ref += y_ref;
+    ++e.pixels;
+    if (y_ref > 0) {
+      const double rel = std::fabs(y - y_ref) / y_ref;
+      sum_rel += rel;
+      sum_signed += (y - y_ref) / y_ref;
+      e.max_relative = std::max(e.max_relative, rel);
+      ++rel_count;
+      if (rel > 2 * threshold) ++over;
+    }
+  }
+  if (e.pixels > 0 && sum_ref > 0) {
+    e.relative_rmse =
+        std::sqrt(sum2 / static_cast<double>(e.pixels)) / (sum_ref / static_cast<double>(e.pixels));
+  }
+  if (rel_count > 0) {
+    e.mean_relative = sum_rel / static_cast<double>(rel_count);
+    e.mean_signed = sum_signed / static_cast<double>(rel_count);
+    e.over_threshold = static_cast<double>(over) / static_cast<double>(e.pixels);
+  }
+  return e;
+}
+
+}  // namespace pcso::lightcuts

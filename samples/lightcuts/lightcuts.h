@@ -1,0 +1,127 @@
+// The lightcuts renderer (Walter et al. 2005) with impostor shafts (the paper's section IV.A).
+//
+// A pixel's shading point sums the light of every light: directional lights of the sky and
+// sun, and VPLs. Lightcuts replaces the sum by a *cut* through the light trees: each cut node
+// (cluster) contributes intensity(cluster) * M * G * V evaluated at its representative light,
+// and carries an upper bound on its error, intensity * M_ub * G_ub * V_ub (material, geometric
+// and visibility terms bounded over the cluster). Starting from the roots, the node with the
+// largest bound is replaced by its children until every bound is at most `error_threshold`
+// times the pixel's estimated total (luminance), or the cut reaches `max_cut` nodes. A leaf
+// (one light) is exact.
+//
+// Modes differ only in the visibility term of inner (cluster) nodes:
+//   accurate  V = a ray to the representative (Embree), V_ub = 1 (the conservative bound);
+//   smooth    V = the impostors' visibility of a point-to-cluster shaft from the shading point
+//             over the cluster (libimpostor imp_scene_query): for directional clusters the
+//             cone of their directions, for VPL clusters the ball around their box; V_ub = 1;
+//   bound     as smooth, and V_ub = min(1, V + bound_offset) (0.125: the paper's offset).
+// Leaves keep a ray in every mode (individually discernible shadows stay sharp). A shaft
+// falls back to the accurate treatment (ray, V_ub = 1) when libimpostor flags it with any bit
+// of `fallback_flags`, when the shading point is too close to a VPL cluster for a cone, and
+// for every cluster of a shading point on a non-convex object (self-shadowing).
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "color.h"
+#include "impostor/impostor.h"
+#include "light_tree.h"
+#include "lightcuts_scene.h"
+#include "lights.h"
+
+namespace pcso::lightcuts {
+
+enum class Mode : uint8_t { accurate, smooth, bound, brute_force };
+
+const char* mode_name(Mode mode);
+// "accurate", "smooth", "bound" or "brute" (brute force: every light, a ray each). Throws
+// std::invalid_argument naming the text.
+Mode parse_mode(const std::string& text);
+
+// The lights and their trees.
+struct LightHierarchy {
+  LightSet lights;
+  LightTree directional, points;
+};
+LightHierarchy build_light_hierarchy(LightSet lights, double orientation_scale, uint64_t seed);
+
+struct LightCounts {
+  uint32_t sky = 1024;   // directional lights of the dome
+  uint32_t sun = 64;     // directional lights of the sun disk
+  uint32_t vpls = 1024;  // light paths traced for VPLs (paths that meet nothing leave none)
+};
+// The scene's sky as directional lights, the VPLs traced from them, and the trees (normals
+// weighed by the light region's diameter). Deterministic for a seed.
+LightHierarchy make_lights(const LightcutsScene& scene, const LightCounts& counts, uint64_t seed);
+
+struct RenderOptions {
+  Mode mode = Mode::accurate;
+  double error_threshold = 0.02;  // relative to the pixel's total (luminance)
+  uint32_t max_cut = 1000;
+  double bound_offset = 0.125;  // bound mode: V_ub = min(1, V_shaft + offset)
+  uint32_t fallback_flags = IMP_FLAG_UNRELIABLE_MASK;
+  imp_query_config query = imp_query_config_default();
+  int threads = 0;  // 0: all hardware threads
+};
+
+struct ShadingPoint {
+  Vec3 position, normal, wo;  // normal and wo unit, the normal facing the viewer
+  Material material;
+  // The impostors this point may use for shafts; nullptr: none (rays only).
+  const imp_scene* impostors = nullptr;
+};
+
+enum class LightKind : uint8_t { directional, points };
+
+// For tests and diagnostics: a light's contribution I M G without visibility, and a node's
+// error bound (luminance) with the visibility bound 1. For every shading point and node,
+// unoccluded_bound >= the luminance of the sum of unoccluded_contribution over its lights.
+Rgb unoccluded_contribution(const LightHierarchy& h, LightKind kind, uint32_t light,
+                            const ShadingPoint& p);
+double unoccluded_bound(const LightHierarchy& h, LightKind kind, const LightNode& node,
+                        const ShadingPoint& p);
+
+struct PixelStats {
+  uint32_t cut_size = 0;
+  uint32_t cut_directional = 0, cut_leaves = 0;  // of the cut: directional nodes; leaves
+  uint32_t rays = 0, shafts = 0, fallbacks = 0;  // fallbacks: shafts refused or flagged
+  // Shafts whose libimpostor flags held bit i (IMP_FLAG_* order: culled, no candidate, wider
+  // than the pyramid, endpoint inside, short shaft), whether or not they fell back.
+  std::array<uint32_t, 5> flagged{};
+};
+
+// The radiance reflected towards wo (without emission); stats may be null.
+Rgb shade_point(const LightcutsScene& scene, const LightHierarchy& lights, const ShadingPoint& p,
+                const RenderOptions& options, PixelStats* stats);
+
+struct Image {
+  int width = 0, height = 0;
+  std::vector<Rgb> radiance;       // row 0 at the top
+  std::vector<uint32_t> cut_size;  // 0 on the background
+  std::vector<uint8_t> surface;    // 1 where a camera ray met a surface
+  uint64_t rays = 0, shafts = 0, fallbacks = 0;
+  std::array<uint64_t, 5> flagged{};    // summed PixelStats::flagged
+  uint64_t shaded = 0;                  // pixels with a surface
+  uint64_t rays_only = 0;               // of those, on non-convex objects (no shafts)
+  double seconds = 0, cpu_seconds = 0;  // wall; summed CPU of the render threads
+  double mean_cut() const;              // over the shaded pixels
+};
+
+// One camera ray through each pixel centre, then shade_point (or the brute-force sum).
+Image render(const LightcutsScene& scene, const LightHierarchy& lights, int width, int height,
+             const RenderOptions& options);
+
+struct ErrorStats {
+  double relative_rmse = 0;  // RMS luminance error over shaded pixels / mean reference
+  double mean_relative = 0;  // mean over shaded pixels of |Y - Y_ref| / Y_ref (Y_ref > 0)
+  double max_relative = 0;
+  double mean_signed = 0;     // mean of (Y - Y_ref) / Y_ref: the bias
+  double over_threshold = 0;  // fraction of shaded pixels whose relative error > 2 * eps
+  uint64_t pixels = 0;
+};
+ErrorStats compare(const Image& image, const Image& reference, double threshold);
+
+}  // namespace pcso::lightcuts
