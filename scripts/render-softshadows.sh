@@ -2,9 +2,11 @@
 # Regenerates the "Soft shadows" section of docs/results.md: pcso-softshadows (samples/
 # softshadows) on the project's sample tree (samples/assets, generated here) and on
 # ../shared/testdata/meshes/lsys_tree.obj (skipped when that folder is absent), each
-#   1. with the default bake (16 planes, query threshold 0.85) against a 4096-ray reference,
-#      with a sweep of distributed ray tracing from 1 to 2048 rays per pixel;
-#   2. with a dense bake (144 planes, threshold 0.97) against the same reference;
+#   1. with the default bake and query (144 planes x 64 texels, automatic similarity
+#      threshold) against a 4096-ray reference, with a sweep of distributed ray tracing from 1
+#      to 2048 rays per pixel;
+#   2. with the paper's layout (16 planes x 256 texels, threshold 0.85) against the same
+#      reference;
 # timed on one render thread (CPU time, medians of 3 runs for the runs under 30 s), and the
 # sample tree once more on two threads. It writes the run directories, copies a few PNGs to
 # docs/images/softshadows-*.png, and rewrites the generated tables of docs/results.md (the
@@ -50,18 +52,18 @@ sweep="$sweep,rays:1024,rays:2048"
 shafts="shaft@none,shaft@rays,shafts:4@none,shafts:4@rays"
 timing=(--threads 1 --repeat 3 --repeat-limit 30)
 
-# render NAME MESH_ARGS...: the default bake with the full sweep, then the dense bake.
+# render NAME MESH_ARGS...: the default bake with the full sweep, then the paper's layout.
 render() {
   local name="$1"
   shift
-  mkdir -p "$out/$name" "$out/$name-dense"
+  mkdir -p "$out/$name" "$out/$name-paper"
   "$bin" "$@" "${timing[@]}" --reference 4096 --reference-noise --methods "$sweep,$shafts" \
     -o "$out/$name" "${extra[@]}" | tee "$out/$name/log.txt"
-  # The dense bake's equal-error point lies among few rays: a shorter sweep.
-  "$bin" "$@" "${timing[@]}" --planes 144 --threshold 0.97 \
+  # The paper layout's equal-error point lies among few rays: a shorter sweep.
+  "$bin" "$@" "${timing[@]}" --planes 16 --resolution 256 --threshold 0.85 \
     --reference-exr "$out/$name/reference.exr" \
-    --methods "rays:4,rays:8,rays:16,rays:32,rays:64,rays:128,$shafts" \
-    -o "$out/$name-dense" "${extra[@]}" | tee "$out/$name-dense/log.txt"
+    --methods "rays:2,rays:4,rays:8,rays:16,rays:32,rays:64,$shafts" \
+    -o "$out/$name-paper" "${extra[@]}" | tee "$out/$name-paper/log.txt"
 }
 
 render tree --mesh "$out/assets/tree.obj"
@@ -92,7 +94,7 @@ for scene in "${scenes[@]}"; do
     cp "$out/$scene/$f.png" "$images/softshadows-$scene-$f.png"
   done
   for f in shaft shaft-diff; do
-    cp "$out/$scene-dense/$f.png" "$images/softshadows-$scene-dense-$f.png"
+    cp "$out/$scene-paper/$f.png" "$images/softshadows-$scene-paper-$f.png"
   done
 done
 for f in "$images"/softshadows-*.png; do
@@ -136,7 +138,7 @@ def summary(run):
 text = open(path).read()
 runs = []
 for s in scenes:
-    runs += [s, s + "-dense"]
+    runs += [s, s + "-paper"]
 if "tree" in scenes:
     runs.append("tree-2threads")
 for run in runs:

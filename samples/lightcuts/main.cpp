@@ -149,13 +149,16 @@ int run(Options& o) {
       d.name.c_str(), d.objects.size(), d.instances.size(),
       static_cast<unsigned long long>(scene.triangle_count()), info.plane_count,
       info.setting_resolution, info.level_count, scene.bake_seconds(), setup_cpu);
+  imp_query_config query = imp_query_config_default();
+  query.similarity_threshold = o.threshold;
   std::printf(
       "lights: %zu directional (%u sky + %u sun), %zu VPLs from %u paths; image %dx%d, error "
-      "threshold %.3g, max cut %u, bound offset %.3g, threads %d, query threshold %.2f, "
-      "fallback %s\n",
+      "threshold %.3g, max cut %u, bound offset %.3g, threads %d, query threshold %.4f%s "
+      "(object 0), fallback %s\n",
       lights.lights.directional.size(), o.lights.sky, o.lights.sun, lights.lights.vpls.size(),
       o.lights.vpls, o.width, o.height, o.error, o.max_cut, o.bound_offset, o.threads,
-      static_cast<double>(o.threshold), o.fallback.c_str());
+      static_cast<double>(scene.asset(0).similarity_threshold(&query)),
+      o.threshold == IMP_SIMILARITY_AUTO ? " automatic" : "", o.fallback.c_str());
 
   RenderOptions ro;
   ro.error_threshold = o.error;
@@ -305,9 +308,9 @@ int main(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::IsMember({"unreliable", "inside", "none"}));
   app.add_option("--threshold", o.threshold,
-                 "Query: similarity threshold of candidate planes (-1: automatic per asset)")
-      ->capture_default_str()
-      ->check(CLI::Range(-1.0f, 1.0f));
+                 "Query: similarity threshold of candidate planes (default: automatic per "
+                 "asset)")
+      ->check(CLI::Range(0.0f, 1.0f));
   app.add_option("--threads", o.threads, "Render threads (0: all cores)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);

@@ -230,16 +230,16 @@ int run(Options& o) {
       static_cast<double>(info.covering_similarity),
       o.pcso.empty() ? ("baked in " + std::to_string(bake_seconds) + " s").c_str()
                      : ("from " + o.pcso).c_str());
-  std::printf(
-      "image %dx%d, light (%.3g, %.3g, %.3g) radius %.3g, threshold %.2f, threads %d, "
-      "repeat %d\n",
-      o.width, o.height, light.center.x, light.center.y, light.center.z, light.radius,
-      static_cast<double>(o.threshold), o.threads, o.repeat);
-
   ShadowOptions so;
   so.fallback_rays = o.fallback_rays;
   so.threads = o.threads;
   so.query.similarity_threshold = o.threshold;
+  std::printf(
+      "image %dx%d, light (%.3g, %.3g, %.3g) radius %.3g, threshold %.4f%s, threads %d, "
+      "repeat %d\n",
+      o.width, o.height, light.center.x, light.center.y, light.center.z, light.radius,
+      static_cast<double>(asset.similarity_threshold(&so.query)),
+      o.threshold == IMP_SIMILARITY_AUTO ? " (automatic)" : "", o.threads, o.repeat);
 
   // The reference: distributed ray tracing with its own sample streams.
   ShadowOptions ref_options = so;
@@ -430,8 +430,9 @@ int main(int argc, char** argv) {
   app.add_option("--resolution", o.bake.resolution, "Bake: level-0 texels along the longer side")
       ->capture_default_str()
       ->check(CLI::Range(4, 8192));
-  app.add_option("--threshold", o.threshold, "Query: similarity threshold of candidate planes")
-      ->capture_default_str()
+  app.add_option("--threshold", o.threshold,
+                 "Query: similarity threshold of candidate planes (default: automatic, the "
+                 "impostor's covering similarity)")
       ->check(CLI::Range(0.0f, 1.0f));
   app.add_option("--diff-scale", o.diff_scale, "Difference images saturate at |dV| = 1 / this")
       ->capture_default_str()
