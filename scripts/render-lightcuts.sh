@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
-# Regenerates docs/lightcuts.md's table and images: pcso-lightcuts (samples/lightcuts) on its
+# Regenerates the lightcuts table and images of docs/results.md: pcso-lightcuts (samples/lightcuts) on its
 # three scenes (airwar, colonnade, forest), each in the modes accurate, smooth and bound
 # against a brute-force reference (every light, a ray each), with the default bake settings
 # of the baker (BakeSettings) and the default query configuration. It writes the run
 # directories, copies the PNGs to docs/images/lightcuts/, and rewrites the generated table of
-# docs/lightcuts.md (the text between `<!-- BEGIN lightcuts-table -->` and
+# docs/results.md (the text between `<!-- BEGIN lightcuts-table -->` and
 # `<!-- END lightcuts-table -->`; everything else on the page is left alone).
 #
 #   scripts/render-lightcuts.sh [BUILD_DIR]        # default build/; configures if needed
@@ -64,7 +64,7 @@ for f in "$images"/*.png; do
   fi
 done
 
-python3 - "$root/docs/lightcuts.md" "$out" "${scenes[@]}" <<'PY'
+python3 - "$root/docs/results.md" "$out" "${scenes[@]}" <<'PY'
 import csv, re, sys
 path, out, scenes = sys.argv[1], sys.argv[2], sys.argv[3:]
 names = {"airwar": "Air War", "colonnade": "Colonnade", "forest": "Forest"}
@@ -106,4 +106,4 @@ if not pattern.search(text):
 text = pattern.sub(lambda m: m.group(1) + block + m.group(2), text)
 open(path, "w").write(text)
 PY
-echo "docs/lightcuts.md table and docs/images/lightcuts/*.png updated; runs in $out"
+echo "docs/results.md lightcuts table and docs/images/lightcuts/*.png updated; runs in $out"
