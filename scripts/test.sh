@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Sets up, builds with warnings as errors, runs every test suite with ctest, then checks that
-# an installed libimpostor is self-contained and usable from plain C.
+# an installed libimpostor is self-contained and usable from plain C; last, builds and runs
+# the suite again under AddressSanitizer + UndefinedBehaviorSanitizer (docs/robustness.md).
 #   scripts/test.sh
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -25,3 +26,18 @@ if [ -n "$extra" ]; then
 fi
 echo "libimpostor dependencies: $(ldd "$lib" | awk '{print $1}' | tr '\n' ' ')"
 "$root/samples/c_example/build_and_run.sh" "$prefix" "$root/tests/golden/pcso-v1.0-unorm8.pcso"
+
+echo "== unit tests under AddressSanitizer + UndefinedBehaviorSanitizer"
+# -O1 -g1 halves the compile time of -O2 -g and keeps file:line in every report. The samples
+# are left out: their renderer tests are the slowest and read no untrusted input; with them off
+# the default target is exactly the libraries, pcso and the tests. LeakSanitizer works in our
+# CI containers, so leaks fail the run; UBSan findings abort (-fno-sanitize-recover). The
+# options are exported before the build because gtest_discover_tests runs the test binaries
+# there. Cost on 2 cores: about 10 minutes of build and 3 of tests (docs/robustness.md).
+export ASAN_OPTIONS="detect_leaks=1:check_initialization_order=1:strict_init_order=1"
+export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
+asan="$root/build-test-asan"
+"$root/scripts/build.sh" "$asan" -DPCSO_WERROR=ON -DPCSO_SANITIZE=address \
+  -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O1 -g1" \
+  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1" -DPCSO_BUILD_SAMPLES=OFF
+ctest --test-dir "$asan" --output-on-failure -j "$jobs"

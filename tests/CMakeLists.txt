@@ -15,7 +15,15 @@ function(pcso_add_test name)
     PCSO_TESTDATA_DEFAULT="${PCSO_TESTDATA_DEFAULT}"
     PCSO_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     PCSO_BINARY_DIR="${PROJECT_BINARY_DIR}")
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
+  # Cases whose names contain "Thread" or "Concurrent" run work at once (threads, or processes
+  # sharing files): they carry the label `concurrency` instead of `unit`, and the
+  # ThreadSanitizer build runs them: ctest --test-dir build-tsan -L concurrency
+  # (docs/robustness.md).
+  set(concurrent "*Thread*:*Concurrent*")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_FILTER "-${concurrent}"
+                       PROPERTIES LABELS unit)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_FILTER "${concurrent}"
+                       PROPERTIES LABELS concurrency)
 endfunction()
 
 # Runtime-only suites: they need libimpostor and nothing of the baker.
@@ -59,6 +67,12 @@ if(PCSO_BUILD_TOOLS)
                 SOURCES test_fuzz_regressions.cpp fuzz/fuzz_check.cpp fuzz/fuzz_pcso_reader.cpp
                         fuzz/fuzz_mesh_loaders.cpp fuzz/fuzz_exr_import.cpp
                 LIBS pcso_exr pcso_baker pcso_format)
+  # Resource limits end to end: peak memory of `pcso` children refusing absurd files, and of
+  # bakes against the documented bound (issue 6, docs/robustness.md).
+  pcso_add_test(test_resource_limits SOURCES test_resource_limits.cpp
+                LIBS impostor::impostor pcso_format)
+  target_compile_definitions(test_resource_limits PRIVATE PCSO_BINARY="$<TARGET_FILE:pcso>")
+  add_dependencies(test_resource_limits pcso)
   # `pcso query` end to end: the real binary against the C API (issue 3).
   pcso_add_test(test_query_command SOURCES test_query_command.cpp LIBS pcso_baker)
   target_compile_definitions(test_query_command PRIVATE PCSO_BINARY="$<TARGET_FILE:pcso>")

@@ -567,6 +567,52 @@ TEST_F(ExrTest, RefusesAnAttributeSizePastTheEndBeforeAllocatingIt) {
       << e;
 }
 
+// fuzz finding exr_import/chlist-size-desync.exr: OpenEXR reads a known type by its own
+// rule, not by the size the file declares, so a declared size that disagrees with the type
+// put OpenEXR's reading out of step with the pre-check, and a string size it then read from
+// the middle of a value allocated 1.8 GB. Sizes must now agree with their types.
+TEST_F(ExrTest, RefusesAnAttributeSizeThatDisagreesWithItsType) {
+  auto with_size = [&](const std::string& name, const std::string& type, int32_t size) {
+    std::vector<uint8_t> bytes = read_file(exr_);
+    const std::string key = name + '\0' + type + '\0';
+    const auto it = std::search(bytes.begin(), bytes.end(), key.begin(), key.end());
+    EXPECT_NE(it, bytes.end()) << name;
+    if (it == bytes.end()) return std::string();
+    std::memcpy(&*(it + std::ptrdiff_t(key.size())), &size, 4);
+    const std::string path = (dir_ / (type + "-size.exr")).string();
+    write_file_atomic(path, bytes);
+    return exr_error(path);
+  };
+  const std::string v3f = with_size("pcso/axisU", "v3f", 16);
+  EXPECT_TRUE(contains(v3f,
+                       "v3f-size.exr: not a valid OpenEXR file: attribute pcso/axisU of "
+                       "part 0 (v3f) declares 16 bytes, but a v3f has 12"))
+      << v3f;
+  const std::string chlist = with_size("channels", "chlist", 18);
+  EXPECT_TRUE(contains(chlist,
+                       "chlist-size.exr: not a valid OpenEXR file: attribute channels "
+                       "of part 0 (chlist) declares 18 bytes, but its channel list"))
+      << chlist;
+}
+
+// A small file whose data window claims 2^28 texels is refused before they are allocated:
+// no lossless EXR compression packs more than about 520 texels into a byte.
+TEST_F(ExrTest, RefusesMoreTexelsThanTheFileCanHold) {
+  std::vector<uint8_t> bytes = read_file(exr_);
+  ASSERT_LT(bytes.size() * 1024, size_t(1) << 28);
+  const std::string key("dataWindow\0box2i\0", 17);
+  const auto it = std::search(bytes.begin(), bytes.end(), key.begin(), key.end());
+  ASSERT_NE(it, bytes.end());
+  const int32_t window[4] = {0, 0, 16383, 16383};  // the first part's: plane00.level0
+  std::memcpy(&*(it + std::ptrdiff_t(key.size() + 4)), window, sizeof window);
+  const std::string path = (dir_ / "bomb.exr").string();
+  write_file_atomic(path, bytes);
+  const std::string e = exr_error(path);
+  EXPECT_TRUE(contains(e, "bomb.exr: the parts declare at least 268435456 texels in a file of"))
+      << e;
+  EXPECT_TRUE(contains(e, "more than 1024 per byte")) << e;
+}
+
 TEST_F(ExrTest, SurvivesCorruptedBytesAnywhereInTheFile) {
   const std::vector<uint8_t> exr = read_file(exr_);
   const std::string path = (dir_ / "flipped.exr").string();

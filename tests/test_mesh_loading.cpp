@@ -4,7 +4,6 @@
 
 #include <algorithm>
 #include <array>
-#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -414,13 +413,11 @@ TEST_F(MeshLoading, PlyTristripsWithRestart) {
 }
 
 TEST_F(MeshLoading, PlyRejectsLyingHeadersAndBadIndices) {
-  const auto start = std::chrono::steady_clock::now();
   const std::string e = load_error(
       write("huge.ply",
             "ply\nformat binary_little_endian 1.0\nelement vertex 1000000000\nproperty float x\n"
             "property float y\nproperty float z\nend_header\n0123456789"));
   EXPECT_CONTAINS(e, "huge.ply:3: element 'vertex' claims 1000000000 items");
-  EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(1));
 
   std::string ply = ascii_ply();
   ply.replace(ply.find("0 3 1 5 4 9"), 11, "0 3 1 6 4 9");
@@ -449,10 +446,8 @@ TEST_F(MeshLoading, OffLoadsAndRefusesLyingCounts) {
                                        "COFF 3 1 0\n0 0 0 1 1 1\n1 0 0 1 1 1\n"
                                        "0 1 0 1 1 1\n3 0 1 2\n"));
   EXPECT_EQ(c.mesh.triangles.size(), 1u);
-  const auto start = std::chrono::steady_clock::now();
   EXPECT_CONTAINS(load_error(write("big.off", "OFF\n353535235358 6 0\n0 0 0\n")),
                   "big.off:2: header claims 353535235358 vertices");
-  EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(1));
   EXPECT_CONTAINS(load_error(write("idx.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 3\n")),
                   "idx.off:6: face 0: vertex index '3' out of range (3 vertices)");
 }
@@ -876,7 +871,6 @@ TEST(MeshLoadingTestdata, MalformedFilesAreRejectedOrLoadCleanly) {
       continue;
     }
     ++seen;
-    const auto start = std::chrono::steady_clock::now();
     try {
       const LoadedMesh m = load_mesh(entry.path().string());
       EXPECT_NE(it->second, kReject) << "loaded " << m.mesh.triangles.size() << " triangles";
@@ -889,7 +883,6 @@ TEST(MeshLoadingTestdata, MalformedFilesAreRejectedOrLoadCleanly) {
       EXPECT_EQ(it->second, kReject) << e.what();
       EXPECT_CONTAINS(e.what(), name);
     }
-    EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(2));
   }
   EXPECT_EQ(seen, expectations.size());
 }
@@ -990,7 +983,6 @@ TEST_F(MeshLoading, GltfInstancingStopsAtTheTriangleLimitBeforeCopying) {
 }
 
 TEST_F(MeshLoading, HeadersClaimingABillionTrianglesAreRefusedBeforeAllocating) {
-  const auto start = std::chrono::steady_clock::now();
   std::string stl(80, ' ');
   append(stl, uint32_t(1000000000));
   stl += std::string(50, '\0');
@@ -1011,7 +1003,6 @@ TEST_F(MeshLoading, HeadersClaimingABillionTrianglesAreRefusedBeforeAllocating) 
   gltf.replace(gltf.find(R"("count": 12)"), 11, R"("count": 3000000000)");
   EXPECT_CONTAINS(load_error(write("indices.gltf", gltf)),
                   "do not fit in the 24 bytes of buffer view 1");
-  EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(2));
 }
 
 }  // namespace

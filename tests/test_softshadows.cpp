@@ -181,18 +181,19 @@ TEST(SoftShadowsClosedForm, DistributedRayTracingConverges) {
 // The impostor's error against the closed form, over the penumbra (exact visibility strictly
 // between 0.02 and 0.98) and over the whole grid.
 //
-// Measured (48 x 48 grid, 256 texels, unorm8):
-//   16 planes, threshold 0.85 (the defaults): shaft 0.129 penumbra, bias +0.10; image 0.073;
-//                                              shafts:4 0.128
-//   144 planes, threshold 0.97:               shaft 0.029 penumbra, bias +0.014; image 0.018;
-//                                              shafts:4 0.039
-// (for scale: 16 stratified rays give 0.049, 64 rays 0.019). Most of the default's error is
+// Measured (48 x 48 grid, 64 texels, unorm8):
+//   16 planes, threshold 0.85 (the paper's):  shaft 0.125 penumbra, bias +0.10; image 0.071;
+//                                              shafts:4 0.121
+//   144 planes, automatic threshold (the defaults, 0.983): shaft 0.024 penumbra, bias
+//                                              +0.009; image 0.015; shafts:4 0.035
+//   (144 planes at a fixed 0.97: shaft 0.025, shafts:4 0.036)
+// (for scale: 16 stratified rays give 0.049, 64 rays 0.019). Most of the 16-plane error is
 // angular: a candidate plane tilted by theta from the (nearly vertical) shaft sees the flat
 // square through the plane through its centre, and for a shaft crossing at distance z0 from
 // the centre along the tilt that reads the square's coverage at z0 (1 + tan^2 theta): the
 // square looks cos^2 theta times smaller (down to 0.72 at the 32 degrees a 0.85 threshold
 // admits), so visibility is biased high. Denser planes with a stricter threshold shrink
-// theta. Each bound is the larger of the two methods' measurements plus 25-40% (room for bake
+// theta. Each bound is the larger of the two methods' measurements plus 25-30% (room for bake
 // and query changes that keep the picture; one that moves the error by more is worth a look);
 // the dense penumbra bound is about the error of 16 stratified rays.
 struct ShaftCase {
@@ -202,7 +203,8 @@ struct ShaftCase {
 };
 // Readable parameters in failure messages.
 void PrintTo(const ShaftCase& c, std::ostream* os) {
-  *os << c.planes << " planes, threshold " << c.threshold;
+  *os << c.planes << " planes, threshold "
+      << (c.threshold == IMP_SIMILARITY_AUTO ? std::string("auto") : std::to_string(c.threshold));
 }
 
 class SoftShadowsShaft : public ::testing::TestWithParam<ShaftCase> {};
@@ -219,9 +221,9 @@ TEST_P(SoftShadowsShaft, WithinBoundOfClosedForm) {
     const ShadowImage img = compute_shadows(s.scene, points, method(m), options);
     const ErrorStats e = compare_visibility(points, img.visibility, exact);
     RecordProperty(std::string(m) + "_rmse_penumbra", std::to_string(e.rmse_penumbra));
-    std::printf("%u planes, threshold %.2f, %-9s penumbra RMSE %.4f (bias %+.4f), image %.4f\n",
-                c.planes, static_cast<double>(c.threshold), m, e.rmse_penumbra, e.bias_penumbra,
-                e.rmse_image);
+    std::printf("%u planes, threshold %.4f, %-9s penumbra RMSE %.4f (bias %+.4f), image %.4f\n",
+                c.planes, static_cast<double>(s.asset.similarity_threshold(&options.query)), m,
+                e.rmse_penumbra, e.bias_penumbra, e.rmse_image);
     // Ground points well below a flat occluder: the method's own domain, nothing flagged.
     const size_t g = static_cast<size_t>(Surface::ground);
     EXPECT_EQ(img.unreliable[g], 0u) << m;
@@ -233,7 +235,7 @@ TEST_P(SoftShadowsShaft, WithinBoundOfClosedForm) {
 
 INSTANTIATE_TEST_SUITE_P(Configurations, SoftShadowsShaft,
                          ::testing::Values(ShaftCase{16, 0.85f, 0.16, 0.09},
-                                           ShaftCase{144, 0.97f, 0.05, 0.03}),
+                                           ShaftCase{144, IMP_SIMILARITY_AUTO, 0.045, 0.025}),
                          [](const ::testing::TestParamInfo<ShaftCase>& param_info) {
                            return std::to_string(param_info.param.planes) + "planes";
                          });

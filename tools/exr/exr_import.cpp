@@ -42,6 +42,10 @@ constexpr int kMaxLevels = 32;
 constexpr int kMaxDimension = 65536;
 constexpr uint64_t kMaxTotalTexels = uint64_t(1) << 30;
 constexpr uint64_t kMaxFileSize = uint64_t(1) << 33;  // 2^30 float texels and headers
+// Texels declared per byte of file. Lossless EXR compression packs at most ~520 half texels
+// into a byte (ZIP: deflate's 1032:1 on 2-byte texels; PIZ and RLE pack fewer), so a file
+// declaring more is a decompression bomb, refused before its texels are allocated.
+constexpr uint64_t kMaxTexelsPerFileByte = 1024;
 
 // The file's bytes as an Imf::IStream: one read of the file, and a read past the end fails
 // at once (as OpenEXR's own streams do, with Iex::InputExc).
@@ -67,26 +71,54 @@ class MemoryIStream : public Imf::IStream {
   size_t position_ = 0;
 };
 
-// Walks the header attributes (name, type, int32 size, value) of every part and refuses a
-// size past the end of the file before OpenEXR sees it: OpenEXR 3.1 allocates an attribute's
-// declared size up front, so one flipped size byte would cost gigabytes and seconds.
-void check_header_sizes(const std::string& path, const std::vector<uint8_t>& b) {
+// The bytes OpenEXR 3.1 reads for a value of each fixed-size attribute type, whatever size
+// the file declares for it.
+const std::map<std::string, uint32_t>& fixed_value_sizes() {
+  static const std::map<std::string, uint32_t> sizes = {
+      {"box2i", 16},      {"box2f", 16},    {"chromaticities", 32},
+      {"compression", 1}, {"double", 8},    {"deepImageState", 1},
+      {"envmap", 1},      {"float", 4},     {"int", 4},
+      {"keycode", 28},    {"lineOrder", 1}, {"m33f", 36},
+      {"m33d", 72},       {"m44f", 64},     {"m44d", 128},
+      {"rational", 8},    {"tiledesc", 9},  {"timecode", 8},
+      {"v2i", 8},         {"v2f", 8},       {"v2d", 16},
+      {"v3i", 12},        {"v3f", 12},      {"v3d", 24}};
+  return sizes;
+}
+
+// Walks the header attributes (name, type, int32 size, value) of every part the way OpenEXR
+// 3.1 will read them, and refuses what would make its reader allocate more than the file
+// holds, before OpenEXR sees the file. OpenEXR allocates an attribute's declared size up
+// front, and it reads a known type by its own rule, not by the declared size (a v3f is 12
+// bytes, a chlist runs to its terminator): a value whose declared size disagrees with its
+// type would make OpenEXR read the rest of the header out of step with this walk, and one
+// flipped byte could then cost gigabytes and seconds. So every size must lie inside the file
+// and agree with its type, names must fit the file's name length, and the chunk offset tables
+// that the parts' chunkCount attributes announce must fit in the file as well.
+void check_headers(const std::string& path, const std::vector<uint8_t>& b) {
   auto fail = [&](const std::string& what) {
     throw ExrError(path + ": not a valid OpenEXR file: " + what);
   };
   static const uint8_t kMagic[4] = {0x76, 0x2f, 0x31, 0x01};
   if (b.size() < 8 || std::memcmp(b.data(), kMagic, 4) != 0) fail("no OpenEXR magic number");
-  const bool multipart = (b[5] & 0x10) != 0;  // version flags 0x1000
+  const bool multipart = (b[5] & 0x10) != 0;              // version flag 0x1000
+  const size_t max_name = (b[5] & 0x04) != 0 ? 255 : 31;  // long names: flag 0x400
   size_t pos = 8;
-  auto c_string = [&](const char* what) {
+  auto c_string = [&](const std::string& what, size_t end) {
     const size_t start = pos;
-    while (pos < b.size() && b[pos] != 0 && pos - start < 256) ++pos;
-    if (pos >= b.size() || b[pos] != 0) {
-      fail(std::string("header ") + what + " at byte " + std::to_string(start) +
-           " is not terminated");
+    while (pos < end && b[pos] != 0 && pos - start < max_name) ++pos;
+    if (pos >= end || b[pos] != 0) {
+      fail(what + " at byte " + std::to_string(start) +
+           " is not a NUL-terminated name of at most " + std::to_string(max_name) + " characters");
     }
     return std::string(reinterpret_cast<const char*>(b.data() + start), pos++ - start);
   };
+  auto i32 = [&](size_t at) {
+    int32_t v;
+    std::memcpy(&v, b.data() + at, 4);
+    return v;
+  };
+  uint64_t offset_table_bytes = 0;
   for (int part = 0;; ++part) {
     if (pos >= b.size()) fail("the headers end past the end of the file");
     if (b[pos] == 0) {  // an empty header ends a multi-part list
@@ -99,18 +131,62 @@ void check_header_sizes(const std::string& path, const std::vector<uint8_t>& b) 
         ++pos;
         break;
       }
-      const std::string name = c_string("attribute name");
-      c_string("attribute type");
+      const std::string name = c_string("an attribute name", b.size());
+      const std::string type = c_string("the type of attribute " + name, b.size());
       if (pos + 4 > b.size()) fail("attribute " + name + " has no size");
-      int32_t size;
-      std::memcpy(&size, b.data() + pos, 4);
+      const int32_t size = i32(pos);
       pos += 4;
+      const std::string what = "attribute " + name + " of part " + std::to_string(part);
       if (size < 0 || uint64_t(size) > b.size() - pos) {
-        fail("attribute " + name + " of part " + std::to_string(part) + " declares " +
-             std::to_string(size) + " bytes, past the end of the file (" +
+        fail(what + " declares " + std::to_string(size) + " bytes, past the end of the file (" +
              std::to_string(b.size()) + " bytes)");
       }
-      pos += size_t(size);
+      const size_t value = pos, end = pos + size_t(size);
+      auto wrong_size = [&](const std::string& why) {
+        fail(what + " (" + type + ") declares " + std::to_string(size) + " bytes, " + why);
+      };
+      const auto fixed = fixed_value_sizes().find(type);
+      if (fixed != fixed_value_sizes().end() && uint32_t(size) != fixed->second) {
+        wrong_size("but a " + type + " has " + std::to_string(fixed->second));
+      } else if (type == "chlist") {  // {name, int type, 4 bytes, 2 x int sampling}..., NUL
+        while (true) {
+          if (pos >= end) wrong_size("but its channel list runs past them");
+          if (b[pos] == 0) break;
+          c_string("a channel name in " + what, end);
+          if (end - pos < 16) wrong_size("but its channel list runs past them");
+          pos += 16;
+        }
+        if (pos + 1 != end) wrong_size("but its channel list ends at byte " + std::to_string(pos));
+      } else if (type == "preview") {  // int width, int height, RGBA8 pixels
+        const uint64_t w = size >= 8 ? uint32_t(i32(value)) : 0;
+        const uint64_t h = size >= 8 ? uint32_t(i32(value + 4)) : 0;
+        if (size < 8 || i32(value) < 0 || i32(value + 4) < 0 || 8 + 4 * w * h != uint64_t(size)) {
+          wrong_size("which does not match its preview's width and height");
+        }
+      } else if (type == "stringvector") {  // {int length, chars}...
+        while (pos < end) {
+          const int32_t length = end - pos >= 4 ? i32(pos) : -1;
+          if (length < 0 || uint64_t(length) > end - pos - 4) {
+            wrong_size("but the string at byte " + std::to_string(pos) + " runs past them");
+          }
+          pos += 4 + size_t(length);
+        }
+      } else if (type == "floatvector" && size % 4 != 0) {
+        wrong_size("which is not a whole number of floats");
+      } else if (type == "idmanifest" && size < 8) {
+        wrong_size("but an idmanifest has at least 8");
+      } else if (name == "chunkCount" && type == "int") {
+        // A part's chunk offset table: one 8-byte offset per chunk, all of them in the file.
+        const int32_t chunks = i32(value);
+        if (chunks < 0) fail(what + " is negative (" + std::to_string(chunks) + ")");
+        offset_table_bytes += 8 * uint64_t(chunks);
+        if (offset_table_bytes > b.size()) {
+          fail("the parts' chunkCount attributes announce " + std::to_string(offset_table_bytes) +
+               " bytes of chunk offsets, more than the file's " + std::to_string(b.size()) +
+               " bytes");
+        }
+      }
+      pos = end;
     }
     if (!multipart) break;
   }
@@ -371,7 +447,7 @@ std::vector<uint8_t> convert(const std::string& path) {
   } catch (const std::exception& e) {
     throw ExrError(e.what());
   }
-  check_header_sizes(path, exr_bytes);
+  check_headers(path, exr_bytes);
   MemoryIStream stream(path, exr_bytes);
   std::unique_ptr<Imf::MultiPartInputFile> file;
   try {
@@ -464,6 +540,13 @@ std::vector<uint8_t> convert(const std::string& path) {
       if (total_texels > kMaxTotalTexels) {
         throw ExrError(path + ": more than " + std::to_string(kMaxTotalTexels) +
                        " texels in all; refusing to import");
+      }
+      if (total_texels > kMaxTexelsPerFileByte * exr_bytes.size()) {
+        throw ExrError(path + ": the parts declare at least " + std::to_string(total_texels) +
+                       " texels in a file of " + std::to_string(exr_bytes.size()) +
+                       " bytes, more than " + std::to_string(kMaxTexelsPerFileByte) +
+                       " per byte (no lossless EXR compression packs that densely); refusing " +
+                       "to import");
       }
     }
   }
