@@ -59,7 +59,7 @@ LightHierarchy make_lights(const LightcutsScene& scene, const LightCounts& count
 
 struct RenderOptions {
   Mode mode = Mode::accurate;
-  double error_threshold = 0.02;  // relative to the pixel's total (luminance)
+  double error_threshold = 0.01;  // relative to the pixel's total (luminance)
   uint32_t max_cut = 1000;
   double bound_offset = 0.125;  // bound mode: V_ub = min(1, V_shaft + offset)
   uint32_t fallback_flags = IMP_FLAG_UNRELIABLE_MASK;

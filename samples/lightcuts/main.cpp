@@ -28,7 +28,7 @@ struct Options {
   std::string scene = "colonnade", out = "lightcuts-out", assets;
   std::string modes = "accurate,smooth,bound";
   int width = 256, height = 192;
-  double error = 0.02, bound_offset = 0.125;
+  double error = RenderOptions{}.error_threshold, bound_offset = RenderOptions{}.bound_offset;
   uint32_t max_cut = 1000;
   LightCounts lights;
   std::string reference = "brute";  // brute | none
