@@ -1,14 +1,18 @@
 // Query and open speed of libimpostor (issue 3, item 4). Not a test: it prints figures.
 //
-//   build-perf/benchmarks/pcso_query_benchmark [--mesh PATH] [--resolution N] [benchmark flags]
+//   build-perf/benchmarks/pcso_query_benchmark [--mesh PATH] [--planes P] [--resolution N]
+//                                              [benchmark flags]
 //
-// Assets are baked at start-up with the real baker (16 planes, one bake per encoding, only
-// those the selected benchmarks use), from a generated blob or from --mesh. Every query
+// Assets are baked at start-up with the real baker (the default BakeSettings unless --planes
+// or --resolution say otherwise; one bake per encoding, only those the selected benchmarks
+// use), from a generated blob or from --mesh. Every query
 // benchmark walks a fixed, seeded set of shafts around the object, so successive runs and
 // builds time the same work:
 //   query/KIND/ENC         one imp_asset_query call per shaft
 //   batch/KIND/ENC         imp_asset_query_batch over the whole set
 //   scene_batch/KIND/ENC   imp_scene_query_batch, a scene of one instance (rotated, scaled)
+//   grid_batch/KIND/unorm8 imp_scene_query_batch, 100 instances on a 10 x 10 grid, shafts
+//                          between random points over the grid (KIND p2p, p2c or c2c)
 //   shaft/KIND             building the shafts (imp_shaft_*), which `pcso query` also pays
 //   open/SIZE              imp_asset_open_file + imp_asset_close of a baked file
 // KIND is p2p, p2c or c2c with shafts that meet the object (never culled), or `culled` for
@@ -42,7 +46,8 @@ constexpr size_t kShaftCount = 4096;  // per set: large enough to defeat branch 
 
 struct Options {
   std::string mesh_path;  // empty: the generated blob
-  uint32_t resolution = 256;
+  uint32_t planes = pcso::BakeSettings{}.planes;
+  uint32_t resolution = pcso::BakeSettings{}.resolution;
 };
 Options g_options;
 
@@ -103,7 +108,7 @@ const BakedAsset& baked(uint32_t encoding) {
   auto& slot = cache[encoding];
   if (!slot) {
     pcso::BakeSettings settings;
-    settings.planes = 16;
+    settings.planes = g_options.planes;
     settings.resolution = g_options.resolution;
     settings.encoding = encoding;
     slot = std::make_unique<BakedAsset>();
@@ -388,6 +393,69 @@ void register_all() {
   }
 }
 
+// A scene of many instances: 100 blobs on a 10 x 10 grid in the z = 0 plane, 4 units apart
+// (the blob is about 2.6 x 1.8 x 2), each turned about z and scaled a little.
+constexpr int kGridSide = 10;
+constexpr float kGridSpacing = 4.0f;
+
+const impostor::Scene& grid_scene() {
+  static const impostor::Scene scene = [] {
+    const BakedAsset& b = baked(PCSO_ENCODING_UNORM8);
+    impostor::Scene s;
+    for (int i = 0; i < kGridSide * kGridSide; ++i) {
+      const float angle = 0.37f * float(i), k = 0.9f + 0.02f * float(i % 7);
+      const float c = std::cos(angle), sn = std::sin(angle);
+      s.add(b.asset, {k * c, -k * sn, 0, kGridSpacing * float(i % kGridSide), k * sn, k * c, 0,
+                      kGridSpacing * float(i / kGridSide), 0, 0, k, 0});
+    }
+    return s;
+  }();
+  return scene;
+}
+
+// Shafts between two random points over the grid's footprint at heights in [-1.5, 1.5]: most
+// cross several instances' boxes and pass near many more. p2c puts a ball of 1 at b, c2c also
+// one of 0.5 at a.
+const std::vector<imp_shaft>& grid_shafts(Kind kind) {
+  static std::map<int, std::vector<imp_shaft>> cache;
+  auto& slot = cache[static_cast<int>(kind)];
+  if (!slot.empty()) return slot;
+  std::mt19937 rng(7);
+  const float extent = kGridSpacing * float(kGridSide - 1);
+  std::uniform_real_distribution<float> xy(-2.0f, extent + 2.0f), z(-1.5f, 1.5f);
+  while (slot.size() < kShaftCount) {
+    Query q;
+    q.a = {xy(rng), xy(rng), z(rng)};
+    q.b = {xy(rng), xy(rng), z(rng)};
+    q.ra = kind == Kind::c2c ? 0.5f : 0.0f;
+    q.rb = kind == Kind::c2c || kind == Kind::p2c ? 1.0f : 0.0f;
+    const float dx = q.b[0] - q.a[0], dy = q.b[1] - q.a[1];
+    if (dx * dx + dy * dy < 1.0f) continue;
+    slot.push_back(make_shaft(kind, q));
+  }
+  return slot;
+}
+
+void bm_grid(benchmark::State& state, Kind kind) {
+  const imp_scene* scene = grid_scene().get();
+  const std::vector<imp_shaft>& set = grid_shafts(kind);
+  std::vector<float> visibility(set.size());
+  std::vector<uint32_t> flags(set.size());
+  for (auto _ : state) {
+    imp_scene_query_batch(scene, nullptr, set.data(), set.size(), visibility.data(), flags.data());
+    benchmark::DoNotOptimize(visibility.data());
+    benchmark::ClobberMemory();
+  }
+  set_per_query(state, set.size());
+}
+
+void register_grid() {
+  for (Kind kind : {Kind::p2p, Kind::p2c, Kind::c2c}) {
+    with_min(benchmark::RegisterBenchmark(
+        (std::string("grid_batch/") + kind_name(kind) + "/unorm8").c_str(), bm_grid, kind));
+  }
+}
+
 // --profile NAME PASSES: runs one benchmark's work PASSES times over its shaft set outside
 // Google Benchmark, inside this one function, so that an instruction counter can count just
 // that work: valgrind --tool=callgrind --toggle-collect=pcso_profile_passes (see
@@ -425,13 +493,14 @@ int run_profile(const std::string& name, int passes, const std::string& out_path
   for (const auto& [e, n] : kEncodings) {
     if (encoding_str == n) encoding = e;
   }
-  if (encoding == 0 || (mode == 2 && mode_name != "scene_batch")) return 2;
+  const bool grid = mode_name == "grid_batch";
+  if (encoding == 0 || (mode == 2 && mode_name != "scene_batch" && !grid)) return 2;
   const BakedAsset& b = baked(encoding);
-  const std::vector<imp_shaft>& set = shafts(kind, mode == 2);
+  const std::vector<imp_shaft>& set = grid ? grid_shafts(kind) : shafts(kind, mode == 2);
   std::vector<float> visibility(set.size());
   std::vector<uint32_t> flags(set.size());
-  pcso_profile_passes(b.asset.get(), b.scene.get(), mode, set.data(), set.size(), visibility.data(),
-                      flags.data(), passes);
+  pcso_profile_passes(b.asset.get(), grid ? grid_scene().get() : b.scene.get(), mode, set.data(),
+                      set.size(), visibility.data(), flags.data(), passes);
   double sum = 0;
   for (float v : visibility) sum += v;
   std::printf("%s: %zu queries x %d passes, mean visibility %.6f\n", name.c_str(), set.size(),
@@ -456,6 +525,8 @@ int main(int argc, char** argv) {
     const std::string arg = argv[i];
     if (arg == "--mesh" && i + 1 < argc) {
       g_options.mesh_path = argv[++i];
+    } else if (arg == "--planes" && i + 1 < argc) {
+      g_options.planes = static_cast<uint32_t>(std::strtoul(argv[++i], nullptr, 10));
     } else if (arg == "--resolution" && i + 1 < argc) {
       g_options.resolution = static_cast<uint32_t>(std::strtoul(argv[++i], nullptr, 10));
     } else if (arg == "--profile" && i + 2 < argc) {
@@ -465,8 +536,10 @@ int main(int argc, char** argv) {
       profile_out = argv[++i];
     } else {
       std::fprintf(stderr,
-                   "usage: %s [--mesh PATH] [--resolution N] [--benchmark_filter=REGEX ...]\n"
-                   "       %s [--mesh PATH] [--resolution N] --profile MODE/KIND/ENCODING PASSES\n"
+                   "usage: %s [--mesh PATH] [--planes P] [--resolution N] "
+                   "[--benchmark_filter=REGEX ...]\n"
+                   "       %s [--mesh PATH] [--planes P] [--resolution N] --profile "
+                   "MODE/KIND/ENCODING PASSES\n"
                    "          [--profile-out FILE]\n",
                    argv[0], argv[0]);
       return 2;
@@ -479,6 +552,7 @@ int main(int argc, char** argv) {
       return status;
     }
     register_all();
+    register_grid();
     benchmark::RunSpecifiedBenchmarks();
   } catch (const std::exception& e) {
     std::fprintf(stderr, "error: %s\n", e.what());

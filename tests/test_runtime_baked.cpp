@@ -3,8 +3,10 @@
 // scale answers like a bake of the transformed mesh).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstring>
 #include <random>
 #include <vector>
 
@@ -346,6 +348,203 @@ TEST(RuntimeBaked, BatchesAnswerExactlyLikeSingleQueriesForEveryEncodingAndKind)
         met += (one.flags & IMP_FLAG_CULLED) == 0 && one.value < 1.0f;
       }
       EXPECT_GT(met, 50) << "the set should reach the occluding path";
+    }
+  }
+}
+
+// The automatic threshold looks its candidates up in a table of the planes near each
+// direction (built at open for plane sets larger than one chunk) instead of scanning every
+// plane; an explicit threshold always scans. The two must give the same bits for every
+// shaft: the table's lists are conservative supersets, tested in plane order. The shafts
+// aim at what a wrong table would miss: directions on the threshold cone of a plane (the
+// plane that barely qualifies), near plane normals, on and beside the cube-map cell borders
+// of every table side the library may choose, along axes and diagonals, and random ones;
+// as rays, cones, frusta and general shafts, through the single, batch and scene entry
+// points and with every option the candidate step depends on.
+TEST(RuntimeBaked, AutomaticThresholdAnswersExactlyLikeTheFullScanForLargePlaneSets) {
+  struct Setup {
+    uint32_t planes, resolution;
+  };
+  for (const Setup setup : {Setup{33, 24}, Setup{64, 32}, Setup{144, 64}, Setup{256, 24}}) {
+    const Baked b = bake(boxes(), setup.planes, setup.resolution);
+    const impostor::Asset& asset = b.asset;
+    const float T = asset.similarity_threshold();
+    const uint32_t P = asset.info().plane_count;
+    ASSERT_EQ(P, setup.planes);
+    std::vector<imp_plane_info> planes(P);
+    for (uint32_t j = 0; j < P; ++j) {
+      ASSERT_EQ(imp_asset_get_plane(asset.get(), j, &planes[j]), IMP_OK);
+    }
+
+    std::mt19937 rng(11 + setup.planes);
+    std::uniform_real_distribution<double> unit(-1.0, 1.0), angle(0.0, 6.283185307179586);
+    std::normal_distribution<double> gauss;
+    auto normalized = [](pcso::Vec3 v) { return pcso::normalize(v); };
+    auto from_plane = [&](const imp_plane_info& p, double theta, double phi) {
+      const pcso::Vec3 n{p.normal[0], p.normal[1], p.normal[2]};
+      const pcso::Vec3 u{p.axis_u[0], p.axis_u[1], p.axis_u[2]};
+      const pcso::Vec3 v{p.axis_v[0], p.axis_v[1], p.axis_v[2]};
+      return normalized(n * std::cos(theta) +
+                        (u * std::cos(phi) + v * std::sin(phi)) * std::sin(theta));
+    };
+    std::vector<pcso::Vec3> dirs;
+    const double cone = std::acos(double(T));
+    for (const double delta : {-1e-4, -1e-5, -1e-6, -1e-7, 0.0, 1e-7, 1e-6, 1e-5, 1e-4}) {
+      for (int i = 0; i < 120; ++i) {
+        dirs.push_back(from_plane(planes[rng() % P], cone + delta, angle(rng)));
+      }
+    }
+    for (int i = 0; i < 300; ++i) {
+      dirs.push_back(from_plane(planes[rng() % P], 1e-3 * std::fabs(unit(rng)), angle(rng)));
+    }
+    // Cell borders of the half cube map (asset.h) at the sides 8, 16 and 32: face k holds
+    // the directions whose largest component is along axis k.
+    for (int i = 0; i < 900; ++i) {
+      const int side = 8 << (rng() % 3), face = int(rng() % 3), m = int(rng() % (side + 1));
+      const double eps[] = {0.0, 1e-7, -1e-7, 1e-6, -1e-6, 1e-5, -1e-5};
+      double c[3];
+      c[face] = (rng() & 1) ? 1.0 : -1.0;
+      const double border = std::clamp(-1.0 + 2.0 * m / side + eps[rng() % 7], -1.0, 1.0);
+      const bool first = rng() & 1;
+      c[(face + 1) % 3] = first ? border : unit(rng);
+      c[(face + 2) % 3] = first ? unit(rng) : border;
+      dirs.push_back(normalized({c[0], c[1], c[2]}));
+    }
+    for (const pcso::Vec3 d : {pcso::Vec3{1, 0, 0}, pcso::Vec3{0, 1, 0}, pcso::Vec3{0, 0, 1},
+                               pcso::Vec3{1, 1, 0}, pcso::Vec3{0, -1, 1}, pcso::Vec3{1, 0, -1},
+                               pcso::Vec3{1, 1, 1}, pcso::Vec3{-1, 1, 1}, pcso::Vec3{1, -1, 1}}) {
+      dirs.push_back(normalized(d));
+    }
+    for (int i = 0; i < 600; ++i) dirs.push_back(normalized({gauss(rng), gauss(rng), gauss(rng)}));
+
+    // What the set reaches, by a brute-force scan of the planes in the query's float
+    // arithmetic: shafts with several candidates, and candidates within 1e-6 of T.
+    int several = 0, near_threshold = 0;
+    std::vector<imp_shaft> by_kind[4];  // p2p, p2c, c2c, general
+    std::uniform_real_distribution<float> radius(0.01f, 0.4f), offset(-0.6f, 0.6f);
+    for (const pcso::Vec3& d : dirs) {
+      const std::array<float, 3> df = {float(d.x), float(d.y), float(d.z)};
+      int candidates = 0;
+      for (const imp_plane_info& p : planes) {
+        const float dn = std::fabs(df[0] * p.normal[0] + df[1] * p.normal[1] + df[2] * p.normal[2]);
+        candidates += dn >= T;
+        near_threshold += std::fabs(dn - T) < 1e-6f;
+      }
+      several += candidates >= 2;
+      const std::array<float, 3> through = {offset(rng), 0.25f + offset(rng), 0.5f * offset(rng)};
+      std::array<float, 3> a, e;
+      for (int k = 0; k < 3; ++k) {
+        a[size_t(k)] = through[size_t(k)] - 6.0f * df[size_t(k)];
+        e[size_t(k)] = through[size_t(k)] + 6.0f * df[size_t(k)];
+      }
+      by_kind[0].push_back(impostor::Shaft::point_to_point(a, e));
+      by_kind[1].push_back(impostor::Shaft::point_to_sphere(a, e, radius(rng)));
+      by_kind[2].push_back(impostor::Shaft::sphere_to_sphere(a, radius(rng), e, radius(rng)));
+      by_kind[3].push_back(
+          impostor::Shaft::general(a, df, 0.0f, 12.0f, radius(rng), 0.02f, 0.01f, 0.0f, 1e-4f));
+    }
+    EXPECT_GT(several, 200) << P << " planes";
+    EXPECT_GT(near_threshold, 200) << P << " planes";
+    std::vector<imp_shaft> mixed;  // starts with a cone: the pipeline, with rays inside
+    for (size_t i = 0; i < dirs.size(); ++i) mixed.push_back(by_kind[(i + 1) % 4][i]);
+
+    impostor::Scene scene;
+    scene.add(asset, impostor::Scene::identity());
+    auto bits = [](float f) {
+      uint32_t u;
+      std::memcpy(&u, &f, sizeof u);
+      return u;
+    };
+    for (int variant = 0; variant < 5; ++variant) {
+      imp_query_config automatic = imp_query_config_default();
+      if (variant == 1) automatic.level_selection = IMP_LEVEL_BY_ENVELOPE;
+      if (variant == 2) automatic.weighting = IMP_WEIGHT_SIMILARITY;
+      if (variant == 3) automatic.fallback = IMP_FALLBACK_UNOCCLUDED;
+      if (variant == 4)
+        automatic.fallback_plane_count = 1, automatic.wide_rule = IMP_WIDE_CLAMP_TOP;
+      imp_query_config full_scan = automatic;  // the same value, given explicitly
+      full_scan.similarity_threshold = asset.similarity_threshold(&automatic);
+      ASSERT_EQ(full_scan.similarity_threshold, T);
+      const imp_query_config* auto_config = variant == 0 ? nullptr : &automatic;
+      for (const std::vector<imp_shaft>* set :
+           {&by_kind[0], &by_kind[1], &by_kind[2], &by_kind[3], &mixed}) {
+        const size_t n = set->size();
+        std::vector<float> values(n), expected(n), scene_values(n), scene_expected(n);
+        std::vector<uint32_t> flags(n), expected_flags(n), scene_flags(n), scene_expected_flags(n);
+        asset.query_batch(*set, values.data(), flags.data(), auto_config);
+        asset.query_batch(*set, expected.data(), expected_flags.data(), &full_scan);
+        scene.query_batch(*set, scene_values.data(), scene_flags.data(), auto_config);
+        scene.query_batch(*set, scene_expected.data(), scene_expected_flags.data(), &full_scan);
+        int occluding = 0;
+        for (size_t i = 0; i < n; ++i) {
+          const imp_shaft& s = (*set)[i];
+          const impostor::Visibility reference = asset.query(s, &full_scan);
+          const impostor::Visibility one = asset.query(s, auto_config);
+          const impostor::Visibility in_scene = scene.query(s, auto_config);
+          const impostor::Visibility in_scene_reference = scene.query(s, &full_scan);
+          const auto where = [&] {
+            return ::testing::Message()
+                   << P << " planes, variant " << variant << ", shaft " << i << " dir (" << s.dir[0]
+                   << ", " << s.dir[1] << ", " << s.dir[2] << ")";
+          };
+          ASSERT_EQ(bits(one.value), bits(reference.value)) << where();
+          ASSERT_EQ(one.flags, reference.flags) << where();
+          ASSERT_EQ(bits(values[i]), bits(reference.value)) << where();
+          ASSERT_EQ(flags[i], reference.flags) << where();
+          ASSERT_EQ(bits(expected[i]), bits(reference.value)) << where();
+          ASSERT_EQ(expected_flags[i], reference.flags) << where();
+          ASSERT_EQ(bits(in_scene.value), bits(in_scene_reference.value)) << where();
+          ASSERT_EQ(in_scene.flags, in_scene_reference.flags) << where();
+          ASSERT_EQ(bits(scene_values[i]), bits(in_scene_reference.value)) << where();
+          ASSERT_EQ(scene_flags[i], in_scene_reference.flags) << where();
+          ASSERT_EQ(bits(scene_expected[i]), bits(in_scene_reference.value)) << where();
+          ASSERT_EQ(scene_expected_flags[i], in_scene_reference.flags) << where();
+          occluding += (reference.flags & IMP_FLAG_CULLED) == 0 && reference.value < 1.0f;
+        }
+        EXPECT_GT(occluding, int(n) / 4) << P << " planes: the set should reach the candidates";
+      }
+    }
+    // A dense sweep of every plane's threshold cone, just inside it (the plane is a
+    // candidate by a hair): a cell that fails to list a plane whose cone crosses it shows
+    // here, wherever in the cell the crossing is.
+    {
+      imp_query_config full_scan = imp_query_config_default();
+      full_scan.similarity_threshold = T;
+      int compared = 0;
+      for (uint32_t j = 0; j < P; ++j) {
+        for (int k = 0; k < 96; ++k) {
+          const double delta = k % 2 ? -1e-6 : -1e-5;
+          const pcso::Vec3 d = from_plane(planes[j], cone + delta, angle(rng));
+          const std::array<float, 3> through = {offset(rng), 0.25f + offset(rng),
+                                                0.5f * offset(rng)};
+          std::array<float, 3> a, e;
+          const double dd[3] = {d.x, d.y, d.z};
+          for (size_t c = 0; c < 3; ++c) {
+            a[c] = through[c] - 6.0f * float(dd[c]);
+            e[c] = through[c] + 6.0f * float(dd[c]);
+          }
+          const imp_shaft s = impostor::Shaft::point_to_point(a, e);
+          const impostor::Visibility one = asset.query(s), reference = asset.query(s, &full_scan);
+          ASSERT_EQ(bits(one.value), bits(reference.value)) << P << " planes, plane " << j;
+          ASSERT_EQ(one.flags, reference.flags) << P << " planes, plane " << j;
+          compared += (reference.flags & IMP_FLAG_CULLED) == 0;
+        }
+      }
+      EXPECT_GT(compared, int(P) * 48);
+    }
+    // Thresholds a hair off the automatic value scan every plane; batches and single
+    // queries still agree there.
+    for (const float t : {std::nextafter(T, 0.0f), std::nextafter(T, 1.0f), T + 1e-4f}) {
+      imp_query_config c = imp_query_config_default();
+      c.similarity_threshold = t;
+      std::vector<float> values(mixed.size());
+      std::vector<uint32_t> flags(mixed.size());
+      asset.query_batch(mixed, values.data(), flags.data(), &c);
+      for (size_t i = 0; i < mixed.size(); ++i) {
+        const impostor::Visibility one = asset.query(mixed[i], &c);
+        ASSERT_EQ(bits(values[i]), bits(one.value)) << P << " planes, threshold " << t << ", " << i;
+        ASSERT_EQ(flags[i], one.flags) << P << " planes, threshold " << t << ", " << i;
+      }
     }
   }
 }

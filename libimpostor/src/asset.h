@@ -52,6 +52,29 @@ struct alignas(64) Plane {
   uint32_t first_level;  // index of level 0 in Asset::levels
 };
 
+// Direction -> candidate planes for the automatic threshold, built at open
+// (asset_validate.cpp), so that a query at a dense plane set tests the few planes near its
+// direction instead of all of them. Directions are folded onto a half cube map (d and -d
+// select the same planes): face k holds the directions whose largest component is along
+// axis k, at (u, v) = (d[k+1], d[k+2]) / d[k] (axes mod 3) in [-1, 1]^2, cut into side^2
+// cells. A cell lists, in increasing index order, every plane that can reach `threshold`
+// for some direction of the cell (and a little beyond its borders, for the rounding of the
+// cell index) no longer than sqrt(kCandidateMaxLength2): a superset of the candidates of any such
+// direction, in the order of the full scan, so the sums are the same bit for bit.
+struct CandidateTable {
+  uint32_t side = 0;             // cells along a face side; 0: no table, queries scan every plane
+  float half_side = 0;           // side / 2: the cell column is (u + 1) half_side
+  float last = 0;                // side - 0.5, the clamp of that before truncation
+  float threshold = 0;           // what the lists are conservative for
+  uint32_t max_list = 0;         // the longest list
+  std::vector<uint32_t> first;   // 3 side^2 + 1 offsets into `planes`
+  std::vector<uint16_t> planes;  // the lists, cell after cell
+};
+
+// Directions longer than this (the shaft invariant is |d| = 1) scan every plane: the
+// table's bound on |dot(d, n)| assumes it. As a bound on |d|^2.
+constexpr float kCandidateMaxLength2 = 1.0002f;
+
 // A box in the layout of the cull: x, y, z and a zero lane, 16-byte aligned, so that the
 // three axes are tested in one SSE register.
 struct alignas(16) Box4 {
@@ -85,6 +108,9 @@ struct imp_asset {
   // Normals again, structure-of-arrays and zero-padded to a multiple of 16 planes, so the
   // similarity loop over all planes runs in SSE registers with no scalar tail.
   std::vector<float> normal_x, normal_y, normal_z;
+  // The planes near each direction for the automatic threshold (side 0 when it would not
+  // pay: few planes, or lists that would not fit its memory budget).
+  impostor::detail::CandidateTable candidates;
   std::vector<impostor::detail::Level> levels;   // plane-major, p * L + l
   std::vector<pcso_level_record> level_records;  // verbatim, for introspection
   std::vector<pcso_plane_record> plane_records;  // verbatim, for introspection

@@ -7,6 +7,7 @@
 // with explicit overflow checks; records are copied out with memcpy, so neither a short
 // buffer nor an unaligned one is ever dereferenced out of bounds.
 #include <algorithm>
+#include <array>
 #include <cfloat>
 #include <cmath>
 #include <cstring>
@@ -369,6 +370,125 @@ imp_result validate_level(const pcso_file_header& h, uint32_t p, uint32_t l,
   return IMP_OK;
 }
 
+// The candidate table (asset.h): built for plane sets larger than the query's chunk (one
+// SSE pass over 32 normals is as cheap as a lookup), at the finest side whose lists fit the
+// budget.
+constexpr uint32_t kCandidateTableMinPlanes = 33;
+constexpr size_t kCandidateTableBudget = 64 * 1024;  // bytes of offsets and lists per asset
+constexpr uint32_t kCandidateTableSides[] = {32, 16, 8};
+// Slack of the conservative bound, each far above what it covers: kCellMargin (face
+// coordinates) the float rounding of the query's cell index, kAngleMargin (radians) the
+// double rounding of the cell radius, kDotMargin the float rounding of the query's
+// dot(d, n) (a few ulps of 1).
+constexpr double kCellMargin = 1e-4;
+constexpr double kAngleMargin = 1e-6;
+constexpr double kDotMargin = 1e-6;
+
+void normalize3(double v[3]) {
+  const double len = std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+  for (int k = 0; k < 3; ++k) v[k] /= len;
+}
+
+// The unit direction at face coordinates (u, v) of cube face `face` (asset.h).
+void face_direction(uint32_t face, double u, double v, double out[3]) {
+  out[face] = 1.0;
+  out[(face + 1) % 3] = u;
+  out[(face + 2) % 3] = v;
+  normalize3(out);
+}
+
+// The lists at `side` cells per face side, or false when they would not fit the budget.
+//
+// Why a listed superset is enough: the query's similarity is the float dot(d, n) of a
+// direction d (|d| <= 1.0001 by kCandidateMaxLength2) and the stored normal n (|n| within
+// the open tolerance of 1, not 1), so with n^ = n / |n| and a the angle between the cell
+// centre c and the nearer of +-n^, every d within angle r of c has
+//   |dot(d, n)| <= 1.0001 |n| cos(max(0, a - r)) + kDotMargin.
+// A plane is listed when that bound reaches the threshold T: with
+// cos(l) = (T - kDotMargin) / (1.0001 |n|), when a <= r + l, i.e. |dot(c, n^)| >=
+// cos(r + l) (cos is decreasing on [0, pi], and r + l < pi). r is the largest angle from c
+// to a corner of the cell grown by kCellMargin: a cell is convex in the face plane and the
+// angle to c grows outward from c there (its sublevel sets are the ellipses where cones
+// about c cut the plane), so no point of the cell is farther than its farthest corner.
+bool build_candidate_lists(const imp_asset& a, uint32_t side, const std::vector<double>& cos_l,
+                           const std::vector<double>& sin_l,
+                           const std::vector<std::array<double, 3>>& unit_normals,
+                           CandidateTable& t) {
+  const uint32_t P = a.plane_count;
+  const size_t cells = size_t(3) * side * side;
+  const size_t budget_entries =
+      (kCandidateTableBudget - (cells + 1) * sizeof(uint32_t)) / sizeof(uint16_t);
+  t.first.assign(cells + 1, 0);
+  t.planes.clear();
+  t.max_list = 0;
+  const double step = 2.0 / side;
+  for (uint32_t face = 0; face < 3; ++face) {
+    for (uint32_t iv = 0; iv < side; ++iv) {
+      for (uint32_t iu = 0; iu < side; ++iu) {
+        const double u0 = -1.0 + iu * step - kCellMargin, u1 = -1.0 + (iu + 1) * step + kCellMargin;
+        const double v0 = -1.0 + iv * step - kCellMargin, v1 = -1.0 + (iv + 1) * step + kCellMargin;
+        double c[3];
+        face_direction(face, 0.5 * (u0 + u1), 0.5 * (v0 + v1), c);
+        double cos_r = 1.0;
+        for (const double cu : {u0, u1}) {
+          for (const double cv : {v0, v1}) {
+            double corner[3];
+            face_direction(face, cu, cv, corner);
+            cos_r = std::min(cos_r, c[0] * corner[0] + c[1] * corner[1] + c[2] * corner[2]);
+          }
+        }
+        const double r = std::acos(std::max(-1.0, std::min(1.0, cos_r))) + kAngleMargin;
+        const double cr = std::cos(r), sr = std::sin(r);
+        const size_t begin = t.planes.size();
+        for (uint32_t j = 0; j < P; ++j) {
+          if (cos_l[j] > 1.0) continue;  // no direction reaches T with this normal
+          const std::array<double, 3>& n = unit_normals[j];
+          const double similarity = std::fabs(c[0] * n[0] + c[1] * n[1] + c[2] * n[2]);
+          if (similarity >= cr * cos_l[j] - sr * sin_l[j]) {  // cos(r + l)
+            if (t.planes.size() == budget_entries) return false;
+            t.planes.push_back(static_cast<uint16_t>(j));
+          }
+        }
+        const size_t cell = (size_t(face) * side + iv) * side + iu;
+        t.first[cell + 1] = static_cast<uint32_t>(t.planes.size());
+        t.max_list = std::max(t.max_list, static_cast<uint32_t>(t.planes.size() - begin));
+      }
+    }
+  }
+  return true;
+}
+
+void build_candidate_table(imp_asset& a) {
+  CandidateTable& t = a.candidates;
+  t = CandidateTable{};
+  const uint32_t P = a.plane_count;
+  if (P < kCandidateTableMinPlanes || P > 65536) return;  // (indices are 16-bit)
+  const double T = a.auto_threshold;
+  std::vector<double> cos_l(P), sin_l(P);
+  std::vector<std::array<double, 3>> unit_normals(P);
+  for (uint32_t j = 0; j < P; ++j) {
+    const pcso_plane_record& r = a.plane_records[j];
+    const double len = length3(r.normal);  // validated: finite, within tolerance of 1
+    for (int k = 0; k < 3; ++k) unit_normals[j][size_t(k)] = r.normal[k] / len;
+    const double cl = (T - kDotMargin) / (std::sqrt(double(kCandidateMaxLength2)) * len);
+    // cl <= 0: every direction may reach T (cos(r + l) <= 0 below); cl > 1: none does.
+    cos_l[j] = std::max(cl, 0.0);
+    sin_l[j] = cos_l[j] <= 1.0 ? std::sqrt(1.0 - cos_l[j] * cos_l[j]) : 0.0;
+  }
+  for (const uint32_t side : kCandidateTableSides) {
+    if (build_candidate_lists(a, side, cos_l, sin_l, unit_normals, t)) {
+      t.side = side;
+      t.half_side = 0.5f * static_cast<float>(side);
+      t.last = static_cast<float>(side) - 0.5f;
+      t.threshold = a.auto_threshold;
+      t.first.shrink_to_fit();
+      t.planes.shrink_to_fit();
+      return;
+    }
+  }
+  t = CandidateTable{};
+}
+
 std::string bounded_string(const char* chars, size_t capacity) {
   size_t n = 0;
   while (n < capacity && chars[n] != '\0') ++n;
@@ -526,6 +646,8 @@ imp_result validate_and_unpack(imp_asset& a, const OpenLimits& lim, ErrorSink& e
     plane.inv_radius1 = radius1 >= FLT_MIN ? 1.0f / radius1 : 0.0f;
     plane.levels = &a.levels[size_t(p) * L];
   }
+
+  build_candidate_table(a);
 
   std::memcpy(&a.bake, a.bytes + h.bake_info_offset, sizeof a.bake);
   a.source_name = bounded_string(a.bake.source_name, PCSO_SOURCE_NAME_SIZE);

@@ -114,6 +114,48 @@ IMP_ALWAYS_INLINE uint32_t similarities(const imp_asset& a, uint32_t first, uint
   return n < kChunk ? mask & ((1u << n) - 1u) : mask;
 }
 
+// Step 2 through the candidate table (asset.h): the list of the cell of the shaft's
+// direction, or null where the full scan answers (no table, an explicit threshold, or a
+// direction longer than the table allows). Only the automatic threshold uses the table: an
+// explicit one, even the same value, scans every plane, which is what the tests compare
+// the table against.
+inline const uint16_t* candidate_list(const imp_asset& a, const QueryParams& q, const imp_shaft& s,
+                                      uint32_t& count) {
+  const CandidateTable& t = a.candidates;
+  if (!q.auto_threshold || t.side == 0) return nullptr;
+  const float x = s.dir[0], y = s.dir[1], z = s.dir[2];
+  // Longer than the table's bound. (NaN goes on: it finds no candidate either way.)
+  if (x * x + y * y + z * z > kCandidateMaxLength2) return nullptr;
+  const float ax = std::fabs(x), ay = std::fabs(y), az = std::fabs(z);
+  // The face of the largest component, and the other two in cyclic order (asset.h); the
+  // division by the signed major component folds d and -d onto the same cell.
+  uint32_t face;
+  float major, a1, a2;
+  if (ax >= ay && ax >= az) {
+    face = 0, major = x, a1 = y, a2 = z;
+  } else if (ay >= az) {
+    face = 1, major = y, a1 = z, a2 = x;
+  } else {
+    face = 2, major = z, a1 = x, a2 = y;
+  }
+  const float inv = 1.0f / major;
+  float fu = (a1 * inv + 1.0f) * t.half_side, fv = (a2 * inv + 1.0f) * t.half_side;
+  // Clamped before the conversion, NaN to 0: a zero direction finds a cell too.
+  fu = fu > 0.0f ? (fu < t.last ? fu : t.last) : 0.0f;
+  fv = fv > 0.0f ? (fv < t.last ? fv : t.last) : 0.0f;
+  const uint32_t cell =
+      (face * t.side + static_cast<uint32_t>(fv)) * t.side + static_cast<uint32_t>(fu);
+  const uint32_t begin = t.first[cell];
+  count = t.first[cell + 1] - begin;
+  return t.planes.data() + begin;
+}
+
+// dot(d, n_j) for one plane, in the order of similarities() (each product and sum rounded
+// to float), so a listed plane gets the bits the full scan gives it.
+inline float plane_similarity(const imp_asset& a, uint32_t j, const imp_shaft& s) {
+  return s.dir[0] * a.normal_x[j] + s.dir[1] * a.normal_y[j] + s.dir[2] * a.normal_z[j];
+}
+
 // Where the centre line meets plane j (dn = dot(d, n_j) != 0): at t = -dot(oc, n) / dn, at
 // x = oc + t d, whose plane coordinates are u = dot(x, axis_u) and v = dot(x, axis_v); the
 // plane's frame (columns of the rows n, axis_u, axis_v) times a vector gives the three dot
@@ -279,6 +321,31 @@ inline bool is_ray(const QueryParams& q, const imp_shaft& s) {
                              : (s.c0 == 0.0f && s.c1 == 0.0f && s.c2 == 0.0f);
 }
 
+// Steps 2 and 4 over the listed planes, in increasing order: the candidates and sums of the
+// full scan. Out of line, so that the scan's function stays as small as it was for the
+// plane sets without a table.
+struct Sums {
+  float weighted, weight_sum;
+};
+
+template <uint32_t Encoding, bool kRay>
+IMP_NOINLINE Sums accumulate_listed(const imp_asset& a, const QueryParams& q, const imp_shaft& s,
+                                    const ShaftFrame& frame, const uint16_t* list, uint32_t listed,
+                                    uint32_t& flags) {
+  const float threshold = similarity_threshold(a, q);
+  const float offset = weight_offset(q, threshold);
+  Sums sums{0.0f, 0.0f};
+  for (uint32_t i = 0; i < listed; ++i) {
+    const uint32_t j = list[i];
+    const float dn = plane_similarity(a, j, s);
+    if (!(std::fabs(dn) >= threshold)) continue;
+    const float w = std::fabs(dn) - offset;
+    sums.weight_sum += w;
+    sums.weighted += w * plane_coverage<Encoding, kRay>(a, q, s, frame, a.planes[j], dn, flags);
+  }
+  return sums;
+}
+
 // Steps 2 and 4 over every plane: adds s_j c_j to `weighted` and s_j to `weight_sum` for
 // each candidate, in plane order, a chunk of planes at a time (one chunk for up to 32).
 template <uint32_t Encoding, bool kRay>
@@ -288,6 +355,15 @@ IMP_ALWAYS_INLINE void accumulate_candidates(const imp_asset& a, const QueryPara
   const Plane* planes = a.planes.data();
   const float threshold = similarity_threshold(a, q);
   const float offset = weight_offset(q, threshold);
+  uint32_t listed;
+  if (const uint16_t* list = candidate_list(a, q, s, listed)) {
+    // (The caller's sums start at 0: returned, not passed by reference, so that the scan
+    // below keeps its own in registers.)
+    const Sums sums = accumulate_listed<Encoding, kRay>(a, q, s, frame, list, listed, flags);
+    weighted = sums.weighted;
+    weight_sum = sums.weight_sum;
+    return;
+  }
   for (uint32_t first = 0; first < a.plane_count; first += kChunk) {
     const uint32_t n = a.plane_count - first < kChunk ? a.plane_count - first : kChunk;
     float dn[kChunk];  // [0, n) written by similarities()
@@ -327,6 +403,14 @@ IMP_ALWAYS_INLINE float occlusion_as(const imp_asset& a, const QueryParams& q, c
     flags |= IMP_FLAG_CULLED;
     return 0.0f;
   }
+  return occlusion_met<Encoding>(a, q, s, flags);
+}
+
+// One function per encoding for single queries (the scene's too), each with steps 2 to 4
+// inlined into it.
+template <uint32_t Encoding>
+IMP_NOINLINE float occlusion_met_one(const imp_asset& a, const QueryParams& q, const imp_shaft& s,
+                                     uint32_t& flags) {
   return occlusion_met<Encoding>(a, q, s, flags);
 }
 
@@ -374,18 +458,49 @@ struct DeferredSink {
   }
 };
 
+// start_candidates over a candidate list (at most kChunk entries), out of line for the same
+// reason as accumulate_listed.
+template <uint32_t Encoding, bool kRay>
+IMP_NOINLINE void start_listed(const imp_asset& a, const QueryParams& q, const imp_shaft& s,
+                               const ShaftFrame& frame, const uint16_t* list, uint32_t listed,
+                               PendingQuery& out) {
+  const float threshold = similarity_threshold(a, q);
+  const float offset = weight_offset(q, threshold);
+  float weight_sum = 0.0f;
+  uint32_t count = 0;
+  // (Clamped to the chunk for the compiler's sake: the caller guarantees it already.)
+  const uint32_t n = listed < kChunk ? listed : kChunk;
+
+  for (uint32_t i = 0; i < n; ++i) {
+    const uint32_t j = list[i];
+    const float dn = plane_similarity(a, j, s);
+    if (!(std::fabs(dn) >= threshold)) continue;
+    PendingCandidate& c = out.candidates[count];
+    c.weight = std::fabs(dn) - offset;
+    weight_sum += c.weight;
+    DeferredSink<Encoding> sink{c, &out.lookups[2 * count]};
+    plane_coverage<Encoding, kRay>(a, q, s, frame, a.planes[j], dn, out.flags, sink);
+    ++count;
+  }
+  out.weight_sum = weight_sum;
+  out.count = count;
+}
+
+// The candidates of `list` (listed entries, at most kChunk), or of all planes when it is
+// null (then a.plane_count <= kChunk).
 template <uint32_t Encoding, bool kRay>
 IMP_ALWAYS_INLINE void start_candidates(const imp_asset& a, const QueryParams& q,
                                         const imp_shaft& s, const ShaftFrame& frame,
-                                        PendingQuery& out) {
+                                        const uint16_t* list, uint32_t listed, PendingQuery& out) {
+  const float threshold = similarity_threshold(a, q);
+  const float offset = weight_offset(q, threshold);
+  float weight_sum = 0.0f;
+  uint32_t count = 0;
+  if (list != nullptr) return start_listed<Encoding, kRay>(a, q, s, frame, list, listed, out);
   float dn[kChunk];
   // (Clamped to the chunk for the compiler's sake: the caller guarantees it already.)
   const uint32_t n = a.plane_count < kChunk ? a.plane_count : kChunk;
-  const float threshold = similarity_threshold(a, q);
-  const float offset = weight_offset(q, threshold);
   uint32_t mask = similarities(a, 0, n, s, threshold, dn);
-  float weight_sum = 0.0f;
-  uint32_t count = 0;
   while (mask != 0) {
     const uint32_t j = lowest_bit(mask);
     mask &= mask - 1;
@@ -400,7 +515,14 @@ IMP_ALWAYS_INLINE void start_candidates(const imp_asset& a, const QueryParams& q
   out.count = count;
 }
 
-// First half. Precondition: a.plane_count <= kChunk.
+// Can the pipeline take every shaft of a batch: a plane set of one chunk, or a candidate
+// table whose lists all fit one (a shaft the table does not serve is answered directly).
+inline bool pipeline_fits(const imp_asset& a, const QueryParams& q) {
+  return a.plane_count <= kChunk ||
+         (q.auto_threshold && a.candidates.side != 0 && a.candidates.max_list <= kChunk);
+}
+
+// First half. Precondition: pipeline_fits(a, q).
 template <uint32_t Encoding>
 IMP_ALWAYS_INLINE void start_query(const imp_asset& a, const QueryParams& q, const imp_shaft& s,
                                    PendingQuery& out) {
@@ -411,8 +533,15 @@ IMP_ALWAYS_INLINE void start_query(const imp_asset& a, const QueryParams& q, con
     out.flags |= IMP_FLAG_CULLED;
     return;
   }
+  uint32_t listed = 0;
+  const uint16_t* list = candidate_list(a, q, s, listed);
+  if (list == nullptr && a.plane_count > kChunk) {
+    // A direction the table does not serve (rare): the direct query's answer, out of line.
+    out.occlusion = occlusion_met_one<Encoding>(a, q, s, out.flags);
+    return;
+  }
   const ShaftFrame frame(a, s);
-  start_candidates<Encoding, false>(a, q, s, frame, out);
+  start_candidates<Encoding, false>(a, q, s, frame, list, listed, out);
   if (out.weight_sum > 0.0f) {
     out.done = false;
   } else {
@@ -450,9 +579,10 @@ void batch_as(const imp_asset& a, const QueryParams& q, const imp_shaft* shafts,
   // directly: they make one level-0 lookup per candidate after short arithmetic, and
   // measured faster that way (the deferral's stores and reloads cost more than the wait
   // they hide). Batches are usually of one kind, so the first shaft decides for the batch;
-  // both ways give the same answers for any shaft.
+  // both ways give the same answers for any shaft. Large plane sets take it through the
+  // candidate table.
   if constexpr (Encoding != 0) {
-    if (a.plane_count <= kChunk && count > 1 && !is_ray(q, shafts[0])) {
+    if (pipeline_fits(a, q) && count > 1 && !is_ray(q, shafts[0])) {
       PendingQuery pending[2];
       start_query<Encoding>(a, q, shafts[0], pending[0]);
       for (size_t i = 0; i < count; ++i) {
@@ -511,18 +641,6 @@ imp_result resolve_query_config(const imp_query_config* config, QueryParams& par
   params = params_from(c);
   return IMP_OK;
 }
-
-namespace {
-
-// One function per encoding for single queries (the scene's too), each with steps 2 to 4
-// inlined into it.
-template <uint32_t Encoding>
-IMP_NOINLINE float occlusion_met_one(const imp_asset& a, const QueryParams& q, const imp_shaft& s,
-                                     uint32_t& flags) {
-  return occlusion_met<Encoding>(a, q, s, flags);
-}
-
-}  // namespace
 
 float occlusion(const imp_asset& a, const QueryParams& q, const imp_shaft& s, uint32_t& flags) {
   // The cull first, here: a culled shaft (most of a scene's instances) costs neither the call
