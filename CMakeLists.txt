@@ -11,6 +11,9 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 
+list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
+include(PcsoOpenImageIO)
+
 option(PCSO_WERROR "Treat compiler warnings as errors (on in CI)" OFF)
 option(PCSO_BUILD_TOOLS "Build the baker and the pcso command line" ON)
 option(PCSO_BUILD_TESTS "Build the GoogleTest suites" ON)

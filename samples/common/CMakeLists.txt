@@ -8,25 +8,8 @@ if(NOT TARGET pcso_baker)
 endif()
 
 find_package(embree 3 REQUIRED)
-find_package(OpenImageIO REQUIRED CONFIG)
 find_package(Threads REQUIRED)
-# The same workaround as tools/exr/CMakeLists.txt: Debian's OpenImageIO package lists
-# /usr/include/opencv4 among its include directories even when OpenCV is not installed, and
-# CMake refuses an imported target with a missing include directory.
-foreach(target OpenImageIO::OpenImageIO OpenImageIO::OpenImageIO_Util)
-  if(TARGET ${target})
-    get_target_property(dirs ${target} INTERFACE_INCLUDE_DIRECTORIES)
-    if(dirs)
-      set(existing "")
-      foreach(dir IN LISTS dirs)
-        if(IS_DIRECTORY "${dir}")
-          list(APPEND existing "${dir}")
-        endif()
-      endforeach()
-      set_target_properties(${target} PROPERTIES INTERFACE_INCLUDE_DIRECTORIES "${existing}")
-    endif()
-  endif()
-endforeach()
+pcso_find_openimageio()  # cmake/PcsoOpenImageIO.cmake
 
 add_library(pcso_sample_common STATIC ray_scene.cpp image_output.cpp placement.cpp
                                       sample_assets.cpp)

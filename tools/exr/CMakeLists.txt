@@ -2,25 +2,7 @@
 # import (OpenEXR), contact sheets (OpenImageIO) and asset verification. Their headers are
 # free of OpenEXR and OpenImageIO: only the .cpp files here include them.
 find_package(OpenEXR 3 REQUIRED CONFIG)
-find_package(OpenImageIO REQUIRED CONFIG)
-
-# Debian's OpenImageIO package lists /usr/include/opencv4 among its include directories even
-# when OpenCV is not installed, and CMake refuses an imported target with a missing include
-# directory. Keep only the directories that exist.
-foreach(target OpenImageIO::OpenImageIO OpenImageIO::OpenImageIO_Util)
-  if(TARGET ${target})
-    get_target_property(dirs ${target} INTERFACE_INCLUDE_DIRECTORIES)
-    if(dirs)
-      set(existing "")
-      foreach(dir IN LISTS dirs)
-        if(IS_DIRECTORY "${dir}")
-          list(APPEND existing "${dir}")
-        endif()
-      endforeach()
-      set_target_properties(${target} PROPERTIES INTERFACE_INCLUDE_DIRECTORIES "${existing}")
-    endif()
-  endif()
-endforeach()
+pcso_find_openimageio()  # cmake/PcsoOpenImageIO.cmake
 
 # The contact sheet is a module opened on first use (contact_sheet_loader.cpp): Debian's
 # OpenImageIO loads some 260 shared libraries, which every `pcso` command would otherwise pay
