@@ -15,7 +15,6 @@
 
 #include "exr_layers.h"
 #include "fuzz_targets.h"
-#include "impostor/impostor.h"
 
 namespace pcso::fuzz {
 
@@ -38,16 +37,7 @@ int exr_import(const uint8_t* data, size_t size) {
     check(std::string_view(e.what()).substr(0, path.size()) == path, "an ExrError names the file");
   }
   ::close(fd);
-  if (!imported) return 0;
-  imp_open_options options = imp_open_options_default();
-  options.flags = IMP_OPEN_VERIFY_PAYLOADS;
-  imp_asset* asset = nullptr;
-  char err[512] = "";
-  const imp_result r =
-      imp_asset_open_memory(bytes.data(), bytes.size(), &options, &asset, err, sizeof err);
-  if (r != IMP_OK) std::fprintf(stderr, "imported asset refused: %s\n", err);
-  check(r == IMP_OK, "an imported asset opens with payload verification");
-  imp_asset_close(asset);
+  if (imported) check_opens_verified(bytes, "imported");
   return 0;
 }
 

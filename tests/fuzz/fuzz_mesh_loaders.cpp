@@ -12,7 +12,6 @@
 
 #include "bake.h"
 #include "fuzz_targets.h"
-#include "impostor/impostor.h"
 #include "mesh_loader.h"
 
 namespace pcso::fuzz {
@@ -62,15 +61,7 @@ int load_and_bake(const char* name, const uint8_t* data, size_t size) {
           "a bake InputError names the file");
     return 0;
   }
-  imp_open_options options = imp_open_options_default();
-  options.flags = IMP_OPEN_VERIFY_PAYLOADS;
-  imp_asset* asset = nullptr;
-  char err[512] = "";
-  const imp_result r =
-      imp_asset_open_memory(bytes.data(), bytes.size(), &options, &asset, err, sizeof err);
-  if (r != IMP_OK) std::fprintf(stderr, "baked asset refused: %s\n", err);
-  check(r == IMP_OK, "the baked asset opens with payload verification");
-  imp_asset_close(asset);
+  check_opens_verified(bytes, "baked");
   return 0;
 }
 

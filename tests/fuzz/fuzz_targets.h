@@ -10,6 +10,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <vector>
 
 namespace pcso::fuzz {
 
@@ -33,5 +34,9 @@ int exr_import(const uint8_t* data, size_t size);
 
 // Aborts with `what` when `ok` is false: the fuzzer then keeps the input as a crash.
 void check(bool ok, const char* what);
+
+// check()s that a .pcso image a parser produced (`what`: "baked", "imported") opens in
+// libimpostor with IMP_OPEN_VERIFY_PAYLOADS, printing libimpostor's message if not.
+void check_opens_verified(const std::vector<uint8_t>& bytes, const char* what);
 
 }  // namespace pcso::fuzz

@@ -138,19 +138,27 @@ BakeReport bake_file(const std::string& mesh_path, const std::string& out_path,
   const LoadedMesh loaded = load_mesh(mesh_path, settings.load_limits);
   const std::vector<uint8_t> bytes = bake_impostor(loaded, settings);
   write_file_atomic(out_path, bytes);
+  return bake_report(
+      mesh_path, out_path, loaded, settings, bytes,
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+}
+
+BakeReport bake_report(const std::string& mesh_path, const std::string& out_path,
+                       const LoadedMesh& mesh, const BakeSettings& settings,
+                       const std::vector<uint8_t>& bytes, double seconds) {
   BakeReport r;
   r.input = mesh_path;
   r.output = out_path;
-  r.triangles = loaded.mesh.triangles.size();
-  r.degenerate = loaded.stats.degenerate_dropped;
-  r.skipped_primitives = loaded.stats.primitives_skipped;
+  r.triangles = mesh.mesh.triangles.size();
+  r.degenerate = mesh.stats.degenerate_dropped;
+  r.skipped_primitives = mesh.stats.primitives_skipped;
   r.planes = settings.planes;
   r.levels = settings.levels ? settings.levels : default_level_count(settings.resolution);
   r.bytes = bytes.size();
   pcso_file_header header;
   std::memcpy(&header, bytes.data(), sizeof header);
   r.covering_similarity = header.covering_similarity;
-  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  r.seconds = seconds;
   return r;
 }
 

@@ -39,6 +39,12 @@ struct BakeReport {
   float covering_similarity = 0;
 };
 
+// The report of a bake of `mesh` (read from `mesh_path`) into the file image `bytes`
+// (bake_impostor's output for `settings`), written to `out_path`; `seconds` as measured.
+BakeReport bake_report(const std::string& mesh_path, const std::string& out_path,
+                       const LoadedMesh& mesh, const BakeSettings& settings,
+                       const std::vector<uint8_t>& bytes, double seconds);
+
 // Loads, validates and bakes `mesh_path`, then writes `out_path` atomically. Throws
 // InputError (bad mesh) or std::runtime_error (I/O); on any error no output file is left.
 BakeReport bake_file(const std::string& mesh_path, const std::string& out_path,

@@ -2,7 +2,6 @@
 #include <chrono>
 #include <cstdint>
 #include <cstdio>
-#include <cstring>
 #include <filesystem>
 #include <map>
 #include <nlohmann/json.hpp>
@@ -82,21 +81,9 @@ BakeReport bake_to_target(const BakeOptions& o, const std::string& mesh_path,
   chosen->queries = c.far.count;
   chosen->default_rmse = s.baseline.far.error.rmse;
   chosen->default_bytes = s.baseline.bytes;
-  BakeReport r;
-  r.input = mesh_path;
-  r.output = out_path;
-  r.triangles = mesh.mesh.triangles.size();
-  r.degenerate = mesh.stats.degenerate_dropped;
-  r.skipped_primitives = mesh.stats.primitives_skipped;
-  r.planes = c.config.bake.planes;
-  r.levels =
-      c.config.bake.levels ? c.config.bake.levels : default_level_count(c.config.bake.resolution);
-  r.bytes = s.chosen_bytes.size();
-  pcso_file_header header;
-  std::memcpy(&header, s.chosen_bytes.data(), sizeof header);
-  r.covering_similarity = header.covering_similarity;
-  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  return r;
+  return bake_report(
+      mesh_path, out_path, mesh, c.config.bake, s.chosen_bytes,
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
 }
 
 // Where each mesh's impostor goes: -o FILE for a single mesh, else a directory (the current
