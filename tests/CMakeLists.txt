@@ -54,26 +54,26 @@ if(PCSO_BUILD_TOOLS)
   endif()
 endif()
 
-# libimpostor: reader, validation, shafts, queries, scenes, threads, C++ wrapper (issue 3).
+# libimpostor: reader, validation, shafts, queries, scenes, threads, C++ wrapper.
 pcso_add_test(test_runtime_reader SOURCES test_runtime_reader.cpp LIBS impostor::impostor pcso_format)
 # libimpostor against the real baker (needs the tools).
 if(TARGET pcso_baker)
   pcso_add_test(test_runtime_baked SOURCES test_runtime_baked.cpp LIBS impostor::impostor pcso_format pcso_baker)
 endif()
 # The kept fuzzer findings (tests/fuzz/regressions/), replayed through the harnesses' entry
-# functions, which are compiled in here with any compiler (issue 6, docs/robustness.md).
+# functions, which are compiled in here with any compiler (docs/robustness.md).
 if(PCSO_BUILD_TOOLS)
   pcso_add_test(test_fuzz_regressions
                 SOURCES test_fuzz_regressions.cpp fuzz/fuzz_check.cpp fuzz/fuzz_pcso_reader.cpp
                         fuzz/fuzz_mesh_loaders.cpp fuzz/fuzz_exr_import.cpp
                 LIBS pcso_exr pcso_baker pcso_format)
   # Resource limits end to end: peak memory of `pcso` children refusing absurd files, and of
-  # bakes against the documented bound (issue 6, docs/robustness.md).
+  # bakes against the documented bound (docs/robustness.md, "Limits" and "Memory").
   pcso_add_test(test_resource_limits SOURCES test_resource_limits.cpp
                 LIBS impostor::impostor pcso_format)
   target_compile_definitions(test_resource_limits PRIVATE PCSO_BINARY="$<TARGET_FILE:pcso>")
   add_dependencies(test_resource_limits pcso)
-  # `pcso query` end to end: the real binary against the C API (issue 3).
+  # `pcso query` end to end: the real binary against the C API.
   pcso_add_test(test_query_command SOURCES test_query_command.cpp LIBS pcso_baker)
   target_compile_definitions(test_query_command PRIVATE PCSO_BINARY="$<TARGET_FILE:pcso>")
   add_dependencies(test_query_command pcso)

@@ -1,4 +1,4 @@
-// The lightcuts sample's renderer (samples/lightcuts, issue 9) on its tiny "shelter" scene: a
+// The lightcuts sample's renderer (samples/lightcuts) on its tiny "shelter" scene: a
 // square roof (one convex slab, one impostor instance) low over the ground under a sky with a
 // sun, a few hundred directional lights and VPLs.
 //

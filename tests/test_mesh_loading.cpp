@@ -887,7 +887,7 @@ TEST(MeshLoadingTestdata, MalformedFilesAreRejectedOrLoadCleanly) {
   EXPECT_EQ(seen, expectations.size());
 }
 
-// --- limits and loading from memory (issue 6, docs/robustness.md) --------------------------
+// --- limits and loading from memory (docs/robustness.md) ---------------------------------
 
 // load_error under `limits`.
 std::string limited_load_error(const std::string& path, const LoadLimits& limits) {

@@ -1,4 +1,4 @@
-// Resource limits end to end (issue 6, docs/robustness.md, "Limits" and "Memory"): the pcso
+// Resource limits end to end (docs/robustness.md, "Limits" and "Memory"): the pcso
 // command line runs as a child process and its peak resident memory (ru_maxrss from wait4) is
 // checked, never its time. A file that claims absurd sizes must be refused before anything is
 // allocated for them, so its child stays close to the memory of `pcso --version`; a bake stays

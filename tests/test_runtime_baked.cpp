@@ -1,5 +1,5 @@
-// libimpostor against impostors baked by the real baker (tools/baker): the analytic cases of
-// issue 3 (a square seen face-on) and instancing (an instance under rotation and uniform
+// libimpostor against impostors baked by the real baker (tools/baker): analytic cases (a
+// square seen face-on) and instancing (an instance under rotation and uniform
 // scale answers like a bake of the transformed mesh).
 #include <gtest/gtest.h>
 
@@ -213,8 +213,8 @@ TEST(RuntimeBaked, InstanceUnderQuarterTurnAndUniformScaleMatchesABakeOfTheMoved
   EXPECT_LT(a.max_abs, 0.25);
 }
 
-// Exact visibility of a shaft by Monte Carlo rays against the triangles (the DESIGN.md
-// section 4 definition of p2c/c2c: mean over end points uniform in the balls).
+// Exact visibility of a shaft by Monte Carlo rays against the triangles (the definition of
+// p2c/c2c in docs/results.md, "How we measure": mean over end points uniform in the balls).
 bool segment_blocked(const pcso::Mesh& mesh, pcso::Vec3 a, pcso::Vec3 b) {
   const pcso::Vec3 d = b - a;
   for (const auto& tri : mesh.triangles) {

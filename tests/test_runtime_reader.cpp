@@ -942,7 +942,7 @@ TEST(RuntimeReader, LevelSampleIsBilinearBetweenTexelCentres) {
 // Shafts
 // ---------------------------------------------------------------------------------------
 
-TEST(RuntimeShaft, ConstructorsFollowTheDesign) {
+TEST(RuntimeShaft, ConstructorsBuildTheDocumentedWidths) {
   const float a[3] = {1, 2, 3}, b[3] = {1, 2, 13};
   imp_shaft s;
   ASSERT_EQ(imp_shaft_point_to_point(a, b, &s), IMP_OK);

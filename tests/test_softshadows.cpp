@@ -1,4 +1,4 @@
-// The soft-shadow sample's renderer (samples/softshadows, issue 8) on a case whose answer is
+// The soft-shadow sample's renderer (samples/softshadows) on a case whose answer is
 // known: a square occluder parallel to the ground, above it, under a spherical light.
 //
 // Exact visibility. From a ground point p (y = 0) the light of radius R at distance D fills

@@ -1,7 +1,7 @@
-// Stability of the impostor query where the method is weak (DESIGN.md section 1, "Known weak
-// spots"; issue 4, item 2): one named case per weak spot. Each asserts what must hold
-// everywhere (finite, in [0, 1], the documented reliability flag, bounded change under a small
-// move, convergence to the exact Embree answer where the method is exact in the limit), never
+// Stability of the impostor query where the method is weak (docs/results.md, "Weak spots";
+// docs/guide.md, "When not to trust an answer"): one named case per weak spot. Each asserts what
+// must hold everywhere (finite, in [0, 1], the documented reliability flag, bounded change under a
+// small move, convergence to the exact Embree answer where the method is exact in the limit), never
 // a speed or an accuracy that only holds on average. Meshes are generated here; the testdata
 // check at the end is skipped without ../shared/testdata.
 #include <gtest/gtest.h>

@@ -1,4 +1,6 @@
-// Shaft constructors (DESIGN.md section 1, "Shaft" and "Two widths, not one").
+// Shaft constructors: the envelope r(t) = r0 + k t and the footprint w(t)^2 = c0 + c1 t + c2 t^2
+// of a ray, a cone from a point to a ball and the frustum between two balls (impostor.h,
+// docs/guide.md "The method in one page").
 //
 // Computed in double from float inputs and rounded once, so the float shaft is as exact as
 // its inputs allow; every output is checked finite, so no NaN ever leaves a constructor.

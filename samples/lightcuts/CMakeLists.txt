@@ -1,4 +1,4 @@
-# pcso-lightcuts (issue 9): a lightcuts renderer (Walter et al. 2005) whose point-to-cluster
+# pcso-lightcuts: a lightcuts renderer (Walter et al. 2005) whose point-to-cluster
 # visibility can come from impostor shafts (smooth and bound modes, the paper's section IV.A).
 # The renderer is a library (pcso_lightcuts) so that tests render from memory; the executable
 # adds the command line, the scenes' assets and the images. Embree scene, image output and

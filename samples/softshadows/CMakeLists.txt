@@ -1,4 +1,4 @@
-# pcso-softshadows (issue 8): soft shadows of a mesh on a plane under a spherical light, by
+# pcso-softshadows: soft shadows of a mesh on a plane under a spherical light, by
 # distributed ray tracing (Embree) and by impostor shafts (libimpostor). The renderer is a
 # library (pcso_softshadows) so that tests render from memory; the executable adds the command
 # line and the images. It bakes with the baker, so it needs the tools. The Embree scene, the

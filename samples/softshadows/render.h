@@ -1,4 +1,4 @@
-// The soft-shadow renderer as a library (issue 8): a mesh on a ground plane under a spherical
+// The soft-shadow renderer as a library: a mesh on a ground plane under a spherical
 // area light. Camera rays find the shading points (Embree); a shadow method then estimates
 // each point's visibility of the light, the only term in which the methods differ:
 //   rays N     distributed ray tracing: N stratified shadow rays, uniform over the solid

@@ -1,6 +1,6 @@
-# pcso_eval: accuracy against ray-traced ground truth (DESIGN.md section 4). Embree casts the
-# exact rays; the impostor side goes through libimpostor's public C API only, exactly as a
-# renderer would call it. Used by `pcso eval` and the stability tests.
+# pcso_eval: accuracy against ray-traced ground truth (docs/results.md, "How we measure").
+# Embree casts the exact rays; the impostor side goes through libimpostor's public C API only,
+# exactly as a renderer would call it. Used by `pcso eval` and the stability tests.
 add_library(pcso_eval STATIC
   ground_truth.cpp
   query_sets.cpp

@@ -1,7 +1,7 @@
-// The accuracy/speed chart of DESIGN.md section 4: RMSE against nanoseconds per query,
-// log-log, one curve for Monte Carlo and points for impostor configurations. Written as plain
-// data files and a gnuplot script beside the images, so anyone can restyle or regenerate
-// them with `gnuplot NAME.gp` in that directory.
+// The accuracy/speed chart of docs/results.md ("Error against time"): RMSE against nanoseconds per
+// query, log-log, one curve for Monte Carlo and points for impostor configurations. Written as
+// plain data files and a gnuplot script beside the images, so anyone can restyle or regenerate them
+// with `gnuplot NAME.gp` in that directory.
 #pragma once
 
 #include <string>

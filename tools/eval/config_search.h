@@ -1,5 +1,6 @@
-// "Model no more than a scene needs" (issue 4, item 5): the smallest impostor whose measured
-// far-field RMSE (p2c and c2c) stays under a target for the shaft sizes a scene declares.
+// "Model no more than a scene needs" (docs/guide.md, `pcso bake --target-error`): the smallest
+// impostor whose measured far-field RMSE (p2c and c2c) stays under a target for the shaft sizes a
+// scene declares.
 #pragma once
 
 #include <cstdint>

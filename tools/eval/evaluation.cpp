@@ -330,7 +330,7 @@ std::vector<Config> sweep_configs(const BakeSettings& base, const imp_query_conf
   for (uint32_t enc : {PCSO_ENCODING_UNORM16, PCSO_ENCODING_HALF, PCSO_ENCODING_FLOAT}) {
     add("encodings at 144x64", 144, 64, enc, base_query, s0);
   }
-  // DESIGN.md section 4: angular density is worth more than texels. The similarity threshold
+  // Angular density is worth more than texels (docs/results.md). The similarity threshold
   // has to follow the plane count (a low threshold averages far-off planes): fixed thresholds
   // against the automatic one, and more plane counts and resolutions with the automatic one.
   for (uint32_t planes : {16u, 64u, 144u, 256u}) {

@@ -1,6 +1,6 @@
-// The evaluation protocol of DESIGN.md section 4 for one mesh: query sets, their Embree
-// reference and the Monte Carlo curve (computed once), then any number of impostors scored on
-// the same queries, summarised per regime and kind.
+// The evaluation protocol of docs/results.md ("How we measure") for one mesh: query sets, their
+// Embree reference and the Monte Carlo curve (computed once), then any number of impostors scored
+// on the same queries, summarised per regime and kind.
 #pragma once
 
 #include <cstddef>
@@ -132,11 +132,11 @@ ConfigResult evaluate_config(const LoadedMesh& mesh, const Config& config,
                              BakeCache* cache = nullptr);
 
 // The configurations of `pcso eval --sweep`. "full": planes 8/16/32 x resolution 64..512
-// (unorm8), each encoding at 16 x 256, and the settings DESIGN.md section 4 asks to settle by
-// measurement (plane count beyond 32, similarity threshold, level rule, sigma scale,
-// fallback). "defaults": the candidates for the default bake only (a fraction of the time).
-// Both contain the "candidate defaults" group, labelled alike, so runs on different meshes
-// can be compared. Throws std::invalid_argument for an unknown set.
+// (unorm8), each encoding at 16 x 256, and the settings to be settled by measurement (plane count
+// beyond 32, similarity threshold, level rule, sigma scale, fallback). "defaults": the candidates
+// for the default bake only (a fraction of the time). Both contain the "candidate defaults" group,
+// labelled alike, so runs on different meshes can be compared. Throws std::invalid_argument for an
+// unknown set.
 std::vector<Config> sweep_configs(const BakeSettings& base, const imp_query_config& base_query,
                                   const std::string& set = "full");
 

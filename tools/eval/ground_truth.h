@@ -1,6 +1,6 @@
 // Exact visibility by ray casting against the original triangles (Embree 3), and the two
 // estimators built on it: the stratified reference of `pcso eval` and plain Monte Carlo, the
-// competitor of the impostor (DESIGN.md section 4).
+// competitor of the impostor (docs/results.md, "How we measure").
 #pragma once
 
 #include <cstdint>

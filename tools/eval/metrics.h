@@ -1,4 +1,4 @@
-// Error statistics, timing and the equal-error speed-up of DESIGN.md section 4.
+// Error statistics, timing and the equal-error speed-up of docs/results.md ("How we measure").
 //
 // Timing runs on the calling thread only (one core), with std::chrono::steady_clock. A pass
 // over a group's queries is cut into chunks of about half a millisecond, each chunk is

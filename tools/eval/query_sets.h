@@ -1,4 +1,4 @@
-// Deterministic query sets around a mesh, in the regimes of DESIGN.md section 4.
+// Deterministic query sets around a mesh, in the regimes of docs/results.md ("How we measure").
 //
 // Every query's centre line is aimed through the mesh's bounding box (at a point of the mesh's
 // surface or a uniform point of the box, half and half) so that most queries are interesting;

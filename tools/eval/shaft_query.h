@@ -1,6 +1,6 @@
-// One visibility question in its physical form (DESIGN.md section 4): between two points, a
-// point and a ball, or two balls. Ground truth answers it with rays, the impostor with the
-// shaft libimpostor's constructors build from it.
+// One visibility question in its physical form (p2p, p2c, c2c of docs/results.md): between two
+// points, a point and a ball, or two balls. Ground truth answers it with rays, the impostor with
+// the shaft libimpostor's constructors build from it.
 #pragma once
 
 #include <cstdint>

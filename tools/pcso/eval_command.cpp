@@ -1,5 +1,5 @@
 // `pcso eval MESH [options]`: accuracy of an impostor against Embree ground truth, charted
-// against speed (DESIGN.md section 4, issue 4). Also `pcso eval --collect RUN_DIR...`, which
+// against speed (docs/results.md, "How we measure"). Also `pcso eval --collect RUN_DIR...`, which
 // turns several runs' summary.json into the Markdown tables of docs/results.md.
 #include <algorithm>
 #include <chrono>
@@ -392,7 +392,7 @@ int run_eval(EvalCliOptions& o) {
 void register_eval(CLI::App& app, int* status) {
   auto o = std::make_shared<EvalCliOptions>();
   CLI::App* cmd = app.add_subcommand(
-      "eval", "Measure an impostor against Embree ground truth and Monte Carlo (DESIGN.md 4)");
+      "eval", "Measure an impostor against Embree ground truth and Monte Carlo (docs/results.md)");
   cmd->add_option("inputs", o->inputs, "The mesh to evaluate (with --collect: run directories)")
       ->required();
   cmd->add_option("--impostor", o->impostor, "Evaluate this .pcso instead of baking the mesh")

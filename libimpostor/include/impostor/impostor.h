@@ -247,7 +247,8 @@ IMP_API float imp_level_sample(const imp_asset* asset, uint32_t plane, uint32_t 
 /* Shafts                                                                                     */
 /* ------------------------------------------------------------------------------------------ */
 
-/* A shaft: a centre line o + t d for t in [t0, t1] with two widths (DESIGN.md section 1):
+/* A shaft: a centre line o + t d for t in [t0, t1] with two widths, one form for a ray, a
+ * cone from a point to a ball and the frustum between two balls:
  * - the envelope radius r(t) = r0 + k t bounds every ray of the shaft (used for culling);
  * - the footprint radius w(t) = sqrt(c0 + c1 t + c2 t^2) is the spread of the rays'
  *   crossing points at t (used to choose the blur level).
@@ -381,7 +382,7 @@ static inline imp_query_config imp_query_config_default(void) {
    IMP_FLAG_SHORT_SHAFT)
 
 /* Visibility in [0, 1] of a shaft (in the asset's object space) against one impostor, and
- * the reliability flags (flags may be NULL). The algorithm (DESIGN.md section 1):
+ * the reliability flags (flags may be NULL). The algorithm, in four steps:
  * 1. cull: t* = dot(c - o, d) clamped to [t0, t1]; the bbox grown by 2 r(t*) on every side;
  *    a centre line that misses it within [t0, t1] sees visibility 1 (IMP_FLAG_CULLED);
  * 2. candidates: planes with s_j = |dot(d, n_j)| >= threshold T, weighted by imp_weighting
