@@ -432,7 +432,7 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(4, 8192));
   app.add_option("--threshold", o.threshold,
                  "Query: similarity threshold of candidate planes (default: automatic, the "
-                 "impostor's covering similarity)")
+                 "impostor's covering similarity less 0.002, and at least 0.85)")
       ->check(CLI::Range(0.0f, 1.0f));
   app.add_option("--diff-scale", o.diff_scale, "Difference images saturate at |dV| = 1 / this")
       ->capture_default_str()

@@ -22,7 +22,8 @@ std::vector<PlaneFrame> make_planes(uint32_t count);
 
 // The covering similarity: min over all directions d of max_j |dot(d, n_j)|, estimated over a
 // dense deterministic spiral of directions. A query needs a plane with similarity >= its
-// threshold (0.85 by default), so this says whether every direction finds one.
+// threshold (by default this less 0.002, and at least 0.85), so this says whether every
+// direction finds one.
 double covering_similarity(const std::vector<PlaneFrame>& planes, uint32_t samples = 100000);
 
 }  // namespace pcso

@@ -434,7 +434,7 @@ void register_eval(CLI::App& app, int* status) {
       ->check(CLI::Range(0.01, 4.0));
   cmd->add_option("--threshold", o->threshold,
                   "Query: similarity threshold in [0, 1], or auto (the impostor's covering "
-                  "similarity, at least 0.85)")
+                  "similarity less 0.002, and at least 0.85)")
       ->capture_default_str();
   cmd->add_option("--weighting", o->weighting,
                   "Query: above-threshold or similarity (the paper's) candidate weights "

@@ -125,10 +125,14 @@ static inline imp_open_options imp_open_options_default(void) {
   return o;
 }
 
-/* Opens the .pcso file at `path` (UTF-8 on every platform) by mapping it read-only and
- * validates it. Preconditions: path and out_asset non-NULL; options NULL (defaults) or
- * initialised from imp_open_options_default(). On success *out_asset is a new asset, to be
- * released with imp_asset_close(); on failure it is NULL and `err` says why. The file must
+/* Opens the .pcso file at `path` by mapping it read-only and validates it. The reader is
+ * POSIX: `path` goes unchanged to open() and the file is mapped with mmap(), so it is a byte
+ * string in the file system's own encoding (no conversion from UTF-8 or to wide names).
+ * Systems without mmap() read the whole file with fopen(), which takes `path` in the C
+ * runtime's narrow encoding; libimpostor is built and tested on POSIX systems only.
+ * Preconditions: path and out_asset non-NULL; options NULL (defaults) or initialised from
+ * imp_open_options_default(). On success *out_asset is a new asset, to be released with
+ * imp_asset_close(); on failure it is NULL and `err` says why. The file must
  * not be truncated or rewritten while it is open (a shrinking mapped file faults on access);
  * pcso's own writers replace files atomically, which is safe. */
 IMP_API imp_result imp_asset_open_file(const char* path, const imp_open_options* options,
