@@ -77,4 +77,10 @@ if(PCSO_BUILD_TOOLS)
   pcso_add_test(test_query_command SOURCES test_query_command.cpp LIBS pcso_baker)
   target_compile_definitions(test_query_command PRIVATE PCSO_BINARY="$<TARGET_FILE:pcso>")
   add_dependencies(test_query_command pcso)
+  # README.md's `pcso bake` option table against `pcso bake --help` (the test skips when the
+  # README is not at PCSO_README).
+  pcso_add_test(test_readme_defaults SOURCES test_readme_defaults.cpp)
+  target_compile_definitions(test_readme_defaults PRIVATE PCSO_BINARY="$<TARGET_FILE:pcso>"
+                             PCSO_README="${PROJECT_SOURCE_DIR}/README.md")
+  add_dependencies(test_readme_defaults pcso)
 endif()

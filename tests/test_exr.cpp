@@ -28,11 +28,10 @@
 #include <string>
 #include <vector>
 
-#include <sys/wait.h>
-
 #include "asset_verify.h"
 #include "atomic_file.h"
 #include "bake.h"
+#include "command.h"
 #include "contact_sheet.h"
 #include "exr_layers.h"
 #include "impostor/impostor.h"
@@ -726,17 +725,6 @@ std::string pcso_binary() {
   return std::string(PCSO_BINARY_DIR) + "/tools/pcso/pcso";
 }
 
-// Runs a shell command, returns its exit status and fills `output` with stdout + stderr.
-int run(const std::string& command, std::string* output) {
-  output->clear();
-  FILE* pipe = ::popen((command + " 2>&1").c_str(), "r");
-  if (pipe == nullptr) return -1;
-  char buffer[4096];
-  while (size_t n = std::fread(buffer, 1, sizeof buffer, pipe)) output->append(buffer, n);
-  const int status = ::pclose(pipe);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
-
 TEST_F(ExrTest, CommandLineVerifyExportImportAndBake) {
   const std::string pcso = pcso_binary();
   if (!fs::exists(pcso)) GTEST_SKIP() << "pcso binary not built at " << pcso;
@@ -747,33 +735,37 @@ TEST_F(ExrTest, CommandLineVerifyExportImportAndBake) {
   const std::string bad = (dir_ / "bad.pcso").string();
   write_file_atomic(bad, bytes);
 
-  EXPECT_EQ(run(pcso + " verify '" + good + "'", &out), 0) << out;
+  EXPECT_EQ(test::run_command(pcso + " verify '" + good + "'", &out), 0) << out;
   EXPECT_TRUE(contains(out, "OK " + good)) << out;
-  EXPECT_EQ(run(pcso + " verify '" + good + "' '" + bad + "'", &out), 1) << out;
+  EXPECT_EQ(test::run_command(pcso + " verify '" + good + "' '" + bad + "'", &out), 1) << out;
   EXPECT_TRUE(contains(out, "OK " + good)) << out;
   EXPECT_TRUE(contains(out, "FAIL " + bad + ": ")) << out;
 
   const std::string exr = (dir_ / "cli.exr").string(), back = (dir_ / "cli.pcso").string();
-  EXPECT_EQ(run(pcso + " export-exr '" + good + "' -o '" + exr + "' --compression piz", &out), 0)
+  EXPECT_EQ(test::run_command(
+                pcso + " export-exr '" + good + "' -o '" + exr + "' --compression piz", &out),
+            0)
       << out;
-  EXPECT_EQ(run(pcso + " import-exr '" + exr + "' -o '" + back + "'", &out), 0) << out;
+  EXPECT_EQ(test::run_command(pcso + " import-exr '" + exr + "' -o '" + back + "'", &out), 0)
+      << out;
   EXPECT_TRUE(read_file(back) == read_file(good));
   const std::string missing = craft("cli-missing.exr", [](std::vector<Part>& parts) {
     parts.pop_back();  // plane03.level4
   });
-  EXPECT_EQ(run(pcso + " import-exr '" + missing + "' -o '" + back + "'", &out), 1) << out;
+  EXPECT_EQ(test::run_command(pcso + " import-exr '" + missing + "' -o '" + back + "'", &out), 1)
+      << out;
   EXPECT_TRUE(contains(out, "plane03.level4 is missing")) << out;
 
-  EXPECT_EQ(run(pcso + " inspect '" + good + "' --json", &out), 0) << out;
+  EXPECT_EQ(test::run_command(pcso + " inspect '" + good + "' --json", &out), 0) << out;
   EXPECT_TRUE(contains(out, "\"plane_count\":4")) << out;
 
   // bake --exr writes the EXR beside the .pcso, and it converts back to the same bytes.
   const std::string obj = (dir_ / "quad.obj").string();
   std::ofstream(obj) << "v 0 0 0\nv 1 0 0\nv 1 1 0.2\nv 0 1 0\nf 1 2 3 4\n";
   const std::string baked = (dir_ / "quad.pcso").string();
-  EXPECT_EQ(run(pcso + " bake '" + obj + "' -o '" + baked +
-                    "' --planes 4 --resolution 16 --levels 3 --exr",
-                &out),
+  EXPECT_EQ(test::run_command(pcso + " bake '" + obj + "' -o '" + baked +
+                                  "' --planes 4 --resolution 16 --levels 3 --exr",
+                              &out),
             0)
       << out;
   ASSERT_TRUE(fs::exists(dir_ / "quad.exr")) << out;
