@@ -6,7 +6,7 @@
 
 #include "asset_list.h"
 #include "atomic_file.h"
-#include "impostor/impostor.h"
+#include "impostor/impostor.hpp"
 #include "pcso_format.h"
 #include "texel_encoding.h"
 
@@ -40,14 +40,15 @@ bool read_output_record(const std::string& path, bool verify_payloads, OutputRec
   }
   imp_open_options options = imp_open_options_default();
   if (verify_payloads) options.flags |= IMP_OPEN_VERIFY_PAYLOADS;
-  imp_asset* asset = nullptr;
-  char err[512] = "";
-  if (imp_asset_open_file(path.c_str(), &options, &asset, err, sizeof err) != IMP_OK) {
-    *why = std::string("existing output does not open: ") + err;
+  impostor::Asset asset;
+  try {
+    asset = impostor::Asset::open_file(path, options);
+  } catch (const impostor::Error& e) {
+    *why = std::string("existing output does not open: ") + e.what();
     return false;
   }
   imp_asset_info info;
-  const imp_result r = imp_asset_get_info(asset, &info);
+  const imp_result r = imp_asset_get_info(asset.get(), &info);
   if (r == IMP_OK) {
     record->version_major = info.version_major;
     record->version_minor = info.version_minor;
@@ -61,7 +62,6 @@ bool read_output_record(const std::string& path, bool verify_payloads, OutputRec
     record->supersample = info.setting_supersample;
     record->sigma_scale = info.sigma_scale;
   }
-  imp_asset_close(asset);
   if (r != IMP_OK) {
     *why = std::string("existing output: ") + imp_result_string(r);
     return false;

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "impostor/impostor.hpp"
+
 namespace pcso::eval {
 namespace {
 
@@ -27,20 +29,17 @@ double max_footprint(const GroundTruthSet& set, Vec3 center) {
 // The fewest levels whose top blur radius 2^(L-2) level-0 texels reaches `width` on every
 // plane of the baked asset (level i >= 1 has radius 2^(i-1) texels).
 uint32_t levels_for_width(const std::vector<uint8_t>& bytes, double width) {
-  imp_asset* asset = nullptr;
-  if (imp_asset_open_memory(bytes.data(), bytes.size(), nullptr, &asset, nullptr, 0) != IMP_OK) {
+  impostor::Asset asset;
+  try {
+    asset = impostor::Asset::open_memory(bytes.data(), bytes.size());
+  } catch (const impostor::Error&) {
     return 0;
   }
-  imp_asset_info info;
-  imp_asset_get_info(asset, &info);
+  const imp_asset_info info = asset.info();
   double smallest_texel = INFINITY;
   for (uint32_t p = 0; p < info.plane_count; ++p) {
-    imp_level_info level;
-    if (imp_asset_get_level(asset, p, 0, &level) == IMP_OK) {
-      smallest_texel = std::min(smallest_texel, static_cast<double>(level.texel_size));
-    }
+    smallest_texel = std::min(smallest_texel, static_cast<double>(asset.level(p, 0).texel_size));
   }
-  imp_asset_close(asset);
   uint32_t levels = 1;
   while (levels < info.level_count &&
          std::ldexp(smallest_texel, static_cast<int>(levels) - 2) < width) {

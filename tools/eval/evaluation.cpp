@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <stdexcept>
 
+#include "impostor/impostor.hpp"
 #include "texel_encoding.h"
 
 namespace pcso::eval {
@@ -251,20 +252,19 @@ ConfigResult evaluate_config(const LoadedMesh& mesh, const Config& config,
   const std::vector<uint8_t>& bytes =
       (cache ? *cache : local).get(mesh, config.bake, options.threads, &r.bake_seconds);
   r.bytes = bytes.size();
-  imp_asset* asset = nullptr;
-  char err[256] = {0};
-  if (imp_asset_open_memory(bytes.data(), bytes.size(), nullptr, &asset, err, sizeof err) !=
-      IMP_OK) {
-    throw std::runtime_error("opening the baked impostor " + config.label() + ": " + err);
+  impostor::Asset owned;
+  try {
+    owned = impostor::Asset::open_memory(bytes.data(), bytes.size());
+  } catch (const impostor::Error& e) {
+    throw std::runtime_error("opening the baked impostor " + config.label() + ": " + e.what());
   }
+  const imp_asset* asset = owned.get();
   const imp_query_config& query = config.query;
   r.threshold = imp_asset_similarity_threshold(asset, &query);
   if (r.threshold < 0.0f) {
-    imp_asset_close(asset);
     throw std::invalid_argument("invalid query settings for " + config.label());
   }
   const ImpostorResult res = evaluate_impostor(asset, query, set, options);
-  imp_asset_close(asset);
   r.rows = summarize(set, res);
   r.far = make_row(set, res, far_field_cluster_queries(set), "far", "p2c+c2c");
   std::vector<size_t> all(set.queries.size());

@@ -4,7 +4,7 @@
 #include <filesystem>
 #include <system_error>
 
-#include "impostor/impostor.h"
+#include "impostor/impostor.hpp"
 
 namespace pcso {
 
@@ -19,17 +19,15 @@ VerifyResult verify_asset(const std::string& path) {
   result.path = path;
   imp_open_options options = imp_open_options_default();
   options.flags |= IMP_OPEN_VERIFY_PAYLOADS;
-  imp_asset* asset = nullptr;
-  char err[512] = "";
-  const imp_result r = imp_asset_open_file(path.c_str(), &options, &asset, err, sizeof err);
-  if (r != IMP_OK) {
-    std::string reason = err[0] != '\0' ? err : imp_result_string(r);
+  try {
+    impostor::Asset::open_file(path, options);
+  } catch (const impostor::Error& e) {
+    std::string reason = e.what();
     // libimpostor prefixes the path; the line already starts with it.
     if (reason.compare(0, path.size() + 2, path + ": ") == 0) reason.erase(0, path.size() + 2);
     result.reason = reason;
     return result;
   }
-  imp_asset_close(asset);
   result.ok = true;
   return result;
 }

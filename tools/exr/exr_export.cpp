@@ -17,11 +17,11 @@
 #include <cstdio>
 #include <cstring>
 #include <exception>
-#include <memory>
 
 #include "atomic_file.h"
 #include "exr_layers.h"
 #include "exr_schema.h"
+#include "impostor/impostor.hpp"
 #include "pcso_format.h"
 #include "texel_encoding.h"
 
@@ -232,13 +232,13 @@ ExrExportReport export_exr_file(const std::string& pcso_path, const std::string&
                                 const ExrExportOptions& options) {
   imp_open_options open = imp_open_options_default();
   open.flags |= IMP_OPEN_VERIFY_PAYLOADS;  // never export a damaged payload
-  imp_asset* asset = nullptr;
-  char err[512];
-  if (imp_asset_open_file(pcso_path.c_str(), &open, &asset, err, sizeof err) != IMP_OK) {
-    throw ExrError(err);
+  impostor::Asset asset;
+  try {
+    asset = impostor::Asset::open_file(pcso_path, open);
+  } catch (const impostor::Error& e) {
+    throw ExrError(e.what());
   }
-  std::unique_ptr<imp_asset, void (*)(imp_asset*)> guard(asset, imp_asset_close);
-  return export_exr(asset, exr_path, options);
+  return export_exr(asset.get(), exr_path, options);
 }
 
 }  // namespace pcso

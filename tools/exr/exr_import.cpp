@@ -26,6 +26,7 @@
 #include "atomic_file.h"
 #include "exr_layers.h"
 #include "exr_schema.h"
+#include "impostor/impostor.hpp"
 #include "pcso_format.h"
 #include "pcso_writer.h"
 #include "pyramid.h"
@@ -569,12 +570,11 @@ std::vector<uint8_t> convert(const std::string& path) {
   // The last word is libimpostor's: the file it will be asked to open must pass.
   imp_open_options open = imp_open_options_default();
   open.flags |= IMP_OPEN_VERIFY_PAYLOADS;
-  imp_asset* asset = nullptr;
-  char err[512];
-  if (imp_asset_open_memory(bytes.data(), bytes.size(), &open, &asset, err, sizeof err) != IMP_OK) {
-    throw ExrError(path + ": the converted asset is not valid: " + err);
+  try {
+    impostor::Asset::open_memory(bytes.data(), bytes.size(), open);
+  } catch (const impostor::Error& e) {
+    throw ExrError(path + ": the converted asset is not valid: " + e.what());
   }
-  imp_asset_close(asset);
   return bytes;
 }
 

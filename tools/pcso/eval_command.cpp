@@ -20,6 +20,7 @@
 #include "config_search.h"
 #include "evaluation.h"
 #include "ground_truth.h"
+#include "impostor/impostor.hpp"
 #include "mesh_loader.h"
 #include "report.h"
 #include "texel_encoding.h"
@@ -237,16 +238,14 @@ int run_eval(EvalCliOptions& o) {
     bytes = bake_impostor(mesh, s);
     bake_seconds = seconds_since(t);
   }
-  imp_asset* asset_raw = nullptr;
-  char err[512] = {0};
-  if (imp_asset_open_memory(bytes.data(), bytes.size(), nullptr, &asset_raw, err, sizeof err) !=
-      IMP_OK) {
-    std::fprintf(stderr, "pcso eval: error: %s\n", err);
+  impostor::Asset asset;
+  try {
+    asset = impostor::Asset::open_memory(bytes.data(), bytes.size());
+  } catch (const impostor::Error& e) {
+    std::fprintf(stderr, "pcso eval: error: %s\n", e.what());
     return 1;
   }
-  std::unique_ptr<imp_asset, void (*)(imp_asset*)> asset(asset_raw, imp_asset_close);
-  imp_asset_info info;
-  imp_asset_get_info(asset.get(), &info);
+  const imp_asset_info info = asset.info();
   Config tested;
   tested.bake = o.bake;
   tested.bake.planes = info.setting_planes;

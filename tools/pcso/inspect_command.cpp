@@ -8,7 +8,7 @@
 
 #include "commands.h"
 #include "contact_sheet.h"
-#include "impostor/impostor.h"
+#include "impostor/impostor.hpp"
 #include "texel_encoding.h"
 
 namespace pcso::cli {
@@ -21,8 +21,6 @@ struct InspectOptions {
   uint32_t cell_size = 128;
   std::string font;
 };
-
-using AssetPtr = std::unique_ptr<imp_asset, void (*)(imp_asset*)>;
 
 constexpr double kPi = 3.14159265358979323846;
 
@@ -157,13 +155,13 @@ void print_text(const nlohmann::ordered_json& j) {
 }
 
 int run_inspect(const InspectOptions& o) {
-  imp_asset* raw = nullptr;
-  char err[512];
-  if (imp_asset_open_file(o.asset.c_str(), nullptr, &raw, err, sizeof err) != IMP_OK) {
-    std::fprintf(stderr, "pcso inspect: error: %s\n", err);
+  impostor::Asset asset;
+  try {
+    asset = impostor::Asset::open_file(o.asset);
+  } catch (const impostor::Error& e) {
+    std::fprintf(stderr, "pcso inspect: error: %s\n", e.what());
     return 1;
   }
-  const AssetPtr asset(raw, imp_asset_close);
   nlohmann::ordered_json j = describe(asset.get(), o.asset);
   if (!o.contact_sheet.empty()) {
     try {

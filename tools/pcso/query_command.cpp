@@ -41,7 +41,7 @@
 
 #include "atomic_file.h"
 #include "commands.h"
-#include "impostor/impostor.h"
+#include "impostor/impostor.hpp"
 
 namespace pcso::cli {
 namespace {
@@ -174,22 +174,12 @@ ParsedQueries parse_queries(std::string_view text, const std::string& source) {
 
 // ---- scenes ----------------------------------------------------------------------------
 
-struct AssetCloser {
-  void operator()(imp_asset* a) const { imp_asset_close(a); }
-};
-struct SceneDestroyer {
-  void operator()(imp_scene* s) const { imp_scene_destroy(s); }
-};
-using AssetPtr = std::unique_ptr<imp_asset, AssetCloser>;
-using ScenePtr = std::unique_ptr<imp_scene, SceneDestroyer>;
-
-AssetPtr open_asset(const std::string& path) {
-  imp_asset* asset = nullptr;
-  char err[512] = "";
-  if (imp_asset_open_file(path.c_str(), nullptr, &asset, err, sizeof err) != IMP_OK) {
-    throw std::runtime_error(err[0] != '\0' ? std::string(err) : path + ": cannot open");
+impostor::Asset open_asset(const std::string& path) {
+  try {
+    return impostor::Asset::open_file(path);
+  } catch (const impostor::Error& e) {
+    throw std::runtime_error(e.what());
   }
-  return AssetPtr(asset);
 }
 
 bool is_scene_path(const std::string& path) {
@@ -262,8 +252,8 @@ std::array<float, 12> instance_transform(const nlohmann::json& inst, const std::
 }
 
 struct Scene {
-  std::vector<AssetPtr> assets;  // each file once
-  ScenePtr scene;
+  std::vector<impostor::Asset> assets;  // each file once
+  impostor::Scene scene;
 };
 
 Scene load_scene(const std::string& path) {
@@ -278,9 +268,6 @@ Scene load_scene(const std::string& path) {
     throw std::runtime_error(path + ": expected an object with an \"instances\" array");
   }
   Scene out;
-  imp_scene* scene = nullptr;
-  if (imp_scene_create(&scene) != IMP_OK) throw std::runtime_error("out of memory");
-  out.scene.reset(scene);
   std::map<std::string, const imp_asset*> opened;  // by normalised path
   const fs::path base = fs::path(path).parent_path();
   size_t index = 0;
@@ -329,7 +316,7 @@ int run_query(const QueryOptions& o) {
   using clock = std::chrono::steady_clock;
   const auto t0 = clock::now();
   // Open first: a bad asset or scene is one error, reported before any input is read.
-  AssetPtr asset;
+  impostor::Asset asset;
   Scene scene;
   if (is_scene_path(o.target)) {
     scene = load_scene(o.target);
