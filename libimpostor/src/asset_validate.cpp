@@ -495,6 +495,115 @@ std::string bounded_string(const char* chars, size_t capacity) {
   return std::string(chars, n);
 }
 
+// The box, its diagonal and the automatic threshold, from the validated header.
+void unpack_bounds(const pcso_file_header& h, imp_asset& a) {
+  for (int i = 0; i < 3; ++i) {
+    a.bbox_min[i] = h.bbox_min[i];
+    a.bbox_max[i] = h.bbox_max[i];
+    a.center[i] = h.center[i];
+    a.box.lo[i] = h.bbox_min[i];
+    a.box.hi[i] = h.bbox_max[i];
+    a.box.center[i] = 0.5f * (h.bbox_min[i] + h.bbox_max[i]);
+  }
+  const double dx = double(h.bbox_max[0]) - h.bbox_min[0],
+               dy = double(h.bbox_max[1]) - h.bbox_min[1],
+               dz = double(h.bbox_max[2]) - h.bbox_min[2];
+  a.diagonal = static_cast<float>(std::sqrt(dx * dx + dy * dy + dz * dz));
+  a.contact_margin = 1e-3f * a.diagonal;
+  a.auto_threshold = impostor::detail::auto_similarity_threshold(h.covering_similarity);
+}
+
+// The query's view of one validated plane record (its levels follow).
+void unpack_plane(const pcso_plane_record& pr, uint32_t p, uint32_t L, imp_asset& a) {
+  detail::Plane& plane = a.planes[p];
+  for (int k = 0; k < 3; ++k) {
+    plane.frame[k][0] = pr.normal[k];
+    plane.frame[k][1] = pr.axis_u[k];
+    plane.frame[k][2] = pr.axis_v[k];
+    plane.frame[k][3] = 0.0f;
+  }
+  plane.covered_area = pr.covered_area;
+  plane.first_level = p * L;
+  a.normal_x[p] = pr.normal[0];
+  a.normal_y[p] = pr.normal[1];
+  a.normal_z[p] = pr.normal[2];
+}
+
+// The query's view of one validated level record: texel mapping in scalar and SIMD forms.
+void unpack_level(const imp_asset& a, const pcso_level_record& lr, detail::Level& level) {
+  level.texels = a.bytes + lr.payload_offset;
+  level.encoding = lr.encoding;
+  level.width = static_cast<int32_t>(lr.width);
+  level.height = static_cast<int32_t>(lr.height);
+  level.origin_u = lr.origin_u;
+  level.origin_v = lr.origin_v;
+  level.texel_size = lr.texel_size;
+  level.inv_texel = 1.0f / lr.texel_size;
+  level.width_f = static_cast<float>(lr.width);
+  level.height_f = static_cast<float>(lr.height);
+  level.last_x = static_cast<float>(lr.width - 1);
+  level.last_y = static_cast<float>(lr.height - 1);
+  level.offset_u = -lr.origin_u * level.inv_texel - 0.5f;
+  level.offset_v = -lr.origin_v * level.inv_texel - 0.5f;
+  level.radius = lr.blur_radius;
+  level.stride = lr.width;
+  const float scale4[4] = {0.0f, level.inv_texel, level.inv_texel, 0.0f};
+  const float offset4[4] = {0.0f, level.offset_u, level.offset_v, 0.0f};
+  const float last4[4] = {0.0f, level.last_x, level.last_y, 0.0f};
+  std::memcpy(level.scale4, scale4, sizeof scale4);
+  std::memcpy(level.offset4, offset4, sizeof offset4);
+  std::memcpy(level.last4, last4, sizeof last4);
+}
+
+// The plane's radii that depend on its unpacked levels.
+void finish_plane(uint32_t p, uint32_t L, imp_asset& a) {
+  detail::Plane& plane = a.planes[p];
+  const detail::Level& top = a.levels[size_t(p) * L + L - 1];
+  plane.top_radius = top.radius;
+  plane.wide_radius = std::max(top.radius, 0.5f * top.texel_size);
+  const float radius1 = L > 1 ? a.levels[size_t(p) * L + 1].radius : 0.0f;
+  plane.inv_radius1 = radius1 >= FLT_MIN ? 1.0f / radius1 : 0.0f;
+  plane.levels = &a.levels[size_t(p) * L];
+}
+
+// Running sums over the levels validated so far, checked against the file and the limits.
+struct LevelTotals {
+  uint64_t payload = 0, texels = 0;
+};
+
+// Reads, validates and unpacks the level records of plane p.
+imp_result unpack_levels(uint32_t p, const OpenLimits& lim, LevelTotals& totals, imp_asset& a,
+                         ErrorSink& err) {
+  const pcso_file_header& h = a.header;
+  const uint32_t L = h.level_count;
+  float previous_radius = 0.0f;
+  for (uint32_t l = 0; l < L; ++l) {
+    const uint64_t index = uint64_t(p) * L + l;
+    pcso_level_record& lr = a.level_records[index];
+    std::memcpy(&lr, a.bytes + h.levels_offset + index * h.level_record_size, sizeof lr);
+    if (imp_result r = validate_level(h, p, l, lr, previous_radius, lim, err); r != IMP_OK)
+      return r;
+    previous_radius = lr.blur_radius;
+    totals.payload += lr.payload_size;  // each <= file size, at most 2^37 of them: no overflow
+    if (totals.payload > h.file_size - h.payload_offset) {
+      return err.fail(IMP_ERROR_CORRUPT,
+                      "level %u of plane %u: payloads so far total %llu B, more than the %llu B "
+                      "of the payload area",
+                      l, p, ull(totals.payload), ull(h.file_size - h.payload_offset));
+    }
+    totals.texels += uint64_t(lr.width) * lr.height;  // each <= 2^48: no overflow
+    if (totals.texels > lim.max_total_texels) {
+      return err.fail(IMP_ERROR_LIMIT,
+                      "level %u of plane %u: the levels so far hold %llu texels, over the "
+                      "limit of %llu",
+                      l, p, ull(totals.texels), ull(lim.max_total_texels));
+    }
+    unpack_level(a, lr, a.levels[index]);
+    a.encoding = (p == 0 && l == 0) || a.encoding == lr.encoding ? lr.encoding : 0u;
+  }
+  return IMP_OK;
+}
+
 }  // namespace
 
 imp_result resolve_open_options(const imp_open_options* options, OpenLimits& limits,
@@ -550,20 +659,7 @@ imp_result validate_and_unpack(imp_asset& a, const OpenLimits& lim, ErrorSink& e
   const uint32_t P = h.plane_count, L = h.level_count;
   a.plane_count = P;
   a.level_count = L;
-  for (int i = 0; i < 3; ++i) {
-    a.bbox_min[i] = h.bbox_min[i];
-    a.bbox_max[i] = h.bbox_max[i];
-    a.center[i] = h.center[i];
-    a.box.lo[i] = h.bbox_min[i];
-    a.box.hi[i] = h.bbox_max[i];
-    a.box.center[i] = 0.5f * (h.bbox_min[i] + h.bbox_max[i]);
-  }
-  const double dx = double(h.bbox_max[0]) - h.bbox_min[0],
-               dy = double(h.bbox_max[1]) - h.bbox_min[1],
-               dz = double(h.bbox_max[2]) - h.bbox_min[2];
-  a.diagonal = static_cast<float>(std::sqrt(dx * dx + dy * dy + dz * dz));
-  a.contact_margin = 1e-3f * a.diagonal;
-  a.auto_threshold = impostor::detail::auto_similarity_threshold(h.covering_similarity);
+  unpack_bounds(h, a);
 
   a.plane_records.resize(P);
   a.planes.resize(P);
@@ -573,78 +669,14 @@ imp_result validate_and_unpack(imp_asset& a, const OpenLimits& lim, ErrorSink& e
   a.normal_z.assign(padded, 0.0f);
   a.level_records.resize(size_t(P) * L);
   a.levels.resize(size_t(P) * L);
-  uint64_t payload_total = 0, texel_total = 0;
+  LevelTotals totals;
   for (uint32_t p = 0; p < P; ++p) {
     pcso_plane_record& pr = a.plane_records[p];
     std::memcpy(&pr, a.bytes + h.planes_offset + uint64_t(p) * h.plane_record_size, sizeof pr);
     if (imp_result r = validate_plane(p, pr, lim, err); r != IMP_OK) return r;
-
-    detail::Plane& plane = a.planes[p];
-    for (int k = 0; k < 3; ++k) {
-      plane.frame[k][0] = pr.normal[k];
-      plane.frame[k][1] = pr.axis_u[k];
-      plane.frame[k][2] = pr.axis_v[k];
-      plane.frame[k][3] = 0.0f;
-    }
-    plane.covered_area = pr.covered_area;
-    plane.first_level = p * L;
-    a.normal_x[p] = pr.normal[0];
-    a.normal_y[p] = pr.normal[1];
-    a.normal_z[p] = pr.normal[2];
-
-    float previous_radius = 0.0f;
-    for (uint32_t l = 0; l < L; ++l) {
-      const uint64_t index = uint64_t(p) * L + l;
-      pcso_level_record& lr = a.level_records[index];
-      std::memcpy(&lr, a.bytes + h.levels_offset + index * h.level_record_size, sizeof lr);
-      if (imp_result r = validate_level(h, p, l, lr, previous_radius, lim, err); r != IMP_OK)
-        return r;
-      previous_radius = lr.blur_radius;
-      payload_total += lr.payload_size;  // each <= file size, at most 2^37 of them: no overflow
-      if (payload_total > h.file_size - h.payload_offset) {
-        return err.fail(IMP_ERROR_CORRUPT,
-                        "level %u of plane %u: payloads so far total %llu B, more than the %llu B "
-                        "of the payload area",
-                        l, p, ull(payload_total), ull(h.file_size - h.payload_offset));
-      }
-      texel_total += uint64_t(lr.width) * lr.height;  // each <= 2^48: no overflow
-      if (texel_total > lim.max_total_texels) {
-        return err.fail(IMP_ERROR_LIMIT,
-                        "level %u of plane %u: the levels so far hold %llu texels, over the "
-                        "limit of %llu",
-                        l, p, ull(texel_total), ull(lim.max_total_texels));
-      }
-      detail::Level& level = a.levels[index];
-      level.texels = a.bytes + lr.payload_offset;
-      level.encoding = lr.encoding;
-      level.width = static_cast<int32_t>(lr.width);
-      level.height = static_cast<int32_t>(lr.height);
-      level.origin_u = lr.origin_u;
-      level.origin_v = lr.origin_v;
-      level.texel_size = lr.texel_size;
-      level.inv_texel = 1.0f / lr.texel_size;
-      level.width_f = static_cast<float>(lr.width);
-      level.height_f = static_cast<float>(lr.height);
-      level.last_x = static_cast<float>(lr.width - 1);
-      level.last_y = static_cast<float>(lr.height - 1);
-      a.encoding = (p == 0 && l == 0) || a.encoding == lr.encoding ? lr.encoding : 0u;
-      level.offset_u = -lr.origin_u * level.inv_texel - 0.5f;
-      level.offset_v = -lr.origin_v * level.inv_texel - 0.5f;
-      level.radius = lr.blur_radius;
-      level.stride = lr.width;
-      const float scale4[4] = {0.0f, level.inv_texel, level.inv_texel, 0.0f};
-      const float offset4[4] = {0.0f, level.offset_u, level.offset_v, 0.0f};
-      const float last4[4] = {0.0f, level.last_x, level.last_y, 0.0f};
-      std::memcpy(level.scale4, scale4, sizeof scale4);
-      std::memcpy(level.offset4, offset4, sizeof offset4);
-      std::memcpy(level.last4, last4, sizeof last4);
-    }
-    const detail::Level& top = a.levels[size_t(p) * L + L - 1];
-    plane.top_radius = top.radius;
-    plane.wide_radius = std::max(top.radius, 0.5f * top.texel_size);
-    const float radius1 = L > 1 ? a.levels[size_t(p) * L + 1].radius : 0.0f;
-    plane.inv_radius1 = radius1 >= FLT_MIN ? 1.0f / radius1 : 0.0f;
-    plane.levels = &a.levels[size_t(p) * L];
+    unpack_plane(pr, p, L, a);
+    if (imp_result r = unpack_levels(p, lim, totals, a, err); r != IMP_OK) return r;
+    finish_plane(p, L, a);
   }
 
   build_candidate_table(a);

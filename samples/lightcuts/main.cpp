@@ -110,16 +110,114 @@ uint32_t fallback_flags(const std::string& name) {
   throw std::invalid_argument("--fallback: '" + name + "' is none of unreliable, inside, none");
 }
 
-int run(Options& o) {
+std::vector<Mode> parse_modes(const std::string& names) {
   std::vector<Mode> modes;
-  {
-    std::stringstream list(o.modes);
-    std::string token;
-    while (std::getline(list, token, ',')) {
-      if (!token.empty()) modes.push_back(parse_mode(token));
-    }
+  std::stringstream list(names);
+  std::string token;
+  while (std::getline(list, token, ',')) {
+    if (!token.empty()) modes.push_back(parse_mode(token));
   }
   if (modes.empty()) throw std::invalid_argument("--modes names no mode");
+  return modes;
+}
+
+// --light-kinds: drop the lights (and their tree) that the run does not render.
+void keep_light_kinds(const std::string& kinds, LightHierarchy& lights) {
+  if (kinds == "direct") {
+    lights.lights.vpls.clear();
+    lights.points = LightTree{};
+  } else if (kinds == "indirect") {  // the VPLs stay as traced from the sky
+    lights.lights.directional.clear();
+    lights.directional = LightTree{};
+  }
+}
+
+// The cut size at which the cut-size images saturate: --cut-scale, or the largest cut of the
+// accurate run (of every run when there is none).
+uint32_t cut_image_scale(const Options& o, const std::vector<std::pair<Mode, Image>>& runs,
+                         const Image* accurate) {
+  uint32_t scale = o.cut_scale;
+  if (scale == 0) {
+    for (const auto& r : runs) {
+      if (accurate && &r.second != accurate) continue;
+      for (uint32_t c : r.second.cut_size) scale = std::max(scale, c);
+    }
+  }
+  return scale;
+}
+
+// What the report needs besides the runs: the scene, its lights, object 0's asset, the
+// reference and the accurate run.
+struct RunContext {
+  const SceneDescription& scene;
+  const LightHierarchy& lights;
+  const imp_asset_info& info;  // object 0
+  const Image* reference;      // null without one
+  const Image* accurate;       // null when the accurate mode did not run
+};
+
+// The table on standard output (and the flag counts) and results.csv, one line per mode.
+void report_runs(const Options& o, const RunContext& c,
+                 const std::vector<std::pair<Mode, Image>>& runs) {
+  const uint32_t scale = cut_image_scale(o, runs, c.accurate);
+  const SceneDescription& d = c.scene;
+  const LightHierarchy& lights = c.lights;
+  const imp_asset_info& info = c.info;
+  const Image* accurate = c.accurate;
+  std::printf(
+      "times: CPU seconds summed over the render threads (wall in brackets); cut-size images "
+      "saturate at %u\n",
+      scale);
+  std::printf("%-9s %18s %9s %12s %12s %10s %8s %9s %9s %9s %8s\n", "mode", "time_s", "mean_cut",
+              "rays", "shafts", "fallbacks", "speedup", "rel_rmse", "mean_rel", "bias", ">2eps");
+  std::ostringstream csv;
+  csv << "scene,mode,width,height,threads,error_threshold,directional,vpls,planes,resolution,"
+         "cpu_s,wall_s,mean_cut,rays,shafts,fallbacks,shaded_px,rays_only_px,speedup_cpu,"
+         "relative_rmse,mean_relative,mean_signed,max_relative,over_2eps\n";
+  for (const auto& [mode, img] : runs) {
+    ErrorStats e;
+    if (c.reference) e = compare(img, *c.reference, o.error);
+    const double speedup =
+        accurate && img.cpu_seconds > 0 ? accurate->cpu_seconds / img.cpu_seconds : 0;
+    char time[48];
+    std::snprintf(time, sizeof time, "%8.2f (%7.2f)", img.cpu_seconds, img.seconds);
+    std::printf("%-9s %18s %9.1f %12llu %12llu %10llu %7.2fx %9.4f %9.4f %+9.4f %8.4f\n",
+                mode_name(mode), time, img.mean_cut(), static_cast<unsigned long long>(img.rays),
+                static_cast<unsigned long long>(img.shafts),
+                static_cast<unsigned long long>(img.fallbacks), speedup, e.relative_rmse,
+                e.mean_relative, e.mean_signed, e.over_threshold);
+    csv << d.name << ',' << mode_name(mode) << ',' << o.width << ',' << o.height << ',' << o.threads
+        << ',' << o.error << ',' << lights.lights.directional.size() << ','
+        << lights.lights.vpls.size() << ',' << info.plane_count << ',' << info.setting_resolution
+        << ',' << img.cpu_seconds << ',' << img.seconds << ',' << img.mean_cut() << ',' << img.rays
+        << ',' << img.shafts << ',' << img.fallbacks << ',' << img.shaded << ',' << img.rays_only
+        << ',' << speedup << ',' << e.relative_rmse << ',' << e.mean_relative << ','
+        << e.mean_signed << ',' << e.max_relative << ',' << e.over_threshold << '\n';
+    if (o.images) write_outputs(o, mode_name(mode), img, scale);
+  }
+  for (const auto& [mode, img] : runs) {
+    if (img.shafts == 0) continue;
+    std::printf(
+        "%s: shafts flagged culled %llu, no candidate %llu, wider than pyramid %llu, endpoint "
+        "inside %llu, short %llu\n",
+        mode_name(mode), static_cast<unsigned long long>(img.flagged[0]),
+        static_cast<unsigned long long>(img.flagged[1]),
+        static_cast<unsigned long long>(img.flagged[2]),
+        static_cast<unsigned long long>(img.flagged[3]),
+        static_cast<unsigned long long>(img.flagged[4]));
+  }
+  if (!runs.empty()) {
+    const Image& any = runs.front().second;
+    std::printf("shaded pixels %llu, of which on non-convex objects (rays only) %llu\n",
+                static_cast<unsigned long long>(any.shaded),
+                static_cast<unsigned long long>(any.rays_only));
+  }
+  const std::string text = csv.str();
+  pcso::write_file_atomic((fs::path(o.out) / "results.csv").string(), text.data(), text.size());
+}
+
+int run(Options& o) {
+  const std::vector<Mode> modes = parse_modes(o.modes);
   fs::create_directories(o.out);
   if (o.assets.empty()) {
     o.assets = pcso::samples::ensure_sample_assets(fs::path(o.out) / "assets").string();
@@ -133,13 +231,7 @@ int run(Options& o) {
   const double cpu_start = pcso::samples::thread_cpu_seconds();
   LightcutsScene scene(make_scene(o.scene, o.assets), o.bake, o.threads);
   LightHierarchy lights = make_lights(scene, o.lights, o.seed);
-  if (o.light_kinds == "direct") {
-    lights.lights.vpls.clear();
-    lights.points = LightTree{};
-  } else if (o.light_kinds == "indirect") {  // the VPLs stay as traced from the sky
-    lights.lights.directional.clear();
-    lights.directional = LightTree{};
-  }
+  keep_light_kinds(o.light_kinds, lights);
   const double setup_cpu = pcso::samples::thread_cpu_seconds() - cpu_start;
   const SceneDescription& d = scene.description();
   const imp_asset_info info = scene.asset(0).info();
@@ -193,64 +285,7 @@ int run(Options& o) {
   for (const auto& r : runs) {
     if (r.first == Mode::accurate) accurate = &r.second;
   }
-  uint32_t scale = o.cut_scale;
-  if (scale == 0) {
-    for (const auto& r : runs) {
-      if (accurate && &r.second != accurate) continue;
-      for (uint32_t c : r.second.cut_size) scale = std::max(scale, c);
-    }
-  }
-
-  std::printf(
-      "times: CPU seconds summed over the render threads (wall in brackets); cut-size images "
-      "saturate at %u\n",
-      scale);
-  std::printf("%-9s %18s %9s %12s %12s %10s %8s %9s %9s %9s %8s\n", "mode", "time_s", "mean_cut",
-              "rays", "shafts", "fallbacks", "speedup", "rel_rmse", "mean_rel", "bias", ">2eps");
-  std::ostringstream csv;
-  csv << "scene,mode,width,height,threads,error_threshold,directional,vpls,planes,resolution,"
-         "cpu_s,wall_s,mean_cut,rays,shafts,fallbacks,shaded_px,rays_only_px,speedup_cpu,"
-         "relative_rmse,mean_relative,mean_signed,max_relative,over_2eps\n";
-  for (const auto& [mode, img] : runs) {
-    ErrorStats e;
-    if (have_reference) e = compare(img, reference, o.error);
-    const double speedup =
-        accurate && img.cpu_seconds > 0 ? accurate->cpu_seconds / img.cpu_seconds : 0;
-    char time[48];
-    std::snprintf(time, sizeof time, "%8.2f (%7.2f)", img.cpu_seconds, img.seconds);
-    std::printf("%-9s %18s %9.1f %12llu %12llu %10llu %7.2fx %9.4f %9.4f %+9.4f %8.4f\n",
-                mode_name(mode), time, img.mean_cut(), static_cast<unsigned long long>(img.rays),
-                static_cast<unsigned long long>(img.shafts),
-                static_cast<unsigned long long>(img.fallbacks), speedup, e.relative_rmse,
-                e.mean_relative, e.mean_signed, e.over_threshold);
-    csv << d.name << ',' << mode_name(mode) << ',' << o.width << ',' << o.height << ',' << o.threads
-        << ',' << o.error << ',' << lights.lights.directional.size() << ','
-        << lights.lights.vpls.size() << ',' << info.plane_count << ',' << info.setting_resolution
-        << ',' << img.cpu_seconds << ',' << img.seconds << ',' << img.mean_cut() << ',' << img.rays
-        << ',' << img.shafts << ',' << img.fallbacks << ',' << img.shaded << ',' << img.rays_only
-        << ',' << speedup << ',' << e.relative_rmse << ',' << e.mean_relative << ','
-        << e.mean_signed << ',' << e.max_relative << ',' << e.over_threshold << '\n';
-    if (o.images) write_outputs(o, mode_name(mode), img, scale);
-  }
-  for (const auto& [mode, img] : runs) {
-    if (img.shafts == 0) continue;
-    std::printf(
-        "%s: shafts flagged culled %llu, no candidate %llu, wider than pyramid %llu, endpoint "
-        "inside %llu, short %llu\n",
-        mode_name(mode), static_cast<unsigned long long>(img.flagged[0]),
-        static_cast<unsigned long long>(img.flagged[1]),
-        static_cast<unsigned long long>(img.flagged[2]),
-        static_cast<unsigned long long>(img.flagged[3]),
-        static_cast<unsigned long long>(img.flagged[4]));
-  }
-  if (!runs.empty()) {
-    const Image& any = runs.front().second;
-    std::printf("shaded pixels %llu, of which on non-convex objects (rays only) %llu\n",
-                static_cast<unsigned long long>(any.shaded),
-                static_cast<unsigned long long>(any.rays_only));
-  }
-  const std::string text = csv.str();
-  pcso::write_file_atomic((fs::path(o.out) / "results.csv").string(), text.data(), text.size());
+  report_runs(o, {d, lights, info, have_reference ? &reference : nullptr, accurate}, runs);
   return 0;
 }
 

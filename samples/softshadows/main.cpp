@@ -172,82 +172,49 @@ std::string fallback_note(const MethodRun& r) {
   return b;
 }
 
-int run(Options& o) {
-  if (o.light_pos.size() != 3 || o.eye.size() != 3 || o.target.size() != 3) {
-    throw std::invalid_argument("--light-pos, --eye and --target take three numbers");
-  }
-  fs::create_directories(o.out);
+std::vector<ShadowMethod> parse_methods(const Options& o) {
   const Fallback fallback = o.fallback == "none" ? Fallback::none : Fallback::rays;
   std::vector<ShadowMethod> methods;
-  {
-    std::stringstream list(o.methods);
-    std::string token;
-    while (std::getline(list, token, ',')) {
-      if (!token.empty()) methods.push_back(ShadowMethod::parse(token, fallback));
-    }
+  std::stringstream list(o.methods);
+  std::string token;
+  while (std::getline(list, token, ',')) {
+    if (!token.empty()) methods.push_back(ShadowMethod::parse(token, fallback));
   }
+  return methods;
+}
 
-  if (o.mesh.empty()) {
-    o.mesh =
-        (pcso::samples::ensure_sample_assets(fs::path(o.out) / "assets") / "tree.obj").string();
-  }
-  pcso::LoadedMesh mesh = pcso::load_mesh(o.mesh);
-  const Placement placement =
-      o.fit_height > 0 || o.up != "y" ? fit_on_ground(mesh.mesh, o.fit_height, o.up) : Placement{};
-
-  std::vector<uint8_t> baked;  // the asset's memory when baked here
+// The impostor: --pcso, or a bake of the mesh here (whose bytes the asset then reads).
+struct LoadedImpostor {
+  std::vector<uint8_t> baked;
   impostor::Asset asset;
   double bake_seconds = 0;
+};
+
+void load_impostor(const Options& o, const pcso::LoadedMesh& mesh, LoadedImpostor& out) {
   if (!o.pcso.empty()) {
-    asset = impostor::Asset::open_file(o.pcso);
-    if (asset.info().source_hash != mesh.source_hash) {
+    out.asset = impostor::Asset::open_file(o.pcso);
+    if (out.asset.info().source_hash != mesh.source_hash) {
       std::fprintf(stderr, "warning: %s was not baked from %s (source hashes differ)\n",
                    o.pcso.c_str(), o.mesh.c_str());
     }
   } else {
     const auto start = std::chrono::steady_clock::now();
-    baked = pcso::bake_impostor(mesh, o.bake);
-    bake_seconds = seconds_since(start);
-    asset = impostor::Asset::open_memory(baked.data(), baked.size());
-    if (!o.save_pcso.empty()) pcso::write_file_atomic(o.save_pcso, baked);
+    out.baked = pcso::bake_impostor(mesh, o.bake);
+    out.bake_seconds = seconds_since(start);
+    out.asset = impostor::Asset::open_memory(out.baked.data(), out.baked.size());
+    if (!o.save_pcso.empty()) pcso::write_file_atomic(o.save_pcso, out.baked);
   }
-  const imp_asset_info info = asset.info();
+}
 
-  SphereLight light;
-  light.center = {o.light_pos[0], o.light_pos[1], o.light_pos[2]};
-  light.radius = o.light_radius;
-  ShadowScene scene(mesh.mesh, placement, asset, light, o.ground, o.threads);
-  Camera camera;
-  camera.eye = {o.eye[0], o.eye[1], o.eye[2]};
-  camera.target = {o.target[0], o.target[1], o.target[2]};
-  camera.fov_y_degrees = o.fov;
-
-  std::printf(
-      "mesh %s: %zu triangles, up %s, scale %.4g; impostor %u planes, level 0 %u texels, %u "
-      "levels, covering similarity %.3f; %s\n",
-      mesh.source_name.c_str(), mesh.mesh.triangles.size(), o.up.c_str(), placement.scale,
-      info.plane_count, info.setting_resolution, info.level_count,
-      static_cast<double>(info.covering_similarity),
-      o.pcso.empty() ? ("baked in " + std::to_string(bake_seconds) + " s").c_str()
-                     : ("from " + o.pcso).c_str());
-  ShadowOptions so;
-  so.fallback_rays = o.fallback_rays;
-  so.threads = o.threads;
-  so.query.similarity_threshold = o.threshold;
-  std::printf(
-      "image %dx%d, light (%.3g, %.3g, %.3g) radius %.3g, threshold %.4f%s, threads %d, "
-      "repeat %d\n",
-      o.width, o.height, light.center.x, light.center.y, light.center.z, light.radius,
-      static_cast<double>(asset.similarity_threshold(&so.query)),
-      o.threshold == IMP_SIMILARITY_AUTO ? " (automatic)" : "", o.threads, o.repeat);
-
-  // The reference: distributed ray tracing with its own sample streams.
+// The reference: distributed ray tracing with its own sample streams, or --reference-exr.
+// Fills `points` with the camera pass.
+MethodRun run_reference(const ShadowScene& scene, const Camera& camera, const Options& o,
+                        const ShadowOptions& so, ShadingPoints& points) {
   ShadowOptions ref_options = so;
   ref_options.seed = o.seed ^ 0x5eed5eed5eedull;
   ShadowMethod ref_method;
   ref_method.kind = ShadowMethod::Kind::rays;
   ref_method.count = o.reference;
-  ShadingPoints points;
   Options once = o;
   once.repeat = 1;
   MethodRun ref;
@@ -272,17 +239,12 @@ int run(Options& o) {
         "penumbra %.5f\n",
         e.rmse_image / std::sqrt(2.0), e.rmse_penumbra / std::sqrt(2.0));
   }
+  return ref;
+}
 
-  so.seed = o.seed;
-  std::vector<MethodRun> runs;
-  for (const ShadowMethod& m : methods) {
-    ShadingPoints pts;
-    MethodRun r = run_method(scene, camera, o, m, so, &pts);
-    r.error = compare_visibility(pts, r.shadows.visibility, reference);
-    if (o.images) write_outputs(o, m.name(), pts, r.shadows, &reference);
-    runs.push_back(std::move(r));
-  }
-
+// The table on standard output and results.csv, one line per method.
+void report_runs(const Options& o, const std::string& mesh_name,
+                 const std::vector<MethodRun>& runs) {
   std::printf(
       "times: medians over the repeats, CPU seconds summed over %d render thread(s) "
       "(wall seconds in brackets); total = camera pass + shadow pass\n",
@@ -304,7 +266,7 @@ int run(Options& o) {
                 r.repeats, shadow, total, r.error.rmse_image, r.error.rmse_penumbra,
                 r.error.rmse_penumbra_ground, r.error.bias_penumbra, fallback_note(r).c_str());
     const auto& s = r.shadows;
-    csv << mesh.source_name << ',' << r.method.name() << ',' << o.threads << ',' << o.width << ','
+    csv << mesh_name << ',' << r.method.name() << ',' << o.threads << ',' << o.width << ','
         << o.height << ',' << r.repeats << ',' << r.shadow_cpu << ',' << r.shadow_cpu_min << ','
         << r.shadow_wall << ',' << r.total_cpu << ',' << r.total_wall << ',' << s.rays << ','
         << s.shafts << ',' << r.error.rmse_image << ',' << r.error.rmse_penumbra << ','
@@ -316,9 +278,11 @@ int run(Options& o) {
   }
   const std::string table = csv.str();
   pcso::write_file_atomic((fs::path(o.out) / "results.csv").string(), table.data(), table.size());
+}
 
-  // Equal-error comparison: the ray count (log-log interpolated) whose RMSE matches each shaft
-  // method's, and the time ratios against it and against rays-2048.
+// Equal-error comparison: the ray count (log-log interpolated) whose RMSE matches each shaft
+// method's, and the time ratios against it and against rays-2048.
+void report_equal_error(const std::vector<MethodRun>& runs) {
   std::vector<const MethodRun*> rays;
   const MethodRun* rays2048 = nullptr;
   for (const MethodRun& r : runs) {
@@ -351,6 +315,70 @@ int run(Options& o) {
       }
     }
   }
+}
+
+int run(Options& o) {
+  if (o.light_pos.size() != 3 || o.eye.size() != 3 || o.target.size() != 3) {
+    throw std::invalid_argument("--light-pos, --eye and --target take three numbers");
+  }
+  fs::create_directories(o.out);
+  const std::vector<ShadowMethod> methods = parse_methods(o);
+
+  if (o.mesh.empty()) {
+    o.mesh =
+        (pcso::samples::ensure_sample_assets(fs::path(o.out) / "assets") / "tree.obj").string();
+  }
+  pcso::LoadedMesh mesh = pcso::load_mesh(o.mesh);
+  const Placement placement =
+      o.fit_height > 0 || o.up != "y" ? fit_on_ground(mesh.mesh, o.fit_height, o.up) : Placement{};
+  LoadedImpostor loaded;
+  load_impostor(o, mesh, loaded);
+  const impostor::Asset& asset = loaded.asset;
+  const imp_asset_info info = asset.info();
+
+  SphereLight light;
+  light.center = {o.light_pos[0], o.light_pos[1], o.light_pos[2]};
+  light.radius = o.light_radius;
+  ShadowScene scene(mesh.mesh, placement, asset, light, o.ground, o.threads);
+  Camera camera;
+  camera.eye = {o.eye[0], o.eye[1], o.eye[2]};
+  camera.target = {o.target[0], o.target[1], o.target[2]};
+  camera.fov_y_degrees = o.fov;
+
+  std::printf(
+      "mesh %s: %zu triangles, up %s, scale %.4g; impostor %u planes, level 0 %u texels, %u "
+      "levels, covering similarity %.3f; %s\n",
+      mesh.source_name.c_str(), mesh.mesh.triangles.size(), o.up.c_str(), placement.scale,
+      info.plane_count, info.setting_resolution, info.level_count,
+      static_cast<double>(info.covering_similarity),
+      o.pcso.empty() ? ("baked in " + std::to_string(loaded.bake_seconds) + " s").c_str()
+                     : ("from " + o.pcso).c_str());
+  ShadowOptions so;
+  so.fallback_rays = o.fallback_rays;
+  so.threads = o.threads;
+  so.query.similarity_threshold = o.threshold;
+  std::printf(
+      "image %dx%d, light (%.3g, %.3g, %.3g) radius %.3g, threshold %.4f%s, threads %d, "
+      "repeat %d\n",
+      o.width, o.height, light.center.x, light.center.y, light.center.z, light.radius,
+      static_cast<double>(asset.similarity_threshold(&so.query)),
+      o.threshold == IMP_SIMILARITY_AUTO ? " (automatic)" : "", o.threads, o.repeat);
+
+  ShadingPoints points;
+  const MethodRun ref = run_reference(scene, camera, o, so, points);
+  const std::vector<float>& reference = ref.shadows.visibility;
+
+  so.seed = o.seed;
+  std::vector<MethodRun> runs;
+  for (const ShadowMethod& m : methods) {
+    ShadingPoints pts;
+    MethodRun r = run_method(scene, camera, o, m, so, &pts);
+    r.error = compare_visibility(pts, r.shadows.visibility, reference);
+    if (o.images) write_outputs(o, m.name(), pts, r.shadows, &reference);
+    runs.push_back(std::move(r));
+  }
+  report_runs(o, mesh.source_name, runs);
+  report_equal_error(runs);
   return 0;
 }
 

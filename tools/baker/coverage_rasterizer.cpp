@@ -84,15 +84,11 @@ void sort_spans(const std::vector<Span>& spans, uint32_t columns, std::vector<ui
   }
 }
 
-}  // namespace
-
-CoverageImage rasterize_coverage(const Mesh& mesh, Vec3 center, const PlaneFrame& plane,
-                                 uint32_t resolution, uint32_t supersample) {
-  if (resolution == 0 || supersample == 0) {
-    throw std::invalid_argument("resolution and supersample must be at least 1");
-  }
-  // Project every vertex once; the extent covers the vertices that triangles use.
-  std::vector<Point2> uv(mesh.positions.size());
+// Projects every vertex onto the plane and lays the level-0 grid over the extent of the
+// vertices that triangles use; on return `uv` holds the projections in texels of that grid.
+CoverageImage project_onto_grid(const Mesh& mesh, Vec3 center, const PlaneFrame& plane,
+                                uint32_t resolution, std::vector<Point2>& uv) {
+  uv.resize(mesh.positions.size());
   double umin = std::numeric_limits<double>::infinity(), vmin = umin;
   double umax = -umin, vmax = -umin;
   std::vector<char> used(mesh.positions.size(), 0);
@@ -127,28 +123,69 @@ CoverageImage rasterize_coverage(const Mesh& mesh, Vec3 center, const PlaneFrame
 
   const double inv = 1.0 / img.texel_size;
   for (Point2& p : uv) p = {(p.x - umin) * inv, (p.y - vmin) * inv};
+  return img;
+}
 
-  // Sweep texel rows; a triangle is active for the rows its v-range touches.
-  const uint32_t rows = img.height;
-  std::vector<uint32_t> first_row(mesh.triangles.size()), last_row(mesh.triangles.size());
-  std::vector<uint32_t> row_start(rows + 1, 0);
+// Triangles bucketed by the first texel row their v-range touches, for the row sweep.
+struct RowBuckets {
+  std::vector<uint32_t> first_row, last_row;  // per triangle
+  std::vector<uint32_t> row_start;            // rows + 1 offsets into by_row
+  std::vector<uint32_t> by_row;               // triangle indices, ordered by first row
+};
+
+RowBuckets bucket_by_row(const Mesh& mesh, const std::vector<Point2>& uv, uint32_t rows) {
+  RowBuckets b;
+  b.first_row.resize(mesh.triangles.size());
+  b.last_row.resize(mesh.triangles.size());
+  b.row_start.assign(rows + 1, 0);
   for (size_t t = 0; t < mesh.triangles.size(); ++t) {
     const auto& tri = mesh.triangles[t];
     const double y0 = std::min({uv[tri[0]].y, uv[tri[1]].y, uv[tri[2]].y});
     const double y1 = std::max({uv[tri[0]].y, uv[tri[1]].y, uv[tri[2]].y});
-    first_row[t] = std::min(static_cast<uint32_t>(std::max(0.0, std::floor(y0))), rows - 1);
-    last_row[t] = std::min(static_cast<uint32_t>(std::max(0.0, std::floor(y1))), rows - 1);
-    ++row_start[first_row[t] + 1];
+    b.first_row[t] = std::min(static_cast<uint32_t>(std::max(0.0, std::floor(y0))), rows - 1);
+    b.last_row[t] = std::min(static_cast<uint32_t>(std::max(0.0, std::floor(y1))), rows - 1);
+    ++b.row_start[b.first_row[t] + 1];
   }
-  for (uint32_t r = 0; r < rows; ++r) row_start[r + 1] += row_start[r];
-  std::vector<uint32_t> by_row(mesh.triangles.size());
-  {
-    std::vector<uint32_t> fill(row_start.begin(), row_start.end() - 1);
-    for (size_t t = 0; t < mesh.triangles.size(); ++t) {
-      by_row[fill[first_row[t]]++] = static_cast<uint32_t>(t);
+  for (uint32_t r = 0; r < rows; ++r) b.row_start[r + 1] += b.row_start[r];
+  b.by_row.resize(mesh.triangles.size());
+  std::vector<uint32_t> fill(b.row_start.begin(), b.row_start.end() - 1);
+  for (size_t t = 0; t < mesh.triangles.size(); ++t) {
+    b.by_row[fill[b.first_row[t]]++] = static_cast<uint32_t>(t);
+  }
+  return b;
+}
+
+// Adds one sub-row's coverage to `acc`: the union of its spans, so that overlapping layers
+// (front and back of a closed mesh) count once. `bucket_start` and `sorted` are scratch.
+void accumulate_sub_row(const std::vector<Span>& sub, uint32_t width, double weight,
+                        std::vector<uint32_t>* bucket_start, std::vector<Span>* sorted,
+                        double* acc) {
+  sort_spans(sub, width, bucket_start, sorted);
+  Span cur = (*sorted)[0];
+  for (size_t k = 1; k < sorted->size(); ++k) {
+    if ((*sorted)[k].x0 <= cur.x1) {
+      cur.x1 = std::max(cur.x1, (*sorted)[k].x1);
+    } else {
+      accumulate_span(cur.x0, cur.x1, weight, acc, width);
+      cur = (*sorted)[k];
     }
   }
+  accumulate_span(cur.x0, cur.x1, weight, acc, width);
+}
 
+}  // namespace
+
+CoverageImage rasterize_coverage(const Mesh& mesh, Vec3 center, const PlaneFrame& plane,
+                                 uint32_t resolution, uint32_t supersample) {
+  if (resolution == 0 || supersample == 0) {
+    throw std::invalid_argument("resolution and supersample must be at least 1");
+  }
+  std::vector<Point2> uv;
+  CoverageImage img = project_onto_grid(mesh, center, plane, resolution, uv);
+
+  // Sweep texel rows; a triangle is active for the rows its v-range touches.
+  const uint32_t rows = img.height;
+  const RowBuckets buckets = bucket_by_row(mesh, uv, rows);
   std::vector<uint32_t> active;
   std::vector<std::vector<Span>> spans(supersample);  // per sub-row of the current texel row
   std::vector<double> acc(img.width);
@@ -156,10 +193,11 @@ CoverageImage rasterize_coverage(const Mesh& mesh, Vec3 center, const PlaneFrame
   std::vector<Span> sorted;
   const double weight = 1.0 / supersample;
   for (uint32_t r = 0; r < rows; ++r) {
-    active.erase(
-        std::remove_if(active.begin(), active.end(), [&](uint32_t t) { return last_row[t] < r; }),
-        active.end());
-    active.insert(active.end(), by_row.begin() + row_start[r], by_row.begin() + row_start[r + 1]);
+    active.erase(std::remove_if(active.begin(), active.end(),
+                                [&](uint32_t t) { return buckets.last_row[t] < r; }),
+                 active.end());
+    active.insert(active.end(), buckets.by_row.begin() + buckets.row_start[r],
+                  buckets.by_row.begin() + buckets.row_start[r + 1]);
     for (auto& sub : spans) sub.clear();
     // Each triangle visits only the sub-rows its v-range reaches.
     for (uint32_t t : active) {
@@ -176,20 +214,9 @@ CoverageImage rasterize_coverage(const Mesh& mesh, Vec3 center, const PlaneFrame
       }
     }
     std::fill(acc.begin(), acc.end(), 0.0);
-    for (auto& sub : spans) {
-      if (sub.empty()) continue;
-      sort_spans(sub, img.width, &bucket_start, &sorted);
-      // Union of the spans: overlapping layers (front and back of a closed mesh) count once.
-      Span cur = sorted[0];
-      for (size_t k = 1; k < sorted.size(); ++k) {
-        if (sorted[k].x0 <= cur.x1) {
-          cur.x1 = std::max(cur.x1, sorted[k].x1);
-        } else {
-          accumulate_span(cur.x0, cur.x1, weight, acc.data(), img.width);
-          cur = sorted[k];
-        }
-      }
-      accumulate_span(cur.x0, cur.x1, weight, acc.data(), img.width);
+    for (const auto& sub : spans) {
+      if (!sub.empty())
+        accumulate_sub_row(sub, img.width, weight, &bucket_start, &sorted, acc.data());
     }
     float* row = img.texels.data() + size_t(r) * img.width;
     for (uint32_t i = 0; i < img.width; ++i) {

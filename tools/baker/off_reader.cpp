@@ -46,12 +46,12 @@ bool next_data_line(LineScanner& lines, Tokens& tokens) {
   return false;
 }
 
-}  // namespace
+struct OffCounts {
+  uint64_t vertices = 0, faces = 0;
+};
 
-Mesh read_off(const std::string& file_name, std::string_view bytes, LoadStats& stats) {
-  const DecodedText decoded = decode_text(file_name, bytes);
-  LineScanner lines(decoded.text);
-  Tokens tokens{std::string_view()};
+// The keyword and the counts line, checked against the bytes that follow them.
+OffCounts read_header(const std::string& file_name, LineScanner& lines, Tokens& tokens) {
   if (!next_data_line(lines, tokens)) throw InputError(file_name + ": empty OFF file");
   bool unsupported_dimension = false;
   const std::string_view keyword = tokens.next();
@@ -92,8 +92,11 @@ Mesh read_off(const std::string& file_name, std::string_view bytes, LoadStats& s
     fail_at_line(file_name, counts_line,
                  std::to_string(vertex_count) + " vertices, more than 32-bit indices can address");
   }
+  return {vertex_count, face_count};
+}
 
-  Mesh mesh;
+void read_vertices(const std::string& file_name, uint64_t vertex_count, LineScanner& lines,
+                   Tokens& tokens, Mesh& mesh) {
   mesh.positions.reserve(size_t(vertex_count));
   for (uint64_t i = 0; i < vertex_count; ++i) {
     if (!next_data_line(lines, tokens)) {
@@ -116,42 +119,56 @@ Mesh read_off(const std::string& file_name, std::string_view bytes, LoadStats& s
     }
     mesh.positions.push_back({xyz[0], xyz[1], xyz[2]});
   }
+}
 
+// Face i's vertex indices (its count first; anything after the indices is a colour).
+void read_face(const std::string& file_name, uint64_t i, uint64_t vertex_count, uint64_t line,
+               Tokens& tokens, std::vector<uint32_t>& face) {
+  uint64_t n = 0;
+  const std::string_view count = tokens.next();
+  if (!parse_uint64(count, n)) {
+    fail_at_line(file_name, line,
+                 "face " + std::to_string(i) + ": bad vertex count '" + printable(count) + "'");
+  }
+  if (n < 3) {
+    fail_at_line(
+        file_name, line,
+        "face " + std::to_string(i) + " has " + std::to_string(n) + " vertices, needs at least 3");
+  }
+  face.clear();
+  for (uint64_t k = 0; k < n; ++k) {
+    const std::string_view token = tokens.next();
+    uint64_t index = 0;
+    if (token.empty()) {
+      fail_at_line(file_name, line,
+                   "face " + std::to_string(i) + " lists " + std::to_string(k) + " of " +
+                       std::to_string(n) + " vertex indices");
+    }
+    if (!parse_uint64(token, index) || index >= vertex_count) {
+      fail_at_line(file_name, line,
+                   "face " + std::to_string(i) + ": vertex index '" + printable(token) +
+                       "' out of range (" + std::to_string(vertex_count) + " vertices)");
+    }
+    face.push_back(uint32_t(index));
+  }
+}
+
+}  // namespace
+
+Mesh read_off(const std::string& file_name, std::string_view bytes, LoadStats& stats) {
+  const DecodedText decoded = decode_text(file_name, bytes);
+  LineScanner lines(decoded.text);
+  Tokens tokens{std::string_view()};
+  const OffCounts counts = read_header(file_name, lines, tokens);
+  Mesh mesh;
+  read_vertices(file_name, counts.vertices, lines, tokens, mesh);
   std::vector<uint32_t> face;
-  for (uint64_t i = 0; i < face_count; ++i) {
+  for (uint64_t i = 0; i < counts.faces; ++i) {
     if (!next_data_line(lines, tokens)) {
       throw InputError(file_name + ": file ends after " + std::to_string(i) + " of " +
-                       std::to_string(face_count) + " faces");
+                       std::to_string(counts.faces) + " faces");
     }
-    const uint64_t line = lines.line_number();
-    uint64_t n = 0;
-    const std::string_view count = tokens.next();
-    if (!parse_uint64(count, n)) {
-      fail_at_line(file_name, line,
-                   "face " + std::to_string(i) + ": bad vertex count '" + printable(count) + "'");
-    }
-    if (n < 3) {
-      fail_at_line(file_name, line,
-                   "face " + std::to_string(i) + " has " + std::to_string(n) +
-                       " vertices, needs at least 3");
-    }
-    face.clear();
-    for (uint64_t k = 0; k < n; ++k) {
-      const std::string_view token = tokens.next();
-      uint64_t index = 0;
-      if (token.empty()) {
-        fail_at_line(file_name, line,
-                     "face " + std::to_string(i) + " lists " + std::to_string(k) + " of " +
-                         std::to_string(n) + " vertex indices");
-      }
-      if (!parse_uint64(token, index) || index >= vertex_count) {
-        fail_at_line(file_name, line,
-                     "face " + std::to_string(i) + ": vertex index '" + printable(token) +
-                         "' out of range (" + std::to_string(vertex_count) + " vertices)");
-      }
-      face.push_back(uint32_t(index));
-    }
-    // Anything after the indices is a face colour: ignored.
+    read_face(file_name, i, counts.vertices, lines.line_number(), tokens, face);
     for (size_t k = 1; k + 1 < face.size(); ++k) {
       mesh.triangles.push_back({face[0], face[k], face[k + 1]});
     }

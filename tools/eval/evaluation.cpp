@@ -273,14 +273,18 @@ ConfigResult evaluate_config(const LoadedMesh& mesh, const Config& config,
   return r;
 }
 
-std::vector<Config> sweep_configs(const BakeSettings& base, const imp_query_config& base_query,
-                                  const std::string& set) {
-  if (set != "full" && set != "defaults") {
-    throw std::invalid_argument("unknown sweep set '" + set + "' (full, defaults)");
-  }
+namespace {
+
+// Collects a sweep's configurations: the base bake with one group's planes, resolution,
+// encoding, query settings and blur width.
+struct SweepBuilder {
+  const BakeSettings& base;
+  const imp_query_config& base_query;
+  float s0;  // the base's blur width
   std::vector<Config> out;
-  auto add = [&](const std::string& group, uint32_t planes, uint32_t res, uint32_t encoding,
-                 imp_query_config q, float sigma) {
+
+  void add(const std::string& group, uint32_t planes, uint32_t res, uint32_t encoding,
+           imp_query_config q, float sigma) {
     Config c;
     c.group = group;
     c.bake = base;
@@ -291,44 +295,47 @@ std::vector<Config> sweep_configs(const BakeSettings& base, const imp_query_conf
     c.bake.sigma_scale = sigma;
     c.query = q;
     out.push_back(c);
-  };
-  auto with_threshold = [&](float t) {
+  }
+  imp_query_config with_threshold(float t) const {
     imp_query_config q = base_query;
     q.similarity_threshold = t;
     return q;
-  };
-  const float s0 = base.sigma_scale;
-  const uint32_t u8 = PCSO_ENCODING_UNORM8;
+  }
+};
+
+constexpr uint32_t u8 = PCSO_ENCODING_UNORM8;
+
+void add_candidate_defaults(SweepBuilder& b) {
   // The candidates for the default bake. The defaults before the measurements of
   // docs/results.md: 16 x 256 at threshold 0.85 with the paper's similarity weights (and the
   // paper's envelope rule besides); then denser layouts with the library's query defaults
   // (the threshold follows each layout's covering similarity), 144 x 64 among them.
-  {
-    const std::string g = "candidate defaults";
-    imp_query_config before = with_threshold(0.85f);
-    before.weighting = IMP_WEIGHT_SIMILARITY;
-    add(g, 16, 256, u8, before, s0);
-    imp_query_config paper = before;
-    paper.level_selection = IMP_LEVEL_BY_ENVELOPE;
-    add(g, 16, 256, u8, paper, s0);
-    add(g, 16, 256, u8, base_query, s0);
-    for (uint32_t planes : {64u, 100u, 144u, 196u, 256u}) {
-      for (uint32_t res : {32u, 64u}) {
-        if (res == 32 && planes != 144 && planes != 256) continue;
-        add(g, planes, res, u8, base_query, s0);
-      }
+  const std::string g = "candidate defaults";
+  imp_query_config before = b.with_threshold(0.85f);
+  before.weighting = IMP_WEIGHT_SIMILARITY;
+  b.add(g, 16, 256, u8, before, b.s0);
+  imp_query_config paper = before;
+  paper.level_selection = IMP_LEVEL_BY_ENVELOPE;
+  b.add(g, 16, 256, u8, paper, b.s0);
+  b.add(g, 16, 256, u8, b.base_query, b.s0);
+  for (uint32_t planes : {64u, 100u, 144u, 196u, 256u}) {
+    for (uint32_t res : {32u, 64u}) {
+      if (res == 32 && planes != 144 && planes != 256) continue;
+      b.add(g, planes, res, u8, b.base_query, b.s0);
     }
   }
-  if (set == "defaults") return out;
+}
+
+void add_layouts_and_thresholds(SweepBuilder& b) {
   // What the issue asks to chart: planes 8/16/32 x resolution, and each encoding.
   for (uint32_t planes : {8u, 16u, 32u}) {
     for (uint32_t res : {64u, 128u, 256u, 512u}) {
       if (planes == 16 && res == 256) continue;  // in "candidate defaults"
-      add("planes x resolution", planes, res, u8, base_query, s0);
+      b.add("planes x resolution", planes, res, u8, b.base_query, b.s0);
     }
   }
   for (uint32_t enc : {PCSO_ENCODING_UNORM16, PCSO_ENCODING_HALF, PCSO_ENCODING_FLOAT}) {
-    add("encodings at 144x64", 144, 64, enc, base_query, s0);
+    b.add("encodings at 144x64", 144, 64, enc, b.base_query, b.s0);
   }
   // DESIGN.md section 4: angular density is worth more than texels. The similarity threshold
   // has to follow the plane count (a low threshold averages far-off planes): fixed thresholds
@@ -336,7 +343,7 @@ std::vector<Config> sweep_configs(const BakeSettings& base, const imp_query_conf
   for (uint32_t planes : {16u, 64u, 144u, 256u}) {
     for (float t : {0.85f, 0.90f, 0.95f, 0.97f, 0.98f, 0.99f}) {
       if (planes == 16 && t > 0.95f) continue;
-      add("threshold at P x 64", planes, 64, u8, with_threshold(t), s0);
+      b.add("threshold at P x 64", planes, 64, u8, b.with_threshold(t), b.s0);
     }
   }
   for (uint32_t planes : {16u, 36u, 64u, 100u, 144u, 196u, 256u}) {
@@ -344,36 +351,54 @@ std::vector<Config> sweep_configs(const BakeSettings& base, const imp_query_conf
       if (res == 128 && planes != 144) continue;
       const bool candidate =
           res == 64 ? planes >= 64 : (res == 32 && (planes == 144 || planes == 256));
-      if (!candidate) add("planes x resolution, auto threshold", planes, res, u8, base_query, s0);
+      if (!candidate)
+        b.add("planes x resolution, auto threshold", planes, res, u8, b.base_query, b.s0);
     }
   }
+}
+
+void add_query_rules(SweepBuilder& b) {
   // Level rule, blur width and candidate weights, at the old and the new default layout.
   for (uint32_t planes : {16u, 144u}) {
     const uint32_t res = planes == 16 ? 256u : 64u;
     const std::string g =
         "level rule / sigma / weights at " + std::to_string(planes) + "x" + std::to_string(res);
-    imp_query_config q = base_query;
-    q.level_selection = base_query.level_selection == IMP_LEVEL_BY_FOOTPRINT
+    imp_query_config q = b.base_query;
+    q.level_selection = b.base_query.level_selection == IMP_LEVEL_BY_FOOTPRINT
                             ? IMP_LEVEL_BY_ENVELOPE
                             : IMP_LEVEL_BY_FOOTPRINT;
-    add(g, planes, res, u8, q, s0);
-    for (float sigma : {0.25f, 0.35f, 0.7f, 1.0f}) add(g, planes, res, u8, base_query, sigma);
-    imp_query_config w = base_query;
-    w.weighting = base_query.weighting == IMP_WEIGHT_ABOVE_THRESHOLD ? IMP_WEIGHT_SIMILARITY
-                                                                     : IMP_WEIGHT_ABOVE_THRESHOLD;
-    add(g, planes, res, u8, w, s0);
+    b.add(g, planes, res, u8, q, b.s0);
+    for (float sigma : {0.25f, 0.35f, 0.7f, 1.0f}) b.add(g, planes, res, u8, b.base_query, sigma);
+    imp_query_config w = b.base_query;
+    w.weighting = b.base_query.weighting == IMP_WEIGHT_ABOVE_THRESHOLD ? IMP_WEIGHT_SIMILARITY
+                                                                       : IMP_WEIGHT_ABOVE_THRESHOLD;
+    b.add(g, planes, res, u8, w, b.s0);
   }
   for (uint32_t count : {1u, 3u, 8u}) {
     for (uint32_t policy :
          {uint32_t(IMP_FALLBACK_NEAREST_PLANES), uint32_t(IMP_FALLBACK_UNOCCLUDED)}) {
       if (policy == IMP_FALLBACK_UNOCCLUDED && count != 3) continue;
-      imp_query_config q = with_threshold(0.995f);
+      imp_query_config q = b.with_threshold(0.995f);
       q.fallback = policy;
       q.fallback_plane_count = count;
-      add("fallback at 144x64 t0.995", 144, 64, u8, q, s0);
+      b.add("fallback at 144x64 t0.995", 144, 64, u8, q, b.s0);
     }
   }
-  return out;
+}
+
+}  // namespace
+
+std::vector<Config> sweep_configs(const BakeSettings& base, const imp_query_config& base_query,
+                                  const std::string& set) {
+  if (set != "full" && set != "defaults") {
+    throw std::invalid_argument("unknown sweep set '" + set + "' (full, defaults)");
+  }
+  SweepBuilder b{base, base_query, base.sigma_scale, {}};
+  add_candidate_defaults(b);
+  if (set == "defaults") return b.out;
+  add_layouts_and_thresholds(b);
+  add_query_rules(b);
+  return b.out;
 }
 
 }  // namespace pcso::eval

@@ -432,35 +432,27 @@ void read_texels(const PartReader& r, Imf::MultiPartInputFile& file, int index,
   }
 }
 
-std::vector<uint8_t> convert(const std::string& path) {
-  // OpenEXR's own guard against absurd windows in untrusted headers (process-wide, and far
-  // above anything pcso writes); our limits below are checked before any pixel is read.
-  Imf::Header::setMaxImageSize(kMaxDimension, kMaxDimension);
+// The file's bytes, refused before reading when it is larger than any impostor needs.
+std::vector<uint8_t> read_exr_bytes(const std::string& path) {
   std::error_code ec;
   const uint64_t file_size = std::filesystem::file_size(path, ec);
   if (!ec && file_size > kMaxFileSize) {
     throw ExrError(path + ": " + std::to_string(file_size) + " bytes is more than an impostor " +
                    "needs; refusing to import");
   }
-  std::vector<uint8_t> exr_bytes;
   try {
-    exr_bytes = read_file(path);
+    return read_file(path);
   } catch (const std::exception& e) {
     throw ExrError(e.what());
   }
-  check_headers(path, exr_bytes);
-  MemoryIStream stream(path, exr_bytes);
-  std::unique_ptr<Imf::MultiPartInputFile> file;
-  try {
-    file = std::make_unique<Imf::MultiPartInputFile>(stream);
-  } catch (const std::exception& e) {
-    throw ExrError(path + ": not a readable OpenEXR file: " + e.what());
-  }
+}
 
-  // Parts by name.
-  std::map<std::string, int> index;
-  for (int i = 0; i < file->parts(); ++i) {
-    const Imf::Header& h = file->header(i);
+using PartIndex = std::map<std::string, int>;  // part number by name
+
+PartIndex index_parts(const std::string& path, const Imf::MultiPartInputFile& file) {
+  PartIndex index;
+  for (int i = 0; i < file.parts(); ++i) {
+    const Imf::Header& h = file.header(i);
     if (!h.hasName()) {
       throw ExrError(path + ": part " + std::to_string(i) +
                      " has no name (pcso export-exr names them planePP.levelL)");
@@ -469,17 +461,13 @@ std::vector<uint8_t> convert(const std::string& path) {
       throw ExrError(path + ": two parts are named " + h.name());
     }
   }
-  const std::string first = exr_part_name(0, 0);
-  const auto first_it = index.find(first);
-  if (first_it == index.end()) {
-    throw ExrError(path + ": part " + first +
-                   " is missing (is this an EXR written by pcso export-exr?)");
-  }
+  return index;
+}
 
-  BakedImpostor imp;
-  uint32_t plane_count = 0, level_count = 0;
-  read_file_attributes(PartReader(path, first, file->header(first_it->second)), imp, &plane_count,
-                       &level_count);
+// Exactly the parts planePP.levelL that the first part's plane and level counts declare.
+void check_part_names(const std::string& path, const PartIndex& index, uint32_t plane_count,
+                      uint32_t level_count) {
+  const std::string first = exr_part_name(0, 0);
   const std::string shape =
       std::to_string(plane_count) + " planes x " + std::to_string(level_count) + " levels";
   for (uint32_t p = 0; p < plane_count; ++p) {
@@ -502,8 +490,35 @@ std::vector<uint8_t> convert(const std::string& path) {
       }
     }
   }
+}
 
-  // Layouts and attributes of every part before any pixel is read: the sizes are bounded.
+// The plane's attributes are on every level; they must agree with level 0's.
+void read_plane_attributes(const PartReader& r, uint32_t p, uint32_t l, BakedPlane& plane) {
+  const Vec3 normal = r.finite_v3(s::kNormal), axis_u = r.finite_v3(s::kAxisU),
+             axis_v = r.finite_v3(s::kAxisV);
+  const double area = r.finite_float(s::kCoveredArea);
+  if (l == 0) {
+    plane.frame = {normal, axis_u, axis_v};
+    plane.covered_area = area;
+    return;
+  }
+  const PlaneFrame& f = plane.frame;
+  auto same = [](Vec3 a, Vec3 b) { return a.x == b.x && a.y == b.y && a.z == b.z; };
+  const char* differs = !same(normal, f.normal)      ? s::kNormal
+                        : !same(axis_u, f.axis_u)    ? s::kAxisU
+                        : !same(axis_v, f.axis_v)    ? s::kAxisV
+                        : area != plane.covered_area ? s::kCoveredArea
+                                                     : nullptr;
+  if (differs != nullptr) {
+    r.fail(std::string("attribute ") + differs + " differs from " + exr_part_name(p, 0) +
+           "'s: a plane's attributes must be the same on all its levels");
+  }
+}
+
+// Layouts and attributes of every part before any pixel is read: the sizes are bounded.
+void read_part_headers(const std::string& path, const Imf::MultiPartInputFile& file,
+                       const PartIndex& index, size_t file_bytes, uint32_t plane_count,
+                       uint32_t level_count, BakedImpostor& imp) {
   imp.planes.resize(plane_count);
   uint64_t total_texels = 0;
   for (uint32_t p = 0; p < plane_count; ++p) {
@@ -512,52 +527,36 @@ std::vector<uint8_t> convert(const std::string& path) {
     plane.encodings.resize(level_count);
     for (uint32_t l = 0; l < level_count; ++l) {
       const std::string name = exr_part_name(p, l);
-      const Imf::Header& h = file->header(index.at(name));
+      const Imf::Header& h = file.header(index.at(name));
       const PartReader r(path, name, h);
       CoverageImage& img = plane.levels[l].image;
       read_part_layout(r, h, &img.width, &img.height);
-      // The plane's attributes are on every level; they must agree with level 0's.
-      const Vec3 normal = r.finite_v3(s::kNormal), axis_u = r.finite_v3(s::kAxisU),
-                 axis_v = r.finite_v3(s::kAxisV);
-      const double area = r.finite_float(s::kCoveredArea);
-      if (l == 0) {
-        plane.frame = {normal, axis_u, axis_v};
-        plane.covered_area = area;
-      } else {
-        const PlaneFrame& f = plane.frame;
-        auto same = [](Vec3 a, Vec3 b) { return a.x == b.x && a.y == b.y && a.z == b.z; };
-        const char* differs = !same(normal, f.normal)      ? s::kNormal
-                              : !same(axis_u, f.axis_u)    ? s::kAxisU
-                              : !same(axis_v, f.axis_v)    ? s::kAxisV
-                              : area != plane.covered_area ? s::kCoveredArea
-                                                           : nullptr;
-        if (differs != nullptr) {
-          r.fail(std::string("attribute ") + differs + " differs from " + exr_part_name(p, 0) +
-                 "'s: a plane's attributes must be the same on all its levels");
-        }
-      }
+      read_plane_attributes(r, p, l, plane);
       read_level_attributes(r, p, l, plane, plane.levels[l], &plane.encodings[l]);
       total_texels += uint64_t(img.width) * img.height;
       if (total_texels > kMaxTotalTexels) {
         throw ExrError(path + ": more than " + std::to_string(kMaxTotalTexels) +
                        " texels in all; refusing to import");
       }
-      if (total_texels > kMaxTexelsPerFileByte * exr_bytes.size()) {
+      if (total_texels > kMaxTexelsPerFileByte * file_bytes) {
         throw ExrError(path + ": the parts declare at least " + std::to_string(total_texels) +
-                       " texels in a file of " + std::to_string(exr_bytes.size()) +
-                       " bytes, more than " + std::to_string(kMaxTexelsPerFileByte) +
+                       " texels in a file of " + std::to_string(file_bytes) + " bytes, more than " +
+                       std::to_string(kMaxTexelsPerFileByte) +
                        " per byte (no lossless EXR compression packs that densely); refusing " +
                        "to import");
       }
     }
   }
+}
 
-  for (uint32_t p = 0; p < plane_count; ++p) {
-    for (uint32_t l = 0; l < level_count; ++l) {
+void read_all_texels(const std::string& path, Imf::MultiPartInputFile& file, const PartIndex& index,
+                     BakedImpostor& imp) {
+  for (uint32_t p = 0; p < imp.planes.size(); ++p) {
+    for (uint32_t l = 0; l < imp.planes[p].levels.size(); ++l) {
       const std::string name = exr_part_name(p, l);
-      const PartReader r(path, name, file->header(index.at(name)));
+      const PartReader r(path, name, file.header(index.at(name)));
       try {
-        read_texels(r, *file, index.at(name), imp.planes[p].levels[l].image);
+        read_texels(r, file, index.at(name), imp.planes[p].levels[l].image);
       } catch (const ExrError&) {
         throw;
       } catch (const std::exception& e) {
@@ -565,6 +564,36 @@ std::vector<uint8_t> convert(const std::string& path) {
       }
     }
   }
+}
+
+std::vector<uint8_t> convert(const std::string& path) {
+  // OpenEXR's own guard against absurd windows in untrusted headers (process-wide, and far
+  // above anything pcso writes); our limits below are checked before any pixel is read.
+  Imf::Header::setMaxImageSize(kMaxDimension, kMaxDimension);
+  const std::vector<uint8_t> exr_bytes = read_exr_bytes(path);
+  check_headers(path, exr_bytes);
+  MemoryIStream stream(path, exr_bytes);
+  std::unique_ptr<Imf::MultiPartInputFile> file;
+  try {
+    file = std::make_unique<Imf::MultiPartInputFile>(stream);
+  } catch (const std::exception& e) {
+    throw ExrError(path + ": not a readable OpenEXR file: " + e.what());
+  }
+
+  const PartIndex index = index_parts(path, *file);
+  const std::string first = exr_part_name(0, 0);
+  const auto first_it = index.find(first);
+  if (first_it == index.end()) {
+    throw ExrError(path + ": part " + first +
+                   " is missing (is this an EXR written by pcso export-exr?)");
+  }
+  BakedImpostor imp;
+  uint32_t plane_count = 0, level_count = 0;
+  read_file_attributes(PartReader(path, first, file->header(first_it->second)), imp, &plane_count,
+                       &level_count);
+  check_part_names(path, index, plane_count, level_count);
+  read_part_headers(path, *file, index, exr_bytes.size(), plane_count, level_count, imp);
+  read_all_texels(path, *file, index, imp);
 
   std::vector<uint8_t> bytes = serialize_pcso(imp);
   // The last word is libimpostor's: the file it will be asked to open must pass.

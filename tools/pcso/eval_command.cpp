@@ -193,6 +193,145 @@ void print_search(const SearchResult& s, const SearchOptions& so) {
       c.far.error.rmse, s.baseline.far.error.rmse, static_cast<double>(c.threshold));
 }
 
+// The impostor under test: a file, or a bake of the mesh with the given settings.
+struct ImpostorUnderTest {
+  std::vector<uint8_t> bytes;
+  std::string source = "baked";
+  double bake_seconds = 0;
+};
+
+ImpostorUnderTest impostor_under_test(const EvalCliOptions& o, const LoadedMesh& mesh) {
+  ImpostorUnderTest u;
+  const auto t = clock_type::now();
+  if (!o.impostor.empty()) {
+    u.bytes = read_file(o.impostor);
+    u.source = o.impostor;
+  } else {
+    BakeSettings s = o.bake;
+    s.threads = o.threads;
+    u.bytes = bake_impostor(mesh, s);
+    u.bake_seconds = seconds_since(t);
+  }
+  return u;
+}
+
+// The configuration the asset was baked with, and the query settings under test.
+Config tested_config(const EvalCliOptions& o, const imp_asset_info& info) {
+  Config tested;
+  tested.bake = o.bake;
+  tested.bake.planes = info.setting_planes;
+  tested.bake.resolution = info.setting_resolution;
+  tested.bake.encoding = info.setting_encoding;
+  tested.bake.sigma_scale = info.sigma_scale;
+  tested.query = o.query;
+  return tested;
+}
+
+// What summary.json records of the evaluated impostor and the run, besides the timings and
+// the sweep and search results.
+nlohmann::json evaluation_summary(const EvalCliOptions& o, const LoadedMesh& mesh,
+                                  const ImpostorUnderTest& u, const Config& tested,
+                                  const imp_asset_info& info, const EvalOptions& eo,
+                                  const Row& headline, const std::vector<Row>& rows) {
+  nlohmann::json summary;
+  summary["mesh"] = {
+      {"path", o.inputs[0]}, {"name", mesh.source_name}, {"triangles", mesh.mesh.triangles.size()}};
+  summary["impostor"] = {{"source", u.source},
+                         {"label", tested.label()},
+                         {"planes", info.plane_count},
+                         {"levels", info.level_count},
+                         {"resolution", info.setting_resolution},
+                         {"encoding", encoding_name(info.setting_encoding)},
+                         {"sigma_scale", info.sigma_scale},
+                         {"covering_similarity", info.covering_similarity},
+                         {"bytes", info.file_size},
+                         {"bake_seconds", u.bake_seconds}};
+  summary["query_config"] = query_config_json(o.query);
+  summary["options"] = {{"queries_per_group", o.queries},
+                        {"reference_rays", o.reference_rays},
+                        {"mc_rays", eo.mc_rays},
+                        {"seed", o.seed},
+                        {"threads", o.threads}};
+  summary["machine"] = machine_description();
+  summary["headline"] = row_json(headline);
+  for (const Row& r : rows) summary["rows"].push_back(row_json(r));
+  return summary;
+}
+
+// --sweep: every configuration of the sweep set on the same queries, printed, added to the
+// summary and charted against Monte Carlo with the evaluated impostor highlighted.
+void run_sweep(const EvalCliOptions& o, const LoadedMesh& mesh, const GroundTruthSet& set,
+               const EvalOptions& eo, const Row& headline, const Config& tested,
+               const fs::path& out, nlohmann::json& summary) {
+  const std::vector<Config> configs =
+      sweep_configs(BakeSettings{}, imp_query_config_default(), o.sweep_set);
+  Chart chart;
+  chart.title =
+      mesh.source_name + ": far field, p2c + c2c (" + std::to_string(headline.count) + " queries)";
+  for (const McPoint& p : headline.mc) {
+    chart.monte_carlo.push_back({p.ns_per_query, p.rmse, "N=" + std::to_string(p.rays)});
+  }
+  std::map<std::string, size_t> group_index;
+  BakeCache cache;
+  std::printf("\nSweep (far field p2c+c2c; all = every query of every regime):\n");
+  std::printf("%-30s %-28s %10s %8s %9s %8s %-22s %8s %7s\n", "varies", "configuration", "bytes",
+              "RMSE", "bias", "ns/query", "speed-up", "all RMSE", "bake s");
+  for (size_t i = 0; i < configs.size(); ++i) {
+    progress(o, "sweep " + std::to_string(i + 1) + "/" + std::to_string(configs.size()) + ": " +
+                    configs[i].label());
+    const ConfigResult r = evaluate_config(mesh, configs[i], set, eo, &cache);
+    std::printf("%-30s %-28s %10llu %8.4f %+9.4f %8.1f %-22s %8.4f %7.2f\n", r.config.group.c_str(),
+                r.config.label().c_str(), (unsigned long long)r.bytes, r.far.error.rmse,
+                r.far.error.bias, r.far.ns, r.far.speedup.text().c_str(), r.all.error.rmse,
+                r.bake_seconds);
+    std::fflush(stdout);
+    summary["sweep"].push_back(config_json(r));
+    auto [it, inserted] = group_index.try_emplace(r.config.group, chart.impostor.size());
+    if (inserted) {
+      const bool labelled =
+          r.config.group == "planes x resolution" || r.config.group == "candidate defaults";
+      chart.impostor.push_back({r.config.group, {}, labelled});
+    }
+    // Resolution barely moves a point (the error is angular): label one per plane count.
+    const bool quiet = r.config.group == "planes x resolution" && r.config.bake.resolution != 64;
+    chart.impostor[it->second].points.push_back(
+        {r.far.ns, r.far.error.rmse, quiet ? std::string() : r.config.label()});
+  }
+  chart.highlight.push_back({headline.ns, headline.error.rmse, tested.label()});
+  chart.highlight_title = "evaluated impostor (" + tested.label() + ")";
+  const std::string dir = o.chart_dir.empty() ? out.string() : o.chart_dir;
+  const std::string name = o.chart_name.empty() ? "chart-far-field" : o.chart_name;
+  std::string chart_error;
+  if (!write_chart(chart, dir, name, &chart_error)) {
+    std::fprintf(stderr, "pcso eval: warning: %s\n", chart_error.c_str());
+  } else {
+    progress(o, "chart: " + (fs::path(dir) / name).string() + ".{png,svg,gp}");
+  }
+}
+
+// --target-error: the smallest configuration reaching the target, printed, added to the
+// summary and (with --write-impostor) written.
+void run_target_search(const EvalCliOptions& o, const LoadedMesh& mesh, const GroundTruth& gt,
+                       const EvalOptions& eo, nlohmann::json& summary) {
+  SearchOptions so;
+  so.target_rmse = o.target_error;
+  so.max_cone_angle_deg = o.max_cone_angle;
+  const SearchResult s = search_for_target(mesh, gt, eo, so, BakeSettings{}, o.query);
+  print_search(s, so);
+  nlohmann::json js;
+  js["target_rmse"] = so.target_rmse;
+  js["max_cone_angle_deg"] = so.max_cone_angle_deg;
+  js["max_footprint"] = s.max_footprint;
+  js["baseline"] = config_json(s.baseline);
+  for (const ConfigResult& r : s.tried) js["tried"].push_back(config_json(r));
+  js["chosen"] = s.chosen >= 0 ? config_json(s.tried[s.chosen]) : nlohmann::json();
+  summary["target_error"] = js;
+  if (s.chosen >= 0 && !o.write_impostor.empty()) {
+    write_file_atomic(o.write_impostor, s.chosen_bytes);
+    std::printf("  wrote %s\n", o.write_impostor.c_str());
+  }
+}
+
 int run_eval(EvalCliOptions& o) {
   if (o.collect) return run_collect(o);
   if (o.inputs.size() != 1) {
@@ -224,37 +363,17 @@ int run_eval(EvalCliOptions& o) {
   eo.threads = o.threads;
   eo.progress = [&o](const std::string& line) { progress(o, line); };
 
-  // The impostor under test: a file, or a bake of the mesh with the given settings.
-  std::vector<uint8_t> bytes;
-  std::string source = "baked";
-  double bake_seconds = 0;
-  t = clock_type::now();
-  if (!o.impostor.empty()) {
-    bytes = read_file(o.impostor);
-    source = o.impostor;
-  } else {
-    BakeSettings s = o.bake;
-    s.threads = o.threads;
-    bytes = bake_impostor(mesh, s);
-    bake_seconds = seconds_since(t);
-  }
+  const ImpostorUnderTest under_test = impostor_under_test(o, mesh);
   impostor::Asset asset;
   try {
-    asset = impostor::Asset::open_memory(bytes.data(), bytes.size());
+    asset = impostor::Asset::open_memory(under_test.bytes.data(), under_test.bytes.size());
   } catch (const impostor::Error& e) {
     std::fprintf(stderr, "pcso eval: error: %s\n", e.what());
     return 1;
   }
   const imp_asset_info info = asset.info();
-  Config tested;
-  tested.bake = o.bake;
-  tested.bake.planes = info.setting_planes;
-  tested.bake.resolution = info.setting_resolution;
-  tested.bake.encoding = info.setting_encoding;
-  tested.bake.sigma_scale = info.sigma_scale;
-  tested.query = o.query;
+  const Config tested = tested_config(o, info);
 
-  t = clock_type::now();
   const GroundTruthSet set = build_ground_truth(mesh.mesh, gt, eo);
   timing["queries"] = set.seconds_queries;
   timing["reference"] = set.seconds_reference;
@@ -269,9 +388,9 @@ int run_eval(EvalCliOptions& o) {
   std::printf(
       "%s: %zu triangles; impostor %s (%s), %u planes x %u levels, %llu bytes, covering "
       "similarity %.3f\n",
-      mesh.source_name.c_str(), mesh.mesh.triangles.size(), tested.label().c_str(), source.c_str(),
-      info.plane_count, info.level_count, (unsigned long long)info.file_size,
-      static_cast<double>(info.covering_similarity));
+      mesh.source_name.c_str(), mesh.mesh.triangles.size(), tested.label().c_str(),
+      under_test.source.c_str(), info.plane_count, info.level_count,
+      (unsigned long long)info.file_size, static_cast<double>(info.covering_similarity));
   std::printf(
       "%zu queries (%u per regime and kind), reference %u rays per query; errors are "
       "impostor - reference\n\n",
@@ -280,98 +399,16 @@ int run_eval(EvalCliOptions& o) {
   std::fflush(stdout);
 
   write_queries_csv((out / "queries.csv").string(), set, result);
-
-  nlohmann::json summary;
-  summary["mesh"] = {
-      {"path", mesh_path}, {"name", mesh.source_name}, {"triangles", mesh.mesh.triangles.size()}};
-  summary["impostor"] = {{"source", source},
-                         {"label", tested.label()},
-                         {"planes", info.plane_count},
-                         {"levels", info.level_count},
-                         {"resolution", info.setting_resolution},
-                         {"encoding", encoding_name(info.setting_encoding)},
-                         {"sigma_scale", info.sigma_scale},
-                         {"covering_similarity", info.covering_similarity},
-                         {"bytes", info.file_size},
-                         {"bake_seconds", bake_seconds}};
-  summary["query_config"] = query_config_json(o.query);
-  summary["options"] = {{"queries_per_group", o.queries},
-                        {"reference_rays", o.reference_rays},
-                        {"mc_rays", eo.mc_rays},
-                        {"seed", o.seed},
-                        {"threads", o.threads}};
-  summary["machine"] = machine_description();
-  summary["headline"] = row_json(headline);
-  for (const Row& r : rows) summary["rows"].push_back(row_json(r));
-
+  nlohmann::json summary =
+      evaluation_summary(o, mesh, under_test, tested, info, eo, headline, rows);
   if (o.sweep) {
     t = clock_type::now();
-    const std::vector<Config> configs =
-        sweep_configs(BakeSettings{}, imp_query_config_default(), o.sweep_set);
-    Chart chart;
-    chart.title = mesh.source_name + ": far field, p2c + c2c (" + std::to_string(headline.count) +
-                  " queries)";
-    for (const McPoint& p : headline.mc) {
-      chart.monte_carlo.push_back({p.ns_per_query, p.rmse, "N=" + std::to_string(p.rays)});
-    }
-    std::map<std::string, size_t> group_index;
-    BakeCache cache;
-    std::printf("\nSweep (far field p2c+c2c; all = every query of every regime):\n");
-    std::printf("%-30s %-28s %10s %8s %9s %8s %-22s %8s %7s\n", "varies", "configuration", "bytes",
-                "RMSE", "bias", "ns/query", "speed-up", "all RMSE", "bake s");
-    for (size_t i = 0; i < configs.size(); ++i) {
-      progress(o, "sweep " + std::to_string(i + 1) + "/" + std::to_string(configs.size()) + ": " +
-                      configs[i].label());
-      const ConfigResult r = evaluate_config(mesh, configs[i], set, eo, &cache);
-      std::printf("%-30s %-28s %10llu %8.4f %+9.4f %8.1f %-22s %8.4f %7.2f\n",
-                  r.config.group.c_str(), r.config.label().c_str(), (unsigned long long)r.bytes,
-                  r.far.error.rmse, r.far.error.bias, r.far.ns, r.far.speedup.text().c_str(),
-                  r.all.error.rmse, r.bake_seconds);
-      std::fflush(stdout);
-      summary["sweep"].push_back(config_json(r));
-      auto [it, inserted] = group_index.try_emplace(r.config.group, chart.impostor.size());
-      if (inserted) {
-        const bool labelled =
-            r.config.group == "planes x resolution" || r.config.group == "candidate defaults";
-        chart.impostor.push_back({r.config.group, {}, labelled});
-      }
-      // Resolution barely moves a point (the error is angular): label one per plane count.
-      const bool quiet = r.config.group == "planes x resolution" && r.config.bake.resolution != 64;
-      chart.impostor[it->second].points.push_back(
-          {r.far.ns, r.far.error.rmse, quiet ? std::string() : r.config.label()});
-    }
-    chart.highlight.push_back({headline.ns, headline.error.rmse, tested.label()});
-    chart.highlight_title = "evaluated impostor (" + tested.label() + ")";
-    const std::string dir = o.chart_dir.empty() ? out.string() : o.chart_dir;
-    const std::string name = o.chart_name.empty() ? "chart-far-field" : o.chart_name;
-    std::string chart_error;
-    if (!write_chart(chart, dir, name, &chart_error)) {
-      std::fprintf(stderr, "pcso eval: warning: %s\n", chart_error.c_str());
-    } else {
-      progress(o, "chart: " + (fs::path(dir) / name).string() + ".{png,svg,gp}");
-    }
+    run_sweep(o, mesh, set, eo, headline, tested, out, summary);
     timing["sweep"] = seconds_since(t);
   }
-
   if (o.target_error > 0) {
     t = clock_type::now();
-    SearchOptions so;
-    so.target_rmse = o.target_error;
-    so.max_cone_angle_deg = o.max_cone_angle;
-    const SearchResult s = search_for_target(mesh, gt, eo, so, BakeSettings{}, o.query);
-    print_search(s, so);
-    nlohmann::json js;
-    js["target_rmse"] = so.target_rmse;
-    js["max_cone_angle_deg"] = so.max_cone_angle_deg;
-    js["max_footprint"] = s.max_footprint;
-    js["baseline"] = config_json(s.baseline);
-    for (const ConfigResult& r : s.tried) js["tried"].push_back(config_json(r));
-    js["chosen"] = s.chosen >= 0 ? config_json(s.tried[s.chosen]) : nlohmann::json();
-    summary["target_error"] = js;
-    if (s.chosen >= 0 && !o.write_impostor.empty()) {
-      write_file_atomic(o.write_impostor, s.chosen_bytes);
-      std::printf("  wrote %s\n", o.write_impostor.c_str());
-    }
+    run_target_search(o, mesh, gt, eo, summary);
     timing["target_error"] = seconds_since(t);
   }
 
