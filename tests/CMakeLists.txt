@@ -78,3 +78,9 @@ if(PCSO_BUILD_TOOLS)
   target_compile_definitions(test_query_command PRIVATE PCSO_BINARY="$<TARGET_FILE:pcso>")
   add_dependencies(test_query_command pcso)
 endif()
+
+# tools/eval on hand-made data and a small generated mesh: metrics, equal-error speed-up,
+# report and chart writers, the target-error search.
+if(PCSO_BUILD_TOOLS)
+  pcso_add_test(test_eval SOURCES test_eval.cpp LIBS pcso_eval)
+endif()

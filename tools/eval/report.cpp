@@ -35,6 +35,13 @@ std::string md_num(const nlohmann::json& j, const char* key, const char* f) {
   return fmt(f, j.at(key).get<double>());
 }
 
+const char* level_selection_name(uint32_t rule) {
+  return rule == IMP_LEVEL_BY_ENVELOPE ? "envelope" : "footprint";
+}
+const char* fallback_name(uint32_t policy) {
+  return policy == IMP_FALLBACK_UNOCCLUDED ? "unoccluded" : "nearest";
+}
+
 const char* speedup_kind_name(Speedup::Kind k) {
   switch (k) {
     case Speedup::Kind::interpolated: return "interpolated";
@@ -154,9 +161,8 @@ nlohmann::json config_json(const ConfigResult& r) {
           {"encoding", c.bake.encoding},
           {"sigma_scale", c.bake.sigma_scale},
           {"threshold", r.threshold},
-          {"level_selection",
-           c.query.level_selection == IMP_LEVEL_BY_ENVELOPE ? "envelope" : "footprint"},
-          {"fallback", c.query.fallback == IMP_FALLBACK_UNOCCLUDED ? "unoccluded" : "nearest"},
+          {"level_selection", level_selection_name(c.query.level_selection)},
+          {"fallback", fallback_name(c.query.fallback)},
           {"bytes", r.bytes},
           {"bake_seconds", r.bake_seconds},
           {"far", row_json(r.far)},
@@ -170,6 +176,15 @@ nlohmann::json config_json(const ConfigResult& r) {
              return j;
            }()},
           {"all", row_json(r.all)}};
+}
+
+nlohmann::json query_config_json(const imp_query_config& q) {
+  return {{"similarity_threshold", q.similarity_threshold},
+          {"level_selection", level_selection_name(q.level_selection)},
+          {"fallback", fallback_name(q.fallback)},
+          {"fallback_plane_count", q.fallback_plane_count},
+          {"wide_rule", q.wide_rule == IMP_WIDE_CLAMP_TOP ? "clamp" : "area"},
+          {"weighting", q.weighting == IMP_WEIGHT_SIMILARITY ? "similarity" : "above-threshold"}};
 }
 
 std::string machine_description() {

@@ -21,6 +21,9 @@ void write_queries_csv(const std::string& path, const GroundTruthSet& set,
 
 nlohmann::json row_json(const Row& row);
 nlohmann::json config_json(const ConfigResult& r);
+// Every query setting by the names the command-line options use ("footprint", "nearest",
+// "above-threshold", ...); the similarity threshold as given (IMP_SIMILARITY_AUTO is -1).
+nlohmann::json query_config_json(const imp_query_config& q);
 
 // "culled|no_candidate|..." for a flag set ("" for none).
 std::string flag_names(uint32_t flags);

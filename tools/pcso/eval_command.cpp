@@ -125,15 +125,6 @@ bool parse_query_enums(EvalCliOptions& o) {
   return true;
 }
 
-nlohmann::json query_config_json(const imp_query_config& q) {
-  return {
-      {"similarity_threshold", q.similarity_threshold},
-      {"level_selection", q.level_selection == IMP_LEVEL_BY_ENVELOPE ? "envelope" : "footprint"},
-      {"fallback", q.fallback == IMP_FALLBACK_UNOCCLUDED ? "unoccluded" : "nearest"},
-      {"fallback_plane_count", q.fallback_plane_count},
-      {"wide_rule", q.wide_rule == IMP_WIDE_CLAMP_TOP ? "clamp" : "area"}};
-}
-
 void write_text(const fs::path& path, const std::string& text) {
   std::ofstream f(path);
   f << text;

@@ -1,0 +1,406 @@
+// tools/eval on hand-made data: the error statistics and the equal-error speed-up against
+// values worked out by hand, the report and chart writers on a fixed summary, and the
+// target-error search on a small generated mesh.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "chart.h"
+#include "config_search.h"
+#include "evaluation.h"
+#include "impostor/impostor.hpp"
+#include "metrics.h"
+#include "report.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+using namespace pcso::eval;
+using pcso::BakeSettings;
+
+constexpr double kPi = 3.14159265358979323846;
+
+std::string read_text(const fs::path& path) {
+  std::ifstream f(path);
+  std::stringstream s;
+  s << f.rdbuf();
+  return s.str();
+}
+
+// Everything print_tables writes, through a temporary FILE.
+std::string printed_tables(const std::vector<Row>& rows) {
+  std::FILE* f = std::tmpfile();
+  EXPECT_NE(f, nullptr);
+  if (f == nullptr) return "";
+  print_tables(f, rows);
+  std::string text(static_cast<size_t>(std::ftell(f)), '\0');
+  std::rewind(f);
+  const size_t n = std::fread(text.data(), 1, text.size(), f);
+  std::fclose(f);
+  text.resize(n);
+  return text;
+}
+
+// The line of `text` that starts with `prefix` ("" when none does).
+std::string line_starting(const std::string& text, const std::string& prefix) {
+  std::istringstream in(text);
+  for (std::string line; std::getline(in, line);) {
+    if (line.rfind(prefix, 0) == 0) return line;
+  }
+  return "";
+}
+
+// ---- metrics ----------------------------------------------------------------------------
+
+TEST(EvalMetrics, ErrorStatsOfAnEvenRamp) {
+  // e_k = k / 100 for k = 0..100: mean 0.5, mean square sum(k^2) / (101 * 10^4) = 0.335,
+  // 99th percentile at order statistic 0.99 * 100 = 99, and 90 values above 0.1.
+  std::vector<double> errors;
+  for (int k = 0; k <= 100; ++k) errors.push_back(k / 100.0);
+  const ErrorStats s = error_stats(errors);
+  EXPECT_EQ(s.count, 101u);
+  EXPECT_NEAR(s.rmse, std::sqrt(0.335), 1e-12);
+  EXPECT_NEAR(s.bias, 0.5, 1e-12);
+  EXPECT_NEAR(s.p99, 0.99, 1e-9);
+  EXPECT_NEAR(s.over_0_1, 90.0 / 101.0, 1e-12);
+}
+
+TEST(EvalMetrics, ErrorStatsSignedAndInterpolatedPercentile) {
+  // |e| sorted: 0, 0, 0, 1; the 99th percentile lies at 0.99 * 3 = 2.97, between the last
+  // two order statistics: 0 + 0.97 * (1 - 0).
+  const ErrorStats s = error_stats({0.0, -1.0, 0.0, 0.0});
+  EXPECT_NEAR(s.rmse, 0.5, 1e-12);
+  EXPECT_NEAR(s.bias, -0.25, 1e-12);
+  EXPECT_NEAR(s.p99, 0.97, 1e-12);
+  EXPECT_NEAR(s.over_0_1, 0.25, 1e-12);
+}
+
+TEST(EvalMetrics, ErrorStatsOfNothingAreZero) {
+  const ErrorStats s = error_stats({});
+  EXPECT_EQ(s.count, 0u);
+  EXPECT_EQ(s.rmse, 0.0);
+  EXPECT_EQ(s.p99, 0.0);
+  EXPECT_EQ(rms_of_squares({}), 0.0);
+  EXPECT_NEAR(rms_of_squares({1, 9, 16, 38}), 4.0, 1e-12);  // sqrt(64 / 4)
+}
+
+// Monte Carlo's textbook law on a log-log chart: error halves when time quadruples.
+std::vector<McPoint> textbook_curve() {
+  return {{16, 0.1, 1600}, {1, 0.4, 100}, {4, 0.2, 400}};  // unsorted on purpose
+}
+
+TEST(EvalMetrics, EqualErrorAtAMeasuredPointIsThatPointsTime) {
+  const Speedup s = equal_error_speedup(textbook_curve(), 0.2, 40);
+  ASSERT_EQ(s.kind, Speedup::Kind::interpolated);
+  EXPECT_NEAR(s.mc_ns, 400, 1e-9);
+  EXPECT_NEAR(s.value, 10, 1e-12);
+  EXPECT_EQ(s.text(), "10");
+}
+
+TEST(EvalMetrics, EqualErrorInterpolatesLogLogBetweenTheBracketingPoints) {
+  // sqrt(0.02) is halfway between 0.2 and 0.1 in log: halfway between 400 and 1600 ns in log.
+  const Speedup s = equal_error_speedup(textbook_curve(), std::sqrt(0.02), 100);
+  ASSERT_EQ(s.kind, Speedup::Kind::interpolated);
+  EXPECT_NEAR(s.mc_ns, 800, 1e-9);
+  EXPECT_NEAR(s.value, 8, 1e-12);
+}
+
+TEST(EvalMetrics, EqualErrorBeyondTheLargestNIsALowerBoundWithAnExtrapolation) {
+  // Better than N = 16: at least 1600 / 100; the last segment continued gives 6400 ns at 0.05.
+  const Speedup s = equal_error_speedup(textbook_curve(), 0.05, 100);
+  ASSERT_EQ(s.kind, Speedup::Kind::above_range);
+  EXPECT_NEAR(s.value, 16, 1e-12);
+  EXPECT_NEAR(s.mc_ns, 6400, 1e-6);
+  EXPECT_NEAR(s.extrapolated, 64, 1e-9);
+  EXPECT_EQ(s.text(), "> 16 (extrap. 64)");
+}
+
+TEST(EvalMetrics, EqualErrorWorseThanOneRayHasNoPoint) {
+  const Speedup s = equal_error_speedup(textbook_curve(), 0.5, 100);
+  EXPECT_EQ(s.kind, Speedup::Kind::below_range);
+  EXPECT_EQ(s.text(), "n/a");
+  EXPECT_EQ(equal_error_speedup({}, 0.1, 100).kind, Speedup::Kind::below_range);
+  EXPECT_EQ(equal_error_speedup(textbook_curve(), 0.1, 0).kind, Speedup::Kind::below_range);
+}
+
+// ---- report and chart --------------------------------------------------------------------
+
+Row hand_made_row(const std::string& regime, const std::string& kind, double rmse) {
+  Row r;
+  r.regime = regime;
+  r.kind = kind;
+  r.count = 40;
+  r.error.count = 40;
+  r.error.rmse = rmse;
+  r.error.bias = 0.01;
+  r.error.p99 = 0.3;
+  r.error.over_0_1 = 0.25;
+  r.ns = 100;
+  r.query_only_ns = 80;
+  r.mc = {{1, 0.4, 100}, {16, 0.1, 1600}, {64, 0.05, 6400}, {1024, 0.0125, 102400}};
+  r.speedup = equal_error_speedup(r.mc, rmse, r.ns);
+  r.culled = 0.5;
+  r.unreliable = 0.125;
+  r.reference_se_rms = 0.002;
+  return r;
+}
+
+// A summary.json as `pcso eval` writes it, on the hand-made rows.
+nlohmann::json hand_made_summary() {
+  nlohmann::json s;
+  s["mesh"] = {{"path", "tree.obj"}, {"name", "tree"}, {"triangles", 1234}};
+  s["impostor"] = {{"label", "144x64 unorm8"}, {"bytes", 2048}};
+  const Row p2c = hand_made_row("far", "p2c", 0.1), c2c = hand_made_row("far", "c2c", 0.05);
+  s["rows"].push_back(row_json(p2c));
+  s["rows"].push_back(row_json(c2c));
+  s["headline"] = row_json(hand_made_row("far", "p2c+c2c", 0.08));
+  return s;
+}
+
+TEST(EvalReport, TablesShowEachRowsFigures) {
+  const std::string text =
+      printed_tables({hand_made_row("far", "p2c", 0.1), hand_made_row("near", "c2c", 0.2)});
+  const std::string far = line_starting(text, "far ");
+  ASSERT_FALSE(far.empty()) << text;
+  for (const char* figure : {"p2c", "40", "0.1000", "+0.0100", "0.3000", "25.0%", "100.0", "50.0%",
+                             "12.5%", "16", "0.0020"}) {
+    EXPECT_NE(far.find(figure), std::string::npos) << figure << " in: " << far;
+  }
+  EXPECT_NE(line_starting(text, "near ").find("0.2000"), std::string::npos) << text;
+  // The Monte Carlo table: one column per ray count, RMSE then time, for every row.
+  ASSERT_NE(text.find("Monte Carlo on the same queries"), std::string::npos) << text;
+  const std::string mc = text.substr(text.find("Monte Carlo on the same queries"));
+  EXPECT_NE(mc.find("N=1024"), std::string::npos) << mc;
+  const std::string far_mc = line_starting(mc, "far ");
+  EXPECT_NE(
+      far_mc.find(" 0.4000  0.1000  0.0500  0.0125  |       100      1600      6400    102400"),
+      std::string::npos)
+      << far_mc;
+  EXPECT_EQ(printed_tables({}).find("Monte Carlo"), std::string::npos);
+}
+
+TEST(EvalReport, RowJsonKeepsTheFiguresAndTheSpeedup) {
+  const nlohmann::json j = row_json(hand_made_row("far", "p2c", 0.1));
+  EXPECT_EQ(j.at("regime"), "far");
+  EXPECT_EQ(j.at("count"), 40);
+  EXPECT_DOUBLE_EQ(j.at("rmse").get<double>(), 0.1);
+  EXPECT_EQ(j.at("mc").size(), 4u);
+  EXPECT_EQ(j.at("mc")[2].at("rays"), 64);
+  EXPECT_EQ(j.at("speedup").at("kind"), "interpolated");
+  EXPECT_NEAR(j.at("speedup").at("value").get<double>(), 16.0, 1e-9);  // 1600 ns / 100 ns
+}
+
+TEST(EvalReport, FlagNamesListEverySetBit) {
+  EXPECT_EQ(flag_names(0), "");
+  EXPECT_EQ(flag_names(IMP_FLAG_CULLED | IMP_FLAG_SHORT_SHAFT), "culled|short_shaft");
+  EXPECT_EQ(
+      flag_names(IMP_FLAG_NO_CANDIDATE | IMP_FLAG_WIDER_THAN_PYRAMID | IMP_FLAG_ENDPOINT_INSIDE),
+      "no_candidate|wider_than_pyramid|endpoint_inside");
+}
+
+TEST(EvalReport, QueryConfigJsonNamesEverySetting) {
+  imp_query_config q = imp_query_config_default();
+  nlohmann::json j = query_config_json(q);
+  for (const char* key : {"similarity_threshold", "level_selection", "fallback",
+                          "fallback_plane_count", "wide_rule", "weighting"}) {
+    EXPECT_TRUE(j.contains(key)) << key;
+  }
+  EXPECT_EQ(j.at("weighting"), "above-threshold");
+  EXPECT_EQ(j.at("level_selection"), "footprint");
+  q.weighting = IMP_WEIGHT_SIMILARITY;
+  q.level_selection = IMP_LEVEL_BY_ENVELOPE;
+  q.fallback = IMP_FALLBACK_UNOCCLUDED;
+  q.wide_rule = IMP_WIDE_CLAMP_TOP;
+  j = query_config_json(q);
+  EXPECT_EQ(j.at("weighting"), "similarity");
+  EXPECT_EQ(j.at("level_selection"), "envelope");
+  EXPECT_EQ(j.at("fallback"), "unoccluded");
+  EXPECT_EQ(j.at("wide_rule"), "clamp");
+}
+
+TEST(EvalReport, MarkdownRegimeTableHasOneRowPerRegimeAndKind) {
+  const std::string md = markdown_regime_table(hand_made_summary());
+  const std::string p2c = line_starting(md, "| far | p2c |");
+  ASSERT_FALSE(p2c.empty()) << md;
+  EXPECT_EQ(p2c.rfind("| far | p2c | 40 | 0.1000 | +0.0100 | 0.300 | 25.0% | 100 | 0.4000 | "
+                      "0.1000 | 0.0500 | 0.0125 | 16 | 50.0% | 12.5% | 0.0020 |",
+                      0),
+            0u)
+      << p2c;
+  EXPECT_FALSE(line_starting(md, "| far | c2c |").empty()) << md;
+}
+
+TEST(EvalReport, MarkdownFarFieldTableComparesWithMonteCarlo) {
+  const std::string md = markdown_far_field_table({hand_made_summary()});
+  const std::string row = line_starting(md, "| tree |");
+  ASSERT_FALSE(row.empty()) << md;
+  // KiB 2; p2c, c2c, pooled RMSE; bias; MC-16, MC-64; ratios 0.08 / 0.1 and 0.08 / 0.05.
+  EXPECT_NE(row.find("| tree | 1234 | 144x64 unorm8 | 2 | 0.1000 | 0.0500 | 0.0800 | +0.0100 | "
+                     "0.1000 | 0.0500 | 0.80 | 1.60 | 100 | 1600 |"),
+            std::string::npos)
+      << row;
+  EXPECT_EQ(markdown_sweep_table(hand_made_summary()), "");  // no sweep in this summary
+}
+
+TEST(EvalChart, WritesTheDataAndScriptOfEveryGroup) {
+  const fs::path dir = fs::temp_directory_path() / "pcso-test-eval-chart";
+  fs::remove_all(dir);
+  Chart chart;
+  chart.title = "hand-made";
+  chart.monte_carlo = {{100, 0.4, "N=1"}, {400, 0.2, "N=4"}, {0, 0.1, "unusable"}};
+  chart.impostor.push_back({"first group", {{50, 0.15, "16x256"}}, true});
+  chart.impostor.push_back({"second group", {{80, 0.08, "144x64"}, {90, 0, "no error"}}, false});
+  chart.highlight = {{80, 0.08, "default"}};
+  chart.highlight_title = "the default";
+  std::string error;
+  const bool drawn = write_chart(chart, dir.string(), "c", &error);
+
+  const std::string mc = read_text(dir / "c-mc.dat");
+  EXPECT_NE(mc.find("100 0.4 \"N=1\"\n"), std::string::npos) << mc;
+  EXPECT_NE(mc.find("400 0.2 \"N=4\"\n"), std::string::npos) << mc;
+  EXPECT_EQ(mc.find("unusable"), std::string::npos) << mc;  // no time: not on a log axis
+  const std::string imp = read_text(dir / "c-impostor.dat");
+  EXPECT_NE(imp.find("# first group\n50 0.15 \"16x256\"\n"), std::string::npos) << imp;
+  EXPECT_NE(imp.find("# second group\n80 0.08 \"144x64\"\n"), std::string::npos) << imp;
+  EXPECT_EQ(imp.find("no error"), std::string::npos) << imp;
+  EXPECT_NE(imp.find("# the default\n80 0.08 \"default\"\n"), std::string::npos) << imp;
+  const std::string gp = read_text(dir / "c.gp");
+  EXPECT_NE(gp.find("set title \"hand-made\""), std::string::npos);
+  EXPECT_NE(gp.find("imp index 2 using 1:2 with points"), std::string::npos) << gp;
+  EXPECT_NE(gp.find("title \"the default\""), std::string::npos) << gp;
+  // Labels are drawn for the first group only (the second turned them off).
+  EXPECT_NE(gp.find("imp index 0 using 1:2:3 with labels"), std::string::npos) << gp;
+  EXPECT_EQ(gp.find("imp index 1 using 1:2:3 with labels"), std::string::npos) << gp;
+  if (drawn) {
+    EXPECT_TRUE(fs::exists(dir / "c.png"));
+    EXPECT_TRUE(fs::exists(dir / "c.svg"));
+  } else {
+    EXPECT_NE(error.find("gnuplot"), std::string::npos) << error;
+  }
+  fs::remove_all(dir);
+}
+
+// ---- the target-error search -------------------------------------------------------------
+
+// A closed UV sphere of radius 1 with 2 * segments * (rings - 1) triangles.
+pcso::LoadedMesh small_sphere(uint32_t rings, uint32_t segments) {
+  pcso::LoadedMesh m;
+  m.source_name = "sphere";
+  pcso::Mesh& mesh = m.mesh;
+  mesh.positions.push_back({0, 0, 1});
+  for (uint32_t i = 1; i < rings; ++i) {
+    const double theta = kPi * i / rings;
+    for (uint32_t j = 0; j < segments; ++j) {
+      const double phi = 2 * kPi * j / segments;
+      mesh.positions.push_back(
+          {std::sin(theta) * std::cos(phi), std::sin(theta) * std::sin(phi), std::cos(theta)});
+    }
+  }
+  mesh.positions.push_back({0, 0, -1});
+  const uint32_t south = static_cast<uint32_t>(mesh.positions.size() - 1);
+  auto ring = [&](uint32_t i, uint32_t j) { return 1 + (i - 1) * segments + j % segments; };
+  for (uint32_t j = 0; j < segments; ++j) {
+    mesh.triangles.push_back({0, ring(1, j), ring(1, j + 1)});
+    mesh.triangles.push_back({south, ring(rings - 1, j + 1), ring(rings - 1, j)});
+    for (uint32_t i = 1; i + 1 < rings; ++i) {
+      mesh.triangles.push_back({ring(i, j), ring(i + 1, j), ring(i + 1, j + 1)});
+      mesh.triangles.push_back({ring(i, j), ring(i + 1, j + 1), ring(i, j + 1)});
+    }
+  }
+  m.stats.triangles_read = mesh.triangles.size();
+  return m;
+}
+
+// A small budget: few queries, few reference rays, short timings.
+EvalOptions small_budget() {
+  EvalOptions o;
+  o.queries.per_group = 8;
+  o.reference_rays = 256;
+  o.mc_rays = {1, 4, 16};
+  o.threads = 2;
+  o.impostor_timing = {1e-4, 1, 2, 1e-4};
+  o.mc_timing = {1e-4, 1, 2, 1e-4};
+  return o;
+}
+
+class EvalSearch : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    mesh_ = new pcso::LoadedMesh(small_sphere(10, 16));  // 288 triangles
+    gt_ = new GroundTruth(mesh_->mesh, 2);
+    search_.planes = {16, 36};
+    search_.resolutions = {32};
+    options_ = new EvalOptions(search_eval_options(small_budget(), search_));
+    set_ = new GroundTruthSet(build_ground_truth(mesh_->mesh, *gt_, *options_));
+  }
+  static void TearDownTestSuite() {
+    delete set_;
+    delete options_;
+    delete gt_;
+    delete mesh_;
+  }
+  static SearchResult search(double target, bool fewer_levels) {
+    SearchOptions s = search_;
+    s.target_rmse = target;
+    s.try_fewer_levels = fewer_levels;
+    BakeSettings base;
+    base.threads = 2;
+    return search_smallest_config(*mesh_, *set_, *options_, s, base, imp_query_config_default());
+  }
+  static pcso::LoadedMesh* mesh_;
+  static GroundTruth* gt_;
+  static SearchOptions search_;
+  static EvalOptions* options_;
+  static GroundTruthSet* set_;
+};
+pcso::LoadedMesh* EvalSearch::mesh_ = nullptr;
+GroundTruth* EvalSearch::gt_ = nullptr;
+SearchOptions EvalSearch::search_;
+EvalOptions* EvalSearch::options_ = nullptr;
+GroundTruthSet* EvalSearch::set_ = nullptr;
+
+TEST_F(EvalSearch, QueriesAreTheFarRegimeOnly) {
+  ASSERT_FALSE(set_->queries.empty());
+  for (const Query& q : set_->queries) EXPECT_EQ(q.regime, Regime::far);
+}
+
+TEST_F(EvalSearch, AnEasyTargetChoosesTheSmallestCandidateThatReachesIt) {
+  const SearchResult r = search(1.0, true);  // every impostor is within RMSE 1
+  ASSERT_GE(r.chosen, 0);
+  ASSERT_FALSE(r.tried.empty());
+  EXPECT_EQ(r.tried.front().config.bake.planes, 16u);  // tried smallest first
+  const ConfigResult& chosen = r.tried[static_cast<size_t>(r.chosen)];
+  for (const ConfigResult& t : r.tried) {
+    EXPECT_LE(t.far.error.rmse, 1.0);
+    EXPECT_LE(chosen.bytes, t.bytes) << t.config.label();
+  }
+  // The bytes handed back are the chosen configuration's bake, and they open.
+  ASSERT_FALSE(r.chosen_bytes.empty());
+  EXPECT_EQ(r.chosen_bytes.size(), chosen.bytes);
+  const impostor::Asset asset =
+      impostor::Asset::open_memory(r.chosen_bytes.data(), r.chosen_bytes.size());
+  EXPECT_EQ(asset.info().plane_count, chosen.config.bake.planes);
+  EXPECT_EQ(asset.info().setting_resolution, chosen.config.bake.resolution);
+  // The baseline is the default bake, measured on the same queries.
+  EXPECT_EQ(r.baseline.config.bake.planes, BakeSettings{}.planes);
+  EXPECT_EQ(r.baseline.far.count, r.tried.front().far.count);
+  EXPECT_GT(r.max_footprint, 0.0);
+}
+
+TEST_F(EvalSearch, AnImpossibleTargetChoosesNothingAfterTryingEveryCandidate) {
+  const SearchResult r = search(1e-9, false);
+  EXPECT_EQ(r.chosen, -1);
+  EXPECT_TRUE(r.chosen_bytes.empty());
+  ASSERT_EQ(r.tried.size(), 2u);  // 16 and 36 planes at 32 texels
+  EXPECT_EQ(r.tried[0].config.bake.planes, 16u);
+  EXPECT_EQ(r.tried[1].config.bake.planes, 36u);
+  for (const ConfigResult& t : r.tried) EXPECT_GT(t.far.error.rmse, 1e-9);
+}
+
+}  // namespace
