@@ -30,10 +30,15 @@ endfunction()
 pcso_add_test(test_golden SOURCES test_golden.cpp LIBS impostor::impostor)
 
 if(PCSO_BUILD_TOOLS)
+  # Tests that run the real `pcso` binary do it through one helper (run_tool.h).
+  add_library(pcso_test_tools STATIC run_tool.cpp)
+  target_include_directories(pcso_test_tools PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(pcso_test_tools PRIVATE GTest::gtest pcso_warnings)
+  target_compile_definitions(pcso_test_tools PRIVATE PCSO_BINARY="$<TARGET_FILE:pcso>")
+  add_dependencies(pcso_test_tools pcso)
+
   pcso_add_test(test_baker SOURCES test_baker.cpp LIBS pcso_baker)
-  pcso_add_test(test_bake_files SOURCES test_bake_files.cpp LIBS pcso_baker)
-  target_compile_definitions(test_bake_files PRIVATE PCSO_BINARY="$<TARGET_FILE:pcso>")
-  add_dependencies(test_bake_files pcso)
+  pcso_add_test(test_bake_files SOURCES test_bake_files.cpp LIBS pcso_baker pcso_test_tools)
 endif()
 
 if(PCSO_BUILD_TOOLS)
@@ -43,9 +48,7 @@ if(PCSO_BUILD_TOOLS)
   # OpenMesh's VectorT leaves its storage uninitialised by design; GCC flags the templates
   # instantiated here.
   target_compile_options(test_mesh_loading_openmesh PRIVATE -Wno-maybe-uninitialized)
-  pcso_add_test(test_batch SOURCES test_batch.cpp LIBS pcso_batch)
-  target_compile_definitions(test_batch PRIVATE PCSO_BINARY="$<TARGET_FILE:pcso>")
-  add_dependencies(test_batch pcso)
+  pcso_add_test(test_batch SOURCES test_batch.cpp LIBS pcso_batch pcso_test_tools)
   pcso_add_test(test_stability SOURCES test_stability.cpp LIBS pcso_eval)
   pcso_add_test(test_exr SOURCES test_exr.cpp LIBS pcso_exr pcso_baker)
   if(PCSO_BUILD_SAMPLES)  # the renderer libraries live in samples/softshadows, samples/lightcuts
@@ -70,13 +73,9 @@ if(PCSO_BUILD_TOOLS)
   # Resource limits end to end: peak memory of `pcso` children refusing absurd files, and of
   # bakes against the documented bound (issue 6, docs/robustness.md).
   pcso_add_test(test_resource_limits SOURCES test_resource_limits.cpp
-                LIBS impostor::impostor pcso_format)
-  target_compile_definitions(test_resource_limits PRIVATE PCSO_BINARY="$<TARGET_FILE:pcso>")
-  add_dependencies(test_resource_limits pcso)
+                LIBS impostor::impostor pcso_format pcso_test_tools)
   # `pcso query` end to end: the real binary against the C API (issue 3).
-  pcso_add_test(test_query_command SOURCES test_query_command.cpp LIBS pcso_baker)
-  target_compile_definitions(test_query_command PRIVATE PCSO_BINARY="$<TARGET_FILE:pcso>")
-  add_dependencies(test_query_command pcso)
+  pcso_add_test(test_query_command SOURCES test_query_command.cpp LIBS pcso_baker pcso_test_tools)
 endif()
 
 # tools/eval on hand-made data and a small generated mesh: metrics, equal-error speed-up,

@@ -2,8 +2,6 @@
 // `pcso bake` command's behaviour on bad input.
 #include <gtest/gtest.h>
 
-#include <sys/wait.h>
-
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
@@ -16,6 +14,7 @@
 #include "bake.h"
 #include "impostor/impostor.h"
 #include "mesh_loader.h"
+#include "run_tool.h"
 #include "testdata.h"
 
 namespace pcso {
@@ -159,18 +158,18 @@ TEST(BakeFiles, BakesWithOneAndTwoThreadsAreByteIdenticalOnARealMesh) {
   EXPECT_EQ(one, bake_impostor(mesh, s));
 }
 
-// Runs `pcso bake` and returns its exit status; stderr goes to `err_file`.
-int run_pcso_bake(const fs::path& mesh, const fs::path& out_dir, const fs::path& err_file) {
-  const std::string cmd = std::string("'") + PCSO_BINARY + "' bake '" + mesh.string() + "' -o '" +
-                          out_dir.string() + "/' > /dev/null 2> '" + err_file.string() + "'";
-  const int status = std::system(cmd.c_str());
-  return WIFEXITED(status) ? WEXITSTATUS(status) : 128;
+// Runs `pcso ARGS`: the exit status; stdout and stderr in the files given.
+int run_pcso(const std::vector<std::string>& args, const fs::path& out_file,
+             const fs::path& err_file) {
+  return test::run_pcso(args, {out_file, err_file, {}}).code;
 }
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p);
-  return std::string(std::istreambuf_iterator<char>(in), {});
+// Runs `pcso bake` and returns its exit status; stderr goes to `err_file`.
+int run_pcso_bake(const fs::path& mesh, const fs::path& out_dir, const fs::path& err_file) {
+  return run_pcso({"bake", mesh.string(), "-o", out_dir.string() + "/"}, {}, err_file);
 }
+
+using test::file_text;
 
 TEST(BakeFiles, EveryMalformedFileIsRejectedByNameOrBakedCorrectly) {
   PCSO_REQUIRE_TESTDATA();
@@ -184,7 +183,7 @@ TEST(BakeFiles, EveryMalformedFileIsRejectedByNameOrBakedCorrectly) {
     const fs::path out_dir = dir / mesh.stem();
     fs::create_directories(out_dir);
     const int status = run_pcso_bake(mesh, out_dir, dir / "stderr.txt");
-    const std::string err = slurp(dir / "stderr.txt");
+    const std::string err = file_text(dir / "stderr.txt");
     if (status != 0) {
       ++rejected;
       EXPECT_EQ(status, 1) << name << ": " << err;
@@ -213,18 +212,10 @@ TEST(BakeFiles, BakeCommandFailsCleanlyOnAMissingOrUnknownFile) {
   const fs::path dir = test::scratch_dir("bad-input");
   std::ofstream(dir / "mesh.xyz") << "not a mesh\n";
   EXPECT_NE(run_pcso_bake(dir / "mesh.xyz", dir / "out", dir / "err.txt"), 0);
-  EXPECT_NE(slurp(dir / "err.txt").find("mesh.xyz"), std::string::npos);
+  EXPECT_NE(file_text(dir / "err.txt").find("mesh.xyz"), std::string::npos);
   EXPECT_FALSE(fs::exists(dir / "out" / "mesh.pcso"));
   EXPECT_NE(run_pcso_bake(dir / "missing.obj", dir / "out", dir / "err.txt"), 0);
-  EXPECT_NE(slurp(dir / "err.txt").find("missing.obj"), std::string::npos);
-}
-
-// Runs `pcso ARGS` through the shell: the exit status; stdout and stderr in the files given.
-int run_pcso(const std::string& args, const fs::path& out_file, const fs::path& err_file) {
-  const std::string cmd = std::string("'") + PCSO_BINARY + "' " + args + " > '" +
-                          out_file.string() + "' 2> '" + err_file.string() + "'";
-  const int status = std::system(cmd.c_str());
-  return WIFEXITED(status) ? WEXITSTATUS(status) : 128;
+  EXPECT_NE(file_text(dir / "err.txt").find("missing.obj"), std::string::npos);
 }
 
 // The number after "key": in a JSON line (NaN when absent).
@@ -238,18 +229,17 @@ TEST(BakeFiles, UsageErrorsExitWithTwo) {
   const fs::path dir = test::scratch_dir("usage");
   std::ofstream(dir / "tri.obj") << "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
   const fs::path out = dir / "out.txt", err = dir / "err.txt";
-  EXPECT_EQ(run_pcso("--version", out, err), 0);
-  EXPECT_EQ(run_pcso("bake --help", out, err), 0);
-  EXPECT_EQ(run_pcso("", out, err), 2);
-  EXPECT_EQ(run_pcso("bake", out, err), 2);
-  EXPECT_EQ(run_pcso("bake '" + (dir / "tri.obj").string() + "' --planes 0", out, err), 2);
-  EXPECT_NE(slurp(err).find("--planes"), std::string::npos) << slurp(err);
-  EXPECT_EQ(run_pcso("bake '" + (dir / "tri.obj").string() + "' --no-such-option", out, err), 2);
-  EXPECT_EQ(run_pcso("bake '" + (dir / "tri.obj").string() + "' --target-error 0.1 --planes 16",
-                     out, err),
-            2)
+  const std::string tri = (dir / "tri.obj").string();
+  EXPECT_EQ(run_pcso({"--version"}, out, err), 0);
+  EXPECT_EQ(run_pcso({"bake", "--help"}, out, err), 0);
+  EXPECT_EQ(run_pcso({}, out, err), 2);
+  EXPECT_EQ(run_pcso({"bake"}, out, err), 2);
+  EXPECT_EQ(run_pcso({"bake", tri, "--planes", "0"}, out, err), 2);
+  EXPECT_NE(file_text(err).find("--planes"), std::string::npos) << file_text(err);
+  EXPECT_EQ(run_pcso({"bake", tri, "--no-such-option"}, out, err), 2);
+  EXPECT_EQ(run_pcso({"bake", tri, "--target-error", "0.1", "--planes", "16"}, out, err), 2)
       << "the search chooses the plane count itself";
-  EXPECT_EQ(run_pcso("bake '" + (dir / "tri.obj").string() + "' --max-cone-angle 5", out, err), 2);
+  EXPECT_EQ(run_pcso({"bake", tri, "--max-cone-angle", "5"}, out, err), 2);
   EXPECT_TRUE(files_in(dir).size() == 3u) << "nothing baked by a refused command";
 }
 
@@ -281,12 +271,12 @@ TEST(BakeFiles, TargetErrorWritesTheSmallestBakeThatMeetsIt) {
   const fs::path dir = test::scratch_dir("target-error");
   std::ofstream(dir / "boxes.obj") << boxes_obj();
   const fs::path out = dir / "out.txt", err = dir / "err.txt", pcso = dir / "boxes.pcso";
-  ASSERT_EQ(run_pcso("bake '" + (dir / "boxes.obj").string() + "' --target-error 0.15 --json -o '" +
-                         pcso.string() + "'",
+  ASSERT_EQ(run_pcso({"bake", (dir / "boxes.obj").string(), "--target-error", "0.15", "--json",
+                      "-o", pcso.string()},
                      out, err),
             0)
-      << slurp(err);
-  const std::string json = slurp(out);
+      << file_text(err);
+  const std::string json = file_text(out);
   const double rmse = json_number(json, "rmse"), bytes = json_number(json, "bytes");
   EXPECT_LE(rmse, 0.15) << json;
   EXPECT_GT(json_number(json, "queries"), 100) << json;
@@ -305,11 +295,11 @@ TEST(BakeFiles, UnreachableTargetErrorWritesNothing) {
   const fs::path dir = test::scratch_dir("target-unreachable");
   std::ofstream(dir / "boxes.obj") << boxes_obj();
   const fs::path out = dir / "out.txt", err = dir / "err.txt", pcso = dir / "boxes.pcso";
-  EXPECT_EQ(run_pcso("bake '" + (dir / "boxes.obj").string() + "' --target-error 0.000001 -o '" +
-                         pcso.string() + "'",
+  EXPECT_EQ(run_pcso({"bake", (dir / "boxes.obj").string(), "--target-error", "0.000001", "-o",
+                      pcso.string()},
                      out, err),
             1);
-  const std::string e = slurp(err);
+  const std::string e = file_text(err);
   EXPECT_NE(e.find("boxes.obj: no bake of up to"), std::string::npos) << e;
   EXPECT_FALSE(fs::exists(pcso));
 }

@@ -4,9 +4,7 @@
 // the `pcso` binary.
 #include <gtest/gtest.h>
 
-#include <fcntl.h>
 #include <signal.h>
-#include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -29,10 +27,9 @@
 #include "incremental.h"
 #include "mesh_loader.h"
 #include "pcso_format.h"
+#include "run_tool.h"
 #include "shard.h"
 #include "testdata.h"
-
-extern char** environ;
 
 namespace pcso::batch {
 namespace {
@@ -140,10 +137,7 @@ BakeSettings tiny_settings() {
 // ---------------------------------------------------------------------------------------------
 // Helpers.
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(in), {});
-}
+using test::file_text;
 
 std::map<std::string, AssetResult> by_relative(const BatchResult& r) {
   std::map<std::string, AssetResult> m;
@@ -186,41 +180,14 @@ void expect_complete_library(const fs::path& out, const std::vector<std::string>
 // any shard variables of the machine running the tests, plus `env`.
 pid_t spawn_pcso(const std::vector<std::string>& args, const fs::path& log,
                  const std::vector<std::string>& env = {}) {
-  std::vector<std::string> environment;
-  for (char** e = environ; *e; ++e) {
-    const std::string var = *e;
-    if (var.rfind("SLURM_", 0) == 0 || var.rfind("JOB_COMPLETION_INDEX=", 0) == 0 ||
-        var.rfind("PCSO_SHARD_", 0) == 0) {
-      continue;
-    }
-    environment.push_back(var);
-  }
-  environment.insert(environment.end(), env.begin(), env.end());
-  std::vector<std::string> argv_strings = {PCSO_BINARY};
-  argv_strings.insert(argv_strings.end(), args.begin(), args.end());
-  std::vector<char*> argv, envp;
-  for (std::string& s : argv_strings) argv.push_back(s.data());
-  argv.push_back(nullptr);
-  for (std::string& s : environment) envp.push_back(s.data());
-  envp.push_back(nullptr);
-  posix_spawn_file_actions_t actions;
-  posix_spawn_file_actions_init(&actions);
-  posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, log.c_str(),
-                                   O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  posix_spawn_file_actions_adddup2(&actions, STDOUT_FILENO, STDERR_FILENO);
-  pid_t pid = -1;
-  const int rc = posix_spawn(&pid, PCSO_BINARY, &actions, nullptr, argv.data(), envp.data());
-  posix_spawn_file_actions_destroy(&actions);
-  EXPECT_EQ(rc, 0) << std::strerror(rc);
-  return rc == 0 ? pid : -1;
+  const std::vector<std::string> environment =
+      test::environment_without({"SLURM_", "JOB_COMPLETION_INDEX=", "PCSO_SHARD_"}, env);
+  return test::spawn_pcso(args, {log, {}, {}}, &environment);
 }
 
 // The exit status, or 128 + the signal that ended it.
 int wait_exit(pid_t pid) {
-  int status = 0;
-  if (pid <= 0 || ::waitpid(pid, &status, 0) != pid) return -1;
-  if (WIFSIGNALED(status)) return 128 + WTERMSIG(status);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return test::wait_tool(pid).code;
 }
 
 int run_pcso(const std::vector<std::string>& args, const fs::path& log,
@@ -229,7 +196,7 @@ int run_pcso(const std::vector<std::string>& args, const fs::path& log,
 }
 
 nlohmann::json read_json(const fs::path& p) {
-  return nlohmann::json::parse(slurp(p));
+  return nlohmann::json::parse(file_text(p));
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -716,7 +683,7 @@ TEST(BatchCommand, MalformedMeshIsReportedWithItsErrorAndTheRestBaked) {
       {"batch", in.string(), "-o", out.string(), "--report", (dir / "report.json").string(),
        "--resolution", "32", "--planes", "8", "--jobs", "2"},
       dir / "log.txt");
-  EXPECT_EQ(status, 1) << slurp(dir / "log.txt");
+  EXPECT_EQ(status, 1) << file_text(dir / "log.txt");
   const nlohmann::json report = read_json(dir / "report.json");
   EXPECT_EQ(report["totals"]["assets"], 4);
   EXPECT_EQ(report["totals"]["baked"], 2);
@@ -734,7 +701,7 @@ TEST(BatchCommand, MalformedMeshIsReportedWithItsErrorAndTheRestBaked) {
   EXPECT_EQ(m["c.ply"]["output"], (out / "c.pcso").string());
   EXPECT_FALSE(fs::exists(out / "broken" / "bad.pcso"));
   // The log names the failure and ends with the summary table.
-  const std::string log = slurp(dir / "log.txt");
+  const std::string log = file_text(dir / "log.txt");
   EXPECT_NE(log.find("failed " + (in / "broken" / "bad.obj").string()), std::string::npos) << log;
   EXPECT_NE(log.find("up-to-date"), std::string::npos) << log;
 }
@@ -777,15 +744,15 @@ TEST(BatchCommand, KilledBatchRerunsToACompleteVerifiedLibrary) {
     std::printf("killed with %d of %d outputs written\n", at_kill, kMeshes);
   }
 
-  EXPECT_EQ(run_pcso(args, dir / "rerun.txt"), 0) << slurp(dir / "rerun.txt");
+  EXPECT_EQ(run_pcso(args, dir / "rerun.txt"), 0) << file_text(dir / "rerun.txt");
   expect_complete_library(out, outputs);
   // The rerun baked what was missing and kept what the killed run had finished.
-  EXPECT_NE(slurp(dir / "rerun.txt").find("up-to-date"), std::string::npos);
+  EXPECT_NE(file_text(dir / "rerun.txt").find("up-to-date"), std::string::npos);
   EXPECT_EQ(run_pcso({"verify", "--quiet", out.string()}, dir / "verify.txt"), 0)
-      << slurp(dir / "verify.txt");
+      << file_text(dir / "verify.txt");
   EXPECT_EQ(run_pcso(args, dir / "third.txt"), 0);
-  EXPECT_EQ(slurp(dir / "third.txt").find("] baked"), std::string::npos)
-      << "a complete library is rebaked: " << slurp(dir / "third.txt");
+  EXPECT_EQ(file_text(dir / "third.txt").find("] baked"), std::string::npos)
+      << "a complete library is rebaked: " << file_text(dir / "third.txt");
 }
 
 TEST(BatchCommand, ConcurrentShardsCoverEveryAssetExactlyOnce) {
@@ -811,9 +778,9 @@ TEST(BatchCommand, ConcurrentShardsCoverEveryAssetExactlyOnce) {
                               {"SLURM_ARRAY_TASK_ID=1", "SLURM_ARRAY_TASK_COUNT=3"});
   const pid_t p2 = spawn_pcso(args_for(2, {}), dir / "log2.txt",
                               {"JOB_COMPLETION_INDEX=2", "PCSO_SHARD_COUNT=3"});
-  EXPECT_EQ(wait_exit(p0), 0) << slurp(dir / "log0.txt");
-  EXPECT_EQ(wait_exit(p1), 0) << slurp(dir / "log1.txt");
-  EXPECT_EQ(wait_exit(p2), 0) << slurp(dir / "log2.txt");
+  EXPECT_EQ(wait_exit(p0), 0) << file_text(dir / "log0.txt");
+  EXPECT_EQ(wait_exit(p1), 0) << file_text(dir / "log1.txt");
+  EXPECT_EQ(wait_exit(p2), 0) << file_text(dir / "log2.txt");
   std::map<std::string, int> seen;
   for (int s = 0; s < 3; ++s) {
     const nlohmann::json report = read_json(dir / ("report" + std::to_string(s) + ".json"));
@@ -850,7 +817,7 @@ TEST(BatchCommand, UsageErrorsExitWith2) {
   };
   for (const auto& [args, env] : cases) {
     EXPECT_EQ(run_pcso(args, dir / "log.txt", env), 2)
-        << args.back() << ": " << slurp(dir / "log.txt");
+        << args.back() << ": " << file_text(dir / "log.txt");
   }
   EXPECT_FALSE(fs::exists(dir / "out" / "a.pcso"));
 }
@@ -866,7 +833,7 @@ TEST(BatchCommand, ManifestDrivesPerAssetSettings) {
                       out.string(), "--resolution", "32", "--planes", "7"},
                      dir / "log.txt"),
             0)
-      << slurp(dir / "log.txt");
+      << file_text(dir / "log.txt");
   for (const auto& [name, planes] :
        std::vector<std::pair<std::string, uint32_t>>{{"a.pcso", 5}, {"sub/b.pcso", 7}}) {
     imp_asset* asset = nullptr;

@@ -2,8 +2,6 @@
 // C API it wraps, and its behaviour on malformed input.
 #include <gtest/gtest.h>
 
-#include <sys/wait.h>
-
 #include <array>
 #include <cstdlib>
 #include <filesystem>
@@ -16,6 +14,7 @@
 #include "bake.h"
 #include "impostor/impostor.h"
 #include "impostor/impostor.hpp"
+#include "run_tool.h"
 #include "testdata.h"
 
 namespace pcso {
@@ -51,19 +50,18 @@ void write_text(const fs::path& path, const std::string& text) {
   std::ofstream(path, std::ios::binary) << text;
 }
 
-std::string slurp(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(in), {});
-}
+using test::file_text;
 
-// Runs `pcso query ARGS` through the shell; returns its exit status, stderr in *err.
-int run_query(const std::string& args, const fs::path& dir, std::string* err = nullptr) {
+// Runs `pcso query ARGS`; returns its exit status, stderr in *err. Standard input comes from
+// `in` and standard output goes to `out` when they are given.
+int run_query(const std::vector<std::string>& args, const fs::path& dir, std::string* err = nullptr,
+              const fs::path& in = {}, const fs::path& out = {}) {
   const fs::path err_file = dir / "stderr.txt";
-  const std::string cmd =
-      std::string("'") + PCSO_BINARY + "' query " + args + " 2> '" + err_file.string() + "'";
-  const int status = std::system(cmd.c_str());
-  if (err != nullptr) *err = slurp(err_file);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : 128;
+  std::vector<std::string> all = {"query"};
+  all.insert(all.end(), args.begin(), args.end());
+  const int code = test::run_pcso(all, {out, err_file, in}).code;
+  if (err != nullptr) *err = file_text(err_file);
+  return code;
 }
 
 struct Answer {
@@ -73,7 +71,7 @@ struct Answer {
 
 std::vector<Answer> read_answers(const fs::path& path) {
   std::vector<Answer> out;
-  std::istringstream in(slurp(path));
+  std::istringstream in(file_text(path));
   std::string line;
   while (std::getline(in, line)) {
     const size_t comma = line.find(',');
@@ -138,8 +136,8 @@ TEST(QueryCommand, AnswersEveryKindLikeTheCApi) {
   }
   write_text(dir / "q.csv", csv);
   std::string err;
-  ASSERT_EQ(run_query("'" + (dir / "boxes.pcso").string() + "' --in '" + (dir / "q.csv").string() +
-                          "' --out '" + (dir / "r.csv").string() + "'",
+  ASSERT_EQ(run_query({(dir / "boxes.pcso").string(), "--in", (dir / "q.csv").string(), "--out",
+                       (dir / "r.csv").string()},
                       dir, &err),
             0)
       << err;
@@ -159,11 +157,10 @@ TEST(QueryCommand, AnswersEveryKindLikeTheCApi) {
   EXPECT_GT(culled, 0);
 
   // The same through standard input and output.
-  ASSERT_EQ(run_query("'" + (dir / "boxes.pcso").string() + "' < '" + (dir / "q.csv").string() +
-                          "' > '" + (dir / "stdout.csv").string() + "'",
-                      dir),
-            0);
-  EXPECT_EQ(slurp(dir / "stdout.csv"), slurp(dir / "r.csv"));
+  ASSERT_EQ(
+      run_query({(dir / "boxes.pcso").string()}, dir, nullptr, dir / "q.csv", dir / "stdout.csv"),
+      0);
+  EXPECT_EQ(file_text(dir / "stdout.csv"), file_text(dir / "r.csv"));
   fs::remove_all(dir);
 }
 
@@ -184,8 +181,8 @@ TEST(QueryCommand, SceneOfTwoInstancesOfOneAssetMatchesTheCApi) {
   for (const Query& q : qs) csv += csv_line(q);
   write_text(dir / "q.csv", csv);
   std::string err;
-  ASSERT_EQ(run_query("'" + (dir / "scene.json").string() + "' --in '" + (dir / "q.csv").string() +
-                          "' --out '" + (dir / "r.csv").string() + "'",
+  ASSERT_EQ(run_query({(dir / "scene.json").string(), "--in", (dir / "q.csv").string(), "--out",
+                       (dir / "r.csv").string()},
                       dir, &err),
             0)
       << err;
@@ -223,11 +220,11 @@ TEST(QueryCommand, RotationSugarMatchesTheEquivalentTransform) {
   for (const Query& q : sample_queries()) csv += csv_line(q);
   write_text(dir / "q.csv", csv);
   for (const char* name : {"sugar", "matrix"}) {
-    ASSERT_EQ(run_query("'" + (dir / (std::string(name) + ".json")).string() + "' --in '" +
-                            (dir / "q.csv").string() + "' --out '" +
-                            (dir / (std::string(name) + ".csv")).string() + "'",
-                        dir),
-              0);
+    ASSERT_EQ(
+        run_query({(dir / (std::string(name) + ".json")).string(), "--in", (dir / "q.csv").string(),
+                   "--out", (dir / (std::string(name) + ".csv")).string()},
+                  dir),
+        0);
   }
   const std::vector<Answer> sugar = read_answers(dir / "sugar.csv");
   const std::vector<Answer> matrix = read_answers(dir / "matrix.csv");
@@ -257,10 +254,9 @@ TEST(QueryCommand, ReportsEveryMalformedLineByNumberAndWritesNothing) {
              "p2c,0.5,0,-5,0,0.5,0,5,0.1\n");  // 12 fine
   std::string err;
   const fs::path out = dir / "out.csv";
-  EXPECT_EQ(run_query("'" + (dir / "boxes.pcso").string() + "' --in '" +
-                          (dir / "bad.csv").string() + "' --out '" + out.string() + "'",
-                      dir, &err),
-            1);
+  const std::vector<std::string> bad = {(dir / "boxes.pcso").string(), "--in",
+                                        (dir / "bad.csv").string(), "--out", out.string()};
+  EXPECT_EQ(run_query(bad, dir, &err), 1);
   EXPECT_FALSE(fs::exists(out)) << "no partial result file";
   for (const char* expected :
        {"bad.csv:3: expected 9 fields, got 8", "bad.csv:4: unknown kind 'p2x'",
@@ -275,19 +271,14 @@ TEST(QueryCommand, ReportsEveryMalformedLineByNumberAndWritesNothing) {
 
   // A previous result file is left as it was.
   write_text(out, "previous\n");
-  EXPECT_EQ(run_query("'" + (dir / "boxes.pcso").string() + "' --in '" +
-                          (dir / "bad.csv").string() + "' --out '" + out.string() + "'",
-                      dir),
-            1);
-  EXPECT_EQ(slurp(out), "previous\n");
+  EXPECT_EQ(run_query(bad, dir), 1);
+  EXPECT_EQ(file_text(out), "previous\n");
 
   // A bad scene is one error naming the file and the instance.
   write_text(dir / "scene.json",
              R"({"instances": [{"asset": "boxes.pcso", "transform": [1, 2]}]})");
   EXPECT_EQ(
-      run_query("'" + (dir / "scene.json").string() + "' --in '" + (dir / "bad.csv").string() + "'",
-                dir, &err),
-      1);
+      run_query({(dir / "scene.json").string(), "--in", (dir / "bad.csv").string()}, dir, &err), 1);
   EXPECT_NE(err.find("scene.json: instances[0]: \"transform\" must be an array of 12 numbers"),
             std::string::npos)
       << err;

@@ -9,27 +9,18 @@
 // below what the claimed sizes would need in any build.
 #include <gtest/gtest.h>
 
-#include <fcntl.h>
-#include <spawn.h>
-#include <sys/resource.h>
-#include <sys/wait.h>
-#include <unistd.h>
-
-#include <cerrno>
 #include <cstdint>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
-#include <iterator>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include "impostor/impostor.h"
 #include "pcso_format.h"
+#include "run_tool.h"
 #include "testdata.h"
-
-extern char** environ;
 
 namespace pcso {
 namespace {
@@ -54,42 +45,17 @@ struct Child {
   std::string output;    // stdout and stderr
 };
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
+using test::file_text;
 
 // Runs `pcso args...` with its output in `dir`/child.log; the environment is inherited (so the
 // sanitizers' options reach the child).
 Child run_pcso(const std::vector<std::string>& args, const fs::path& dir) {
-  const std::string log = (dir / "child.log").string();
-  std::vector<std::string> strings = {PCSO_BINARY};
-  strings.insert(strings.end(), args.begin(), args.end());
-  std::vector<char*> argv;
-  for (std::string& s : strings) argv.push_back(s.data());
-  argv.push_back(nullptr);
-  posix_spawn_file_actions_t actions;
-  posix_spawn_file_actions_init(&actions);
-  posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, log.c_str(),
-                                   O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  posix_spawn_file_actions_adddup2(&actions, STDOUT_FILENO, STDERR_FILENO);
-  pid_t pid = -1;
-  const int rc = posix_spawn(&pid, PCSO_BINARY, &actions, nullptr, argv.data(), environ);
-  posix_spawn_file_actions_destroy(&actions);
+  const fs::path log = dir / "child.log";
+  const test::ToolExit exit = test::run_pcso(args, {log, {}, {}});
   Child child;
-  if (rc != 0) {
-    ADD_FAILURE() << "posix_spawn " << PCSO_BINARY << ": " << std::strerror(rc);
-    return child;
-  }
-  int status = 0;
-  struct rusage usage {};
-  if (::wait4(pid, &status, 0, &usage) != pid) {
-    ADD_FAILURE() << "wait4: " << std::strerror(errno);
-    return child;
-  }
-  child.exit_code = WIFSIGNALED(status) ? 128 + WTERMSIG(status) : WEXITSTATUS(status);
-  child.peak_kb = uint64_t(usage.ru_maxrss);
-  child.output = slurp(log);
+  child.exit_code = exit.code;
+  child.peak_kb = exit.peak_kb;
+  child.output = file_text(log);
   return child;
 }
 
@@ -144,7 +110,7 @@ TEST_F(ResourceLimits, MeshHeadersClaimingABillionTrianglesAreRefusedBeforeAlloc
 // A valid asset whose first level record is rewritten to claim 2^20 x 2^20 texels (2^40) with
 // a payload of 2^40 bytes, the records checksum recomputed so that the field check sees it.
 TEST_F(ResourceLimits, APcsoClaiming2To40TexelsIsRefusedBeforeAllocating) {
-  std::string bytes = slurp(fs::path(PCSO_SOURCE_DIR) / "tests/golden/pcso-v1.0-unorm8.pcso");
+  std::string bytes = file_text(fs::path(PCSO_SOURCE_DIR) / "tests/golden/pcso-v1.0-unorm8.pcso");
   ASSERT_GE(bytes.size(), sizeof(pcso_file_header));
   pcso_file_header h;
   std::memcpy(&h, bytes.data(), sizeof h);

@@ -95,31 +95,24 @@ class Tokens {
 // Whole-token number parsing: false unless the entire token is one number. from_chars takes
 // "nan", "inf" and "infinity" (any case); callers decide whether non-finite values are
 // allowed. A leading '+' (from_chars refuses it) is accepted, as C's strtod does.
+template <class Number>
+bool parse_number(std::string_view token, Number& out) {
+  const char* first = token.data();
+  const char* last = first + token.size();
+  if (first != last && *first == '+') ++first;
+  if (first == last) return false;
+  const auto [ptr, ec] = std::from_chars(first, last, out);
+  return ec == std::errc() && ptr == last;
+}
+
 inline bool parse_double(std::string_view token, double& out) {
-  const char* first = token.data();
-  const char* last = first + token.size();
-  if (first != last && *first == '+') ++first;
-  if (first == last) return false;
-  const auto [ptr, ec] = std::from_chars(first, last, out);
-  return ec == std::errc() && ptr == last;
+  return parse_number(token, out);
 }
-
 inline bool parse_int64(std::string_view token, int64_t& out) {
-  const char* first = token.data();
-  const char* last = first + token.size();
-  if (first != last && *first == '+') ++first;
-  if (first == last) return false;
-  const auto [ptr, ec] = std::from_chars(first, last, out);
-  return ec == std::errc() && ptr == last;
+  return parse_number(token, out);
 }
-
 inline bool parse_uint64(std::string_view token, uint64_t& out) {
-  const char* first = token.data();
-  const char* last = first + token.size();
-  if (first != last && *first == '+') ++first;
-  if (first == last) return false;
-  const auto [ptr, ec] = std::from_chars(first, last, out);
-  return ec == std::errc() && ptr == last;
+  return parse_number(token, out);
 }
 
 }  // namespace pcso::detail
