@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-#include "command.h"
+#include "run_tool.h"
 
 namespace {
 
@@ -116,8 +116,7 @@ TEST(ReadmeDefaults, BakeOptionTableMatchesPcsoBakeHelp) {
   ASSERT_TRUE(error.empty()) << error;
 
   std::string help;
-  ASSERT_EQ(pcso::test::run_command(std::string("'") + PCSO_BINARY + "' bake --help", &help), 0)
-      << help;
+  ASSERT_EQ(pcso::test::run_pcso_output({"bake", "--help"}, &help), 0) << help;
   const std::map<std::string, HelpOption> options = help_options(help);
   ASSERT_TRUE(options.count("--planes") && !options.at("--planes").default_value.empty())
       << "could not read the options and defaults of `pcso bake --help`:\n"
