@@ -128,6 +128,7 @@ const BakedAsset& baked(uint32_t encoding) {
     // into object space, which is what is timed. The shafts are generated in world space.
     const float c = std::cos(0.5f), s = std::sin(0.5f), k = 1.5f;
     slot->scene.add(slot->asset, {k * c, -k * s, 0, 1.0f, k * s, k * c, 0, -2.0f, 0, 0, k, 0.5f});
+    slot->scene.commit();
   }
   return *slot;
 }
@@ -408,6 +409,7 @@ const impostor::Scene& grid_scene() {
       s.add(b.asset, {k * c, -k * sn, 0, kGridSpacing * float(i % kGridSide), k * sn, k * c, 0,
                       kGridSpacing * float(i / kGridSide), 0, 0, k, 0});
     }
+    s.commit();
     return s;
   }();
   return scene;

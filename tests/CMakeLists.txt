@@ -56,6 +56,9 @@ endif()
 
 # libimpostor: reader, validation, shafts, queries, scenes, threads, C++ wrapper (issue 3).
 pcso_add_test(test_runtime_reader SOURCES test_runtime_reader.cpp LIBS impostor::impostor pcso_format)
+# Scenes: the BVH against a scan of every instance, masks, skip_instance, the opacity cut,
+# commit rules (the golden files' impostors as instances).
+pcso_add_test(test_scene SOURCES test_scene.cpp LIBS impostor::impostor)
 # libimpostor against the real baker (needs the tools).
 if(TARGET pcso_baker)
   pcso_add_test(test_runtime_baked SOURCES test_runtime_baked.cpp LIBS impostor::impostor pcso_format pcso_baker)

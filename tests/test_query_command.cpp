@@ -198,6 +198,8 @@ TEST(QueryCommand, SceneOfTwoInstancesOfOneAssetMatchesTheCApi) {
   scene.add(asset, second);
   impostor::Scene lower;  // the first instance alone
   lower.add(asset, first);
+  scene.commit();
+  lower.commit();
   int through_both = 0;
   for (size_t i = 0; i < qs.size(); ++i) {
     const imp_shaft s = shaft_of(qs[i]);

@@ -193,6 +193,7 @@ TEST(RuntimeBaked, InstanceUnderUniformScaleAndTranslationMatchesABakeOfTheMoved
   const Baked moved = bake(transformed(mesh, xform), 16, 64);
   impostor::Scene scene;
   scene.add(object.asset, xform);
+  scene.commit();
   const Agreement a = compare(scene, moved.asset, far_field_queries({2, -1, 0.5}, 8.0, 4000, 1));
   EXPECT_LT(a.max_abs, 0.02) << "rmse " << a.rmse;
 }
@@ -207,6 +208,7 @@ TEST(RuntimeBaked, InstanceUnderQuarterTurnAndUniformScaleMatchesABakeOfTheMoved
   const Baked moved = bake(transformed(mesh, xform), 16, 64);
   impostor::Scene scene;
   scene.add(object.asset, xform);
+  scene.commit();
   const Agreement a = compare(scene, moved.asset, far_field_queries({-3, 1, 2}, 12.0, 4000, 3));
   std::printf("quarter turn + scale 1.7, 4000 shafts: RMSE %.4f, worst %.4f\n", a.rmse, a.max_abs);
   EXPECT_LT(a.rmse, 0.01);
@@ -264,6 +266,7 @@ TEST(RuntimeBaked, InstanceUnderRotationAndUniformScaleMatchesABakeOfTheMovedMes
   const Baked moved = bake(moved_mesh, 64, 64);
   impostor::Scene scene;
   scene.add(object.asset, xform);
+  scene.commit();
 
   std::mt19937 rng(2);
   std::normal_distribution<double> gauss;
@@ -331,6 +334,7 @@ TEST(RuntimeBaked, BatchesAnswerExactlyLikeSingleQueriesForEveryEncodingAndKind)
     impostor::Scene scene;
     scene.add(asset, similarity(1.3, {0, 0, 1}, 0.4, {0.5, 0, 0}));
     scene.add(asset, impostor::Scene::identity());
+    scene.commit();
     for (const std::vector<imp_shaft>* set :
          {&by_kind[0], &by_kind[1], &by_kind[2], &mixed, &mixed_ray_first}) {
       std::vector<float> values(set->size()), scene_values(set->size());
@@ -450,6 +454,7 @@ TEST(RuntimeBaked, AutomaticThresholdAnswersExactlyLikeTheFullScanForLargePlaneS
 
     impostor::Scene scene;
     scene.add(asset, impostor::Scene::identity());
+    scene.commit();
     auto bits = [](float f) {
       uint32_t u;
       std::memcpy(&u, &f, sizeof u);

@@ -1331,6 +1331,7 @@ TEST(RuntimeScene, TwoInstancesOneBehindTheOtherMultiply) {
   EXPECT_EQ(scene.add(asset, impostor::Scene::identity()), 0u);
   EXPECT_EQ(scene.add(asset, translation(0, 0, 4)), 1u);
   EXPECT_EQ(scene.size(), 2u);
+  scene.commit();
   std::mt19937 rng(9);
   std::uniform_real_distribution<float> pos(-1.0f, 1.0f);
   int both = 0;
@@ -1349,6 +1350,7 @@ TEST(RuntimeScene, TwoInstancesOneBehindTheOtherMultiply) {
   EXPECT_EQ(miss.value, 1.0f);
   EXPECT_EQ(miss.flags, IMP_FLAG_CULLED);
   impostor::Scene empty;
+  empty.commit();
   EXPECT_EQ(empty.query(p2p({0, 0, -5}, {0, 0, 5})).value, 1.0f);
 }
 
@@ -1359,6 +1361,7 @@ TEST(RuntimeScene, TransformsShaftsIntoObjectSpace) {
   const std::array<float, 12> xform = {0, -s, 0, 10, s, 0, 0, -3, 0, 0, s, 1};
   impostor::Scene scene;
   scene.add(asset, xform);
+  scene.commit();
   auto to_world = [&](std::array<float, 3> p) {
     return std::array<float, 3>{xform[0] * p[0] + xform[1] * p[1] + xform[2] * p[2] + xform[3],
                                 xform[4] * p[0] + xform[5] * p[1] + xform[6] * p[2] + xform[7],
@@ -1399,6 +1402,7 @@ TEST(RuntimeScene, NonUniformScaleStaysConservativeForCulling) {
   impostor::Asset asset = open_reference();
   impostor::Scene scene;
   scene.add(asset, {4, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0.5f, 0});  // world box x in [-4, 4]
+  scene.commit();
   // Whatever the scale, a shaft through the middle of the world box is not culled and a
   // far one is.
   EXPECT_EQ(scene.query(p2p({0.1f, 0.1f, -5}, {0.1f, 0.1f, 5})).flags & IMP_FLAG_CULLED, 0u);
@@ -1415,6 +1419,7 @@ TEST(RuntimeScene, ManyThreadsGetTheSameAnswersAsOne) {
   impostor::Scene scene;
   for (int i = 0; i < 6; ++i)
     scene.add(asset, translation(float(i % 3) * 1.5f, 0, float(i) * 2.5f));
+  scene.commit();
   std::mt19937 rng(99);
   std::uniform_real_distribution<float> pos(-3.0f, 6.0f), radius(0.0f, 1.0f);
   std::vector<imp_shaft> shafts;
@@ -1478,6 +1483,7 @@ TEST(RuntimeWrapper, RaiiAndExceptions) {
   b.verify_payloads();
   impostor::Scene scene;
   scene.add(b, impostor::Scene::identity());
+  scene.commit();
   impostor::Scene moved = std::move(scene);
   EXPECT_EQ(moved.query(impostor::Shaft::point_to_sphere({0, 0, -5}, {0, 0, 5}, 0.1f)).value,
             v.value);

@@ -615,6 +615,9 @@ QueryParams params_from(const imp_query_config& c) {
   params.fallback_plane_count = c.fallback_plane_count;
   params.wide_clamp_top = c.wide_rule == IMP_WIDE_CLAMP_TOP;
   params.similarity_weights = c.weighting == IMP_WEIGHT_SIMILARITY;
+  params.instance_mask = c.instance_mask;
+  params.skip_instance = c.skip_instance;
+  params.min_visibility = c.min_visibility;
   return params;
 }
 
@@ -635,7 +638,8 @@ imp_result resolve_query_config(const imp_query_config* config, QueryParams& par
   if (!threshold_ok || c.level_selection > IMP_LEVEL_BY_ENVELOPE ||
       c.fallback > IMP_FALLBACK_UNOCCLUDED || c.fallback_plane_count < 1 ||
       c.fallback_plane_count > kMaxFallbackPlanes || c.wide_rule > IMP_WIDE_CLAMP_TOP ||
-      c.weighting > IMP_WEIGHT_SIMILARITY) {
+      c.weighting > IMP_WEIGHT_SIMILARITY ||
+      !(c.min_visibility >= 0.0f && c.min_visibility <= 1.0f)) {
     return IMP_ERROR_INVALID_ARGUMENT;
   }
   params = params_from(c);

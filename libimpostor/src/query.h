@@ -27,6 +27,10 @@ struct QueryParams {
   uint32_t fallback_plane_count;  // 1 .. kMaxFallbackPlanes
   bool wide_clamp_top;
   bool similarity_weights;  // IMP_WEIGHT_SIMILARITY
+  // Scene queries only.
+  uint32_t instance_mask;
+  uint32_t skip_instance;
+  float min_visibility;  // in [0, 1]; 0: no early stop
 };
 
 constexpr uint32_t kMaxFallbackPlanes = 8;

@@ -32,6 +32,8 @@ extern "C" const char* imp_result_string(imp_result result) {
     case IMP_ERROR_LIMIT: return "IMP_ERROR_LIMIT: file exceeds a limit of the open options";
     case IMP_ERROR_OUT_OF_RANGE: return "IMP_ERROR_OUT_OF_RANGE: index out of range";
     case IMP_ERROR_INTERNAL: return "IMP_ERROR_INTERNAL: internal error";
+    case IMP_ERROR_SCENE_NOT_COMMITTED:
+      return "IMP_ERROR_SCENE_NOT_COMMITTED: the scene changed since its last imp_scene_commit";
   }
   return "unknown imp_result";
 }

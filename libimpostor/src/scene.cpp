@@ -24,6 +24,7 @@ struct Instance {
                                // can stretch, so the culling envelope never shrinks too much
   float footprint_area_scale;  // |det A^-1|: with 1 / |A^-1 d| it maps cross-section areas
   Box4 world;                  // box of the transformed bbox, for the world-space cull
+  uint32_t mask;               // imp_scene_set_instance_mask; IMP_MASK_ALL when added
 };
 
 // Largest eigenvalue of a symmetric 3x3 matrix (the closed form of Smith, 1961).
@@ -79,6 +80,7 @@ inline imp_shaft to_object_space(const Instance& inst, const imp_shaft& s) {
 
 struct imp_scene {
   std::vector<impostor::detail::Instance> instances;
+  bool committed = false;  // no change since the last imp_scene_commit
 };
 
 namespace impostor::detail {
@@ -88,7 +90,9 @@ inline float scene_visibility(const imp_scene& scene, const QueryParams& q, cons
                               uint32_t& flags) {
   float visibility = 1.0f;
   bool met_any = false;
-  for (const Instance& inst : scene.instances) {
+  for (uint32_t i = 0; i < scene.instances.size(); ++i) {
+    const Instance& inst = scene.instances[i];
+    if (i == q.skip_instance || (inst.mask & q.instance_mask) == 0) continue;
     if (cull_box(inst.world, s) == kCulled) continue;
     const imp_shaft local = to_object_space(inst, s);
     uint32_t f = 0;
@@ -97,6 +101,7 @@ inline float scene_visibility(const imp_scene& scene, const QueryParams& q, cons
     met_any = true;
     flags |= f;
     visibility *= 1.0f - occ;
+    if (visibility < q.min_visibility) break;
   }
   if (!met_any) flags |= IMP_FLAG_CULLED;
   return clamp01(visibility);
@@ -157,6 +162,7 @@ extern "C" imp_result imp_scene_add_instance(imp_scene* scene, const imp_asset* 
 
   Instance inst{};  // zeroes the padding lanes of the world box
   inst.asset = asset;
+  inst.mask = IMP_MASK_ALL;
   for (int i = 0; i < 3; ++i) {
     double translation = 0.0;
     for (int j = 0; j < 3; ++j) {
@@ -207,7 +213,25 @@ extern "C" imp_result imp_scene_add_instance(imp_scene* scene, const imp_asset* 
 
   return guarded([&] {
     scene->instances.push_back(inst);
+    scene->committed = false;
     if (instance_id != nullptr) *instance_id = static_cast<uint32_t>(scene->instances.size() - 1);
+    return IMP_OK;
+  });
+}
+
+extern "C" imp_result imp_scene_set_instance_mask(imp_scene* scene, uint32_t instance,
+                                                  uint32_t mask) {
+  if (scene == nullptr) return IMP_ERROR_INVALID_ARGUMENT;
+  if (instance >= scene->instances.size()) return IMP_ERROR_OUT_OF_RANGE;
+  scene->instances[instance].mask = mask;
+  scene->committed = false;
+  return IMP_OK;
+}
+
+extern "C" imp_result imp_scene_commit(imp_scene* scene) {
+  if (scene == nullptr) return IMP_ERROR_INVALID_ARGUMENT;
+  return guarded([&] {
+    scene->committed = true;
     return IMP_OK;
   });
 }
@@ -216,6 +240,7 @@ extern "C" imp_result imp_scene_query(const imp_scene* scene, const imp_query_co
                                       const imp_shaft* shaft, float* visibility, uint32_t* flags) {
   if (scene == nullptr || shaft == nullptr || visibility == nullptr)
     return IMP_ERROR_INVALID_ARGUMENT;
+  if (!scene->committed) return IMP_ERROR_SCENE_NOT_COMMITTED;
   return guarded([&] {
     QueryParams q;
     if (imp_result r = resolve_query_config(config, q); r != IMP_OK) return r;
@@ -231,6 +256,7 @@ extern "C" imp_result imp_scene_query_batch(const imp_scene* scene, const imp_qu
                                             float* visibility, uint32_t* flags) {
   if (scene == nullptr || (count > 0 && (shafts == nullptr || visibility == nullptr)))
     return IMP_ERROR_INVALID_ARGUMENT;
+  if (!scene->committed) return IMP_ERROR_SCENE_NOT_COMMITTED;
   return guarded([&] {
     QueryParams q;
     if (imp_result r = resolve_query_config(config, q); r != IMP_OK) return r;

@@ -234,9 +234,11 @@ class PixelCut {
     float vis = 1;
     uint32_t flags = 0;
     ++stats_.shafts;
+    imp_query_config config = o_.query;
+    config.skip_instance = p_.skip_instance;
     const bool answered =
         imp_shaft_point_to_sphere(a, b, static_cast<float>(radius), &s) == IMP_OK &&
-        imp_scene_query(p_.impostors, &o_.query, &s, &vis, &flags) == IMP_OK;
+        imp_scene_query(p_.impostors, &config, &s, &vis, &flags) == IMP_OK;
     for (size_t bit = 0; bit < stats_.flagged.size(); ++bit) {
       if (flags & (1u << bit)) ++stats_.flagged[bit];
     }
@@ -419,9 +421,12 @@ Image render(const LightcutsScene& scene, const LightHierarchy& lights, int widt
           p.material = scene.material_of_hit(hit);
           if (hit.geometry == RayScene::kGround) {
             p.impostors = scene.impostors();
+          } else if (const uint32_t instance = scene.instance_of_triangle(hit.primitive);
+                     scene.shafts_from(instance)) {
+            p.impostors = scene.impostors();
+            p.skip_instance = instance;
           } else {
-            p.impostors = scene.impostors_seen_from(scene.instance_of_triangle(hit.primitive));
-            if (!p.impostors) ++acc.rays_only;
+            ++acc.rays_only;
           }
           PixelStats s;
           img.radiance[i] = shade_point(scene, lights, p, options, &s);

@@ -72,6 +72,8 @@ struct ShadingPoint {
   Material material;
   // The impostors this point may use for shafts; nullptr: none (rays only).
   const imp_scene* impostors = nullptr;
+  // The instance of `impostors` the point lies on, which its shafts skip.
+  uint32_t skip_instance = IMP_INSTANCE_NONE;
 };
 
 enum class LightKind : uint8_t { directional, points };

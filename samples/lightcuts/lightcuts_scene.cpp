@@ -55,17 +55,7 @@ LightcutsScene::LightcutsScene(SceneDescription description, const BakeSettings&
     lo = hi = d.light_region_center;
   }
   rays_ = std::make_unique<RayScene>(world, d.ground_half_size, embree_threads);
-
-  without_index_.assign(d.instances.size(), -1);
-  for (uint32_t i = 0; i < d.instances.size(); ++i) {
-    if (!d.objects[d.instances[i].object].convex) continue;
-    impostor::Scene others;
-    for (uint32_t j = 0; j < d.instances.size(); ++j) {
-      if (j != i) others.add(assets_[d.instances[j].object], d.instances[j].placement.matrix());
-    }
-    without_index_[i] = static_cast<int32_t>(without_.size());
-    without_.push_back(std::move(others));
-  }
+  impostors_.commit();
 
   const double r = d.light_region_radius;
   const Vec3 c = d.light_region_center;
@@ -76,9 +66,9 @@ LightcutsScene::LightcutsScene(SceneDescription description, const BakeSettings&
   epsilon_ = std::max(1e-6, 1e-5 * bounds_radius_);
 }
 
-const imp_scene* LightcutsScene::impostors_seen_from(uint32_t instance) const {
-  if (instance >= without_index_.size() || without_index_[instance] < 0) return nullptr;
-  return without_[static_cast<size_t>(without_index_[instance])].get();
+bool LightcutsScene::shafts_from(uint32_t instance) const {
+  const SceneDescription& d = description_;
+  return instance < d.instances.size() && d.objects[d.instances[instance].object].convex;
 }
 
 const Material& LightcutsScene::material_of_hit(const RayScene::Hit& hit) const {

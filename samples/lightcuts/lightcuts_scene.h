@@ -33,7 +33,8 @@ struct Material {
 struct Object {
   LoadedMesh mesh;  // object space, validated (bake_impostor's input)
   // Convex objects cannot shadow their own surface, so a shading point on an instance of one
-  // may ask the impostors of every *other* instance for its shafts. A shading point on a
+  // may ask the impostors of every *other* instance for its shafts (the scene query skips
+  // the instance the point lies on). A shading point on a
   // non-convex object (self-shadowing, outside the method's domain) is shaded with rays.
   bool convex = false;
 };
@@ -70,7 +71,8 @@ struct SceneDescription {
 class LightcutsScene {
  public:
   // Bakes every object once with `bake` (the bytes stay in memory), builds the Embree scene
-  // of the instanced triangles and the ground, and the libimpostor scenes. Throws
+  // of the instanced triangles and the ground, and the committed libimpostor scene (instance
+  // i of the description is its instance i). Throws
   // std::runtime_error (Embree, a bad placement) or whatever bake_impostor throws.
   LightcutsScene(SceneDescription description, const BakeSettings& bake, int embree_threads = 0);
 
@@ -78,9 +80,9 @@ class LightcutsScene {
   const RayScene& rays() const { return *rays_; }
   // Every instance's impostor.
   const imp_scene* impostors() const { return impostors_.get(); }
-  // The impostors a shading point on `instance` may use: every other instance when the
-  // instance's object is convex, nullptr when it is not (shade such points with rays).
-  const imp_scene* impostors_seen_from(uint32_t instance) const;
+  // May a shading point on `instance` use shafts through impostors() (skipping `instance`)?
+  // True when the instance's object is convex; shade the points of the others with rays.
+  bool shafts_from(uint32_t instance) const;
   const impostor::Asset& asset(uint32_t object) const { return assets_[object]; }
 
   // Which instance a triangle of the Embree mesh belongs to (RayScene::Hit::primitive).
@@ -99,8 +101,6 @@ class LightcutsScene {
   std::vector<std::vector<uint8_t>> baked_;
   std::vector<impostor::Asset> assets_;
   impostor::Scene impostors_;
-  std::vector<impostor::Scene> without_;  // per convex instance: all the others
-  std::vector<int32_t> without_index_;    // instance -> index into without_, or -1
   std::unique_ptr<RayScene> rays_;
   std::vector<uint32_t> triangle_instance_;
   double epsilon_ = 1e-4;

@@ -46,6 +46,7 @@ ShadowScene::ShadowScene(const Mesh& object_mesh, const Placement& placement,
   for (Vec3& p : world.positions) p = placement.apply(p);
   rays_ = std::make_unique<RayScene>(world, ground_half_size, embree_threads);
   impostors_.add(asset, placement.matrix());
+  impostors_.commit();
   epsilon_ = std::max(1e-6, 1e-4 * length(rays_->mesh_max() - rays_->mesh_min()));
 }
 

@@ -211,6 +211,7 @@ void exercise_scene(const imp_asset* asset, const std::vector<imp_shaft>& shafts
   for (const auto& xform : transforms) {
     imp_scene_add_instance(scene, asset, xform, nullptr);  // may refuse a box that overflows
   }
+  check(imp_scene_commit(scene) == IMP_OK, "scene commit");
   std::vector<float> vis(shafts.size(), -1.0f);
   check(imp_scene_query_batch(scene, nullptr, shafts.data(), shafts.size(), vis.data(), nullptr) ==
             IMP_OK,

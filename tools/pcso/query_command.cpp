@@ -303,6 +303,9 @@ Scene load_scene(const std::string& path) {
       throw std::runtime_error(where + ": the transform must be finite and invertible");
     }
   }
+  if (imp_scene_commit(out.scene.get()) != IMP_OK) {
+    throw std::runtime_error(path + ": out of memory building the scene's BVH");
+  }
   return out;
 }
 

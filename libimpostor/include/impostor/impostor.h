@@ -26,9 +26,9 @@
  * - Files are validated completely at open (every count, enum, offset and size, in 64-bit
  *   arithmetic, against the file size and the limits of imp_open_options): opening is safe
  *   for untrusted input. After a successful open the query path performs no checks.
- * - Threads: an open asset and a built scene are read-only; any number of threads may query
- *   them at once without locks. Opening, closing, adding instances and destroying must not
- *   race with queries on the same object.
+ * - Threads: an open asset and a committed scene are read-only; any number of threads may
+ *   query them at once without locks. Opening, closing, adding instances, setting masks,
+ *   committing and destroying must not race with queries on the same object.
  * - Vectors are float[3] in the asset's object space (for asset queries) or in world space
  *   (for scene queries), in the same length unit as the baked mesh.
  */
@@ -67,8 +67,10 @@ typedef enum imp_result {
   IMP_ERROR_CHECKSUM = 7,            /* records or payload checksum mismatch */
   IMP_ERROR_CORRUPT = 8,             /* a field is inconsistent (offset, size, enum, float) */
   IMP_ERROR_LIMIT = 9,               /* a count or size exceeds a limit of imp_open_options */
-  IMP_ERROR_OUT_OF_RANGE = 10,       /* a plane, level or texel index past the end */
-  IMP_ERROR_INTERNAL = 11            /* a bug in libimpostor; please report it */
+  IMP_ERROR_OUT_OF_RANGE = 10,       /* a plane, level, texel or instance index past the end */
+  IMP_ERROR_INTERNAL = 11,           /* a bug in libimpostor; please report it */
+  IMP_ERROR_SCENE_NOT_COMMITTED = 12 /* a scene query before imp_scene_commit(), or after the
+                                        scene changed since its last commit */
 } imp_result;
 
 /* A static, English, one-line name of a result ("IMP_ERROR_TRUNCATED: file is truncated").
@@ -332,7 +334,15 @@ typedef enum imp_weighting {
                                      threshold, a visible seam in soft shadows */
 } imp_weighting;
 
-/* Query settings. NULL in a query means imp_query_config_default(). */
+/* "No instance", the default of imp_query_config.skip_instance. */
+#define IMP_INSTANCE_NONE 0xFFFFFFFFu
+/* Every mask bit: the mask of a new instance and the default imp_query_config.instance_mask. */
+#define IMP_MASK_ALL 0xFFFFFFFFu
+
+/* Query settings. NULL in a query means imp_query_config_default(). The last three fields
+ * are read by scene queries only (asset queries ignore them). A caller compiled against an
+ * older, shorter struct passes its own struct_size: the fields it does not know take their
+ * defaults. */
 typedef struct imp_query_config {
   uint32_t struct_size;          /* sizeof(imp_query_config) */
   float similarity_threshold;    /* candidates have |dot(d, n)| >= this, in [0, 1], or
@@ -342,6 +352,15 @@ typedef struct imp_query_config {
   uint32_t fallback_plane_count; /* 1..8, default 3 */
   uint32_t wide_rule;            /* imp_wide_rule */
   uint32_t weighting;            /* imp_weighting */
+  uint32_t instance_mask;        /* scenes: visit instance i only when
+                                    (mask_i & instance_mask) != 0; default IMP_MASK_ALL */
+  uint32_t skip_instance;        /* scenes: this instance id is ignored (a shading point lying
+                                    on it asks the scene without it); default
+                                    IMP_INSTANCE_NONE */
+  float min_visibility;          /* scenes: opacity cut in [0, 1]; the traversal may stop as
+                                    soon as the product of the visibilities met falls below
+                                    it (the answer is then that partial product, < the cut);
+                                    default 0: off, answers are the full product */
 } imp_query_config;
 
 static inline imp_query_config imp_query_config_default(void) {
@@ -353,6 +372,9 @@ static inline imp_query_config imp_query_config_default(void) {
   c.fallback_plane_count = 3;
   c.wide_rule = IMP_WIDE_AREA_LIMIT;
   c.weighting = IMP_WEIGHT_ABOVE_THRESHOLD;
+  c.instance_mask = IMP_MASK_ALL;
+  c.skip_instance = IMP_INSTANCE_NONE;
+  c.min_visibility = 0.0f;
   return c;
 }
 
@@ -399,8 +421,8 @@ static inline imp_query_config imp_query_config_default(void) {
  * the shaft's disc covers the whole silhouette, so wide shafts passing beside the object
  * over-estimate occlusion; they are flagged IMP_FLAG_WIDER_THAN_PYRAMID.
  * Preconditions: asset, shaft, visibility non-NULL; config NULL or valid (threshold in
- * [0, 1] or IMP_SIMILARITY_AUTO, enums known, fallback_plane_count 1..8; else
- * IMP_ERROR_INVALID_ARGUMENT). */
+ * [0, 1] or IMP_SIMILARITY_AUTO, enums known, fallback_plane_count 1..8, min_visibility in
+ * [0, 1]; else IMP_ERROR_INVALID_ARGUMENT). */
 IMP_API imp_result imp_asset_query(const imp_asset* asset, const imp_query_config* config,
                                    const imp_shaft* shaft, float* visibility, uint32_t* flags);
 
@@ -423,30 +445,64 @@ IMP_API imp_result imp_asset_query_batch(const imp_asset* asset, const imp_query
 
 typedef struct imp_scene imp_scene; /* instances of assets in world space; opaque */
 
+/* Scenes are built, committed, then queried:
+ *
+ *   imp_scene* scene;
+ *   imp_scene_create(&scene);
+ *   for (...) imp_scene_add_instance(scene, asset, xform, NULL);
+ *   imp_scene_commit(scene);                  // builds the BVH over the instances
+ *   imp_scene_query(scene, NULL, &shaft, &visibility, &flags);
+ *
+ * Any change (an instance added, a mask changed) uncommits the scene: queries then fail with
+ * IMP_ERROR_SCENE_NOT_COMMITTED until the next imp_scene_commit(). Changes and commits are
+ * not thread-safe against queries on the same scene; a committed scene is read-only and any
+ * number of threads may query it at once. */
+
 /* Creates an empty scene. Precondition: out_scene non-NULL. */
 IMP_API imp_result imp_scene_create(imp_scene** out_scene);
 
 /* Adds an instance of `asset` under the affine object-to-world transform `xform`, a 3x4
  * row-major matrix (world = xform[0..2] . p + xform[3], ...). Many instances may share one
  * asset; the asset must stay open while the scene exists. The transform must be finite and
- * invertible (|det| > 1e-12 times the cube of its largest entry). Shafts are carried into
- * object space; their radii scale with the transform: exactly by 1/s for a uniform scale s;
- * for a non-uniform scale the envelope uses the largest stretch of the inverse (never culls
- * a shaft that could touch the instance) and the footprint keeps the area of the shaft's
- * cross-section (an ellipse replaced by the circle of the same area). *instance_id (may be
- * NULL) receives the instance's index, 0, 1, ... in order of addition. Not thread-safe
- * against queries on the same scene. */
+ * invertible (|det| > 1e-12 times the cube of its largest entry; else
+ * IMP_ERROR_INVALID_ARGUMENT and the scene is unchanged). Shafts are carried into object
+ * space; their radii scale with the transform: exactly by 1/s for a uniform scale s; for a
+ * non-uniform scale the envelope uses the largest stretch of the inverse (never culls a shaft
+ * that could touch the instance) and the footprint keeps the area of the shaft's
+ * cross-section (an ellipse replaced by the circle of the same area). The instance's mask is
+ * IMP_MASK_ALL. *instance_id (may be NULL) receives the instance's index, 0, 1, ... in order
+ * of addition. Uncommits the scene. Not thread-safe against queries on the same scene. */
 IMP_API imp_result imp_scene_add_instance(imp_scene* scene, const imp_asset* asset,
                                           const float xform[12], uint32_t* instance_id);
+
+/* Sets the 32-bit mask of instance `instance` (IMP_MASK_ALL when added): queries visit it
+ * only when (mask & imp_query_config.instance_mask) != 0. Uncommits the scene.
+ * IMP_ERROR_OUT_OF_RANGE for an id not returned by imp_scene_add_instance,
+ * IMP_ERROR_INVALID_ARGUMENT for a NULL scene. Not thread-safe against queries. */
+IMP_API imp_result imp_scene_set_instance_mask(imp_scene* scene, uint32_t instance, uint32_t mask);
+
+/* Builds the scene's acceleration structure (a BVH over the instances' world boxes, O(N log N)
+ * in the instance count; the same instances give the same tree). Required before queries;
+ * call again after any change. An empty scene commits fine (and answers 1). Committing a
+ * committed scene is a cheap no-op. Not thread-safe against queries on the same scene.
+ * IMP_ERROR_INVALID_ARGUMENT for a NULL scene, IMP_ERROR_OUT_OF_MEMORY when the tree does not
+ * fit (the scene stays uncommitted). */
+IMP_API imp_result imp_scene_commit(imp_scene* scene);
 
 /* The number of instances. */
 IMP_API uint32_t imp_scene_instance_count(const imp_scene* scene);
 
-/* Visibility of a world-space shaft through the scene: the product of the visibilities of
- * the instances it meets (occluders assumed uncorrelated); flags OR-ed over those instances
- * (IMP_FLAG_CULLED only when it meets none). An empty scene answers 1. Instances are tested
- * one after the other with a world-box cull first, so the cost grows with the instance count.
- * Preconditions as imp_asset_query. */
+/* Visibility of a world-space shaft through a committed scene: the product of the
+ * visibilities of the instances it meets (occluders assumed uncorrelated), skipping
+ * config->skip_instance and the instances whose mask shares no bit with
+ * config->instance_mask; flags OR-ed over the instances met (IMP_FLAG_CULLED only when it
+ * meets none). An empty scene answers 1. Instances are found through the BVH, so the cost
+ * grows with the number of instances near the shaft, not with the scene's size; they are
+ * met in an order fixed by the tree, so the answer is the same bits whatever the thread or
+ * the call. With config->min_visibility > 0 the traversal stops as soon as the product falls
+ * below it (answers below the cut are partial products; answers at or above it are the full
+ * product). IMP_ERROR_SCENE_NOT_COMMITTED (outputs untouched) when the scene is not
+ * committed. Other preconditions as imp_asset_query. */
 IMP_API imp_result imp_scene_query(const imp_scene* scene, const imp_query_config* config,
                                    const imp_shaft* shaft, float* visibility, uint32_t* flags);
 

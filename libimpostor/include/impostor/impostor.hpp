@@ -185,7 +185,7 @@ class Scene {
 
   imp_scene* get() const noexcept { return handle_; }
 
-  // xform: 3x4 row-major object-to-world. Returns the instance id.
+  // xform: 3x4 row-major object-to-world. Returns the instance id. Uncommits the scene.
   uint32_t add(const Asset& asset, const std::array<float, 12>& xform) {
     uint32_t id = 0;
     detail::check(imp_scene_add_instance(handle_, asset.get(), xform.data(), &id),
@@ -194,7 +194,17 @@ class Scene {
   }
   static std::array<float, 12> identity() { return {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0}; }
 
+  // The instance's mask (IMP_MASK_ALL when added); throws Error(IMP_ERROR_OUT_OF_RANGE)
+  // for an unknown id. Uncommits the scene.
+  void set_mask(uint32_t id, uint32_t mask) {
+    detail::check(imp_scene_set_instance_mask(handle_, id, mask), "imp_scene_set_instance_mask");
+  }
+  // Builds the BVH; required before queries and after any change (add, set_mask).
+  void commit() { detail::check(imp_scene_commit(handle_), "imp_scene_commit"); }
+
   uint32_t size() const noexcept { return imp_scene_instance_count(handle_); }
+
+  // Queries throw Error(IMP_ERROR_SCENE_NOT_COMMITTED) on a scene changed since its commit.
 
   Visibility query(const imp_shaft& shaft, const imp_query_config* config = nullptr) const {
     Visibility v;
