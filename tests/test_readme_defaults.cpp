@@ -5,11 +5,11 @@
 // here with the option's name. Skipped when README.md is not beside the sources.
 #include <gtest/gtest.h>
 
+#include <cctype>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <map>
-#include <regex>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -24,6 +24,17 @@ std::string trim(const std::string& s) {
   const size_t begin = s.find_first_not_of(" \t");
   if (begin == std::string::npos) return "";
   return s.substr(begin, s.find_last_not_of(" \t") - begin + 1);
+}
+
+// The long option name ("--planes") that starts at `pos` in `s`, or "" when none does.
+std::string option_name_at(const std::string& s, size_t pos) {
+  if (s.compare(pos, 2, "--") != 0) return "";
+  size_t end = pos + 2;
+  while (end < s.size() && (std::islower(static_cast<unsigned char>(s[end])) ||
+                            std::isdigit(static_cast<unsigned char>(s[end])) || s[end] == '-')) {
+    ++end;
+  }
+  return end > pos + 2 ? s.substr(pos, end - pos) : "";
 }
 
 struct ReadmeRow {
@@ -54,14 +65,14 @@ std::vector<ReadmeRow> readme_bake_table(const fs::path& readme, std::string* er
     std::vector<std::string> cells;
     std::stringstream cells_in(line.substr(1));
     for (std::string cell; std::getline(cells_in, cell, '|');) cells.push_back(trim(cell));
-    static const std::regex option_name("^`(--[a-z0-9-]+)");
-    std::smatch m;
-    if (cells.size() < 2 || !std::regex_search(cells[0], m, option_name)) {
+    const std::string option =
+        cells.empty() || cells[0].rfind("`", 0) != 0 ? "" : option_name_at(cells[0], 1);
+    if (cells.size() < 2 || option.empty()) {
       *error = "README.md: a row of the `pcso bake` option table does not start with `--option`: " +
                line;
       return {};
     }
-    rows.push_back({m[1], cells[1].substr(0, cells[1].find(' ')), cells[1]});
+    rows.push_back({option, cells[1].substr(0, cells[1].find(' ')), cells[1]});
   }
   if (rows.empty()) *error = "README.md has no `| option | default |` table under \"## Baking\"";
   return rows;
@@ -76,19 +87,22 @@ struct HelpOption {
 // `  [-x,]--name TYPE[=DEFAULT][ Excludes: ...]` then its description after a run of spaces
 // (on the same line or the next ones, indented).
 std::map<std::string, HelpOption> help_options(const std::string& help) {
-  static const std::regex option_line("^  (?:-[a-zA-Z],)?(--[a-z0-9-]+)(.*)$");
-  static const std::regex default_value("=(\\S+)");
   std::map<std::string, HelpOption> options;
   HelpOption* current = nullptr;
   std::stringstream lines(help);
   for (std::string line; std::getline(lines, line);) {
-    std::smatch m;
-    if (std::regex_match(line, m, option_line)) {
-      current = &options[m[1]];
-      const std::string rest = m[2];
+    // Two spaces, an optional short form "-x,", then the long name.
+    const bool short_form = line.size() > 5 && line[2] == '-' && line[3] != '-' && line[4] == ',';
+    const size_t at = line.rfind("  ", 0) == 0 ? (short_form ? 5 : 2) : std::string::npos;
+    const std::string name = at == std::string::npos ? "" : option_name_at(line, at);
+    if (!name.empty()) {
+      current = &options[name];
+      const std::string rest = line.substr(at + name.size());
       const std::string header = rest.substr(0, rest.find("  "));
-      std::smatch d;
-      if (std::regex_search(header, d, default_value)) current->default_value = d[1];
+      const size_t equals = header.find('=');
+      if (equals != std::string::npos) {
+        current->default_value = header.substr(equals + 1, header.find(' ', equals) - equals - 1);
+      }
       current->text = rest;
     } else if (current != nullptr && line.rfind("   ", 0) == 0) {
       current->text += " " + trim(line);
