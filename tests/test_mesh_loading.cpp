@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <random>
 #include <set>
 #include <string>
 #include <thread>
@@ -19,6 +20,7 @@
 #include "mesh_loader.h"
 #include "mesh_validation.h"
 #include "testdata.h"
+#include "text_scan.h"
 
 namespace pcso {
 namespace {
@@ -1003,6 +1005,83 @@ TEST_F(MeshLoading, HeadersClaimingABillionTrianglesAreRefusedBeforeAllocating) 
   gltf.replace(gltf.find(R"("count": 12)"), 11, R"("count": 3000000000)");
   EXPECT_CONTAINS(load_error(write("indices.gltf", gltf)),
                   "do not fit in the 24 bytes of buffer view 1");
+}
+
+// ---- text scanning ----------------------------------------------------------------------
+
+// float_from_chars against std::from_chars: the same value (to the bit) and the same end on
+// short decimals (its shortcut), long ones, exponents in and out of the shortcut's range,
+// and every malformed or special form.
+TEST(TextScan, FloatFromCharsAgreesWithTheStandardLibrary) {
+  std::vector<std::string> inputs = {"0",
+                                     "-0",
+                                     "0.0",
+                                     "-0.000",
+                                     "1",
+                                     "16777216",
+                                     "16777217",
+                                     "33554431",
+                                     "0.1",
+                                     "-12.375",
+                                     "3e-2",
+                                     "3E+2",
+                                     "1e10",
+                                     "1e11",
+                                     "1e-10",
+                                     "1e-11",
+                                     "1234567e-10",
+                                     "9999999e10",
+                                     "1.",
+                                     ".5",
+                                     "-.5",
+                                     "+1",
+                                     "-",
+                                     "",
+                                     "e5",
+                                     "1e",
+                                     "1e+",
+                                     "1e-",
+                                     "1e5x",
+                                     "1.5e5.3",
+                                     "0x1p3",
+                                     "inf",
+                                     "-inf",
+                                     "nan",
+                                     "1e39",
+                                     "1e-50",
+                                     "00000000000000000001",
+                                     "123456789012345678901234",
+                                     "1.00000000000000000000001",
+                                     "1e00005",
+                                     "1e0005",
+                                     "7.038531e-26",
+                                     "12,5",
+                                     "1 2"};
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> mantissa(-1.0, 1.0);
+  std::uniform_int_distribution<int> exponent(-14, 14), precision(1, 10);
+  for (int i = 0; i < 200000; ++i) {
+    char buffer[64];
+    const double v = mantissa(rng) * std::pow(10.0, exponent(rng));
+    const char* format = i % 3 == 0 ? "%.*g" : (i % 3 == 1 ? "%.*f" : "%.*e");
+    std::snprintf(buffer, sizeof buffer, format, precision(rng), v);
+    inputs.push_back(buffer);
+  }
+  for (const std::string& text : inputs) {
+    const char* first = text.data();
+    const char* last = first + text.size();
+    float expected = -1.0f, got = -1.0f;
+    const auto want = std::from_chars(first, last, expected);
+    const auto have = detail::float_from_chars(first, last, got);
+    ASSERT_EQ(have.ec, want.ec) << "'" << text << "'";
+    ASSERT_EQ(have.ptr, want.ptr) << "'" << text << "'";
+    if (want.ec == std::errc()) {
+      uint32_t a, b;
+      std::memcpy(&a, &expected, 4);
+      std::memcpy(&b, &got, 4);
+      ASSERT_EQ(a, b) << "'" << text << "': " << expected << " vs " << got;
+    }
+  }
 }
 
 }  // namespace

@@ -2,6 +2,7 @@
 // C API it wraps, and its behaviour on malformed input.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cstdlib>
 #include <filesystem>
@@ -282,6 +283,78 @@ TEST(QueryCommand, ReportsEveryMalformedLineByNumberAndWritesNothing) {
   EXPECT_NE(err.find("scene.json: instances[0]: \"transform\" must be an array of 12 numbers"),
             std::string::npos)
       << err;
+  fs::remove_all(dir);
+}
+
+TEST(QueryCommand, SpellingsOfTheSameNumbersGiveTheSameAnswers) {
+  // Blanks and tabs around fields, a '+' sign, exponents, leading zeros, more digits than a
+  // float holds, a CR before a comma: the same queries as the plain lines, the same results.
+  const fs::path dir = test::scratch_dir("query-spellings");
+  write_file_atomic((dir / "boxes.pcso").string(), bake_boxes());
+  write_text(dir / "plain.csv",
+             "p2p,0.5,0,-5,0,0.5,0,5,0\n"
+             "p2c,-0.25,0.125,-4,0,0.3,0.1,5,0.4\n"
+             "c2c,0.75,-0.3,-4,0.2,0.55,-0.3,5,0.5\n");
+  write_text(dir / "spelled.csv",
+             " p2p , 0.5 ,\t0,-5.000,+0, 5e-1,0.0, 0.5e1 ,0e7\r\n"
+             "p2c,-.25,1.25e-1,-4,0,0.30000000000000000001,0.1,+5,4e-1\n"
+             "c2c,0.75\r,-0.3,-4E0,0.2,000.55,-0.3,5,0.50000000\n");
+  std::string err;
+  for (const char* name : {"plain", "spelled"}) {
+    ASSERT_EQ(run_query({(dir / "boxes.pcso").string(), "--out",
+                         (dir / (std::string(name) + ".out")).string(), "--in",
+                         (dir / (std::string(name) + ".csv")).string()},
+                        dir, &err),
+              0)
+        << name << ": " << err;
+  }
+  const std::string plain = file_text(dir / "plain.out");
+  EXPECT_EQ(std::count(plain.begin(), plain.end(), '\n'), 3);
+  EXPECT_EQ(file_text(dir / "spelled.out"), plain);
+  fs::remove_all(dir);
+}
+
+TEST(QueryCommand, ReportsTheFirstHundredErrorsAndCountsTheRest) {
+  const fs::path dir = test::scratch_dir("query-many-errors");
+  write_file_atomic((dir / "boxes.pcso").string(), bake_boxes());
+  std::string csv;
+  for (int i = 0; i < 150; ++i) csv += "p2c,0,0,-5,0.5,0,0,5,0.1\n";  // a ball at a's end
+  write_text(dir / "bad.csv", csv);
+  std::string err;
+  EXPECT_EQ(
+      run_query({(dir / "boxes.pcso").string(), "--in", (dir / "bad.csv").string()}, dir, &err), 1);
+  EXPECT_NE(err.find("bad.csv:1: p2c starts at a point: ar must be 0 (use c2c for two balls)"),
+            std::string::npos)
+      << err;
+  EXPECT_NE(err.find("bad.csv:100: p2c starts at a point"), std::string::npos) << err;
+  EXPECT_EQ(err.find("bad.csv:101:"), std::string::npos) << err;
+  EXPECT_NE(err.find("bad.csv: ... and 50 more errors"), std::string::npos) << err;
+  EXPECT_NE(err.find("pcso query: 150 malformed lines, no results written"), std::string::npos)
+      << err;
+
+  // One bad line among good ones, and the forms a one-pass reading must not accept.
+  write_text(dir / "one.csv",
+             "p2p,0,0,-5,0,0,0,5,0\n"
+             "p2p,0,0,-5,0,0,0,5,0,\n"
+             "p2p,0,0,-5,0,1.5e,0,5,0\n"
+             "p2p,0,0,-5,0,0 1,0,5,0\n"
+             "p2p,0,0,-5,0,0,0,5,\n"
+             "p2p,0,0,-5,0,0,0,5,inf\n"
+             "p2p , 0,0,-5,0,\r1,0,5,0\n");
+  EXPECT_EQ(
+      run_query({(dir / "boxes.pcso").string(), "--in", (dir / "one.csv").string()}, dir, &err), 1);
+  for (const char* expected :
+       {"one.csv:2: expected 9 fields, got 10", "one.csv:3: field bx: '1.5e' is not a finite",
+        "one.csv:4: field bx: '0 1' is not a finite", "one.csv:5: field br: '' is not a finite",
+        "one.csv:6: field br: 'inf' is not a finite", "one.csv:7: field bx: '",
+        "pcso query: 6 malformed lines"}) {
+    EXPECT_NE(err.find(expected), std::string::npos) << "missing '" << expected << "' in:\n" << err;
+  }
+  write_text(dir / "single.csv", "p2p,0,0,-5,0,0,0,5,0\np2x,0,0,-5,0,0,0,5,0\n");
+  EXPECT_EQ(
+      run_query({(dir / "boxes.pcso").string(), "--in", (dir / "single.csv").string()}, dir, &err),
+      1);
+  EXPECT_NE(err.find("pcso query: 1 malformed line, no results written"), std::string::npos) << err;
   fs::remove_all(dir);
 }
 

@@ -1,7 +1,8 @@
-// Internal to the mesh loaders: the small text-scanning toolkit shared by the OBJ, OFF, ASCII
-// PLY and ASCII STL parsers. The loaders parse whole files held in memory, so everything here
-// works on std::string_view and never copies a line; numbers go through std::from_chars, which
-// is locale-independent and several times faster than iostreams or strtod.
+// Internal to the tools: the small text-scanning toolkit shared by the OBJ, OFF, ASCII PLY
+// and ASCII STL parsers and `pcso query`'s CSV reader. They parse whole files held in memory,
+// so everything here works on std::string_view and never copies a line; numbers go through
+// std::from_chars, which is locale-independent and several times faster than iostreams or
+// strtod.
 #pragma once
 
 #include <charconv>
@@ -10,6 +11,7 @@
 #include <cstring>
 #include <string>
 #include <string_view>
+#include <type_traits>
 
 #include "mesh.h"
 
@@ -92,6 +94,52 @@ class Tokens {
   const char* end_;
 };
 
+// std::from_chars(first, last, out) for a float, the same answer and end, faster on the
+// short decimals that CSV files are made of ("-12.375", "0.5", "3e-2"): when the digits make
+// an integer m <= 2^24 and the decimal exponent e is within [-10, 10], m and 10^|e| are exact
+// floats and one IEEE multiplication or division rounds m * 10^e correctly (Clinger's fast
+// path). Everything else (more digits, larger exponents, "inf", "nan", "1.", ".5") goes to
+// std::from_chars.
+inline std::from_chars_result float_from_chars(const char* first, const char* last, float& out) {
+  static constexpr float kPow10[11] = {1e0f, 1e1f, 1e2f, 1e3f, 1e4f, 1e5f,
+                                       1e6f, 1e7f, 1e8f, 1e9f, 1e10f};
+  const char* p = first;
+  const bool negative = p != last && *p == '-';
+  if (negative) ++p;
+  uint64_t m = 0;
+  int digits = 0, exponent = 0;
+  auto is_digit = [](char c) { return c >= '0' && c <= '9'; };
+  const char* const integer = p;
+  for (; p != last && is_digit(*p) && digits < 19; ++p, ++digits) m = m * 10 + uint64_t(*p - '0');
+  bool fast = p != integer;
+  if (fast && p != last && *p == '.') {
+    const char* const fraction = ++p;
+    for (; p != last && is_digit(*p) && digits < 19; ++p, ++digits, --exponent) {
+      m = m * 10 + uint64_t(*p - '0');
+    }
+    fast = p != fraction;
+  }
+  if (fast && p != last && (*p == 'e' || *p == 'E')) {
+    const char* q = p + 1;
+    const bool minus = q != last && *q == '-';
+    if (q != last && (*q == '-' || *q == '+')) ++q;
+    int e = 0;
+    const char* const exponent_digits = q;
+    for (; q != last && is_digit(*q) && q - exponent_digits < 4; ++q) e = e * 10 + (*q - '0');
+    fast = q != exponent_digits;
+    exponent += minus ? -e : e;
+    p = q;
+  }
+  if (fast && (p == last || !is_digit(*p)) && m <= (uint64_t(1) << 24) && exponent >= -10 &&
+      exponent <= 10) {
+    const float f = static_cast<float>(m);
+    const float v = exponent >= 0 ? f * kPow10[exponent] : f / kPow10[-exponent];
+    out = negative ? -v : v;
+    return {p, std::errc()};
+  }
+  return std::from_chars(first, last, out);
+}
+
 // Whole-token number parsing: false unless the entire token is one number. from_chars takes
 // "nan", "inf" and "infinity" (any case); callers decide whether non-finite values are
 // allowed. A leading '+' (from_chars refuses it) is accepted, as C's strtod does.
@@ -101,8 +149,13 @@ bool parse_number(std::string_view token, Number& out) {
   const char* last = first + token.size();
   if (first != last && *first == '+') ++first;
   if (first == last) return false;
-  const auto [ptr, ec] = std::from_chars(first, last, out);
-  return ec == std::errc() && ptr == last;
+  std::from_chars_result r;
+  if constexpr (std::is_same_v<Number, float>) {
+    r = float_from_chars(first, last, out);
+  } else {
+    r = std::from_chars(first, last, out);
+  }
+  return r.ec == std::errc() && r.ptr == last;
 }
 
 inline bool parse_double(std::string_view token, double& out) {

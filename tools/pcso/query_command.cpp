@@ -37,11 +37,13 @@
 #include <string>
 #include <string_view>
 #include <system_error>
+#include <utility>
 #include <vector>
 
 #include "atomic_file.h"
 #include "commands.h"
 #include "impostor/impostor.hpp"
+#include "text_scan.h"
 
 namespace pcso::cli {
 namespace {
@@ -71,105 +73,130 @@ std::vector<uint8_t> read_input(const std::string& path) {
   return bytes;
 }
 
+inline bool is_blank(char c) {
+  return c == ' ' || c == '\t';
+}
+
 std::string_view trim(std::string_view s) {
-  size_t b = 0, e = s.size();
-  while (b < e && (s[b] == ' ' || s[b] == '\t')) ++b;
-  while (e > b && (s[e - 1] == ' ' || s[e - 1] == '\t' || s[e - 1] == '\r')) --e;
-  return s.substr(b, e - b);
+  const char* b = s.data();
+  const char* e = b + s.size();
+  while (b != e && is_blank(*b)) ++b;
+  while (e != b && (is_blank(e[-1]) || e[-1] == '\r')) --e;
+  return std::string_view(b, size_t(e - b));
 }
 
-// A finite float, the whole field: std::from_chars (no locale, no allocation); a leading
-// '+' is accepted.
+// A finite float, the whole field (blanks around it allowed): text_scan's from_chars parser,
+// no locale, no allocation; a leading '+' is accepted.
 bool parse_float(std::string_view field, float& out) {
-  std::string_view s = trim(field);
-  if (!s.empty() && s[0] == '+') s.remove_prefix(1);
-  if (s.empty()) return false;
-  const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), out);
-  return ec == std::errc() && end == s.data() + s.size() && std::isfinite(out);
+  return detail::parse_number(trim(field), out) && std::isfinite(out);
 }
 
-struct ParsedQueries {
-  std::vector<imp_shaft> shafts;
-  std::vector<std::string> errors;  // "FILE:LINE: message"
-  size_t error_count = 0;
-};
+constexpr size_t kFields = 9;  // kind,ax,ay,az,ar,bx,by,bz,br
 
-// One line (without its '\n'); appends a shaft or an error.
-void parse_line(std::string_view line, const std::string& source, size_t number, bool& header_ok,
-                ParsedQueries& out) {
-  const std::string_view content = trim(line);
-  if (content.empty() || content[0] == '#') return;
-  auto fail = [&](const std::string& message) {
-    if (out.errors.size() < kMaxReportedErrors) {
-      out.errors.push_back(source + ":" + std::to_string(number) + ": " + message);
-    }
-    ++out.error_count;
-  };
-  if (header_ok && content.substr(0, 4) == "kind") {  // column names
-    header_ok = false;
-    return;
-  }
-  header_ok = false;
-
-  std::string_view fields[9];
+// Splits a line at its commas into `fields` (the first kFields of them); returns how many
+// fields the line has.
+size_t split_fields(std::string_view line, std::string_view (&fields)[kFields]) {
   size_t count = 0;
-  for (size_t start = 0;;) {
-    const size_t comma = content.find(',', start);
-    const std::string_view field = content.substr(
-        start, comma == std::string_view::npos ? std::string_view::npos : comma - start);
-    if (count < 9) fields[count] = field;
+  const char* start = line.data();
+  const char* const end = start + line.size();
+  for (const char* p = start; p != end; ++p) {
+    if (*p != ',') continue;
+    if (count < kFields) fields[count] = std::string_view(start, size_t(p - start));
     ++count;
-    if (comma == std::string_view::npos) break;
-    start = comma + 1;
+    start = p + 1;
   }
-  if (count != 9) return fail("expected 9 fields, got " + std::to_string(count));
+  if (count < kFields) fields[count] = std::string_view(start, size_t(end - start));
+  return count + 1;
+}
 
-  const std::string_view kind = trim(fields[0]);
-  if (kind != "p2p" && kind != "p2c" && kind != "c2c") {
-    return fail("unknown kind '" + std::string(kind) + "' (expected p2p, p2c or c2c)");
+enum class ShaftKind { p2p, p2c, c2c };
+
+bool shaft_kind(std::string_view name, ShaftKind& kind) {
+  if (name == "p2p") {
+    kind = ShaftKind::p2p;
+  } else if (name == "p2c") {
+    kind = ShaftKind::p2c;
+  } else if (name == "c2c") {
+    kind = ShaftKind::c2c;
+  } else {
+    return false;
+  }
+  return true;
+}
+
+// The kind and the eight numbers of a well-formed line in one pass: each number is read
+// where the previous field ended (the parser stops at the comma, which no number contains).
+// Accepts exactly the lines read_fields accepts, with the same values; false for anything
+// else, which read_fields then explains.
+bool read_fields_fast(std::string_view content, ShaftKind& kind, float (&v)[8]) {
+  const char* p = content.data();
+  const char* const end = p + content.size();
+  const char* comma = static_cast<const char*>(std::memchr(p, ',', content.size()));
+  if (comma == nullptr || !shaft_kind(trim(std::string_view(p, size_t(comma - p))), kind)) {
+    return false;
+  }
+  p = comma + 1;
+  for (int i = 0; i < 8; ++i) {
+    while (p != end && is_blank(*p)) ++p;
+    if (p != end && *p == '+') ++p;
+    const auto [next, ec] = detail::float_from_chars(p, end, v[i]);
+    if (ec != std::errc() || next == p || !std::isfinite(v[i])) return false;
+    p = next;
+    while (p != end && (is_blank(*p) || *p == '\r')) ++p;
+    if (i < 7) {
+      if (p == end || *p != ',') return false;
+      ++p;
+    }
+  }
+  return p == end;
+}
+
+// Field by field: the kind and the eight numbers, or the message of what is wrong.
+std::string read_fields(std::string_view content, ShaftKind& kind, float (&v)[8]) {
+  std::string_view fields[kFields];
+  const size_t count = split_fields(content, fields);
+  if (count != kFields) return "expected 9 fields, got " + std::to_string(count);
+  const std::string_view kind_name = trim(fields[0]);
+  if (!shaft_kind(kind_name, kind)) {
+    return "unknown kind '" + std::string(kind_name) + "' (expected p2p, p2c or c2c)";
   }
   static const char* const kNames[8] = {"ax", "ay", "az", "ar", "bx", "by", "bz", "br"};
-  float v[8];
   for (int i = 0; i < 8; ++i) {
     if (!parse_float(fields[i + 1], v[i])) {
-      return fail(std::string("field ") + kNames[i] + ": '" + std::string(trim(fields[i + 1])) +
-                  "' is not a finite number");
+      return std::string("field ") + kNames[i] + ": '" + std::string(trim(fields[i + 1])) +
+             "' is not a finite number";
     }
+  }
+  return std::string();
+}
+
+// The shaft of one query line's content (trimmed, not a comment), or the message of what is
+// wrong with it (empty on success).
+std::string parse_shaft(std::string_view content, imp_shaft& s) {
+  ShaftKind kind = ShaftKind::p2p;
+  float v[8];
+  if (!read_fields_fast(content, kind, v)) {
+    if (std::string message = read_fields(content, kind, v); !message.empty()) return message;
   }
   const float a[3] = {v[0], v[1], v[2]}, b[3] = {v[4], v[5], v[6]};
   const float ar = v[3], br = v[7];
-  if (ar < 0.0f || br < 0.0f) return fail("radii must be >= 0");
-  if (kind == "p2p" && (ar != 0.0f || br != 0.0f)) {
-    return fail("p2p joins two points: ar and br must be 0 (use p2c or c2c for balls)");
+  if (ar < 0.0f || br < 0.0f) return "radii must be >= 0";
+  if (kind == ShaftKind::p2p && (ar != 0.0f || br != 0.0f)) {
+    return "p2p joins two points: ar and br must be 0 (use p2c or c2c for balls)";
   }
-  if (kind == "p2c" && ar != 0.0f) {
-    return fail("p2c starts at a point: ar must be 0 (use c2c for two balls)");
+  if (kind == ShaftKind::p2c && ar != 0.0f) {
+    return "p2c starts at a point: ar must be 0 (use c2c for two balls)";
   }
-  imp_shaft s;
   imp_result r;
-  if (kind == "p2p") {
+  if (kind == ShaftKind::p2p) {
     r = imp_shaft_point_to_point(a, b, &s);
-  } else if (kind == "p2c") {
+  } else if (kind == ShaftKind::p2c) {
     r = imp_shaft_point_to_sphere(a, b, br, &s);
   } else {
     r = imp_shaft_sphere_to_sphere(a, ar, b, br, &s);
   }
-  if (r != IMP_OK) return fail("no shaft between these ends (a and b coincide, or too far apart)");
-  out.shafts.push_back(s);
-}
-
-ParsedQueries parse_queries(std::string_view text, const std::string& source) {
-  ParsedQueries out;
-  out.shafts.reserve(text.size() / 40 + 1);  // a typical line is 40-80 bytes
-  bool header_ok = true;
-  size_t number = 0;
-  for (size_t start = 0; start < text.size();) {
-    size_t end = text.find('\n', start);
-    if (end == std::string_view::npos) end = text.size();
-    parse_line(text.substr(start, end - start), source, ++number, header_ok, out);
-    start = end + 1;
-  }
-  return out;
+  if (r != IMP_OK) return "no shaft between these ends (a and b coincide, or too far apart)";
+  return std::string();
 }
 
 // ---- scenes ----------------------------------------------------------------------------
@@ -293,63 +320,130 @@ Scene load_scene(const std::string& path) {
   return out;
 }
 
-// ---- output ----------------------------------------------------------------------------
+// ---- queries and output -----------------------------------------------------------------
 
-std::string format_results(const std::vector<float>& visibility,
-                           const std::vector<uint32_t>& flags) {
-  std::string out;
-  out.resize(visibility.size() * 24);  // "0.123456789,31\n" is at most ~20 bytes
-  char* p = out.data();
-  char* const end = out.data() + out.size();
-  for (size_t i = 0; i < visibility.size(); ++i) {
-    // Shortest representation that reads back as the same float.
-    p = std::to_chars(p, end, visibility[i]).ptr;
-    *p++ = ',';
-    p = std::to_chars(p, end, flags[i]).ptr;
-    *p++ = '\n';
+// What is queried: one asset (in its object space) or a scene.
+struct Target {
+  impostor::Asset asset;
+  Scene scene;
+};
+
+// Parses the input line by line and answers its shafts in chunks as they fill, appending one
+// `visibility,flags` line per query to a single output buffer. After the first malformed
+// line it only checks the rest: the results are then never used.
+class QueryRun {
+ public:
+  QueryRun(const Target& target, std::string source)
+      : target_(target), source_(std::move(source)), visibility_(kChunk), flags_(kChunk) {
+    chunk_.reserve(kChunk);
   }
-  out.resize(static_cast<size_t>(p - out.data()));
-  return out;
-}
+
+  void add_text(std::string_view text) {
+    results_.reserve(results_.size() + text.size() / 4);  // a result is ~1/4 of its line
+    detail::LineScanner lines(text);
+    for (std::string_view line; lines.next(line);) add_line(line);
+    answer_chunk();
+  }
+
+  size_t query_count() const { return queries_; }
+  size_t error_count() const { return error_count_; }
+  const std::vector<std::string>& errors() const { return errors_; }  // the first of them
+  const std::string& results() const { return results_; }
+
+ private:
+  static constexpr size_t kChunk = 4096;
+
+  void add_line(std::string_view line) {
+    ++line_number_;
+    const std::string_view content = trim(line);
+    if (content.empty() || content[0] == '#') return;
+    if (header_ok_ && content.substr(0, 4) == "kind") {  // column names
+      header_ok_ = false;
+      return;
+    }
+    header_ok_ = false;
+    imp_shaft& s = chunk_.emplace_back();
+    if (const std::string message = parse_shaft(content, s); !message.empty()) {
+      chunk_.pop_back();
+      if (errors_.size() < kMaxReportedErrors) {
+        errors_.push_back(source_ + ":" + std::to_string(line_number_) + ": " + message);
+      }
+      ++error_count_;
+      return;
+    }
+    ++queries_;
+    if (chunk_.size() == kChunk) answer_chunk();
+  }
+
+  void answer_chunk() {
+    const size_t n = chunk_.size();
+    if (n == 0 || error_count_ > 0) {
+      chunk_.clear();
+      return;
+    }
+    const imp_result r =
+        target_.asset ? imp_asset_query_batch(target_.asset.get(), nullptr, chunk_.data(), n,
+                                              visibility_.data(), flags_.data())
+                      : imp_scene_query_batch(target_.scene.scene.get(), nullptr, chunk_.data(), n,
+                                              visibility_.data(), flags_.data());
+    if (r != IMP_OK) throw std::runtime_error(std::string("query failed: ") + imp_result_string(r));
+    chunk_.clear();
+    // "0.123456789,31\n" is at most ~20 bytes.
+    const size_t used = results_.size();
+    results_.resize(used + n * 24);
+    char* p = results_.data() + used;
+    char* const end = results_.data() + results_.size();
+    for (size_t i = 0; i < n; ++i) {
+      // Shortest representation that reads back as the same float.
+      p = std::to_chars(p, end, visibility_[i]).ptr;
+      *p++ = ',';
+      p = std::to_chars(p, end, flags_[i]).ptr;
+      *p++ = '\n';
+    }
+    results_.resize(static_cast<size_t>(p - results_.data()));
+  }
+
+  const Target& target_;
+  const std::string source_;
+  size_t line_number_ = 0;
+  bool header_ok_ = true;  // a header line may still come
+  std::vector<imp_shaft> chunk_;
+  std::vector<float> visibility_;
+  std::vector<uint32_t> flags_;
+  std::string results_;
+  size_t queries_ = 0, error_count_ = 0;
+  std::vector<std::string> errors_;  // "FILE:LINE: message", the first kMaxReportedErrors
+};
 
 int run_query(const QueryOptions& o) {
   using clock = std::chrono::steady_clock;
   const auto t0 = clock::now();
   // Open first: a bad asset or scene is one error, reported before any input is read.
-  impostor::Asset asset;
-  Scene scene;
+  Target target;
   if (is_scene_path(o.target)) {
-    scene = load_scene(o.target);
+    target.scene = load_scene(o.target);
   } else {
-    asset = open_asset(o.target);
+    target.asset = open_asset(o.target);
   }
 
   const std::string source = o.in == "-" ? "<stdin>" : o.in;
-  const std::vector<uint8_t> input = read_input(o.in);
-  const ParsedQueries queries = parse_queries(
-      std::string_view(reinterpret_cast<const char*>(input.data()), input.size()), source);
-  if (queries.error_count > 0) {
-    for (const std::string& e : queries.errors) std::fprintf(stderr, "%s\n", e.c_str());
-    if (queries.error_count > queries.errors.size()) {
+  QueryRun run(target, source);
+  {
+    const std::vector<uint8_t> input = read_input(o.in);
+    run.add_text(std::string_view(reinterpret_cast<const char*>(input.data()), input.size()));
+  }
+  if (run.error_count() > 0) {
+    for (const std::string& e : run.errors()) std::fprintf(stderr, "%s\n", e.c_str());
+    if (run.error_count() > run.errors().size()) {
       std::fprintf(stderr, "%s: ... and %zu more errors\n", source.c_str(),
-                   queries.error_count - queries.errors.size());
+                   run.error_count() - run.errors().size());
     }
     std::fprintf(stderr, "pcso query: %zu malformed line%s, no results written\n",
-                 queries.error_count, queries.error_count == 1 ? "" : "s");
+                 run.error_count(), run.error_count() == 1 ? "" : "s");
     return 1;
   }
 
-  const size_t n = queries.shafts.size();
-  std::vector<float> visibility(n);
-  std::vector<uint32_t> flags(n);
-  const imp_result r =
-      asset ? imp_asset_query_batch(asset.get(), nullptr, queries.shafts.data(), n,
-                                    visibility.data(), flags.data())
-            : imp_scene_query_batch(scene.scene.get(), nullptr, queries.shafts.data(), n,
-                                    visibility.data(), flags.data());
-  if (r != IMP_OK) throw std::runtime_error(std::string("query failed: ") + imp_result_string(r));
-
-  const std::string text = format_results(visibility, flags);
+  const std::string& text = run.results();
   if (o.out == "-") {
     if (std::fwrite(text.data(), 1, text.size(), stdout) != text.size() ||
         std::fflush(stdout) != 0) {
@@ -360,7 +454,7 @@ int run_query(const QueryOptions& o) {
   }
   if (stderr_is_terminal()) {
     const double seconds = std::chrono::duration<double>(clock::now() - t0).count();
-    std::fprintf(stderr, "pcso query: %zu queries in %.3f s\n", n, seconds);
+    std::fprintf(stderr, "pcso query: %zu queries in %.3f s\n", run.query_count(), seconds);
   }
   return 0;
 }
