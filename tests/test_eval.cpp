@@ -14,6 +14,7 @@
 #include "chart.h"
 #include "config_search.h"
 #include "evaluation.h"
+#include "generated_meshes.h"
 #include "impostor/impostor.hpp"
 #include "metrics.h"
 #include "report.h"
@@ -23,8 +24,6 @@ namespace {
 namespace fs = std::filesystem;
 using namespace pcso::eval;
 using pcso::BakeSettings;
-
-constexpr double kPi = 3.14159265358979323846;
 
 std::string read_text(const fs::path& path) {
   std::ifstream f(path);
@@ -292,28 +291,8 @@ TEST(EvalChart, WritesTheDataAndScriptOfEveryGroup) {
 pcso::LoadedMesh small_sphere(uint32_t rings, uint32_t segments) {
   pcso::LoadedMesh m;
   m.source_name = "sphere";
-  pcso::Mesh& mesh = m.mesh;
-  mesh.positions.push_back({0, 0, 1});
-  for (uint32_t i = 1; i < rings; ++i) {
-    const double theta = kPi * i / rings;
-    for (uint32_t j = 0; j < segments; ++j) {
-      const double phi = 2 * kPi * j / segments;
-      mesh.positions.push_back(
-          {std::sin(theta) * std::cos(phi), std::sin(theta) * std::sin(phi), std::cos(theta)});
-    }
-  }
-  mesh.positions.push_back({0, 0, -1});
-  const uint32_t south = static_cast<uint32_t>(mesh.positions.size() - 1);
-  auto ring = [&](uint32_t i, uint32_t j) { return 1 + (i - 1) * segments + j % segments; };
-  for (uint32_t j = 0; j < segments; ++j) {
-    mesh.triangles.push_back({0, ring(1, j), ring(1, j + 1)});
-    mesh.triangles.push_back({south, ring(rings - 1, j + 1), ring(rings - 1, j)});
-    for (uint32_t i = 1; i + 1 < rings; ++i) {
-      mesh.triangles.push_back({ring(i, j), ring(i + 1, j), ring(i + 1, j + 1)});
-      mesh.triangles.push_back({ring(i, j), ring(i + 1, j + 1), ring(i, j + 1)});
-    }
-  }
-  m.stats.triangles_read = mesh.triangles.size();
+  m.mesh = pcso::test::uv_sphere(1.0, {0, 0, 0}, rings, segments);
+  m.stats.triangles_read = m.mesh.triangles.size();
   return m;
 }
 

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "bake.h"
+#include "generated_meshes.h"
 #include "ground_truth.h"
 #include "impostor/impostor.h"
 #include "mesh_loader.h"
@@ -37,32 +38,6 @@ LoadedMesh from(pcso::Mesh mesh) {
   m.mesh = std::move(mesh);
   m.stats.triangles_read = m.mesh.triangles.size();
   m.source_name = "generated";
-  return m;
-}
-
-// A closed UV sphere of radius r around c.
-pcso::Mesh sphere(double r, Vec3 c = {0, 0, 0}, uint32_t rings = 24, uint32_t segments = 48) {
-  pcso::Mesh m;
-  m.positions.push_back(c + Vec3{0, 0, r});
-  for (uint32_t i = 1; i < rings; ++i) {
-    const double theta = kPi * i / rings;
-    for (uint32_t j = 0; j < segments; ++j) {
-      const double phi = 2 * kPi * j / segments;
-      m.positions.push_back(c + Vec3{r * std::sin(theta) * std::cos(phi),
-                                     r * std::sin(theta) * std::sin(phi), r * std::cos(theta)});
-    }
-  }
-  m.positions.push_back(c + Vec3{0, 0, -r});
-  const uint32_t south = static_cast<uint32_t>(m.positions.size() - 1);
-  auto ring = [&](uint32_t i, uint32_t j) { return 1 + (i - 1) * segments + j % segments; };
-  for (uint32_t j = 0; j < segments; ++j) {
-    m.triangles.push_back({0, ring(1, j), ring(1, j + 1)});
-    m.triangles.push_back({south, ring(rings - 1, j + 1), ring(rings - 1, j)});
-    for (uint32_t i = 1; i + 1 < rings; ++i) {
-      m.triangles.push_back({ring(i, j), ring(i + 1, j), ring(i + 1, j + 1)});
-      m.triangles.push_back({ring(i, j), ring(i + 1, j + 1), ring(i, j + 1)});
-    }
-  }
   return m;
 }
 
@@ -220,7 +195,7 @@ double largest_texel(const Baked& b) {
 }
 
 TEST(Stability, GrazingShaftsAreBoundedAndContinuousAcrossTheSilhouette) {
-  const Baked b(sphere(1.0), 16, 64);
+  const Baked b(pcso::test::uv_sphere(1.0), 16, 64);
   // Centre lines along a fixed direction, swept across the silhouette of the unit sphere in
   // steps of 1e-3: a move of the shaft by dx changes a bilinear lookup by at most about
   // dx / texel (coverage goes from 1 to 0 over one texel), plus rounding.
@@ -293,7 +268,7 @@ TEST(Stability, ShaftsEndingInsideOrOnTheBoxAreFlaggedAndBounded) {
 }
 
 TEST(Stability, VeryWideConesUpTo60DegreesTendToTheAreaLimit) {
-  const Baked b(sphere(1.0), 16, 64);
+  const Baked b(pcso::test::uv_sphere(1.0), 16, 64);
   const Vec3 d = normalize(Vec3{0.2, -0.3, 1.0});
   const Vec3 a = d * -4.0, e = d * 4.0;  // D = 8, the sphere in the middle
   float previous = 0;
