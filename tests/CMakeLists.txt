@@ -50,32 +50,39 @@ if(PCSO_BUILD_TOOLS)
   target_compile_options(test_mesh_loading_openmesh PRIVATE -Wno-maybe-uninitialized)
   pcso_add_test(test_batch SOURCES test_batch.cpp LIBS pcso_batch pcso_test_tools)
   pcso_add_test(test_stability SOURCES test_stability.cpp LIBS pcso_eval)
-  pcso_add_test(test_exr SOURCES test_exr.cpp LIBS pcso_exr pcso_baker)
+  pcso_add_test(test_exr SOURCES test_exr.cpp LIBS pcso_exr pcso_baker pcso_test_tools)
   if(PCSO_BUILD_SAMPLES)  # the renderer libraries live in samples/softshadows, samples/lightcuts
     pcso_add_test(test_softshadows SOURCES test_softshadows.cpp LIBS pcso_softshadows)
     pcso_add_test(test_lightcuts SOURCES test_lightcuts.cpp LIBS pcso_lightcuts)
   endif()
 endif()
 
-# libimpostor: reader, validation, shafts, queries, scenes, threads, C++ wrapper (issue 3).
+# libimpostor: reader, validation, shafts, queries, scenes, threads, C++ wrapper.
 pcso_add_test(test_runtime_reader SOURCES test_runtime_reader.cpp LIBS impostor::impostor pcso_format)
+# Scenes: the BVH against a scan of every instance, masks, skip_instance, the opacity cut,
+# commit rules (the golden files' impostors as instances).
+pcso_add_test(test_scene SOURCES test_scene.cpp LIBS impostor::impostor)
 # libimpostor against the real baker (needs the tools).
 if(TARGET pcso_baker)
   pcso_add_test(test_runtime_baked SOURCES test_runtime_baked.cpp LIBS impostor::impostor pcso_format pcso_baker)
 endif()
 # The kept fuzzer findings (tests/fuzz/regressions/), replayed through the harnesses' entry
-# functions, which are compiled in here with any compiler (issue 6, docs/robustness.md).
+# functions, which are compiled in here with any compiler (docs/robustness.md).
 if(PCSO_BUILD_TOOLS)
   pcso_add_test(test_fuzz_regressions
                 SOURCES test_fuzz_regressions.cpp fuzz/fuzz_check.cpp fuzz/fuzz_pcso_reader.cpp
                         fuzz/fuzz_mesh_loaders.cpp fuzz/fuzz_exr_import.cpp
                 LIBS pcso_exr pcso_baker pcso_format)
   # Resource limits end to end: peak memory of `pcso` children refusing absurd files, and of
-  # bakes against the documented bound (issue 6, docs/robustness.md).
+  # bakes against the documented bound (docs/robustness.md, "Limits" and "Memory").
   pcso_add_test(test_resource_limits SOURCES test_resource_limits.cpp
                 LIBS impostor::impostor pcso_format pcso_test_tools)
-  # `pcso query` end to end: the real binary against the C API (issue 3).
+  # `pcso query` end to end: the real binary against the C API.
   pcso_add_test(test_query_command SOURCES test_query_command.cpp LIBS pcso_baker pcso_test_tools)
+  # README.md's `pcso bake` option table against `pcso bake --help` (the test skips when the
+  # README is not at PCSO_README).
+  pcso_add_test(test_readme_defaults SOURCES test_readme_defaults.cpp LIBS pcso_test_tools)
+  target_compile_definitions(test_readme_defaults PRIVATE PCSO_README="${PROJECT_SOURCE_DIR}/README.md")
 endif()
 
 # tools/eval on hand-made data and a small generated mesh: metrics, equal-error speed-up,

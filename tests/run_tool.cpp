@@ -86,6 +86,20 @@ ToolExit run_pcso(const std::vector<std::string>& args, const ToolIo& io,
   return wait_tool(spawn_pcso(args, io, env));
 }
 
+int run_pcso_output(const std::vector<std::string>& args, std::string* output) {
+  char name[] = "/tmp/pcso-test-output-XXXXXX";
+  const int fd = ::mkstemp(name);
+  if (fd < 0) {
+    ADD_FAILURE() << "mkstemp: " << std::strerror(errno);
+    return -1;
+  }
+  ::close(fd);
+  const ToolExit exit = run_pcso(args, ToolIo{name, {}, {}});
+  *output = file_text(name);
+  ::unlink(name);
+  return exit.code;
+}
+
 std::string file_text(const std::filesystem::path& path) {
   std::ifstream in(path, std::ios::binary);
   return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};

@@ -41,6 +41,10 @@ ToolExit wait_tool(pid_t pid);
 ToolExit run_pcso(const std::vector<std::string>& args, const ToolIo& io,
                   const std::vector<std::string>* env = nullptr);
 
+// run_pcso with stdout and stderr, interleaved, captured into `output` (through a file in the
+// system's temporary directory, removed afterwards). Returns the exit status.
+int run_pcso_output(const std::vector<std::string>& args, std::string* output);
+
 // The whole file as bytes ("" when it cannot be read).
 std::string file_text(const std::filesystem::path& path);
 

@@ -1,5 +1,5 @@
 // `pcso eval MESH [options]`: accuracy of an impostor against Embree ground truth, charted
-// against speed (DESIGN.md section 4, issue 4). Also `pcso eval --collect RUN_DIR...`, which
+// against speed (docs/results.md, "How we measure"). Also `pcso eval --collect RUN_DIR...`, which
 // turns several runs' summary.json into the Markdown tables of docs/results.md.
 #include <algorithm>
 #include <chrono>
@@ -419,7 +419,7 @@ int run_eval(EvalCliOptions& o) {
 void register_eval(CLI::App& app, int* status) {
   auto o = std::make_shared<EvalCliOptions>();
   CLI::App* cmd = app.add_subcommand(
-      "eval", "Measure an impostor against Embree ground truth and Monte Carlo (DESIGN.md 4)");
+      "eval", "Measure an impostor against Embree ground truth and Monte Carlo (docs/results.md)");
   cmd->add_option("inputs", o->inputs, "The mesh to evaluate (with --collect: run directories)")
       ->required();
   cmd->add_option("--impostor", o->impostor, "Evaluate this .pcso instead of baking the mesh")
@@ -461,7 +461,7 @@ void register_eval(CLI::App& app, int* status) {
       ->check(CLI::Range(0.01, 4.0));
   cmd->add_option("--threshold", o->threshold,
                   "Query: similarity threshold in [0, 1], or auto (the impostor's covering "
-                  "similarity, at least 0.85)")
+                  "similarity less 0.002, and at least 0.85)")
       ->capture_default_str();
   cmd->add_option("--weighting", o->weighting,
                   "Query: above-threshold or similarity (the paper's) candidate weights "
