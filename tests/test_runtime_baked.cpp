@@ -549,4 +549,54 @@ TEST(RuntimeBaked, AutomaticThresholdAnswersExactlyLikeTheFullScanForLargePlaneS
   }
 }
 
+// IMP_FLAG_ENDPOINT_INSIDE: an end of the shaft, the point o + t d at t = t0 or t1, lies in
+// the box grown on every side by its radius r(t) (0 if negative) plus 1e-3 of the box
+// diagonal. Checked against that rule in double precision on shafts whose ends fall in and
+// around the box, both ends on either side, for rays, cones and frusta; shafts within
+// rounding of the boundary are skipped, and culled ones carry no other flag.
+TEST(RuntimeBaked, EndpointInsideFlagFollowsTheGrownBoxAtBothEnds) {
+  const Baked b = bake(boxes(), 16, 32);
+  const imp_asset_info info = b.asset.info();
+  double lo[3], hi[3], diagonal2 = 0;
+  for (int i = 0; i < 3; ++i) {
+    lo[i] = info.bbox_min[i];
+    hi[i] = info.bbox_max[i];
+    diagonal2 += (hi[i] - lo[i]) * (hi[i] - lo[i]);
+  }
+  const double margin = 1e-3 * std::sqrt(diagonal2);
+  // How far the point at t lies outside the grown box (negative: inside), by the largest
+  // axis excess.
+  auto excess = [&](const imp_shaft& s, double t) {
+    const double r = std::max(0.0, double(s.r0) + double(s.k) * t);
+    double worst = -INFINITY;
+    for (int i = 0; i < 3; ++i) {
+      const double x = double(s.origin[i]) + t * double(s.dir[i]);
+      worst = std::max({worst, lo[i] - (r + margin) - x, x - (hi[i] + r + margin)});
+    }
+    return worst;
+  };
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<float> near(-1.4f, 1.4f), far(-5.0f, 5.0f), radius(0.0f, 0.3f);
+  int inside = 0, outside = 0;
+  for (int i = 0; i < 3000; ++i) {
+    const std::array<float, 3> a = {near(rng), near(rng), 0.6f * near(rng)};
+    const std::array<float, 3> e = i % 2 ? std::array<float, 3>{far(rng), far(rng), far(rng)}
+                                         : std::array<float, 3>{near(rng), near(rng), near(rng)};
+    const imp_shaft s = i % 3 == 0 ? impostor::Shaft::point_to_point(a, e)
+                        : i % 3 == 1
+                            ? impostor::Shaft::point_to_sphere(e, a, radius(rng))
+                            : impostor::Shaft::sphere_to_sphere(a, radius(rng), e, radius(rng));
+    const double x0 = excess(s, s.t0), x1 = excess(s, s.t1);
+    if (std::fabs(x0) < 1e-4 || std::fabs(x1) < 1e-4) continue;
+    const impostor::Visibility v = b.asset.query(s);
+    if (v.flags & IMP_FLAG_CULLED) continue;
+    const bool expected = x0 < 0 || x1 < 0;
+    ASSERT_EQ((v.flags & IMP_FLAG_ENDPOINT_INSIDE) != 0, expected)
+        << "shaft " << i << ": ends " << x0 << ", " << x1 << " outside the grown box";
+    (expected ? inside : outside) += 1;
+  }
+  EXPECT_GT(inside, 300);
+  EXPECT_GT(outside, 300);
+}
+
 }  // namespace

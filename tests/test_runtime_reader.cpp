@@ -1158,7 +1158,9 @@ TEST(RuntimeQuery, AutomaticThresholdFollowsTheCoveringSimilarity) {
   // The reference file's planes cover every direction with similarity 0.7 (header): the
   // automatic threshold stays at its floor, 0.85.
   impostor::Asset asset = open_reference();
-  EXPECT_FLOAT_EQ(imp_asset_similarity_threshold(asset.get(), nullptr), 0.85f);
+  float threshold = -1.0f;
+  ASSERT_EQ(imp_asset_similarity_threshold(asset.get(), nullptr, &threshold), IMP_OK);
+  EXPECT_FLOAT_EQ(threshold, 0.85f);
   EXPECT_FLOAT_EQ(asset.similarity_threshold(), 0.85f);
   // A dense layout's covering, less the margin for the baker's sampled estimate.
   std::vector<uint8_t> dense = reference_bytes();
@@ -1166,14 +1168,23 @@ TEST(RuntimeQuery, AutomaticThresholdFollowsTheCoveringSimilarity) {
   reseal(dense);
   impostor::Asset dense_asset = impostor::Asset::open_memory(dense.data(), dense.size());
   const imp_asset* opened = dense_asset.get();
-  EXPECT_NEAR(imp_asset_similarity_threshold(opened, nullptr), 0.983f, 1e-6f);
-  // A threshold of the caller's own is used as given; a bad one is refused.
+  ASSERT_EQ(imp_asset_similarity_threshold(opened, nullptr, &threshold), IMP_OK);
+  EXPECT_NEAR(threshold, 0.983f, 1e-6f);
+  // A threshold of the caller's own is used as given; a bad one is refused and leaves the
+  // output alone, as do a null asset and a null output.
   imp_query_config config = imp_query_config_default();
   config.similarity_threshold = 0.5f;
-  EXPECT_EQ(imp_asset_similarity_threshold(opened, &config), 0.5f);
+  ASSERT_EQ(imp_asset_similarity_threshold(opened, &config, &threshold), IMP_OK);
+  EXPECT_EQ(threshold, 0.5f);
   config.similarity_threshold = -0.5f;
-  EXPECT_LT(imp_asset_similarity_threshold(opened, &config), 0.0f);
-  EXPECT_LT(imp_asset_similarity_threshold(nullptr, nullptr), 0.0f);
+  EXPECT_EQ(imp_asset_similarity_threshold(opened, &config, &threshold),
+            IMP_ERROR_INVALID_ARGUMENT);
+  EXPECT_EQ(threshold, 0.5f);
+  EXPECT_EQ(imp_asset_similarity_threshold(nullptr, nullptr, &threshold),
+            IMP_ERROR_INVALID_ARGUMENT);
+  EXPECT_EQ(imp_asset_similarity_threshold(opened, nullptr, nullptr), IMP_ERROR_INVALID_ARGUMENT);
+  EXPECT_EQ(threshold, 0.5f);
+  EXPECT_THROW(dense_asset.similarity_threshold(&config), impostor::Error);
   // Along z (plane 0 has similarity 1, plane 1 has 0) both thresholds give plane 0 alone.
   const imp_shaft s = p2p({0.1f, -0.3f, 3}, {0.1f, -0.3f, -3});
   float a = -1, b = -1;

@@ -61,6 +61,13 @@ struct alignas(64) Plane {
 // for some direction of the cell (and a little beyond its borders, for the rounding of the
 // cell index) no longer than sqrt(kCandidateMaxLength2): a superset of the candidates of any such
 // direction, in the order of the full scan, so the sums are the same bit for bit.
+//
+// Each list entry also carries its plane's normal, structure-of-arrays like imp_asset's, so
+// that the query tests a list in SSE registers exactly as it scans all planes (the same
+// floats, the same products). The normal arrays have kCandidatePadding zero entries past the
+// last list: a step of 4 may read past a list's end, into the next list or the padding, and
+// masks those lanes off.
+constexpr uint32_t kCandidatePadding = 3;
 struct CandidateTable {
   uint32_t side = 0;             // cells along a face side; 0: no table, queries scan every plane
   float half_side = 0;           // side / 2: the cell column is (u + 1) half_side
@@ -69,6 +76,7 @@ struct CandidateTable {
   uint32_t max_list = 0;         // the longest list
   std::vector<uint32_t> first;   // 3 side^2 + 1 offsets into `planes`
   std::vector<uint16_t> planes;  // the lists, cell after cell
+  std::vector<float> normal_x, normal_y, normal_z;  // normal of planes[i], then the padding
 };
 
 // Directions longer than this (the shaft invariant is |d| = 1) scan every plane: the
@@ -105,7 +113,7 @@ struct imp_asset {
   float auto_threshold = 0;
 
   std::vector<impostor::detail::Plane> planes;
-  // Normals again, structure-of-arrays and zero-padded to a multiple of 16 planes, so the
+  // Normals again, structure-of-arrays and zero-padded to a multiple of 4 planes, so the
   // similarity loop over all planes runs in SSE registers with no scalar tail.
   std::vector<float> normal_x, normal_y, normal_z;
   // The planes near each direction for the automatic threshold (side 0 when it would not

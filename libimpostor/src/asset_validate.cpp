@@ -483,6 +483,15 @@ void build_candidate_table(imp_asset& a) {
       t.threshold = a.auto_threshold;
       t.first.shrink_to_fit();
       t.planes.shrink_to_fit();
+      const size_t entries = t.planes.size() + kCandidatePadding;
+      t.normal_x.assign(entries, 0.0f);
+      t.normal_y.assign(entries, 0.0f);
+      t.normal_z.assign(entries, 0.0f);
+      for (size_t i = 0; i < t.planes.size(); ++i) {
+        t.normal_x[i] = a.normal_x[t.planes[i]];
+        t.normal_y[i] = a.normal_y[t.planes[i]];
+        t.normal_z[i] = a.normal_z[t.planes[i]];
+      }
       return;
     }
   }
@@ -567,7 +576,7 @@ imp_result validate_and_unpack(imp_asset& a, const OpenLimits& lim, ErrorSink& e
 
   a.plane_records.resize(P);
   a.planes.resize(P);
-  const size_t padded = (size_t(P) + 15) / 16 * 16;  // the query reads normals 16 at a time
+  const size_t padded = (size_t(P) + 3) / 4 * 4;  // the query reads normals 4 at a time
   a.normal_x.assign(padded, 0.0f);
   a.normal_y.assign(padded, 0.0f);
   a.normal_z.assign(padded, 0.0f);

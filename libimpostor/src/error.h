@@ -6,16 +6,10 @@
 #include <cstddef>
 #include <new>
 
+#include "compiler.h"
 #include "impostor/impostor.h"
 
 namespace impostor::detail {
-
-#if defined(__GNUC__)
-#define IMP_PRINTF_FORMAT(fmt_index, args_index) \
-  __attribute__((format(printf, fmt_index, args_index)))
-#else
-#define IMP_PRINTF_FORMAT(fmt_index, args_index)
-#endif
 
 // Writes messages into a caller's (buffer, size); both may be null/0.
 class ErrorSink {
@@ -24,7 +18,7 @@ class ErrorSink {
     if (size_ > 0) buffer_[0] = '\0';
   }
   // Formats the message and returns `code`, so validators can `return err.fail(...)`.
-  imp_result fail(imp_result code, const char* format, ...) IMP_PRINTF_FORMAT(3, 4);
+  imp_result fail(imp_result code, const char* format, ...) PCSO_INTERNAL_PRINTF_FORMAT(3, 4);
 
  private:
   char* buffer_;

@@ -9,7 +9,7 @@
 #include "platform.h"
 
 #if defined(__unix__) || defined(__APPLE__)
-#define IMP_HAVE_MMAP 1
+#define PCSO_INTERNAL_HAVE_MMAP 1
 #include <fcntl.h>
 #include <sys/mman.h>
 #include <sys/stat.h>
@@ -18,7 +18,7 @@
 
 namespace impostor::detail {
 
-#if IMP_HAVE_MMAP
+#if PCSO_INTERNAL_HAVE_MMAP
 
 void MappedFile::reset() {
   if (data_ != nullptr) {
@@ -106,3 +106,5 @@ bool MappedFile::open(const char* path, std::string& error) {
 #endif
 
 }  // namespace impostor::detail
+
+#undef PCSO_INTERNAL_HAVE_MMAP

@@ -16,12 +16,6 @@
 #include "query.h"
 #include "sampling.h"
 
-#if defined(__GNUC__)
-#define IMP_ALWAYS_INLINE inline __attribute__((always_inline))
-#else
-#define IMP_ALWAYS_INLINE inline
-#endif
-
 namespace impostor::detail {
 namespace {
 
@@ -43,7 +37,8 @@ inline uint32_t lowest_bit(uint32_t mask) {
 
 // Step 1: the Minkowski cull, plus the regime flags that depend on the box. Returns false
 // when the centre line misses the grown box within [t0, t1].
-inline bool cull_and_classify(const imp_asset& a, const imp_shaft& s, uint32_t& flags) {
+PCSO_INTERNAL_ALWAYS_INLINE bool cull_and_classify(const imp_asset& a, const imp_shaft& s,
+                                                   uint32_t& flags) {
   if (cull_box(a.box, s) == kCulled) return false;
   if (endpoint_inside(a.box, s, a.contact_margin)) flags |= IMP_FLAG_ENDPOINT_INSIDE;
   if (s.t1 - s.t0 < a.diagonal) flags |= IMP_FLAG_SHORT_SHAFT;
@@ -72,41 +67,39 @@ struct ShaftFrame {
   }
 };
 
-// Step 2 for planes [first, first + n), n <= kChunk: dn[j] = dot(d, n_{first+j}) and the
-// bit set of candidates (|dn| >= threshold), 16 planes per round: normals are stored SoA
-// and zero-padded to a multiple of 16, and the padding's bits are masked off. The SSE2 path
-// and the portable one compute the same products in the same order.
+// Step 2 for the planes a query tests: their normals structure-of-arrays, readable 4 at a
+// time past the last (imp_asset's zero-padded arrays, or a candidate table list followed by
+// more lists or the table's padding), and the plane index of entry i.
+struct PlaneSet {
+  const float *nx, *ny, *nz;
+  const uint16_t* index;  // index[i]; null: entry i is plane i
+  uint32_t count;
+};
+
+// dn[i] = dot(d, n_i) for entries [0, n), n <= kChunk, of normals (nx, ny, nz), and the bit
+// set of candidates (|dn| >= threshold), 4 entries per step; the lanes past n are masked
+// off. The SSE2 path and the portable one compute the same products in the same order.
 constexpr uint32_t kChunk = 32;
 
-IMP_ALWAYS_INLINE uint32_t similarities(const imp_asset& a, uint32_t first, uint32_t n,
-                                        const imp_shaft& s, float threshold, float* dn) {
+PCSO_INTERNAL_ALWAYS_INLINE uint32_t similarities(const float* nx, const float* ny, const float* nz,
+                                                  uint32_t n, const imp_shaft& s, float threshold,
+                                                  float* dn) {
   uint32_t mask = 0;
 #if defined(__SSE2__)
   const __m128 dx = _mm_set1_ps(s.dir[0]), dy = _mm_set1_ps(s.dir[1]), dz = _mm_set1_ps(s.dir[2]);
   const __m128 vt = _mm_set1_ps(threshold);
   const __m128 magnitude = _mm_castsi128_ps(_mm_set1_epi32(0x7fffffff));
-  for (uint32_t j0 = 0; j0 < n; j0 += 16) {
-    const float* nx = a.normal_x.data() + first + j0;
-    const float* ny = a.normal_y.data() + first + j0;
-    const float* nz = a.normal_z.data() + first + j0;
-    uint32_t round = 0;
-    for (uint32_t j = 0; j < 16; j += 4) {  // unrolled: constant shifts
-      const __m128 d = _mm_add_ps(
-          _mm_add_ps(_mm_mul_ps(dx, _mm_loadu_ps(nx + j)), _mm_mul_ps(dy, _mm_loadu_ps(ny + j))),
-          _mm_mul_ps(dz, _mm_loadu_ps(nz + j)));
-      _mm_storeu_ps(dn + j0 + j, d);
-      // movemask: one bit per lane, the candidate set without a branch per plane (which
-      // plane passes is unpredictable).
-      round |= static_cast<uint32_t>(_mm_movemask_ps(_mm_cmpge_ps(_mm_and_ps(d, magnitude), vt)))
-               << j;
-    }
-    mask |= round << j0;
+  for (uint32_t k = 0; k < n; k += 4) {
+    const __m128 d = _mm_add_ps(
+        _mm_add_ps(_mm_mul_ps(dx, _mm_loadu_ps(nx + k)), _mm_mul_ps(dy, _mm_loadu_ps(ny + k))),
+        _mm_mul_ps(dz, _mm_loadu_ps(nz + k)));
+    _mm_storeu_ps(dn + k, d);
+    // movemask: one bit per lane, the candidate set without a branch per plane (which plane
+    // passes is unpredictable).
+    mask |= static_cast<uint32_t>(_mm_movemask_ps(_mm_cmpge_ps(_mm_and_ps(d, magnitude), vt))) << k;
   }
 #else
-  const float* nx = a.normal_x.data() + first;
-  const float* ny = a.normal_y.data() + first;
-  const float* nz = a.normal_z.data() + first;
-  for (uint32_t j = 0; j < (n + 15) / 16 * 16; ++j) {
+  for (uint32_t j = 0; j < (n + 3) / 4 * 4; ++j) {
     dn[j] = s.dir[0] * nx[j] + s.dir[1] * ny[j] + s.dir[2] * nz[j];
     mask |= std::fabs(dn[j]) >= threshold ? 1u << j : 0u;
   }
@@ -114,30 +107,31 @@ IMP_ALWAYS_INLINE uint32_t similarities(const imp_asset& a, uint32_t first, uint
   return n < kChunk ? mask & ((1u << n) - 1u) : mask;
 }
 
-// Step 2 through the candidate table (asset.h): the list of the cell of the shaft's
-// direction, or null where the full scan answers (no table, an explicit threshold, or a
-// direction longer than the table allows). Only the automatic threshold uses the table: an
-// explicit one, even the same value, scans every plane, which is what the tests compare
-// the table against.
-inline const uint16_t* candidate_list(const imp_asset& a, const QueryParams& q, const imp_shaft& s,
-                                      uint32_t& count) {
+// Every plane, for the full scan.
+inline PlaneSet all_planes(const imp_asset& a) {
+  return {a.normal_x.data(), a.normal_y.data(), a.normal_z.data(), nullptr, a.plane_count};
+}
+
+// The planes a query tests: through the candidate table (asset.h), the list of the cell of
+// the shaft's direction; every plane where the full scan answers (no table, an explicit
+// threshold, or a direction longer than the table allows). Only the automatic threshold
+// uses the table: an explicit one, even the same value, scans every plane, which is what the
+// tests compare the table against.
+inline PlaneSet candidate_planes(const imp_asset& a, const QueryParams& q, const imp_shaft& s) {
   const CandidateTable& t = a.candidates;
-  if (!q.auto_threshold || t.side == 0) return nullptr;
+  if (!q.auto_threshold || t.side == 0) return all_planes(a);
   const float x = s.dir[0], y = s.dir[1], z = s.dir[2];
   // Longer than the table's bound. (NaN goes on: it finds no candidate either way.)
-  if (x * x + y * y + z * z > kCandidateMaxLength2) return nullptr;
+  if (x * x + y * y + z * z > kCandidateMaxLength2) return all_planes(a);
   const float ax = std::fabs(x), ay = std::fabs(y), az = std::fabs(z);
   // The face of the largest component, and the other two in cyclic order (asset.h); the
   // division by the signed major component folds d and -d onto the same cell.
-  uint32_t face;
-  float major, a1, a2;
-  if (ax >= ay && ax >= az) {
-    face = 0, major = x, a1 = y, a2 = z;
-  } else if (ay >= az) {
-    face = 1, major = y, a1 = z, a2 = x;
-  } else {
-    face = 2, major = z, a1 = x, a2 = y;
-  }
+  // Selected without a branch (the face of a random direction is unpredictable): face 0 when
+  // x is the largest, else 1 when y is at least z, else 2.
+  const bool x_major = (ax >= ay) & (ax >= az);
+  const uint32_t face = static_cast<uint32_t>(!x_major) * (1u + static_cast<uint32_t>(!(ay >= az)));
+  const uint32_t face1 = (face + 1) % 3, face2 = (face + 2) % 3;
+  const float major = s.dir[face], a1 = s.dir[face1], a2 = s.dir[face2];
   const float inv = 1.0f / major;
   float fu = (a1 * inv + 1.0f) * t.half_side, fv = (a2 * inv + 1.0f) * t.half_side;
   // Clamped before the conversion, NaN to 0: a zero direction finds a cell too.
@@ -146,14 +140,31 @@ inline const uint16_t* candidate_list(const imp_asset& a, const QueryParams& q, 
   const uint32_t cell =
       (face * t.side + static_cast<uint32_t>(fv)) * t.side + static_cast<uint32_t>(fu);
   const uint32_t begin = t.first[cell];
-  count = t.first[cell + 1] - begin;
-  return t.planes.data() + begin;
+  return {t.normal_x.data() + begin, t.normal_y.data() + begin, t.normal_z.data() + begin,
+          t.planes.data() + begin, t.first[cell + 1] - begin};
 }
 
-// dot(d, n_j) for one plane, in the order of similarities() (each product and sum rounded
-// to float), so a listed plane gets the bits the full scan gives it.
-inline float plane_similarity(const imp_asset& a, uint32_t j, const imp_shaft& s) {
-  return s.dir[0] * a.normal_x[j] + s.dir[1] * a.normal_y[j] + s.dir[2] * a.normal_z[j];
+// Steps 2 and 3's loop, the one candidate loop of every query: visit(plane, dn) for each
+// candidate of `set` (|dn| = |dot(d, n)| >= threshold), in increasing plane order (the
+// table's lists are sorted), a chunk of entries at a time. What a candidate is turned into
+// is the visitor's business: summed at once (the direct query) or recorded for later (the
+// batch's pipeline).
+template <class Visit>
+PCSO_INTERNAL_ALWAYS_INLINE void for_each_candidate(const imp_asset& a, const PlaneSet& set,
+                                                    const imp_shaft& s, float threshold,
+                                                    Visit&& visit) {
+  for (uint32_t first = 0; first < set.count; first += kChunk) {
+    const uint32_t n = set.count - first < kChunk ? set.count - first : kChunk;
+    float dn[kChunk];  // [0, n) written by similarities()
+    uint32_t mask =
+        similarities(set.nx + first, set.ny + first, set.nz + first, n, s, threshold, dn);
+    while (mask != 0) {
+      const uint32_t i = lowest_bit(mask);
+      mask &= mask - 1;
+      const uint32_t j = set.index != nullptr ? set.index[first + i] : first + i;
+      visit(a.planes[j], dn[i]);
+    }
+  }
 }
 
 // Where the centre line meets plane j (dn = dot(d, n_j) != 0): at t = -dot(oc, n) / dn, at
@@ -194,8 +205,8 @@ inline bool hit_plane(const ShaftFrame& f, const Plane& plane, float dn, const i
 // is c_top at w = R_top, within [0, 1] (q^4 <= q^2), and its q^4 term vanishes faster than
 // the limit, so c / limit -> 1. Out of line: rare, and it keeps the common path short.
 template <uint32_t Encoding>
-IMP_NOINLINE float wide_coverage(const Plane& plane, uint32_t count, PlanePoint p, float width,
-                                 const QueryParams& q, uint32_t& flags) {
+PCSO_INTERNAL_NOINLINE float wide_coverage(const Plane& plane, uint32_t count, PlanePoint p,
+                                           float width, const QueryParams& q, uint32_t& flags) {
   flags |= IMP_FLAG_WIDER_THAN_PYRAMID;
   const float top = lookup<Encoding>(plane.levels[count - 1], p);
   if (q.wide_clamp_top) return top;
@@ -213,9 +224,10 @@ IMP_NOINLINE float wide_coverage(const Plane& plane, uint32_t count, PlanePoint 
 // lookups to load their texels later. kRay: the shaft's selecting width is 0 everywhere,
 // so level 0 answers.
 template <uint32_t Encoding, bool kRay, class Sink>
-IMP_ALWAYS_INLINE void plane_coverage(const imp_asset& a, const QueryParams& q, const imp_shaft& s,
-                                      const ShaftFrame& f, const Plane& plane, float dn,
-                                      uint32_t& flags, Sink& sink) {
+PCSO_INTERNAL_ALWAYS_INLINE void plane_coverage(const imp_asset& a, const QueryParams& q,
+                                                const imp_shaft& s, const ShaftFrame& f,
+                                                const Plane& plane, float dn, uint32_t& flags,
+                                                Sink& sink) {
   float t;
   PlanePoint p;
   // (A centre line parallel to the plane contributes nothing.)
@@ -264,20 +276,22 @@ struct DirectSink {
 };
 
 template <uint32_t Encoding, bool kRay>
-IMP_ALWAYS_INLINE float plane_coverage(const imp_asset& a, const QueryParams& q, const imp_shaft& s,
-                                       const ShaftFrame& f, const Plane& plane, float dn,
-                                       uint32_t& flags) {
+PCSO_INTERNAL_ALWAYS_INLINE float plane_coverage(const imp_asset& a, const QueryParams& q,
+                                                 const imp_shaft& s, const ShaftFrame& f,
+                                                 const Plane& plane, float dn, uint32_t& flags) {
   DirectSink<Encoding> sink;
   plane_coverage<Encoding, kRay>(a, q, s, f, plane, dn, flags, sink);
   return sink.c;
 }
 
 // No plane reaches the threshold (a direction in a gap of the plane set): the most similar
-// planes, same weighting, and a flag so the caller can choose rays instead. Out of line: it
-// only runs for directions the plane set does not cover.
+// planes, weighted by their similarity s_j itself (s_j - T would be negative here), and a
+// flag so the caller can choose rays instead. Out of line: it only runs for directions the
+// plane set does not cover.
 template <uint32_t Encoding>
-IMP_NOINLINE float fallback_occlusion(const imp_asset& a, const QueryParams& q, const imp_shaft& s,
-                                      const ShaftFrame& frame, uint32_t& flags) {
+PCSO_INTERNAL_NOINLINE float fallback_occlusion(const imp_asset& a, const QueryParams& q,
+                                                const imp_shaft& s, const ShaftFrame& frame,
+                                                uint32_t& flags) {
   flags |= IMP_FLAG_NO_CANDIDATE;
   if (q.fallback_unoccluded) return 0.0f;
   const float dx = s.dir[0], dy = s.dir[1], dz = s.dir[2];
@@ -321,68 +335,28 @@ inline bool is_ray(const QueryParams& q, const imp_shaft& s) {
                              : (s.c0 == 0.0f && s.c1 == 0.0f && s.c2 == 0.0f);
 }
 
-// Steps 2 and 4 over the listed planes, in increasing order: the candidates and sums of the
-// full scan. Out of line, so that the scan's function stays as small as it was for the
-// plane sets without a table.
-struct Sums {
-  float weighted, weight_sum;
-};
-
+// Steps 2 to 4 over the candidates, summed at once: adds w_j c_j to `weighted` and w_j to
+// `weight_sum` for each candidate j, in plane order, with the weight w_j = s_j - offset
+// (s_j - T by default, s_j for the paper's weights: weight_offset).
 template <uint32_t Encoding, bool kRay>
-IMP_NOINLINE Sums accumulate_listed(const imp_asset& a, const QueryParams& q, const imp_shaft& s,
-                                    const ShaftFrame& frame, const uint16_t* list, uint32_t listed,
-                                    uint32_t& flags) {
+PCSO_INTERNAL_ALWAYS_INLINE void accumulate_candidates(const imp_asset& a, const QueryParams& q,
+                                                       const imp_shaft& s, const ShaftFrame& frame,
+                                                       float& weighted, float& weight_sum,
+                                                       uint32_t& flags) {
   const float threshold = similarity_threshold(a, q);
   const float offset = weight_offset(q, threshold);
-  Sums sums{0.0f, 0.0f};
-  for (uint32_t i = 0; i < listed; ++i) {
-    const uint32_t j = list[i];
-    const float dn = plane_similarity(a, j, s);
-    if (!(std::fabs(dn) >= threshold)) continue;
+  const PlaneSet set = candidate_planes(a, q, s);
+  for_each_candidate(a, set, s, threshold, [&](const Plane& plane, float dn) {
     const float w = std::fabs(dn) - offset;
-    sums.weight_sum += w;
-    sums.weighted += w * plane_coverage<Encoding, kRay>(a, q, s, frame, a.planes[j], dn, flags);
-  }
-  return sums;
-}
-
-// Steps 2 and 4 over every plane: adds s_j c_j to `weighted` and s_j to `weight_sum` for
-// each candidate, in plane order, a chunk of planes at a time (one chunk for up to 32).
-template <uint32_t Encoding, bool kRay>
-IMP_ALWAYS_INLINE void accumulate_candidates(const imp_asset& a, const QueryParams& q,
-                                             const imp_shaft& s, const ShaftFrame& frame,
-                                             float& weighted, float& weight_sum, uint32_t& flags) {
-  const Plane* planes = a.planes.data();
-  const float threshold = similarity_threshold(a, q);
-  const float offset = weight_offset(q, threshold);
-  uint32_t listed;
-  if (const uint16_t* list = candidate_list(a, q, s, listed)) {
-    // (The caller's sums start at 0: returned, not passed by reference, so that the scan
-    // below keeps its own in registers.)
-    const Sums sums = accumulate_listed<Encoding, kRay>(a, q, s, frame, list, listed, flags);
-    weighted = sums.weighted;
-    weight_sum = sums.weight_sum;
-    return;
-  }
-  for (uint32_t first = 0; first < a.plane_count; first += kChunk) {
-    const uint32_t n = a.plane_count - first < kChunk ? a.plane_count - first : kChunk;
-    float dn[kChunk];  // [0, n) written by similarities()
-    uint32_t mask = similarities(a, first, n, s, threshold, dn);
-    while (mask != 0) {
-      const uint32_t j = lowest_bit(mask);
-      mask &= mask - 1;
-      const float w = std::fabs(dn[j]) - offset;
-      weight_sum += w;
-      weighted +=
-          w * plane_coverage<Encoding, kRay>(a, q, s, frame, planes[first + j], dn[j], flags);
-    }
-  }
+    weight_sum += w;
+    weighted += w * plane_coverage<Encoding, kRay>(a, q, s, frame, plane, dn, flags);
+  });
 }
 
 // Steps 2 to 4, for a shaft the cull let through.
 template <uint32_t Encoding>
-IMP_ALWAYS_INLINE float occlusion_met(const imp_asset& a, const QueryParams& q, const imp_shaft& s,
-                                      uint32_t& flags) {
+PCSO_INTERNAL_ALWAYS_INLINE float occlusion_met(const imp_asset& a, const QueryParams& q,
+                                                const imp_shaft& s, uint32_t& flags) {
   const ShaftFrame frame(a, s);
   float weighted = 0.0f, weight_sum = 0.0f;
   if (is_ray(q, s)) {
@@ -397,8 +371,8 @@ IMP_ALWAYS_INLINE float occlusion_met(const imp_asset& a, const QueryParams& q, 
 // The whole query against one impostor, inlined into the batch loop (one copy per
 // encoding), so a batch pays no call per shaft.
 template <uint32_t Encoding>
-IMP_ALWAYS_INLINE float occlusion_as(const imp_asset& a, const QueryParams& q, const imp_shaft& s,
-                                     uint32_t& flags) {
+PCSO_INTERNAL_ALWAYS_INLINE float occlusion_as(const imp_asset& a, const QueryParams& q,
+                                               const imp_shaft& s, uint32_t& flags) {
   if (!cull_and_classify(a, s, flags)) {
     flags |= IMP_FLAG_CULLED;
     return 0.0f;
@@ -409,8 +383,8 @@ IMP_ALWAYS_INLINE float occlusion_as(const imp_asset& a, const QueryParams& q, c
 // One function per encoding for single queries (the scene's too), each with steps 2 to 4
 // inlined into it.
 template <uint32_t Encoding>
-IMP_NOINLINE float occlusion_met_one(const imp_asset& a, const QueryParams& q, const imp_shaft& s,
-                                     uint32_t& flags) {
+PCSO_INTERNAL_NOINLINE float occlusion_met_one(const imp_asset& a, const QueryParams& q,
+                                               const imp_shaft& s, uint32_t& flags) {
   return occlusion_met<Encoding>(a, q, s, flags);
 }
 
@@ -422,7 +396,7 @@ IMP_NOINLINE float occlusion_met_one(const imp_asset& a, const QueryParams& q, c
 // of the second (loads and blends), which finds its texels on their way. Both halves do the
 // arithmetic of the direct query in the same order, so the answers are the same bit for bit.
 struct PendingCandidate {
-  float weight;
+  float weight;      // s_j - T by default (weight_offset)
   float blend;       // lookups == 2: c = first + blend (second - first)
   float value;       // lookups == 0: c itself
   uint32_t lookups;  // 0, 1 or 2, in slots 2i and 2i + 1
@@ -458,59 +432,24 @@ struct DeferredSink {
   }
 };
 
-// start_candidates over a candidate list (at most kChunk entries), out of line for the same
-// reason as accumulate_listed.
+// The candidates of `set` (at most kChunk entries), recorded: the deferred twin of
+// accumulate_candidates.
 template <uint32_t Encoding, bool kRay>
-IMP_NOINLINE void start_listed(const imp_asset& a, const QueryParams& q, const imp_shaft& s,
-                               const ShaftFrame& frame, const uint16_t* list, uint32_t listed,
-                               PendingQuery& out) {
+PCSO_INTERNAL_ALWAYS_INLINE void start_candidates(const imp_asset& a, const QueryParams& q,
+                                                  const imp_shaft& s, const ShaftFrame& frame,
+                                                  const PlaneSet& set, PendingQuery& out) {
   const float threshold = similarity_threshold(a, q);
   const float offset = weight_offset(q, threshold);
   float weight_sum = 0.0f;
   uint32_t count = 0;
-  // (Clamped to the chunk for the compiler's sake: the caller guarantees it already.)
-  const uint32_t n = listed < kChunk ? listed : kChunk;
-
-  for (uint32_t i = 0; i < n; ++i) {
-    const uint32_t j = list[i];
-    const float dn = plane_similarity(a, j, s);
-    if (!(std::fabs(dn) >= threshold)) continue;
+  for_each_candidate(a, set, s, threshold, [&](const Plane& plane, float dn) {
     PendingCandidate& c = out.candidates[count];
     c.weight = std::fabs(dn) - offset;
     weight_sum += c.weight;
     DeferredSink<Encoding> sink{c, &out.lookups[2 * count]};
-    plane_coverage<Encoding, kRay>(a, q, s, frame, a.planes[j], dn, out.flags, sink);
+    plane_coverage<Encoding, kRay>(a, q, s, frame, plane, dn, out.flags, sink);
     ++count;
-  }
-  out.weight_sum = weight_sum;
-  out.count = count;
-}
-
-// The candidates of `list` (listed entries, at most kChunk), or of all planes when it is
-// null (then a.plane_count <= kChunk).
-template <uint32_t Encoding, bool kRay>
-IMP_ALWAYS_INLINE void start_candidates(const imp_asset& a, const QueryParams& q,
-                                        const imp_shaft& s, const ShaftFrame& frame,
-                                        const uint16_t* list, uint32_t listed, PendingQuery& out) {
-  const float threshold = similarity_threshold(a, q);
-  const float offset = weight_offset(q, threshold);
-  float weight_sum = 0.0f;
-  uint32_t count = 0;
-  if (list != nullptr) return start_listed<Encoding, kRay>(a, q, s, frame, list, listed, out);
-  float dn[kChunk];
-  // (Clamped to the chunk for the compiler's sake: the caller guarantees it already.)
-  const uint32_t n = a.plane_count < kChunk ? a.plane_count : kChunk;
-  uint32_t mask = similarities(a, 0, n, s, threshold, dn);
-  while (mask != 0) {
-    const uint32_t j = lowest_bit(mask);
-    mask &= mask - 1;
-    PendingCandidate& c = out.candidates[count];
-    c.weight = std::fabs(dn[j]) - offset;
-    weight_sum += c.weight;
-    DeferredSink<Encoding> sink{c, &out.lookups[2 * count]};
-    plane_coverage<Encoding, kRay>(a, q, s, frame, a.planes[j], dn[j], out.flags, sink);
-    ++count;
-  }
+  });
   out.weight_sum = weight_sum;
   out.count = count;
 }
@@ -524,8 +463,8 @@ inline bool pipeline_fits(const imp_asset& a, const QueryParams& q) {
 
 // First half. Precondition: pipeline_fits(a, q).
 template <uint32_t Encoding>
-IMP_ALWAYS_INLINE void start_query(const imp_asset& a, const QueryParams& q, const imp_shaft& s,
-                                   PendingQuery& out) {
+PCSO_INTERNAL_ALWAYS_INLINE void start_query(const imp_asset& a, const QueryParams& q,
+                                             const imp_shaft& s, PendingQuery& out) {
   out.flags = 0;
   out.done = true;
   out.occlusion = 0.0f;
@@ -533,15 +472,14 @@ IMP_ALWAYS_INLINE void start_query(const imp_asset& a, const QueryParams& q, con
     out.flags |= IMP_FLAG_CULLED;
     return;
   }
-  uint32_t listed = 0;
-  const uint16_t* list = candidate_list(a, q, s, listed);
-  if (list == nullptr && a.plane_count > kChunk) {
+  const PlaneSet set = candidate_planes(a, q, s);
+  if (set.count > kChunk) {
     // A direction the table does not serve (rare): the direct query's answer, out of line.
     out.occlusion = occlusion_met_one<Encoding>(a, q, s, out.flags);
     return;
   }
   const ShaftFrame frame(a, s);
-  start_candidates<Encoding, false>(a, q, s, frame, list, listed, out);
+  start_candidates<Encoding, false>(a, q, s, frame, set, out);
   if (out.weight_sum > 0.0f) {
     out.done = false;
   } else {
@@ -551,7 +489,7 @@ IMP_ALWAYS_INLINE void start_query(const imp_asset& a, const QueryParams& q, con
 
 // Second half: the occlusion of a started query.
 template <uint32_t Encoding>
-IMP_ALWAYS_INLINE float finish_query(const PendingQuery& pending) {
+PCSO_INTERNAL_ALWAYS_INLINE float finish_query(const PendingQuery& pending) {
   if (pending.done) return pending.occlusion;
   float weighted = 0.0f;
   for (uint32_t i = 0; i < pending.count; ++i) {
@@ -697,11 +635,16 @@ extern "C" imp_result imp_asset_query(const imp_asset* asset, const imp_query_co
   });
 }
 
-extern "C" float imp_asset_similarity_threshold(const imp_asset* asset,
-                                                const imp_query_config* config) {
-  impostor::detail::QueryParams q;
-  if (asset == nullptr || impostor::detail::resolve_query_config(config, q) != IMP_OK) return -1.0f;
-  return impostor::detail::similarity_threshold(*asset, q);
+extern "C" imp_result imp_asset_similarity_threshold(const imp_asset* asset,
+                                                     const imp_query_config* config,
+                                                     float* out_threshold) {
+  if (asset == nullptr || out_threshold == nullptr) return IMP_ERROR_INVALID_ARGUMENT;
+  return impostor::detail::guarded([&] {
+    QueryParams q;
+    if (imp_result r = resolve_query_config(config, q); r != IMP_OK) return r;
+    *out_threshold = impostor::detail::similarity_threshold(*asset, q);
+    return IMP_OK;
+  });
 }
 
 extern "C" imp_result imp_asset_query_batch(const imp_asset* asset, const imp_query_config* config,

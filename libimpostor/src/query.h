@@ -1,5 +1,6 @@
-// The shaft query against one impostor in its object space (DESIGN.md section 1, "Query
-// against one impostor"), shared by asset and scene queries.
+// The shaft query against one impostor in its object space (cull, candidate planes, one
+// trilinear lookup per candidate, weighted mean; docs/guide.md and format/SPEC.md describe
+// the method), shared by asset and scene queries.
 #pragma once
 
 #include <cmath>
@@ -9,12 +10,7 @@
 #endif
 
 #include "asset.h"
-
-#if defined(__GNUC__)
-#define IMP_CULL_NOINLINE __attribute__((noinline))
-#else
-#define IMP_CULL_NOINLINE
-#endif
+#include "compiler.h"
 
 namespace impostor::detail {
 
@@ -99,7 +95,7 @@ inline CullResult cull_box_portable(const Box4& box, const imp_shaft& s) {
   return t_near <= t_far ? kMet : kCulled;
 }
 
-IMP_CULL_NOINLINE inline CullResult cull_box_parallel(const Box4& box, const imp_shaft& s) {
+PCSO_INTERNAL_NOINLINE inline CullResult cull_box_parallel(const Box4& box, const imp_shaft& s) {
   return cull_box_portable(box, s);
 }
 
@@ -147,6 +143,27 @@ inline CullResult cull_box(const Box4& box, const imp_shaft& s) {
 // shadow: the end is on or in the object.) The margin catches points a renderer has offset
 // off a surface; the grown box of the cull would also flag the far ends of wide cones.
 inline bool endpoint_inside(const Box4& box, const imp_shaft& s, float margin) {
+#if defined(__SSE2__)
+  // x, y, z in the lanes of one register (the loads of cull_box), both ends at once; lane
+  // for lane the portable arithmetic, and an end is inside when its first three lanes are.
+  const __m128 o = _mm_loadu_ps(s.origin), d = _mm_loadu_ps(s.dir);
+  const __m128 lo = _mm_load_ps(box.lo), hi = _mm_load_ps(box.hi);
+  // (r0 + k t0, r0 + k t1) in lanes 0 and 1, then max(r, 0) + margin: r > 0 ? r : 0 (maxps
+  // returns its second operand, 0, for a NaN r).
+  const __m128 t01 = _mm_unpacklo_ps(_mm_set_ss(s.t0), _mm_set_ss(s.t1));
+  const __m128 r = _mm_add_ps(_mm_set1_ps(s.r0), _mm_mul_ps(_mm_set1_ps(s.k), t01));
+  const __m128 grow = _mm_add_ps(_mm_max_ps(r, _mm_setzero_ps()), _mm_set1_ps(margin));
+  const __m128 grow0 = _mm_shuffle_ps(grow, grow, _MM_SHUFFLE(0, 0, 0, 0));
+  const __m128 grow1 = _mm_shuffle_ps(grow, grow, _MM_SHUFFLE(1, 1, 1, 1));
+  const __m128 x0 = _mm_add_ps(o, _mm_mul_ps(_mm_shuffle_ps(t01, t01, _MM_SHUFFLE(0, 0, 0, 0)), d));
+  const __m128 x1 = _mm_add_ps(o, _mm_mul_ps(_mm_shuffle_ps(t01, t01, _MM_SHUFFLE(1, 1, 1, 1)), d));
+  const __m128 in0 =
+      _mm_and_ps(_mm_cmpge_ps(x0, _mm_sub_ps(lo, grow0)), _mm_cmple_ps(x0, _mm_add_ps(hi, grow0)));
+  const __m128 in1 =
+      _mm_and_ps(_mm_cmpge_ps(x1, _mm_sub_ps(lo, grow1)), _mm_cmple_ps(x1, _mm_add_ps(hi, grow1)));
+  const int mask0 = _mm_movemask_ps(in0), mask1 = _mm_movemask_ps(in1);
+  return ((mask0 & 7) == 7) | ((mask1 & 7) == 7);
+#else
   for (const float t : {s.t0, s.t1}) {
     const float r = s.r0 + s.k * t;
     const float grow = (r > 0.0f ? r : 0.0f) + margin;
@@ -158,6 +175,7 @@ inline bool endpoint_inside(const Box4& box, const imp_shaft& s, float margin) {
     if (inside) return true;
   }
   return false;
+#endif
 }
 
 // [0, 1], NaN -> 0: the last line of defence for hand-made shafts and odd payloads.

@@ -18,16 +18,8 @@
 #endif
 
 #include "asset.h"
+#include "compiler.h"
 #include "texel_decode.h"
-
-#if defined(__GNUC__)
-#define IMP_NOINLINE __attribute__((noinline))
-// The query's lookup is a handful of instructions: always worth inlining into its caller.
-#define IMP_LOOKUP_INLINE inline __attribute__((always_inline))
-#else
-#define IMP_NOINLINE
-#define IMP_LOOKUP_INLINE inline
-#endif
 
 namespace impostor::detail {
 
@@ -42,7 +34,7 @@ inline float blend(float c00, float c10, float c01, float c11, float ax, float a
 
 // The lookup at continuous texel coordinates (fx, fy) when a tap may lie outside the grid.
 template <uint32_t Encoding>
-IMP_NOINLINE float sample_border(const Level& level, float fx, float fy) {
+PCSO_INTERNAL_NOINLINE float sample_border(const Level& level, float fx, float fy) {
   // Written so that NaN fails too: no texel within reach, and no float->int conversion of an
   // out-of-range value below.
   if (!(fx > -1.0f && fx < level.width_f && fy > -1.0f && fy < level.height_f)) return 0.0f;
@@ -222,7 +214,7 @@ inline float border_lookup(const Level& level, __m128 f) {
 #endif
 
 template <uint32_t Encoding>
-IMP_LOOKUP_INLINE float lookup(const Level& level, PlanePoint p) {
+PCSO_INTERNAL_ALWAYS_INLINE float lookup(const Level& level, PlanePoint p) {
 #if defined(__SSE2__)
   bool interior;
   const __m128 f = texel_coordinates(level, p, interior);

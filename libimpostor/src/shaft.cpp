@@ -1,4 +1,5 @@
-// Shaft constructors (DESIGN.md section 1, "Shaft" and "Two widths, not one").
+// Shaft constructors: the centre line, the linear envelope radius r(t) = r0 + k t that
+// culls, and the quadratic footprint w(t)^2 that chooses the level (docs/guide.md).
 //
 // Computed in double from float inputs and rounded once, so the float shaft is as exact as
 // its inputs allow; every output is checked finite, so no NaN ever leaves a constructor.

@@ -258,8 +258,7 @@ ConfigResult evaluate_config(const LoadedMesh& mesh, const Config& config,
     throw std::runtime_error("opening the baked impostor " + config.label() + ": " + err);
   }
   const imp_query_config& query = config.query;
-  r.threshold = imp_asset_similarity_threshold(asset, &query);
-  if (r.threshold < 0.0f) {
+  if (imp_asset_similarity_threshold(asset, &query, &r.threshold) != IMP_OK) {
     imp_asset_close(asset);
     throw std::invalid_argument("invalid query settings for " + config.label());
   }

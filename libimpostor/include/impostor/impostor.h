@@ -404,11 +404,14 @@ static inline imp_query_config imp_query_config_default(void) {
 IMP_API imp_result imp_asset_query(const imp_asset* asset, const imp_query_config* config,
                                    const imp_shaft* shaft, float* visibility, uint32_t* flags);
 
-/* The similarity threshold that queries of `asset` with `config` (NULL: the default) use:
- * config's own, or what IMP_SIMILARITY_AUTO resolves to for this asset. Negative for a
- * NULL asset or an invalid config. */
-IMP_API float imp_asset_similarity_threshold(const imp_asset* asset,
-                                             const imp_query_config* config);
+/* The similarity threshold that queries of `asset` with `config` (NULL: the default) use,
+ * in *out_threshold: config's own, or what IMP_SIMILARITY_AUTO resolves to for this asset.
+ * Preconditions: asset and out_threshold non-NULL (else IMP_ERROR_INVALID_ARGUMENT); config
+ * NULL or valid as for imp_asset_query (else IMP_ERROR_INVALID_ARGUMENT). *out_threshold is
+ * left as it was on error. */
+IMP_API imp_result imp_asset_similarity_threshold(const imp_asset* asset,
+                                                  const imp_query_config* config,
+                                                  float* out_threshold);
 
 /* imp_asset_query over count shafts: visibility[i] and flags[i] (flags may be NULL) answer
  * shafts[i]. Arrays are tightly packed (stride sizeof(imp_shaft), 4, 4 bytes) and must not

@@ -145,8 +145,9 @@ class Asset {
 
   // What the query's similarity threshold resolves to for this asset (IMP_SIMILARITY_AUTO).
   float similarity_threshold(const imp_query_config* config = nullptr) const {
-    const float t = imp_asset_similarity_threshold(handle_, config);
-    if (t < 0.0f) detail::check(IMP_ERROR_INVALID_ARGUMENT, "imp_asset_similarity_threshold");
+    float t = 0.0f;
+    detail::check(imp_asset_similarity_threshold(handle_, config, &t),
+                  "imp_asset_similarity_threshold");
     return t;
   }
 
