@@ -1,4 +1,5 @@
-// Query and open speed of libimpostor (issue 3, item 4). Not a test: it prints figures.
+// Query and open speed of libimpostor, and the exact ray it competes with. Not a test: it
+// prints figures.
 //
 //   build-perf/benchmarks/pcso_query_benchmark [--mesh PATH] [--planes P] [--resolution N]
 //                                              [benchmark flags]
@@ -13,6 +14,9 @@
 //   scene_batch/KIND/ENC   imp_scene_query_batch, a scene of one instance (rotated, scaled)
 //   grid_batch/KIND/unorm8 imp_scene_query_batch, 100 instances on a 10 x 10 grid, shafts
 //                          between random points over the grid (KIND p2p, p2c or c2c)
+//   ray/p2p                one Embree rtcOccluded1 ray per shaft of the p2p set, against the
+//                          mesh the assets were baked from (a renderer's default scene: the
+//                          samples' RayScene without its ground)
 //   shaft/KIND             building the shafts (imp_shaft_*), which `pcso query` also pays
 //   open/SIZE              imp_asset_open_file + imp_asset_close of a baked file
 // KIND is p2p, p2c or c2c with shafts that meet the object (never culled), or `culled` for
@@ -38,6 +42,7 @@
 #include "impostor/impostor.h"
 #include "impostor/impostor.hpp"
 #include "mesh_loader.h"
+#include "ray_scene.h"
 
 namespace {
 
@@ -164,10 +169,10 @@ imp_shaft make_shaft(Kind kind, const Query& q) {
   }
 }
 
-// Far-field queries (DESIGN.md section 4) around a box of centre `c` and half-diagonal `R`:
-// a at 3R from the centre, the centre line through a point within 0.7R of the centre, b at
-// 3R beyond it. p2c puts a ball of 0.5R at b, c2c also one of 0.25R at a. `culled` moves
-// both ends 4R sideways, past the grown box.
+// Far-field queries (both ends well outside the object's box) around a box of centre `c` and
+// half-diagonal `R`: a at 3R from the centre, the centre line through a point within 0.7R of the
+// centre, b at 3R beyond it. p2c puts a ball of 0.5R at b, c2c also one of 0.25R at a. `culled`
+// moves both ends 4R sideways, past the grown box.
 std::vector<Query> make_queries(Kind kind, const std::array<float, 3>& c, float R, uint32_t seed) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<float> uniform(0.0f, 1.0f);
@@ -280,6 +285,21 @@ void bm_batch(benchmark::State& state, Kind kind, uint32_t encoding, bool scene)
   set_per_query(state, set.size());
 }
 
+// The exact answer to a p2p shaft: one occlusion ray along its centre line over [t0, t1].
+void bm_ray(benchmark::State& state) {
+  static const pcso::samples::RayScene rays(mesh().mesh, 0.0, 1);
+  const std::vector<imp_shaft>& set = shafts(Kind::p2p, false);
+  size_t i = 0, blocked = 0;
+  for (auto _ : state) {
+    const imp_shaft& s = set[i];
+    blocked += rays.occluded({s.origin[0], s.origin[1], s.origin[2]},
+                             {s.dir[0], s.dir[1], s.dir[2]}, s.t0, s.t1);
+    i = i + 1 == set.size() ? 0 : i + 1;
+  }
+  benchmark::DoNotOptimize(blocked);
+  set_per_query(state, 1);
+}
+
 void bm_shaft(benchmark::State& state, Kind kind) {
   const std::vector<Query> queries = make_queries(kind, {0, 0, 0}, 1.0f, 1);
   size_t i = 0;
@@ -375,6 +395,7 @@ void register_all() {
                                             encoding, true));
     }
   }
+  with_min(benchmark::RegisterBenchmark("ray/p2p", bm_ray));
   for (Kind kind : {Kind::p2p, Kind::p2c, Kind::c2c}) {
     with_min(benchmark::RegisterBenchmark((std::string("shaft/") + kind_name(kind)).c_str(),
                                           bm_shaft, kind));

@@ -93,12 +93,14 @@ RayScene::RayScene(const Mesh& world_mesh, double ground_half_size, int threads)
                      }
                    });
   const float g = static_cast<float>(ground_half_size);
-  attach_triangles(impl_->device, impl_->scene, kGround, 4, 2, [&](float* v, uint32_t* idx) {
-    const float corners[12] = {-g, 0, -g, -g, 0, g, g, 0, g, g, 0, -g};  // counter-clockwise
-    std::copy(corners, corners + 12, v);                                 // seen from +y
-    const uint32_t triangles[6] = {0, 1, 2, 0, 2, 3};
-    std::copy(triangles, triangles + 6, idx);
-  });
+  if (g > 0.0f) {
+    attach_triangles(impl_->device, impl_->scene, kGround, 4, 2, [&](float* v, uint32_t* idx) {
+      const float corners[12] = {-g, 0, -g, -g, 0, g, g, 0, g, g, 0, -g};  // counter-clockwise
+      std::copy(corners, corners + 12, v);                                 // seen from +y
+      const uint32_t triangles[6] = {0, 1, 2, 0, 2, 3};
+      std::copy(triangles, triangles + 6, idx);
+    });
+  }
   rtcCommitScene(impl_->scene);
   if (rtcGetDeviceError(impl_->device) != RTC_ERROR_NONE) {
     embree_failure(impl_->device, "building the scene");

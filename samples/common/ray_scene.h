@@ -28,7 +28,8 @@ class RayScene {
   };
 
   // `world_mesh` in world space; the ground is the square |x|, |z| <= ground_half_size in the
-  // plane y = 0, facing +y. `threads` bounds Embree's build threads (0: Embree's default).
+  // plane y = 0, facing +y (none when ground_half_size <= 0: the mesh alone, as the query
+  // benchmark times it). `threads` bounds Embree's build threads (0: Embree's default).
   // Throws std::runtime_error when Embree fails.
   RayScene(const Mesh& world_mesh, double ground_half_size, int threads = 0);
   ~RayScene();
