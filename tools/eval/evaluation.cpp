@@ -260,8 +260,7 @@ ConfigResult evaluate_config(const LoadedMesh& mesh, const Config& config,
   }
   const imp_asset* asset = owned.get();
   const imp_query_config& query = config.query;
-  r.threshold = imp_asset_similarity_threshold(asset, &query);
-  if (r.threshold < 0.0f) {
+  if (imp_asset_similarity_threshold(asset, &query, &r.threshold) != IMP_OK) {
     throw std::invalid_argument("invalid query settings for " + config.label());
   }
   const ImpostorResult res = evaluate_impostor(asset, query, set, options);
