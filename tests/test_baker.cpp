@@ -3,8 +3,10 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <numeric>
 
+#include "atomic_file.h"
 #include "bake.h"
 #include "coverage_rasterizer.h"
 #include "planes.h"
@@ -223,6 +225,20 @@ TEST(Bake, TwoBakesWithDifferentThreadCountsAreByteIdentical) {
   const std::vector<uint8_t> seven = bake_impostor(sphere, s);
   EXPECT_EQ(one, two);
   EXPECT_EQ(one, seven);
+}
+
+TEST(Bake, BakeMeshFileWritesWhatBakeImpostorReturns) {
+  const LoadedMesh sphere = as_loaded(uv_sphere(1.0, 8, 16));
+  BakeSettings s;
+  s.resolution = 16;
+  const std::string out = ::testing::TempDir() + "bake_mesh_file.pcso";
+  const BakeReport r = bake_mesh_file(sphere, "arrays", out, s);
+  EXPECT_EQ(read_file(out), bake_impostor(sphere, s));
+  EXPECT_EQ(r.input, "arrays");
+  EXPECT_EQ(r.output, out);
+  EXPECT_EQ(r.triangles, sphere.mesh.triangles.size());
+  EXPECT_EQ(r.bytes, read_file(out).size());
+  std::remove(out.c_str());
 }
 
 TEST(Bake, RejectsBadSettings) {

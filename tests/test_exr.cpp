@@ -656,6 +656,7 @@ TEST_F(ExrTest, VerifyCatchesAFlippedPayloadBitAndATruncatedFile) {
   const VerifyResult r = verify_asset(bit);
   EXPECT_FALSE(r.ok);
   EXPECT_TRUE(contains(r.reason, "checksum")) << r.reason;
+  EXPECT_EQ(r.result, IMP_ERROR_CHECKSUM);
   EXPECT_TRUE(contains(r.line(), "FAIL " + bit + ": ")) << r.line();
 
   const std::string cut = (dir_ / "cut.pcso").string();
@@ -663,6 +664,7 @@ TEST_F(ExrTest, VerifyCatchesAFlippedPayloadBitAndATruncatedFile) {
   const VerifyResult t = verify_asset(cut);
   EXPECT_FALSE(t.ok);
   EXPECT_TRUE(contains(t.reason, "truncated")) << t.reason;
+  EXPECT_EQ(t.result, IMP_ERROR_TRUNCATED);
 
   std::vector<uint8_t> records = bytes;
   records[offsetof(pcso_file_header, plane_count)] ^= 0x01;  // caught by the records checksum

@@ -136,10 +136,20 @@ BakeReport bake_file(const std::string& mesh_path, const std::string& out_path,
                      const BakeSettings& settings) {
   const auto start = std::chrono::steady_clock::now();
   const LoadedMesh loaded = load_mesh(mesh_path, settings.load_limits);
-  const std::vector<uint8_t> bytes = bake_impostor(loaded, settings);
+  const double load_seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  BakeReport report = bake_mesh_file(loaded, mesh_path, out_path, settings);
+  report.seconds += load_seconds;
+  return report;
+}
+
+BakeReport bake_mesh_file(const LoadedMesh& mesh, const std::string& input_name,
+                          const std::string& out_path, const BakeSettings& settings) {
+  const auto start = std::chrono::steady_clock::now();
+  const std::vector<uint8_t> bytes = bake_impostor(mesh, settings);
   write_file_atomic(out_path, bytes);
   return bake_report(
-      mesh_path, out_path, loaded, settings, bytes,
+      input_name, out_path, mesh, settings, bytes,
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
 }
 

@@ -45,6 +45,12 @@ BakeReport bake_report(const std::string& mesh_path, const std::string& out_path
                        const LoadedMesh& mesh, const BakeSettings& settings,
                        const std::vector<uint8_t>& bytes, double seconds);
 
+// Bakes `mesh` (already validated: validate_mesh) and writes `out_path` atomically; the
+// report's input is `input_name`. For meshes that come from memory (the Python module's
+// numpy arrays) rather than a file. Throws as bake_file.
+BakeReport bake_mesh_file(const LoadedMesh& mesh, const std::string& input_name,
+                          const std::string& out_path, const BakeSettings& settings);
+
 // Loads, validates and bakes `mesh_path`, then writes `out_path` atomically. Throws
 // InputError (bad mesh) or std::runtime_error (I/O); on any error no output file is left.
 BakeReport bake_file(const std::string& mesh_path, const std::string& out_path,

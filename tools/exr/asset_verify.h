@@ -5,12 +5,15 @@
 #include <string>
 #include <vector>
 
+#include "impostor/impostor.h"
+
 namespace pcso {
 
 struct VerifyResult {
   std::string path;
   bool ok = false;
-  std::string reason;  // why it failed, naming the offending values; empty when ok
+  std::string reason;          // why it failed, naming the offending values; empty when ok
+  imp_result result = IMP_OK;  // libimpostor's code for the failure
 
   // "OK path" or "FAIL path: reason".
   std::string line() const;
