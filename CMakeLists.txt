@@ -21,6 +21,7 @@ option(PCSO_BUILD_SAMPLES "Build the sample renderers" ON)
 option(PCSO_BUILD_BENCHMARKS "Build the Google Benchmark programs" OFF)
 option(PCSO_BUILD_FUZZERS "Build the libFuzzer harnesses (needs clang)" OFF)
 set(PCSO_SANITIZE "" CACHE STRING "Sanitizers: empty, 'address' (ASan+UBSan) or 'thread'")
+include(PcsoPython)  # PCSO_BUILD_PYTHON: on when pybind11 and NumPy are found
 
 # Warnings for our own targets only; third-party headers come in as SYSTEM.
 add_library(pcso_warnings INTERFACE)

@@ -10,6 +10,7 @@ packages=(
   libcli11-dev libembree-dev libxxhash-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   gnuplot-nox clang libclang-rt-14-dev
+  python3-dev pybind11-dev python3-numpy python3-pytest python3-matplotlib
 )
 
 SUDO=""

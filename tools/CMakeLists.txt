@@ -11,3 +11,6 @@ add_subdirectory(eval)
 add_subdirectory(exr)  # EXR export/import, contact sheets, verify (pcso_exr)
 add_subdirectory(batch)  # batch baking of asset libraries (pcso_batch); after exr, for --exr
 add_subdirectory(pcso)
+if(PCSO_BUILD_PYTHON)
+  add_subdirectory(python)  # the `pcso` Python module (cmake/PcsoPython.cmake decides)
+endif()

@@ -1,0 +1,110 @@
+// pcso.Scene: instances of assets under affine transforms, queried like an asset.
+#include <array>
+#include <cstring>
+#include <mutex>
+#include <shared_mutex>
+#include <string>
+#include <vector>
+
+#include "bindings.h"
+
+namespace pcso::python {
+
+namespace {
+
+// The Python-side pcso.Scene. It keeps every instanced asset open, and a lock keeps
+// changes (add, set_mask, commit) from racing with queries that run without the GIL.
+class SceneObject {
+ public:
+  uint32_t add(const AssetObject& asset, const py::object& matrix);
+  py::tuple query(const ShaftArrays& shafts, const imp_query_config& config, int threads) const;
+  uint32_t size() const { return scene_.size(); }
+
+ private:
+  std::vector<SharedAsset> assets_;  // declared before scene_: destroyed after it
+  impostor::Scene scene_;
+  mutable std::shared_mutex mutex_;
+};
+
+// A 3x4 or 4x4 object-to-world matrix as the 12 row-major floats of imp_scene_add_instance.
+std::array<float, 12> affine_rows(const py::object& matrix) {
+  using DoubleArray = py::array_t<double, py::array::c_style | py::array::forcecast>;
+  DoubleArray m = DoubleArray::ensure(matrix);
+  if (!m) {
+    PyErr_Clear();
+    throw py::value_error("matrix: expected a 3x4 or 4x4 array of numbers");
+  }
+  if (m.ndim() != 2 || m.shape(1) != 4 || (m.shape(0) != 3 && m.shape(0) != 4)) {
+    std::string shape;
+    for (py::ssize_t d = 0; d < m.ndim(); ++d)
+      shape += (d ? ", " : "") + std::to_string(m.shape(d));
+    throw py::value_error("matrix: expected shape (3, 4) or (4, 4), got (" + shape + ")");
+  }
+  if (m.shape(0) == 4 &&
+      !(m.at(3, 0) == 0 && m.at(3, 1) == 0 && m.at(3, 2) == 0 && m.at(3, 3) == 1)) {
+    throw py::value_error("matrix: the last row of a 4x4 matrix must be 0 0 0 1 (affine), got " +
+                          std::to_string(m.at(3, 0)) + " " + std::to_string(m.at(3, 1)) + " " +
+                          std::to_string(m.at(3, 2)) + " " + std::to_string(m.at(3, 3)));
+  }
+  std::array<float, 12> rows;
+  for (size_t i = 0; i < 12; ++i) rows[i] = float(m.data()[i]);
+  return rows;
+}
+
+uint32_t SceneObject::add(const AssetObject& asset, const py::object& matrix) {
+  const std::array<float, 12> rows = affine_rows(matrix);
+  const SharedAsset& shared = asset.shared();
+  std::unique_lock<std::shared_mutex> lock(mutex_);
+  uint32_t id = 0;
+  const imp_result r = imp_scene_add_instance(scene_.get(), shared->get(), rows.data(), &id);
+  if (r == IMP_ERROR_INVALID_ARGUMENT) {
+    throw py::value_error("matrix: must be finite and invertible, got " +
+                          std::string(py::str(matrix)));
+  }
+  if (r != IMP_OK) throw impostor::Error(r, "imp_scene_add_instance: " + result_name(r));
+  assets_.push_back(shared);
+  return id;
+}
+
+imp_result scene_batch(const void* scene, const imp_query_config* config, const imp_shaft* shafts,
+                       size_t count, float* visibility, uint32_t* flags) {
+  return imp_scene_query_batch(static_cast<const imp_scene*>(scene), config, shafts, count,
+                               visibility, flags);
+}
+
+py::tuple SceneObject::query(const ShaftArrays& shafts, const imp_query_config& config,
+                             int threads) const {
+  std::shared_lock<std::shared_mutex> lock(mutex_);
+  return run_query(shafts, scene_.get(), &scene_batch, config, threads);
+}
+
+}  // namespace
+
+void register_scene(py::module_& m) {
+  py::class_<SceneObject>(m, "Scene",
+                          "Instances of assets in world space (libimpostor's imp_scene). A "
+                          "shaft's visibility through the scene is the product of the "
+                          "visibilities of the instances it meets. The scene keeps its assets "
+                          "open.")
+      .def(py::init<>(), "An empty scene")
+      .def("add", &SceneObject::add, py::arg("asset"), py::arg("matrix"),
+           "Adds an instance of asset under the object-to-world matrix, a 3x4 or 4x4 array "
+           "(row-major: world = M[:3, :3] @ p + M[:3, 3]; a 4x4 must end in 0 0 0 1). Returns "
+           "the instance id: 0, 1, ... in order of addition.")
+      .def(
+          "query",
+          [](const SceneObject& s, const py::object& a, const py::object& ra, const py::object& b,
+             const py::object& rb, int threads, const py::kwargs& config) {
+            return s.query(shaft_arrays(a, ra, b, rb), query_config(config, true), threads);
+          },
+          py::arg("a"), py::arg("ra"), py::arg("b"), py::arg("rb"), py::kw_only(),
+          py::arg("threads") = 0,
+          "Visibility of N world-space shafts through the scene: as Asset.query; flags are "
+          "OR-ed over the instances a shaft meets.")
+      .def("__len__", &SceneObject::size, "The number of instances")
+      .def("__repr__", [](const SceneObject& s) {
+        return "<pcso.Scene with " + std::to_string(s.size()) + " instances>";
+      });
+}
+
+}  // namespace pcso::python
