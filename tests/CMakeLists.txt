@@ -78,3 +78,32 @@ if(PCSO_BUILD_TOOLS)
   target_compile_definitions(test_query_command PRIVATE PCSO_BINARY="$<TARGET_FILE:pcso>")
   add_dependencies(test_query_command pcso)
 endif()
+
+# The Python module (tools/python) through pytest, with the build tree's package first on the
+# path. Under a sanitizer the interpreter itself is not instrumented, so the sanitizer's runtime
+# is preloaded (and LeakSanitizer is off: CPython keeps its allocations until exit by design).
+if(TARGET pcso_python)
+  execute_process(COMMAND ${Python3_EXECUTABLE} -c "import pytest"
+                  RESULT_VARIABLE pcso_pytest_missing OUTPUT_QUIET ERROR_QUIET)
+  if(pcso_pytest_missing)
+    message(STATUS "pcso Python tests: no ctest entry, ${Python3_EXECUTABLE} has no pytest "
+                   "(Debian: python3-pytest)")
+  else()
+    set(pcso_python_env "PYTHONPATH=${PROJECT_BINARY_DIR}/python")
+    if(PCSO_SANITIZE STREQUAL "address")
+      set(pcso_sanitizer_runtime libasan.so)
+      list(APPEND pcso_python_env "ASAN_OPTIONS=detect_leaks=0")
+    elseif(PCSO_SANITIZE STREQUAL "thread")
+      set(pcso_sanitizer_runtime libtsan.so)
+    endif()
+    if(pcso_sanitizer_runtime)
+      execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=${pcso_sanitizer_runtime}
+                      OUTPUT_VARIABLE pcso_preload OUTPUT_STRIP_TRAILING_WHITESPACE)
+      list(APPEND pcso_python_env "LD_PRELOAD=${pcso_preload}")
+    endif()
+    add_test(NAME python.pcso
+             COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider
+                     ${CMAKE_CURRENT_SOURCE_DIR}/python)
+    set_tests_properties(python.pcso PROPERTIES LABELS unit ENVIRONMENT "${pcso_python_env}")
+  endif()
+endif()

@@ -1,0 +1,120 @@
+"""Queries from numpy against libimpostor's own answers, bit for bit."""
+
+import threading
+
+import pytest
+
+np = pytest.importorskip("numpy")
+pcso = pytest.importorskip("pcso")
+
+import clib  # noqa: E402  (needs pcso loaded first)
+from conftest import random_shafts  # noqa: E402
+
+
+def bits(x):
+    return np.asarray(x, dtype=np.float32).view(np.uint32)
+
+
+@pytest.mark.parametrize("threads", [1, 3, 0])
+def test_asset_query_equals_the_c_batch_call_bit_for_bit(asset_path, threads):
+    a, ra, b, rb = random_shafts(3000)
+    c = clib.CAsset(asset_path)
+    try:
+        want_v, want_f = c.query(clib.shafts(a, ra, b, rb))
+    finally:
+        c.close()
+    with pcso.Asset.open(asset_path) as asset:
+        v, f = asset.query(a, ra, b, rb, threads=threads)
+    assert v.dtype == np.float32 and f.dtype == np.uint32 and v.shape == f.shape == (3000,)
+    assert np.array_equal(bits(v), bits(want_v))
+    assert np.array_equal(f, want_f)
+    # The shafts really exercise the impostor: some blocked, some culled, some partial.
+    assert (v < 0.5).any() and (f & pcso.FLAG_CULLED).any() and ((v > 0.05) & (v < 0.95)).any()
+
+
+def test_config_keywords_reach_the_library(asset_path):
+    a, ra, b, rb = random_shafts(1000, seed=2)
+    config = dict(similarity_threshold=0.9, level_selection=pcso.LEVEL_BY_ENVELOPE,
+                  fallback=pcso.FALLBACK_UNOCCLUDED, fallback_plane_count=2,
+                  wide_rule=pcso.WIDE_CLAMP_TOP, weighting=pcso.WEIGHT_SIMILARITY)
+    c = clib.CAsset(asset_path)
+    try:
+        want_v, want_f = c.query(clib.shafts(a, ra, b, rb), clib.default_config(**config))
+        default_v, _ = c.query(clib.shafts(a, ra, b, rb))
+    finally:
+        c.close()
+    with pcso.Asset.open(asset_path) as asset:
+        v, f = asset.query(a, ra, b, rb, **config)
+        assert asset.similarity_threshold(similarity_threshold=0.9) == pytest.approx(0.9)
+    assert np.array_equal(bits(v), bits(want_v)) and np.array_equal(f, want_f)
+    assert not np.array_equal(bits(v), bits(default_v))  # the config changed the answers
+
+
+def test_scalar_radii_lists_and_float64_inputs_convert(asset_path):
+    a, _, b, _ = random_shafts(64, seed=3)
+    with pcso.Asset.open(asset_path) as asset:
+        v1, f1 = asset.query(a, 0.0, b, 0.3)
+        v2, f2 = asset.query(a.astype(np.float32), np.zeros(64), b.tolist(), np.full(64, 0.3))
+        empty_v, empty_f = asset.query(np.zeros((0, 3)), 0, np.zeros((0, 3)), 0)
+    assert np.array_equal(bits(v1), bits(v2)) and np.array_equal(f1, f2)
+    assert empty_v.shape == empty_f.shape == (0,)
+
+
+def test_sphere_to_sphere_is_symmetric(asset_path):
+    a, ra, b, rb = random_shafts(500, seed=4, kinds=("c2c",))
+    with pcso.Asset.open(asset_path) as asset:
+        ab, _ = asset.query(a, ra, b, rb)
+        ba, _ = asset.query(b, rb, a, ra)
+    assert np.array_equal(bits(ab), bits(ba))
+
+
+def test_scene_query_equals_the_c_scene(asset_path, float_asset_path):
+    a, ra, b, rb = random_shafts(2000, seed=5)
+    a, b = a * 2, b * 2  # the instances spread over a wider area
+    matrices = [np.eye(4)[:3], np.array([[0, 0, 1.5, 2], [0, 1, 0, 0.5], [-1.5, 0, 0, -1]]),
+                np.array([[0.5, 0, 0, -2], [0, 0.7, 0, 1], [0, 0, 0.5, 1], [0, 0, 0, 1]])]
+    ca, cf = clib.CAsset(asset_path), clib.CAsset(float_asset_path)
+    cs = clib.CScene()
+    try:
+        for m, c in zip(matrices, (ca, cf, ca)):
+            cs.add(c, m)
+        want_v, want_f = cs.query(clib.shafts(a, ra, b, rb))
+    finally:
+        cs.close()
+        ca.close()
+        cf.close()
+    scene = pcso.Scene()
+    with pcso.Asset.open(asset_path) as asset, pcso.Asset.open(float_asset_path) as fa:
+        ids = [scene.add(x, m) for m, x in zip(matrices, (asset, fa, asset))]
+    assert ids == [0, 1, 2] and len(scene) == 3
+    v, f = scene.query(a, ra, b, rb, threads=2)  # the assets are closed: the scene holds them
+    assert np.array_equal(bits(v), bits(want_v)) and np.array_equal(f, want_f)
+    assert (v < 0.9).any()
+
+
+def test_answers_do_not_depend_on_the_thread_count(asset_path):
+    a, ra, b, rb = random_shafts(20000, seed=6)
+    with pcso.Asset.open(asset_path) as asset:
+        results = [asset.query(a, ra, b, rb, threads=t) for t in (1, 2, 5, 0)]
+    for v, f in results[1:]:
+        assert np.array_equal(bits(v), bits(results[0][0])) and np.array_equal(f, results[0][1])
+
+
+def test_concurrent_queries_from_python_threads(asset_path):
+    """The GIL is released during queries; threads sharing one asset get the same answers."""
+    a, ra, b, rb = random_shafts(5000, seed=7)
+    asset = pcso.Asset.open(asset_path)
+    want, _ = asset.query(a, ra, b, rb, threads=1)
+    got = [None] * 4
+
+    def work(i):
+        got[i] = asset.query(a, ra, b, rb, threads=2)[0]
+
+    workers = [threading.Thread(target=work, args=(i,)) for i in range(4)]
+    for w in workers:
+        w.start()
+    for w in workers:
+        w.join()
+    asset.close()
+    for g in got:
+        assert np.array_equal(bits(g), bits(want))
