@@ -71,12 +71,9 @@ bool finite3(const float* p) {
 }
 
 // The kinds follow from the radii: both 0 point to point, one 0 a cone from that point to
-// the other ball, both > 0 the frustum between the balls.
-ShaftProblem build_shaft(const float* a, float ra, const float* b, float rb, imp_shaft* out) {
-  if (!finite3(a)) return ShaftProblem::kPointA;
-  if (!finite3(b)) return ShaftProblem::kPointB;
-  if (!(ra >= 0.0f) || !std::isfinite(ra)) return ShaftProblem::kRadiusA;
-  if (!(rb >= 0.0f) || !std::isfinite(rb)) return ShaftProblem::kRadiusB;
+// the other ball, both > 0 the frustum between the balls. The constructors refuse what they
+// cannot build (non-finite values, negative radii, a == b); diagnose() then says which.
+bool build_shaft(const float* a, float ra, const float* b, float rb, imp_shaft* out) {
   imp_result r;
   if (ra == 0.0f && rb == 0.0f) {
     r = imp_shaft_point_to_point(a, b, out);
@@ -87,7 +84,15 @@ ShaftProblem build_shaft(const float* a, float ra, const float* b, float rb, imp
   } else {
     r = imp_shaft_sphere_to_sphere(a, ra, b, rb, out);
   }
-  return r == IMP_OK ? ShaftProblem::kNone : ShaftProblem::kCoincide;
+  return r == IMP_OK;
+}
+
+ShaftProblem diagnose(const float* a, float ra, const float* b, float rb) {
+  if (!finite3(a)) return ShaftProblem::kPointA;
+  if (!finite3(b)) return ShaftProblem::kPointB;
+  if (!(ra >= 0.0f) || !std::isfinite(ra)) return ShaftProblem::kRadiusA;
+  if (!(rb >= 0.0f) || !std::isfinite(rb)) return ShaftProblem::kRadiusB;
+  return ShaftProblem::kCoincide;
 }
 
 std::string point_string(const float* p) {
@@ -196,9 +201,12 @@ py::tuple run_query(const ShaftArrays& s, const void* object, BatchQuery batch,
       const size_t begin = chunk * kChunk, n = std::min(kChunk, s.count - begin);
       for (size_t j = 0; j < n; ++j) {
         const size_t i = begin + j;
-        const ShaftProblem p =
-            build_shaft(a + 3 * i, ra[i * ra_step], b + 3 * i, rb[i * rb_step], &shafts[j]);
-        if (p != ShaftProblem::kNone) return failure.record(i, p, IMP_OK);
+        const float* ai = a + 3 * i;
+        const float* bi = b + 3 * i;
+        const float rai = ra[i * ra_step], rbi = rb[i * rb_step];
+        if (!build_shaft(ai, rai, bi, rbi, &shafts[j])) {
+          return failure.record(i, diagnose(ai, rai, bi, rbi), IMP_OK);
+        }
       }
       const imp_result r = batch(object, &config, shafts.data(), n, vis + begin, fl + begin);
       if (r != IMP_OK) return failure.record(begin, ShaftProblem::kNone, r);
