@@ -26,8 +26,18 @@ class QueryConfig(ctypes.Structure):
                 ("weighting", ctypes.c_uint32)]
 
 
+class SceneQueryConfig(QueryConfig):
+    """imp_query_config with the fields scene queries read."""
+    _fields_ = [("instance_mask", ctypes.c_uint32), ("skip_instance", ctypes.c_uint32),
+                ("min_visibility", ctypes.c_float)]
+
+
 def default_config(**fields):
-    c = QueryConfig(ctypes.sizeof(QueryConfig), pcso.SIMILARITY_AUTO, 0, 0, 3, 0, 0)
+    scene = any(k in fields for k in ("instance_mask", "skip_instance", "min_visibility"))
+    kind = SceneQueryConfig if scene else QueryConfig
+    c = kind(ctypes.sizeof(kind), pcso.SIMILARITY_AUTO, 0, 0, 3, 0, 0)
+    if scene:
+        c.instance_mask, c.skip_instance, c.min_visibility = pcso.MASK_ALL, pcso.INSTANCE_NONE, 0
     for k, v in fields.items():
         setattr(c, k, v)
     return c
@@ -52,13 +62,13 @@ lib.imp_shaft_sphere_to_sphere.argtypes = [_vec3, ctypes.c_float, _vec3, ctypes.
 lib.imp_asset_open_file.argtypes = [ctypes.c_char_p, _p, ctypes.POINTER(_p), ctypes.c_char_p,
                                     ctypes.c_size_t]
 lib.imp_asset_close.argtypes = [_p]
-lib.imp_asset_query_batch.argtypes = [_p, ctypes.POINTER(QueryConfig), ctypes.POINTER(Shaft),
-                                      ctypes.c_size_t, _p, _p]
+lib.imp_asset_query_batch.argtypes = [_p, _p, ctypes.POINTER(Shaft), ctypes.c_size_t, _p, _p]
 lib.imp_scene_create.argtypes = [ctypes.POINTER(_p)]
 lib.imp_scene_add_instance.argtypes = [_p, _p, ctypes.c_float * 12, _p]
-lib.imp_scene_query_batch.argtypes = [_p, ctypes.POINTER(QueryConfig), ctypes.POINTER(Shaft),
-                                      ctypes.c_size_t, _p, _p]
+lib.imp_scene_query_batch.argtypes = [_p, _p, ctypes.POINTER(Shaft), ctypes.c_size_t, _p, _p]
 lib.imp_scene_destroy.argtypes = [_p]
+lib.imp_scene_commit.argtypes = [_p]
+lib.imp_scene_set_instance_mask.argtypes = [_p, ctypes.c_uint32, ctypes.c_uint32]
 lib.imp_level_texel.argtypes = [_p, ctypes.c_uint32, ctypes.c_uint32, ctypes.c_uint32,
                                 ctypes.c_uint32]
 lib.imp_level_texel.restype = ctypes.c_float
@@ -91,7 +101,8 @@ def _batch(fn, handle, config, shaft_array):
     n = len(shaft_array)
     vis = np.empty(n, dtype=np.float32)
     flags = np.empty(n, dtype=np.uint32)
-    _check(fn(handle, ctypes.byref(config), shaft_array, n, vis.ctypes.data, flags.ctypes.data),
+    _check(fn(handle, ctypes.addressof(config), shaft_array, n, vis.ctypes.data,
+              flags.ctypes.data),
            fn.__name__)
     return vis, flags
 
@@ -126,6 +137,12 @@ class CScene:
     def add(self, asset, matrix):
         rows = (ctypes.c_float * 12)(*np.asarray(matrix, dtype=np.float32)[:3].ravel())
         _check(lib.imp_scene_add_instance(self.handle, asset.handle, rows, None), "add_instance")
+
+    def set_mask(self, instance, mask):
+        _check(lib.imp_scene_set_instance_mask(self.handle, instance, mask), "set_instance_mask")
+
+    def commit(self):
+        _check(lib.imp_scene_commit(self.handle), "imp_scene_commit")
 
     def query(self, shaft_array, config=None):
         return _batch(lib.imp_scene_query_batch, self.handle, config or default_config(),

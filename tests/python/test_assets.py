@@ -196,6 +196,7 @@ def test_a_scene_keeps_its_assets_alive(float_asset_path):
     asset = pcso.Asset.open(float_asset_path)
     scene = pcso.Scene()
     scene.add(asset, np.eye(4))
+    scene.commit()
     before, _ = scene.query(shafts[0], [0, 0.2, 0.5], shafts[1], 0.4)
     del asset
     gc.collect()

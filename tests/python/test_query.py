@@ -78,7 +78,14 @@ def test_scene_query_equals_the_c_scene(asset_path, float_asset_path):
     try:
         for m, c in zip(matrices, (ca, cf, ca)):
             cs.add(c, m)
-        want_v, want_f = cs.query(clib.shafts(a, ra, b, rb))
+        cs.commit()
+        c_shafts = clib.shafts(a, ra, b, rb)
+        want_v, want_f = cs.query(c_shafts)
+        want_skip, _ = cs.query(c_shafts, clib.default_config(skip_instance=1))
+        want_cut, _ = cs.query(c_shafts, clib.default_config(min_visibility=0.5))
+        cs.set_mask(2, 0b10)
+        cs.commit()
+        want_masked, want_masked_f = cs.query(c_shafts, clib.default_config(instance_mask=0b01))
     finally:
         cs.close()
         ca.close()
@@ -87,9 +94,39 @@ def test_scene_query_equals_the_c_scene(asset_path, float_asset_path):
     with pcso.Asset.open(asset_path) as asset, pcso.Asset.open(float_asset_path) as fa:
         ids = [scene.add(x, m) for m, x in zip(matrices, (asset, fa, asset))]
     assert ids == [0, 1, 2] and len(scene) == 3
+    with pytest.raises(pcso.Error) as e:
+        scene.query(a, ra, b, rb)
+    assert e.value.code == "IMP_ERROR_SCENE_NOT_COMMITTED"
+    scene.commit()
     v, f = scene.query(a, ra, b, rb, threads=2)  # the assets are closed: the scene holds them
     assert np.array_equal(bits(v), bits(want_v)) and np.array_equal(f, want_f)
     assert (v < 0.9).any()
+    skip, _ = scene.query(a, ra, b, rb, skip=1)
+    cut, _ = scene.query(a, ra, b, rb, min_visibility=0.5)
+    assert np.array_equal(bits(skip), bits(want_skip)) and not np.array_equal(skip, v)
+    assert np.array_equal(bits(cut), bits(want_cut))
+    assert np.array_equal(bits(scene.query(a, ra, b, rb, skip=None)[0]), bits(v))
+    scene.set_mask(2, 0b10)
+    with pytest.raises(pcso.Error, match="SCENE_NOT_COMMITTED"):
+        scene.query(a, ra, b, rb)
+    scene.commit()
+    masked, masked_f = scene.query(a, ra, b, rb, mask=0b01)
+    assert np.array_equal(bits(masked), bits(want_masked)) and np.array_equal(masked_f, want_masked_f)
+    assert not np.array_equal(masked, v)
+    with pytest.raises(pcso.Error) as e:
+        scene.set_mask(3, 1)
+    assert e.value.code == "IMP_ERROR_OUT_OF_RANGE"
+    with pytest.raises(ValueError, match="min_visibility"):
+        scene.query(a, ra, b, rb, min_visibility=2.0)
+    with pytest.raises(TypeError, match="unexpected keyword argument 'mask'"):
+        pcso.Asset.open(asset_path).query(a, ra, b, rb, mask=1)
+
+
+def test_an_empty_committed_scene_answers_one():
+    scene = pcso.Scene()
+    scene.commit()
+    v, f = scene.query(np.zeros((2, 3)), 0, np.ones((2, 3)), 0.5)
+    assert np.array_equal(v, [1, 1])
 
 
 def test_answers_do_not_depend_on_the_thread_count(asset_path):

@@ -85,8 +85,8 @@ void register_asset(py::module_& m);
 
 // imp_query_config_default() with the fields named in `kwargs` (similarity_threshold,
 // level_selection, fallback, fallback_plane_count, wide_rule, weighting; with `scene_fields`
-// also mask, skip and min_visibility). TypeError for any other keyword, ValueError for a value
-// of the wrong type.
+// also mask (instance_mask), skip (skip_instance, None for none) and min_visibility).
+// TypeError for any other keyword, ValueError for a value of the wrong type.
 imp_query_config query_config(const py::kwargs& kwargs, bool scene_fields);
 
 // The shafts of a vectorised query: a, b of shape (N, 3), ra, rb of shape (N,) or scalars, as

@@ -156,13 +156,20 @@ imp_query_config query_config(const py::kwargs& kwargs, bool scene_fields) {
         c.wide_rule = value.cast<uint32_t>();
       } else if (k == "weighting") {
         c.weighting = value.cast<uint32_t>();
+      } else if (scene_fields && k == "mask") {
+        c.instance_mask = value.cast<uint32_t>();
+      } else if (scene_fields && k == "skip") {
+        c.skip_instance = value.is_none() ? IMP_INSTANCE_NONE : value.cast<uint32_t>();
+      } else if (scene_fields && k == "min_visibility") {
+        c.min_visibility = value.cast<float>();
       } else {
-        (void)scene_fields;
         throw py::type_error("query() got an unexpected keyword argument '" + k + "'");
       }
     } catch (const py::cast_error&) {
       throw py::value_error(k + ": expected " +
-                            (k == "similarity_threshold" ? "a float" : "a non-negative integer") +
+                            (k == "similarity_threshold" || k == "min_visibility"
+                                 ? "a float"
+                                 : "a non-negative integer") +
                             ", got " + std::string(py::repr(value)));
     }
   }
@@ -234,7 +241,8 @@ py::tuple run_query(const ShaftArrays& s, const void* object, BatchQuery batch,
   if (failure.result == IMP_ERROR_INVALID_ARGUMENT) {
     throw py::value_error(
         "query config: refused by libimpostor (similarity_threshold must be in [0, 1] or "
-        "SIMILARITY_AUTO, fallback_plane_count in 1..8, enums known)");
+        "SIMILARITY_AUTO, fallback_plane_count in 1..8, min_visibility in [0, 1], enums "
+        "known)");
   }
   if (failure.result != IMP_OK) {
     throw impostor::Error(failure.result,
@@ -259,6 +267,8 @@ void register_query_constants(py::module_& m) {
   m.attr("FLAG_ENDPOINT_INSIDE") = IMP_FLAG_ENDPOINT_INSIDE;
   m.attr("FLAG_SHORT_SHAFT") = IMP_FLAG_SHORT_SHAFT;
   m.attr("FLAG_UNRELIABLE_MASK") = IMP_FLAG_UNRELIABLE_MASK;
+  m.attr("MASK_ALL") = IMP_MASK_ALL;
+  m.attr("INSTANCE_NONE") = IMP_INSTANCE_NONE;
   m.attr("ENCODING_UNORM8") = uint32_t(IMP_ENCODING_UNORM8);
   m.attr("ENCODING_UNORM16") = uint32_t(IMP_ENCODING_UNORM16);
   m.attr("ENCODING_HALF") = uint32_t(IMP_ENCODING_HALF);

@@ -18,6 +18,15 @@ class SceneObject {
  public:
   uint32_t add(const AssetObject& asset, const py::object& matrix);
   py::tuple query(const ShaftArrays& shafts, const imp_query_config& config, int threads) const;
+  void set_mask(uint32_t id, uint32_t mask) {
+    std::unique_lock<std::shared_mutex> lock(mutex_);
+    scene_.set_mask(id, mask);
+  }
+  void commit() {
+    py::gil_scoped_release release;  // a BVH over many instances takes a while
+    std::unique_lock<std::shared_mutex> lock(mutex_);
+    scene_.commit();
+  }
   uint32_t size() const { return scene_.size(); }
 
  private:
@@ -90,7 +99,17 @@ void register_scene(py::module_& m) {
       .def("add", &SceneObject::add, py::arg("asset"), py::arg("matrix"),
            "Adds an instance of asset under the object-to-world matrix, a 3x4 or 4x4 array "
            "(row-major: world = M[:3, :3] @ p + M[:3, 3]; a 4x4 must end in 0 0 0 1). Returns "
-           "the instance id: 0, 1, ... in order of addition.")
+           "the instance id: 0, 1, ... in order of addition. The scene must be committed "
+           "again before the next query.")
+      .def("set_mask", &SceneObject::set_mask, py::arg("id"), py::arg("mask"),
+           "Sets the 32-bit mask of instance id (MASK_ALL when added): queries with mask=m "
+           "visit it only when (mask & m) != 0. pcso.Error (IMP_ERROR_OUT_OF_RANGE) for an "
+           "unknown id. The scene must be committed again before the next query.")
+      .def("commit", &SceneObject::commit,
+           "Builds the scene's acceleration structure (a BVH over the instances' world "
+           "boxes). Required before queries and after any add() or set_mask(); queries on a "
+           "scene changed since its last commit raise pcso.Error "
+           "(IMP_ERROR_SCENE_NOT_COMMITTED).")
       .def(
           "query",
           [](const SceneObject& s, const py::object& a, const py::object& ra, const py::object& b,
@@ -99,8 +118,11 @@ void register_scene(py::module_& m) {
           },
           py::arg("a"), py::arg("ra"), py::arg("b"), py::arg("rb"), py::kw_only(),
           py::arg("threads") = 0,
-          "Visibility of N world-space shafts through the scene: as Asset.query; flags are "
-          "OR-ed over the instances a shaft meets.")
+          "Visibility of N world-space shafts through the committed scene: as Asset.query; "
+          "flags are OR-ed over the instances a shaft meets. Scene keywords: mask (visit only "
+          "instances whose mask shares a bit with it), skip (an instance id to ignore, e.g. "
+          "the one a shading point lies on), min_visibility (opacity cut in [0, 1]: answers "
+          "below it may be partial products).")
       .def("__len__", &SceneObject::size, "The number of instances")
       .def("__repr__", [](const SceneObject& s) {
         return "<pcso.Scene with " + std::to_string(s.size()) + " instances>";

@@ -25,6 +25,8 @@ FLAG_WIDER_THAN_PYRAMID: int
 FLAG_ENDPOINT_INSIDE: int
 FLAG_SHORT_SHAFT: int
 FLAG_UNRELIABLE_MASK: int
+MASK_ALL: int
+INSTANCE_NONE: int
 ENCODING_UNORM8: int
 ENCODING_UNORM16: int
 ENCODING_HALF: int
@@ -188,6 +190,10 @@ class Scene:
     def __init__(self) -> None: ...
     def add(self, asset: Asset, matrix: ArrayLike) -> int:
         """Adds an instance under a 3x4 or 4x4 object-to-world matrix; returns its id."""
+    def set_mask(self, id: int, mask: int) -> None:
+        """Sets instance id's 32-bit mask (MASK_ALL when added)."""
+    def commit(self) -> None:
+        """Builds the BVH; required before queries and after add() or set_mask()."""
     def query(
         self,
         a: ArrayLike,
@@ -202,7 +208,12 @@ class Scene:
         fallback_plane_count: int = ...,
         wide_rule: int = ...,
         weighting: int = ...,
-    ) -> QueryResult: ...
+        mask: int = ...,
+        skip: Optional[int] = None,
+        min_visibility: float = 0.0,
+    ) -> QueryResult:
+        """As Asset.query through the committed scene; mask, skip and min_visibility select
+        instances and cut the traversal (imp_query_config)."""
     def __len__(self) -> int: ...
 
 BakeReport = Dict[str, Any]
