@@ -83,8 +83,10 @@ if(PCSO_BUILD_TOOLS)
 endif()
 
 # The Python module (tools/python) through pytest, with the build tree's package first on the
-# path. Under a sanitizer the interpreter itself is not instrumented, so the sanitizer's runtime
-# is preloaded (and LeakSanitizer is off: CPython keeps its allocations until exit by design).
+# path. Under AddressSanitizer the interpreter itself is not instrumented, so the sanitizer's
+# runtime is preloaded, with libstdc++ (ASan resolves its exception interceptor at start-up,
+# before the module would load libstdc++); LeakSanitizer is off: CPython keeps its
+# allocations until exit by design.
 if(TARGET pcso_python)
   execute_process(COMMAND ${Python3_EXECUTABLE} -c "import pytest"
                   RESULT_VARIABLE pcso_pytest_missing OUTPUT_QUIET ERROR_QUIET)
@@ -94,15 +96,12 @@ if(TARGET pcso_python)
   else()
     set(pcso_python_env "PYTHONPATH=${PROJECT_BINARY_DIR}/python")
     if(PCSO_SANITIZE STREQUAL "address")
-      set(pcso_sanitizer_runtime libasan.so)
-      list(APPEND pcso_python_env "ASAN_OPTIONS=detect_leaks=0")
-    elseif(PCSO_SANITIZE STREQUAL "thread")
-      set(pcso_sanitizer_runtime libtsan.so)
-    endif()
-    if(pcso_sanitizer_runtime)
-      execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=${pcso_sanitizer_runtime}
-                      OUTPUT_VARIABLE pcso_preload OUTPUT_STRIP_TRAILING_WHITESPACE)
-      list(APPEND pcso_python_env "LD_PRELOAD=${pcso_preload}")
+      execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=libasan.so
+                      OUTPUT_VARIABLE pcso_asan_runtime OUTPUT_STRIP_TRAILING_WHITESPACE)
+      execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=libstdc++.so
+                      OUTPUT_VARIABLE pcso_cxx_runtime OUTPUT_STRIP_TRAILING_WHITESPACE)
+      list(APPEND pcso_python_env "LD_PRELOAD=${pcso_asan_runtime}:${pcso_cxx_runtime}"
+           "ASAN_OPTIONS=detect_leaks=0")
     endif()
     add_test(NAME python.pcso
              COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider

@@ -227,10 +227,11 @@ const SharedAsset& AssetObject::shared() const {
 
 void register_asset(py::module_& m) {
   register_info_types(m);
-  py::class_<AssetObject>(m, "Asset",
-                          "An open, validated .pcso impostor (libimpostor's imp_asset).\n\n"
-                          "Open with Asset.open(path). Level arrays and scenes keep the file "
-                          "mapped while they live, even after close() or del.")
+  py::class_<AssetObject> asset(m, "Asset",
+                                "An open, validated .pcso impostor (libimpostor's imp_asset).\n\n"
+                                "Open with Asset.open(path). Level arrays and scenes keep the file "
+                                "mapped while they live, even after close() or del.");
+  asset
       .def_static("open", &open_asset, py::arg("path"), py::arg("verify") = false,
                   "Opens and validates the .pcso file at path. verify=True also checks every "
                   "level's payload checksum and texel values (IMP_OPEN_VERIFY_PAYLOADS). Raises "
@@ -268,23 +269,6 @@ void register_asset(py::module_& m) {
           },
           "The similarity threshold queries with these config keywords use (what the "
           "automatic threshold resolves to for this asset).")
-      .def(
-          "query",
-          [](const AssetObject& a, const py::object& pa, const py::object& ra, const py::object& pb,
-             const py::object& rb, int threads, const py::kwargs& config) {
-            const SharedAsset asset = a.shared();  // alive for the whole query
-            return run_query(shaft_arrays(pa, ra, pb, rb), asset->get(), &asset_batch,
-                             query_config(config, false), threads);
-          },
-          py::arg("a"), py::arg("ra"), py::arg("b"), py::arg("rb"), py::kw_only(),
-          py::arg("threads") = 0,
-          "Visibility of N shafts in the asset's object space.\n\n"
-          "a, b: (N, 3) end points; ra, rb: (N,) radii or scalars. Both radii 0: point to "
-          "point; one 0: point to sphere, from the point; both > 0: sphere to sphere. "
-          "Returns (visibility float32 (N,), flags uint32 (N,)). threads=0 uses every "
-          "hardware thread; answers do not depend on it. Config keywords: "
-          "similarity_threshold, level_selection, fallback, fallback_plane_count, wide_rule, "
-          "weighting (imp_query_config).")
       .def("close", &AssetObject::close,
            "Releases this handle; arrays and scenes that use the asset keep it open until "
            "they go. Using a closed Asset raises pcso.Error.")
@@ -294,6 +278,19 @@ void register_asset(py::module_& m) {
       .def("__repr__", [](const AssetObject& a) {
         return "<pcso.Asset '" + a.path() + "'" + (a.closed() ? " (closed)>" : ">");
       });
+  def_query(asset, false,
+            "Visibility of N shafts in the asset's object space.\n\n"
+            "a, b: (N, 3) end points; ra, rb: (N,) radii or scalars. Both radii 0: point to "
+            "point; one 0: point to sphere, from the point; both > 0: sphere to sphere. "
+            "Returns (visibility float32 (N,), flags uint32 (N,)). threads=0 uses every "
+            "hardware thread; answers do not depend on it. Config keywords: "
+            "similarity_threshold, level_selection, fallback, fallback_plane_count, wide_rule, "
+            "weighting (imp_query_config).",
+            [](const AssetObject& a, const ShaftArrays& shafts, const imp_query_config& config,
+               int threads) {
+              const SharedAsset shared = a.shared();  // alive for the whole query
+              return run_query(shafts, shared->get(), &asset_batch, config, threads);
+            });
 }
 
 }  // namespace pcso::python

@@ -44,8 +44,6 @@ void register_errors(py::module_& m);
 // Runs `body` and turns the baker's and the EXR tools' exceptions into ModuleError (and
 // std::invalid_argument, bad settings, into ValueError): the one place where the tools'
 // error classes meet Python.
-template <class Body>
-auto translate_tool_errors(Body body) -> decltype(body());
 [[noreturn]] void rethrow_tool_error(std::exception_ptr error);
 template <class Body>
 auto translate_tool_errors(Body body) -> decltype(body()) {
@@ -113,6 +111,23 @@ using BatchQuery = imp_result (*)(const void* object, const imp_query_config* co
 // library refuses; pcso.Error for any other failure of the batch call.
 py::tuple run_query(const ShaftArrays& shafts, const void* object, BatchQuery batch,
                     const imp_query_config& config, int threads);
+
+// Binds `query(a, ra, b, rb, *, threads=0, **config)` on `cls`: the arrays become ShaftArrays
+// and the keywords an imp_query_config (`scene_fields` as query_config), then
+// answer(self, shafts, config, threads) returns run_query's tuple.
+template <class Class, class Answer>
+void def_query(Class& cls, bool scene_fields, const char* doc, Answer answer) {
+  cls.def(
+      "query",
+      [scene_fields, answer](const typename Class::type& self, const py::object& a,
+                             const py::object& ra, const py::object& b, const py::object& rb,
+                             int threads, const py::kwargs& config) {
+        return answer(self, shaft_arrays(a, ra, b, rb), query_config(config, scene_fields),
+                      threads);
+      },
+      py::arg("a"), py::arg("ra"), py::arg("b"), py::arg("rb"), py::kw_only(),
+      py::arg("threads") = 0, doc);
+}
 
 void register_query_constants(py::module_& m);
 

@@ -90,12 +90,13 @@ py::tuple SceneObject::query(const ShaftArrays& shafts, const imp_query_config& 
 }  // namespace
 
 void register_scene(py::module_& m) {
-  py::class_<SceneObject>(m, "Scene",
-                          "Instances of assets in world space (libimpostor's imp_scene). A "
-                          "shaft's visibility through the scene is the product of the "
-                          "visibilities of the instances it meets. The scene keeps its assets "
-                          "open.")
-      .def(py::init<>(), "An empty scene")
+  py::class_<SceneObject> scene(
+      m, "Scene",
+      "Instances of assets in world space (libimpostor's imp_scene). A "
+      "shaft's visibility through the scene is the product of the "
+      "visibilities of the instances it meets. The scene keeps its assets "
+      "open.");
+  scene.def(py::init<>(), "An empty scene")
       .def("add", &SceneObject::add, py::arg("asset"), py::arg("matrix"),
            "Adds an instance of asset under the object-to-world matrix, a 3x4 or 4x4 array "
            "(row-major: world = M[:3, :3] @ p + M[:3, 3]; a 4x4 must end in 0 0 0 1). Returns "
@@ -110,23 +111,18 @@ void register_scene(py::module_& m) {
            "boxes). Required before queries and after any add() or set_mask(); queries on a "
            "scene changed since its last commit raise pcso.Error "
            "(IMP_ERROR_SCENE_NOT_COMMITTED).")
-      .def(
-          "query",
-          [](const SceneObject& s, const py::object& a, const py::object& ra, const py::object& b,
-             const py::object& rb, int threads, const py::kwargs& config) {
-            return s.query(shaft_arrays(a, ra, b, rb), query_config(config, true), threads);
-          },
-          py::arg("a"), py::arg("ra"), py::arg("b"), py::arg("rb"), py::kw_only(),
-          py::arg("threads") = 0,
-          "Visibility of N world-space shafts through the committed scene: as Asset.query; "
-          "flags are OR-ed over the instances a shaft meets. Scene keywords: mask (visit only "
-          "instances whose mask shares a bit with it), skip (an instance id to ignore, e.g. "
-          "the one a shading point lies on), min_visibility (opacity cut in [0, 1]: answers "
-          "below it may be partial products).")
       .def("__len__", &SceneObject::size, "The number of instances")
       .def("__repr__", [](const SceneObject& s) {
         return "<pcso.Scene with " + std::to_string(s.size()) + " instances>";
       });
+  def_query(scene, true,
+            "Visibility of N world-space shafts through the committed scene: as Asset.query; "
+            "flags are OR-ed over the instances a shaft meets. Scene keywords: mask (visit only "
+            "instances whose mask shares a bit with it), skip (an instance id to ignore, e.g. "
+            "the one a shading point lies on), min_visibility (opacity cut in [0, 1]: answers "
+            "below it may be partial products).",
+            [](const SceneObject& s, const ShaftArrays& shafts, const imp_query_config& config,
+               int threads) { return s.query(shafts, config, threads); });
 }
 
 }  // namespace pcso::python
