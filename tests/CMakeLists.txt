@@ -30,10 +30,15 @@ endfunction()
 pcso_add_test(test_golden SOURCES test_golden.cpp LIBS impostor::impostor)
 
 if(PCSO_BUILD_TOOLS)
+  # Tests that run the real `pcso` binary do it through one helper (run_tool.h).
+  add_library(pcso_test_tools STATIC run_tool.cpp)
+  target_include_directories(pcso_test_tools PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(pcso_test_tools PRIVATE GTest::gtest pcso_warnings)
+  target_compile_definitions(pcso_test_tools PRIVATE PCSO_BINARY="$<TARGET_FILE:pcso>")
+  add_dependencies(pcso_test_tools pcso)
+
   pcso_add_test(test_baker SOURCES test_baker.cpp LIBS pcso_baker)
-  pcso_add_test(test_bake_files SOURCES test_bake_files.cpp LIBS pcso_baker)
-  target_compile_definitions(test_bake_files PRIVATE PCSO_BINARY="$<TARGET_FILE:pcso>")
-  add_dependencies(test_bake_files pcso)
+  pcso_add_test(test_bake_files SOURCES test_bake_files.cpp LIBS pcso_baker pcso_test_tools)
 endif()
 
 if(PCSO_BUILD_TOOLS)
@@ -43,18 +48,16 @@ if(PCSO_BUILD_TOOLS)
   # OpenMesh's VectorT leaves its storage uninitialised by design; GCC flags the templates
   # instantiated here.
   target_compile_options(test_mesh_loading_openmesh PRIVATE -Wno-maybe-uninitialized)
-  pcso_add_test(test_batch SOURCES test_batch.cpp LIBS pcso_batch)
-  target_compile_definitions(test_batch PRIVATE PCSO_BINARY="$<TARGET_FILE:pcso>")
-  add_dependencies(test_batch pcso)
+  pcso_add_test(test_batch SOURCES test_batch.cpp LIBS pcso_batch pcso_test_tools)
   pcso_add_test(test_stability SOURCES test_stability.cpp LIBS pcso_eval)
-  pcso_add_test(test_exr SOURCES test_exr.cpp LIBS pcso_exr pcso_baker)
+  pcso_add_test(test_exr SOURCES test_exr.cpp LIBS pcso_exr pcso_baker pcso_test_tools)
   if(PCSO_BUILD_SAMPLES)  # the renderer libraries live in samples/softshadows, samples/lightcuts
     pcso_add_test(test_softshadows SOURCES test_softshadows.cpp LIBS pcso_softshadows)
     pcso_add_test(test_lightcuts SOURCES test_lightcuts.cpp LIBS pcso_lightcuts)
   endif()
 endif()
 
-# libimpostor: reader, validation, shafts, queries, scenes, threads, C++ wrapper (issue 3).
+# libimpostor: reader, validation, shafts, queries, scenes, threads, C++ wrapper.
 pcso_add_test(test_runtime_reader SOURCES test_runtime_reader.cpp LIBS impostor::impostor pcso_format)
 # Scenes: the BVH against a scan of every instance, masks, skip_instance, the opacity cut,
 # commit rules (the golden files' impostors as instances).
@@ -64,22 +67,28 @@ if(TARGET pcso_baker)
   pcso_add_test(test_runtime_baked SOURCES test_runtime_baked.cpp LIBS impostor::impostor pcso_format pcso_baker)
 endif()
 # The kept fuzzer findings (tests/fuzz/regressions/), replayed through the harnesses' entry
-# functions, which are compiled in here with any compiler (issue 6, docs/robustness.md).
+# functions, which are compiled in here with any compiler (docs/robustness.md).
 if(PCSO_BUILD_TOOLS)
   pcso_add_test(test_fuzz_regressions
                 SOURCES test_fuzz_regressions.cpp fuzz/fuzz_check.cpp fuzz/fuzz_pcso_reader.cpp
                         fuzz/fuzz_mesh_loaders.cpp fuzz/fuzz_exr_import.cpp
                 LIBS pcso_exr pcso_baker pcso_format)
   # Resource limits end to end: peak memory of `pcso` children refusing absurd files, and of
-  # bakes against the documented bound (issue 6, docs/robustness.md).
+  # bakes against the documented bound (docs/robustness.md, "Limits" and "Memory").
   pcso_add_test(test_resource_limits SOURCES test_resource_limits.cpp
-                LIBS impostor::impostor pcso_format)
-  target_compile_definitions(test_resource_limits PRIVATE PCSO_BINARY="$<TARGET_FILE:pcso>")
-  add_dependencies(test_resource_limits pcso)
-  # `pcso query` end to end: the real binary against the C API (issue 3).
-  pcso_add_test(test_query_command SOURCES test_query_command.cpp LIBS pcso_baker)
-  target_compile_definitions(test_query_command PRIVATE PCSO_BINARY="$<TARGET_FILE:pcso>")
-  add_dependencies(test_query_command pcso)
+                LIBS impostor::impostor pcso_format pcso_test_tools)
+  # `pcso query` end to end: the real binary against the C API.
+  pcso_add_test(test_query_command SOURCES test_query_command.cpp LIBS pcso_baker pcso_test_tools)
+  # README.md's `pcso bake` option table against `pcso bake --help` (the test skips when the
+  # README is not at PCSO_README).
+  pcso_add_test(test_readme_defaults SOURCES test_readme_defaults.cpp LIBS pcso_test_tools)
+  target_compile_definitions(test_readme_defaults PRIVATE PCSO_README="${PROJECT_SOURCE_DIR}/README.md")
+endif()
+
+# tools/eval on hand-made data and a small generated mesh: metrics, equal-error speed-up,
+# report and chart writers, the target-error search.
+if(PCSO_BUILD_TOOLS)
+  pcso_add_test(test_eval SOURCES test_eval.cpp LIBS pcso_eval)
 endif()
 
 # The Python module (tools/python) through pytest, with the build tree's package first on the

@@ -127,10 +127,14 @@ static inline imp_open_options imp_open_options_default(void) {
   return o;
 }
 
-/* Opens the .pcso file at `path` (UTF-8 on every platform) by mapping it read-only and
- * validates it. Preconditions: path and out_asset non-NULL; options NULL (defaults) or
- * initialised from imp_open_options_default(). On success *out_asset is a new asset, to be
- * released with imp_asset_close(); on failure it is NULL and `err` says why. The file must
+/* Opens the .pcso file at `path` by mapping it read-only and validates it. The reader is
+ * POSIX: `path` goes unchanged to open() and the file is mapped with mmap(), so it is a byte
+ * string in the file system's own encoding (no conversion from UTF-8 or to wide names).
+ * Systems without mmap() read the whole file with fopen(), which takes `path` in the C
+ * runtime's narrow encoding; libimpostor is built and tested on POSIX systems only.
+ * Preconditions: path and out_asset non-NULL; options NULL (defaults) or initialised from
+ * imp_open_options_default(). On success *out_asset is a new asset, to be released with
+ * imp_asset_close(); on failure it is NULL and `err` says why. The file must
  * not be truncated or rewritten while it is open (a shrinking mapped file faults on access);
  * pcso's own writers replace files atomically, which is safe. */
 IMP_API imp_result imp_asset_open_file(const char* path, const imp_open_options* options,
@@ -249,7 +253,8 @@ IMP_API float imp_level_sample(const imp_asset* asset, uint32_t plane, uint32_t 
 /* Shafts                                                                                     */
 /* ------------------------------------------------------------------------------------------ */
 
-/* A shaft: a centre line o + t d for t in [t0, t1] with two widths (DESIGN.md section 1):
+/* A shaft: a centre line o + t d for t in [t0, t1] with two widths, one form for a ray, a
+ * cone from a point to a ball and the frustum between two balls:
  * - the envelope radius r(t) = r0 + k t bounds every ray of the shaft (used for culling);
  * - the footprint radius w(t) = sqrt(c0 + c1 t + c2 t^2) is the spread of the rays'
  *   crossing points at t (used to choose the blur level).
@@ -403,7 +408,7 @@ static inline imp_query_config imp_query_config_default(void) {
    IMP_FLAG_SHORT_SHAFT)
 
 /* Visibility in [0, 1] of a shaft (in the asset's object space) against one impostor, and
- * the reliability flags (flags may be NULL). The algorithm (DESIGN.md section 1):
+ * the reliability flags (flags may be NULL). The algorithm, in four steps:
  * 1. cull: t* = dot(c - o, d) clamped to [t0, t1]; the bbox grown by 2 r(t*) on every side;
  *    a centre line that misses it within [t0, t1] sees visibility 1 (IMP_FLAG_CULLED);
  * 2. candidates: planes with s_j = |dot(d, n_j)| >= threshold T, weighted by imp_weighting
