@@ -26,7 +26,7 @@ VerifyResult verify_asset(const std::string& path) {
     // libimpostor prefixes the path; the line already starts with it.
     if (reason.compare(0, path.size() + 2, path + ": ") == 0) reason.erase(0, path.size() + 2);
     result.reason = reason;
-    result.result = r;
+    result.result = e.code();
     return result;
   }
   result.ok = true;
