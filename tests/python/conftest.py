@@ -3,8 +3,12 @@ and libimpostor itself through ctypes (clib.py) as the reference the bindings mu
 
 import pytest
 
-np = pytest.importorskip("numpy")
-pcso = pytest.importorskip("pcso")
+try:  # each test module skips itself (pytest.importorskip) when these are missing
+    import numpy as np
+
+    import pcso
+except ImportError:
+    np = pcso = None
 
 
 def box(lo, hi):
