@@ -90,3 +90,31 @@ endif()
 if(PCSO_BUILD_TOOLS)
   pcso_add_test(test_eval SOURCES test_eval.cpp LIBS pcso_eval)
 endif()
+
+# The Python module (tools/python) through pytest, with the build tree's package first on the
+# path. Under AddressSanitizer the interpreter itself is not instrumented, so the sanitizer's
+# runtime is preloaded, with libstdc++ (ASan resolves its exception interceptor at start-up,
+# before the module would load libstdc++); LeakSanitizer is off: CPython keeps its
+# allocations until exit by design.
+if(TARGET pcso_python)
+  execute_process(COMMAND ${Python3_EXECUTABLE} -c "import pytest"
+                  RESULT_VARIABLE pcso_pytest_missing OUTPUT_QUIET ERROR_QUIET)
+  if(pcso_pytest_missing)
+    message(STATUS "pcso Python tests: no ctest entry, ${Python3_EXECUTABLE} has no pytest "
+                   "(Debian: python3-pytest)")
+  else()
+    set(pcso_python_env "PYTHONPATH=${PROJECT_BINARY_DIR}/python")
+    if(PCSO_SANITIZE STREQUAL "address")
+      execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=libasan.so
+                      OUTPUT_VARIABLE pcso_asan_runtime OUTPUT_STRIP_TRAILING_WHITESPACE)
+      execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=libstdc++.so
+                      OUTPUT_VARIABLE pcso_cxx_runtime OUTPUT_STRIP_TRAILING_WHITESPACE)
+      list(APPEND pcso_python_env "LD_PRELOAD=${pcso_asan_runtime}:${pcso_cxx_runtime}"
+           "ASAN_OPTIONS=detect_leaks=0")
+    endif()
+    add_test(NAME python.pcso
+             COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider
+                     ${CMAKE_CURRENT_SOURCE_DIR}/python)
+    set_tests_properties(python.pcso PROPERTIES LABELS unit ENVIRONMENT "${pcso_python_env}")
+  endif()
+endif()
