@@ -26,6 +26,8 @@ if [ -n "$extra" ]; then
 fi
 echo "libimpostor dependencies: $(ldd "$lib" | awk '{print $1}' | tr '\n' ' ')"
 "$root/samples/c_example/build_and_run.sh" "$prefix" "$root/tests/golden/pcso-v1.0-unorm8.pcso"
+# pbrt-v3 patched for impostor shadows, built against that prefix (skipped without its source).
+"$root/samples/pbrt-v3/test.sh" "$build" "$prefix"
 
 echo "== unit tests under AddressSanitizer + UndefinedBehaviorSanitizer"
 # -O1 -g1 halves the compile time of -O2 -g and keeps file:line in every report. The samples
