@@ -15,7 +15,7 @@ set -euo pipefail
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 root=$(cd "$here/../.." && pwd)
 build=$(cd "${1:-$root/build}" && pwd)
-# shellcheck source=scene.sh
+# shellcheck source=SCRIPTDIR/scene.sh
 source "$here/scene.sh"
 
 cmake --install "$build" --prefix "$build/install" >/dev/null
@@ -26,25 +26,27 @@ prepare_tree "$build" "$work"
 mkdir -p "$images"
 cd "$work"
 
-reference_spp=4096
+reference_spp=2048
 ray_spp="16 32 64 128 256 512"
 impostor_spp="16 64"
 
-# render NAME VARIANT SPP [MODE] [SAMPLER]: writes NAME.exr and NAME.log, prints CPU seconds
+# render NAME VARIANT SPP [MODE]: writes NAME.exr and NAME.log, prints the CPU seconds of the
+# fastest of 3 runs on one thread
 render() {
   local name=$1 best="" t
-  write_scene "$2" "$3" "$name.exr" "${4:-perlight}" "${5:-halton}" >"$name.pbrt"
+  write_scene "$2" "$3" "$name.exr" "${4:-perlight}" >"$name.pbrt"
   for _ in 1 2 3; do
     t=$( { /usr/bin/time -f "%U %S" "$pbrt" --nthreads 1 "$name.pbrt" >"$name.log" 2>&1; } 2>&1 |
       awk '{ print $1 + $2 }')
     best=$(awk -v a="$best" -v b="$t" 'BEGIN { print (a == "" || b < a) ? b : a }')
-    [ "${5:-}" = sobol ] && break # the reference is rendered once
   done
   echo "$best"
 }
 rms() { idiff -v -fail 1e9 -warn 1e9 reference.exr "$1" | awk '/RMS error/ { print $NF }'; }
 
-echo "reference: rays, $reference_spp spp (sobol): $(render reference rays $reference_spp perlight sobol) s" >&2
+# The reference: once, on every core, not timed.
+write_scene rays "$reference_spp" reference.exr perlight sobol >reference.pbrt
+"$pbrt" --quiet reference.pbrt
 echo "| image | spp | CPU s (1 thread) | RMS error vs reference |"
 echo "|---|---|---|---|"
 for spp in $ray_spp; do

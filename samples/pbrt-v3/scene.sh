@@ -1,3 +1,4 @@
+# shellcheck shell=bash
 # The sample scene of test.sh and render-results.sh: the sample tree on a ground plane under a
 # spherical area light. Sourced, not run.
 #

@@ -29,7 +29,7 @@ if [ -z "${PBRT_V3_SRC:-}" ] && [ ! -f "$archive" ]; then
     "13d871f with submodules, or PCSO_PBRT_ARCHIVE to its .tar.gz; $archive is absent)"
   exit 0
 fi
-# shellcheck source=scene.sh
+# shellcheck source=SCRIPTDIR/scene.sh
 source "$here/scene.sh"
 
 # Thresholds on idiff's RMS error (linear radiance, every channel), about twice or half the
