@@ -17,6 +17,7 @@ add_library(impostor ${impostor_library_type}
   src/asset_open.cpp
   src/asset_validate.cpp
   src/asset_info.cpp
+  src/bvh.cpp
   src/checksum.cpp
   src/platform_posix.cpp
   src/query.cpp

@@ -185,6 +185,31 @@ TEST_P(SceneScan, BvhAnswersEqualTheScanOfEveryInstance) {
 
 INSTANTIATE_TEST_SUITE_P(Sizes, SceneScan, ::testing::Values(1, 10, 100, 1000, 10000));
 
+TEST(Scene, CoincidentInstancesAnswerLikeTheScan) {
+  // Many instances on a few spots (centres that do not spread: the builder's median split)
+  // and a few far out: the tree stays within its depth bound and finds every one.
+  RandomScene r;
+  r.side = 4.0f * golden_size();
+  std::mt19937 rng(21);
+  for (int i = 0; i < 3000; ++i) {
+    const float x = i % 500 == 0 ? 40.0f * r.side : float(i % 3) * r.side / 3.0f;
+    r.xforms.push_back({1, 0, 0, x, 0, 1, 0, 0.5f * r.side, 0, 0, 1, 0.5f * r.side});
+    r.asset.push_back(i % 2);
+  }
+  impostor::Scene scene;
+  fill(scene, r);
+  scene.commit();
+  const Reference reference(r);
+  for (const imp_shaft& s : random_shafts(r.side, 300, 22)) {
+    const impostor::Visibility expected = reference.query(s);
+    const impostor::Visibility got = scene.query(s);
+    // A shaft meets up to a thousand coincident instances: their product in the tree's order
+    // rounds differently from the scan's.
+    ASSERT_NEAR(got.value, expected.value, 1e-4f);
+    ASSERT_EQ(got.flags, expected.flags);
+  }
+}
+
 TEST(Scene, OneAssetAtManyPlacesEqualsTheAssetQueryForIdentityInstances) {
   // Instances under pure translations, far apart: a shaft through one of them sees exactly
   // that instance, whose answer is the asset's own for the shaft moved into object space.

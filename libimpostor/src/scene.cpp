@@ -1,15 +1,17 @@
 // Scenes: instances of assets under affine transforms; a shaft's visibility through a scene
-// is the product over the instances it meets (DESIGN.md section 1, "Several impostors").
+// is the product over the instances it meets (the occluders are taken as uncorrelated).
 //
 // Each instance stores its inverse transform and the two radius scales a world shaft needs
-// in object space, so a query carries the shaft over with a dozen multiplies. Instances are
-// scanned linearly behind a world-space box cull: right for the tens of instances of the
-// samples; a BVH over instances is the next step for large scenes.
+// in object space, so a query carries the shaft over with a dozen multiplies. The commit
+// builds a BVH over the instances' world boxes (bvh.h); a query descends the nodes whose box
+// its envelope may reach and asks the instances of the leaves it reaches, behind the same
+// world-box cull as before.
 #include <cmath>
 #include <cstring>
 #include <vector>
 
 #include "asset.h"
+#include "bvh.h"
 #include "error.h"
 #include "query.h"
 
@@ -79,20 +81,124 @@ inline imp_shaft to_object_space(const Instance& inst, const imp_shaft& s) {
 }  // namespace impostor::detail
 
 struct imp_scene {
-  std::vector<impostor::detail::Instance> instances;
-  bool committed = false;  // no change since the last imp_scene_commit
+  std::vector<impostor::detail::Instance> instances;  // by id
+  bool committed = false;                             // no change since the last commit
+  impostor::detail::Bvh bvh;                          // over the instances' world boxes
+  std::vector<uint32_t> node_masks;                   // per node: OR of its instances' masks
 };
 
 namespace impostor::detail {
 namespace {
 
-inline float scene_visibility(const imp_scene& scene, const QueryParams& q, const imp_shaft& s,
-                              uint32_t& flags) {
-  float visibility = 1.0f;
-  bool met_any = false;
-  for (uint32_t i = 0; i < scene.instances.size(); ++i) {
-    const Instance& inst = scene.instances[i];
-    if (i == q.skip_instance || (inst.mask & q.instance_mask) == 0) continue;
+// The node test: may the shaft's envelope reach an instance inside `n`? The instance's cull
+// (cull_box) grows its world box by 2 r(t*), with t* = dot(centre - o, d) clamped to
+// [t0, t1]; here the same slab test runs on the node's box grown by 2 max r over every centre
+// the box can hold: r is linear in t, so its largest value is at one of the two extreme
+// projections of the box onto the centre line, its corners nearest and farthest along d.
+// Every step is the instance test's float arithmetic, in the same order, applied to values
+// at least as large (a box holds its instances' centres and boxes; float rounding is
+// monotone), so the node passes whenever one of its instances would. Near a ground point a
+// cone to a far light stays thin: each node is grown by the width at its own distance, not
+// by the width at the light.
+//
+// The portable form, and the SSE path's fallback for directions with a zero component.
+inline bool node_met_portable(const BvhNode& n, const imp_shaft& s) {
+  const float* o = s.origin;
+  const float* d = s.dir;
+  float near_t = 0.0f, far_t = 0.0f;
+  for (int i = 0; i < 3; ++i) {
+    const float a = (n.lo[i] - o[i]) * d[i], b = (n.hi[i] - o[i]) * d[i];
+    near_t = i == 0 ? (a < b ? a : b) : near_t + (a < b ? a : b);
+    far_t = i == 0 ? (a < b ? b : a) : far_t + (a < b ? b : a);
+  }
+  near_t = near_t > s.t0 ? (near_t < s.t1 ? near_t : s.t1) : s.t0;
+  far_t = far_t > s.t0 ? (far_t < s.t1 ? far_t : s.t1) : s.t0;
+  const float r_near = s.r0 + s.k * near_t, r_far = s.r0 + s.k * far_t;
+  const float r = r_near > r_far ? r_near : r_far;
+  const float grow = r > 0.0f ? 2.0f * r : 0.0f;
+  float enter = -INFINITY, exit = INFINITY;
+  for (int i = 0; i < 3; ++i) {
+    const float lo = n.lo[i] - grow, hi = n.hi[i] + grow;
+    if (d[i] != 0.0f) {
+      const float inv = 1.0f / d[i];
+      const float ta = (lo - o[i]) * inv, tb = (hi - o[i]) * inv;
+      const float t_min = ta < tb ? ta : tb, t_max = tb > ta ? tb : ta;
+      enter = t_min > enter ? t_min : enter;
+      exit = t_max < exit ? t_max : exit;
+    } else if (o[i] < lo || o[i] > hi) {
+      return false;
+    }
+  }
+  const float t_near = enter > s.t0 ? enter : s.t0, t_far = exit < s.t1 ? exit : s.t1;
+  return t_near <= t_far;
+}
+
+#if defined(__SSE2__)
+// What the SSE node test needs of a shaft, once per query: lanes x, y, z and a zero lane.
+struct NodeShaft {
+  __m128 o, d, inv;
+  bool axis_parallel;  // d has a zero component: the portable test
+  explicit NodeShaft(const imp_shaft& s) {
+    o = _mm_setr_ps(s.origin[0], s.origin[1], s.origin[2], 0.0f);
+    d = _mm_setr_ps(s.dir[0], s.dir[1], s.dir[2], 0.0f);
+    axis_parallel = s.dir[0] == 0.0f || s.dir[1] == 0.0f || s.dir[2] == 0.0f;
+    inv = _mm_setr_ps(1.0f / s.dir[0], 1.0f / s.dir[1], 1.0f / s.dir[2], 0.0f);
+  }
+};
+
+// node_met_portable with the three axes in one register, lane for lane the same arithmetic
+// (and so the same answers).
+inline bool node_met(const BvhNode& n, const imp_shaft& s, const NodeShaft& ns) {
+  if (ns.axis_parallel) return node_met_portable(n, s);
+  // The fourth lane of each load is `first` or `count`: zeroed, never used.
+  const __m128 xyz = _mm_castsi128_ps(_mm_setr_epi32(-1, -1, -1, 0));
+  const __m128 lo = _mm_and_ps(_mm_loadu_ps(n.lo), xyz);
+  const __m128 hi = _mm_and_ps(_mm_loadu_ps(n.hi), xyz);
+  const __m128 a = _mm_mul_ps(_mm_sub_ps(lo, ns.o), ns.d);
+  const __m128 b = _mm_mul_ps(_mm_sub_ps(hi, ns.o), ns.d);
+  const __m128 mn = _mm_min_ps(a, b), mx = _mm_max_ps(b, a);
+  // ((x + y) + z), the order of the portable sums; then the clamps to [t0, t1].
+  const __m128 t0 = _mm_load_ss(&s.t0), t1 = _mm_load_ss(&s.t1);
+  __m128 near_t = _mm_add_ss(_mm_add_ss(mn, _mm_shuffle_ps(mn, mn, _MM_SHUFFLE(1, 1, 1, 1))),
+                             _mm_movehl_ps(mn, mn));
+  __m128 far_t = _mm_add_ss(_mm_add_ss(mx, _mm_shuffle_ps(mx, mx, _MM_SHUFFLE(1, 1, 1, 1))),
+                            _mm_movehl_ps(mx, mx));
+  near_t = _mm_min_ss(_mm_max_ss(near_t, t0), t1);
+  far_t = _mm_min_ss(_mm_max_ss(far_t, t0), t1);
+  const __m128 r0 = _mm_load_ss(&s.r0), k = _mm_load_ss(&s.k);
+  const __m128 r =
+      _mm_max_ss(_mm_add_ss(r0, _mm_mul_ss(k, near_t)), _mm_add_ss(r0, _mm_mul_ss(k, far_t)));
+  const __m128 grow2 = _mm_max_ss(_mm_add_ss(r, r), _mm_setzero_ps());
+  const __m128 grow = _mm_shuffle_ps(grow2, grow2, _MM_SHUFFLE(0, 0, 0, 0));
+  const __m128 ta = _mm_mul_ps(_mm_sub_ps(_mm_sub_ps(lo, grow), ns.o), ns.inv);
+  const __m128 tb = _mm_mul_ps(_mm_sub_ps(_mm_add_ps(hi, grow), ns.o), ns.inv);
+  const __m128 t_min = _mm_min_ps(ta, tb), t_max = _mm_max_ps(tb, ta);
+  const __m128 enter =
+      _mm_max_ss(_mm_max_ss(t_min, _mm_shuffle_ps(t_min, t_min, _MM_SHUFFLE(1, 1, 1, 1))),
+                 _mm_movehl_ps(t_min, t_min));
+  const __m128 exit =
+      _mm_min_ss(_mm_min_ss(t_max, _mm_shuffle_ps(t_max, t_max, _MM_SHUFFLE(1, 1, 1, 1))),
+                 _mm_movehl_ps(t_max, t_max));
+  const __m128 t_near = _mm_max_ss(enter, t0), t_far = _mm_min_ss(exit, t1);
+  return _mm_comile_ss(t_near, t_far) != 0;
+}
+#else
+struct NodeShaft {
+  explicit NodeShaft(const imp_shaft&) {}
+};
+inline bool node_met(const BvhNode& n, const imp_shaft& s, const NodeShaft&) {
+  return node_met_portable(n, s);
+}
+#endif
+
+// The instances of a leaf: multiplies `visibility` by those met; false when it fell below
+// the cut.
+inline bool visit_leaf(const imp_scene& scene, const BvhNode& leaf, const QueryParams& q,
+                       const imp_shaft& s, float& visibility, bool& met_any, uint32_t& flags) {
+  for (uint32_t k = leaf.first; k < leaf.first + leaf.count; ++k) {
+    const uint32_t id = scene.bvh.order[k];
+    const Instance& inst = scene.instances[id];
+    if (id == q.skip_instance || (inst.mask & q.instance_mask) == 0) continue;
     if (cull_box(inst.world, s) == kCulled) continue;
     const imp_shaft local = to_object_space(inst, s);
     uint32_t f = 0;
@@ -101,7 +207,38 @@ inline float scene_visibility(const imp_scene& scene, const QueryParams& q, cons
     met_any = true;
     flags |= f;
     visibility *= 1.0f - occ;
-    if (visibility < q.min_visibility) break;
+    if (visibility < q.min_visibility) return false;
+  }
+  return true;
+}
+
+// Depth first, left child first: the order of the instances met (and so the rounding of the
+// product) is the tree's, whatever the thread or the call.
+inline float scene_visibility(const imp_scene& scene, const QueryParams& q, const imp_shaft& s,
+                              uint32_t& flags) {
+  float visibility = 1.0f;
+  bool met_any = false;
+  const BvhNode* nodes = scene.bvh.nodes.data();
+  // Subtrees whose masks miss the query's are skipped; with every bit asked, the instances'
+  // own test suffices.
+  const bool prune_masks = q.instance_mask != IMP_MASK_ALL;
+  uint32_t stack[kBvhMaxDepth];  // the builder bounds the depth
+  uint32_t top = 0;
+  uint32_t node = 0;
+  const NodeShaft ns(s);
+  bool go_on = !scene.bvh.nodes.empty();
+  while (go_on) {
+    const BvhNode& n = nodes[node];
+    if ((!prune_masks || (scene.node_masks[node] & q.instance_mask) != 0) && node_met(n, s, ns)) {
+      if (n.count == 0) {
+        stack[top++] = n.first + 1;
+        node = n.first;
+        continue;
+      }
+      if (!visit_leaf(scene, n, q, s, visibility, met_any, flags)) break;
+    }
+    go_on = top > 0;
+    if (go_on) node = stack[--top];
   }
   if (!met_any) flags |= IMP_FLAG_CULLED;
   return clamp01(visibility);
@@ -230,7 +367,31 @@ extern "C" imp_result imp_scene_set_instance_mask(imp_scene* scene, uint32_t ins
 
 extern "C" imp_result imp_scene_commit(imp_scene* scene) {
   if (scene == nullptr) return IMP_ERROR_INVALID_ARGUMENT;
+  if (scene->committed) return IMP_OK;
   return guarded([&] {
+    const std::vector<Instance>& instances = scene->instances;
+    std::vector<impostor::detail::BvhBox> boxes(instances.size());
+    for (size_t i = 0; i < instances.size(); ++i) {
+      for (int k = 0; k < 3; ++k) {
+        boxes[i].lo[k] = instances[i].world.lo[k];
+        boxes[i].hi[k] = instances[i].world.hi[k];
+      }
+    }
+    impostor::detail::Bvh bvh =
+        impostor::detail::build_bvh(boxes.data(), static_cast<uint32_t>(boxes.size()));
+    // Children come after their parent: one backward pass ORs the masks up.
+    std::vector<uint32_t> masks(bvh.nodes.size(), 0u);
+    for (size_t i = bvh.nodes.size(); i-- > 0;) {
+      const impostor::detail::BvhNode& n = bvh.nodes[i];
+      if (n.count == 0) {
+        masks[i] = masks[n.first] | masks[n.first + 1];
+      } else {
+        for (uint32_t k = n.first; k < n.first + n.count; ++k)
+          masks[i] |= instances[bvh.order[k]].mask;
+      }
+    }
+    scene->bvh = std::move(bvh);
+    scene->node_masks = std::move(masks);
     scene->committed = true;
     return IMP_OK;
   });
