@@ -6,3 +6,16 @@ add_executable(pcso_query_benchmark query_benchmark.cpp)
 # The baker bakes the timed assets at start-up; libimpostor is what is timed.
 target_link_libraries(pcso_query_benchmark PRIVATE
   impostor::impostor pcso_baker pcso_mesh_io benchmark::benchmark pcso_warnings)
+
+# Shafts through forests of 1 to 10^6 instances against Embree instanced rays (a table, not
+# Google Benchmark): the instanced Embree scene comes from samples/common, the random numbers
+# (random.h) with pcso_eval's include directory. Needs the samples.
+if(TARGET pcso_sample_common)
+  add_executable(pcso_scene_benchmark scene_benchmark.cpp)
+  string(TOUPPER "${CMAKE_BUILD_TYPE}" pcso_build_type_upper)
+  target_link_libraries(pcso_scene_benchmark PRIVATE
+    impostor::impostor pcso_sample_common pcso_baker pcso_mesh_io pcso_eval pcso_warnings)
+  target_compile_definitions(pcso_scene_benchmark PRIVATE
+    PCSO_BUILD_DESCRIPTION="${CMAKE_CXX_COMPILER_ID} ${CMAKE_CXX_COMPILER_VERSION}, flags '${CMAKE_CXX_FLAGS} ${CMAKE_CXX_FLAGS_${pcso_build_type_upper}}'"
+    PCSO_BUILD_TYPE="${CMAKE_BUILD_TYPE}")
+endif()

@@ -1,6 +1,7 @@
 // The exact side of the sample renderers: a world-space mesh and the ground quad in one
 // Embree 3 scene, for camera rays (closest hit with its normal and triangle) and shadow rays
-// (any hit). Shared by samples/softshadows and samples/lightcuts.
+// (any hit). Shared by samples/softshadows and samples/lightcuts; InstancedRayScene (one mesh,
+// many instances) is the competitor of benchmarks/scene_benchmark.cpp.
 //
 // Local rather than tools/eval's GroundTruth: the renderer needs the hit's geometry and normal
 // for camera rays and a ground quad beside the mesh, and GroundTruth builds a robust,
@@ -8,8 +9,10 @@
 // medium build quality) scene is the fair competitor for timings.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <memory>
+#include <vector>
 
 #include "mesh.h"
 #include "vec3.h"
@@ -48,6 +51,27 @@ class RayScene {
   struct Impl;
   std::unique_ptr<Impl> impl_;
   Vec3 lo_, hi_;
+};
+
+// One object-space mesh under many transforms, as renderers hold forests: a two-level Embree
+// scene (one bottom-level scene of the triangles, one instance per transform, default build
+// quality), for shadow rays.
+class InstancedRayScene {
+ public:
+  // `transforms`: 3x4 row-major object-to-world matrices (Placement::matrix()). Throws
+  // std::runtime_error when Embree fails.
+  InstancedRayScene(const Mesh& object_mesh, const std::vector<std::array<float, 12>>& transforms,
+                    int threads = 0);
+  ~InstancedRayScene();
+  InstancedRayScene(const InstancedRayScene&) = delete;
+  InstancedRayScene& operator=(const InstancedRayScene&) = delete;
+
+  // As RayScene::occluded. Thread-safe.
+  bool occluded(Vec3 origin, Vec3 dir, double tnear, double tfar) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
 };
 
 }  // namespace pcso::samples
