@@ -259,6 +259,16 @@ TEST(Scene, SameBitsAcrossCommitsAndEightThreads) {
   again.query_batch(shafts, second.data(), second_flags.data());
   ASSERT_EQ(std::memcmp(reference.data(), second.data(), shafts.size() * sizeof(float)), 0);
   ASSERT_EQ(reference_flags, second_flags);
+  // Built in two steps, with a commit (and a query) between: the same tree, the same bits.
+  impostor::Scene stepwise;
+  for (size_t i = 0; i < 400; ++i) stepwise.add(golden(r.asset[i]), r.xforms[i]);
+  stepwise.commit();
+  stepwise.query(shafts[0]);
+  for (size_t i = 400; i < r.xforms.size(); ++i) stepwise.add(golden(r.asset[i]), r.xforms[i]);
+  stepwise.commit();
+  stepwise.query_batch(shafts, second.data(), second_flags.data());
+  ASSERT_EQ(std::memcmp(reference.data(), second.data(), shafts.size() * sizeof(float)), 0);
+  ASSERT_EQ(reference_flags, second_flags);
 
   const int thread_count = 8;
   std::vector<std::vector<float>> values(thread_count, std::vector<float>(shafts.size()));

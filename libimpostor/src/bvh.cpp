@@ -157,10 +157,76 @@ class Builder {
   Bvh bvh_;
 };
 
+float half_area(const BvhNode& n) {
+  Bounds b;
+  b.grow(n.lo, n.hi);
+  return b.half_area();
+}
+
+// Appends the wide node for binary inner node `index` (and, depth first, those below it);
+// returns its index.
+uint32_t widen(const Bvh& bvh, uint32_t index, BvhWide& wide) {
+  uint32_t kids[4] = {bvh.nodes[index].first, bvh.nodes[index].first + 1, 0, 0};
+  uint32_t n = 2;
+  while (n < 4) {  // open the inner child of largest area (the first on ties)
+    int best = -1;
+    float best_area = -1.0f;
+    for (uint32_t i = 0; i < n; ++i) {
+      if (bvh.nodes[kids[i]].count == 0 && half_area(bvh.nodes[kids[i]]) > best_area) {
+        best = static_cast<int>(i);
+        best_area = half_area(bvh.nodes[kids[i]]);
+      }
+    }
+    if (best < 0) break;
+    const uint32_t opened = kids[best];
+    for (uint32_t i = n; i > uint32_t(best) + 1; --i) kids[i] = kids[i - 1];
+    kids[best] = bvh.nodes[opened].first;
+    kids[best + 1] = bvh.nodes[opened].first + 1;
+    ++n;
+  }
+  const uint32_t out = static_cast<uint32_t>(wide.nodes.size());
+  wide.nodes.emplace_back();
+  BvhWideNode w{};
+  w.children = n;
+  for (uint32_t i = 0; i < n; ++i) {
+    const BvhNode& child = bvh.nodes[kids[i]];
+    for (int a = 0; a < 3; ++a) {
+      w.lo[a][i] = child.lo[a];
+      w.hi[a][i] = child.hi[a];
+    }
+    w.count[i] = child.count;
+    w.first[i] = child.count > 0 ? child.first : widen(bvh, kids[i], wide);
+  }
+  wide.nodes[out] = w;
+  return out;
+}
+
 }  // namespace
 
 Bvh build_bvh(const BvhBox* boxes, uint32_t count) {
   return Builder(boxes, count).build();
+}
+
+BvhWide widen_bvh(Bvh bvh) {
+  BvhWide wide;
+  wide.order = std::move(bvh.order);
+  if (bvh.nodes.empty()) return wide;
+  wide.nodes.reserve(bvh.nodes.size() / 2 + 1);
+  const BvhNode& root = bvh.nodes[0];
+  if (root.count > 0) {  // a single leaf
+    BvhWideNode w{};
+    w.children = 1;
+    for (int a = 0; a < 3; ++a) {
+      w.lo[a][0] = root.lo[a];
+      w.hi[a][0] = root.hi[a];
+    }
+    w.first[0] = root.first;
+    w.count[0] = root.count;
+    wide.nodes.push_back(w);
+    return wide;
+  }
+  widen(bvh, 0, wide);
+  return wide;
 }
 
 }  // namespace impostor::detail

@@ -38,4 +38,26 @@ struct Bvh {
 // the same boxes in the same order give the same tree. Throws std::bad_alloc.
 Bvh build_bvh(const BvhBox* boxes, uint32_t count);
 
+// The same tree with four children per node (a binary node's grandchildren pulled up, the
+// largest first), their boxes side by side so that one SSE register holds one coordinate of
+// all four: one test answers for four children, and the tree is half as deep.
+struct alignas(16) BvhWideNode {
+  float lo[3][4];     // lo[axis][child]; unused children: 0
+  float hi[3][4];     // the same for hi
+  uint32_t first[4];  // inner child: index of its wide node; leaf: index into Bvh::order
+  uint32_t count[4];  // 0: inner child; leaf: its number of boxes
+  uint32_t children;  // 1 .. 4 (1 only for a root that is a leaf)
+  uint32_t reserved[3];
+};
+static_assert(sizeof(BvhWideNode) == 144, "nine 16-byte rows");
+
+struct BvhWide {
+  std::vector<BvhWideNode> nodes;  // nodes[0] is the root; empty for no boxes
+  std::vector<uint32_t> order;     // as Bvh::order
+};
+
+// `bvh` collapsed to four children per node. No deeper than `bvh`, so a traversal that keeps
+// up to three siblings per level needs a stack of 3 kBvhMaxDepth + 1 entries.
+BvhWide widen_bvh(Bvh bvh);
+
 }  // namespace impostor::detail

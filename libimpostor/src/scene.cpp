@@ -6,6 +6,7 @@
 // builds a BVH over the instances' world boxes (bvh.h); a query descends the nodes whose box
 // its envelope may reach and asks the instances of the leaves it reaches, behind the same
 // world-box cull as before.
+#include <array>
 #include <cmath>
 #include <cstring>
 #include <vector>
@@ -27,6 +28,7 @@ struct Instance {
   float footprint_area_scale;  // |det A^-1|: with 1 / |A^-1 d| it maps cross-section areas
   Box4 world;                  // box of the transformed bbox, for the world-space cull
   uint32_t mask;               // imp_scene_set_instance_mask; IMP_MASK_ALL when added
+  uint32_t id;                 // imp_scene_add_instance's answer
 };
 
 // Largest eigenvalue of a symmetric 3x3 matrix (the closed form of Smith, 1961).
@@ -81,33 +83,38 @@ inline imp_shaft to_object_space(const Instance& inst, const imp_shaft& s) {
 }  // namespace impostor::detail
 
 struct imp_scene {
-  std::vector<impostor::detail::Instance> instances;  // by id
-  bool committed = false;                             // no change since the last commit
-  impostor::detail::Bvh bvh;                          // over the instances' world boxes
-  std::vector<uint32_t> node_masks;                   // per node: OR of its instances' masks
+  // In the order of the tree's leaves since the last commit (a leaf's instances side by side,
+  // so that a query reads them in one sweep), new ones at the end.
+  std::vector<impostor::detail::Instance> instances;
+  std::vector<uint32_t> slot;                  // id -> index into instances
+  bool committed = false;                      // no change since the last commit
+  impostor::detail::BvhWide bvh;               // over the instances' world boxes
+  std::vector<std::array<uint32_t, 4>> masks;  // per node and child: OR of the masks
+                                               // of the instances below
 };
 
 namespace impostor::detail {
 namespace {
 
-// The node test: may the shaft's envelope reach an instance inside `n`? The instance's cull
-// (cull_box) grows its world box by 2 r(t*), with t* = dot(centre - o, d) clamped to
-// [t0, t1]; here the same slab test runs on the node's box grown by 2 max r over every centre
-// the box can hold: r is linear in t, so its largest value is at one of the two extreme
-// projections of the box onto the centre line, its corners nearest and farthest along d.
-// Every step is the instance test's float arithmetic, in the same order, applied to values
-// at least as large (a box holds its instances' centres and boxes; float rounding is
-// monotone), so the node passes whenever one of its instances would. Near a ground point a
-// cone to a far light stays thin: each node is grown by the width at its own distance, not
-// by the width at the light.
+// The node test: may the shaft's envelope reach an instance inside a child's box? The
+// instance's cull (cull_box) grows its world box by 2 r(t*), with t* = dot(centre - o, d)
+// clamped to [t0, t1]; here the same slab test runs on the child's box grown by 2 max r over
+// every centre the box can hold: r is linear in t, so its largest value is at one of the two
+// extreme projections of the box onto the centre line, its corners nearest and farthest
+// along d. Every step is the instance test's float arithmetic, in the same order, applied to
+// values at least as large (a box holds its instances' centres and boxes; float rounding is
+// monotone), so the child passes whenever one of its instances would. Near a ground point a
+// cone to a far light stays thin: each box is grown by the width at its own distance, not by
+// the width at the light.
 //
-// The portable form, and the SSE path's fallback for directions with a zero component.
-inline bool node_met_portable(const BvhNode& n, const imp_shaft& s) {
+// The portable form for one box, and the SSE path's fallback for directions with a zero
+// component.
+inline bool box_met_portable(const float lo_box[3], const float hi_box[3], const imp_shaft& s) {
   const float* o = s.origin;
   const float* d = s.dir;
   float near_t = 0.0f, far_t = 0.0f;
   for (int i = 0; i < 3; ++i) {
-    const float a = (n.lo[i] - o[i]) * d[i], b = (n.hi[i] - o[i]) * d[i];
+    const float a = (lo_box[i] - o[i]) * d[i], b = (hi_box[i] - o[i]) * d[i];
     near_t = i == 0 ? (a < b ? a : b) : near_t + (a < b ? a : b);
     far_t = i == 0 ? (a < b ? b : a) : far_t + (a < b ? b : a);
   }
@@ -118,7 +125,7 @@ inline bool node_met_portable(const BvhNode& n, const imp_shaft& s) {
   const float grow = r > 0.0f ? 2.0f * r : 0.0f;
   float enter = -INFINITY, exit = INFINITY;
   for (int i = 0; i < 3; ++i) {
-    const float lo = n.lo[i] - grow, hi = n.hi[i] + grow;
+    const float lo = lo_box[i] - grow, hi = hi_box[i] + grow;
     if (d[i] != 0.0f) {
       const float inv = 1.0f / d[i];
       const float ta = (lo - o[i]) * inv, tb = (hi - o[i]) * inv;
@@ -133,72 +140,83 @@ inline bool node_met_portable(const BvhNode& n, const imp_shaft& s) {
   return t_near <= t_far;
 }
 
+// Bit i set: the shaft may reach child i of `n`.
+inline uint32_t children_met_portable(const BvhWideNode& n, const imp_shaft& s) {
+  uint32_t met = 0;
+  for (uint32_t i = 0; i < n.children; ++i) {
+    const float lo[3] = {n.lo[0][i], n.lo[1][i], n.lo[2][i]};
+    const float hi[3] = {n.hi[0][i], n.hi[1][i], n.hi[2][i]};
+    if (box_met_portable(lo, hi, s)) met |= 1u << i;
+  }
+  return met;
+}
+
 #if defined(__SSE2__)
-// What the SSE node test needs of a shaft, once per query: lanes x, y, z and a zero lane.
+// What the SSE test needs of a shaft, once per query, each value in all four lanes.
 struct NodeShaft {
-  __m128 o, d, inv;
+  __m128 o[3], d[3], inv[3], t0, t1, r0, k;
   bool axis_parallel;  // d has a zero component: the portable test
   explicit NodeShaft(const imp_shaft& s) {
-    o = _mm_setr_ps(s.origin[0], s.origin[1], s.origin[2], 0.0f);
-    d = _mm_setr_ps(s.dir[0], s.dir[1], s.dir[2], 0.0f);
+    for (int i = 0; i < 3; ++i) {
+      o[i] = _mm_set1_ps(s.origin[i]);
+      d[i] = _mm_set1_ps(s.dir[i]);
+      inv[i] = _mm_set1_ps(1.0f / s.dir[i]);
+    }
+    t0 = _mm_set1_ps(s.t0);
+    t1 = _mm_set1_ps(s.t1);
+    r0 = _mm_set1_ps(s.r0);
+    k = _mm_set1_ps(s.k);
     axis_parallel = s.dir[0] == 0.0f || s.dir[1] == 0.0f || s.dir[2] == 0.0f;
-    inv = _mm_setr_ps(1.0f / s.dir[0], 1.0f / s.dir[1], 1.0f / s.dir[2], 0.0f);
   }
 };
 
-// node_met_portable with the three axes in one register, lane for lane the same arithmetic
-// (and so the same answers).
-inline bool node_met(const BvhNode& n, const imp_shaft& s, const NodeShaft& ns) {
-  if (ns.axis_parallel) return node_met_portable(n, s);
-  // The fourth lane of each load is `first` or `count`: zeroed, never used.
-  const __m128 xyz = _mm_castsi128_ps(_mm_setr_epi32(-1, -1, -1, 0));
-  const __m128 lo = _mm_and_ps(_mm_loadu_ps(n.lo), xyz);
-  const __m128 hi = _mm_and_ps(_mm_loadu_ps(n.hi), xyz);
-  const __m128 a = _mm_mul_ps(_mm_sub_ps(lo, ns.o), ns.d);
-  const __m128 b = _mm_mul_ps(_mm_sub_ps(hi, ns.o), ns.d);
-  const __m128 mn = _mm_min_ps(a, b), mx = _mm_max_ps(b, a);
-  // ((x + y) + z), the order of the portable sums; then the clamps to [t0, t1].
-  const __m128 t0 = _mm_load_ss(&s.t0), t1 = _mm_load_ss(&s.t1);
-  __m128 near_t = _mm_add_ss(_mm_add_ss(mn, _mm_shuffle_ps(mn, mn, _MM_SHUFFLE(1, 1, 1, 1))),
-                             _mm_movehl_ps(mn, mn));
-  __m128 far_t = _mm_add_ss(_mm_add_ss(mx, _mm_shuffle_ps(mx, mx, _MM_SHUFFLE(1, 1, 1, 1))),
-                            _mm_movehl_ps(mx, mx));
-  near_t = _mm_min_ss(_mm_max_ss(near_t, t0), t1);
-  far_t = _mm_min_ss(_mm_max_ss(far_t, t0), t1);
-  const __m128 r0 = _mm_load_ss(&s.r0), k = _mm_load_ss(&s.k);
-  const __m128 r =
-      _mm_max_ss(_mm_add_ss(r0, _mm_mul_ss(k, near_t)), _mm_add_ss(r0, _mm_mul_ss(k, far_t)));
-  const __m128 grow2 = _mm_max_ss(_mm_add_ss(r, r), _mm_setzero_ps());
-  const __m128 grow = _mm_shuffle_ps(grow2, grow2, _MM_SHUFFLE(0, 0, 0, 0));
-  const __m128 ta = _mm_mul_ps(_mm_sub_ps(_mm_sub_ps(lo, grow), ns.o), ns.inv);
-  const __m128 tb = _mm_mul_ps(_mm_sub_ps(_mm_add_ps(hi, grow), ns.o), ns.inv);
-  const __m128 t_min = _mm_min_ps(ta, tb), t_max = _mm_max_ps(tb, ta);
-  const __m128 enter =
-      _mm_max_ss(_mm_max_ss(t_min, _mm_shuffle_ps(t_min, t_min, _MM_SHUFFLE(1, 1, 1, 1))),
-                 _mm_movehl_ps(t_min, t_min));
-  const __m128 exit =
-      _mm_min_ss(_mm_min_ss(t_max, _mm_shuffle_ps(t_max, t_max, _MM_SHUFFLE(1, 1, 1, 1))),
-                 _mm_movehl_ps(t_max, t_max));
-  const __m128 t_near = _mm_max_ss(enter, t0), t_far = _mm_min_ss(exit, t1);
-  return _mm_comile_ss(t_near, t_far) != 0;
+// box_met_portable for the four children at once, lane for lane the same arithmetic (and so
+// the same answers). Unused children have zero boxes; their bits are cleared.
+inline uint32_t children_met(const BvhWideNode& n, const imp_shaft& s, const NodeShaft& ns) {
+  if (ns.axis_parallel) return children_met_portable(n, s);
+  __m128 lo[3], hi[3], near_t, far_t;
+  for (int i = 0; i < 3; ++i) {
+    lo[i] = _mm_load_ps(n.lo[i]);
+    hi[i] = _mm_load_ps(n.hi[i]);
+    const __m128 a = _mm_mul_ps(_mm_sub_ps(lo[i], ns.o[i]), ns.d[i]);
+    const __m128 b = _mm_mul_ps(_mm_sub_ps(hi[i], ns.o[i]), ns.d[i]);
+    const __m128 mn = _mm_min_ps(a, b), mx = _mm_max_ps(b, a);
+    near_t = i == 0 ? mn : _mm_add_ps(near_t, mn);  // ((x + y) + z), as the portable sums
+    far_t = i == 0 ? mx : _mm_add_ps(far_t, mx);
+  }
+  near_t = _mm_min_ps(_mm_max_ps(near_t, ns.t0), ns.t1);
+  far_t = _mm_min_ps(_mm_max_ps(far_t, ns.t0), ns.t1);
+  const __m128 r = _mm_max_ps(_mm_add_ps(ns.r0, _mm_mul_ps(ns.k, near_t)),
+                              _mm_add_ps(ns.r0, _mm_mul_ps(ns.k, far_t)));
+  const __m128 grow = _mm_max_ps(_mm_add_ps(r, r), _mm_setzero_ps());
+  __m128 enter, exit;
+  for (int i = 0; i < 3; ++i) {
+    const __m128 ta = _mm_mul_ps(_mm_sub_ps(_mm_sub_ps(lo[i], grow), ns.o[i]), ns.inv[i]);
+    const __m128 tb = _mm_mul_ps(_mm_sub_ps(_mm_add_ps(hi[i], grow), ns.o[i]), ns.inv[i]);
+    const __m128 t_min = _mm_min_ps(ta, tb), t_max = _mm_max_ps(tb, ta);
+    enter = i == 0 ? t_min : _mm_max_ps(t_min, enter);
+    exit = i == 0 ? t_max : _mm_min_ps(t_max, exit);
+  }
+  const __m128 t_near = _mm_max_ps(enter, ns.t0), t_far = _mm_min_ps(exit, ns.t1);
+  const uint32_t met = static_cast<uint32_t>(_mm_movemask_ps(_mm_cmple_ps(t_near, t_far)));
+  return met & ((1u << n.children) - 1u);
 }
 #else
 struct NodeShaft {
   explicit NodeShaft(const imp_shaft&) {}
 };
-inline bool node_met(const BvhNode& n, const imp_shaft& s, const NodeShaft&) {
-  return node_met_portable(n, s);
+inline uint32_t children_met(const BvhWideNode& n, const imp_shaft& s, const NodeShaft&) {
+  return children_met_portable(n, s);
 }
 #endif
 
-// The instances of a leaf: multiplies `visibility` by those met; false when it fell below
-// the cut.
-inline bool visit_leaf(const imp_scene& scene, const BvhNode& leaf, const QueryParams& q,
+// The `count` instances of a leaf from instances[first]: multiplies `visibility` by those
+// met; false when it fell below the cut.
+inline bool visit_leaf(const imp_scene& scene, uint32_t first, uint32_t count, const QueryParams& q,
                        const imp_shaft& s, float& visibility, bool& met_any, uint32_t& flags) {
-  for (uint32_t k = leaf.first; k < leaf.first + leaf.count; ++k) {
-    const uint32_t id = scene.bvh.order[k];
-    const Instance& inst = scene.instances[id];
-    if (id == q.skip_instance || (inst.mask & q.instance_mask) == 0) continue;
+  for (uint32_t k = first; k < first + count; ++k) {
+    const Instance& inst = scene.instances[k];
+    if (inst.id == q.skip_instance || (inst.mask & q.instance_mask) == 0) continue;
     if (cull_box(inst.world, s) == kCulled) continue;
     const imp_shaft local = to_object_space(inst, s);
     uint32_t f = 0;
@@ -212,33 +230,41 @@ inline bool visit_leaf(const imp_scene& scene, const BvhNode& leaf, const QueryP
   return true;
 }
 
-// Depth first, left child first: the order of the instances met (and so the rounding of the
-// product) is the tree's, whatever the thread or the call.
+// Depth first; in each node the leaves met in child order, then the inner children met in
+// child order: the order of the instances met (and so the rounding of the product) is the
+// tree's, whatever the thread or the call.
 inline float scene_visibility(const imp_scene& scene, const QueryParams& q, const imp_shaft& s,
                               uint32_t& flags) {
   float visibility = 1.0f;
   bool met_any = false;
-  const BvhNode* nodes = scene.bvh.nodes.data();
+  const BvhWideNode* nodes = scene.bvh.nodes.data();
   // Subtrees whose masks miss the query's are skipped; with every bit asked, the instances'
   // own test suffices.
   const bool prune_masks = q.instance_mask != IMP_MASK_ALL;
-  uint32_t stack[kBvhMaxDepth];  // the builder bounds the depth
-  uint32_t top = 0;
-  uint32_t node = 0;
   const NodeShaft ns(s);
-  bool go_on = !scene.bvh.nodes.empty();
-  while (go_on) {
-    const BvhNode& n = nodes[node];
-    if ((!prune_masks || (scene.node_masks[node] & q.instance_mask) != 0) && node_met(n, s, ns)) {
-      if (n.count == 0) {
-        stack[top++] = n.first + 1;
-        node = n.first;
-        continue;
+  uint32_t stack[3 * kBvhMaxDepth + 1];  // the builder bounds the depth
+  uint32_t top = 0;
+  if (!scene.bvh.nodes.empty()) stack[top++] = 0;
+  while (top > 0) {
+    const uint32_t node = stack[--top];
+    const BvhWideNode& n = nodes[node];
+    uint32_t met = children_met(n, s, ns);
+    if (prune_masks) {
+      for (uint32_t i = 0; i < n.children; ++i) {
+        if ((scene.masks[node][i] & q.instance_mask) == 0) met &= ~(1u << i);
       }
-      if (!visit_leaf(scene, n, q, s, visibility, met_any, flags)) break;
     }
-    go_on = top > 0;
-    if (go_on) node = stack[--top];
+    for (uint32_t i = 0; i < n.children; ++i) {
+      if ((met & (1u << i)) && n.count[i] > 0 &&
+          !visit_leaf(scene, n.first[i], n.count[i], q, s, visibility, met_any, flags)) {
+        top = 0;  // below the cut
+        met = 0;
+        break;
+      }
+    }
+    for (uint32_t i = n.children; i-- > 0;) {  // popped in child order
+      if ((met & (1u << i)) && n.count[i] == 0) stack[top++] = n.first[i];
+    }
   }
   if (!met_any) flags |= IMP_FLAG_CULLED;
   return clamp01(visibility);
@@ -300,6 +326,7 @@ extern "C" imp_result imp_scene_add_instance(imp_scene* scene, const imp_asset* 
   Instance inst{};  // zeroes the padding lanes of the world box
   inst.asset = asset;
   inst.mask = IMP_MASK_ALL;
+  inst.id = static_cast<uint32_t>(scene->instances.size());
   for (int i = 0; i < 3; ++i) {
     double translation = 0.0;
     for (int j = 0; j < 3; ++j) {
@@ -349,9 +376,11 @@ extern "C" imp_result imp_scene_add_instance(imp_scene* scene, const imp_asset* 
     return IMP_ERROR_INVALID_ARGUMENT;
 
   return guarded([&] {
+    scene->slot.reserve(scene->slot.size() + 1);
     scene->instances.push_back(inst);
+    scene->slot.push_back(inst.id);
     scene->committed = false;
-    if (instance_id != nullptr) *instance_id = static_cast<uint32_t>(scene->instances.size() - 1);
+    if (instance_id != nullptr) *instance_id = inst.id;
     return IMP_OK;
   });
 }
@@ -360,7 +389,7 @@ extern "C" imp_result imp_scene_set_instance_mask(imp_scene* scene, uint32_t ins
                                                   uint32_t mask) {
   if (scene == nullptr) return IMP_ERROR_INVALID_ARGUMENT;
   if (instance >= scene->instances.size()) return IMP_ERROR_OUT_OF_RANGE;
-  scene->instances[instance].mask = mask;
+  scene->instances[scene->slot[instance]].mask = mask;
   scene->committed = false;
   return IMP_OK;
 }
@@ -369,29 +398,43 @@ extern "C" imp_result imp_scene_commit(imp_scene* scene) {
   if (scene == nullptr) return IMP_ERROR_INVALID_ARGUMENT;
   if (scene->committed) return IMP_OK;
   return guarded([&] {
-    const std::vector<Instance>& instances = scene->instances;
-    std::vector<impostor::detail::BvhBox> boxes(instances.size());
-    for (size_t i = 0; i < instances.size(); ++i) {
+    // The tree of the boxes in id order, whatever order earlier commits left: the same
+    // instances give the same tree.
+    const size_t count = scene->instances.size();
+    std::vector<impostor::detail::BvhBox> boxes(count);
+    for (size_t id = 0; id < count; ++id) {
+      const Instance& inst = scene->instances[scene->slot[id]];
       for (int k = 0; k < 3; ++k) {
-        boxes[i].lo[k] = instances[i].world.lo[k];
-        boxes[i].hi[k] = instances[i].world.hi[k];
+        boxes[id].lo[k] = inst.world.lo[k];
+        boxes[id].hi[k] = inst.world.hi[k];
       }
     }
-    impostor::detail::Bvh bvh =
-        impostor::detail::build_bvh(boxes.data(), static_cast<uint32_t>(boxes.size()));
+    impostor::detail::BvhWide bvh = impostor::detail::widen_bvh(
+        impostor::detail::build_bvh(boxes.data(), static_cast<uint32_t>(count)));
+    std::vector<Instance> instances(count);
+    std::vector<uint32_t> slot(count);
+    for (size_t k = 0; k < count; ++k) {
+      instances[k] = scene->instances[scene->slot[bvh.order[k]]];
+      slot[bvh.order[k]] = static_cast<uint32_t>(k);
+    }
+    bvh.order = std::vector<uint32_t>();  // the leaves index `instances` directly now
     // Children come after their parent: one backward pass ORs the masks up.
-    std::vector<uint32_t> masks(bvh.nodes.size(), 0u);
+    std::vector<std::array<uint32_t, 4>> masks(bvh.nodes.size(), {0u, 0u, 0u, 0u});
     for (size_t i = bvh.nodes.size(); i-- > 0;) {
-      const impostor::detail::BvhNode& n = bvh.nodes[i];
-      if (n.count == 0) {
-        masks[i] = masks[n.first] | masks[n.first + 1];
-      } else {
-        for (uint32_t k = n.first; k < n.first + n.count; ++k)
-          masks[i] |= instances[bvh.order[k]].mask;
+      const impostor::detail::BvhWideNode& n = bvh.nodes[i];
+      for (uint32_t c = 0; c < n.children; ++c) {
+        if (n.count[c] == 0) {
+          for (uint32_t m : masks[n.first[c]]) masks[i][c] |= m;
+        } else {
+          for (uint32_t k = n.first[c]; k < n.first[c] + n.count[c]; ++k)
+            masks[i][c] |= instances[k].mask;
+        }
       }
     }
+    scene->instances = std::move(instances);
+    scene->slot = std::move(slot);
     scene->bvh = std::move(bvh);
-    scene->node_masks = std::move(masks);
+    scene->masks = std::move(masks);
     scene->committed = true;
     return IMP_OK;
   });
