@@ -185,6 +185,32 @@ TEST_P(SceneScan, BvhAnswersEqualTheScanOfEveryInstance) {
 
 INSTANTIATE_TEST_SUITE_P(Sizes, SceneScan, ::testing::Values(1, 10, 100, 1000, 10000));
 
+TEST(Scene, AxisParallelShaftsAnswerLikeTheScan) {
+  // Directions with zero components take the node test's portable path.
+  const RandomScene r = random_scene(1000, 23);
+  impostor::Scene scene;
+  fill(scene, r);
+  scene.commit();
+  const Reference reference(r);
+  std::mt19937 rng(24);
+  std::uniform_real_distribution<float> pos(0.0f, r.side), radius(0.0f, golden_size());
+  int occluded = 0;
+  for (int i = 0; i < 600; ++i) {
+    Vec3 a = {pos(rng), pos(rng), pos(rng)}, b = a;
+    b[size_t(i % 3)] = a[size_t(i % 3)] + (i % 2 ? r.side : -r.side);
+    if (i % 6 >= 3) b[size_t((i + 1) % 3)] += r.side;  // one zero component, not two
+    const imp_shaft s = i % 4 == 0
+                            ? impostor::Shaft::point_to_point(a, b)
+                            : impostor::Shaft::sphere_to_sphere(a, radius(rng), b, radius(rng));
+    const impostor::Visibility expected = reference.query(s);
+    const impostor::Visibility got = scene.query(s);
+    ASSERT_NEAR(got.value, expected.value, 1e-6f) << i;
+    ASSERT_EQ(got.flags, expected.flags) << i;
+    occluded += got.value < 1.0f;
+  }
+  EXPECT_GT(occluded, 30);
+}
+
 TEST(Scene, CoincidentInstancesAnswerLikeTheScan) {
   // Many instances on a few spots (centres that do not spread: the builder's median split)
   // and a few far out: the tree stays within its depth bound and finds every one.

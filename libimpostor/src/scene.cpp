@@ -121,23 +121,16 @@ inline bool box_met_portable(const float lo_box[3], const float hi_box[3], const
   near_t = near_t > s.t0 ? (near_t < s.t1 ? near_t : s.t1) : s.t0;
   far_t = far_t > s.t0 ? (far_t < s.t1 ? far_t : s.t1) : s.t0;
   const float r_near = s.r0 + s.k * near_t, r_far = s.r0 + s.k * far_t;
-  const float r = r_near > r_far ? r_near : r_far;
-  const float grow = r > 0.0f ? 2.0f * r : 0.0f;
-  float enter = -INFINITY, exit = INFINITY;
+  // The instance cull itself on this box, with the envelope held at r (r + 0 t* = r).
+  imp_shaft held = s;
+  held.r0 = r_near > r_far ? r_near : r_far;
+  held.k = 0.0f;
+  Box4 box{};
   for (int i = 0; i < 3; ++i) {
-    const float lo = lo_box[i] - grow, hi = hi_box[i] + grow;
-    if (d[i] != 0.0f) {
-      const float inv = 1.0f / d[i];
-      const float ta = (lo - o[i]) * inv, tb = (hi - o[i]) * inv;
-      const float t_min = ta < tb ? ta : tb, t_max = tb > ta ? tb : ta;
-      enter = t_min > enter ? t_min : enter;
-      exit = t_max < exit ? t_max : exit;
-    } else if (o[i] < lo || o[i] > hi) {
-      return false;
-    }
+    box.lo[i] = lo_box[i];
+    box.hi[i] = hi_box[i];
   }
-  const float t_near = enter > s.t0 ? enter : s.t0, t_far = exit < s.t1 ? exit : s.t1;
-  return t_near <= t_far;
+  return cull_box_portable(box, held) == kMet;
 }
 
 // Bit i set: the shaft may reach child i of `n`.
@@ -376,9 +369,13 @@ extern "C" imp_result imp_scene_add_instance(imp_scene* scene, const imp_asset* 
     return IMP_ERROR_INVALID_ARGUMENT;
 
   return guarded([&] {
-    scene->slot.reserve(scene->slot.size() + 1);
     scene->instances.push_back(inst);
-    scene->slot.push_back(inst.id);
+    try {
+      scene->slot.push_back(inst.id);
+    } catch (...) {
+      scene->instances.pop_back();  // the scene as it was
+      throw;
+    }
     scene->committed = false;
     if (instance_id != nullptr) *instance_id = inst.id;
     return IMP_OK;
