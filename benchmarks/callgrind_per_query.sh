@@ -3,7 +3,9 @@
 # machine where nanoseconds are not. Usage (from the build directory):
 #   benchmarks/callgrind_per_query.sh MODE/KIND/ENCODING [PASSES] [benchmark options...]
 # e.g. ../benchmarks/callgrind_per_query.sh batch/p2p/unorm8 4
-# Counts only pcso_profile_passes (the bake and the shaft set-up are left out) and prints
+# With PCSO_QUERY_BENCHMARK=benchmarks/pcso_scene_benchmark, MODE is forest/N (a forest of N
+# instances, docs/results.md "Scenes"). Counts only pcso_profile_passes (the bake and the
+# shaft set-up are left out) and prints
 # Ir / (PASSES x queries per pass).
 set -eu
 name=$1
