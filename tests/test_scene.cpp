@@ -185,6 +185,57 @@ TEST_P(SceneScan, BvhAnswersEqualTheScanOfEveryInstance) {
 
 INSTANTIATE_TEST_SUITE_P(Sizes, SceneScan, ::testing::Values(1, 10, 100, 1000, 10000));
 
+TEST(Scene, AxisParallelShaftsAnswerLikeTheScan) {
+  // Directions with zero components take the node test's portable path.
+  const RandomScene r = random_scene(1000, 23);
+  impostor::Scene scene;
+  fill(scene, r);
+  scene.commit();
+  const Reference reference(r);
+  std::mt19937 rng(24);
+  std::uniform_real_distribution<float> pos(0.0f, r.side), radius(0.0f, golden_size());
+  int occluded = 0;
+  for (int i = 0; i < 600; ++i) {
+    Vec3 a = {pos(rng), pos(rng), pos(rng)}, b = a;
+    b[size_t(i % 3)] = a[size_t(i % 3)] + (i % 2 ? r.side : -r.side);
+    if (i % 6 >= 3) b[size_t((i + 1) % 3)] += r.side;  // one zero component, not two
+    const imp_shaft s = i % 4 == 0
+                            ? impostor::Shaft::point_to_point(a, b)
+                            : impostor::Shaft::sphere_to_sphere(a, radius(rng), b, radius(rng));
+    const impostor::Visibility expected = reference.query(s);
+    const impostor::Visibility got = scene.query(s);
+    ASSERT_NEAR(got.value, expected.value, 1e-6f) << i;
+    ASSERT_EQ(got.flags, expected.flags) << i;
+    occluded += got.value < 1.0f;
+  }
+  EXPECT_GT(occluded, 30);
+}
+
+TEST(Scene, CoincidentInstancesAnswerLikeTheScan) {
+  // Many instances on a few spots (centres that do not spread: the builder's median split)
+  // and a few far out: the tree stays within its depth bound and finds every one.
+  RandomScene r;
+  r.side = 4.0f * golden_size();
+  std::mt19937 rng(21);
+  for (int i = 0; i < 3000; ++i) {
+    const float x = i % 500 == 0 ? 40.0f * r.side : float(i % 3) * r.side / 3.0f;
+    r.xforms.push_back({1, 0, 0, x, 0, 1, 0, 0.5f * r.side, 0, 0, 1, 0.5f * r.side});
+    r.asset.push_back(i % 2);
+  }
+  impostor::Scene scene;
+  fill(scene, r);
+  scene.commit();
+  const Reference reference(r);
+  for (const imp_shaft& s : random_shafts(r.side, 300, 22)) {
+    const impostor::Visibility expected = reference.query(s);
+    const impostor::Visibility got = scene.query(s);
+    // A shaft meets up to a thousand coincident instances: their product in the tree's order
+    // rounds differently from the scan's.
+    ASSERT_NEAR(got.value, expected.value, 1e-4f);
+    ASSERT_EQ(got.flags, expected.flags);
+  }
+}
+
 TEST(Scene, OneAssetAtManyPlacesEqualsTheAssetQueryForIdentityInstances) {
   // Instances under pure translations, far apart: a shaft through one of them sees exactly
   // that instance, whose answer is the asset's own for the shaft moved into object space.
@@ -232,6 +283,16 @@ TEST(Scene, SameBitsAcrossCommitsAndEightThreads) {
   std::vector<uint32_t> reference_flags(shafts.size()), second_flags(shafts.size());
   scene.query_batch(shafts, reference.data(), reference_flags.data());
   again.query_batch(shafts, second.data(), second_flags.data());
+  ASSERT_EQ(std::memcmp(reference.data(), second.data(), shafts.size() * sizeof(float)), 0);
+  ASSERT_EQ(reference_flags, second_flags);
+  // Built in two steps, with a commit (and a query) between: the same tree, the same bits.
+  impostor::Scene stepwise;
+  for (size_t i = 0; i < 400; ++i) stepwise.add(golden(r.asset[i]), r.xforms[i]);
+  stepwise.commit();
+  stepwise.query(shafts[0]);
+  for (size_t i = 400; i < r.xforms.size(); ++i) stepwise.add(golden(r.asset[i]), r.xforms[i]);
+  stepwise.commit();
+  stepwise.query_batch(shafts, second.data(), second_flags.data());
   ASSERT_EQ(std::memcmp(reference.data(), second.data(), shafts.size() * sizeof(float)), 0);
   ASSERT_EQ(reference_flags, second_flags);
 
