@@ -1,5 +1,5 @@
 /*
- * pcso_format.h -- the on-disk structs of the .pcso impostor format, version 1.
+ * pcso_format.h -- the on-disk structs of the .pcso impostor format, versions 1.0 and 2.0.
  *
  * This header is the contract between producers (the baker in tools/) and readers
  * (libimpostor/). It holds plain-old-data records only; the prose lives in
@@ -11,26 +11,35 @@
  * All integers and floats are little-endian; floats are IEEE-754 binary32. Offsets are
  * absolute byte offsets from the start of the file, never pointers.
  *
- * Memory map of a file with P planes and L levels per plane:
+ * Memory map of a 2.0 file with P planes, N nodes and R = sum over nodes of P * (level_end -
+ * level_begin) level records (a 1.0 file has no node or node-plane records, and R = P * L
+ * level records of 64 B):
  *
  *   0x0000  +----------------------------------+
  *           | pcso_file_header      (256 B)    |  magic, versions, counts, offsets, bbox,
  *           |                                  |  kernel rule, records checksum
  *   0x0100  +----------------------------------+
- *           | pcso_plane_record[P]  (64 B each)|  normal, in-plane axes, covered area
+ *           | pcso_plane_record[P]  (64 B each)|  normal, in-plane axes (shared by all nodes)
  *           +----------------------------------+
- *           | pcso_level_record[P*L](64 B each)|  plane-major: plane p level l at p*L+l;
- *           |                                  |  size, encoding, texel->world mapping,
- *           |                                  |  blur radius, payload offset/size/checksum
+ *           | pcso_level_record2[R] (80 B each)|  node-major, then plane-major: node n's
+ *           |                                  |  plane p level l at first_level_record +
+ *           |                                  |  p * (level_end - level_begin) +
+ *           |                                  |  (l - level_begin); size, encoding,
+ *           |                                  |  texel->world mapping, blur radius, payload
  *           +----------------------------------+
  *           | pcso_bake_info        (512 B)    |  source name and hash, triangle counts,
  *           |                                  |  bake settings, tool version
+ *           +----------------------------------+
+ *           | pcso_node_record[N]   (128 B each)|  box, centre, children, level range,
+ *           |                                  |  cut-over radius, first level record
+ *           +----------------------------------+
+ *           | pcso_node_plane_record[N*P] (8 B)|  covered area of node n, plane p at n*P+p
  *           +----------------------------------+  <- records_size (end of checksummed part)
  *           | zero padding to 64 B             |
  *           +----------------------------------+  <- payload_offset (multiple of 64)
- *           | level payload (plane 0, level 0) |  texels, row-major, each payload starts
+ *           | level payload (record 0)         |  texels, row-major, each payload starts
  *           | zero padding to 64 B             |  on a multiple of 64 bytes
- *           | level payload (plane 0, level 1) |
+ *           | level payload (record 1)         |
  *           | ...                              |
  *           +----------------------------------+  <- file_size
  *
@@ -57,8 +66,11 @@ extern "C" {
 #define PCSO_MAGIC_SIZE 8
 #define PCSO_MAGIC "\x89PCSO\r\n\x1a"
 
-#define PCSO_VERSION_MAJOR 1 /* file ABI: readers refuse a newer major */
+#define PCSO_VERSION_MAJOR 2 /* file ABI: readers refuse a newer major */
 #define PCSO_VERSION_MINOR 0 /* additive: fields taken from reserved space */
+/* The newest minor of each major this header describes (1.0 is still read and written). */
+#define PCSO_VERSION_1_MINOR 0
+#define PCSO_VERSION_2_MINOR 0
 
 #define PCSO_ALIGNMENT 64 /* every payload starts on a multiple of this */
 
@@ -86,33 +98,42 @@ typedef struct pcso_file_header {
   uint32_t header_size;           /* sizeof(pcso_file_header); may grow in a minor */
   uint64_t file_size;             /* total bytes; must equal the real size */
   uint64_t records_checksum;      /* XXH64 of [0, records_size), this field as zero */
-  uint64_t records_size;          /* end of the bake info record */
-  uint32_t flags;                 /* 0 in version 1 */
+  uint64_t records_size;          /* end of the last record */
+  uint32_t flags;                 /* 0 */
   uint32_t plane_count;           /* P >= 1 */
-  uint32_t level_count;           /* L >= 1, levels per plane */
+  uint32_t level_count;           /* L >= 1: levels per plane (1.0); in 2.0 every node's
+                                     level range lies inside [0, L] */
   uint32_t plane_record_size;     /* sizeof(pcso_plane_record) or larger */
   uint32_t level_record_size;     /* sizeof(pcso_level_record) or larger */
   uint32_t bake_info_size;        /* sizeof(pcso_bake_info) or larger */
   uint64_t planes_offset;         /* pcso_plane_record[P] */
-  uint64_t levels_offset;         /* pcso_level_record[P*L], plane-major */
+  uint64_t levels_offset;         /* 1.0: pcso_level_record[P*L], plane-major;
+                                     2.0: pcso_level_record2[level_record_count] */
   uint64_t bake_info_offset;      /* pcso_bake_info */
   uint64_t payload_offset;        /* first payload byte, multiple of PCSO_ALIGNMENT */
-  float bbox_min[3];              /* object-space bounding box of the mesh */
+  float bbox_min[3];              /* object-space bounding box of the mesh (2.0: node 0's) */
   float bbox_max[3];
-  float center[3];           /* the point every plane passes through (bbox centre) */
+  float center[3];           /* where the planes pass (the bbox centre; 2.0: node 0's) */
   uint32_t kernel_rule;      /* enum pcso_kernel_rule */
   float sigma_scale;         /* sigma_i = sigma_scale * R_i */
   float covering_similarity; /* min over directions d of max_j |dot(d, n_j)| */
+  /* 2.0, taken from the reserved space of 1.0 (all zero in a 1.0 file): */
+  uint32_t node_count;              /* N >= 1 */
+  uint32_t node_record_size;        /* sizeof(pcso_node_record) or larger */
+  uint64_t nodes_offset;            /* pcso_node_record[N] */
+  uint64_t node_planes_offset;      /* pcso_node_plane_record[N*P], node-major */
+  uint64_t level_record_count;      /* R: sum over nodes of P * (level_end - level_begin) */
+  uint32_t node_plane_record_size;  /* sizeof(pcso_node_plane_record) or larger */
   uint32_t reserved0;
-  uint32_t reserved1;
-  uint64_t reserved[13];
+  uint64_t reserved[9];
 } pcso_file_header;
 
 typedef struct pcso_plane_record {
   float normal[3];    /* unit normal; the plane serves n and -n */
   float axis_u[3];    /* unit in-plane axis, texel columns grow along it */
   float axis_v[3];    /* unit in-plane axis = cross(normal, axis_u), rows grow along it */
-  float covered_area; /* world units^2: integral of level-0 coverage over the plane */
+  float covered_area; /* world units^2: integral of level-0 coverage over the plane
+                         (2.0: node 0's, equal to its node-plane record's) */
   uint32_t reserved[6];
 } pcso_plane_record;
 
@@ -131,6 +152,40 @@ typedef struct pcso_level_record {
   uint64_t payload_size;     /* width * height * bytes per texel */
   uint64_t payload_checksum; /* XXH64 of the payload bytes */
 } pcso_level_record;
+
+/* A 2.0 level record: the 1.0 fields, then the node it belongs to. `base.level` is the
+ * level's index in the full pyramid (blur radius R_level), not its rank in the node's range. */
+typedef struct pcso_level_record2 {
+  pcso_level_record base;
+  uint32_t node; /* index of the node this level belongs to */
+  uint32_t reserved0;
+  uint64_t reserved1;
+} pcso_level_record2;
+
+/* One node of the impostor tree (2.0). Node 0 is the whole mesh; children come after their
+ * parent, in one contiguous range; every non-root node is the child of exactly one node.
+ * Every node has the P planes of the plane records (their frames), passing through its own
+ * centre, with its own pyramids. */
+typedef struct pcso_node_record {
+  float bbox_min[3];           /* object-space box of the node's triangles */
+  float bbox_max[3];
+  float center[3];             /* where the node's planes pass (its bbox centre) */
+  float cutover_radius;        /* a shaft whose footprint radius at the node is at least this
+                                  is answered by the node's impostor; 0 at leaves */
+  uint32_t first_child;        /* children: nodes [first_child, first_child + child_count) */
+  uint32_t child_count;        /* 0: a leaf (then first_child is 0) */
+  uint32_t level_begin;        /* levels stored: [level_begin, level_end), inside [0, L] */
+  uint32_t level_end;          /*   and not empty */
+  uint64_t first_level_record; /* index of its first level record (plane 0, level_begin) */
+  uint64_t triangle_count;     /* triangles rasterized into this node */
+  uint64_t reserved[7];
+} pcso_node_record;
+
+/* What one node's impostor knows of one plane (2.0): node n, plane p at n * P + p. */
+typedef struct pcso_node_plane_record {
+  float covered_area; /* world units^2: integral of the node's level-0 coverage on plane p */
+  uint32_t reserved;
+} pcso_node_plane_record;
 
 typedef struct pcso_bake_info {
   char source_name[PCSO_SOURCE_NAME_SIZE];   /* UTF-8 file name of the mesh, NUL-padded */
@@ -173,9 +228,14 @@ PCSO_STATIC_ASSERT(offsetof(pcso_file_header, center) == 120, "header layout");
 PCSO_STATIC_ASSERT(offsetof(pcso_file_header, kernel_rule) == 132, "header layout");
 PCSO_STATIC_ASSERT(offsetof(pcso_file_header, sigma_scale) == 136, "header layout");
 PCSO_STATIC_ASSERT(offsetof(pcso_file_header, covering_similarity) == 140, "header layout");
-PCSO_STATIC_ASSERT(offsetof(pcso_file_header, reserved0) == 144, "header layout");
-PCSO_STATIC_ASSERT(offsetof(pcso_file_header, reserved1) == 148, "header layout");
-PCSO_STATIC_ASSERT(offsetof(pcso_file_header, reserved) == 152, "header layout");
+PCSO_STATIC_ASSERT(offsetof(pcso_file_header, node_count) == 144, "header layout");
+PCSO_STATIC_ASSERT(offsetof(pcso_file_header, node_record_size) == 148, "header layout");
+PCSO_STATIC_ASSERT(offsetof(pcso_file_header, nodes_offset) == 152, "header layout");
+PCSO_STATIC_ASSERT(offsetof(pcso_file_header, node_planes_offset) == 160, "header layout");
+PCSO_STATIC_ASSERT(offsetof(pcso_file_header, level_record_count) == 168, "header layout");
+PCSO_STATIC_ASSERT(offsetof(pcso_file_header, node_plane_record_size) == 176, "header layout");
+PCSO_STATIC_ASSERT(offsetof(pcso_file_header, reserved0) == 180, "header layout");
+PCSO_STATIC_ASSERT(offsetof(pcso_file_header, reserved) == 184, "header layout");
 
 PCSO_STATIC_ASSERT(sizeof(pcso_plane_record) == 64, "plane record size");
 PCSO_STATIC_ASSERT(offsetof(pcso_plane_record, normal) == 0, "plane layout");
@@ -198,6 +258,29 @@ PCSO_STATIC_ASSERT(offsetof(pcso_level_record, sigma) == 36, "level layout");
 PCSO_STATIC_ASSERT(offsetof(pcso_level_record, payload_offset) == 40, "level layout");
 PCSO_STATIC_ASSERT(offsetof(pcso_level_record, payload_size) == 48, "level layout");
 PCSO_STATIC_ASSERT(offsetof(pcso_level_record, payload_checksum) == 56, "level layout");
+
+PCSO_STATIC_ASSERT(sizeof(pcso_level_record2) == 80, "2.0 level record size");
+PCSO_STATIC_ASSERT(offsetof(pcso_level_record2, base) == 0, "2.0 level layout");
+PCSO_STATIC_ASSERT(offsetof(pcso_level_record2, node) == 64, "2.0 level layout");
+PCSO_STATIC_ASSERT(offsetof(pcso_level_record2, reserved0) == 68, "2.0 level layout");
+PCSO_STATIC_ASSERT(offsetof(pcso_level_record2, reserved1) == 72, "2.0 level layout");
+
+PCSO_STATIC_ASSERT(sizeof(pcso_node_record) == 128, "node record size");
+PCSO_STATIC_ASSERT(offsetof(pcso_node_record, bbox_min) == 0, "node layout");
+PCSO_STATIC_ASSERT(offsetof(pcso_node_record, bbox_max) == 12, "node layout");
+PCSO_STATIC_ASSERT(offsetof(pcso_node_record, center) == 24, "node layout");
+PCSO_STATIC_ASSERT(offsetof(pcso_node_record, cutover_radius) == 36, "node layout");
+PCSO_STATIC_ASSERT(offsetof(pcso_node_record, first_child) == 40, "node layout");
+PCSO_STATIC_ASSERT(offsetof(pcso_node_record, child_count) == 44, "node layout");
+PCSO_STATIC_ASSERT(offsetof(pcso_node_record, level_begin) == 48, "node layout");
+PCSO_STATIC_ASSERT(offsetof(pcso_node_record, level_end) == 52, "node layout");
+PCSO_STATIC_ASSERT(offsetof(pcso_node_record, first_level_record) == 56, "node layout");
+PCSO_STATIC_ASSERT(offsetof(pcso_node_record, triangle_count) == 64, "node layout");
+PCSO_STATIC_ASSERT(offsetof(pcso_node_record, reserved) == 72, "node layout");
+
+PCSO_STATIC_ASSERT(sizeof(pcso_node_plane_record) == 8, "node-plane record size");
+PCSO_STATIC_ASSERT(offsetof(pcso_node_plane_record, covered_area) == 0, "node-plane layout");
+PCSO_STATIC_ASSERT(offsetof(pcso_node_plane_record, reserved) == 4, "node-plane layout");
 
 PCSO_STATIC_ASSERT(sizeof(pcso_bake_info) == 512, "bake info size");
 PCSO_STATIC_ASSERT(offsetof(pcso_bake_info, source_name) == 0, "bake info layout");

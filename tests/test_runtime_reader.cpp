@@ -42,7 +42,7 @@ struct PlaneSpec {
 struct FileSpec {
   std::vector<PlaneSpec> planes;
   std::array<float, 3> bbox_min{-1, -1, -1}, bbox_max{1, 1, 1}, center{0, 0, 0};
-  uint16_t version_minor = PCSO_VERSION_MINOR;
+  uint16_t version_minor = PCSO_VERSION_1_MINOR;  // these hand-made files are 1.x
   uint32_t plane_record_size = sizeof(pcso_plane_record);
   uint32_t level_record_size = sizeof(pcso_level_record);
   uint32_t bake_info_size = sizeof(pcso_bake_info);
@@ -122,7 +122,7 @@ std::vector<uint8_t> build(const FileSpec& spec) {
   const uint32_t L = uint32_t(spec.planes.at(0).levels.size());
   pcso_file_header h{};
   std::memcpy(h.magic, PCSO_MAGIC, PCSO_MAGIC_SIZE);
-  h.version_major = PCSO_VERSION_MAJOR;
+  h.version_major = 1;
   h.version_minor = spec.version_minor;
   h.header_size = sizeof h;
   h.plane_count = P;
@@ -382,10 +382,11 @@ TEST(RuntimeReader, RejectsBadMagic) {
 
 TEST(RuntimeReader, RejectsNewerMajorAcceptsNewerMinor) {
   std::vector<uint8_t> bytes = reference_bytes();
-  write_at<uint16_t>(bytes, offsetof(pcso_file_header, version_major), 2);
+  write_at<uint16_t>(bytes, offsetof(pcso_file_header, version_major), PCSO_VERSION_MAJOR + 1);
   Opened o = open_bytes(bytes);  // refused before the checksum is even looked at
   EXPECT_EQ(o.result, IMP_ERROR_UNSUPPORTED_VERSION);
-  EXPECT_NE(o.message.find("2.0"), std::string::npos) << o.message;
+  EXPECT_NE(o.message.find(std::to_string(PCSO_VERSION_MAJOR + 1) + ".0"), std::string::npos)
+      << o.message;
   reseal(bytes);
   EXPECT_EQ(open_bytes(bytes).result, IMP_ERROR_UNSUPPORTED_VERSION);
   write_at<uint16_t>(bytes, offsetof(pcso_file_header, version_major), 0);
@@ -710,7 +711,7 @@ TEST(RuntimeReader, VerifyRejectsNonZeroPadding) {
   EXPECT_EQ(o.result, IMP_ERROR_CORRUPT);
   EXPECT_NE(o.message.find("not zero"), std::string::npos) << o.message;
   // A file of a newer minor version may keep data there.
-  edit_header(bytes, [](auto& hh) { hh.version_minor = PCSO_VERSION_MINOR + 1; });
+  edit_header(bytes, [](auto& hh) { hh.version_minor = PCSO_VERSION_1_MINOR + 1; });
   reseal(bytes);
   EXPECT_EQ(open_bytes(bytes, &options).result, IMP_OK);
 }

@@ -1,5 +1,6 @@
 // Introspection: header, planes, levels and texels of an open asset, for tools (inspect,
 // verify, export-exr) that must not depend on the file's encodings.
+#include <algorithm>
 #include <cstring>
 
 #include "asset.h"
@@ -9,10 +10,29 @@
 
 namespace {
 
-const impostor::detail::Level* find_level(const imp_asset* asset, uint32_t plane, uint32_t level) {
-  if (asset == nullptr || plane >= asset->plane_count || level >= asset->level_count)
+// Plane `plane` of node `node`, or nullptr past the ends.
+const impostor::detail::Plane* find_plane(const imp_asset* asset, uint32_t node, uint32_t plane) {
+  if (asset == nullptr || node >= asset->nodes.size() || plane >= asset->plane_count)
     return nullptr;
-  return &asset->levels[size_t(plane) * asset->level_count + level];
+  return &asset->planes[asset->nodes[node].first_plane + plane];
+}
+
+// The index in asset->levels of pyramid level `level` of plane `plane` of node `node`, or
+// false when the node does not store it.
+bool find_level_index(const imp_asset* asset, uint32_t node, uint32_t plane, uint32_t level,
+                      size_t& index) {
+  const impostor::detail::Plane* p = find_plane(asset, node, plane);
+  if (p == nullptr) return false;
+  const impostor::detail::Node& n = asset->nodes[node];
+  if (level < n.level_begin || level >= n.level_end) return false;
+  index = size_t(p->first_level) + (level - n.level_begin);
+  return true;
+}
+
+const impostor::detail::Level* find_level(const imp_asset* asset, uint32_t node, uint32_t plane,
+                                          uint32_t level) {
+  size_t index = 0;
+  return find_level_index(asset, node, plane, level, index) ? &asset->levels[index] : nullptr;
 }
 
 }  // namespace
@@ -50,26 +70,32 @@ extern "C" imp_result imp_asset_get_info(const imp_asset* asset, imp_asset_info*
   return IMP_OK;
 }
 
-extern "C" imp_result imp_asset_get_plane(const imp_asset* asset, uint32_t plane,
-                                          imp_plane_info* info) {
+extern "C" imp_result imp_node_get_plane(const imp_asset* asset, uint32_t node, uint32_t plane,
+                                         imp_plane_info* info) {
   if (asset == nullptr || info == nullptr) return IMP_ERROR_INVALID_ARGUMENT;
-  if (plane >= asset->plane_count) return IMP_ERROR_OUT_OF_RANGE;
+  const impostor::detail::Plane* p = find_plane(asset, node, plane);
+  if (p == nullptr) return IMP_ERROR_OUT_OF_RANGE;
   const pcso_plane_record& r = asset->plane_records[plane];
   for (int i = 0; i < 3; ++i) {
     info->normal[i] = r.normal[i];
     info->axis_u[i] = r.axis_u[i];
     info->axis_v[i] = r.axis_v[i];
   }
-  info->covered_area = r.covered_area;
+  info->covered_area = p->covered_area;
   return IMP_OK;
 }
 
-extern "C" imp_result imp_asset_get_level(const imp_asset* asset, uint32_t plane, uint32_t level,
-                                          imp_level_info* info) {
+extern "C" imp_result imp_asset_get_plane(const imp_asset* asset, uint32_t plane,
+                                          imp_plane_info* info) {
+  return imp_node_get_plane(asset, 0, plane, info);
+}
+
+extern "C" imp_result imp_node_get_level(const imp_asset* asset, uint32_t node, uint32_t plane,
+                                         uint32_t level, imp_level_info* info) {
   if (asset == nullptr || info == nullptr) return IMP_ERROR_INVALID_ARGUMENT;
-  if (plane >= asset->plane_count || level >= asset->level_count) return IMP_ERROR_OUT_OF_RANGE;
-  const size_t index = size_t(plane) * asset->level_count + level;
-  const pcso_level_record& r = asset->level_records[index];
+  size_t index = 0;
+  if (!find_level_index(asset, node, plane, level, index)) return IMP_ERROR_OUT_OF_RANGE;
+  const pcso_level_record& r = asset->level_records[index].base;
   info->plane = r.plane;
   info->level = r.level;
   info->width = r.width;
@@ -88,18 +114,56 @@ extern "C" imp_result imp_asset_get_level(const imp_asset* asset, uint32_t plane
   return IMP_OK;
 }
 
+extern "C" imp_result imp_asset_get_level(const imp_asset* asset, uint32_t plane, uint32_t level,
+                                          imp_level_info* info) {
+  return imp_node_get_level(asset, 0, plane, level, info);
+}
+
+extern "C" uint32_t imp_asset_node_count(const imp_asset* asset) {
+  return asset == nullptr ? 0u : static_cast<uint32_t>(asset->nodes.size());
+}
+
+extern "C" imp_result imp_asset_get_node(const imp_asset* asset, uint32_t node,
+                                         imp_node_info* info) {
+  if (asset == nullptr || info == nullptr || info->struct_size < 2 * sizeof(uint32_t))
+    return IMP_ERROR_INVALID_ARGUMENT;
+  if (node >= asset->node_records.size()) return IMP_ERROR_OUT_OF_RANGE;
+  const pcso_node_record& r = asset->node_records[node];
+  imp_node_info full{};
+  full.struct_size = sizeof full;
+  full.first_child = r.first_child;
+  full.child_count = r.child_count;
+  full.level_begin = r.level_begin;
+  full.level_end = r.level_end;
+  for (int i = 0; i < 3; ++i) {
+    full.bbox_min[i] = r.bbox_min[i];
+    full.bbox_max[i] = r.bbox_max[i];
+    full.center[i] = r.center[i];
+  }
+  full.cutover_radius = r.cutover_radius;
+  full.triangle_count = r.triangle_count;
+  full.first_level_record = r.first_level_record;
+  // Only the fields the caller's struct has.
+  const uint32_t size = std::min<uint32_t>(info->struct_size, sizeof full);
+  std::memcpy(reinterpret_cast<unsigned char*>(info) + sizeof(uint32_t),
+              reinterpret_cast<const unsigned char*>(&full) + sizeof(uint32_t),
+              size - sizeof(uint32_t));
+  return IMP_OK;
+}
+
 extern "C" float imp_level_texel(const imp_asset* asset, uint32_t plane, uint32_t level, uint32_t x,
                                  uint32_t y) {
-  const impostor::detail::Level* l = find_level(asset, plane, level);
+  const impostor::detail::Level* l = find_level(asset, 0, plane, level);
   if (l == nullptr || x >= uint32_t(l->width) || y >= uint32_t(l->height)) return 0.0f;
   return impostor::detail::decode_texel_any(l->encoding, l->texels,
                                             uint64_t(y) * uint32_t(l->width) + x);
 }
 
-extern "C" imp_result imp_level_decode_row(const imp_asset* asset, uint32_t plane, uint32_t level,
-                                           uint32_t row, float* out) {
+extern "C" imp_result imp_node_level_decode_row(const imp_asset* asset, uint32_t node,
+                                                uint32_t plane, uint32_t level, uint32_t row,
+                                                float* out) {
   if (asset == nullptr || out == nullptr) return IMP_ERROR_INVALID_ARGUMENT;
-  const impostor::detail::Level* l = find_level(asset, plane, level);
+  const impostor::detail::Level* l = find_level(asset, node, plane, level);
   if (l == nullptr || row >= uint32_t(l->height)) return IMP_ERROR_OUT_OF_RANGE;
   const uint64_t first = uint64_t(row) * uint32_t(l->width);
   for (int32_t x = 0; x < l->width; ++x) {
@@ -108,9 +172,14 @@ extern "C" imp_result imp_level_decode_row(const imp_asset* asset, uint32_t plan
   return IMP_OK;
 }
 
+extern "C" imp_result imp_level_decode_row(const imp_asset* asset, uint32_t plane, uint32_t level,
+                                           uint32_t row, float* out) {
+  return imp_node_level_decode_row(asset, 0, plane, level, row, out);
+}
+
 extern "C" float imp_level_sample(const imp_asset* asset, uint32_t plane, uint32_t level, float u,
                                   float v) {
-  const impostor::detail::Level* l = find_level(asset, plane, level);
+  const impostor::detail::Level* l = find_level(asset, 0, plane, level);
   if (l == nullptr) return 0.0f;
   return impostor::detail::sample_bilinear(*l, u, v);
 }

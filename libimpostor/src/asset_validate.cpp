@@ -26,6 +26,8 @@ namespace {
 // Hard caps, independent of the options: level sides stay exact in float and in the 32-bit
 // indices of the sampler.
 constexpr uint32_t kMaxLevelDimensionCap = 1u << 24;
+// The deepest node a 2.0 tree may have (node 0 at depth 0): a query's descent is bounded.
+constexpr uint32_t kMaxNodeDepth = 64;
 
 unsigned long long ull(uint64_t v) {
   return static_cast<unsigned long long>(v);
@@ -88,7 +90,7 @@ imp_result validate_identity(const imp_asset& a, ErrorSink& err) {
   std::memcpy(&minor, a.bytes + offsetof(pcso_file_header, version_minor), 2);
   if (major == 0 || major > PCSO_VERSION_MAJOR) {
     return err.fail(IMP_ERROR_UNSUPPORTED_VERSION,
-                    "file version %u.%u: this reader supports major version %d (any minor)",
+                    "file version %u.%u: this reader supports major versions 1 to %d (any minor)",
                     unsigned(major), unsigned(minor), PCSO_VERSION_MAJOR);
   }
   return IMP_OK;
@@ -149,7 +151,52 @@ struct Region {
   uint64_t offset, size;
 };
 
-imp_result validate_regions(const pcso_file_header& h, const OpenLimits& lim, ErrorSink& err) {
+// The record tables of a file: where each lies and how many records it holds.
+struct Tables {
+  uint64_t level_records = 0;  // 1.x: P * L; 2.0: level_record_count
+  uint64_t node_planes = 0;    // 2.0: N * P
+};
+
+imp_result check_record_size(const char* name, uint32_t size, size_t known, ErrorSink& err) {
+  if (size < known) {
+    return err.fail(IMP_ERROR_CORRUPT, "%s %u B is smaller than %zu B", name, size, known);
+  }
+  return IMP_OK;
+}
+
+// The 2.0 counts and record sizes.
+imp_result validate_node_counts(const pcso_file_header& h, const OpenLimits& lim, Tables& t,
+                                ErrorSink& err) {
+  if (h.node_count == 0) return err.fail(IMP_ERROR_CORRUPT, "node_count is 0");
+  if (h.node_count > lim.max_nodes) {
+    return err.fail(IMP_ERROR_LIMIT, "node_count %u exceeds the limit %u", h.node_count,
+                    lim.max_nodes);
+  }
+  if (imp_result r =
+          check_record_size("node_record_size", h.node_record_size, sizeof(pcso_node_record), err);
+      r != IMP_OK)
+    return r;
+  if (imp_result r = check_record_size("node_plane_record_size", h.node_plane_record_size,
+                                       sizeof(pcso_node_plane_record), err);
+      r != IMP_OK)
+    return r;
+  uint64_t most = 0;
+  if (!mul_u64(uint64_t(h.node_count) * h.plane_count, h.level_count, most)) {
+    return err.fail(IMP_ERROR_CORRUPT, "node, plane and level counts overflow 64 bits");
+  }
+  if (h.level_record_count == 0 || h.level_record_count > most) {
+    return err.fail(IMP_ERROR_CORRUPT,
+                    "level_record_count %llu is outside [1, nodes %u x planes %u x levels %u]",
+                    ull(h.level_record_count), h.node_count, h.plane_count, h.level_count);
+  }
+  t.level_records = h.level_record_count;
+  t.node_planes = uint64_t(h.node_count) * h.plane_count;
+  return IMP_OK;
+}
+
+imp_result validate_regions(const pcso_file_header& h, const OpenLimits& lim, Tables& t,
+                            ErrorSink& err) {
+  const bool v2 = h.version_major >= 2;
   if (h.plane_count == 0) return err.fail(IMP_ERROR_CORRUPT, "plane_count is 0");
   if (h.plane_count > lim.max_planes) {
     return err.fail(IMP_ERROR_LIMIT, "plane_count %u exceeds the limit %u", h.plane_count,
@@ -160,30 +207,40 @@ imp_result validate_regions(const pcso_file_header& h, const OpenLimits& lim, Er
     return err.fail(IMP_ERROR_LIMIT, "level_count %u exceeds the limit %u", h.level_count,
                     lim.max_levels);
   }
-  if (h.plane_record_size < sizeof(pcso_plane_record)) {
-    return err.fail(IMP_ERROR_CORRUPT, "plane_record_size %u B is smaller than %zu B",
-                    h.plane_record_size, sizeof(pcso_plane_record));
+  const size_t level_record_known = v2 ? sizeof(pcso_level_record2) : sizeof(pcso_level_record);
+  const struct {
+    const char* name;
+    uint32_t size;
+    size_t known;
+  } sizes[3] = {{"plane_record_size", h.plane_record_size, sizeof(pcso_plane_record)},
+                {"level_record_size", h.level_record_size, level_record_known},
+                {"bake_info_size", h.bake_info_size, sizeof(pcso_bake_info)}};
+  for (const auto& size : sizes) {
+    if (imp_result r = check_record_size(size.name, size.size, size.known, err); r != IMP_OK)
+      return r;
   }
-  if (h.level_record_size < sizeof(pcso_level_record)) {
-    return err.fail(IMP_ERROR_CORRUPT, "level_record_size %u B is smaller than %zu B",
-                    h.level_record_size, sizeof(pcso_level_record));
+  if (v2) {
+    if (imp_result r = validate_node_counts(h, lim, t, err); r != IMP_OK) return r;
+  } else {
+    t.level_records = uint64_t(h.plane_count) * h.level_count;  // 32-bit counts: fits
   }
-  if (h.bake_info_size < sizeof(pcso_bake_info)) {
-    return err.fail(IMP_ERROR_CORRUPT, "bake_info_size %u B is smaller than %zu B",
-                    h.bake_info_size, sizeof(pcso_bake_info));
-  }
-  // Counts are 32-bit and limited, record sizes 32-bit: the products fit in 64 bits, but the
-  // limits come from the caller, so check anyway.
-  uint64_t planes_bytes, level_count_total, levels_bytes;
+  // Counts are 32-bit and limited, record sizes 32-bit, but the limits come from the caller:
+  // check every product.
+  uint64_t planes_bytes = 0, levels_bytes = 0, nodes_bytes = 0, node_planes_bytes = 0;
   if (!mul_u64(h.plane_count, h.plane_record_size, planes_bytes) ||
-      !mul_u64(h.plane_count, h.level_count, level_count_total) ||
-      !mul_u64(level_count_total, h.level_record_size, levels_bytes)) {
+      !mul_u64(t.level_records, h.level_record_size, levels_bytes) ||
+      !mul_u64(h.node_count, h.node_record_size, nodes_bytes) ||
+      !mul_u64(t.node_planes, h.node_plane_record_size, node_planes_bytes)) {
     return err.fail(IMP_ERROR_CORRUPT, "record table sizes overflow 64 bits");
   }
-  const Region regions[3] = {{"plane records", h.planes_offset, planes_bytes},
+  const Region regions[5] = {{"plane records", h.planes_offset, planes_bytes},
                              {"level records", h.levels_offset, levels_bytes},
-                             {"bake info", h.bake_info_offset, h.bake_info_size}};
-  for (const Region& r : regions) {
+                             {"bake info", h.bake_info_offset, h.bake_info_size},
+                             {"node records", h.nodes_offset, nodes_bytes},
+                             {"node-plane records", h.node_planes_offset, node_planes_bytes}};
+  const int count = v2 ? 5 : 3;
+  for (int i = 0; i < count; ++i) {
+    const Region& r = regions[i];
     if (r.offset < h.header_size || !range_inside(r.offset, r.size, h.records_size)) {
       return err.fail(IMP_ERROR_CORRUPT,
                       "%s [offset 0x%llx, %llu B] lie outside the records [header_size %u B, "
@@ -191,8 +248,8 @@ imp_result validate_regions(const pcso_file_header& h, const OpenLimits& lim, Er
                       r.name, ull(r.offset), ull(r.size), h.header_size, ull(h.records_size));
     }
   }
-  for (int i = 0; i < 3; ++i) {
-    for (int j = i + 1; j < 3; ++j) {
+  for (int i = 0; i < count; ++i) {
+    for (int j = i + 1; j < count; ++j) {
       if (ranges_overlap(regions[i].offset, regions[i].size, regions[j].offset, regions[j].size)) {
         return err.fail(IMP_ERROR_CORRUPT,
                         "%s [offset 0x%llx, %llu B] overlap %s [offset 0x%llx, %llu B]",
@@ -211,27 +268,35 @@ imp_result validate_regions(const pcso_file_header& h, const OpenLimits& lim, Er
   return IMP_OK;
 }
 
-imp_result validate_header_fields(const pcso_file_header& h, ErrorSink& err) {
-  if (h.flags != 0) {  // SPEC.md: 0 in version 1
-    return err.fail(IMP_ERROR_CORRUPT, "header flags 0x%x, expected 0", h.flags);
-  }
-  if (!finite3(h.bbox_min) || !finite3(h.bbox_max) || !finite3(h.center)) {
-    return err.fail(IMP_ERROR_CORRUPT, "bounding box or centre is not finite");
+// A box and the point its planes pass through (the header's, or a node's): finite, ordered,
+// the point inside the box within rounding. `what` names it in messages.
+imp_result validate_box(const char* what, const float lo[3], const float hi[3],
+                        const float center[3], ErrorSink& err) {
+  if (!finite3(lo) || !finite3(hi) || !finite3(center)) {
+    return err.fail(IMP_ERROR_CORRUPT, "%s: bounding box or centre is not finite", what);
   }
   for (int i = 0; i < 3; ++i) {
-    if (!(h.bbox_min[i] <= h.bbox_max[i])) {
-      return err.fail(IMP_ERROR_CORRUPT, "bbox_min[%d] = %g is above bbox_max[%d] = %g", i,
-                      double(h.bbox_min[i]), i, double(h.bbox_max[i]));
+    if (!(lo[i] <= hi[i])) {
+      return err.fail(IMP_ERROR_CORRUPT, "%s: bbox_min[%d] = %g is above bbox_max[%d] = %g", what,
+                      i, double(lo[i]), i, double(hi[i]));
     }
     // The centre is the bbox centre; allow rounding.
-    const double slack =
-        1e-4 * (double(h.bbox_max[i]) - h.bbox_min[i]) +
-        1e-6 * std::max(std::fabs(double(h.bbox_min[i])), std::fabs(double(h.bbox_max[i])));
-    if (h.center[i] < h.bbox_min[i] - slack || h.center[i] > h.bbox_max[i] + slack) {
-      return err.fail(IMP_ERROR_CORRUPT, "center[%d] = %g lies outside the bbox [%g, %g]", i,
-                      double(h.center[i]), double(h.bbox_min[i]), double(h.bbox_max[i]));
+    const double slack = 1e-4 * (double(hi[i]) - lo[i]) +
+                         1e-6 * std::max(std::fabs(double(lo[i])), std::fabs(double(hi[i])));
+    if (center[i] < lo[i] - slack || center[i] > hi[i] + slack) {
+      return err.fail(IMP_ERROR_CORRUPT, "%s: center[%d] = %g lies outside the bbox [%g, %g]", what,
+                      i, double(center[i]), double(lo[i]), double(hi[i]));
     }
   }
+  return IMP_OK;
+}
+
+imp_result validate_header_fields(const pcso_file_header& h, ErrorSink& err) {
+  if (h.flags != 0) {  // SPEC.md: 0 in versions 1 and 2
+    return err.fail(IMP_ERROR_CORRUPT, "header flags 0x%x, expected 0", h.flags);
+  }
+  if (imp_result r = validate_box("header", h.bbox_min, h.bbox_max, h.center, err); r != IMP_OK)
+    return r;
   if (h.kernel_rule != PCSO_KERNEL_GAUSS_POW2) {
     return err.fail(IMP_ERROR_CORRUPT, "unknown kernel_rule %u", h.kernel_rule);
   }
@@ -288,84 +353,99 @@ imp_result validate_plane(uint32_t p, const pcso_plane_record& r, const OpenLimi
   return IMP_OK;
 }
 
-imp_result validate_level(const pcso_file_header& h, uint32_t p, uint32_t l,
-                          const pcso_level_record& r, float previous_radius, const OpenLimits& lim,
-                          ErrorSink& err) {
-  if (r.plane != p || r.level != l) {
+// How messages name a level: "level 3 of plane 2" in a one-node file, "node 5, level 3 of
+// plane 2" in a tree.
+void name_level(const imp_asset& a, uint32_t node, uint32_t plane, uint32_t level,
+                char (&where)[64]) {
+  if (a.node_records.size() > 1) {
+    std::snprintf(where, sizeof where, "node %u, level %u of plane %u", node, level, plane);
+  } else {
+    std::snprintf(where, sizeof where, "level %u of plane %u", level, plane);
+  }
+}
+
+// Where a level record belongs, and its name in messages.
+struct LevelPlace {
+  uint32_t node, plane, level;
+  uint64_t index;  // of the record
+  char where[64];
+};
+
+imp_result validate_level(const pcso_file_header& h, const LevelPlace& at,
+                          const pcso_level_record2& record, float previous_radius,
+                          const OpenLimits& lim, ErrorSink& err) {
+  const pcso_level_record& r = record.base;
+  const uint32_t l = at.level;
+  if (r.plane != at.plane || r.level != at.level || record.node != at.node) {
     return err.fail(IMP_ERROR_CORRUPT,
-                    "level record %llu says plane %u level %u where plane %u level %u belongs",
-                    ull(uint64_t(p) * h.level_count + l), r.plane, r.level, p, l);
+                    "level record %llu says node %u plane %u level %u where node %u plane %u "
+                    "level %u belongs",
+                    ull(at.index), record.node, r.plane, r.level, at.node, at.plane, at.level);
   }
   if (r.width == 0 || r.height == 0) {
-    return err.fail(IMP_ERROR_CORRUPT, "level %u of plane %u: size %u x %u is empty", l, p, r.width,
-                    r.height);
+    return err.fail(IMP_ERROR_CORRUPT, "%s: size %u x %u is empty", at.where, r.width, r.height);
   }
   if (r.width > lim.max_level_dimension || r.height > lim.max_level_dimension) {
-    return err.fail(IMP_ERROR_LIMIT, "level %u of plane %u: size %u x %u exceeds the limit %u", l,
-                    p, r.width, r.height, lim.max_level_dimension);
+    return err.fail(IMP_ERROR_LIMIT, "%s: size %u x %u exceeds the limit %u", at.where, r.width,
+                    r.height, lim.max_level_dimension);
   }
   const uint32_t bytes = pcso_encoding_texel_bytes(r.encoding);
   if (bytes == 0) {
-    return err.fail(IMP_ERROR_CORRUPT, "level %u of plane %u: unknown encoding %u", l, p,
-                    r.encoding);
+    return err.fail(IMP_ERROR_CORRUPT, "%s: unknown encoding %u", at.where, r.encoding);
   }
   const uint64_t expected = uint64_t(r.width) * r.height * bytes;  // <= 2^50: no overflow
   if (r.payload_size != expected) {
     return err.fail(IMP_ERROR_CORRUPT,
-                    "level %u of plane %u: payload_size %llu B, but %u x %u texels of %u B "
+                    "%s: payload_size %llu B, but %u x %u texels of %u B "
                     "need %llu B",
-                    l, p, ull(r.payload_size), r.width, r.height, bytes, ull(expected));
+                    at.where, ull(r.payload_size), r.width, r.height, bytes, ull(expected));
   }
   if (r.payload_offset % PCSO_ALIGNMENT != 0) {
-    return err.fail(IMP_ERROR_CORRUPT,
-                    "level %u of plane %u: payload offset 0x%llx is not a multiple of %d", l, p,
-                    ull(r.payload_offset), PCSO_ALIGNMENT);
+    return err.fail(IMP_ERROR_CORRUPT, "%s: payload offset 0x%llx is not a multiple of %d",
+                    at.where, ull(r.payload_offset), PCSO_ALIGNMENT);
   }
   if (r.payload_offset < h.payload_offset) {
     return err.fail(IMP_ERROR_CORRUPT,
-                    "level %u of plane %u: payload [offset 0x%llx, %llu B] starts before the "
+                    "%s: payload [offset 0x%llx, %llu B] starts before the "
                     "payload area at 0x%llx",
-                    l, p, ull(r.payload_offset), ull(r.payload_size), ull(h.payload_offset));
+                    at.where, ull(r.payload_offset), ull(r.payload_size), ull(h.payload_offset));
   }
   if (!range_inside(r.payload_offset, r.payload_size, h.file_size)) {
     return err.fail(IMP_ERROR_CORRUPT,
-                    "level %u of plane %u: payload [offset 0x%llx, %llu B] ends past the file "
+                    "%s: payload [offset 0x%llx, %llu B] ends past the file "
                     "size %llu B",
-                    l, p, ull(r.payload_offset), ull(r.payload_size), ull(h.file_size));
+                    at.where, ull(r.payload_offset), ull(r.payload_size), ull(h.file_size));
   }
   const float floats[5] = {r.origin_u, r.origin_v, r.texel_size, r.blur_radius, r.sigma};
   for (float f : floats) {
     if (!std::isfinite(f)) {
       return err.fail(IMP_ERROR_CORRUPT,
-                      "level %u of plane %u: a mapping field is not finite (origin %g, %g, "
+                      "%s: a mapping field is not finite (origin %g, %g, "
                       "texel_size %g, blur_radius %g, sigma %g)",
-                      l, p, double(r.origin_u), double(r.origin_v), double(r.texel_size),
+                      at.where, double(r.origin_u), double(r.origin_v), double(r.texel_size),
                       double(r.blur_radius), double(r.sigma));
     }
   }
   // texel_size >= FLT_MIN keeps 1 / texel_size finite.
   if (!(r.texel_size >= FLT_MIN)) {
-    return err.fail(IMP_ERROR_CORRUPT, "level %u of plane %u: texel_size %g is not positive", l, p,
+    return err.fail(IMP_ERROR_CORRUPT, "%s: texel_size %g is not positive", at.where,
                     double(r.texel_size));
   }
   const double end_u = double(r.origin_u) + double(r.width) * r.texel_size;
   const double end_v = double(r.origin_v) + double(r.height) * r.texel_size;
   if (!(std::fabs(end_u) <= FLT_MAX && std::fabs(end_v) <= FLT_MAX)) {
-    return err.fail(IMP_ERROR_CORRUPT, "level %u of plane %u: the texel grid overflows float", l,
-                    p);
+    return err.fail(IMP_ERROR_CORRUPT, "%s: the texel grid overflows float", at.where);
   }
   if (r.sigma < 0.0f) {
-    return err.fail(IMP_ERROR_CORRUPT, "level %u of plane %u: sigma %g is negative", l, p,
-                    double(r.sigma));
+    return err.fail(IMP_ERROR_CORRUPT, "%s: sigma %g is negative", at.where, double(r.sigma));
   }
   if (l == 0 && r.blur_radius != 0.0f) {
-    return err.fail(IMP_ERROR_CORRUPT, "level 0 of plane %u: blur_radius %g, expected 0", p,
+    return err.fail(IMP_ERROR_CORRUPT, "%s: blur_radius %g, expected 0", at.where,
                     double(r.blur_radius));
   }
   if (r.blur_radius < previous_radius) {
-    return err.fail(IMP_ERROR_CORRUPT,
-                    "level %u of plane %u: blur_radius %g is below the previous level's %g", l, p,
-                    double(r.blur_radius), double(previous_radius));
+    return err.fail(IMP_ERROR_CORRUPT, "%s: blur_radius %g is below the previous level's %g",
+                    at.where, double(r.blur_radius), double(previous_radius));
   }
   return IMP_OK;
 }
@@ -504,38 +584,197 @@ std::string bounded_string(const char* chars, size_t capacity) {
   return std::string(chars, n);
 }
 
-// The box, its diagonal and the automatic threshold, from the validated header.
+// The cull's box, diagonal and contact margin of a validated box.
+void unpack_box(const float lo[3], const float hi[3], const float center[3], Node& node) {
+  for (int i = 0; i < 3; ++i) {
+    node.box.lo[i] = lo[i];
+    node.box.hi[i] = hi[i];
+    node.box.center[i] = 0.5f * (lo[i] + hi[i]);
+    node.center[i] = center[i];
+  }
+  const double dx = double(hi[0]) - lo[0], dy = double(hi[1]) - lo[1], dz = double(hi[2]) - lo[2];
+  node.diagonal = static_cast<float>(std::sqrt(dx * dx + dy * dy + dz * dz));
+  node.contact_margin = 1e-3f * node.diagonal;
+}
+
+// The per-asset fields (node 0's) and the automatic threshold, from the validated header.
 void unpack_bounds(const pcso_file_header& h, imp_asset& a) {
   for (int i = 0; i < 3; ++i) {
     a.bbox_min[i] = h.bbox_min[i];
     a.bbox_max[i] = h.bbox_max[i];
     a.center[i] = h.center[i];
-    a.box.lo[i] = h.bbox_min[i];
-    a.box.hi[i] = h.bbox_max[i];
-    a.box.center[i] = 0.5f * (h.bbox_min[i] + h.bbox_max[i]);
   }
-  const double dx = double(h.bbox_max[0]) - h.bbox_min[0],
-               dy = double(h.bbox_max[1]) - h.bbox_min[1],
-               dz = double(h.bbox_max[2]) - h.bbox_min[2];
-  a.diagonal = static_cast<float>(std::sqrt(dx * dx + dy * dy + dz * dz));
-  a.contact_margin = 1e-3f * a.diagonal;
+  Node root{};
+  unpack_box(h.bbox_min, h.bbox_max, h.center, root);
+  a.box = root.box;
+  a.diagonal = root.diagonal;
+  a.contact_margin = root.contact_margin;
   a.auto_threshold = impostor::detail::auto_similarity_threshold(h.covering_similarity);
 }
 
-// The query's view of one validated plane record (its levels follow).
-void unpack_plane(const pcso_plane_record& pr, uint32_t p, uint32_t L, imp_asset& a) {
-  detail::Plane& plane = a.planes[p];
+// A 1.x file is one node: the header's box, every level, no children.
+void single_node_record(const imp_asset& a, pcso_node_record& r) {
+  r = pcso_node_record{};
+  std::memcpy(r.bbox_min, a.header.bbox_min, sizeof r.bbox_min);
+  std::memcpy(r.bbox_max, a.header.bbox_max, sizeof r.bbox_max);
+  std::memcpy(r.center, a.header.center, sizeof r.center);
+  r.level_begin = 0;
+  r.level_end = a.header.level_count;
+  r.triangle_count = a.bake.triangle_count;
+}
+
+// One node record: its box and its own fields; where it sits in the tree is checked by
+// validate_tree.
+imp_result validate_node(uint32_t n, const pcso_node_record& r, const pcso_file_header& h,
+                         ErrorSink& err) {
+  char what[32];
+  std::snprintf(what, sizeof what, "node %u", n);
+  if (imp_result res = validate_box(what, r.bbox_min, r.bbox_max, r.center, err); res != IMP_OK)
+    return res;
+  if (n == 0 && (std::memcmp(r.bbox_min, h.bbox_min, sizeof r.bbox_min) != 0 ||
+                 std::memcmp(r.bbox_max, h.bbox_max, sizeof r.bbox_max) != 0 ||
+                 std::memcmp(r.center, h.center, sizeof r.center) != 0)) {
+    return err.fail(IMP_ERROR_CORRUPT, "node 0: box or centre differs from the header's");
+  }
+  if (!(std::isfinite(r.cutover_radius) && r.cutover_radius >= 0.0f)) {
+    return err.fail(IMP_ERROR_CORRUPT, "node %u: cutover_radius %g is not a finite number >= 0", n,
+                    double(r.cutover_radius));
+  }
+  if (!(r.level_begin < r.level_end && r.level_end <= h.level_count)) {
+    return err.fail(IMP_ERROR_CORRUPT,
+                    "node %u: level range [%u, %u) is empty or outside [0, level_count %u]", n,
+                    r.level_begin, r.level_end, h.level_count);
+  }
+  if (r.child_count == 0 && r.first_child != 0) {
+    return err.fail(IMP_ERROR_CORRUPT, "node %u: a leaf (child_count 0) with first_child %u", n,
+                    r.first_child);
+  }
+  return IMP_OK;
+}
+
+// The tree and the level records' partition: children after their parent and inside the
+// table, every node but 0 the child of exactly one node (so no cycle), depth bounded; node
+// n's level records follow node n-1's and the last ends at level_record_count.
+imp_result validate_tree(const std::vector<pcso_node_record>& nodes, const pcso_file_header& h,
+                         uint64_t level_records, ErrorSink& err) {
+  constexpr uint32_t kNoParent = 0xFFFFFFFFu;
+  const uint32_t N = static_cast<uint32_t>(nodes.size());
+  std::vector<uint32_t> parent(N, kNoParent), depth(N, 0);
+  uint64_t next_record = 0;
+  for (uint32_t n = 0; n < N; ++n) {
+    const pcso_node_record& r = nodes[n];
+    if (r.first_level_record != next_record) {
+      return err.fail(IMP_ERROR_CORRUPT,
+                      "node %u: first_level_record %llu, but the nodes before it hold records "
+                      "[0, %llu)",
+                      n, ull(r.first_level_record), ull(next_record));
+    }
+    // P <= 2^32, a range <= 2^32: the product fits; the sum stays <= level_records.
+    const uint64_t count = uint64_t(h.plane_count) * (r.level_end - r.level_begin);
+    if (count > level_records - next_record) {
+      return err.fail(IMP_ERROR_CORRUPT,
+                      "node %u: level records [%llu, %llu + %llu) run past level_record_count "
+                      "%llu",
+                      n, ull(next_record), ull(next_record), ull(count), ull(level_records));
+    }
+    next_record += count;
+    if (r.child_count == 0) continue;
+    if (r.first_child <= n || uint64_t(r.first_child) + r.child_count > N) {
+      return err.fail(IMP_ERROR_CORRUPT,
+                      "node %u: children [%u, %u + %u) must come after it and inside the %u "
+                      "nodes",
+                      n, r.first_child, r.first_child, r.child_count, N);
+    }
+    for (uint32_t c = r.first_child; c < r.first_child + r.child_count; ++c) {
+      if (parent[c] != kNoParent) {
+        return err.fail(IMP_ERROR_CORRUPT, "node %u is a child of both node %u and node %u", c,
+                        parent[c], n);
+      }
+      parent[c] = n;
+      depth[c] = depth[n] + 1;  // final: n's parent comes before n
+      if (depth[c] > kMaxNodeDepth) {
+        return err.fail(IMP_ERROR_CORRUPT, "node %u lies at depth %u, deeper than %u", c, depth[c],
+                        kMaxNodeDepth);
+      }
+    }
+  }
+  if (next_record != level_records) {
+    return err.fail(IMP_ERROR_CORRUPT,
+                    "the nodes hold %llu level records but level_record_count is %llu",
+                    ull(next_record), ull(level_records));
+  }
+  for (uint32_t n = 1; n < N; ++n) {
+    if (parent[n] == kNoParent) {
+      return err.fail(IMP_ERROR_CORRUPT, "node %u is the child of no node", n);
+    }
+  }
+  return IMP_OK;
+}
+
+// Reads and validates the node records (2.0) or makes the one node of a 1.x file.
+imp_result unpack_node_records(imp_asset& a, uint64_t level_records, ErrorSink& err) {
+  const pcso_file_header& h = a.header;
+  if (h.version_major < 2) {
+    a.node_records.resize(1);
+    single_node_record(a, a.node_records[0]);
+    return IMP_OK;
+  }
+  a.node_records.resize(h.node_count);
+  for (uint32_t n = 0; n < h.node_count; ++n) {
+    pcso_node_record& r = a.node_records[n];
+    std::memcpy(&r, a.bytes + h.nodes_offset + uint64_t(n) * h.node_record_size, sizeof r);
+    if (imp_result res = validate_node(n, r, h, err); res != IMP_OK) return res;
+  }
+  return validate_tree(a.node_records, h, level_records, err);
+}
+
+// The covered area of node n on plane p: the node-plane record (2.0) or the plane record.
+imp_result node_covered_area(const imp_asset& a, uint32_t n, uint32_t p, float& area,
+                             ErrorSink& err) {
+  const pcso_file_header& h = a.header;
+  area = a.plane_records[p].covered_area;
+  if (h.version_major < 2) return IMP_OK;
+  pcso_node_plane_record r;
+  const uint64_t index = uint64_t(n) * h.plane_count + p;
+  std::memcpy(&r, a.bytes + h.node_planes_offset + index * h.node_plane_record_size, sizeof r);
+  if (!(std::isfinite(r.covered_area) && r.covered_area >= 0.0f)) {
+    return err.fail(IMP_ERROR_CORRUPT,
+                    "node %u, plane %u: covered_area %g is not a finite number "
+                    ">= 0",
+                    n, p, double(r.covered_area));
+  }
+  if (n == 0 && r.covered_area != area) {
+    return err.fail(IMP_ERROR_CORRUPT,
+                    "node 0, plane %u: covered_area %g differs from the plane record's %g", p,
+                    double(r.covered_area), double(area));
+  }
+  area = r.covered_area;
+  return IMP_OK;
+}
+
+// The in-memory node of a validated record; its planes are asset.planes[n * P, (n + 1) * P).
+void unpack_node(const pcso_node_record& r, uint32_t n, uint32_t P, Node& node) {
+  unpack_box(r.bbox_min, r.bbox_max, r.center, node);
+  node.cutover_radius = r.cutover_radius;
+  node.first_child = r.first_child;
+  node.child_count = r.child_count;
+  node.first_plane = n * P;
+  node.level_begin = r.level_begin;
+  node.level_end = r.level_end;
+}
+
+// The query's view of plane p of a node (its levels follow).
+void unpack_plane(const pcso_plane_record& pr, float covered_area, uint32_t index,
+                  uint64_t first_level, imp_asset& a) {
+  detail::Plane& plane = a.planes[index];
   for (int k = 0; k < 3; ++k) {
     plane.frame[k][0] = pr.normal[k];
     plane.frame[k][1] = pr.axis_u[k];
     plane.frame[k][2] = pr.axis_v[k];
     plane.frame[k][3] = 0.0f;
   }
-  plane.covered_area = pr.covered_area;
-  plane.first_level = p * L;
-  a.normal_x[p] = pr.normal[0];
-  a.normal_y[p] = pr.normal[1];
-  a.normal_z[p] = pr.normal[2];
+  plane.covered_area = covered_area;
+  plane.first_level = static_cast<uint32_t>(first_level);
 }
 
 // The query's view of one validated level record: texel mapping in scalar and SIMD forms.
@@ -564,15 +803,17 @@ void unpack_level(const imp_asset& a, const pcso_level_record& lr, detail::Level
   std::memcpy(level.last4, last4, sizeof last4);
 }
 
-// The plane's radii that depend on its unpacked levels.
-void finish_plane(uint32_t p, uint32_t L, imp_asset& a) {
-  detail::Plane& plane = a.planes[p];
-  const detail::Level& top = a.levels[size_t(p) * L + L - 1];
+// The plane's radii that depend on its unpacked levels (count of them, Plane::levels[k]
+// being level level_begin + k of the pyramid).
+void finish_plane(uint32_t index, uint32_t count, imp_asset& a) {
+  detail::Plane& plane = a.planes[index];
+  const detail::Level* levels = &a.levels[plane.first_level];
+  const detail::Level& top = levels[count - 1];
   plane.top_radius = top.radius;
   plane.wide_radius = std::max(top.radius, 0.5f * top.texel_size);
-  const float radius1 = L > 1 ? a.levels[size_t(p) * L + 1].radius : 0.0f;
+  const float radius1 = count > 1 ? levels[1].radius : 0.0f;
   plane.inv_radius1 = radius1 >= FLT_MIN ? 1.0f / radius1 : 0.0f;
-  plane.levels = &a.levels[size_t(p) * L];
+  plane.levels = levels;
 }
 
 // Running sums over the levels validated so far, checked against the file and the limits.
@@ -580,35 +821,69 @@ struct LevelTotals {
   uint64_t payload = 0, texels = 0;
 };
 
-// Reads, validates and unpacks the level records of plane p.
-imp_result unpack_levels(uint32_t p, const OpenLimits& lim, LevelTotals& totals, imp_asset& a,
-                         ErrorSink& err) {
+// Reads one level record: the 1.0 fields (1.x, node 0), or the 2.0 record.
+void read_level_record(const imp_asset& a, uint64_t index, pcso_level_record2& record) {
   const pcso_file_header& h = a.header;
-  const uint32_t L = h.level_count;
+  const unsigned char* at = a.bytes + h.levels_offset + index * h.level_record_size;
+  record = pcso_level_record2{};
+  std::memcpy(&record, at, h.version_major < 2 ? sizeof record.base : sizeof record);
+}
+
+// Reads, validates and unpacks the level records of plane p of node n.
+imp_result unpack_levels(uint32_t n, uint32_t p, const OpenLimits& lim, LevelTotals& totals,
+                         imp_asset& a, ErrorSink& err) {
+  const pcso_file_header& h = a.header;
+  const pcso_node_record& node = a.node_records[n];
+  const uint32_t count = node.level_end - node.level_begin;
+  const uint64_t first = node.first_level_record + uint64_t(p) * count;
   float previous_radius = 0.0f;
-  for (uint32_t l = 0; l < L; ++l) {
-    const uint64_t index = uint64_t(p) * L + l;
-    pcso_level_record& lr = a.level_records[index];
-    std::memcpy(&lr, a.bytes + h.levels_offset + index * h.level_record_size, sizeof lr);
-    if (imp_result r = validate_level(h, p, l, lr, previous_radius, lim, err); r != IMP_OK)
+  for (uint32_t k = 0; k < count; ++k) {
+    LevelPlace at{n, p, node.level_begin + k, first + k, {}};
+    name_level(a, n, p, at.level, at.where);
+    pcso_level_record2& record = a.level_records[at.index];
+    read_level_record(a, at.index, record);
+    if (imp_result r = validate_level(h, at, record, previous_radius, lim, err); r != IMP_OK)
       return r;
+    const pcso_level_record& lr = record.base;
     previous_radius = lr.blur_radius;
     totals.payload += lr.payload_size;  // each <= file size, at most 2^37 of them: no overflow
     if (totals.payload > h.file_size - h.payload_offset) {
       return err.fail(IMP_ERROR_CORRUPT,
-                      "level %u of plane %u: payloads so far total %llu B, more than the %llu B "
-                      "of the payload area",
-                      l, p, ull(totals.payload), ull(h.file_size - h.payload_offset));
+                      "%s: payloads so far total %llu B, more than the %llu B of the payload "
+                      "area",
+                      at.where, ull(totals.payload), ull(h.file_size - h.payload_offset));
     }
     totals.texels += uint64_t(lr.width) * lr.height;  // each <= 2^48: no overflow
     if (totals.texels > lim.max_total_texels) {
       return err.fail(IMP_ERROR_LIMIT,
-                      "level %u of plane %u: the levels so far hold %llu texels, over the "
-                      "limit of %llu",
-                      l, p, ull(totals.texels), ull(lim.max_total_texels));
+                      "%s: the levels so far hold %llu texels, over the limit of %llu", at.where,
+                      ull(totals.texels), ull(lim.max_total_texels));
     }
-    unpack_level(a, lr, a.levels[index]);
-    a.encoding = (p == 0 && l == 0) || a.encoding == lr.encoding ? lr.encoding : 0u;
+    unpack_level(a, lr, a.levels[at.index]);
+    a.encoding = at.index == 0 || a.encoding == lr.encoding ? lr.encoding : 0u;
+  }
+  return IMP_OK;
+}
+
+// Every node's planes and levels, node by node, plane by plane.
+imp_result unpack_nodes(const OpenLimits& lim, imp_asset& a, ErrorSink& err) {
+  const uint32_t P = a.plane_count;
+  const uint32_t N = static_cast<uint32_t>(a.node_records.size());
+  a.nodes.resize(N);
+  a.planes.resize(size_t(N) * P);
+  LevelTotals totals;
+  for (uint32_t n = 0; n < N; ++n) {
+    const pcso_node_record& nr = a.node_records[n];
+    unpack_node(nr, n, P, a.nodes[n]);
+    const uint32_t count = nr.level_end - nr.level_begin;
+    for (uint32_t p = 0; p < P; ++p) {
+      float area = 0.0f;
+      if (imp_result r = node_covered_area(a, n, p, area, err); r != IMP_OK) return r;
+      const uint32_t index = n * P + p;
+      unpack_plane(a.plane_records[p], area, index, nr.first_level_record + uint64_t(p) * count, a);
+      if (imp_result r = unpack_levels(n, p, lim, totals, a, err); r != IMP_OK) return r;
+      finish_plane(index, count, a);
+    }
   }
   return IMP_OK;
 }
@@ -648,6 +923,7 @@ imp_result resolve_open_options(const imp_open_options* options, OpenLimits& lim
       o.max_file_size != 0 ? o.max_file_size : imp_open_options_default().max_file_size;
   limits.max_total_texels =
       o.max_total_texels != 0 ? o.max_total_texels : imp_open_options_default().max_total_texels;
+  limits.max_nodes = o.max_nodes != 0 ? o.max_nodes : imp_open_options_default().max_nodes;
   limits.unit_tolerance = o.unit_tolerance;
   return IMP_OK;
 }
@@ -660,39 +936,39 @@ imp_result validate_and_unpack(imp_asset& a, const OpenLimits& lim, ErrorSink& e
   }
   pcso_file_header& h = a.header;
   std::memcpy(&h, a.bytes, sizeof h);
+  Tables tables;
   if (imp_result r = validate_sizes(a, h, lim, err); r != IMP_OK) return r;
   if (imp_result r = validate_checksum(a, h, err); r != IMP_OK) return r;
-  if (imp_result r = validate_regions(h, lim, err); r != IMP_OK) return r;
+  if (imp_result r = validate_regions(h, lim, tables, err); r != IMP_OK) return r;
   if (imp_result r = validate_header_fields(h, err); r != IMP_OK) return r;
 
-  const uint32_t P = h.plane_count, L = h.level_count;
+  const uint32_t P = h.plane_count;
   a.plane_count = P;
-  a.level_count = L;
+  a.level_count = h.level_count;
   unpack_bounds(h, a);
+  std::memcpy(&a.bake, a.bytes + h.bake_info_offset, sizeof a.bake);
+  a.source_name = bounded_string(a.bake.source_name, PCSO_SOURCE_NAME_SIZE);
+  a.tool_version = bounded_string(a.bake.tool_version, PCSO_TOOL_VERSION_SIZE);
 
   a.plane_records.resize(P);
-  a.planes.resize(P);
   const size_t padded = (size_t(P) + 3) / 4 * 4;  // the query reads normals 4 at a time
   a.normal_x.assign(padded, 0.0f);
   a.normal_y.assign(padded, 0.0f);
   a.normal_z.assign(padded, 0.0f);
-  a.level_records.resize(size_t(P) * L);
-  a.levels.resize(size_t(P) * L);
-  LevelTotals totals;
   for (uint32_t p = 0; p < P; ++p) {
     pcso_plane_record& pr = a.plane_records[p];
     std::memcpy(&pr, a.bytes + h.planes_offset + uint64_t(p) * h.plane_record_size, sizeof pr);
     if (imp_result r = validate_plane(p, pr, lim, err); r != IMP_OK) return r;
-    unpack_plane(pr, p, L, a);
-    if (imp_result r = unpack_levels(p, lim, totals, a, err); r != IMP_OK) return r;
-    finish_plane(p, L, a);
+    a.normal_x[p] = pr.normal[0];
+    a.normal_y[p] = pr.normal[1];
+    a.normal_z[p] = pr.normal[2];
   }
+  if (imp_result r = unpack_node_records(a, tables.level_records, err); r != IMP_OK) return r;
+  a.level_records.resize(tables.level_records);
+  a.levels.resize(tables.level_records);
+  if (imp_result r = unpack_nodes(lim, a, err); r != IMP_OK) return r;
 
   build_candidate_table(a);
-
-  std::memcpy(&a.bake, a.bytes + h.bake_info_offset, sizeof a.bake);
-  a.source_name = bounded_string(a.bake.source_name, PCSO_SOURCE_NAME_SIZE);
-  a.tool_version = bounded_string(a.bake.tool_version, PCSO_TOOL_VERSION_SIZE);
 
   if (lim.flags & IMP_OPEN_VERIFY_PAYLOADS) return verify_payloads(a, err);
   return IMP_OK;
@@ -704,10 +980,13 @@ namespace {
 // no payload covers is zero padding. Neither checksum covers it, so this is what catches a
 // damaged or appended-to gap. (A newer minor version may keep data there.)
 imp_result verify_padding(const imp_asset& a, ErrorSink& err) {
-  if (a.header.version_minor > PCSO_VERSION_MINOR) return IMP_OK;
+  const uint16_t known_minor =
+      a.header.version_major < 2 ? PCSO_VERSION_1_MINOR : PCSO_VERSION_2_MINOR;
+  if (a.header.version_minor > known_minor) return IMP_OK;
   std::vector<std::pair<uint64_t, uint64_t>> covered;  // payload [begin, end)
   covered.reserve(a.level_records.size());
-  for (const pcso_level_record& r : a.level_records) {
+  for (const pcso_level_record2& record : a.level_records) {
+    const pcso_level_record& r = record.base;
     covered.emplace_back(r.payload_offset, r.payload_offset + r.payload_size);
   }
   std::sort(covered.begin(), covered.end());
@@ -736,14 +1015,16 @@ imp_result verify_padding(const imp_asset& a, ErrorSink& err) {
 
 imp_result verify_payloads(const imp_asset& a, ErrorSink& err) {
   for (size_t index = 0; index < a.level_records.size(); ++index) {
-    const pcso_level_record& r = a.level_records[index];
+    const pcso_level_record& r = a.level_records[index].base;
     const detail::Level& level = a.levels[index];
+    char where[64];
+    name_level(a, a.level_records[index].node, r.plane, r.level, where);
     const uint64_t computed = imp_checksum64(level.texels, static_cast<size_t>(r.payload_size), 0);
     if (computed != r.payload_checksum) {
       return err.fail(IMP_ERROR_CHECKSUM,
-                      "level %u of plane %u: payload [offset 0x%llx, %llu B] has checksum "
+                      "%s: payload [offset 0x%llx, %llu B] has checksum "
                       "0x%016llx, the record says 0x%016llx",
-                      r.level, r.plane, ull(r.payload_offset), ull(r.payload_size), ull(computed),
+                      where, ull(r.payload_offset), ull(r.payload_size), ull(computed),
                       ull(r.payload_checksum));
     }
     if (r.encoding == PCSO_ENCODING_HALF || r.encoding == PCSO_ENCODING_FLOAT) {
@@ -751,9 +1032,8 @@ imp_result verify_payloads(const imp_asset& a, ErrorSink& err) {
       for (uint64_t i = 0; i < texels; ++i) {
         const float value = decode_texel_any(r.encoding, level.texels, i);
         if (!(value >= 0.0f && value <= 1.0f)) {
-          return err.fail(IMP_ERROR_CORRUPT,
-                          "level %u of plane %u: texel (%llu, %llu) = %g is outside [0, 1]",
-                          r.level, r.plane, ull(i % r.width), ull(i / r.width), double(value));
+          return err.fail(IMP_ERROR_CORRUPT, "%s: texel (%llu, %llu) = %g is outside [0, 1]", where,
+                          ull(i % r.width), ull(i / r.width), double(value));
         }
       }
     }

@@ -17,6 +17,7 @@ struct OpenLimits {
   uint32_t max_level_dimension;  // <= 2^24
   uint64_t max_file_size;
   uint64_t max_total_texels;
+  uint32_t max_nodes;
   float unit_tolerance;
 };
 

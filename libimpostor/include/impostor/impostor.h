@@ -108,6 +108,9 @@ typedef struct imp_open_options {
   float unit_tolerance;         /* allowed | |n| - 1 | of normals and axes, default 1e-3 */
   uint32_t reserved1;           /* 0 */
   uint64_t max_total_texels;    /* texels over all levels, default 2^32; 0 means the default */
+  uint32_t max_nodes;           /* nodes of a format-2.0 tree, default 65536; 0 means the
+                                   default (a 1.x file is one node) */
+  uint32_t reserved2;           /* 0 */
 } imp_open_options;
 
 /* The default options. Inline on purpose: it is compiled against the caller's view of the
@@ -124,6 +127,8 @@ static inline imp_open_options imp_open_options_default(void) {
   o.unit_tolerance = 1e-3f;
   o.reserved1 = 0;
   o.max_total_texels = (uint64_t)1 << 32;
+  o.max_nodes = 65536;
+  o.reserved2 = 0;
   return o;
 }
 
@@ -175,13 +180,15 @@ typedef enum imp_encoding {
 #define IMP_KERNEL_GAUSS_POW2 1u /* level i >= 1: Gaussian of radius 2^(i-1) level-0 texels */
 
 /* What an asset's header and bake record say. Strings point into the asset (NUL-terminated,
- * valid until imp_asset_close). Settings are what the baker was asked for. */
+ * valid until imp_asset_close). Settings are what the baker was asked for. The box, centre
+ * and triangle count are node 0's (the whole mesh); imp_asset_get_node describes the others. */
 typedef struct imp_asset_info {
   uint32_t version_major, version_minor; /* of the file */
   uint64_t file_size;                    /* bytes */
   uint64_t records_checksum;             /* as stored (and verified) */
   uint32_t plane_count;
-  uint32_t level_count; /* per plane */
+  uint32_t level_count; /* per plane: the levels of the full pyramid (a node of a 2.0 file
+                           stores a range of them, see imp_node_info) */
   float bbox_min[3], bbox_max[3];
   float center[3];           /* where every plane passes through */
   uint32_t kernel_rule;      /* IMP_KERNEL_* */
@@ -210,7 +217,7 @@ typedef struct imp_plane_info {
   float covered_area; /* integral of level-0 coverage, length units squared */
 } imp_plane_info;
 
-/* Fills *info for plane `plane` (< plane_count, else IMP_ERROR_OUT_OF_RANGE). */
+/* Fills *info for plane `plane` (< plane_count, else IMP_ERROR_OUT_OF_RANGE) of node 0. */
 IMP_API imp_result imp_asset_get_plane(const imp_asset* asset, uint32_t plane,
                                        imp_plane_info* info);
 
@@ -231,23 +238,68 @@ typedef struct imp_level_info {
                           asset was opened from unaligned memory */
 } imp_level_info;
 
-/* Fills *info for level `level` of plane `plane` (IMP_ERROR_OUT_OF_RANGE past the ends). */
+/* Fills *info for level `level` of plane `plane` of node 0 (IMP_ERROR_OUT_OF_RANGE past the
+ * ends, or for a level node 0 does not store). */
 IMP_API imp_result imp_asset_get_level(const imp_asset* asset, uint32_t plane, uint32_t level,
                                        imp_level_info* info);
 
-/* Decodes texel (x, y) of a level (coverage, whatever the encoding). Out-of-range indices of
- * any kind give 0, like the zero border of the format. Precondition: asset non-NULL. */
+/* Decodes texel (x, y) of a level of node 0 (coverage, whatever the encoding). Out-of-range
+ * indices of any kind give 0, like the zero border of the format. Precondition: asset
+ * non-NULL. */
 IMP_API float imp_level_texel(const imp_asset* asset, uint32_t plane, uint32_t level, uint32_t x,
                               uint32_t y);
 
-/* Decodes row `row` of a level into out[0 .. width). Preconditions: out holds width floats. */
+/* Decodes row `row` of a level of node 0 into out[0 .. width). Preconditions: out holds width
+ * floats. */
 IMP_API imp_result imp_level_decode_row(const imp_asset* asset, uint32_t plane, uint32_t level,
                                         uint32_t row, float* out);
 
-/* Bilinear sample of a level at plane coordinates (u, v) (relative to the centre), between
- * texel centres, 0 outside the grid: the lookup the query performs. */
+/* Bilinear sample of a level of node 0 at plane coordinates (u, v) (relative to the centre),
+ * between texel centres, 0 outside the grid: the lookup the query performs. */
 IMP_API float imp_level_sample(const imp_asset* asset, uint32_t plane, uint32_t level, float u,
                                float v);
+
+/* Nodes. A format-2.0 asset is a tree of impostors: node 0 is the whole mesh, children come
+ * after their parent, every node has the asset's planes (same normal and axes) through its own
+ * centre, with its own pyramids, and stores the levels [level_begin, level_end) of the
+ * pyramid. A 1.x asset is one node storing every level. */
+
+/* The number of nodes (>= 1). Precondition: asset non-NULL (NULL gives 0). */
+IMP_API uint32_t imp_asset_node_count(const imp_asset* asset);
+
+/* What a node record says. Set struct_size to sizeof(imp_node_info) before the call: a later
+ * library fills only the fields the caller's struct has. */
+typedef struct imp_node_info {
+  uint32_t struct_size; /* sizeof(imp_node_info), set by the caller */
+  uint32_t first_child; /* children: nodes [first_child, first_child + child_count) */
+  uint32_t child_count; /* 0: a leaf */
+  uint32_t level_begin; /* levels stored: [level_begin, level_end) */
+  uint32_t level_end;
+  float bbox_min[3], bbox_max[3];
+  float center[3];             /* where the node's planes pass */
+  float cutover_radius;        /* a shaft this wide (footprint radius) or wider at the node
+                                  is answered by its impostor; 0 at leaves */
+  uint64_t triangle_count;     /* triangles baked into the node */
+  uint64_t first_level_record; /* index of its first level record in the file */
+} imp_node_info;
+
+/* Fills *info for node `node` (< imp_asset_node_count, else IMP_ERROR_OUT_OF_RANGE).
+ * Preconditions: asset and info non-NULL, info->struct_size at least 8 (else
+ * IMP_ERROR_INVALID_ARGUMENT). */
+IMP_API imp_result imp_asset_get_node(const imp_asset* asset, uint32_t node, imp_node_info* info);
+
+/* imp_asset_get_plane for a node: the shared frame and the node's own covered area. */
+IMP_API imp_result imp_node_get_plane(const imp_asset* asset, uint32_t node, uint32_t plane,
+                                      imp_plane_info* info);
+
+/* imp_asset_get_level for a node: `level` is the level's index in the pyramid, in
+ * [level_begin, level_end) of the node (else IMP_ERROR_OUT_OF_RANGE). */
+IMP_API imp_result imp_node_get_level(const imp_asset* asset, uint32_t node, uint32_t plane,
+                                      uint32_t level, imp_level_info* info);
+
+/* imp_level_decode_row for a level of a node. */
+IMP_API imp_result imp_node_level_decode_row(const imp_asset* asset, uint32_t node, uint32_t plane,
+                                             uint32_t level, uint32_t row, float* out);
 
 /* ------------------------------------------------------------------------------------------ */
 /* Shafts                                                                                     */

@@ -138,6 +138,30 @@ class Asset {
     detail::check(imp_level_decode_row(handle_, p, l, row, out.data()), "imp_level_decode_row");
     return out;
   }
+  // Nodes (a 1.x asset has one): node 0 is the whole mesh, the functions above read it.
+  uint32_t node_count() const { return imp_asset_node_count(handle_); }
+  imp_node_info node(uint32_t n) const {
+    imp_node_info i{};
+    i.struct_size = sizeof i;
+    detail::check(imp_asset_get_node(handle_, n, &i), "imp_asset_get_node");
+    return i;
+  }
+  imp_plane_info node_plane(uint32_t n, uint32_t p) const {
+    imp_plane_info i;
+    detail::check(imp_node_get_plane(handle_, n, p, &i), "imp_node_get_plane");
+    return i;
+  }
+  imp_level_info node_level(uint32_t n, uint32_t p, uint32_t l) const {
+    imp_level_info i;
+    detail::check(imp_node_get_level(handle_, n, p, l, &i), "imp_node_get_level");
+    return i;
+  }
+  std::vector<float> node_decode_row(uint32_t n, uint32_t p, uint32_t l, uint32_t row) const {
+    std::vector<float> out(node_level(n, p, l).width);
+    detail::check(imp_node_level_decode_row(handle_, n, p, l, row, out.data()),
+                  "imp_node_level_decode_row");
+    return out;
+  }
   void verify_payloads() const {
     char err[512];
     detail::check_message(imp_asset_verify_payloads(handle_, err, sizeof err), err);
