@@ -118,12 +118,12 @@ typedef struct pcso_file_header {
   float sigma_scale;         /* sigma_i = sigma_scale * R_i */
   float covering_similarity; /* min over directions d of max_j |dot(d, n_j)| */
   /* 2.0, taken from the reserved space of 1.0 (all zero in a 1.0 file): */
-  uint32_t node_count;              /* N >= 1 */
-  uint32_t node_record_size;        /* sizeof(pcso_node_record) or larger */
-  uint64_t nodes_offset;            /* pcso_node_record[N] */
-  uint64_t node_planes_offset;      /* pcso_node_plane_record[N*P], node-major */
-  uint64_t level_record_count;      /* R: sum over nodes of P * (level_end - level_begin) */
-  uint32_t node_plane_record_size;  /* sizeof(pcso_node_plane_record) or larger */
+  uint32_t node_count;             /* N >= 1 */
+  uint32_t node_record_size;       /* sizeof(pcso_node_record) or larger */
+  uint64_t nodes_offset;           /* pcso_node_record[N] */
+  uint64_t node_planes_offset;     /* pcso_node_plane_record[N*P], node-major */
+  uint64_t level_record_count;     /* R: sum over nodes of P * (level_end - level_begin) */
+  uint32_t node_plane_record_size; /* sizeof(pcso_node_plane_record) or larger */
   uint32_t reserved0;
   uint64_t reserved[9];
 } pcso_file_header;
@@ -167,7 +167,7 @@ typedef struct pcso_level_record2 {
  * Every node has the P planes of the plane records (their frames), passing through its own
  * centre, with its own pyramids. */
 typedef struct pcso_node_record {
-  float bbox_min[3];           /* object-space box of the node's triangles */
+  float bbox_min[3]; /* object-space box of the node's triangles */
   float bbox_max[3];
   float center[3];             /* where the node's planes pass (its bbox centre) */
   float cutover_radius;        /* a shaft whose footprint radius at the node is at least this
