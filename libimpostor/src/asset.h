@@ -89,6 +89,20 @@ struct alignas(16) Box4 {
   float lo[4], hi[4], center[4];
 };
 
+// One node of the asset's tree of impostors. Node 0 is the whole asset; children come after
+// their parent; every node has the same plane directions as node 0 (so one CandidateTable
+// serves them all) but its own box, centre and pyramids.
+struct Node {
+  Box4 box;         // the node's object-space box (+ centre lane), for the cull
+  float center[3];  // where the node's planes pass
+  float diagonal, contact_margin;
+  float cutover_radius;  // a shaft whose footprint radius at the node is at least this is
+                         // answered from this node's impostor; 0 at leaves
+  uint32_t first_child, child_count;  // nodes[first_child, first_child + child_count); 0: leaf
+  uint32_t first_plane;               // its P planes: imp_asset::planes[first_plane + p]
+  uint32_t level_begin, level_end;    // levels stored; Plane::levels[k] is level level_begin + k
+};
+
 }  // namespace impostor::detail
 
 struct imp_asset {
@@ -112,14 +126,16 @@ struct imp_asset {
   // The similarity threshold IMP_SIMILARITY_AUTO resolves to for this asset.
   float auto_threshold = 0;
 
-  std::vector<impostor::detail::Plane> planes;
+  // The tree, node 0 first (a 1.x file is one node: the fields above are node 0's).
+  std::vector<impostor::detail::Node> nodes;
+  std::vector<impostor::detail::Plane> planes;  // node-major: nodes[n].first_plane + p
   // Normals again, structure-of-arrays and zero-padded to a multiple of 4 planes, so the
   // similarity loop over all planes runs in SSE registers with no scalar tail.
   std::vector<float> normal_x, normal_y, normal_z;
   // The planes near each direction for the automatic threshold (side 0 when it would not
   // pay: few planes, or lists that would not fit its memory budget).
   impostor::detail::CandidateTable candidates;
-  std::vector<impostor::detail::Level> levels;   // plane-major, p * L + l
+  std::vector<impostor::detail::Level> levels;   // every node's, plane-major within a node
   std::vector<pcso_level_record> level_records;  // verbatim, for introspection
   std::vector<pcso_plane_record> plane_records;  // verbatim, for introspection
 };

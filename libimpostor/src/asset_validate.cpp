@@ -522,6 +522,18 @@ void unpack_bounds(const pcso_file_header& h, imp_asset& a) {
   a.auto_threshold = impostor::detail::auto_similarity_threshold(h.covering_similarity);
 }
 
+// A 1.x file is one node: the whole asset, its levels [0, L).
+void unpack_single_node(imp_asset& a) {
+  detail::Node n{};
+  n.box = a.box;
+  for (int i = 0; i < 3; ++i) n.center[i] = a.center[i];
+  n.diagonal = a.diagonal;
+  n.contact_margin = a.contact_margin;
+  n.level_begin = 0;
+  n.level_end = a.level_count;
+  a.nodes.assign(1, n);
+}
+
 // The query's view of one validated plane record (its levels follow).
 void unpack_plane(const pcso_plane_record& pr, uint32_t p, uint32_t L, imp_asset& a) {
   detail::Plane& plane = a.planes[p];
@@ -688,6 +700,7 @@ imp_result validate_and_unpack(imp_asset& a, const OpenLimits& lim, ErrorSink& e
     finish_plane(p, L, a);
   }
 
+  unpack_single_node(a);
   build_candidate_table(a);
 
   std::memcpy(&a.bake, a.bytes + h.bake_info_offset, sizeof a.bake);

@@ -79,27 +79,30 @@ std::vector<uint8_t> bake_impostor(const LoadedMesh& loaded, const BakeSettings&
                      detail::format_number(magnitude) +
                      " is beyond the 1e18 that .pcso floats hold");
   }
-  imp.bbox_min = lo;
-  imp.bbox_max = hi;
-  imp.center = (lo + hi) * 0.5;
+  imp.nodes.resize(1);
+  BakedNode& root = imp.nodes[0];
+  root.bbox_min = lo;
+  root.bbox_max = hi;
+  root.center = (lo + hi) * 0.5;
+  root.triangle_count = mesh.triangles.size();
   imp.sigma_scale = settings.sigma_scale;
 
   const std::vector<PlaneFrame> frames = make_planes(settings.planes);
   imp.covering_similarity = covering_similarity(frames);
   const uint32_t levels =
       settings.levels ? settings.levels : default_level_count(settings.resolution);
-  imp.planes.resize(frames.size());
+  root.planes.resize(frames.size());
 
   // Planes and levels are independent; each output is computed by one task in a fixed
   // order, so the bytes do not depend on the thread count.
   auto work = [&] {
     tbb::parallel_for(size_t(0), frames.size(), [&](size_t p) {
-      BakedPlane& bp = imp.planes[p];
+      BakedPlane& bp = root.planes[p];
       bp.frame = frames[p];
       bp.levels.resize(levels);
       bp.encodings.assign(levels, settings.encoding);
-      bp.levels[0].image =
-          rasterize_coverage(mesh, imp.center, bp.frame, settings.resolution, settings.supersample);
+      bp.levels[0].image = rasterize_coverage(mesh, root.center, bp.frame, settings.resolution,
+                                              settings.supersample);
       const CoverageImage& l0 = bp.levels[0].image;
       double sum = 0;
       for (float c : l0.texels) sum += c;

@@ -2,6 +2,7 @@
 
 #include <cstring>
 #include <stdexcept>
+#include <string>
 
 #include "impostor/impostor.h"
 #include "texel_encoding.h"
@@ -22,10 +23,16 @@ void put_vec(float out[3], Vec3 v) {
 }  // namespace
 
 std::vector<uint8_t> serialize_pcso(const BakedImpostor& imp) {
-  const uint32_t plane_count = static_cast<uint32_t>(imp.planes.size());
+  if (imp.nodes.size() != 1) {
+    throw std::invalid_argument("format " + std::to_string(PCSO_VERSION_MAJOR) + "." +
+                                std::to_string(PCSO_VERSION_MINOR) + " holds one node, not " +
+                                std::to_string(imp.nodes.size()));
+  }
+  const BakedNode& root = imp.nodes[0];
+  const uint32_t plane_count = static_cast<uint32_t>(root.planes.size());
   if (plane_count == 0) throw std::invalid_argument("impostor has no planes");
-  const uint32_t level_count = static_cast<uint32_t>(imp.planes[0].levels.size());
-  for (const BakedPlane& p : imp.planes) {
+  const uint32_t level_count = static_cast<uint32_t>(root.planes[0].levels.size());
+  for (const BakedPlane& p : root.planes) {
     if (p.levels.size() != level_count || p.encodings.size() != level_count) {
       throw std::invalid_argument("every plane must have the same level count");
     }
@@ -47,9 +54,9 @@ std::vector<uint8_t> serialize_pcso(const BakedImpostor& imp) {
       header.levels_offset + uint64_t(plane_count) * level_count * sizeof(pcso_level_record);
   header.records_size = header.bake_info_offset + sizeof(pcso_bake_info);
   header.payload_offset = align_up(header.records_size);
-  put_vec(header.bbox_min, imp.bbox_min);
-  put_vec(header.bbox_max, imp.bbox_max);
-  put_vec(header.center, imp.center);
+  put_vec(header.bbox_min, root.bbox_min);
+  put_vec(header.bbox_max, root.bbox_max);
+  put_vec(header.center, root.center);
   header.kernel_rule = PCSO_KERNEL_GAUSS_POW2;
   header.sigma_scale = static_cast<float>(imp.sigma_scale);
   header.covering_similarity = static_cast<float>(imp.covering_similarity);
@@ -58,7 +65,7 @@ std::vector<uint8_t> serialize_pcso(const BakedImpostor& imp) {
   std::vector<pcso_level_record> levels(size_t(plane_count) * level_count);
   std::vector<uint8_t> payload;  // everything from payload_offset on
   for (uint32_t p = 0; p < plane_count; ++p) {
-    const BakedPlane& bp = imp.planes[p];
+    const BakedPlane& bp = root.planes[p];
     pcso_plane_record& pr = planes[p];
     put_vec(pr.normal, bp.frame.normal);
     put_vec(pr.axis_u, bp.frame.axis_u);

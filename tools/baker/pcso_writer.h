@@ -17,12 +17,23 @@ struct BakedPlane {
   std::vector<uint32_t> encodings;   // one PCSO_ENCODING_* per level
 };
 
-struct BakedImpostor {
+// One node of the impostor's tree: node 0 is the whole mesh, children come after their
+// parent. Every node has the same plane frames as node 0, its own box, its own centre (where
+// its planes pass) and its own pyramids.
+struct BakedNode {
   Vec3 bbox_min, bbox_max, center;
+  uint32_t first_child = 0, child_count = 0;  // nodes[first_child, +child_count); 0: a leaf
+  double cutover_radius = 0;  // shafts at least this wide at the node are answered here
+  uint32_t level_begin = 0;   // planes[p].levels[k] is level level_begin + k
+  uint64_t triangle_count = 0;
+  std::vector<BakedPlane> planes;  // P planes, the same frames as node 0's
+};
+
+struct BakedImpostor {
   double sigma_scale = 0.5;
   double covering_similarity = 0;
-  pcso_bake_info bake_info{};  // filled by the caller
-  std::vector<BakedPlane> planes;
+  pcso_bake_info bake_info{};    // filled by the caller
+  std::vector<BakedNode> nodes;  // node 0 first; the file header's bbox and centre are its
 };
 
 // The complete file image, checksums included.

@@ -300,9 +300,10 @@ void read_file_attributes(const PartReader& r, BakedImpostor& imp, uint32_t* pla
   }
   *plane_count = r.count(s::kPlaneCount, 1, kMaxPlanes);
   *level_count = r.count(s::kLevelCount, 1, kMaxLevels);
-  imp.bbox_min = r.finite_v3(s::kBboxMin);
-  imp.bbox_max = r.finite_v3(s::kBboxMax);
-  imp.center = r.finite_v3(s::kCenter);
+  BakedNode& root = imp.nodes.at(0);
+  root.bbox_min = r.finite_v3(s::kBboxMin);
+  root.bbox_max = r.finite_v3(s::kBboxMax);
+  root.center = r.finite_v3(s::kCenter);
   const std::string& rule = r.get<std::string>(s::kKernelRule);
   if (rule != s::kKernelGaussPow2) {
     r.fail("attribute " + std::string(s::kKernelRule) + " = \"" + rule +
@@ -519,10 +520,11 @@ void read_plane_attributes(const PartReader& r, uint32_t p, uint32_t l, BakedPla
 void read_part_headers(const std::string& path, const Imf::MultiPartInputFile& file,
                        const PartIndex& index, size_t file_bytes, uint32_t plane_count,
                        uint32_t level_count, BakedImpostor& imp) {
-  imp.planes.resize(plane_count);
+  std::vector<BakedPlane>& planes = imp.nodes.at(0).planes;
+  planes.resize(plane_count);
   uint64_t total_texels = 0;
   for (uint32_t p = 0; p < plane_count; ++p) {
-    BakedPlane& plane = imp.planes[p];
+    BakedPlane& plane = planes[p];
     plane.levels.resize(level_count);
     plane.encodings.resize(level_count);
     for (uint32_t l = 0; l < level_count; ++l) {
@@ -551,12 +553,13 @@ void read_part_headers(const std::string& path, const Imf::MultiPartInputFile& f
 
 void read_all_texels(const std::string& path, Imf::MultiPartInputFile& file, const PartIndex& index,
                      BakedImpostor& imp) {
-  for (uint32_t p = 0; p < imp.planes.size(); ++p) {
-    for (uint32_t l = 0; l < imp.planes[p].levels.size(); ++l) {
+  std::vector<BakedPlane>& planes = imp.nodes.at(0).planes;
+  for (uint32_t p = 0; p < planes.size(); ++p) {
+    for (uint32_t l = 0; l < planes[p].levels.size(); ++l) {
       const std::string name = exr_part_name(p, l);
       const PartReader r(path, name, file.header(index.at(name)));
       try {
-        read_texels(r, file, index.at(name), imp.planes[p].levels[l].image);
+        read_texels(r, file, index.at(name), planes[p].levels[l].image);
       } catch (const ExrError&) {
         throw;
       } catch (const std::exception& e) {
@@ -588,6 +591,7 @@ std::vector<uint8_t> convert(const std::string& path) {
                    " is missing (is this an EXR written by pcso export-exr?)");
   }
   BakedImpostor imp;
+  imp.nodes.resize(1);  // an export holds one node
   uint32_t plane_count = 0, level_count = 0;
   read_file_attributes(PartReader(path, first, file->header(first_it->second)), imp, &plane_count,
                        &level_count);
