@@ -89,14 +89,17 @@ struct alignas(16) Box4 {
   float lo[4], hi[4], center[4];
 };
 
+// One node of the asset's tree of impostors. Node 0 is the whole asset; children come after
+// their parent; every node has the same plane directions as node 0 (so one CandidateTable
+// serves them all) but its own box, centre and pyramids.
 struct Node {
   Box4 box;         // the node's object-space box (+ centre lane), for the cull
   float center[3];  // where the node's planes pass
   float diagonal, contact_margin;
-  float cutover_radius;  // a shaft whose footprint radius at the node is >= this is
-                         // answered from this node's impostor (see the query); 0 at leaves
-  uint32_t first_child, child_count;  // nodes[first_child, first_child+child_count); 0: leaf
-  uint32_t first_plane;               // its P planes: asset.planes[first_plane + p]
+  float cutover_radius;  // a shaft whose footprint radius at the node is at least this is
+                         // answered from this node's impostor; 0 at leaves
+  uint32_t first_child, child_count;  // nodes[first_child, first_child + child_count); 0: leaf
+  uint32_t first_plane;               // its P planes: imp_asset::planes[first_plane + p]
   uint32_t level_begin, level_end;    // levels stored; Plane::levels[k] is level level_begin + k
 };
 
@@ -123,7 +126,7 @@ struct imp_asset {
   // The similarity threshold IMP_SIMILARITY_AUTO resolves to for this asset.
   float auto_threshold = 0;
 
-  std::vector<impostor::detail::Plane> planes;  // nodes * P: node n's at n * P
+  std::vector<impostor::detail::Plane> planes;  // node-major: nodes[n].first_plane + p
   // Normals again, structure-of-arrays and zero-padded to a multiple of 4 planes, so the
   // similarity loop over all planes runs in SSE registers with no scalar tail.
   std::vector<float> normal_x, normal_y, normal_z;
