@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <stdexcept>
 
 #include "atomic_file.h"
 #include "coverage_rasterizer.h"
@@ -132,7 +133,7 @@ std::vector<uint8_t> bake_impostor(const LoadedMesh& loaded, const BakeSettings&
   info.setting_supersample = settings.supersample;
   copy_string(info.tool_version, sizeof info.tool_version,
               std::string("pcso ") + PCSO_VERSION_STRING);
-  return serialize_pcso(imp);
+  return serialize_pcso(imp, settings.format_major);
 }
 
 BakeReport bake_file(const std::string& mesh_path, const std::string& out_path,
@@ -149,7 +150,12 @@ BakeReport bake_file(const std::string& mesh_path, const std::string& out_path,
 BakeReport bake_mesh_file(const LoadedMesh& mesh, const std::string& input_name,
                           const std::string& out_path, const BakeSettings& settings) {
   const auto start = std::chrono::steady_clock::now();
-  const std::vector<uint8_t> bytes = bake_impostor(mesh, settings);
+  std::vector<uint8_t> bytes;
+  try {
+    bytes = bake_impostor(mesh, settings);
+  } catch (const std::invalid_argument& e) {  // what the chosen format cannot hold
+    throw std::runtime_error(input_name + ": " + e.what());
+  }
   write_file_atomic(out_path, bytes);
   return bake_report(
       input_name, out_path, mesh, settings, bytes,

@@ -19,7 +19,8 @@ struct BakeSettings {
   uint32_t supersample = 16;  // rasterizer sub-rows per texel (coverage is exact along rows)
   float sigma_scale = 0.5f;   // sigma_i = sigma_scale * R_i
   int threads = 0;            // worker threads, 0 = all cores; output does not depend on it
-  LoadLimits load_limits;     // what bake_file's mesh may make the loader read (mesh_loader.h)
+  uint32_t format_major = PCSO_VERSION_MAJOR;  // 2: the node tree; 1: for 1.0 readers
+  LoadLimits load_limits;  // what bake_file's mesh may make the loader read (mesh_loader.h)
 };
 
 // The level count `levels = 0` resolves to for a resolution.

@@ -1,5 +1,6 @@
 #include "pcso_writer.h"
 
+#include <algorithm>
 #include <cstring>
 #include <stdexcept>
 #include <string>
@@ -20,39 +21,139 @@ void put_vec(float out[3], Vec3 v) {
   out[2] = static_cast<float>(v.z);
 }
 
-}  // namespace
+[[noreturn]] void refuse(const std::string& why) {
+  throw std::invalid_argument(why);
+}
 
-std::vector<uint8_t> serialize_pcso(const BakedImpostor& imp) {
-  if (imp.nodes.size() != 1) {
-    throw std::invalid_argument("format " + std::to_string(PCSO_VERSION_MAJOR) + "." +
-                                std::to_string(PCSO_VERSION_MINOR) + " holds one node, not " +
-                                std::to_string(imp.nodes.size()));
+// The full pyramid's level count, after checking that every node has the root's P planes,
+// the same number of levels on each, and children inside the table after their parent.
+uint32_t check_nodes(const BakedImpostor& imp) {
+  if (imp.nodes.empty()) refuse("impostor has no nodes");
+  const size_t N = imp.nodes.size();
+  const size_t P = imp.nodes[0].planes.size();
+  if (P == 0) refuse("impostor has no planes");
+  uint64_t level_count = 0;
+  for (size_t n = 0; n < N; ++n) {
+    const BakedNode& node = imp.nodes[n];
+    const std::string name = "node " + std::to_string(n);
+    if (node.planes.size() != P) {
+      refuse(name + " has " + std::to_string(node.planes.size()) + " planes, node 0 has " +
+             std::to_string(P));
+    }
+    const size_t count = node.planes[0].levels.size();
+    if (count == 0) refuse(name + " stores no level");
+    for (size_t p = 0; p < P; ++p) {
+      const BakedPlane& plane = node.planes[p];
+      if (plane.levels.size() != count || plane.encodings.size() != count) {
+        refuse(name + ": every plane must have the same level count");
+      }
+    }
+    if (node.child_count != 0 &&
+        (node.first_child <= n || uint64_t(node.first_child) + node.child_count > N)) {
+      refuse(name + ": children [" + std::to_string(node.first_child) + ", +" +
+             std::to_string(node.child_count) + ") must come after it and inside the " +
+             std::to_string(N) + " nodes");
+    }
+    level_count = std::max<uint64_t>(level_count, uint64_t(node.level_begin) + count);
   }
-  const BakedNode& root = imp.nodes[0];
-  const uint32_t plane_count = static_cast<uint32_t>(root.planes.size());
-  if (plane_count == 0) throw std::invalid_argument("impostor has no planes");
-  const uint32_t level_count = static_cast<uint32_t>(root.planes[0].levels.size());
-  for (const BakedPlane& p : root.planes) {
-    if (p.levels.size() != level_count || p.encodings.size() != level_count) {
-      throw std::invalid_argument("every plane must have the same level count");
+  if (level_count > 0xFFFFFFFFu) refuse("level count overflows 32 bits");
+  return static_cast<uint32_t>(level_count);
+}
+
+// What format 1.0 cannot hold.
+void check_fits_version_1(const BakedImpostor& imp) {
+  if (imp.nodes.size() != 1) {
+    refuse("format 1.0 holds one node, this impostor has " + std::to_string(imp.nodes.size()) +
+           " (write format 2.0)");
+  }
+  if (imp.nodes[0].level_begin != 0) refuse("format 1.0 needs every level from level 0");
+  for (const BakedPlane& plane : imp.nodes[0].planes) {
+    for (uint32_t e : plane.encodings) {
+      if (e < PCSO_ENCODING_UNORM8 || e > PCSO_ENCODING_FLOAT) {
+        refuse("encoding " + std::to_string(e) +
+               " is not in format 1.0 (unorm8, unorm16, half and float are; write format 2.0)");
+      }
     }
   }
+}
+
+void fill_level_record(const PyramidLevel& lv, uint32_t plane, uint32_t level, uint32_t encoding,
+                       pcso_level_record& lr) {
+  lr.plane = plane;
+  lr.level = level;
+  lr.width = lv.image.width;
+  lr.height = lv.image.height;
+  lr.encoding = encoding;
+  lr.origin_u = static_cast<float>(lv.image.origin_u);
+  lr.origin_v = static_cast<float>(lv.image.origin_v);
+  lr.texel_size = static_cast<float>(lv.image.texel_size);
+  lr.blur_radius = static_cast<float>(lv.blur_radius);
+  lr.sigma = static_cast<float>(lv.sigma);
+}
+
+void fill_node_record(const BakedNode& node, uint64_t first_level_record, pcso_node_record& nr) {
+  put_vec(nr.bbox_min, node.bbox_min);
+  put_vec(nr.bbox_max, node.bbox_max);
+  put_vec(nr.center, node.center);
+  nr.cutover_radius = static_cast<float>(node.cutover_radius);
+  nr.first_child = node.child_count != 0 ? node.first_child : 0;
+  nr.child_count = node.child_count;
+  nr.level_begin = node.level_begin;
+  nr.level_end = node.level_begin + static_cast<uint32_t>(node.planes[0].levels.size());
+  nr.first_level_record = first_level_record;
+  nr.triangle_count = node.triangle_count;
+}
+
+// Copies `count` records of `size` bytes each (their structs' size) to `at`.
+template <class Record>
+void put_records(std::vector<uint8_t>& file, uint64_t at, const std::vector<Record>& records) {
+  if (!records.empty())
+    std::memcpy(file.data() + at, records.data(), records.size() * sizeof(Record));
+}
+
+}  // namespace
+
+std::vector<uint8_t> serialize_pcso(const BakedImpostor& imp, uint32_t format_major) {
+  if (format_major != 1 && format_major != 2) {
+    refuse("format " + std::to_string(format_major) + " is not one this baker writes (1 or 2)");
+  }
+  const uint32_t level_count = check_nodes(imp);
+  if (format_major == 1) check_fits_version_1(imp);
+  const bool v2 = format_major == 2;
+  const BakedNode& root = imp.nodes[0];
+  const uint32_t node_count = static_cast<uint32_t>(imp.nodes.size());
+  const uint32_t plane_count = static_cast<uint32_t>(root.planes.size());
+  uint64_t level_record_count = 0;
+  for (const BakedNode& node : imp.nodes) {
+    level_record_count += uint64_t(plane_count) * node.planes[0].levels.size();
+  }
+  const uint64_t level_record_size = v2 ? sizeof(pcso_level_record2) : sizeof(pcso_level_record);
 
   pcso_file_header header{};
   std::memcpy(header.magic, PCSO_MAGIC, PCSO_MAGIC_SIZE);
-  header.version_major = PCSO_VERSION_MAJOR;
-  header.version_minor = PCSO_VERSION_MINOR;
+  header.version_major = static_cast<uint16_t>(format_major);
+  header.version_minor = v2 ? PCSO_VERSION_2_MINOR : PCSO_VERSION_1_MINOR;
   header.header_size = sizeof(pcso_file_header);
   header.plane_count = plane_count;
   header.level_count = level_count;
   header.plane_record_size = sizeof(pcso_plane_record);
-  header.level_record_size = sizeof(pcso_level_record);
+  header.level_record_size = static_cast<uint32_t>(level_record_size);
   header.bake_info_size = sizeof(pcso_bake_info);
   header.planes_offset = sizeof(pcso_file_header);
   header.levels_offset = header.planes_offset + uint64_t(plane_count) * sizeof(pcso_plane_record);
-  header.bake_info_offset =
-      header.levels_offset + uint64_t(plane_count) * level_count * sizeof(pcso_level_record);
+  header.bake_info_offset = header.levels_offset + level_record_count * level_record_size;
   header.records_size = header.bake_info_offset + sizeof(pcso_bake_info);
+  if (v2) {
+    header.node_count = node_count;
+    header.node_record_size = sizeof(pcso_node_record);
+    header.node_plane_record_size = sizeof(pcso_node_plane_record);
+    header.level_record_count = level_record_count;
+    header.nodes_offset = header.records_size;
+    header.node_planes_offset =
+        header.nodes_offset + uint64_t(node_count) * sizeof(pcso_node_record);
+    header.records_size = header.node_planes_offset +
+                          uint64_t(node_count) * plane_count * sizeof(pcso_node_plane_record);
+  }
   header.payload_offset = align_up(header.records_size);
   put_vec(header.bbox_min, root.bbox_min);
   put_vec(header.bbox_max, root.bbox_max);
@@ -62,44 +163,53 @@ std::vector<uint8_t> serialize_pcso(const BakedImpostor& imp) {
   header.covering_similarity = static_cast<float>(imp.covering_similarity);
 
   std::vector<pcso_plane_record> planes(plane_count);
-  std::vector<pcso_level_record> levels(size_t(plane_count) * level_count);
-  std::vector<uint8_t> payload;  // everything from payload_offset on
   for (uint32_t p = 0; p < plane_count; ++p) {
     const BakedPlane& bp = root.planes[p];
-    pcso_plane_record& pr = planes[p];
-    put_vec(pr.normal, bp.frame.normal);
-    put_vec(pr.axis_u, bp.frame.axis_u);
-    put_vec(pr.axis_v, bp.frame.axis_v);
-    pr.covered_area = static_cast<float>(bp.covered_area);
-    for (uint32_t l = 0; l < level_count; ++l) {
-      const PyramidLevel& lv = bp.levels[l];
-      pcso_level_record& lr = levels[size_t(p) * level_count + l];
-      lr.plane = p;
-      lr.level = l;
-      lr.width = lv.image.width;
-      lr.height = lv.image.height;
-      lr.encoding = bp.encodings[l];
-      lr.origin_u = static_cast<float>(lv.image.origin_u);
-      lr.origin_v = static_cast<float>(lv.image.origin_v);
-      lr.texel_size = static_cast<float>(lv.image.texel_size);
-      lr.blur_radius = static_cast<float>(lv.blur_radius);
-      lr.sigma = static_cast<float>(lv.sigma);
-      payload.resize(align_up(payload.size()), 0);
-      const size_t start = payload.size();
-      encode_texels(lv.image.texels, lr.encoding, &payload);
-      lr.payload_offset = header.payload_offset + start;
-      lr.payload_size = payload.size() - start;
-      lr.payload_checksum = imp_checksum64(payload.data() + start, lr.payload_size, 0);
+    put_vec(planes[p].normal, bp.frame.normal);
+    put_vec(planes[p].axis_u, bp.frame.axis_u);
+    put_vec(planes[p].axis_v, bp.frame.axis_v);
+    planes[p].covered_area = static_cast<float>(bp.covered_area);
+  }
+  std::vector<pcso_level_record2> levels(level_record_count);
+  std::vector<pcso_node_record> nodes(node_count);
+  std::vector<pcso_node_plane_record> node_planes(size_t(node_count) * plane_count);
+  std::vector<uint8_t> payload;  // everything from payload_offset on
+  uint64_t record = 0;
+  for (uint32_t n = 0; n < node_count; ++n) {
+    const BakedNode& node = imp.nodes[n];
+    fill_node_record(node, record, nodes[n]);
+    for (uint32_t p = 0; p < plane_count; ++p) {
+      const BakedPlane& bp = node.planes[p];
+      node_planes[size_t(n) * plane_count + p].covered_area = static_cast<float>(bp.covered_area);
+      for (uint32_t k = 0; k < bp.levels.size(); ++k, ++record) {
+        pcso_level_record2& level = levels[record];
+        pcso_level_record& lr = level.base;
+        level.node = n;
+        fill_level_record(bp.levels[k], p, node.level_begin + k, bp.encodings[k], lr);
+        payload.resize(align_up(payload.size()), 0);
+        const size_t start = payload.size();
+        encode_texels(bp.levels[k].image.texels, lr.encoding, &payload);
+        lr.payload_offset = header.payload_offset + start;
+        lr.payload_size = payload.size() - start;
+        lr.payload_checksum = imp_checksum64(payload.data() + start, lr.payload_size, 0);
+      }
     }
   }
   payload.resize(align_up(payload.size()), 0);
   header.file_size = header.payload_offset + payload.size();
 
   std::vector<uint8_t> file(header.file_size, 0);
-  std::memcpy(file.data() + header.planes_offset, planes.data(),
-              planes.size() * sizeof(pcso_plane_record));
-  std::memcpy(file.data() + header.levels_offset, levels.data(),
-              levels.size() * sizeof(pcso_level_record));
+  put_records(file, header.planes_offset, planes);
+  if (v2) {
+    put_records(file, header.levels_offset, levels);
+    put_records(file, header.nodes_offset, nodes);
+    put_records(file, header.node_planes_offset, node_planes);
+  } else {
+    for (uint64_t i = 0; i < level_record_count; ++i) {
+      std::memcpy(file.data() + header.levels_offset + i * sizeof(pcso_level_record),
+                  &levels[i].base, sizeof(pcso_level_record));
+    }
+  }
   std::memcpy(file.data() + header.bake_info_offset, &imp.bake_info, sizeof(pcso_bake_info));
   std::memcpy(file.data() + header.payload_offset, payload.data(), payload.size());
   header.records_checksum = 0;

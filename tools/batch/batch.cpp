@@ -65,11 +65,11 @@ void make_parent_directory(const std::string& path) {
 // what it holds). A glTF mesh is loaded to learn its hash (only the loader knows every file
 // it reads); it is kept in `*mesh` so that a stale one is not loaded twice.
 std::string stale_because(const BatchAsset& asset, const BakeSettings& settings,
-                          bool verify_payloads, OutputRecord* record,
+                          const BatchOptions& options, OutputRecord* record,
                           std::optional<LoadedMesh>* mesh) {
   std::string why;
-  if (!read_output_record(asset.output, verify_payloads, record, &why)) return why;
-  why = stale_reason(*record, settings);
+  if (!read_output_record(asset.output, options.verify_existing, record, &why)) return why;
+  why = stale_reason(*record, settings, options.upgrade);
   if (!why.empty()) return why;
   std::optional<uint64_t> hash =
       single_file_source_hash(asset.mesh, settings.load_limits.max_file_bytes);
@@ -96,8 +96,7 @@ AssetResult process_asset(const BatchAsset& asset, const BatchOptions& options) 
     std::optional<LoadedMesh> mesh;
     OutputRecord record;
     const std::string why =
-        options.force ? "forced"
-                      : stale_because(asset, settings, options.verify_existing, &record, &mesh);
+        options.force ? "forced" : stale_because(asset, settings, options, &record, &mesh);
     if (why.empty()) {
       r.status = AssetStatus::kUpToDate;
       r.triangles = record.triangle_count;

@@ -34,6 +34,7 @@ struct BatchOptions {
   unsigned jobs = 0;     // meshes in flight at once; 0 = as many as threads
   unsigned threads = 0;  // worker threads shared by all bakes; 0 = CPUs this process may use
   bool force = false;    // rebake every asset, up to date or not
+  bool upgrade = false;  // rebake outputs of an older format major (1.0 -> 2.0)
   bool verify_existing = false;  // also check payload checksums of outputs before trusting them
   bool exr = false;              // write <stem>.exr beside every .pcso
 };

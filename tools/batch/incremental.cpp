@@ -69,11 +69,14 @@ bool read_output_record(const std::string& path, bool verify_payloads, OutputRec
   return true;
 }
 
-std::string stale_reason(const OutputRecord& record, const BakeSettings& settings) {
-  if (record.version_major != PCSO_VERSION_MAJOR || record.version_minor != PCSO_VERSION_MINOR) {
+std::string stale_reason(const OutputRecord& record, const BakeSettings& settings, bool upgrade) {
+  const uint32_t major = settings.format_major;
+  const uint32_t minor = major == 1 ? PCSO_VERSION_1_MINOR : PCSO_VERSION_2_MINOR;
+  const bool kept_older_major = record.version_major < major && !upgrade;
+  if ((record.version_major != major || record.version_minor != minor) && !kept_older_major) {
     return "format version " + std::to_string(record.version_major) + "." +
-           std::to_string(record.version_minor) + " -> " + std::to_string(PCSO_VERSION_MAJOR) +
-           "." + std::to_string(PCSO_VERSION_MINOR);
+           std::to_string(record.version_minor) + " -> " + std::to_string(major) + "." +
+           std::to_string(minor);
   }
   const uint32_t levels =
       settings.levels ? settings.levels : default_level_count(settings.resolution);

@@ -27,10 +27,13 @@ struct OutputRecord {
 bool read_output_record(const std::string& path, bool verify_payloads, OutputRecord* record,
                         std::string* why);
 
-// Why `record` was not made with this format version and `settings` (levels resolved as the
-// baker resolves 0), e.g. "settings changed: planes 16 -> 32"; empty when they match. The
+// Why `record` was not made with the format version and `settings` asked for (levels resolved
+// as the baker resolves 0), e.g. "settings changed: planes 16 -> 32"; empty when they match.
+// A file of an older major version than settings.format_major (a 1.0 file when 2.0 is asked
+// for) is still up to date unless `upgrade` is set; any other version difference is stale. The
 // source hash is compared separately, since computing it needs the mesh file.
-std::string stale_reason(const OutputRecord& record, const BakeSettings& settings);
+std::string stale_reason(const OutputRecord& record, const BakeSettings& settings,
+                         bool upgrade = false);
 
 // load_mesh()'s source_hash of `mesh_path` without parsing it, for formats whose hash covers
 // the one file alone (OBJ, PLY, OFF, STL): hashing bytes is far cheaper than parsing them.

@@ -189,7 +189,12 @@ ContactSheetReport render_contact_sheet(const imp_asset* asset, const std::strin
   imp_asset_info info;
   if (imp_asset_get_info(asset, &info) != IMP_OK) throw std::invalid_argument("no asset");
   const int cell = int(std::clamp<uint32_t>(options.cell_size, 16, 1024));
-  const int planes = int(info.plane_count), levels = int(info.level_count);
+  // Node 0's levels (the whole mesh): a 2.0 root may store only the coarse ones.
+  imp_node_info root{};
+  root.struct_size = sizeof root;
+  if (imp_asset_get_node(asset, 0, &root) != IMP_OK) throw std::invalid_argument("no node");
+  const int planes = int(info.plane_count), first_level = int(root.level_begin),
+            levels = int(root.level_end - root.level_begin);
   const int grid_x = kMargin + kRowHeader, grid_y = kMargin + kTitleHeight + kColumnHeader;
   const int64_t width = int64_t(grid_x) + int64_t(levels) * (cell + kGutter) - kGutter + kMargin;
   const int64_t height = int64_t(grid_y) + int64_t(planes) * (cell + kGutter) - kGutter + kMargin;
@@ -201,7 +206,9 @@ ContactSheetReport render_contact_sheet(const imp_asset* asset, const std::strin
   Labeller label(canvas, options.font);
 
   imp_level_info first;
-  if (imp_asset_get_level(asset, 0, 0, &first) != IMP_OK) throw std::invalid_argument("no level");
+  if (imp_asset_get_level(asset, 0, root.level_begin, &first) != IMP_OK) {
+    throw std::invalid_argument("no level");
+  }
   const std::string source = info.source_name[0] != '\0' ? info.source_name : "impostor";
   label.text(kMargin, kMargin + 16,
              source + ": " + std::to_string(planes) + " planes x " + std::to_string(levels) +
@@ -212,16 +219,17 @@ ContactSheetReport render_contact_sheet(const imp_asset* asset, const std::strin
   for (int l = 0; l < levels; ++l) {
     const int x = grid_x + l * (cell + kGutter);
     imp_level_info level;
-    if (imp_asset_get_level(asset, 0, uint32_t(l), &level) != IMP_OK) {
+    if (imp_asset_get_level(asset, 0, uint32_t(first_level + l), &level) != IMP_OK) {
       throw std::invalid_argument("no level");
     }
     if (label.ok()) {
-      label.text(x, grid_y - 20, "level " + std::to_string(l));
+      label.text(x, grid_y - 20, "level " + std::to_string(first_level + l));
       label.text(x, grid_y - 6,
-                 l == 0 ? std::string("silhouette") : fmt("blur %.3g", double(level.blur_radius)),
+                 first_level + l == 0 ? std::string("silhouette")
+                                      : fmt("blur %.3g", double(level.blur_radius)),
                  kFontSize - 1);
     } else {
-      draw_ticks(canvas, x, grid_y - 16, uint32_t(l), cell);
+      draw_ticks(canvas, x, grid_y - 16, uint32_t(first_level + l), cell);
     }
   }
   for (int p = 0; p < planes; ++p) {
@@ -249,7 +257,7 @@ ContactSheetReport render_contact_sheet(const imp_asset* asset, const std::strin
     }
     for (int l = 0; l < levels; ++l) {
       imp_level_info level;
-      if (imp_asset_get_level(asset, uint32_t(p), uint32_t(l), &level) != IMP_OK) {
+      if (imp_asset_get_level(asset, uint32_t(p), uint32_t(first_level + l), &level) != IMP_OK) {
         throw std::invalid_argument("no level");
       }
       draw_level(canvas, asset, level, grid_x + l * (cell + kGutter), y, cell);

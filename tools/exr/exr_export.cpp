@@ -120,8 +120,45 @@ void add_level_attributes(Imf::Header& h, const imp_plane_info& plane,
   h.insert(s::kPayloadChecksum, Imf::StringAttribute(hex64(level.payload_checksum)));
 }
 
+// What a 2.0 node record says, on every part of the node.
+void add_node_attributes(Imf::Header& h, uint32_t n, const imp_node_info& node) {
+  h.insert(s::kNode, Imf::IntAttribute(int(n)));
+  h.insert(s::kNodeBboxMin, Imf::V3fAttribute(v3f(node.bbox_min)));
+  h.insert(s::kNodeBboxMax, Imf::V3fAttribute(v3f(node.bbox_max)));
+  h.insert(s::kNodeCenter, Imf::V3fAttribute(v3f(node.center)));
+  h.insert(s::kNodeFirstChild, Imf::IntAttribute(int(node.first_child)));
+  h.insert(s::kNodeChildCount, Imf::IntAttribute(int(node.child_count)));
+  h.insert(s::kNodeLevelBegin, Imf::IntAttribute(int(node.level_begin)));
+  h.insert(s::kNodeLevelEnd, Imf::IntAttribute(int(node.level_end)));
+  h.insert(s::kNodeCutoverRadius, Imf::FloatAttribute(node.cutover_radius));
+  h.insert(s::kNodeTriangleCount, Imf::StringAttribute(std::to_string(node.triangle_count)));
+}
+
 void check(imp_result r, const std::string& what) {
   if (r != IMP_OK) throw ExrError(what + ": " + imp_result_string(r));
+}
+
+// One part to write: a level of a plane of a node.
+struct PartSpec {
+  uint32_t node, plane, level;
+};
+
+// Every part, in file order: node-major, then plane-major, then level (the order of the
+// .pcso's level records).
+std::vector<PartSpec> list_parts(const imp_asset* asset, const imp_asset_info& info,
+                                 std::vector<imp_node_info>& nodes) {
+  std::vector<PartSpec> parts;
+  nodes.assign(imp_asset_node_count(asset), imp_node_info{});
+  for (uint32_t n = 0; n < nodes.size(); ++n) {
+    nodes[n].struct_size = sizeof(imp_node_info);
+    check(imp_asset_get_node(asset, n, &nodes[n]), "imp_asset_get_node");
+    for (uint32_t p = 0; p < info.plane_count; ++p) {
+      for (uint32_t l = nodes[n].level_begin; l < nodes[n].level_end; ++l) {
+        parts.push_back({n, p, l});
+      }
+    }
+  }
+  return parts;
 }
 
 }  // namespace
@@ -144,52 +181,63 @@ std::string exr_part_name(uint32_t plane, uint32_t level) {
   return buffer;
 }
 
+std::string exr_part_name(uint32_t node, uint32_t plane, uint32_t level) {
+  char buffer[64];
+  std::snprintf(buffer, sizeof buffer, "node%03u.plane%02u.level%u", node, plane, level);
+  return buffer;
+}
+
 ExrExportReport export_exr(const imp_asset* asset, const std::string& exr_path,
                            const ExrExportOptions& options) {
   imp_asset_info info;
   check(imp_asset_get_info(asset, &info), exr_path + ": imp_asset_get_info");
-  const uint32_t part_count = info.plane_count * info.level_count;
+  std::vector<imp_node_info> nodes;
+  const std::vector<PartSpec> parts = list_parts(asset, info, nodes);
+  const uint32_t part_count = static_cast<uint32_t>(parts.size());
+  const bool v2 = info.version_major >= 2;
 
   // The display window is shared by every part of a multi-part file: the smallest box that
   // holds every level.
   Imath::Box2i display(Imath::V2i(0, 0), Imath::V2i(0, 0));
-  for (uint32_t p = 0; p < info.plane_count; ++p) {
-    for (uint32_t l = 0; l < info.level_count; ++l) {
-      imp_level_info level;
-      check(imp_asset_get_level(asset, p, l, &level), exr_path + ": imp_asset_get_level");
-      display.extendBy(Imath::V2i(int(level.width) - 1, int(level.height) - 1));
-    }
+  for (const PartSpec& part : parts) {
+    imp_level_info level;
+    check(imp_node_get_level(asset, part.node, part.plane, part.level, &level),
+          exr_path + ": imp_node_get_level");
+    display.extendBy(Imath::V2i(int(level.width) - 1, int(level.height) - 1));
   }
 
   std::vector<Imf::Header> headers;
   std::vector<std::vector<float>> pixels;  // decoded coverage, one buffer per part
   headers.reserve(part_count);
   pixels.reserve(part_count);
-  for (uint32_t p = 0; p < info.plane_count; ++p) {
+  for (const PartSpec& part : parts) {
+    const uint32_t n = part.node, p = part.plane, l = part.level;
     imp_plane_info plane;
-    check(imp_asset_get_plane(asset, p, &plane), exr_path + ": imp_asset_get_plane");
-    for (uint32_t l = 0; l < info.level_count; ++l) {
-      imp_level_info level;
-      check(imp_asset_get_level(asset, p, l, &level), exr_path + ": imp_asset_get_level");
-      const int w = static_cast<int>(level.width), h = static_cast<int>(level.height);
-      // The data window is the level's grid: pixel (x, y) is texel (x, y).
-      Imf::Header header(display, Imath::Box2i(Imath::V2i(0, 0), Imath::V2i(w - 1, h - 1)), 1.0f,
-                         Imath::V2f(0, 0), 1.0f, Imf::INCREASING_Y, to_imf(options.compression));
-      header.setName(exr_part_name(p, l));
-      header.setType(Imf::SCANLINEIMAGE);
-      header.channels().insert(s::kChannel,
-                               Imf::Channel(channel_type(level.encoding, options.all_float)));
-      add_level_attributes(header, plane, level);
-      if (p == 0 && l == 0) add_file_attributes(header, info);
-      headers.push_back(header);
-
-      std::vector<float> texels(size_t(level.width) * level.height);
-      for (uint32_t y = 0; y < level.height; ++y) {
-        check(imp_level_decode_row(asset, p, l, y, texels.data() + size_t(y) * level.width),
-              exr_path + ": imp_level_decode_row");
-      }
-      pixels.push_back(std::move(texels));
+    check(imp_node_get_plane(asset, n, p, &plane), exr_path + ": imp_node_get_plane");
+    imp_level_info level;
+    check(imp_node_get_level(asset, n, p, l, &level), exr_path + ": imp_node_get_level");
+    const int w = static_cast<int>(level.width), h = static_cast<int>(level.height);
+    // The data window is the level's grid: pixel (x, y) is texel (x, y).
+    Imf::Header header(display, Imath::Box2i(Imath::V2i(0, 0), Imath::V2i(w - 1, h - 1)), 1.0f,
+                       Imath::V2f(0, 0), 1.0f, Imf::INCREASING_Y, to_imf(options.compression));
+    header.setName(v2 ? exr_part_name(n, p, l) : exr_part_name(p, l));
+    header.setType(Imf::SCANLINEIMAGE);
+    header.channels().insert(s::kChannel,
+                             Imf::Channel(channel_type(level.encoding, options.all_float)));
+    add_level_attributes(header, plane, level);
+    if (v2) add_node_attributes(header, n, nodes[n]);
+    if (headers.empty()) {
+      add_file_attributes(header, info);
+      if (v2) header.insert(s::kNodeCount, Imf::IntAttribute(int(nodes.size())));
     }
+    headers.push_back(header);
+
+    std::vector<float> texels(size_t(level.width) * level.height);
+    for (uint32_t y = 0; y < level.height; ++y) {
+      check(imp_node_level_decode_row(asset, n, p, l, y, texels.data() + size_t(y) * level.width),
+            exr_path + ": imp_node_level_decode_row");
+    }
+    pixels.push_back(std::move(texels));
   }
 
   MemoryOStream stream(exr_path);

@@ -14,6 +14,7 @@
 #include <ImfStringAttribute.h>
 #include <ImfVecAttribute.h>
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstring>
@@ -22,6 +23,9 @@
 #include <map>
 #include <memory>
 #include <set>
+#include <stdexcept>
+#include <string>
+#include <vector>
 
 #include "atomic_file.h"
 #include "exr_layers.h"
@@ -40,6 +44,7 @@ namespace s = exr_schema;
 // What a file may declare before anything is allocated for it; libimpostor's defaults.
 constexpr int kMaxPlanes = 1024;
 constexpr int kMaxLevels = 32;
+constexpr int kMaxNodes = 65536;
 constexpr int kMaxDimension = 65536;
 constexpr uint64_t kMaxTotalTexels = uint64_t(1) << 30;
 constexpr uint64_t kMaxFileSize = uint64_t(1) << 33;  // 2^30 float texels and headers
@@ -289,21 +294,29 @@ std::string size_text(uint32_t w, uint32_t h) {
   return std::to_string(w) + "x" + std::to_string(h);
 }
 
+// What the first part says the file holds.
+struct FileShape {
+  uint32_t major = 1;  // the format version to write back
+  uint32_t plane_count = 0, level_count = 0;
+};
+
 // The file-wide header and bake record, from the first part.
-void read_file_attributes(const PartReader& r, BakedImpostor& imp, uint32_t* plane_count,
-                          uint32_t* level_count) {
+void read_file_attributes(const PartReader& r, BakedImpostor& imp, FileShape* shape) {
   const Imath::V2i& version = r.get<Imath::V2i>(s::kFormatVersion);
   if (version.x < 1 || version.x > PCSO_VERSION_MAJOR) {
     r.fail("attribute " + std::string(s::kFormatVersion) + " = (" + std::to_string(version.x) +
-           ", " + std::to_string(version.y) + "): this tool reads format major version " +
+           ", " + std::to_string(version.y) + "): this tool reads format major versions 1 to " +
            std::to_string(PCSO_VERSION_MAJOR));
   }
-  *plane_count = r.count(s::kPlaneCount, 1, kMaxPlanes);
-  *level_count = r.count(s::kLevelCount, 1, kMaxLevels);
+  shape->major = static_cast<uint32_t>(version.x);
+  shape->plane_count = r.count(s::kPlaneCount, 1, kMaxPlanes);
+  shape->level_count = r.count(s::kLevelCount, 1, kMaxLevels);
+  imp.nodes.resize(shape->major >= 2 ? r.count(s::kNodeCount, 1, kMaxNodes) : 1);
   BakedNode& root = imp.nodes.at(0);
   root.bbox_min = r.finite_v3(s::kBboxMin);
   root.bbox_max = r.finite_v3(s::kBboxMax);
   root.center = r.finite_v3(s::kCenter);
+  root.triangle_count = r.u64(s::kTriangleCount, 10);
   const std::string& rule = r.get<std::string>(s::kKernelRule);
   if (rule != s::kKernelGaussPow2) {
     r.fail("attribute " + std::string(s::kKernelRule) + " = \"" + rule +
@@ -326,6 +339,24 @@ void read_file_attributes(const PartReader& r, BakedImpostor& imp, uint32_t* pla
   b.setting_encoding = r.encoding(s::kSettingEncoding);
   b.setting_supersample = r.count(s::kSettingSupersample, 0, kIntMax);
   r.string_into(s::kToolVersion, b.tool_version, sizeof b.tool_version);
+}
+
+// A 2.0 node's record, from one of its parts; returns the end of its level range.
+uint32_t read_node_attributes(const PartReader& r, uint32_t n, uint32_t level_count,
+                              BakedNode& node) {
+  if (r.count(s::kNode, 0, kMaxNodes) != n) {
+    r.fail("attribute " + std::string(s::kNode) + " = " + std::to_string(r.get<int>(s::kNode)) +
+           ", but the part's name says node " + std::to_string(n));
+  }
+  node.bbox_min = r.finite_v3(s::kNodeBboxMin);
+  node.bbox_max = r.finite_v3(s::kNodeBboxMax);
+  node.center = r.finite_v3(s::kNodeCenter);
+  node.first_child = r.count(s::kNodeFirstChild, 0, kMaxNodes);
+  node.child_count = r.count(s::kNodeChildCount, 0, kMaxNodes);
+  node.level_begin = r.count(s::kNodeLevelBegin, 0, int(level_count) - 1);
+  node.cutover_radius = r.finite_float(s::kNodeCutoverRadius);
+  node.triangle_count = r.u64(s::kNodeTriangleCount, 10);
+  return r.count(s::kNodeLevelEnd, int(node.level_begin) + 1, int(level_count));
 }
 
 // A part's layout: a scanline image with a single-sampled Y channel over [0, w) x [0, h).
@@ -358,9 +389,10 @@ void read_part_layout(const PartReader& r, const Imf::Header& h, uint32_t* width
   *height = static_cast<uint32_t>(hh);
 }
 
-// A level's mapping, checked against the kernel rule and level 0 of its plane.
-void read_level_attributes(const PartReader& r, uint32_t p, uint32_t l, const BakedPlane& plane,
-                           PyramidLevel& level, uint32_t* encoding) {
+// A level's mapping, checked against the kernel rule and level 0 of its plane (`l0`; nullptr
+// for a node that does not store level 0, whose levels libimpostor's checks alone cover).
+void read_level_attributes(const PartReader& r, uint32_t p, uint32_t l,
+                           const CoverageImage* l0_image, PyramidLevel& level, uint32_t* encoding) {
   if (r.count(s::kPlane, 0, kMaxPlanes) != p || r.count(s::kLevel, 0, kMaxLevels) != l) {
     r.fail("attributes " + std::string(s::kPlane) + " and " + s::kLevel + " say plane " +
            std::to_string(r.get<int>(s::kPlane)) + " level " +
@@ -385,8 +417,9 @@ void read_level_attributes(const PartReader& r, uint32_t p, uint32_t l, const Ba
     }
     return;
   }
+  if (l0_image == nullptr) return;
   // PCSO_KERNEL_GAUSS_POW2 (format/SPEC.md): padded by R_l level-0 texels, strided by s_l.
-  const CoverageImage& l0 = plane.levels[0].image;
+  const CoverageImage& l0 = *l0_image;
   const uint32_t pad = static_cast<uint32_t>(level_radius_texels(l));
   const uint32_t stride = level_stride(l);
   const uint32_t want_w = (l0.width + 2 * pad + stride - 1) / stride;
@@ -465,25 +498,68 @@ PartIndex index_parts(const std::string& path, const Imf::MultiPartInputFile& fi
   return index;
 }
 
-// Exactly the parts planePP.levelL that the first part's plane and level counts declare.
-void check_part_names(const std::string& path, const PartIndex& index, uint32_t plane_count,
-                      uint32_t level_count) {
-  const std::string first = exr_part_name(0, 0);
-  const std::string shape =
-      std::to_string(plane_count) + " planes x " + std::to_string(level_count) + " levels";
-  for (uint32_t p = 0; p < plane_count; ++p) {
-    for (uint32_t l = 0; l < level_count; ++l) {
-      if (index.count(exr_part_name(p, l)) == 0) {
-        throw ExrError(path + ": part " + exr_part_name(p, l) + " is missing (" + first +
-                       " declares " + shape + ")");
+// Which parts a file holds: per node, the levels it stores (1.x: one node, every level).
+struct Layout {
+  bool v2 = false;
+  uint32_t plane_count = 0;
+  std::vector<uint32_t> level_begin, level_end;
+
+  std::string name(uint32_t n, uint32_t p, uint32_t l) const {
+    return v2 ? exr_part_name(n, p, l) : exr_part_name(p, l);
+  }
+  template <class F>
+  void for_each(F&& f) const {
+    for (uint32_t n = 0; n < level_begin.size(); ++n) {
+      for (uint32_t p = 0; p < plane_count; ++p) {
+        for (uint32_t l = level_begin[n]; l < level_end[n]; ++l) f(n, p, l);
       }
     }
   }
-  if (index.size() != size_t(plane_count) * level_count) {
-    std::set<std::string> expected;
-    for (uint32_t p = 0; p < plane_count; ++p) {
-      for (uint32_t l = 0; l < level_count; ++l) expected.insert(exr_part_name(p, l));
+};
+
+// The layout the first part declares, with every 2.0 node's record read from its first part.
+Layout read_layout(const std::string& path, const Imf::MultiPartInputFile& file,
+                   const PartIndex& index, const FileShape& shape, BakedImpostor& imp) {
+  Layout layout;
+  layout.v2 = shape.major >= 2;
+  layout.plane_count = shape.plane_count;
+  const uint32_t N = static_cast<uint32_t>(imp.nodes.size());
+  for (uint32_t n = 0; n < N; ++n) {
+    uint32_t begin = 0, end = shape.level_count;
+    if (layout.v2) {
+      // Any part of the node carries its record; the first in name order will do.
+      const std::string prefix = exr_part_name(n, 0, 0).substr(0, 8);  // "nodeNNN."
+      const auto it = index.lower_bound(prefix);
+      if (it == index.end() || it->first.compare(0, prefix.size(), prefix) != 0) {
+        throw ExrError(path + ": node " + std::to_string(n) + " has no part (the first part " +
+                       "declares " + std::to_string(N) + " nodes)");
+      }
+      const PartReader r(path, it->first, file.header(it->second));
+      end = read_node_attributes(r, n, shape.level_count, imp.nodes[n]);
+      begin = imp.nodes[n].level_begin;
     }
+    layout.level_begin.push_back(begin);
+    layout.level_end.push_back(end);
+  }
+  return layout;
+}
+
+// Exactly the parts that the layout declares.
+void check_part_names(const std::string& path, const PartIndex& index, const Layout& layout) {
+  const std::string first = layout.name(0, 0, layout.level_begin[0]);
+  const std::string shape = std::to_string(layout.plane_count) + " planes x " +
+                            (layout.v2 ? std::to_string(layout.level_begin.size()) + " nodes"
+                                       : std::to_string(layout.level_end[0]) + " levels");
+  std::set<std::string> expected;
+  layout.for_each([&](uint32_t n, uint32_t p, uint32_t l) {
+    const std::string name = layout.name(n, p, l);
+    if (index.count(name) == 0) {
+      throw ExrError(path + ": part " + name + " is missing (" + first + " declares " + shape +
+                     ")");
+    }
+    expected.insert(name);
+  });
+  if (index.size() != expected.size()) {
     for (const auto& entry : index) {
       if (expected.count(entry.first) == 0) {
         throw ExrError(path + ": unexpected part " + entry.first + " (" + first + " declares " +
@@ -493,12 +569,14 @@ void check_part_names(const std::string& path, const PartIndex& index, uint32_t 
   }
 }
 
-// The plane's attributes are on every level; they must agree with level 0's.
-void read_plane_attributes(const PartReader& r, uint32_t p, uint32_t l, BakedPlane& plane) {
+// The plane's attributes are on every level; they must agree with its first level's (part
+// `first`; `is_first` when r reads that part).
+void read_plane_attributes(const PartReader& r, const std::string& first, bool is_first,
+                           BakedPlane& plane) {
   const Vec3 normal = r.finite_v3(s::kNormal), axis_u = r.finite_v3(s::kAxisU),
              axis_v = r.finite_v3(s::kAxisV);
   const double area = r.finite_float(s::kCoveredArea);
-  if (l == 0) {
+  if (is_first) {
     plane.frame = {normal, axis_u, axis_v};
     plane.covered_area = area;
     return;
@@ -511,62 +589,77 @@ void read_plane_attributes(const PartReader& r, uint32_t p, uint32_t l, BakedPla
                         : area != plane.covered_area ? s::kCoveredArea
                                                      : nullptr;
   if (differs != nullptr) {
-    r.fail(std::string("attribute ") + differs + " differs from " + exr_part_name(p, 0) +
+    r.fail(std::string("attribute ") + differs + " differs from " + first +
            "'s: a plane's attributes must be the same on all its levels");
   }
 }
 
 // Layouts and attributes of every part before any pixel is read: the sizes are bounded.
 void read_part_headers(const std::string& path, const Imf::MultiPartInputFile& file,
-                       const PartIndex& index, size_t file_bytes, uint32_t plane_count,
-                       uint32_t level_count, BakedImpostor& imp) {
-  std::vector<BakedPlane>& planes = imp.nodes.at(0).planes;
-  planes.resize(plane_count);
-  uint64_t total_texels = 0;
-  for (uint32_t p = 0; p < plane_count; ++p) {
-    BakedPlane& plane = planes[p];
-    plane.levels.resize(level_count);
-    plane.encodings.resize(level_count);
-    for (uint32_t l = 0; l < level_count; ++l) {
-      const std::string name = exr_part_name(p, l);
-      const Imf::Header& h = file.header(index.at(name));
-      const PartReader r(path, name, h);
-      CoverageImage& img = plane.levels[l].image;
-      read_part_layout(r, h, &img.width, &img.height);
-      read_plane_attributes(r, p, l, plane);
-      read_level_attributes(r, p, l, plane, plane.levels[l], &plane.encodings[l]);
-      total_texels += uint64_t(img.width) * img.height;
-      if (total_texels > kMaxTotalTexels) {
-        throw ExrError(path + ": more than " + std::to_string(kMaxTotalTexels) +
-                       " texels in all; refusing to import");
-      }
-      if (total_texels > kMaxTexelsPerFileByte * file_bytes) {
-        throw ExrError(path + ": the parts declare at least " + std::to_string(total_texels) +
-                       " texels in a file of " + std::to_string(file_bytes) + " bytes, more than " +
-                       std::to_string(kMaxTexelsPerFileByte) +
-                       " per byte (no lossless EXR compression packs that densely); refusing " +
-                       "to import");
-      }
+                       const PartIndex& index, size_t file_bytes, const Layout& layout,
+                       BakedImpostor& imp) {
+  for (uint32_t n = 0; n < imp.nodes.size(); ++n) {
+    imp.nodes[n].planes.resize(layout.plane_count);
+    for (BakedPlane& plane : imp.nodes[n].planes) {
+      plane.levels.resize(layout.level_end[n] - layout.level_begin[n]);
+      plane.encodings.resize(plane.levels.size());
     }
   }
+  uint64_t total_texels = 0;
+  layout.for_each([&](uint32_t n, uint32_t p, uint32_t l) {
+    const uint32_t begin = layout.level_begin[n], k = l - begin;
+    BakedPlane& plane = imp.nodes[n].planes[p];
+    const std::string name = layout.name(n, p, l);
+    const Imf::Header& h = file.header(index.at(name));
+    const PartReader r(path, name, h);
+    CoverageImage& img = plane.levels[k].image;
+    read_part_layout(r, h, &img.width, &img.height);
+    read_plane_attributes(r, layout.name(n, p, begin), k == 0, plane);
+    read_level_attributes(r, p, l, begin == 0 ? &plane.levels[0].image : nullptr, plane.levels[k],
+                          &plane.encodings[k]);
+    total_texels += uint64_t(img.width) * img.height;
+    if (total_texels > kMaxTotalTexels) {
+      throw ExrError(path + ": more than " + std::to_string(kMaxTotalTexels) +
+                     " texels in all; refusing to import");
+    }
+    if (total_texels > kMaxTexelsPerFileByte * file_bytes) {
+      throw ExrError(path + ": the parts declare at least " + std::to_string(total_texels) +
+                     " texels in a file of " + std::to_string(file_bytes) + " bytes, more than " +
+                     std::to_string(kMaxTexelsPerFileByte) +
+                     " per byte (no lossless EXR compression packs that densely); refusing " +
+                     "to import");
+    }
+  });
 }
 
 void read_all_texels(const std::string& path, Imf::MultiPartInputFile& file, const PartIndex& index,
-                     BakedImpostor& imp) {
-  std::vector<BakedPlane>& planes = imp.nodes.at(0).planes;
-  for (uint32_t p = 0; p < planes.size(); ++p) {
-    for (uint32_t l = 0; l < planes[p].levels.size(); ++l) {
-      const std::string name = exr_part_name(p, l);
-      const PartReader r(path, name, file.header(index.at(name)));
-      try {
-        read_texels(r, file, index.at(name), planes[p].levels[l].image);
-      } catch (const ExrError&) {
-        throw;
-      } catch (const std::exception& e) {
-        r.fail(std::string("cannot read the pixels: ") + e.what());
-      }
+                     const Layout& layout, BakedImpostor& imp) {
+  layout.for_each([&](uint32_t n, uint32_t p, uint32_t l) {
+    const std::string name = layout.name(n, p, l);
+    const PartReader r(path, name, file.header(index.at(name)));
+    try {
+      read_texels(r, file, index.at(name),
+                  imp.nodes[n].planes[p].levels[l - layout.level_begin[n]].image);
+    } catch (const ExrError&) {
+      throw;
+    } catch (const std::exception& e) {
+      r.fail(std::string("cannot read the pixels: ") + e.what());
     }
+  });
+}
+
+// The part with the file-wide attributes: plane00.level0 (1.x), else the file's first part,
+// which must be one of node 0's (2.0).
+std::string first_part(const std::string& path, const Imf::MultiPartInputFile& file,
+                       const PartIndex& index) {
+  const std::string v1 = exr_part_name(0, 0);
+  if (index.count(v1) != 0) return v1;
+  const std::string name = file.parts() > 0 ? file.header(0).name() : "";
+  if (name.rfind("node000.plane00.", 0) != 0) {
+    throw ExrError(path + ": part " + v1 + " (a 1.x export) or node000.plane00.levelL first (a " +
+                   "2.0 export) is missing (is this an EXR written by pcso export-exr?)");
   }
+  return name;
 }
 
 std::vector<uint8_t> convert(const std::string& path) {
@@ -584,22 +677,26 @@ std::vector<uint8_t> convert(const std::string& path) {
   }
 
   const PartIndex index = index_parts(path, *file);
-  const std::string first = exr_part_name(0, 0);
-  const auto first_it = index.find(first);
-  if (first_it == index.end()) {
-    throw ExrError(path + ": part " + first +
-                   " is missing (is this an EXR written by pcso export-exr?)");
-  }
+  const std::string first = first_part(path, *file, index);
   BakedImpostor imp;
-  imp.nodes.resize(1);  // an export holds one node
-  uint32_t plane_count = 0, level_count = 0;
-  read_file_attributes(PartReader(path, first, file->header(first_it->second)), imp, &plane_count,
-                       &level_count);
-  check_part_names(path, index, plane_count, level_count);
-  read_part_headers(path, *file, index, exr_bytes.size(), plane_count, level_count, imp);
-  read_all_texels(path, *file, index, imp);
+  FileShape shape;
+  read_file_attributes(PartReader(path, first, file->header(index.at(first))), imp, &shape);
+  if ((shape.major >= 2) != (first != exr_part_name(0, 0))) {
+    throw ExrError(path + ": part " + first + " declares format " + std::to_string(shape.major) +
+                   ", whose parts are named " +
+                   (shape.major >= 2 ? "nodeNNN.planePP.levelL" : "planePP.levelL"));
+  }
+  const Layout layout = read_layout(path, *file, index, shape, imp);
+  check_part_names(path, index, layout);
+  read_part_headers(path, *file, index, exr_bytes.size(), layout, imp);
+  read_all_texels(path, *file, index, layout, imp);
 
-  std::vector<uint8_t> bytes = serialize_pcso(imp);
+  std::vector<uint8_t> bytes;
+  try {
+    bytes = serialize_pcso(imp, shape.major);
+  } catch (const std::invalid_argument& e) {
+    throw ExrError(path + ": " + e.what());
+  }
   // The last word is libimpostor's: the file it will be asked to open must pass.
   imp_open_options open = imp_open_options_default();
   open.flags |= IMP_OPEN_VERIFY_PAYLOADS;

@@ -1,14 +1,16 @@
 // The EXR view of a .pcso asset: a multi-part OpenEXR file with one part per plane and level,
 // and the way back. docs/exr.md describes the layout; this header includes no OpenEXR.
 //
-// Part `planePP.levelL` (PP at least two digits) holds one channel `Y`: the level's coverage
+// Part `planePP.levelL` (PP at least two digits) of a 1.x file, `nodeNNN.planePP.levelL` (NNN
+// at least three digits) of a 2.0 file, holds one channel `Y`: the level's coverage
 // over the data window (0, 0) - (width - 1, height - 1), row 0 of the payload in the first
 // scanline (y = 0, the top of the picture in a viewer), so +axis_v points down the picture.
 // The display window, shared by all parts as OpenEXR requires, bounds every level. The channel is
 // HALF for unorm8 and half levels and FLOAT for unorm16 and float levels (half cannot resolve the
 // 1/65535 steps of unorm16), or FLOAT for every level with `all_float`. Plane and level metadata
 // are typed `pcso/...` header attributes on every part; file-wide ones (bounding box, bake record,
-// ...) on the first part, plane00.level0.
+// ...) on the first part (plane00.level0, or node 0's first level); in a 2.0 file the node's
+// record on every part of the node.
 #pragma once
 
 #include <cstdint>
@@ -43,8 +45,10 @@ struct ExrExportReport {
   uint64_t bytes = 0;  // size of the EXR file
 };
 
-// The name of the part of plane `plane`, level `level`: "plane03.level2".
+// The name of the part of plane `plane`, level `level`: "plane03.level2" (a 1.x file).
 std::string exr_part_name(uint32_t plane, uint32_t level);
+// The same in a 2.0 file, for node `node`: "node007.plane03.level2".
+std::string exr_part_name(uint32_t node, uint32_t plane, uint32_t level);
 
 // Writes the EXR of an open asset to `exr_path`, atomically. Throws ExrError.
 ExrExportReport export_exr(const imp_asset* asset, const std::string& exr_path,

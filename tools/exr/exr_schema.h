@@ -42,6 +42,20 @@ constexpr const char* kSettingEncoding = "pcso/settingEncoding";        // strin
 constexpr const char* kSettingSupersample = "pcso/settingSupersample";  // int
 constexpr const char* kToolVersion = "pcso/toolVersion";                // string
 
+// Format 2.0 (parts nodeNNN.planePP.levelL): on every part, the node it belongs to and what
+// its node record says; on the first part, the node count.
+constexpr const char* kNode = "pcso/node";                            // int
+constexpr const char* kNodeCount = "pcso/nodeCount";                  // int
+constexpr const char* kNodeBboxMin = "pcso/nodeBboxMin";              // v3f
+constexpr const char* kNodeBboxMax = "pcso/nodeBboxMax";              // v3f
+constexpr const char* kNodeCenter = "pcso/nodeCenter";                // v3f
+constexpr const char* kNodeFirstChild = "pcso/nodeFirstChild";        // int
+constexpr const char* kNodeChildCount = "pcso/nodeChildCount";        // int
+constexpr const char* kNodeLevelBegin = "pcso/nodeLevelBegin";        // int
+constexpr const char* kNodeLevelEnd = "pcso/nodeLevelEnd";            // int
+constexpr const char* kNodeCutoverRadius = "pcso/nodeCutoverRadius";  // float
+constexpr const char* kNodeTriangleCount = "pcso/nodeTriangleCount";  // string, decimal
+
 constexpr const char* kKernelGaussPow2 = "gauss_pow2";
 
 }  // namespace pcso::exr_schema

@@ -248,6 +248,10 @@ void register_bake(CLI::App& app, int* status) {
                   "Gaussian sigma as a fraction of the level's blur radius")
       ->capture_default_str()
       ->check(CLI::Range(0.01, 4.0));
+  cmd->add_option("--format", opts->settings.format_major,
+                  "File format: 2 (default: the node tree) or 1 (one impostor, for readers of "
+                  "format 1.0; refuses what 1.0 cannot hold)")
+      ->check(CLI::IsMember({1u, 2u}));
   cmd->add_option("--threads", opts->settings.threads, "Worker threads (0: all cores)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);

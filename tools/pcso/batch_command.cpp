@@ -176,6 +176,9 @@ void register_batch(CLI::App& app, int* status) {
                   "Shard count for an index from the environment (default: PCSO_SHARD_COUNT, "
                   "else SLURM_ARRAY_TASK_COUNT)");
   cmd->add_flag("--force", opts->run.force, "Rebake every asset, even those up to date");
+  cmd->add_flag("--upgrade", opts->run.upgrade,
+                "Rebake outputs of an older format (1.0) into the format asked for (2.0 by "
+                "default); without it they count as up to date");
   cmd->add_flag("--verify-existing", opts->run.verify_existing,
                 "Check every payload checksum of existing outputs before trusting them");
   cmd->add_flag("-q,--quiet", opts->quiet, "Print only failures and the summary");
@@ -201,6 +204,11 @@ void register_batch(CLI::App& app, int* status) {
                   "Gaussian sigma as a fraction of the level's blur radius")
       ->capture_default_str()
       ->check(CLI::Range(0.01, 4.0));
+  cmd->add_option("--format", s.format_major,
+                  "File format: 2 (default: the node tree) or 1 (one impostor, for readers of "
+                  "format 1.0; refuses what 1.0 cannot hold)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({1u, 2u}));
   cmd->callback([opts, status] { *status = run_batch_command(*opts); });
 }
 

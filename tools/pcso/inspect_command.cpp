@@ -5,6 +5,7 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <vector>
 
 #include "commands.h"
 #include "contact_sheet.h"
@@ -43,6 +44,54 @@ double covering_angle(float similarity) {
   return std::acos(std::fmin(1.0, std::fmax(0.0, double(similarity)))) * 180.0 / kPi;
 }
 
+// Payload bytes of every level node n stores.
+uint64_t node_payload_bytes(const imp_asset* asset, uint32_t n, const imp_node_info& node,
+                            uint32_t plane_count) {
+  uint64_t bytes = 0;
+  for (uint32_t p = 0; p < plane_count; ++p) {
+    for (uint32_t l = node.level_begin; l < node.level_end; ++l) {
+      imp_level_info level;
+      if (imp_node_get_level(asset, n, p, l, &level) == IMP_OK) bytes += level.payload_size;
+    }
+  }
+  return bytes;
+}
+
+// The node table, depth-first order kept as stored (children after parents), with each
+// node's depth so the text view can indent the tree.
+nlohmann::ordered_json describe_nodes(const imp_asset* asset, uint32_t plane_count) {
+  const uint32_t count = imp_asset_node_count(asset);
+  std::vector<uint32_t> depth(count, 0);
+  nlohmann::ordered_json nodes = nlohmann::ordered_json::array();
+  for (uint32_t n = 0; n < count; ++n) {
+    imp_node_info node{};
+    node.struct_size = sizeof node;
+    imp_asset_get_node(asset, n, &node);
+    for (uint32_t c = node.first_child; c < node.first_child + node.child_count; ++c) {
+      depth[c] = depth[n] + 1;  // validated: children come after their parent
+    }
+    nlohmann::ordered_json areas = nlohmann::ordered_json::array();
+    for (uint32_t p = 0; p < plane_count; ++p) {
+      imp_plane_info plane;
+      imp_node_get_plane(asset, n, p, &plane);
+      areas.push_back(plane.covered_area);
+    }
+    nodes.push_back({{"node", n},
+                     {"depth", depth[n]},
+                     {"first_child", node.first_child},
+                     {"child_count", node.child_count},
+                     {"levels", {node.level_begin, node.level_end}},
+                     {"cutover_radius", node.cutover_radius},
+                     {"triangles", node.triangle_count},
+                     {"bbox_min", vec(node.bbox_min)},
+                     {"bbox_max", vec(node.bbox_max)},
+                     {"center", vec(node.center)},
+                     {"payload_bytes", node_payload_bytes(asset, n, node, plane_count)},
+                     {"covered_areas", areas}});
+  }
+  return nodes;
+}
+
 nlohmann::ordered_json describe(const imp_asset* asset, const std::string& path) {
   imp_asset_info info;
   imp_asset_get_info(asset, &info);
@@ -72,16 +121,18 @@ nlohmann::ordered_json describe(const imp_asset* asset, const std::string& path)
                    {"encoding", encoding_name(info.setting_encoding)},
                    {"supersample", info.setting_supersample}};
   j["tool_version"] = info.tool_version;
-  uint64_t payload_bytes = 0;
+  // The planes and levels of node 0 (the whole mesh); "nodes" describes every node.
+  imp_node_info root{};
+  root.struct_size = sizeof root;
+  imp_asset_get_node(asset, 0, &root);
   nlohmann::ordered_json planes = nlohmann::ordered_json::array();
   for (uint32_t p = 0; p < info.plane_count; ++p) {
     imp_plane_info plane;
     imp_asset_get_plane(asset, p, &plane);
     nlohmann::ordered_json levels = nlohmann::ordered_json::array();
-    for (uint32_t l = 0; l < info.level_count; ++l) {
+    for (uint32_t l = root.level_begin; l < root.level_end; ++l) {
       imp_level_info level;
       imp_asset_get_level(asset, p, l, &level);
-      payload_bytes += level.payload_size;
       levels.push_back({{"level", l},
                         {"width", level.width},
                         {"height", level.height},
@@ -100,7 +151,12 @@ nlohmann::ordered_json describe(const imp_asset* asset, const std::string& path)
                       {"covered_area", plane.covered_area},
                       {"levels", levels}});
   }
+  const nlohmann::ordered_json nodes = describe_nodes(asset, info.plane_count);
+  uint64_t payload_bytes = 0;
+  for (const auto& node : nodes) payload_bytes += node["payload_bytes"].get<uint64_t>();
   j["payload_bytes"] = payload_bytes;
+  j["node_count"] = nodes.size();
+  j["nodes"] = nodes;
   j["planes"] = planes;
   return j;
 }
@@ -135,9 +191,28 @@ void print_text(const nlohmann::ordered_json& j) {
               j["kernel_rule"].get<std::string>().c_str(), f(j["sigma_scale"]));
   std::printf("  covering   similarity %.4f (worst direction %.1f degrees from every normal)\n",
               f(j["covering_similarity"]), f(j["covering_angle_degrees"]));
-  std::printf("  layout     %u planes x %u levels, %llu payload bytes\n",
-              j["plane_count"].get<unsigned>(), j["level_count"].get<unsigned>(),
-              j["payload_bytes"].get<unsigned long long>());
+  std::printf("  layout     %u planes x %u levels, %zu node%s, %llu payload bytes\n",
+              j["plane_count"].get<unsigned>(), j["level_count"].get<unsigned>(), j["nodes"].size(),
+              j["nodes"].size() == 1 ? "" : "s", j["payload_bytes"].get<unsigned long long>());
+  if (j["nodes"].size() > 1) {
+    std::printf("  node tree  (levels stored, cut-over radius, triangles, payload bytes, box)\n");
+    for (const auto& node : j["nodes"]) {
+      const std::string indent(2 * node["depth"].get<size_t>(), ' ');
+      std::printf(
+          "  %snode %u  levels [%u, %u)  cut-over %.6g  %llu triangles  %llu bytes  %s .. %s",
+          indent.c_str(), node["node"].get<unsigned>(), node["levels"][0].get<unsigned>(),
+          node["levels"][1].get<unsigned>(), f(node["cutover_radius"]),
+          node["triangles"].get<unsigned long long>(),
+          node["payload_bytes"].get<unsigned long long>(), v3(node["bbox_min"]).c_str(),
+          v3(node["bbox_max"]).c_str());
+      if (node["child_count"].get<unsigned>() > 0) {
+        std::printf("  children [%u, %u)", node["first_child"].get<unsigned>(),
+                    node["first_child"].get<unsigned>() + node["child_count"].get<unsigned>());
+      }
+      std::printf("\n");
+    }
+    std::printf("node 0 (the whole mesh):\n");
+  }
   for (const auto& plane : j["planes"]) {
     std::printf("plane %02u  normal %s  covered area %.6g\n", plane["plane"].get<unsigned>(),
                 v3(plane["normal"]).c_str(), f(plane["covered_area"]));
