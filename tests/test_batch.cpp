@@ -497,6 +497,41 @@ void set_minor_version(const fs::path& path, uint16_t minor) {
   write_file_atomic(path.string(), bytes);
 }
 
+int major_version_of(const fs::path& pcso) {
+  imp_asset* asset = nullptr;
+  EXPECT_EQ(imp_asset_open_file(pcso.c_str(), nullptr, &asset, nullptr, 0), IMP_OK);
+  imp_asset_info info{};
+  imp_asset_get_info(asset, &info);
+  imp_asset_close(asset);
+  return int(info.version_major);
+}
+
+TEST(BatchIncremental, OlderFormatOutputsAreKeptUntilUpgraded) {
+  const fs::path dir = test::scratch_dir("batch-upgrade");
+  const fs::path in = dir / "in", out = dir / "out";
+  for (int i = 0; i < 2; ++i) write_box_obj(in / ("m" + std::to_string(i) + ".obj"), i);
+  BakeSettings v1 = tiny_settings();
+  v1.format_major = 1;
+  ASSERT_EQ(run_batch(library(in, out, v1), two_jobs()).baked, 2u);
+  EXPECT_EQ(major_version_of(out / "m0.pcso"), 1);
+  // The default asks for 2.0: a 1.0 output of the same settings and mesh is still up to date.
+  EXPECT_EQ(run_batch(library(in, out), two_jobs()).up_to_date, 2u);
+  EXPECT_EQ(major_version_of(out / "m0.pcso"), 1);
+  BatchOptions upgrade = two_jobs();
+  upgrade.upgrade = true;
+  BatchResult r = run_batch(library(in, out), upgrade);
+  ASSERT_EQ(r.baked, 2u);
+  EXPECT_EQ(r.assets[0].reason, "format version 1.0 -> 2.0");
+  EXPECT_EQ(major_version_of(out / "m0.pcso"), 2);
+  EXPECT_EQ(run_batch(library(in, out), upgrade).up_to_date, 2u);
+  // Asking for 1.0 again rebuilds the 2.0 outputs (a newer major is never kept).
+  r = run_batch(library(in, out, v1), two_jobs());
+  ASSERT_EQ(r.baked, 2u);
+  EXPECT_EQ(r.assets[0].reason, "format version 2.0 -> 1.0");
+  EXPECT_EQ(major_version_of(out / "m1.pcso"), 1);
+  fs::remove_all(dir);
+}
+
 TEST(BatchIncremental, AnotherFormatVersionOrADamagedOutputIsRebuilt) {
   const fs::path dir = test::scratch_dir("batch-version");
   const fs::path in = dir / "in", out = dir / "out";
@@ -526,9 +561,9 @@ TEST(BatchIncremental, AnotherFormatVersionOrADamagedOutputIsRebuilt) {
   BatchResult r = run_batch(library(in, out), two_jobs());
   auto m = by_relative(r);
   EXPECT_EQ(m.at("m0.obj").status, AssetStatus::kBaked);
-  EXPECT_NE(
-      m.at("m0.obj").reason.find("format version 1." + std::to_string(PCSO_VERSION_MINOR + 1)),
-      std::string::npos)
+  EXPECT_NE(m.at("m0.obj").reason.find("format version " + std::to_string(PCSO_VERSION_MAJOR) +
+                                       "." + std::to_string(PCSO_VERSION_MINOR + 1)),
+            std::string::npos)
       << m.at("m0.obj").reason;
   EXPECT_EQ(m.at("m1.obj").status, AssetStatus::kBaked);
   EXPECT_NE(m.at("m1.obj").reason.find("does not open"), std::string::npos)

@@ -34,6 +34,7 @@
 #include "contact_sheet.h"
 #include "exr_layers.h"
 #include "impostor/impostor.h"
+#include "node_trees.h"
 #include "pcso_format.h"
 #include "run_tool.h"
 #include "testdata.h"
@@ -70,8 +71,9 @@ LoadedMesh test_mesh() {
   return loaded;
 }
 
-BakeSettings small_settings(uint32_t encoding) {
+BakeSettings small_settings(uint32_t encoding, uint32_t format_major = 1) {
   BakeSettings s;
+  s.format_major = format_major;
   s.planes = 4;
   s.resolution = 24;
   s.levels = 5;
@@ -82,9 +84,12 @@ BakeSettings small_settings(uint32_t encoding) {
 
 constexpr uint32_t kPlanes = 4, kLevels = 5;
 
-std::string write_asset(const fs::path& dir, const std::string& name, uint32_t encoding) {
+// The layout tests below read a 1.x export (parts planePP.levelL); 2.0 exports have tests of
+// their own.
+std::string write_asset(const fs::path& dir, const std::string& name, uint32_t encoding,
+                        uint32_t format_major = 1) {
   const std::string path = (dir / name).string();
-  write_file_atomic(path, bake_impostor(test_mesh(), small_settings(encoding)));
+  write_file_atomic(path, bake_impostor(test_mesh(), small_settings(encoding, format_major)));
   return path;
 }
 
@@ -205,9 +210,11 @@ class ExrTest : public ::testing::Test {
 struct RoundTripCase {
   uint32_t encoding;
   bool all_float;
+  uint32_t format_major = 1;
   // gtest would otherwise print the struct's bytes, padding included.
   friend void PrintTo(const RoundTripCase& c, std::ostream* os) {
-    *os << encoding_name(c.encoding) << (c.all_float ? " --float" : "");
+    *os << encoding_name(c.encoding) << (c.all_float ? " --float" : "") << " format "
+        << c.format_major;
   }
 };
 
@@ -215,9 +222,10 @@ class ExrRoundTrip : public ::testing::TestWithParam<RoundTripCase> {};
 
 TEST_P(ExrRoundTrip, ReproducesTheAssetByteForByte) {
   const RoundTripCase c = GetParam();
-  const fs::path dir = test::scratch_dir(std::string("exr-roundtrip-") + encoding_name(c.encoding) +
-                                         (c.all_float ? "-float" : ""));
-  const std::string asset = write_asset(dir, "a.pcso", c.encoding);
+  const fs::path dir =
+      test::scratch_dir(std::string("exr-roundtrip-") + encoding_name(c.encoding) +
+                        (c.all_float ? "-float" : "") + "-v" + std::to_string(c.format_major));
+  const std::string asset = write_asset(dir, "a.pcso", c.encoding, c.format_major);
   ExrExportOptions options;
   options.all_float = c.all_float;
   const ExrExportReport report = export_exr_file(asset, (dir / "a.exr").string(), options);
@@ -258,11 +266,80 @@ INSTANTIATE_TEST_SUITE_P(Encodings, ExrRoundTrip,
                                            RoundTripCase{PCSO_ENCODING_HALF, false},
                                            RoundTripCase{PCSO_ENCODING_FLOAT, false},
                                            RoundTripCase{PCSO_ENCODING_UNORM8, true},
-                                           RoundTripCase{PCSO_ENCODING_UNORM16, true}),
+                                           RoundTripCase{PCSO_ENCODING_UNORM16, true},
+                                           RoundTripCase{PCSO_ENCODING_UNORM8, false, 2},
+                                           RoundTripCase{PCSO_ENCODING_HALF, false, 2},
+                                           RoundTripCase{PCSO_ENCODING_UNORM16, true, 2}),
                          [](const ::testing::TestParamInfo<RoundTripCase>& param_info) {
                            return std::string(encoding_name(param_info.param.encoding)) +
-                                  (param_info.param.all_float ? "_float" : "");
+                                  (param_info.param.all_float ? "_float" : "") + "_v" +
+                                  std::to_string(param_info.param.format_major);
                          });
+
+// A 2.0 tree: parts nodeNNN.planePP.levelL for the levels each node stores, the node's record
+// as typed attributes on each of its parts, and the same bytes back.
+TEST(ExrTree, NodesTravelAsPartsAndAttributes) {
+  const fs::path dir = test::scratch_dir("exr-tree");
+  const std::string asset = (dir / "tree.pcso").string(), exr = (dir / "tree.exr").string();
+  const BakedImpostor tree = test::two_sphere_tree(4, 16, 5, PCSO_ENCODING_UNORM8);
+  write_file_atomic(asset, serialize_pcso(tree));
+  const ExrExportReport report = export_exr_file(asset, exr);
+  EXPECT_EQ(report.parts, 4u * (3 + 5 + 5));  // the root stores levels [2, 5)
+
+  Imf::MultiPartInputFile file(exr.c_str());
+  ASSERT_EQ(file.parts(), int(report.parts));
+  EXPECT_EQ(file.header(0).name(), "node000.plane00.level2");
+  EXPECT_EQ(exr_part_name(7, 3, 2), "node007.plane03.level2");
+  EXPECT_EQ(file.header(0).typedAttribute<Imf::IntAttribute>("pcso/nodeCount").value(), 3);
+  int index = 0;
+  for (uint32_t n = 0; n < 3; ++n) {
+    const pcso::BakedNode& node = tree.nodes[n];
+    for (uint32_t p = 0; p < 4; ++p) {
+      for (uint32_t l = node.level_begin; l < 5; ++l, ++index) {
+        const Imf::Header& h = file.header(index);
+        EXPECT_EQ(h.name(), exr_part_name(n, p, l));
+        EXPECT_EQ(h.typedAttribute<Imf::IntAttribute>("pcso/node").value(), int(n));
+        EXPECT_EQ(h.typedAttribute<Imf::IntAttribute>("pcso/level").value(), int(l));
+        EXPECT_EQ(h.typedAttribute<Imf::IntAttribute>("pcso/nodeLevelBegin").value(),
+                  int(node.level_begin));
+        EXPECT_EQ(h.typedAttribute<Imf::IntAttribute>("pcso/nodeLevelEnd").value(), 5);
+        EXPECT_EQ(h.typedAttribute<Imf::IntAttribute>("pcso/nodeChildCount").value(),
+                  int(node.child_count));
+        EXPECT_EQ(h.typedAttribute<Imf::FloatAttribute>("pcso/nodeCutoverRadius").value(),
+                  float(node.cutover_radius));
+        EXPECT_EQ(h.typedAttribute<Imf::V3fAttribute>("pcso/nodeCenter").value().x,
+                  float(node.center.x));
+        EXPECT_EQ(h.typedAttribute<Imf::StringAttribute>("pcso/nodeTriangleCount").value(),
+                  std::to_string(node.triangle_count));
+        EXPECT_EQ(h.typedAttribute<Imf::FloatAttribute>("pcso/coveredArea").value(),
+                  float(node.planes[p].covered_area));
+      }
+    }
+  }
+  import_exr_file(exr, (dir / "back.pcso").string());
+  EXPECT_TRUE(read_file(asset) == read_file((dir / "back.pcso").string()))
+      << "the re-imported tree differs from the original";
+
+  // An edited export: a level of a leaf goes missing, a node's record disagrees.
+  std::vector<Part> parts = read_parts(exr);
+  parts.erase(parts.begin() + 3 * 4 + 1);  // node 1, plane 0, level 1
+  write_parts((dir / "missing.exr").string(), parts);
+  EXPECT_TRUE(
+      contains(exr_error((dir / "missing.exr").string()), "part node001.plane00.level1 is missing"))
+      << exr_error((dir / "missing.exr").string());
+  parts = read_parts(exr);
+  parts[3 * 4].header.insert("pcso/nodeLevelEnd", Imf::IntAttribute(6));
+  write_parts((dir / "range.exr").string(), parts);
+  EXPECT_TRUE(contains(exr_error((dir / "range.exr").string()),
+                       "attribute pcso/nodeLevelEnd = 6 is outside [1, 5]"))
+      << exr_error((dir / "range.exr").string());
+  parts = read_parts(exr);
+  parts[3 * 4].header.insert("pcso/nodeChildCount", Imf::IntAttribute(5));
+  write_parts((dir / "children.exr").string(), parts);
+  EXPECT_TRUE(contains(exr_error((dir / "children.exr").string()), "must come after it"))
+      << exr_error((dir / "children.exr").string());
+  fs::remove_all(dir);
+}
 
 TEST_F(ExrTest, AnEditedTexelIsQuantizedWithTheLevelsEncoding) {
   const std::string edited = craft("edited.exr", [](std::vector<Part>& parts) {
@@ -360,7 +437,7 @@ TEST_F(ExrTest, PartsAreNamedPerPlaneAndLevelWithTypedAttributes) {
   EXPECT_EQ(first.typedAttribute<Imf::IntAttribute>("pcso/planeCount").value(), int(kPlanes));
   EXPECT_EQ(first.typedAttribute<Imf::IntAttribute>("pcso/levelCount").value(), int(kLevels));
   EXPECT_EQ(first.typedAttribute<Imf::V2iAttribute>("pcso/formatVersion").value(),
-            Imath::V2i(PCSO_VERSION_MAJOR, PCSO_VERSION_MINOR));
+            Imath::V2i(1, PCSO_VERSION_1_MINOR));  // the fixture's 1.x export
   EXPECT_EQ(first.typedAttribute<Imf::V3fAttribute>("pcso/bboxMin").value(),
             Imath::V3f(info.bbox_min[0], info.bbox_min[1], info.bbox_min[2]));
   EXPECT_EQ(first.typedAttribute<Imf::V3fAttribute>("pcso/bboxMax").value(),
