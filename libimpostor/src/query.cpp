@@ -45,8 +45,8 @@ PCSO_INTERNAL_ALWAYS_INLINE bool cull_and_classify(const imp_asset& a, const imp
   return true;
 }
 
-// What every plane of one query needs from the shaft: oc = origin - centre and the
-// direction d, once per query.
+// What every plane of one node's query needs from the shaft: oc = origin - centre (the
+// node's, where its planes pass) and the direction d, once per node.
 struct ShaftFrame {
   float ocx, ocy, ocz;
 #if defined(__SSE2__)
@@ -54,10 +54,10 @@ struct ShaftFrame {
 #else
   float d[3];
 #endif
-  ShaftFrame(const imp_asset& a, const imp_shaft& s)
-      : ocx(s.origin[0] - a.center[0]),
-        ocy(s.origin[1] - a.center[1]),
-        ocz(s.origin[2] - a.center[2]) {
+  ShaftFrame(const Node& n, const imp_shaft& s)
+      : ocx(s.origin[0] - n.center[0]),
+        ocy(s.origin[1] - n.center[1]),
+        ocz(s.origin[2] - n.center[2]) {
 #if defined(__SSE2__)
     oc = _mm_setr_ps(ocx, ocy, ocz, 0.0f);
     d = _mm_setr_ps(s.dir[0], s.dir[1], s.dir[2], 0.0f);
@@ -150,7 +150,7 @@ inline PlaneSet candidate_planes(const imp_asset& a, const QueryParams& q, const
 // is the visitor's business: summed at once (the direct query) or recorded for later (the
 // batch's pipeline).
 template <class Visit>
-PCSO_INTERNAL_ALWAYS_INLINE void for_each_candidate(const imp_asset& a, const PlaneSet& set,
+PCSO_INTERNAL_ALWAYS_INLINE void for_each_candidate(const Plane* planes, const PlaneSet& set,
                                                     const imp_shaft& s, float threshold,
                                                     Visit&& visit) {
   for (uint32_t first = 0; first < set.count; first += kChunk) {
@@ -162,7 +162,7 @@ PCSO_INTERNAL_ALWAYS_INLINE void for_each_candidate(const imp_asset& a, const Pl
       const uint32_t i = lowest_bit(mask);
       mask &= mask - 1;
       const uint32_t j = set.index != nullptr ? set.index[first + i] : first + i;
-      visit(a.planes[j], dn[i]);
+      visit(planes[j], dn[i]);
     }
   }
 }
@@ -224,7 +224,7 @@ PCSO_INTERNAL_NOINLINE float wide_coverage(const Plane& plane, uint32_t count, P
 // lookups to load their texels later. kRay: the shaft's selecting width is 0 everywhere,
 // so level 0 answers.
 template <uint32_t Encoding, bool kRay, class Sink>
-PCSO_INTERNAL_ALWAYS_INLINE void plane_coverage(const imp_asset& a, const QueryParams& q,
+PCSO_INTERNAL_ALWAYS_INLINE void plane_coverage(const Node& n, const QueryParams& q,
                                                 const imp_shaft& s, const ShaftFrame& f,
                                                 const Plane& plane, float dn, uint32_t& flags,
                                                 Sink& sink) {
@@ -234,15 +234,9 @@ PCSO_INTERNAL_ALWAYS_INLINE void plane_coverage(const imp_asset& a, const QueryP
   if (std::fabs(dn) < 1e-8f || !hit_plane(f, plane, dn, s, t, p)) return sink.value(0.0f);
   const Level* levels = plane.levels;
   if constexpr (kRay) return sink.one(levels[0], p);
-  float width;
-  if (q.level_by_envelope) {
-    width = s.r0 + s.k * t;
-  } else {
-    const float w2 = s.c0 + t * (s.c1 + t * s.c2);
-    width = w2 > 0.0f ? std::sqrt(w2) : 0.0f;
-  }
+  const float width = selecting_width(q, s, t);
   if (!(width > 0.0f)) return sink.one(levels[0], p);
-  const uint32_t count = a.level_count;
+  const uint32_t count = n.level_end - n.level_begin;
   if (width > plane.wide_radius)
     return sink.value(wide_coverage<Encoding>(plane, count, p, width, q, flags));
   // The two levels whose blur radii bracket the width: radii are non-decreasing (equal
@@ -276,11 +270,11 @@ struct DirectSink {
 };
 
 template <uint32_t Encoding, bool kRay>
-PCSO_INTERNAL_ALWAYS_INLINE float plane_coverage(const imp_asset& a, const QueryParams& q,
+PCSO_INTERNAL_ALWAYS_INLINE float plane_coverage(const Node& n, const QueryParams& q,
                                                  const imp_shaft& s, const ShaftFrame& f,
                                                  const Plane& plane, float dn, uint32_t& flags) {
   DirectSink<Encoding> sink;
-  plane_coverage<Encoding, kRay>(a, q, s, f, plane, dn, flags, sink);
+  plane_coverage<Encoding, kRay>(n, q, s, f, plane, dn, flags, sink);
   return sink.c;
 }
 
@@ -289,9 +283,9 @@ PCSO_INTERNAL_ALWAYS_INLINE float plane_coverage(const imp_asset& a, const Query
 // flag so the caller can choose rays instead. Out of line: it only runs for directions the
 // plane set does not cover.
 template <uint32_t Encoding>
-PCSO_INTERNAL_NOINLINE float fallback_occlusion(const imp_asset& a, const QueryParams& q,
-                                                const imp_shaft& s, const ShaftFrame& frame,
-                                                uint32_t& flags) {
+PCSO_INTERNAL_NOINLINE float fallback_occlusion(const imp_asset& a, const Node& n,
+                                                const QueryParams& q, const imp_shaft& s,
+                                                const ShaftFrame& frame, uint32_t& flags) {
   flags |= IMP_FLAG_NO_CANDIDATE;
   if (q.fallback_unoccluded) return 0.0f;
   const float dx = s.dir[0], dy = s.dir[1], dz = s.dir[2];
@@ -321,8 +315,9 @@ PCSO_INTERNAL_NOINLINE float fallback_occlusion(const imp_asset& a, const QueryP
   float weighted = 0.0f, weight_sum = 0.0f;
   for (uint32_t i = 0; i < best_count; ++i) {
     weight_sum += best_sim[i];
-    weighted += best_sim[i] * plane_coverage<Encoding, false>(
-                                  a, q, s, frame, a.planes[best_index[i]], best_dn[i], flags);
+    weighted += best_sim[i] *
+                plane_coverage<Encoding, false>(
+                    n, q, s, frame, a.planes[n.first_plane + best_index[i]], best_dn[i], flags);
   }
   return weight_sum > 0.0f ? clamp01(weighted / weight_sum) : 0.0f;
 }
@@ -339,33 +334,35 @@ inline bool is_ray(const QueryParams& q, const imp_shaft& s) {
 // `weight_sum` for each candidate j, in plane order, with the weight w_j = s_j - offset
 // (s_j - T by default, s_j for the paper's weights: weight_offset).
 template <uint32_t Encoding, bool kRay>
-PCSO_INTERNAL_ALWAYS_INLINE void accumulate_candidates(const imp_asset& a, const QueryParams& q,
-                                                       const imp_shaft& s, const ShaftFrame& frame,
-                                                       float& weighted, float& weight_sum,
-                                                       uint32_t& flags) {
+PCSO_INTERNAL_ALWAYS_INLINE void accumulate_candidates(const imp_asset& a, const Node& n,
+                                                       const QueryParams& q, const imp_shaft& s,
+                                                       const ShaftFrame& frame, float& weighted,
+                                                       float& weight_sum, uint32_t& flags) {
   const float threshold = similarity_threshold(a, q);
   const float offset = weight_offset(q, threshold);
   const PlaneSet set = candidate_planes(a, q, s);
-  for_each_candidate(a, set, s, threshold, [&](const Plane& plane, float dn) {
-    const float w = std::fabs(dn) - offset;
-    weight_sum += w;
-    weighted += w * plane_coverage<Encoding, kRay>(a, q, s, frame, plane, dn, flags);
-  });
+  for_each_candidate(
+      &a.planes[n.first_plane], set, s, threshold, [&](const Plane& plane, float dn) {
+        const float w = std::fabs(dn) - offset;
+        weight_sum += w;
+        weighted += w * plane_coverage<Encoding, kRay>(n, q, s, frame, plane, dn, flags);
+      });
 }
 
-// Steps 2 to 4, for a shaft the cull let through.
+// Steps 2 to 4 against node n's impostor, for a shaft the cull let through.
 template <uint32_t Encoding>
-PCSO_INTERNAL_ALWAYS_INLINE float occlusion_met(const imp_asset& a, const QueryParams& q,
-                                                const imp_shaft& s, uint32_t& flags) {
-  const ShaftFrame frame(a, s);
+PCSO_INTERNAL_ALWAYS_INLINE float occlusion_met(const imp_asset& a, const Node& n,
+                                                const QueryParams& q, const imp_shaft& s,
+                                                uint32_t& flags) {
+  const ShaftFrame frame(n, s);
   float weighted = 0.0f, weight_sum = 0.0f;
   if (is_ray(q, s)) {
-    accumulate_candidates<Encoding, true>(a, q, s, frame, weighted, weight_sum, flags);
+    accumulate_candidates<Encoding, true>(a, n, q, s, frame, weighted, weight_sum, flags);
   } else {
-    accumulate_candidates<Encoding, false>(a, q, s, frame, weighted, weight_sum, flags);
+    accumulate_candidates<Encoding, false>(a, n, q, s, frame, weighted, weight_sum, flags);
   }
   if (weight_sum > 0.0f) return clamp01(weighted / weight_sum);
-  return fallback_occlusion<Encoding>(a, q, s, frame, flags);
+  return fallback_occlusion<Encoding>(a, n, q, s, frame, flags);
 }
 
 // The whole query against one impostor, inlined into the batch loop (one copy per
@@ -377,15 +374,69 @@ PCSO_INTERNAL_ALWAYS_INLINE float occlusion_as(const imp_asset& a, const QueryPa
     flags |= IMP_FLAG_CULLED;
     return 0.0f;
   }
-  return occlusion_met<Encoding>(a, q, s, flags);
+  return occlusion_met<Encoding>(a, a.nodes[0], q, s, flags);
 }
 
 // One function per encoding for single queries (the scene's too), each with steps 2 to 4
 // inlined into it.
 template <uint32_t Encoding>
-PCSO_INTERNAL_NOINLINE float occlusion_met_one(const imp_asset& a, const QueryParams& q,
-                                               const imp_shaft& s, uint32_t& flags) {
-  return occlusion_met<Encoding>(a, q, s, flags);
+PCSO_INTERNAL_NOINLINE float occlusion_met_one(const imp_asset& a, const Node& n,
+                                               const QueryParams& q, const imp_shaft& s,
+                                               uint32_t& flags) {
+  return occlusion_met<Encoding>(a, n, q, s, flags);
+}
+
+// The footprint radius of `s` at a node: its selecting width where the centre line passes
+// nearest the centre of the node's box (t* of the cull, clamped to [t0, t1]).
+inline float footprint_at(const QueryParams& q, const imp_shaft& s, const Box4& box) {
+  float t = (box.center[0] - s.origin[0]) * s.dir[0] + (box.center[1] - s.origin[1]) * s.dir[1] +
+            (box.center[2] - s.origin[2]) * s.dir[2];
+  t = t > s.t0 ? t : s.t0;
+  t = t < s.t1 ? t : s.t1;
+  return selecting_width(q, s, t);
+}
+
+// Occlusion by the subtree of node `index` of a hierarchical asset, for a shaft that meets
+// its box: the node's own answer, its children's (1 - product of their visibilities), or
+// the blend of both across the cut-over band. A child the shaft misses sees visibility 1.
+// Recursion is bounded by the tree's depth (validated at open).
+template <uint32_t Encoding>
+PCSO_INTERNAL_NOINLINE float subtree_occlusion(const imp_asset& a, const QueryParams& q,
+                                               const imp_shaft& s, uint32_t index,
+                                               uint32_t& flags) {
+  const Node& n = a.nodes[index];
+  const bool end_inside = endpoint_inside(n.box, s, n.contact_margin);
+  float own_weight = 0.0f;
+  if (n.child_count == 0) {
+    if (end_inside) flags |= IMP_FLAG_ENDPOINT_INSIDE;
+    own_weight = 1.0f;
+  } else if (!end_inside) {
+    own_weight = cutover_weight(footprint_at(q, s, n.box), n.cutover_radius);
+  }
+  float own = 0.0f;
+  if (own_weight > 0.0f) {
+    if (s.t1 - s.t0 < n.diagonal) flags |= IMP_FLAG_SHORT_SHAFT;
+    own = occlusion_met<Encoding>(a, n, q, s, flags);
+    if (own_weight == 1.0f) return own;
+  }
+  float visible = 1.0f;
+  for (uint32_t c = n.first_child; c < n.first_child + n.child_count; ++c) {
+    if (cull_box(a.nodes[c].box, s) == kCulled) continue;
+    visible *= 1.0f - subtree_occlusion<Encoding>(a, q, s, c, flags);
+  }
+  const float below = 1.0f - visible;
+  return below + own_weight * (own - below);
+}
+
+// A hierarchical asset's query: the root's cull (as a single impostor's), then the descent.
+template <uint32_t Encoding>
+float tree_occlusion(const imp_asset& a, const QueryParams& q, const imp_shaft& s,
+                     uint32_t& flags) {
+  if (cull_box(a.box, s) == kCulled) {
+    flags |= IMP_FLAG_CULLED;
+    return 0.0f;
+  }
+  return subtree_occlusion<Encoding>(a, q, s, 0, flags);
 }
 
 #if defined(__SSE2__)
@@ -435,21 +486,23 @@ struct DeferredSink {
 // The candidates of `set` (at most kChunk entries), recorded: the deferred twin of
 // accumulate_candidates.
 template <uint32_t Encoding, bool kRay>
-PCSO_INTERNAL_ALWAYS_INLINE void start_candidates(const imp_asset& a, const QueryParams& q,
-                                                  const imp_shaft& s, const ShaftFrame& frame,
-                                                  const PlaneSet& set, PendingQuery& out) {
+PCSO_INTERNAL_ALWAYS_INLINE void start_candidates(const imp_asset& a, const Node& n,
+                                                  const QueryParams& q, const imp_shaft& s,
+                                                  const ShaftFrame& frame, const PlaneSet& set,
+                                                  PendingQuery& out) {
   const float threshold = similarity_threshold(a, q);
   const float offset = weight_offset(q, threshold);
   float weight_sum = 0.0f;
   uint32_t count = 0;
-  for_each_candidate(a, set, s, threshold, [&](const Plane& plane, float dn) {
-    PendingCandidate& c = out.candidates[count];
-    c.weight = std::fabs(dn) - offset;
-    weight_sum += c.weight;
-    DeferredSink<Encoding> sink{c, &out.lookups[2 * count]};
-    plane_coverage<Encoding, kRay>(a, q, s, frame, plane, dn, out.flags, sink);
-    ++count;
-  });
+  for_each_candidate(&a.planes[n.first_plane], set, s, threshold,
+                     [&](const Plane& plane, float dn) {
+                       PendingCandidate& c = out.candidates[count];
+                       c.weight = std::fabs(dn) - offset;
+                       weight_sum += c.weight;
+                       DeferredSink<Encoding> sink{c, &out.lookups[2 * count]};
+                       plane_coverage<Encoding, kRay>(n, q, s, frame, plane, dn, out.flags, sink);
+                       ++count;
+                     });
   out.weight_sum = weight_sum;
   out.count = count;
 }
@@ -461,10 +514,11 @@ inline bool pipeline_fits(const imp_asset& a, const QueryParams& q) {
          (q.auto_threshold && a.candidates.side != 0 && a.candidates.max_list <= kChunk);
 }
 
-// First half. Precondition: pipeline_fits(a, q).
+// First half. Precondition: pipeline_fits(a, q), and `a` is one node.
 template <uint32_t Encoding>
 PCSO_INTERNAL_ALWAYS_INLINE void start_query(const imp_asset& a, const QueryParams& q,
                                              const imp_shaft& s, PendingQuery& out) {
+  const Node& root = a.nodes[0];
   out.flags = 0;
   out.done = true;
   out.occlusion = 0.0f;
@@ -475,15 +529,15 @@ PCSO_INTERNAL_ALWAYS_INLINE void start_query(const imp_asset& a, const QueryPara
   const PlaneSet set = candidate_planes(a, q, s);
   if (set.count > kChunk) {
     // A direction the table does not serve (rare): the direct query's answer, out of line.
-    out.occlusion = occlusion_met_one<Encoding>(a, q, s, out.flags);
+    out.occlusion = occlusion_met_one<Encoding>(a, root, q, s, out.flags);
     return;
   }
-  const ShaftFrame frame(a, s);
-  start_candidates<Encoding, false>(a, q, s, frame, set, out);
+  const ShaftFrame frame(root, s);
+  start_candidates<Encoding, false>(a, root, q, s, frame, set, out);
   if (out.weight_sum > 0.0f) {
     out.done = false;
   } else {
-    out.occlusion = fallback_occlusion<Encoding>(a, q, s, frame, out.flags);
+    out.occlusion = fallback_occlusion<Encoding>(a, root, q, s, frame, out.flags);
   }
 }
 
@@ -585,6 +639,15 @@ imp_result resolve_query_config(const imp_query_config* config, QueryParams& par
 }
 
 float occlusion(const imp_asset& a, const QueryParams& q, const imp_shaft& s, uint32_t& flags) {
+  if (a.nodes.size() > 1) {
+    switch (a.encoding) {
+      case PCSO_ENCODING_UNORM8: return tree_occlusion<PCSO_ENCODING_UNORM8>(a, q, s, flags);
+      case PCSO_ENCODING_UNORM16: return tree_occlusion<PCSO_ENCODING_UNORM16>(a, q, s, flags);
+      case PCSO_ENCODING_HALF: return tree_occlusion<PCSO_ENCODING_HALF>(a, q, s, flags);
+      case PCSO_ENCODING_FLOAT: return tree_occlusion<PCSO_ENCODING_FLOAT>(a, q, s, flags);
+      default: return tree_occlusion<0>(a, q, s, flags);
+    }
+  }
   // The cull first, here: a culled shaft (most of a scene's instances) costs neither the call
   // nor the frame set-up of the big function.
   if (!cull_and_classify(a, s, flags)) {
@@ -592,11 +655,15 @@ float occlusion(const imp_asset& a, const QueryParams& q, const imp_shaft& s, ui
     return 0.0f;
   }
   switch (a.encoding) {
-    case PCSO_ENCODING_UNORM8: return occlusion_met_one<PCSO_ENCODING_UNORM8>(a, q, s, flags);
-    case PCSO_ENCODING_UNORM16: return occlusion_met_one<PCSO_ENCODING_UNORM16>(a, q, s, flags);
-    case PCSO_ENCODING_HALF: return occlusion_met_one<PCSO_ENCODING_HALF>(a, q, s, flags);
-    case PCSO_ENCODING_FLOAT: return occlusion_met_one<PCSO_ENCODING_FLOAT>(a, q, s, flags);
-    default: return occlusion_met_one<0>(a, q, s, flags);
+    case PCSO_ENCODING_UNORM8:
+      return occlusion_met_one<PCSO_ENCODING_UNORM8>(a, a.nodes[0], q, s, flags);
+    case PCSO_ENCODING_UNORM16:
+      return occlusion_met_one<PCSO_ENCODING_UNORM16>(a, a.nodes[0], q, s, flags);
+    case PCSO_ENCODING_HALF:
+      return occlusion_met_one<PCSO_ENCODING_HALF>(a, a.nodes[0], q, s, flags);
+    case PCSO_ENCODING_FLOAT:
+      return occlusion_met_one<PCSO_ENCODING_FLOAT>(a, a.nodes[0], q, s, flags);
+    default: return occlusion_met_one<0>(a, a.nodes[0], q, s, flags);
   }
 }
 
@@ -605,6 +672,14 @@ namespace {
 // The batch loop instantiated per encoding: the dispatch happens once per batch.
 void query_batch(const imp_asset& a, const QueryParams& q, const imp_shaft* shafts, size_t count,
                  float* visibility, uint32_t* flags) {
+  if (a.nodes.size() > 1) {  // a hierarchical asset: the descent, shaft by shaft
+    for (size_t i = 0; i < count; ++i) {
+      uint32_t f = 0;
+      visibility[i] = clamp01(1.0f - occlusion(a, q, shafts[i], f));
+      if (flags != nullptr) flags[i] = f;
+    }
+    return;
+  }
   switch (a.encoding) {
     case PCSO_ENCODING_UNORM8:
       return batch_as<PCSO_ENCODING_UNORM8>(a, q, shafts, count, visibility, flags);

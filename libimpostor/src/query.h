@@ -57,7 +57,10 @@ inline float weight_offset(const QueryParams& q, float threshold) {
 imp_result resolve_query_config(const imp_query_config* config, QueryParams& params);
 
 // Occlusion in [0, 1] of `shaft` (object space, invariants of imp_shaft assumed) by `asset`;
-// ORs the reliability flags of this impostor into `flags`.
+// ORs the reliability flags of this impostor into `flags`. A hierarchical asset is descended
+// from its root: a node answers a shaft whose footprint radius at it reaches its cut-over
+// radius and neither of whose ends reaches its box; otherwise its children that the shaft
+// meets answer, and their visibilities multiply (blended across the cut-over band).
 float occlusion(const imp_asset& asset, const QueryParams& params, const imp_shaft& shaft,
                 uint32_t& flags);
 
@@ -180,6 +183,29 @@ inline bool endpoint_inside(const Box4& box, const imp_shaft& s, float margin) {
   }
   return false;
 #endif
+}
+
+// The shaft's selecting width at t along its centre line: the envelope radius r(t) or the
+// spread sqrt(w^2(t)) (imp_level_selection); what picks a pyramid level, and what decides
+// whether a node of a hierarchical asset answers or its children do.
+inline float selecting_width(const QueryParams& q, const imp_shaft& s, float t) {
+  if (q.level_by_envelope) return s.r0 + s.k * t;
+  const float w2 = s.c0 + t * (s.c1 + t * s.c2);
+  return w2 > 0.0f ? std::sqrt(w2) : 0.0f;
+}
+
+// A hierarchical asset blends a node's answer with its children's product across footprint
+// radii [kCutoverBand c, c] of the node's cut-over radius c (the node alone above, the
+// children alone below), so that answers are continuous in the shaft's width. The baker
+// keeps every node's levels down to kCutoverBand c.
+constexpr float kCutoverBand = 0.5f;
+
+// The weight of a node's own answer for footprint radius `width`: 0 at and below
+// kCutoverBand c, 1 at and above c, linear between (a node with c = 0 always answers).
+inline float cutover_weight(float width, float cutover) {
+  if (!(width < cutover)) return 1.0f;
+  const float low = kCutoverBand * cutover;
+  return width > low ? (width - low) / (cutover - low) : 0.0f;
 }
 
 // [0, 1], NaN -> 0: the last line of defence for hand-made shafts and odd payloads.

@@ -4,6 +4,7 @@ add_library(pcso_baker STATIC
   planes.cpp
   coverage_rasterizer.cpp
   pyramid.cpp
+  triangle_tree.cpp
   texel_encoding.cpp
   pcso_writer.cpp
   atomic_file.cpp

@@ -17,11 +17,16 @@
 #include "planes.h"
 #include "pyramid.h"
 #include "text_scan.h"
+#include "triangle_tree.h"
 
 namespace pcso {
 namespace {
 
 constexpr uint32_t kMaxLevels = 24;
+
+// The deepest node a hierarchical bake makes (the root at depth 0); libimpostor opens trees
+// up to 64 deep.
+constexpr uint32_t kMaxTreeDepth = 48;
 
 // The .pcso format stores floats: coordinates up to 1e18 keep every derived quantity (plane
 // coordinates, texel grids, covered areas up to (2e18)^2, a query's squared widths) finite.
@@ -41,6 +46,12 @@ void check_settings(const BakeSettings& s) {
   if (pcso_encoding_texel_bytes(s.encoding) == 0)
     bad("unknown encoding " + std::to_string(s.encoding));
   if (!(s.sigma_scale > 0.0f && s.sigma_scale <= 4.0f)) bad("sigma scale must be in (0, 4]");
+  if (s.max_depth > kMaxTreeDepth) {
+    bad("max depth must be at most " + std::to_string(kMaxTreeDepth) + ", got " +
+        std::to_string(s.max_depth));
+  }
+  if (!(s.cutover_fraction > 0.0f && s.cutover_fraction <= 4.0f))
+    bad("cut-over fraction must be in (0, 4]");
 }
 
 void copy_string(char* dst, size_t size, const std::string& src) {
@@ -58,20 +69,43 @@ uint32_t default_level_count(uint32_t resolution) {
   return levels;
 }
 
-std::vector<uint8_t> bake_impostor(const LoadedMesh& loaded, const BakeSettings& settings) {
+namespace {
+
+// The runtime blends a node's answer with its children's from half its cut-over radius up
+// (libimpostor's query: kCutoverBand), so a node keeps every level down to that radius.
+constexpr double kCutoverBand = 0.5;
+
+// Level-0 texels along the longer side of a node's extent. A leaf keeps the root's texel
+// size (its resolution shrinks with its diagonal). An interior node answers only shafts at
+// least kCutoverBand c wide, so its texel is half of that (the narrowest shaft it answers
+// reads level 2); a bake of one node is `resolution` itself.
+uint32_t node_resolution(const BakeSettings& s, const TriangleTree& tree, const TriangleNode& n,
+                         double root_diagonal) {
+  if (tree.nodes.size() == 1) return s.resolution;
+  const double diagonal = length(n.bbox_max - n.bbox_min);
+  const double ratio = root_diagonal > 0 ? diagonal / root_diagonal : 1.0;
+  double r = std::ceil(s.resolution * ratio);
+  if (n.child_count != 0) r = std::min(r, std::ceil(2.0 / (kCutoverBand * s.cutover_fraction)));
+  return static_cast<uint32_t>(std::clamp(r, 4.0, double(s.resolution)));
+}
+
+// What one node's bake needs, set up before the per-plane work.
+struct NodeJob {
+  Mesh own;  // its triangles (unused by node 0, which reads the whole mesh)
+  uint32_t resolution = 0, levels = 0;
+  std::vector<CoverageImage> level0;  // per plane
+};
+
+}  // namespace
+
+BakedImpostor bake_nodes(const LoadedMesh& loaded, const BakeSettings& settings) {
   check_settings(settings);
   const Mesh& mesh = loaded.mesh;
   if (mesh.triangles.empty()) throw InputError(loaded.source_name + ": no triangles to bake");
 
-  BakedImpostor imp;
-  Vec3 lo{INFINITY, INFINITY, INFINITY}, hi{-INFINITY, -INFINITY, -INFINITY};
-  for (const auto& t : mesh.triangles) {
-    for (uint32_t k : t) {
-      const Vec3 p = mesh.positions[k];
-      lo = {std::min(lo.x, p.x), std::min(lo.y, p.y), std::min(lo.z, p.z)};
-      hi = {std::max(hi.x, p.x), std::max(hi.y, p.y), std::max(hi.z, p.z)};
-    }
-  }
+  const TriangleTree tree = split_triangles(mesh, settings.leaf_triangles, settings.max_depth);
+  const TriangleNode& top = tree.nodes[0];
+  const Vec3 lo = top.bbox_min, hi = top.bbox_max;
   const double magnitude = std::max({std::fabs(lo.x), std::fabs(lo.y), std::fabs(lo.z),
                                      std::fabs(hi.x), std::fabs(hi.y), std::fabs(hi.z)});
   if (!(magnitude <= kMaxCoordinate)) {
@@ -79,36 +113,75 @@ std::vector<uint8_t> bake_impostor(const LoadedMesh& loaded, const BakeSettings&
                      detail::format_number(magnitude) +
                      " is beyond the 1e18 that .pcso floats hold");
   }
-  imp.nodes.resize(1);
-  BakedNode& root = imp.nodes[0];
-  root.bbox_min = lo;
-  root.bbox_max = hi;
-  root.center = (lo + hi) * 0.5;
-  root.triangle_count = mesh.triangles.size();
+  BakedImpostor imp;
   imp.sigma_scale = settings.sigma_scale;
-
   const std::vector<PlaneFrame> frames = make_planes(settings.planes);
   imp.covering_similarity = covering_similarity(frames);
-  const uint32_t levels =
-      settings.levels ? settings.levels : default_level_count(settings.resolution);
-  root.planes.resize(frames.size());
+  const size_t N = tree.nodes.size(), P = frames.size();
+  const double root_diagonal = length(hi - lo);
+  imp.nodes.resize(N);
+  std::vector<NodeJob> jobs(N);
+  for (size_t n = 0; n < N; ++n) {
+    const TriangleNode& tn = tree.nodes[n];
+    BakedNode& node = imp.nodes[n];
+    node.bbox_min = tn.bbox_min;
+    node.bbox_max = tn.bbox_max;
+    node.center = (tn.bbox_min + tn.bbox_max) * 0.5;
+    node.first_child = tn.first_child;
+    node.child_count = tn.child_count;
+    node.triangle_count = tn.end - tn.begin;
+    if (tn.child_count != 0) {
+      node.cutover_radius = settings.cutover_fraction * length(tn.bbox_max - tn.bbox_min);
+    }
+    node.planes.resize(P);
+    jobs[n].resolution = node_resolution(settings, tree, tn, root_diagonal);
+    jobs[n].levels = settings.levels ? settings.levels : default_level_count(jobs[n].resolution);
+    jobs[n].level0.resize(P);
+  }
 
-  // Planes and levels are independent; each output is computed by one task in a fixed
-  // order, so the bytes do not depend on the thread count.
+  // Every (node, plane) and then every (node, plane, level) is computed by one task in a
+  // fixed order, so the bytes do not depend on the thread count.
   auto work = [&] {
-    tbb::parallel_for(size_t(0), frames.size(), [&](size_t p) {
-      BakedPlane& bp = root.planes[p];
+    tbb::parallel_for(size_t(1), N, [&](size_t n) {
+      jobs[n].own = sub_mesh(mesh, tree.order, tree.nodes[n].begin, tree.nodes[n].end);
+    });
+    tbb::parallel_for(size_t(0), N * P, [&](size_t i) {
+      const size_t n = i / P, p = i % P;
+      BakedPlane& bp = imp.nodes[n].planes[p];
       bp.frame = frames[p];
-      bp.levels.resize(levels);
-      bp.encodings.assign(levels, settings.encoding);
-      bp.levels[0].image = rasterize_coverage(mesh, root.center, bp.frame, settings.resolution,
-                                              settings.supersample);
-      const CoverageImage& l0 = bp.levels[0].image;
+      CoverageImage& l0 = jobs[n].level0[p];
+      l0 = rasterize_coverage(n == 0 ? mesh : jobs[n].own, imp.nodes[n].center, bp.frame,
+                              jobs[n].resolution, settings.supersample);
       double sum = 0;
       for (float c : l0.texels) sum += c;
       bp.covered_area = sum * l0.texel_size * l0.texel_size;
-      tbb::parallel_for(uint32_t(1), levels, [&](uint32_t l) {
-        bp.levels[l] = blur_level(l0, l, settings.sigma_scale);
+    });
+    // An interior node keeps its levels from the finest one whose blur radius, on every
+    // plane, is still at most kCutoverBand c (the narrowest shaft it answers).
+    for (size_t n = 0; n < N; ++n) {
+      BakedNode& node = imp.nodes[n];
+      if (node.child_count == 0) continue;
+      uint32_t begin = jobs[n].levels - 1;
+      for (const CoverageImage& l0 : jobs[n].level0) {
+        uint32_t l = 0;
+        while (l + 1 < jobs[n].levels &&
+               level_radius_texels(l + 1) * l0.texel_size <= kCutoverBand * node.cutover_radius)
+          ++l;
+        begin = std::min(begin, l);
+      }
+      node.level_begin = begin;
+    }
+    tbb::parallel_for(size_t(0), N * P, [&](size_t i) {
+      const size_t n = i / P, p = i % P;
+      BakedNode& node = imp.nodes[n];
+      BakedPlane& bp = node.planes[p];
+      const uint32_t count = jobs[n].levels - node.level_begin;
+      bp.levels.resize(count);
+      bp.encodings.assign(count, settings.encoding);
+      if (node.level_begin == 0) bp.levels[0].image = std::move(jobs[n].level0[p]);
+      const CoverageImage& l0 = node.level_begin == 0 ? bp.levels[0].image : jobs[n].level0[p];
+      tbb::parallel_for(std::max(node.level_begin, 1u), jobs[n].levels, [&](uint32_t l) {
+        bp.levels[l - node.level_begin] = blur_level(l0, l, settings.sigma_scale);
       });
     });
   };
@@ -127,12 +200,16 @@ std::vector<uint8_t> bake_impostor(const LoadedMesh& loaded, const BakeSettings&
   info.skipped_primitives = loaded.stats.primitives_skipped;
   info.setting_planes = settings.planes;
   info.setting_resolution = settings.resolution;
-  info.setting_levels = levels;
+  info.setting_levels = jobs[0].levels;
   info.setting_encoding = settings.encoding;
   info.setting_supersample = settings.supersample;
   copy_string(info.tool_version, sizeof info.tool_version,
               std::string("pcso ") + PCSO_VERSION_STRING);
-  return serialize_pcso(imp);
+  return imp;
+}
+
+std::vector<uint8_t> bake_impostor(const LoadedMesh& loaded, const BakeSettings& settings) {
+  return serialize_pcso(bake_nodes(loaded, settings));
 }
 
 BakeReport bake_file(const std::string& mesh_path, const std::string& out_path,

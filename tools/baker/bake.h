@@ -8,6 +8,7 @@
 #include "mesh.h"
 #include "mesh_loader.h"
 #include "pcso_format.h"
+#include "pcso_writer.h"
 
 namespace pcso {
 
@@ -19,11 +20,21 @@ struct BakeSettings {
   uint32_t supersample = 16;  // rasterizer sub-rows per texel (coverage is exact along rows)
   float sigma_scale = 0.5f;   // sigma_i = sigma_scale * R_i
   int threads = 0;            // worker threads, 0 = all cores; output does not depend on it
-  LoadLimits load_limits;     // what bake_file's mesh may make the loader read (mesh_loader.h)
+  // A hierarchical impostor: the triangles split top-down until a node holds at most
+  // `leaf_triangles` (0: one node, the whole mesh) or is `max_depth` deep; an interior node
+  // answers shafts whose footprint radius reaches cutover_fraction x its diagonal.
+  uint32_t leaf_triangles = 0;
+  uint32_t max_depth = 16;
+  float cutover_fraction = 0.25f;
+  LoadLimits load_limits;  // what bake_file's mesh may make the loader read (mesh_loader.h)
 };
 
 // The level count `levels = 0` resolves to for a resolution.
 uint32_t default_level_count(uint32_t resolution);
+
+// Bakes `mesh` (already validated) into its node tree, in memory (the planes of every node
+// and their pyramids). Deterministic whatever `settings.threads` is.
+BakedImpostor bake_nodes(const LoadedMesh& mesh, const BakeSettings& settings);
 
 // Bakes `mesh` (already validated) into a complete .pcso file image. Deterministic: the
 // same mesh and settings give the same bytes whatever `settings.threads` is.

@@ -201,6 +201,22 @@ int run_bake(BakeOptions& o) {
 
 }  // namespace
 
+void add_hierarchy_options(CLI::App* cmd, BakeSettings& s) {
+  cmd->add_option("--leaf-triangles", s.leaf_triangles,
+                  "Hierarchical bake: split the triangles until a node holds at most this many "
+                  "(0: one impostor for the whole mesh)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--max-depth", s.max_depth, "Hierarchical bake: the deepest node (root: 0)")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 48));
+  cmd->add_option("--cutover-fraction", s.cutover_fraction,
+                  "Hierarchical bake: a node answers shafts whose footprint radius is at least "
+                  "this fraction of its diagonal (narrower ones ask its children)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.01, 4.0));
+}
+
 void register_bake(CLI::App& app, int* status) {
   auto opts = std::make_shared<BakeOptions>();
   CLI::App* cmd =
@@ -248,6 +264,7 @@ void register_bake(CLI::App& app, int* status) {
                   "Gaussian sigma as a fraction of the level's blur radius")
       ->capture_default_str()
       ->check(CLI::Range(0.01, 4.0));
+  add_hierarchy_options(cmd, opts->settings);
   cmd->add_option("--threads", opts->settings.threads, "Worker threads (0: all cores)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);

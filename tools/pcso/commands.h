@@ -4,6 +4,8 @@
 
 #include <CLI/CLI.hpp>
 
+#include "bake.h"
+
 namespace pcso::cli {
 
 void register_bake(CLI::App& app, int* status);
@@ -14,6 +16,10 @@ void register_inspect(CLI::App& app, int* status);
 void register_verify(CLI::App& app, int* status);
 void register_eval(CLI::App& app, int* status);
 void register_query(CLI::App& app, int* status);
+
+// The options of a hierarchical bake (--leaf-triangles, --max-depth, --cutover-fraction),
+// for every command that bakes.
+void add_hierarchy_options(CLI::App* cmd, BakeSettings& settings);
 
 // True when standard error is a terminal (progress lines are drawn only there).
 bool stderr_is_terminal();

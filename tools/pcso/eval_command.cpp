@@ -459,6 +459,7 @@ void register_eval(CLI::App& app, int* status) {
                   "Bake: sigma as a fraction of the blur radius")
       ->capture_default_str()
       ->check(CLI::Range(0.01, 4.0));
+  add_hierarchy_options(cmd, o->bake);
   cmd->add_option("--threshold", o->threshold,
                   "Query: similarity threshold in [0, 1], or auto (the impostor's covering "
                   "similarity less 0.002, and at least 0.85)")
