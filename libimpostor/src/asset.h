@@ -126,8 +126,6 @@ struct imp_asset {
   // The similarity threshold IMP_SIMILARITY_AUTO resolves to for this asset.
   float auto_threshold = 0;
 
-  // The tree, node 0 first (a 1.x file is one node: the fields above are node 0's).
-  std::vector<impostor::detail::Node> nodes;
   std::vector<impostor::detail::Plane> planes;  // node-major: nodes[n].first_plane + p
   // Normals again, structure-of-arrays and zero-padded to a multiple of 4 planes, so the
   // similarity loop over all planes runs in SSE registers with no scalar tail.
@@ -135,7 +133,12 @@ struct imp_asset {
   // The planes near each direction for the automatic threshold (side 0 when it would not
   // pay: few planes, or lists that would not fit its memory budget).
   impostor::detail::CandidateTable candidates;
-  std::vector<impostor::detail::Level> levels;   // every node's, plane-major within a node
-  std::vector<pcso_level_record> level_records;  // verbatim, for introspection
-  std::vector<pcso_plane_record> plane_records;  // verbatim, for introspection
+  // The tree (node 0 = the whole mesh; a 1.x file is that one node), each node's P planes
+  // (node n's at nodes[n].first_plane = n * P) and every node's levels, in the order of the
+  // level records (node-major, then plane-major).
+  std::vector<impostor::detail::Node> nodes;
+  std::vector<impostor::detail::Level> levels;
+  std::vector<pcso_level_record2> level_records;  // verbatim (1.x: node 0), for introspection
+  std::vector<pcso_plane_record> plane_records;   // verbatim, for introspection
+  std::vector<pcso_node_record> node_records;     // verbatim (1.x: made from the header)
 };

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <stdexcept>
 
 #include "atomic_file.h"
 #include "coverage_rasterizer.h"
@@ -209,7 +210,7 @@ BakedImpostor bake_nodes(const LoadedMesh& loaded, const BakeSettings& settings)
 }
 
 std::vector<uint8_t> bake_impostor(const LoadedMesh& loaded, const BakeSettings& settings) {
-  return serialize_pcso(bake_nodes(loaded, settings));
+  return serialize_pcso(bake_nodes(loaded, settings), settings.format_major);
 }
 
 BakeReport bake_file(const std::string& mesh_path, const std::string& out_path,
@@ -226,7 +227,12 @@ BakeReport bake_file(const std::string& mesh_path, const std::string& out_path,
 BakeReport bake_mesh_file(const LoadedMesh& mesh, const std::string& input_name,
                           const std::string& out_path, const BakeSettings& settings) {
   const auto start = std::chrono::steady_clock::now();
-  const std::vector<uint8_t> bytes = bake_impostor(mesh, settings);
+  std::vector<uint8_t> bytes;
+  try {
+    bytes = bake_impostor(mesh, settings);
+  } catch (const std::invalid_argument& e) {  // what the chosen format cannot hold
+    throw std::runtime_error(input_name + ": " + e.what());
+  }
   write_file_atomic(out_path, bytes);
   return bake_report(
       input_name, out_path, mesh, settings, bytes,
