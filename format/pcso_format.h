@@ -28,7 +28,8 @@
  *           +----------------------------------+  <- records_size (end of checksummed part)
  *           | zero padding to 64 B             |
  *           +----------------------------------+  <- payload_offset (multiple of 64)
- *           | level payload (plane 0, level 0) |  texels, row-major, each payload starts
+ *           | level payload (plane 0, level 0) |  texels, row-major (BC4: block map and
+ *           |                                  |  blocks, below), each payload starts
  *           | zero padding to 64 B             |  on a multiple of 64 bytes
  *           | level payload (plane 0, level 1) |
  *           | ...                              |
@@ -70,7 +71,8 @@ enum pcso_encoding {
   PCSO_ENCODING_UNORM8 = 1,  /* uint8,  value = q / 255 */
   PCSO_ENCODING_UNORM16 = 2, /* uint16, value = q / 65535 */
   PCSO_ENCODING_HALF = 3,    /* IEEE-754 binary16 */
-  PCSO_ENCODING_FLOAT = 4    /* IEEE-754 binary32 */
+  PCSO_ENCODING_FLOAT = 4,   /* IEEE-754 binary32 */
+  PCSO_ENCODING_BC4 = 5      /* 4 x 4 BC4 blocks, uniform blocks elided: see below */
 };
 
 /* The blur kernel rule, recorded so readers and tools can reproduce the pyramid.
@@ -128,7 +130,7 @@ typedef struct pcso_level_record {
   float blur_radius;         /* world units: R_i * level0_texel_size, 0 at level 0 */
   float sigma;               /* world units: sigma_scale * blur_radius */
   uint64_t payload_offset;   /* absolute, multiple of PCSO_ALIGNMENT */
-  uint64_t payload_size;     /* width * height * bytes per texel */
+  uint64_t payload_size;     /* width * height * bytes per texel; BC4: see below */
   uint64_t payload_checksum; /* XXH64 of the payload bytes */
 } pcso_level_record;
 
@@ -213,7 +215,7 @@ PCSO_STATIC_ASSERT(offsetof(pcso_bake_info, setting_supersample) == 300, "bake i
 PCSO_STATIC_ASSERT(offsetof(pcso_bake_info, tool_version) == 304, "bake info layout");
 PCSO_STATIC_ASSERT(offsetof(pcso_bake_info, reserved) == 336, "bake info layout");
 
-/* Bytes per texel of an encoding, 0 for an unknown one. */
+/* Bytes per texel of a per-texel encoding; 0 for the block encoding (BC4) and unknown ones. */
 static inline uint32_t pcso_encoding_texel_bytes(uint32_t encoding) {
   switch (encoding) {
     case PCSO_ENCODING_UNORM8: return 1;
@@ -222,6 +224,69 @@ static inline uint32_t pcso_encoding_texel_bytes(uint32_t encoding) {
     case PCSO_ENCODING_FLOAT: return 4;
     default: return 0;
   }
+}
+
+static inline int pcso_encoding_is_known(uint32_t encoding) {
+  return pcso_encoding_texel_bytes(encoding) != 0 || encoding == PCSO_ENCODING_BC4;
+}
+
+/* PCSO_ENCODING_BC4 payload of a width x height level:
+ *
+ *   +--------------------------------------+  payload_offset (multiple of 64)
+ *   | pcso_bc4_group[G]       (24 B each)  |  the block map: 64 blocks per group
+ *   +--------------------------------------+  payload_offset + 24 G (a multiple of 8)
+ *   | stored blocks[S]        (8 B each)   |  BC4 (UNORM) blocks, in block order
+ *   +--------------------------------------+  payload_offset + payload_size
+ *
+ * Blocks are 4 x 4 texels, blocks_x = ceil(width / 4) per row, blocks_y = ceil(height / 4)
+ * rows, numbered row-major: block b = (y / 4) * blocks_x + x / 4 holds texel (x, y) at
+ * position (y % 4) * 4 + x % 4. G = ceil(blocks_x * blocks_y / 64); group g describes blocks
+ * [64 g, 64 g + 64), block b by bit b % 64 of its masks:
+ *   stored bit 1: the block's 8 bytes are stored block number stored_before + (the stored
+ *                 bits below b % 64); full bit 0 there;
+ *   stored bit 0: a uniform block, not stored: every texel 1 (full bit 1) or 0 (full bit 0).
+ * Bits past the last block are 0, stored_before is the number of stored bits in the groups
+ * before, and payload_size = 24 G + 8 S with S the number of stored bits in all groups.
+ * A stored block is 2 endpoint bytes e0, e1 and 16 3-bit palette indices, 48 bits little-
+ * endian (texel i at bits 3i of bytes 2..7): the layout GPUs sample as BC4_UNORM. Palette:
+ * p0 = e0, p1 = e1; if e0 > e1, p(1 + i) = ((7 - i) e0 + i e1) / 7 for i = 1..6; otherwise
+ * p(1 + i) = ((5 - i) e0 + i e1) / 5 for i = 1..4, p6 = 0, p7 = 255 (integer division,
+ * truncating). A texel's value is p / 255. Texels of a block past the grid's edge are
+ * unspecified and never read. */
+#define PCSO_BC4_BLOCK_SIZE 8 /* bytes per stored block */
+#define PCSO_BC4_GROUP_BLOCKS 64
+
+typedef struct pcso_bc4_group {
+  uint64_t stored;        /* bit k: block 64 g + k is stored */
+  uint64_t full;          /* bit k: block 64 g + k is uniform and every texel is 1 */
+  uint32_t stored_before; /* stored blocks in groups [0, g) */
+  uint32_t reserved;      /* 0 */
+} pcso_bc4_group;
+
+PCSO_STATIC_ASSERT(sizeof(pcso_bc4_group) == 24, "bc4 group size");
+PCSO_STATIC_ASSERT(offsetof(pcso_bc4_group, stored) == 0, "bc4 group layout");
+PCSO_STATIC_ASSERT(offsetof(pcso_bc4_group, full) == 8, "bc4 group layout");
+PCSO_STATIC_ASSERT(offsetof(pcso_bc4_group, stored_before) == 16, "bc4 group layout");
+PCSO_STATIC_ASSERT(offsetof(pcso_bc4_group, reserved) == 20, "bc4 group layout");
+
+/* Blocks of a width x height BC4 level (64-bit: widths and heights are 32-bit). */
+static inline uint64_t pcso_bc4_block_count(uint32_t width, uint32_t height) {
+  return ((uint64_t)width + 3) / 4 * (((uint64_t)height + 3) / 4);
+}
+
+/* Palette entry `code` (0..7) of a BC4 block with endpoint bytes e0, e1: q in 0..255. */
+static inline uint32_t pcso_bc4_palette(uint32_t e0, uint32_t e1, uint32_t code) {
+  if (code == 0) return e0;
+  if (code == 1) return e1;
+  if (e0 > e1) return ((8 - code) * e0 + (code - 1) * e1) / 7;
+  if (code >= 6) return code == 6 ? 0u : 255u;
+  return ((6 - code) * e0 + (code - 1) * e1) / 5;
+}
+
+/* Bytes of the block map of a width x height BC4 level. */
+static inline uint64_t pcso_bc4_map_size(uint32_t width, uint32_t height) {
+  return (pcso_bc4_block_count(width, height) + PCSO_BC4_GROUP_BLOCKS - 1) / PCSO_BC4_GROUP_BLOCKS *
+         sizeof(pcso_bc4_group);
 }
 
 #ifdef __cplusplus

@@ -7,7 +7,7 @@ packages=(
   build-essential cmake ninja-build pkg-config git
   libopenmesh-dev libtinygltf-dev nlohmann-json3-dev libtbb-dev
   libopenexr-dev openexr libopenimageio-dev openimageio-tools
-  libcli11-dev libembree-dev libxxhash-dev
+  libcli11-dev libembree-dev libxxhash-dev libsquish-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   gnuplot-nox clang libclang-rt-14-dev
   python3-dev pybind11-dev python3-numpy python3-pytest python3-matplotlib

@@ -23,8 +23,8 @@ struct alignas(16) Level {
   float scale4[4];              // (0, inv_texel, inv_texel, 0)
   float offset4[4];             // (0, offset_u, offset_v, 0)
   float last4[4];               // (0, last_x, last_y, 0)
-  const unsigned char* texels;  // payload, row-major, not necessarily aligned
-  uint64_t stride;              // texels per row (= width)
+  const unsigned char* texels;  // payload, row-major, not necessarily aligned (BC4: block map)
+  uint64_t stride;              // texels per row (= width); BC4: blocks per row
   // The same, as scalars, for the portable and border paths.
   float inv_texel;           // 1 / texel_size
   float offset_u, offset_v;  // -origin * inv_texel - 0.5
@@ -35,6 +35,7 @@ struct alignas(16) Level {
   uint32_t encoding;         // pcso_encoding
   float origin_u, origin_v;  // outer corner of texel (0, 0)
   float texel_size;
+  const unsigned char* blocks;  // BC4: the stored blocks, after the block map; else nullptr
 };
 
 // A plane and what its query needs; the first 64 bytes are all that a candidate reads

@@ -5,7 +5,6 @@
 #include "asset.h"
 #include "error.h"
 #include "sampling.h"
-#include "texel_decode.h"
 
 namespace {
 
@@ -92,8 +91,7 @@ extern "C" float imp_level_texel(const imp_asset* asset, uint32_t plane, uint32_
                                  uint32_t y) {
   const impostor::detail::Level* l = find_level(asset, plane, level);
   if (l == nullptr || x >= uint32_t(l->width) || y >= uint32_t(l->height)) return 0.0f;
-  return impostor::detail::decode_texel_any(l->encoding, l->texels,
-                                            uint64_t(y) * uint32_t(l->width) + x);
+  return impostor::detail::texel_value(*l, x, y);
 }
 
 extern "C" imp_result imp_level_decode_row(const imp_asset* asset, uint32_t plane, uint32_t level,
@@ -101,9 +99,8 @@ extern "C" imp_result imp_level_decode_row(const imp_asset* asset, uint32_t plan
   if (asset == nullptr || out == nullptr) return IMP_ERROR_INVALID_ARGUMENT;
   const impostor::detail::Level* l = find_level(asset, plane, level);
   if (l == nullptr || row >= uint32_t(l->height)) return IMP_ERROR_OUT_OF_RANGE;
-  const uint64_t first = uint64_t(row) * uint32_t(l->width);
   for (int32_t x = 0; x < l->width; ++x) {
-    out[x] = impostor::detail::decode_texel_any(l->encoding, l->texels, first + uint64_t(x));
+    out[x] = impostor::detail::texel_value(*l, static_cast<uint32_t>(x), row);
   }
   return IMP_OK;
 }

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "asset_validate.h"
+#include "bc4.h"
 #include "checksum.h"
 #include "query.h"
 #include "texel_decode.h"
@@ -304,17 +305,29 @@ imp_result validate_level(const pcso_file_header& h, uint32_t p, uint32_t l,
     return err.fail(IMP_ERROR_LIMIT, "level %u of plane %u: size %u x %u exceeds the limit %u", l,
                     p, r.width, r.height, lim.max_level_dimension);
   }
-  const uint32_t bytes = pcso_encoding_texel_bytes(r.encoding);
-  if (bytes == 0) {
+  if (!pcso_encoding_is_known(r.encoding)) {
     return err.fail(IMP_ERROR_CORRUPT, "level %u of plane %u: unknown encoding %u", l, p,
                     r.encoding);
   }
-  const uint64_t expected = uint64_t(r.width) * r.height * bytes;  // <= 2^50: no overflow
-  if (r.payload_size != expected) {
-    return err.fail(IMP_ERROR_CORRUPT,
-                    "level %u of plane %u: payload_size %llu B, but %u x %u texels of %u B "
-                    "need %llu B",
-                    l, p, ull(r.payload_size), r.width, r.height, bytes, ull(expected));
+  if (r.encoding == PCSO_ENCODING_BC4) {
+    // The exact size depends on the block map, checked with the payload (validate_bc4_map);
+    // here, that the map fits and what follows it is whole blocks.
+    const uint64_t map = pcso_bc4_map_size(r.width, r.height);  // <= 2^45: no overflow
+    if (r.payload_size < map || (r.payload_size - map) % PCSO_BC4_BLOCK_SIZE != 0) {
+      return err.fail(IMP_ERROR_CORRUPT,
+                      "level %u of plane %u: bc4 payload_size %llu B is not the %llu B block map "
+                      "of %u x %u texels plus whole %d B blocks",
+                      l, p, ull(r.payload_size), ull(map), r.width, r.height, PCSO_BC4_BLOCK_SIZE);
+    }
+  } else {
+    const uint32_t bytes = pcso_encoding_texel_bytes(r.encoding);
+    const uint64_t expected = uint64_t(r.width) * r.height * bytes;  // <= 2^50: no overflow
+    if (r.payload_size != expected) {
+      return err.fail(IMP_ERROR_CORRUPT,
+                      "level %u of plane %u: payload_size %llu B, but %u x %u texels of %u B "
+                      "need %llu B",
+                      l, p, ull(r.payload_size), r.width, r.height, bytes, ull(expected));
+    }
   }
   if (r.payload_offset % PCSO_ALIGNMENT != 0) {
     return err.fail(IMP_ERROR_CORRUPT,
@@ -366,6 +379,47 @@ imp_result validate_level(const pcso_file_header& h, uint32_t p, uint32_t l,
     return err.fail(IMP_ERROR_CORRUPT,
                     "level %u of plane %u: blur_radius %g is below the previous level's %g", l, p,
                     double(r.blur_radius), double(previous_radius));
+  }
+  return IMP_OK;
+}
+
+// A BC4 payload (inside the file, its size checked by validate_level): the block map agrees
+// with itself and with the payload size, so a texel fetch needs no checks (bc4.h).
+imp_result validate_bc4_map(const unsigned char* payload, uint32_t p, uint32_t l,
+                            const pcso_level_record& r, ErrorSink& err) {
+  const uint64_t blocks = pcso_bc4_block_count(r.width, r.height);
+  const uint64_t groups = pcso_bc4_map_size(r.width, r.height) / sizeof(pcso_bc4_group);
+  uint64_t stored = 0;
+  for (uint64_t g = 0; g < groups; ++g) {
+    pcso_bc4_group group;
+    std::memcpy(&group, payload + g * sizeof group, sizeof group);
+    const uint64_t in_group =
+        std::min<uint64_t>(PCSO_BC4_GROUP_BLOCKS, blocks - g * PCSO_BC4_GROUP_BLOCKS);
+    const uint64_t past = in_group == PCSO_BC4_GROUP_BLOCKS ? 0 : ~uint64_t{0} << in_group;
+    if ((group.stored & group.full) != 0 || ((group.stored | group.full) & past) != 0 ||
+        group.reserved != 0) {
+      return err.fail(IMP_ERROR_CORRUPT,
+                      "level %u of plane %u: bc4 block group %llu has stored mask 0x%016llx and "
+                      "full mask 0x%016llx (reserved %u): a block both stored and full, a bit "
+                      "past the %llu blocks, or reserved not 0",
+                      l, p, ull(g), ull(group.stored), ull(group.full), group.reserved,
+                      ull(blocks));
+    }
+    if (group.stored_before != stored) {
+      return err.fail(IMP_ERROR_CORRUPT,
+                      "level %u of plane %u: bc4 block group %llu says %u stored blocks before "
+                      "it, the masks before it have %llu",
+                      l, p, ull(g), group.stored_before, ull(stored));
+    }
+    stored += popcount64(group.stored);  // <= 2^42 blocks: no overflow
+  }
+  const uint64_t expected = groups * sizeof(pcso_bc4_group) + stored * PCSO_BC4_BLOCK_SIZE;
+  if (r.payload_size != expected) {
+    return err.fail(IMP_ERROR_CORRUPT,
+                    "level %u of plane %u: bc4 payload_size %llu B, but its block map (%llu B) "
+                    "lists %llu stored blocks of %d B: %llu B",
+                    l, p, ull(r.payload_size), ull(groups * sizeof(pcso_bc4_group)), ull(stored),
+                    PCSO_BC4_BLOCK_SIZE, ull(expected));
   }
   return IMP_OK;
 }
@@ -556,6 +610,11 @@ void unpack_level(const imp_asset& a, const pcso_level_record& lr, detail::Level
   level.offset_v = -lr.origin_v * level.inv_texel - 0.5f;
   level.radius = lr.blur_radius;
   level.stride = lr.width;
+  level.blocks = nullptr;
+  if (lr.encoding == PCSO_ENCODING_BC4) {
+    level.stride = (uint64_t{lr.width} + 3) / 4;
+    level.blocks = level.texels + pcso_bc4_map_size(lr.width, lr.height);
+  }
   const float scale4[4] = {0.0f, level.inv_texel, level.inv_texel, 0.0f};
   const float offset4[4] = {0.0f, level.offset_u, level.offset_v, 0.0f};
   const float last4[4] = {0.0f, level.last_x, level.last_y, 0.0f};
@@ -592,6 +651,10 @@ imp_result unpack_levels(uint32_t p, const OpenLimits& lim, LevelTotals& totals,
     std::memcpy(&lr, a.bytes + h.levels_offset + index * h.level_record_size, sizeof lr);
     if (imp_result r = validate_level(h, p, l, lr, previous_radius, lim, err); r != IMP_OK)
       return r;
+    if (lr.encoding == PCSO_ENCODING_BC4) {
+      if (imp_result r = validate_bc4_map(a.bytes + lr.payload_offset, p, l, lr, err); r != IMP_OK)
+        return r;
+    }
     previous_radius = lr.blur_radius;
     totals.payload += lr.payload_size;  // each <= file size, at most 2^37 of them: no overflow
     if (totals.payload > h.file_size - h.payload_offset) {

@@ -596,6 +596,7 @@ float occlusion(const imp_asset& a, const QueryParams& q, const imp_shaft& s, ui
     case PCSO_ENCODING_UNORM16: return occlusion_met_one<PCSO_ENCODING_UNORM16>(a, q, s, flags);
     case PCSO_ENCODING_HALF: return occlusion_met_one<PCSO_ENCODING_HALF>(a, q, s, flags);
     case PCSO_ENCODING_FLOAT: return occlusion_met_one<PCSO_ENCODING_FLOAT>(a, q, s, flags);
+    case PCSO_ENCODING_BC4: return occlusion_met_one<PCSO_ENCODING_BC4>(a, q, s, flags);
     default: return occlusion_met_one<0>(a, q, s, flags);
   }
 }
@@ -614,6 +615,8 @@ void query_batch(const imp_asset& a, const QueryParams& q, const imp_shaft* shaf
       return batch_as<PCSO_ENCODING_HALF>(a, q, shafts, count, visibility, flags);
     case PCSO_ENCODING_FLOAT:
       return batch_as<PCSO_ENCODING_FLOAT>(a, q, shafts, count, visibility, flags);
+    case PCSO_ENCODING_BC4:
+      return batch_as<PCSO_ENCODING_BC4>(a, q, shafts, count, visibility, flags);
     default: return batch_as<0>(a, q, shafts, count, visibility, flags);
   }
 }

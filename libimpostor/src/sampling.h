@@ -18,10 +18,25 @@
 #endif
 
 #include "asset.h"
+#include "bc4.h"
 #include "compiler.h"
 #include "texel_decode.h"
 
 namespace impostor::detail {
+
+inline Bc4Grid bc4_grid(const Level& level) {
+  return Bc4Grid{level.texels, level.blocks, level.stride};
+}
+
+// The raw value (see raw_texel) of texel (x, y), inside the grid.
+template <uint32_t Encoding>
+inline float raw_at(const Level& level, uint32_t x, uint32_t y) {
+  if constexpr (Encoding == PCSO_ENCODING_BC4) {
+    return static_cast<float>(bc4_texel(bc4_grid(level), x, y));
+  } else {
+    return raw_texel<Encoding>(level.texels, uint64_t{y} * level.stride + x);
+  }
+}
 
 // Bilinear blend of the raw taps, then the encoding's scale (interpolation is linear, so the
 // UNORM scale is applied once instead of per tap).
@@ -43,13 +58,11 @@ PCSO_INTERNAL_NOINLINE float sample_border(const Level& level, float fx, float f
   const int32_t ix = static_cast<int32_t>(fx + 1.0f) - 1;
   const int32_t iy = static_cast<int32_t>(fy + 1.0f) - 1;
   const float ax = fx - static_cast<float>(ix), ay = fy - static_cast<float>(iy);
-  const unsigned char* t = level.texels;
-  const uint64_t stride = static_cast<uint32_t>(level.width);
   // Texels outside the grid read as 0. Indices are formed only for texels inside.
   const bool x0 = ix >= 0 && ix < level.width, x1 = ix + 1 >= 0 && ix + 1 < level.width;
   const bool y0 = iy >= 0 && iy < level.height, y1 = iy + 1 >= 0 && iy + 1 < level.height;
   auto at = [&](int32_t x, int32_t y) {
-    return raw_texel<Encoding>(t, static_cast<uint64_t>(y) * stride + static_cast<uint64_t>(x));
+    return raw_at<Encoding>(level, static_cast<uint32_t>(x), static_cast<uint32_t>(y));
   };
   const float c00 = (x0 && y0) ? at(ix, iy) : 0.0f;
   const float c10 = (x1 && y0) ? at(ix + 1, iy) : 0.0f;
@@ -67,12 +80,10 @@ inline float sample_bilinear_as(const Level& level, float u, float v) {
   if (fx >= 0.0f && fx < level.last_x && fy >= 0.0f && fy < level.last_y) {
     const int32_t ix = static_cast<int32_t>(fx), iy = static_cast<int32_t>(fy);
     const float ax = fx - static_cast<float>(ix), ay = fy - static_cast<float>(iy);
-    const uint64_t stride = static_cast<uint32_t>(level.width);
-    const uint64_t i00 = static_cast<uint64_t>(iy) * stride + static_cast<uint64_t>(ix);
-    const unsigned char* t = level.texels;
-    return blend<Encoding>(raw_texel<Encoding>(t, i00), raw_texel<Encoding>(t, i00 + 1),
-                           raw_texel<Encoding>(t, i00 + stride),
-                           raw_texel<Encoding>(t, i00 + stride + 1), ax, ay);
+    const uint32_t x = static_cast<uint32_t>(ix), y = static_cast<uint32_t>(iy);
+    return blend<Encoding>(raw_at<Encoding>(level, x, y), raw_at<Encoding>(level, x + 1, y),
+                           raw_at<Encoding>(level, x, y + 1), raw_at<Encoding>(level, x + 1, y + 1),
+                           ax, ay);
   }
   return sample_border<Encoding>(level, fx, fy);
 }
@@ -84,8 +95,18 @@ inline float sample_bilinear(const Level& level, float u, float v) {
     case PCSO_ENCODING_UNORM8: return sample_bilinear_as<PCSO_ENCODING_UNORM8>(level, u, v);
     case PCSO_ENCODING_UNORM16: return sample_bilinear_as<PCSO_ENCODING_UNORM16>(level, u, v);
     case PCSO_ENCODING_HALF: return sample_bilinear_as<PCSO_ENCODING_HALF>(level, u, v);
+    case PCSO_ENCODING_BC4: return sample_bilinear_as<PCSO_ENCODING_BC4>(level, u, v);
     default: return sample_bilinear_as<PCSO_ENCODING_FLOAT>(level, u, v);
   }
+}
+
+// Coverage of texel (x, y), inside the grid, whatever the level's encoding: for callers off
+// the hot path (introspection, export).
+inline float texel_value(const Level& level, uint32_t x, uint32_t y) {
+  if (level.encoding == PCSO_ENCODING_BC4) {
+    return raw_at<PCSO_ENCODING_BC4>(level, x, y) * raw_scale<PCSO_ENCODING_BC4>();
+  }
+  return decode_texel_any(level.encoding, level.texels, uint64_t{y} * level.stride + x);
 }
 
 // Plane coordinates as the query carries them: u and v in lanes 1 and 2 (SSE), or a pair.
@@ -161,6 +182,29 @@ inline __m128 load_quad(const unsigned char* t, uint64_t stride) {
   }
 }
 
+// The four taps of an interior BC4 lookup at f (as tap_address reads it), raw, in the lanes of
+// one register. Taps that share a block (all four in 9 of 16 positions) share its fetch.
+inline __m128 load_quad_bc4(const Level& level, __m128 f, __m128& frac) {
+  const __m128i i = _mm_cvttps_epi32(f);  // floor: f >= 0 in the lanes that count
+  frac = _mm_sub_ps(f, _mm_cvtepi32_ps(i));
+  const uint32_t ix = static_cast<uint32_t>(_mm_cvtsi128_si32(_mm_shuffle_epi32(i, 1)));
+  const uint32_t iy = static_cast<uint32_t>(_mm_cvtsi128_si32(_mm_shuffle_epi32(i, 2)));
+  const uint64_t bx = level.stride;
+  const uint64_t b = uint64_t{iy / 4} * bx + ix / 4;
+  const uint32_t tx = ix % 4, ty = iy % 4, tx1 = (tx + 1) % 4, ty1 = (ty + 1) % 4;
+  const unsigned char* map = level.texels;
+  const unsigned char* blocks = level.blocks;
+  const uint64_t w00 = bc4_block(map, blocks, b);
+  const uint64_t w10 = tx == 3 ? bc4_block(map, blocks, b + 1) : w00;
+  const uint64_t w01 = ty == 3 ? bc4_block(map, blocks, b + bx) : w00;
+  const uint64_t w11 = tx == 3 ? (ty == 3 ? bc4_block(map, blocks, b + bx + 1) : w10) : w01;
+  const __m128i q = _mm_setr_epi32(static_cast<int>(bc4_value(w00, ty * 4 + tx)),
+                                   static_cast<int>(bc4_value(w10, ty * 4 + tx1)),
+                                   static_cast<int>(bc4_value(w01, ty1 * 4 + tx)),
+                                   static_cast<int>(bc4_value(w11, ty1 * 4 + tx1)));
+  return _mm_cvtepi32_ps(q);
+}
+
 // blend() on a quad, with ax and ay in lanes 1 and 2 of `frac`: the same operations.
 template <uint32_t Encoding>
 inline float blend_quad(__m128 quad, __m128 frac) {
@@ -220,9 +264,14 @@ PCSO_INTERNAL_ALWAYS_INLINE float lookup(const Level& level, PlanePoint p) {
   const __m128 f = texel_coordinates(level, p, interior);
   if (interior) {
     __m128 frac;
-    const unsigned char* t = tap_address<Encoding>(level, f, frac);
-    return blend_quad<Encoding>(load_quad<Encoding>(t, level.stride * bytes_per_texel<Encoding>()),
-                                frac);
+    if constexpr (Encoding == PCSO_ENCODING_BC4) {
+      const __m128 quad = load_quad_bc4(level, f, frac);
+      return blend_quad<Encoding>(quad, frac);
+    } else {
+      const unsigned char* t = tap_address<Encoding>(level, f, frac);
+      return blend_quad<Encoding>(
+          load_quad<Encoding>(t, level.stride * bytes_per_texel<Encoding>()), frac);
+    }
   }
   return border_lookup<Encoding>(level, f);
 #else
@@ -243,23 +292,33 @@ struct alignas(16) PendingLookup {
 
 template <uint32_t Encoding>
 inline void start_lookup(const Level& level, PlanePoint p, PendingLookup& out) {
-  bool interior;
-  const __m128 f = texel_coordinates(level, p, interior);
-  if (interior) {
-    out.texel = tap_address<Encoding>(level, f, out.frac);
-    out.stride = level.stride * bytes_per_texel<Encoding>();
-    _mm_prefetch(reinterpret_cast<const char*>(out.texel), _MM_HINT_T0);
-    _mm_prefetch(reinterpret_cast<const char*>(out.texel + out.stride), _MM_HINT_T0);
-  } else {
+  if constexpr (Encoding == PCSO_ENCODING_BC4) {
+    // The block's address depends on the map: no address to prefetch before reading it.
     out.texel = nullptr;
-    out.value = border_lookup<Encoding>(level, f);
+    out.value = lookup<Encoding>(level, p);
+  } else {
+    bool interior;
+    const __m128 f = texel_coordinates(level, p, interior);
+    if (interior) {
+      out.texel = tap_address<Encoding>(level, f, out.frac);
+      out.stride = level.stride * bytes_per_texel<Encoding>();
+      _mm_prefetch(reinterpret_cast<const char*>(out.texel), _MM_HINT_T0);
+      _mm_prefetch(reinterpret_cast<const char*>(out.texel + out.stride), _MM_HINT_T0);
+    } else {
+      out.texel = nullptr;
+      out.value = border_lookup<Encoding>(level, f);
+    }
   }
 }
 
 template <uint32_t Encoding>
 inline float finish_lookup(const PendingLookup& l) {
-  if (l.texel == nullptr) return l.value;
-  return blend_quad<Encoding>(load_quad<Encoding>(l.texel, l.stride), l.frac);
+  if constexpr (Encoding == PCSO_ENCODING_BC4) {
+    return l.value;  // start_lookup did it all
+  } else {
+    if (l.texel == nullptr) return l.value;
+    return blend_quad<Encoding>(load_quad<Encoding>(l.texel, l.stride), l.frac);
+  }
 }
 #endif
 

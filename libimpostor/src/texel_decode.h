@@ -73,12 +73,13 @@ inline float raw_texel(const unsigned char* texels, uint64_t index) {
 
 template <uint32_t Encoding>
 constexpr float raw_scale() {
-  return Encoding == PCSO_ENCODING_UNORM8    ? 1.0f / 255.0f
-         : Encoding == PCSO_ENCODING_UNORM16 ? 1.0f / 65535.0f
-                                             : 1.0f;
+  return Encoding == PCSO_ENCODING_UNORM8 || Encoding == PCSO_ENCODING_BC4 ? 1.0f / 255.0f
+         : Encoding == PCSO_ENCODING_UNORM16                               ? 1.0f / 65535.0f
+                                                                           : 1.0f;
 }
 
-// The switch for callers off the hot path (introspection, verification).
+// The switch for callers off the hot path (introspection, verification), for the per-texel
+// encodings (BC4 texels are addressed by (x, y): texel_value in sampling.h).
 inline float decode_texel_any(uint32_t encoding, const unsigned char* texels, uint64_t index) {
   switch (encoding) {
     case PCSO_ENCODING_UNORM8: return decode_texel<PCSO_ENCODING_UNORM8>(texels, index);

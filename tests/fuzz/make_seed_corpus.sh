@@ -62,7 +62,7 @@ baked_assets() {
   local mesh encoding
   for mesh in "$root/tests/golden/golden_source.obj" "$scratch"/samples/*; do
     [ -f "$mesh" ] || continue
-    for encoding in unorm8 unorm16 half float; do
+    for encoding in unorm8 unorm16 half float bc4; do
       "$PCSO" bake "$mesh" -o "$scratch/baked/$(basename "$mesh").$encoding.pcso" \
         --planes "$1" --resolution "$2" --levels "$3" --encoding "$encoding" >/dev/null
     done

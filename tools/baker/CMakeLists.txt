@@ -5,13 +5,14 @@ add_library(pcso_baker STATIC
   coverage_rasterizer.cpp
   pyramid.cpp
   texel_encoding.cpp
+  bc4_encoder.cpp
   pcso_writer.cpp
   atomic_file.cpp
   bake.cpp)
 target_include_directories(pcso_baker PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(pcso_baker
   PUBLIC pcso_format pcso_mesh_io impostor::impostor
-  PRIVATE pcso_warnings TBB::tbb)
+  PRIVATE pcso_warnings TBB::tbb squish::squish)
 target_compile_definitions(pcso_baker PUBLIC PCSO_VERSION_STRING="${PROJECT_VERSION}")
 
 # Mesh loaders live in their own library so that the heavy tinygltf header is compiled once,

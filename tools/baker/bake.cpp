@@ -38,8 +38,7 @@ void check_settings(const BakeSettings& s) {
   if (s.supersample < 1 || s.supersample > 256) {
     bad("supersample must be in [1, 256], got " + std::to_string(s.supersample));
   }
-  if (pcso_encoding_texel_bytes(s.encoding) == 0)
-    bad("unknown encoding " + std::to_string(s.encoding));
+  if (!pcso_encoding_is_known(s.encoding)) bad("unknown encoding " + std::to_string(s.encoding));
   if (!(s.sigma_scale > 0.0f && s.sigma_scale <= 4.0f)) bad("sigma scale must be in (0, 4]");
 }
 

@@ -79,7 +79,7 @@ std::vector<uint8_t> serialize_pcso(const BakedImpostor& imp) {
       lr.sigma = static_cast<float>(lv.sigma);
       payload.resize(align_up(payload.size()), 0);
       const size_t start = payload.size();
-      encode_texels(lv.image.texels, lr.encoding, &payload);
+      encode_level(lv.image.texels, lv.image.width, lv.image.height, lr.encoding, &payload);
       lr.payload_offset = header.payload_offset + start;
       lr.payload_size = payload.size() - start;
       lr.payload_checksum = imp_checksum64(payload.data() + start, lr.payload_size, 0);

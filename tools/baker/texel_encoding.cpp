@@ -5,6 +5,7 @@
 #include <cstring>
 #include <stdexcept>
 
+#include "bc4_encoder.h"
 #include "pcso_format.h"
 
 namespace pcso {
@@ -33,6 +34,10 @@ uint16_t float_to_half(float value) {
   return static_cast<uint16_t>(h);
 }
 
+uint8_t quantize_unorm8(float value) {
+  return static_cast<uint8_t>(std::lround(std::clamp(value, 0.0f, 1.0f) * 255.0f));
+}
+
 void encode_texels(const std::vector<float>& texels, uint32_t encoding, std::vector<uint8_t>* out) {
   const size_t n = texels.size();
   const size_t base = out->size();
@@ -43,7 +48,7 @@ void encode_texels(const std::vector<float>& texels, uint32_t encoding, std::vec
   for (size_t i = 0; i < n; ++i) {
     const float v = std::clamp(texels[i], 0.0f, 1.0f);
     switch (encoding) {
-      case PCSO_ENCODING_UNORM8: dst[i] = static_cast<uint8_t>(std::lround(v * 255.0f)); break;
+      case PCSO_ENCODING_UNORM8: dst[i] = quantize_unorm8(v); break;
       case PCSO_ENCODING_UNORM16: {
         const uint16_t q = static_cast<uint16_t>(std::lround(v * 65535.0f));
         std::memcpy(dst + 2 * i, &q, 2);
@@ -59,19 +64,33 @@ void encode_texels(const std::vector<float>& texels, uint32_t encoding, std::vec
   }
 }
 
+void encode_level(const std::vector<float>& texels, uint32_t width, uint32_t height,
+                  uint32_t encoding, std::vector<uint8_t>* out) {
+  if (texels.size() != size_t(width) * height) {
+    throw std::invalid_argument("level of " + std::to_string(texels.size()) + " texels is not " +
+                                std::to_string(width) + " x " + std::to_string(height));
+  }
+  if (encoding == PCSO_ENCODING_BC4) {
+    encode_bc4(texels, width, height, out);
+  } else {
+    encode_texels(texels, encoding, out);
+  }
+}
+
 const char* encoding_name(uint32_t encoding) {
   switch (encoding) {
     case PCSO_ENCODING_UNORM8: return "unorm8";
     case PCSO_ENCODING_UNORM16: return "unorm16";
     case PCSO_ENCODING_HALF: return "half";
     case PCSO_ENCODING_FLOAT: return "float";
+    case PCSO_ENCODING_BC4: return "bc4";
     default: return "unknown";
   }
 }
 
 uint32_t encoding_from_name(const std::string& name) {
-  for (uint32_t e :
-       {PCSO_ENCODING_UNORM8, PCSO_ENCODING_UNORM16, PCSO_ENCODING_HALF, PCSO_ENCODING_FLOAT}) {
+  for (uint32_t e : {PCSO_ENCODING_UNORM8, PCSO_ENCODING_UNORM16, PCSO_ENCODING_HALF,
+                     PCSO_ENCODING_FLOAT, PCSO_ENCODING_BC4}) {
     if (name == encoding_name(e)) return e;
   }
   return 0;

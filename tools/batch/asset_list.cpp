@@ -258,7 +258,7 @@ void apply_setting(BakeSettings& s, const std::string& key, const std::string& v
     s.encoding = encoding_from_name(value);
     if (s.encoding == 0) {
       throw std::invalid_argument("unknown encoding '" + value +
-                                  "' (unorm8, unorm16, half, float)");
+                                  "' (unorm8, unorm16, half, float, bc4)");
     }
   } else {
     throw std::invalid_argument("unknown key '" + key +

@@ -103,7 +103,10 @@ SearchResult search_smallest_config(const LoadedMesh& mesh, const GroundTruthSet
         c.config.bake.levels = 0;
         c.config.bake.encoding = enc;
         c.config.query = query;
-        c.predicted = double(planes) * res * res * pcso_encoding_texel_bytes(enc);
+        // BC4: half a byte per texel before elision (8 B per 4 x 4 block), an upper bound.
+        const double texel_bytes =
+            enc == PCSO_ENCODING_BC4 ? 0.5 : double(pcso_encoding_texel_bytes(enc));
+        c.predicted = double(planes) * res * res * texel_bytes;
         candidates.push_back(c);
       }
     }

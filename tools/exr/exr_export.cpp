@@ -70,12 +70,14 @@ Imf::Compression to_imf(ExrCompression c) {
   return Imf::ZIP_COMPRESSION;
 }
 
-// HALF resolves every unorm8 step (re-quantizing gives back the same byte) and holds half
-// levels bit for bit; unorm16 and float levels need FLOAT.
+// HALF resolves every unorm8 step (re-quantizing gives back the same byte; BC4 decodes to
+// the same 8-bit steps) and holds half levels bit for bit; unorm16 and float levels need FLOAT.
 Imf::PixelType channel_type(uint32_t encoding, bool all_float) {
   if (all_float) return Imf::FLOAT;
-  return encoding == PCSO_ENCODING_UNORM8 || encoding == PCSO_ENCODING_HALF ? Imf::HALF
-                                                                            : Imf::FLOAT;
+  return encoding == PCSO_ENCODING_UNORM8 || encoding == PCSO_ENCODING_BC4 ||
+                 encoding == PCSO_ENCODING_HALF
+             ? Imf::HALF
+             : Imf::FLOAT;
 }
 
 void add_file_attributes(Imf::Header& h, const imp_asset_info& info) {

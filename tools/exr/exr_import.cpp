@@ -260,7 +260,7 @@ class PartReader {
     const uint32_t e = encoding_from_name(text);
     if (e == 0) {
       fail(std::string("attribute ") + name + " = \"" + text +
-           "\" is not an encoding (unorm8, unorm16, half, float)");
+           "\" is not an encoding (unorm8, unorm16, half, float, bc4)");
     }
     return e;
   }

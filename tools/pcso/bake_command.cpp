@@ -110,7 +110,8 @@ std::vector<std::string> output_paths(const BakeOptions& o) {
 int run_bake(BakeOptions& o) {
   o.settings.encoding = encoding_from_name(o.encoding);
   if (o.settings.encoding == 0) {
-    std::fprintf(stderr, "pcso bake: error: unknown encoding '%s' (unorm8, unorm16, half, float)\n",
+    std::fprintf(stderr,
+                 "pcso bake: error: unknown encoding '%s' (unorm8, unorm16, half, float, bc4)\n",
                  o.encoding.c_str());
     return 2;
   }
@@ -238,7 +239,7 @@ void register_bake(CLI::App& app, int* status) {
                   "(default: the far regime's 0.5-10)")
       ->check(CLI::Range(0.01, 60.0))
       ->needs(target);
-  cmd->add_option("--encoding", opts->encoding, "Texel encoding: unorm8, unorm16, half, float")
+  cmd->add_option("--encoding", opts->encoding, "Texel encoding: unorm8, unorm16, half, float, bc4")
       ->capture_default_str();
   cmd->add_option("--supersample", opts->settings.supersample,
                   "Rasterizer sub-rows per texel (coverage is exact along rows)")

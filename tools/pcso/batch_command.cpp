@@ -95,7 +95,7 @@ int run_batch_command(BatchCommandOptions& o) {
   if (o.output.empty()) return usage_error("give the output directory, -o OUTDIR");
   o.settings.encoding = encoding_from_name(o.encoding);
   if (o.settings.encoding == 0) {
-    return usage_error("unknown encoding '" + o.encoding + "' (unorm8, unorm16, half, float)");
+    return usage_error("unknown encoding '" + o.encoding + "' (unorm8, unorm16, half, float, bc4)");
   }
   std::vector<batch::BatchAsset> all;
   batch::Shard shard;
@@ -191,7 +191,7 @@ void register_batch(CLI::App& app, int* status) {
                   "Pyramid levels per plane (0: enough for shafts as wide as the object)")
       ->capture_default_str()
       ->check(CLI::Range(0, 24));
-  cmd->add_option("--encoding", opts->encoding, "Texel encoding: unorm8, unorm16, half, float")
+  cmd->add_option("--encoding", opts->encoding, "Texel encoding: unorm8, unorm16, half, float, bc4")
       ->capture_default_str();
   cmd->add_option("--supersample", s.supersample,
                   "Rasterizer sub-rows per texel (coverage is exact along rows)")

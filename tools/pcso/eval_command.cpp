@@ -118,7 +118,8 @@ bool parse_query_enums(EvalCliOptions& o) {
   }
   o.bake.encoding = encoding_from_name(o.encoding);
   if (o.bake.encoding == 0) {
-    std::fprintf(stderr, "pcso eval: error: unknown encoding '%s' (unorm8, unorm16, half, float)\n",
+    std::fprintf(stderr,
+                 "pcso eval: error: unknown encoding '%s' (unorm8, unorm16, half, float, bc4)\n",
                  o.encoding.c_str());
     return false;
   }
@@ -450,7 +451,7 @@ void register_eval(CLI::App& app, int* status) {
   cmd->add_option("--levels", o->bake.levels, "Bake: levels per plane (0: automatic)")
       ->capture_default_str()
       ->check(CLI::Range(0, 24));
-  cmd->add_option("--encoding", o->encoding, "Bake: unorm8, unorm16, half, float")
+  cmd->add_option("--encoding", o->encoding, "Bake: unorm8, unorm16, half, float, bc4")
       ->capture_default_str();
   cmd->add_option("--supersample", o->bake.supersample, "Bake: rasterizer sub-rows per texel")
       ->capture_default_str()

@@ -273,6 +273,7 @@ void register_query_constants(py::module_& m) {
   m.attr("ENCODING_UNORM16") = uint32_t(IMP_ENCODING_UNORM16);
   m.attr("ENCODING_HALF") = uint32_t(IMP_ENCODING_HALF);
   m.attr("ENCODING_FLOAT") = uint32_t(IMP_ENCODING_FLOAT);
+  m.attr("ENCODING_BC4") = uint32_t(IMP_ENCODING_BC4);
 }
 
 }  // namespace pcso::python

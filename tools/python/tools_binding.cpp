@@ -32,7 +32,8 @@ BakeSettings bake_settings(const py::kwargs& kwargs) {
       const std::string name = value.cast<std::string>();
       s.encoding = encoding_from_name(name);
       if (s.encoding == 0) {
-        throw py::value_error("encoding: unknown '" + name + "' (unorm8, unorm16, half, float)");
+        throw py::value_error("encoding: unknown '" + name +
+                              "' (unorm8, unorm16, half, float, bc4)");
       }
     } else if (k == "supersample") {
       s.supersample = value.cast<uint32_t>();

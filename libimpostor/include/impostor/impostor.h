@@ -168,7 +168,8 @@ typedef enum imp_encoding {
   IMP_ENCODING_UNORM8 = 1,  /* uint8, q / 255 */
   IMP_ENCODING_UNORM16 = 2, /* uint16, q / 65535 */
   IMP_ENCODING_HALF = 3,    /* IEEE-754 binary16 */
-  IMP_ENCODING_FLOAT = 4    /* IEEE-754 binary32 */
+  IMP_ENCODING_FLOAT = 4,   /* IEEE-754 binary32 */
+  IMP_ENCODING_BC4 = 5      /* 4 x 4 BC4 blocks behind a block map, uniform blocks elided */
 } imp_encoding;
 
 /* Blur kernel rules (values of the format's pcso_kernel_rule). */
@@ -216,17 +217,18 @@ IMP_API imp_result imp_asset_get_plane(const imp_asset* asset, uint32_t plane,
 
 typedef struct imp_level_info {
   uint32_t plane, level;
-  uint32_t width, height; /* texels along axis_u, axis_v */
-  uint32_t encoding;      /* imp_encoding */
-  uint32_t bytes_per_texel;
+  uint32_t width, height;   /* texels along axis_u, axis_v */
+  uint32_t encoding;        /* imp_encoding */
+  uint32_t bytes_per_texel; /* 0 for BC4 (a block encoding) */
   float origin_u, origin_v; /* plane coordinates of the outer corner of texel (0, 0) */
   float texel_size;         /* length units per texel */
   float blur_radius;        /* length units, 0 at level 0 */
   float sigma;              /* length units */
   uint64_t payload_offset;  /* in the file */
-  uint64_t payload_size;    /* width * height * bytes_per_texel */
+  uint64_t payload_size;    /* width * height * bytes_per_texel; BC4: block map + blocks */
   uint64_t payload_checksum;
-  const void* payload; /* the raw texels (row-major, row 0 first, little-endian), valid until
+  const void* payload; /* the raw texels (row-major, row 0 first, little-endian; BC4: the
+                          block map and blocks of format/SPEC.md), valid until
                           imp_asset_close; not necessarily aligned beyond 1 byte when the
                           asset was opened from unaligned memory */
 } imp_level_info;
