@@ -77,6 +77,11 @@ if(PCSO_BUILD_TOOLS)
   # bakes against the documented bound (docs/robustness.md, "Limits" and "Memory").
   pcso_add_test(test_resource_limits SOURCES test_resource_limits.cpp
                 LIBS impostor::impostor pcso_format pcso_test_tools)
+  # BC4 levels: the runtime's block decoder (a private header) against libsquish, the
+  # baker's encoder, baked assets, corrupt block maps, the command line.
+  pcso_add_test(test_bc4 SOURCES test_bc4.cpp
+                LIBS impostor::impostor pcso_format pcso_baker pcso_test_tools squish::squish)
+  target_include_directories(test_bc4 PRIVATE ${PROJECT_SOURCE_DIR}/libimpostor/src)
   # `pcso query` end to end: the real binary against the C API.
   pcso_add_test(test_query_command SOURCES test_query_command.cpp LIBS pcso_baker pcso_test_tools)
   # README.md's `pcso bake` option table against `pcso bake --help` (the test skips when the

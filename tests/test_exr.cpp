@@ -401,6 +401,31 @@ TEST_F(ExrTest, PixelsAreTheDecodedTexelsRowZeroFirst) {
   EXPECT_GT(sum, 1.0f);  // a real silhouette, not an empty image
 }
 
+TEST_F(ExrTest, ABc4AssetExportsItsDecodedBlocksAndReimportsToTheSameTexels) {
+  const std::string bc4 = write_asset(dir_, "bc4.pcso", PCSO_ENCODING_BC4);
+  const std::string exr = (dir_ / "bc4.exr").string();
+  export_exr_file(bc4, exr);
+  import_exr_file(exr, (dir_ / "back.pcso").string());
+  const AssetPtr asset = open_asset(bc4), back = open_asset((dir_ / "back.pcso").string());
+  const std::vector<Part> parts = read_parts(exr);
+  for (uint32_t p = 0; p < kPlanes; ++p) {
+    for (uint32_t l = 0; l < kLevels; ++l) {
+      const Part& part = parts[p * kLevels + l];
+      EXPECT_EQ(part.header.channels().findChannel("Y")->type, Imf::HALF);
+      for (int y = 0; y < part.height; ++y) {
+        for (int x = 0; x < part.width; ++x) {
+          const float texel = imp_level_texel(asset.get(), p, l, uint32_t(x), uint32_t(y));
+          ASSERT_NEAR(part.pixels[size_t(y) * part.width + x], texel, 1e-3f * texel + 1e-7f);
+          // The decoded values are BC4 palette values: re-encoding them finds a block of
+          // zero error, so the texels come back exactly (the bytes may differ).
+          ASSERT_EQ(imp_level_texel(back.get(), p, l, uint32_t(x), uint32_t(y)), texel)
+              << "plane " << p << " level " << l << " texel " << x << "," << y;
+        }
+      }
+    }
+  }
+}
+
 TEST_F(ExrTest, ChannelTypeFollowsTheEncodingRuleAndCompressionIsSelectable) {
   const std::string u16 = write_asset(dir_, "u16.pcso", PCSO_ENCODING_UNORM16);
   const std::string half = write_asset(dir_, "half.pcso", PCSO_ENCODING_HALF);

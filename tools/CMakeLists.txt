@@ -11,7 +11,7 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(squish_pc REQUIRED libsquish)
 find_path(SQUISH_INCLUDE_DIR squish.h HINTS ${squish_pc_INCLUDE_DIRS} REQUIRED)
 find_library(SQUISH_LIBRARY squish HINTS ${squish_pc_LIBRARY_DIRS} REQUIRED)
-add_library(squish::squish UNKNOWN IMPORTED)
+add_library(squish::squish UNKNOWN IMPORTED GLOBAL)  # the tests decode with it too
 set_target_properties(squish::squish PROPERTIES IMPORTED_LOCATION "${SQUISH_LIBRARY}"
                       INTERFACE_INCLUDE_DIRECTORIES "${SQUISH_INCLUDE_DIR}")
 find_package(embree 3 REQUIRED)  # exact ground truth for `pcso eval` (tools/eval)

@@ -1,0 +1,533 @@
+// The BC4 encoding (PCSO_ENCODING_BC4): the runtime's block decoder against libsquish, the
+// baker's encoder (its search against a plain enumeration, its error, the elided blocks),
+// the query's lookup against the scalar sampler, baked assets against unorm8 bakes, the
+// refusal of corrupt block maps, and the command line on bc4 files.
+#include <gtest/gtest.h>
+#include <squish.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "asset.h"  // libimpostor/src: the open asset's levels, for the lookup
+#include "bake.h"
+#include "bc4.h"  // libimpostor/src: the runtime decoder under test
+#include "bc4_encoder.h"
+#include "generated_meshes.h"
+#include "impostor/impostor.h"
+#include "impostor/impostor.hpp"
+#include "pcso_format.h"
+#include "run_tool.h"
+#include "sampling.h"
+#include "testdata.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+namespace rt = impostor::detail;
+using pcso::Bc4Texels;
+
+// libsquish's decode of a BC4 block. A BC4 block is the alpha half of a DXT5 block, and
+// libsquish 1.15's Decompress with kBc4 decodes the colour half instead, so the block goes
+// in front of a DXT5 block and its alpha channel is read.
+void squish_decode(uint64_t block, uint8_t out[16]) {
+  squish::u8 dxt5[16] = {};
+  std::memcpy(dxt5, &block, 8);
+  squish::u8 rgba[64];
+  squish::Decompress(rgba, dxt5, squish::kDxt5);
+  for (int i = 0; i < 16; ++i) out[i] = rgba[4 * i + 3];
+}
+
+void expect_decoder_matches_squish(uint64_t block) {
+  uint8_t ours[16], theirs[16];
+  rt::bc4_decode_block(block, ours);
+  squish_decode(block, theirs);
+  for (uint32_t t = 0; t < 16; ++t) {
+    ASSERT_EQ(unsigned(ours[t]), unsigned(theirs[t]))
+        << "block 0x" << std::hex << block << std::dec << " texel " << t;
+  }
+}
+
+TEST(Bc4Decoder, MatchesLibsquishOnRandomBlocks) {
+  std::mt19937_64 rng(5);
+  for (int i = 0; i < 200000; ++i) expect_decoder_matches_squish(rng());
+}
+
+TEST(Bc4Decoder, MatchesLibsquishForEveryEndpointPairAndCode) {
+  // Texel t has code t % 8: every palette entry of both modes (e0 > e1, e0 <= e1, and the
+  // equal endpoints of the second) twice per block.
+  uint64_t indices = 0;
+  for (uint32_t t = 0; t < 16; ++t) indices |= uint64_t{t % 8} << (3 * t);
+  for (uint64_t e0 = 0; e0 < 256; ++e0) {
+    for (uint64_t e1 = 0; e1 < 256; ++e1) {
+      expect_decoder_matches_squish(e0 | e1 << 8 | indices << 16);
+      if (HasFatalFailure()) return;
+    }
+  }
+}
+
+// ---- the encoder ------------------------------------------------------------------------
+
+// The least squared error of any endpoint pair, each texel on its nearest entry: every pair.
+uint32_t enumerated_min_error(const Bc4Texels& t) {
+  uint32_t best = std::numeric_limits<uint32_t>::max();
+  for (uint32_t e0 = 0; e0 < 256; ++e0) {
+    for (uint32_t e1 = 0; e1 < 256; ++e1) {
+      uint32_t error = 0;
+      for (uint32_t i = 0; i < 16; ++i) {
+        if (!(t.mask >> i & 1u)) continue;
+        uint32_t nearest = std::numeric_limits<uint32_t>::max();
+        for (uint32_t c = 0; c < 8; ++c) {
+          const int d = int(t.q[i]) - int(pcso_bc4_palette(e0, e1, c));
+          nearest = std::min(nearest, uint32_t(d * d));
+        }
+        error += nearest;
+      }
+      best = std::min(best, error);
+    }
+  }
+  return best;
+}
+
+// Blocks of several kinds: noise, noise in a narrow range, ramps, two-valued edges, values
+// at and near 0 and 255, some with texels past the level's edge masked off.
+std::vector<Bc4Texels> sample_blocks(uint32_t count, uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::vector<Bc4Texels> out;
+  for (uint32_t k = 0; k < count; ++k) {
+    Bc4Texels t{};
+    const uint32_t kind = k % 5;
+    const int lo = int(rng() % 256), span = int(rng() % 256);
+    for (uint32_t i = 0; i < 16; ++i) {
+      int v = 0;
+      switch (kind) {
+        case 0: v = int(rng() % 256); break;
+        case 1: v = lo + int(rng() % 12); break;
+        case 2: v = lo + span * int(i % 4 + i / 4) / 6; break;
+        case 3: v = (i % 4) < 2 ? lo : lo + span; break;
+        default: v = (rng() % 3 == 0) ? 0 : (rng() % 2 ? 255 : 250 - int(rng() % 20)); break;
+      }
+      t.q[i] = uint8_t(std::clamp(v, 0, 255));
+    }
+    t.mask = k % 3 == 2 ? 0x0777u : 0xffffu;  // a corner block: 3 x 3 texels inside
+    out.push_back(t);
+  }
+  return out;
+}
+
+TEST(Bc4Encoder, ExhaustiveSearchFindsTheLeastErrorOfAllEndpointPairs) {
+  for (const Bc4Texels& t : sample_blocks(25, 11)) {
+    uint64_t block = 0;
+    ASSERT_TRUE(pcso::bc4_exhaustive_block(t, std::numeric_limits<uint32_t>::max(), &block));
+    EXPECT_EQ(pcso::bc4_block_error(block, t), enumerated_min_error(t));
+  }
+}
+
+TEST(Bc4Encoder, SearchNeverLosesToLibsquishAndStaysWithinTheEndpointBound) {
+  for (const Bc4Texels& t : sample_blocks(500, 12)) {
+    const uint64_t squish_block = pcso::bc4_squish_block(t);
+    const uint32_t squish_error = pcso::bc4_block_error(squish_block, t);
+    uint64_t block = squish_block;
+    const bool better = pcso::bc4_exhaustive_block(t, squish_error, &block);
+    const uint32_t error = pcso::bc4_block_error(block, t);
+    EXPECT_EQ(better, error < squish_error);
+    EXPECT_LE(error, squish_error);
+    // The block with the extremes as endpoints (e0 = max > e1 = min) is one of those searched:
+    // each texel within range / 14 of an interpolant, plus 1 for the truncating division.
+    int lo = 255, hi = 0, n = 0;
+    for (uint32_t i = 0; i < 16; ++i) {
+      if (!(t.mask >> i & 1u)) continue;
+      lo = std::min(lo, int(t.q[i]));
+      hi = std::max(hi, int(t.q[i]));
+      ++n;
+    }
+    const double per_texel = (hi - lo) / 14.0 + 1.0;
+    EXPECT_LE(error, uint32_t(n * per_texel * per_texel));
+  }
+}
+
+// The payload of a level through the runtime's addressing.
+struct Payload {
+  std::vector<uint8_t> bytes;
+  uint32_t width, height;
+  rt::Bc4Grid grid() const {
+    return {bytes.data(), bytes.data() + pcso_bc4_map_size(width, height), (width + 3) / 4};
+  }
+  pcso_bc4_group group(uint64_t g) const {
+    pcso_bc4_group out;
+    std::memcpy(&out, bytes.data() + g * sizeof out, sizeof out);
+    return out;
+  }
+};
+
+TEST(Bc4Encoder, ElidesUniformBlocksWhichDecodeToExactly0And1) {
+  // 22 x 10 texels, 6 x 3 blocks (the last column and row cut by the edge): columns 0-7
+  // empty, 8-15 full, the rest a ramp; the edge-cut blocks of the ramp hold 2 x 2 texels.
+  Payload p{{}, 22, 10};
+  std::vector<float> texels(size_t(p.width) * p.height);
+  for (uint32_t y = 0; y < p.height; ++y) {
+    for (uint32_t x = 0; x < p.width; ++x) {
+      texels[size_t(y) * p.width + x] = x < 8 ? 0.0f : x < 16 ? 1.0f : float(x + y) / 40.0f;
+    }
+  }
+  pcso::Bc4Stats stats;
+  pcso::encode_bc4(texels, p.width, p.height, &p.bytes, &stats);
+  EXPECT_EQ(stats.blocks, 18u);
+  EXPECT_EQ(stats.empty, 6u);
+  EXPECT_EQ(stats.full, 6u);
+  // One group; blocks of columns 0-1 empty, 2-3 full, 4-5 stored, in each of 3 rows.
+  ASSERT_EQ(p.bytes.size(), sizeof(pcso_bc4_group) + 6 * PCSO_BC4_BLOCK_SIZE);
+  const pcso_bc4_group g = p.group(0);
+  EXPECT_EQ(g.stored, 0b110000110000110000u);
+  EXPECT_EQ(g.full, 0b001100001100001100u);
+  EXPECT_EQ(g.stored_before, 0u);
+  EXPECT_EQ(g.reserved, 0u);
+  const rt::Bc4Grid grid = p.grid();
+  for (uint32_t y = 0; y < p.height; ++y) {
+    for (uint32_t x = 0; x < p.width; ++x) {
+      const uint32_t q = rt::bc4_texel(grid, x, y);
+      const int expected = int(std::lround(texels[size_t(y) * p.width + x] * 255.0f));
+      if (x < 16) {
+        ASSERT_EQ(q, x < 8 ? 0u : 255u) << x << "," << y;
+      } else {
+        ASSERT_LE(std::abs(int(q) - expected), 2) << x << "," << y;  // a smooth ramp
+      }
+    }
+  }
+}
+
+TEST(Bc4Encoder, IndexesStoredBlocksAcrossGroups) {
+  // 52 x 24 texels: 13 x 6 = 78 blocks, two groups; a checkerboard of empty blocks and blocks
+  // of values 36 k (k = 0..6), which one palette (e0 = 252, e1 = 0) holds exactly.
+  Payload p{{}, 52, 24};
+  std::vector<float> texels(size_t(p.width) * p.height);
+  for (uint32_t y = 0; y < p.height; ++y) {
+    for (uint32_t x = 0; x < p.width; ++x) {
+      const bool ramp = (x / 4 + y / 4) % 2 == 0;
+      texels[size_t(y) * p.width + x] = ramp ? float(36 * (x % 4 + y % 4)) / 255.0f : 0.0f;
+    }
+  }
+  pcso::encode_bc4(texels, p.width, p.height, &p.bytes);
+  const pcso_bc4_group g0 = p.group(0), g1 = p.group(1);
+  EXPECT_EQ(g1.stored_before, uint32_t(__builtin_popcountll(g0.stored)));
+  EXPECT_EQ(g1.stored >> 14, 0u);  // 78 - 64 = 14 blocks in the second group
+  const rt::Bc4Grid grid = p.grid();
+  for (uint32_t y = 0; y < p.height; ++y) {
+    for (uint32_t x = 0; x < p.width; ++x) {
+      const int expected = int(std::lround(texels[size_t(y) * p.width + x] * 255.0f));
+      ASSERT_EQ(int(rt::bc4_texel(grid, x, y)), expected) << x << "," << y;
+    }
+  }
+}
+
+// ---- baked assets -----------------------------------------------------------------------
+
+pcso::LoadedMesh sphere_and_box() {
+  pcso::LoadedMesh m;
+  m.mesh = pcso::test::uv_sphere(1.0, {0, 0, 0}, 12, 24);
+  const pcso::Mesh box = pcso::test::uv_sphere(0.4, {1.3, 0.2, 0.1}, 6, 8);  // a coarse ball
+  const uint32_t base = uint32_t(m.mesh.positions.size());
+  for (const pcso::Vec3& v : box.positions) m.mesh.positions.push_back(v);
+  for (const auto& t : box.triangles)
+    m.mesh.triangles.push_back({t[0] + base, t[1] + base, t[2] + base});
+  m.stats.triangles_read = m.mesh.triangles.size();
+  m.source_name = "generated";
+  return m;
+}
+
+std::vector<uint8_t> bake(uint32_t encoding, uint32_t resolution = 32) {
+  pcso::BakeSettings s;
+  s.planes = 24;
+  s.resolution = resolution;
+  s.encoding = encoding;
+  s.supersample = 4;
+  s.threads = 2;
+  return pcso::bake_impostor(sphere_and_box(), s);
+}
+
+// Random shafts between points around the object, all three kinds.
+std::vector<imp_shaft> random_shafts(uint32_t count) {
+  std::mt19937 rng(21);
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+  auto around = [&](float r) {
+    float p[3];
+    float len;
+    do {
+      for (float& c : p) c = u(rng);
+      len = std::sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2]);
+    } while (len < 0.1f || len > 1.0f);
+    return std::array<float, 3>{p[0] / len * r, p[1] / len * r, p[2] / len * r};
+  };
+  std::vector<imp_shaft> out;
+  while (out.size() < count) {
+    const auto a = around(4.0f), b = around(4.0f);
+    imp_shaft s;
+    imp_result r = IMP_OK;
+    switch (out.size() % 3) {
+      case 0: r = imp_shaft_point_to_point(a.data(), b.data(), &s); break;
+      case 1: r = imp_shaft_point_to_sphere(a.data(), b.data(), 0.3f, &s); break;
+      default: r = imp_shaft_sphere_to_sphere(a.data(), 0.2f, b.data(), 0.5f, &s); break;
+    }
+    if (r == IMP_OK) out.push_back(s);
+  }
+  return out;
+}
+
+TEST(Bc4Asset, AnswersLikeTheUnorm8BakeOfTheSameMesh) {
+  const std::vector<uint8_t> u8_bytes = bake(PCSO_ENCODING_UNORM8);
+  const std::vector<uint8_t> bc4_bytes = bake(PCSO_ENCODING_BC4);
+  EXPECT_LT(bc4_bytes.size(), u8_bytes.size());
+  const impostor::Asset u8 = impostor::Asset::open_memory(u8_bytes.data(), u8_bytes.size());
+  const impostor::Asset bc4 = impostor::Asset::open_memory(bc4_bytes.data(), bc4_bytes.size());
+  const std::vector<imp_shaft> shafts = random_shafts(3000);
+  std::vector<float> single(shafts.size()), batch(shafts.size()), reference(shafts.size());
+  for (size_t i = 0; i < shafts.size(); ++i) {
+    ASSERT_EQ(imp_asset_query(bc4.get(), nullptr, &shafts[i], &single[i], nullptr), IMP_OK);
+    ASSERT_EQ(imp_asset_query(u8.get(), nullptr, &shafts[i], &reference[i], nullptr), IMP_OK);
+  }
+  ASSERT_EQ(imp_asset_query_batch(bc4.get(), nullptr, shafts.data(), shafts.size(), batch.data(),
+                                  nullptr),
+            IMP_OK);
+  double sum = 0, worst = 0;
+  size_t occluded = 0;
+  for (size_t i = 0; i < shafts.size(); ++i) {
+    ASSERT_EQ(single[i], batch[i]) << "shaft " << i;  // the batch pipeline, bit for bit
+    const double d = std::fabs(double(single[i]) - reference[i]);
+    sum += d;
+    worst = std::max(worst, d);
+    occluded += reference[i] < 0.99f;
+  }
+  EXPECT_GT(occluded, shafts.size() / 10);  // the shafts do meet the object
+  // Cone shafts read blurred levels (smooth blocks, errors of 1-2 / 255); rays read level 0,
+  // whose blocks straddle the silhouette's edge, where one block holds 0, 255 and the partial
+  // values between.
+  EXPECT_LT(sum / double(shafts.size()), 2.0 / 255.0);
+  EXPECT_LT(worst, 24.0 / 255.0);
+}
+
+TEST(Bc4Asset, TexelsAreTheUnorm8TexelsWithinTheBlockErrorAndUniformOnesExact) {
+  const std::vector<uint8_t> u8_bytes = bake(PCSO_ENCODING_UNORM8);
+  const std::vector<uint8_t> bc4_bytes = bake(PCSO_ENCODING_BC4);
+  const impostor::Asset u8 = impostor::Asset::open_memory(u8_bytes.data(), u8_bytes.size());
+  const impostor::Asset bc4 = impostor::Asset::open_memory(bc4_bytes.data(), bc4_bytes.size());
+  const imp_asset_info info = bc4.info();
+  size_t zeros = 0, ones = 0, texels = 0;
+  double squared = 0;
+  for (uint32_t p = 0; p < info.plane_count; ++p) {
+    for (uint32_t l = 0; l < info.level_count; ++l) {
+      const imp_level_info li = bc4.level(p, l);
+      EXPECT_EQ(li.encoding, uint32_t(IMP_ENCODING_BC4));
+      EXPECT_EQ(li.bytes_per_texel, 0u);
+      for (uint32_t y = 0; y < li.height; ++y) {
+        const std::vector<float> row = bc4.decode_row(p, l, y);
+        for (uint32_t x = 0; x < li.width; ++x) {
+          const float a = bc4.texel(p, l, x, y), b = u8.texel(p, l, x, y);
+          ASSERT_EQ(a, row[x]);
+          const double d = double(a) - b;
+          squared += d * d;
+          ++texels;
+          ASSERT_LE(std::fabs(d), 40.0 / 255.0) << p << " " << l << " " << x << "," << y;
+          if (b == 0.0f && a == 0.0f) ++zeros;
+          if (b == 1.0f && a == 1.0f) ++ones;
+        }
+      }
+    }
+  }
+  EXPECT_LT(std::sqrt(squared / double(texels)), 4.0 / 255.0);
+  EXPECT_GT(zeros, texels / 8);
+  EXPECT_GT(ones, texels / 50);
+  char err[256];
+  EXPECT_EQ(imp_asset_verify_payloads(bc4.get(), err, sizeof err), IMP_OK) << err;
+}
+
+TEST(Bc4Asset, TheQueryLookupEqualsTheScalarSamplerBitForBit) {
+  const std::vector<uint8_t> bytes = bake(PCSO_ENCODING_BC4, 45);  // odd sizes: edge blocks
+  const impostor::Asset asset = impostor::Asset::open_memory(bytes.data(), bytes.size());
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> unit(-0.1f, 1.1f);
+  for (const rt::Level& level : asset.get()->levels) {
+    const float w = level.width_f * level.texel_size, h = level.height_f * level.texel_size;
+    for (int i = 0; i < 200; ++i) {
+      const float u = level.origin_u + unit(rng) * w, v = level.origin_v + unit(rng) * h;
+#if defined(__SSE2__)
+      const rt::PlanePoint pt = _mm_setr_ps(0.0f, u, v, 0.0f);
+#else
+      const rt::PlanePoint pt{u, v};
+#endif
+      ASSERT_EQ(rt::lookup<PCSO_ENCODING_BC4>(level, pt), rt::sample_bilinear(level, u, v));
+    }
+  }
+}
+
+// ---- corrupt block maps -----------------------------------------------------------------
+
+const std::vector<uint8_t>& corruptible_bake() {
+  static const std::vector<uint8_t> bytes = bake(PCSO_ENCODING_BC4, 48);
+  return bytes;
+}
+
+struct Corruptible {
+  std::vector<uint8_t> bytes = corruptible_bake();
+  pcso_file_header header() const {
+    pcso_file_header h;
+    std::memcpy(&h, bytes.data(), sizeof h);
+    return h;
+  }
+  // Level 0 of plane 0 (48 x 43 texels: 12 x 11 blocks, three groups).
+  uint64_t record_offset() const { return header().levels_offset; }
+  uint64_t last_group() const {
+    const pcso_level_record r = record();
+    return (pcso_bc4_block_count(r.width, r.height) - 1) / PCSO_BC4_GROUP_BLOCKS;
+  }
+  pcso_level_record record() const {
+    pcso_level_record r;
+    std::memcpy(&r, bytes.data() + record_offset(), sizeof r);
+    return r;
+  }
+  void set_record(const pcso_level_record& r) {
+    std::memcpy(bytes.data() + record_offset(), &r, sizeof r);
+    const pcso_file_header h = header();
+    const uint64_t zero = 0;
+    std::memcpy(bytes.data() + offsetof(pcso_file_header, records_checksum), &zero, 8);
+    const uint64_t sum = imp_checksum64(bytes.data(), h.records_size, 0);
+    std::memcpy(bytes.data() + offsetof(pcso_file_header, records_checksum), &sum, 8);
+  }
+  pcso_bc4_group group(uint64_t g) const {
+    pcso_bc4_group out;
+    std::memcpy(&out, bytes.data() + record().payload_offset + g * sizeof out, sizeof out);
+    return out;
+  }
+  void set_group(uint64_t g, const pcso_bc4_group& v) {
+    std::memcpy(bytes.data() + record().payload_offset + g * sizeof v, &v, sizeof v);
+  }
+  std::string refusal() const {
+    imp_asset* a = nullptr;
+    char err[512] = "";
+    const imp_result r =
+        imp_asset_open_memory(bytes.data(), bytes.size(), nullptr, &a, err, sizeof err);
+    imp_asset_close(a);
+    EXPECT_EQ(r, IMP_ERROR_CORRUPT) << err;
+    return err;
+  }
+};
+
+bool has(const std::string& text, const std::string& part) {
+  return text.find(part) != std::string::npos;
+}
+
+TEST(Bc4Refusals, TheBakedFileOpensAndHasSeveralGroupsInItsFirstLevel) {
+  Corruptible c;
+  const pcso_level_record r = c.record();
+  ASSERT_EQ(r.encoding, uint32_t(PCSO_ENCODING_BC4));
+  ASSERT_GT(pcso_bc4_block_count(r.width, r.height), 64u);
+  EXPECT_NE(c.group(1).stored_before, 0u);
+  const impostor::Asset a = impostor::Asset::open_memory(c.bytes.data(), c.bytes.size());
+  EXPECT_TRUE(bool(a));
+}
+
+TEST(Bc4Refusals, AWrongStoredBeforeCount) {
+  Corruptible c;
+  pcso_bc4_group g = c.group(1);
+  g.stored_before += 1;
+  c.set_group(1, g);
+  const std::string e = c.refusal();
+  EXPECT_TRUE(has(e, "level 0 of plane 0") && has(e, "group 1") && has(e, "stored blocks before"))
+      << e;
+}
+
+TEST(Bc4Refusals, ABlockBothStoredAndFull) {
+  Corruptible c;
+  pcso_bc4_group g = c.group(0);
+  ASSERT_NE(g.stored, 0u);
+  g.full |= g.stored & (~g.stored + 1);  // the lowest stored block
+  c.set_group(0, g);
+  EXPECT_TRUE(has(c.refusal(), "both stored and full"));
+}
+
+TEST(Bc4Refusals, ABitPastTheLastBlock) {
+  Corruptible c;
+  const pcso_level_record r = c.record();
+  const uint64_t blocks = pcso_bc4_block_count(r.width, r.height);
+  ASSERT_NE(blocks % PCSO_BC4_GROUP_BLOCKS, 0u);
+  pcso_bc4_group g = c.group(c.last_group());
+  g.full |= uint64_t{1} << (blocks % PCSO_BC4_GROUP_BLOCKS);  // the first bit past the grid
+  c.set_group(c.last_group(), g);
+  EXPECT_TRUE(has(c.refusal(), "past the " + std::to_string(blocks) + " blocks"));
+}
+
+TEST(Bc4Refusals, AMissingStoredBlock) {
+  Corruptible c;
+  pcso_bc4_group g = c.group(1);
+  ASSERT_NE(g.stored, 0u);
+  g.stored &= g.stored - 1;  // one stored block fewer: the next group's count disagrees
+  c.set_group(1, g);
+  const std::string e = c.refusal();
+  EXPECT_TRUE(has(e, "group 2 says")) << e;
+}
+
+TEST(Bc4Refusals, APayloadShorterThanItsBlocks) {
+  Corruptible c;
+  pcso_level_record r = c.record();
+  r.payload_size -= PCSO_BC4_BLOCK_SIZE;
+  c.set_record(r);
+  const std::string e = c.refusal();
+  EXPECT_TRUE(has(e, "bc4 payload_size " + std::to_string(r.payload_size)) && has(e, "lists")) << e;
+}
+
+TEST(Bc4Refusals, APayloadShorterThanItsBlockMapOrNotWholeBlocks) {
+  for (const uint64_t extra : {uint64_t{0}, uint64_t{3}}) {
+    Corruptible c;
+    pcso_level_record r = c.record();
+    const uint64_t map = pcso_bc4_map_size(r.width, r.height);
+    r.payload_size = extra == 0 ? map - 8 : map + extra;
+    c.set_record(r);
+    const std::string e = c.refusal();
+    EXPECT_TRUE(has(e, "is not the " + std::to_string(map) + " B block map")) << e;
+  }
+}
+
+TEST(Bc4Refusals, NonZeroReservedField) {
+  Corruptible c;
+  pcso_bc4_group g = c.group(0);
+  g.reserved = 1;
+  c.set_group(0, g);
+  EXPECT_TRUE(has(c.refusal(), "reserved 1"));
+}
+
+// ---- the command line -------------------------------------------------------------------
+
+TEST(Bc4Tools, BakeVerifyAndInspectHandleTheEncoding) {
+  const fs::path dir = pcso::test::scratch_dir("bc4-tools");
+  const pcso::Mesh m = pcso::test::uv_sphere(1.0, {0, 0, 0}, 8, 16);
+  {
+    std::ofstream obj(dir / "ball.obj");
+    for (const pcso::Vec3& v : m.positions) obj << "v " << v.x << " " << v.y << " " << v.z << "\n";
+    for (const auto& t : m.triangles)
+      obj << "f " << t[0] + 1 << " " << t[1] + 1 << " " << t[2] + 1 << "\n";
+  }
+  const std::string out = (dir / "ball.pcso").string();
+  std::string text;
+  ASSERT_EQ(
+      pcso::test::run_pcso_output({"bake", (dir / "ball.obj").string(), "-o", out, "--encoding",
+                                   "bc4", "--planes", "8", "--resolution", "20"},
+                                  &text),
+      0)
+      << text;
+  ASSERT_EQ(pcso::test::run_pcso_output({"verify", out}, &text), 0) << text;
+  EXPECT_TRUE(has(text, "OK")) << text;
+  ASSERT_EQ(pcso::test::run_pcso_output({"inspect", out}, &text), 0) << text;
+  EXPECT_TRUE(has(text, "bc4")) << text;
+  EXPECT_NE(pcso::test::run_pcso_output(
+                {"bake", (dir / "ball.obj").string(), "-o", out, "--encoding", "bc5"}, &text),
+            0);
+  EXPECT_TRUE(has(text, "bc4")) << text;  // the error lists the known encodings
+  fs::remove_all(dir);
+}
+
+}  // namespace
