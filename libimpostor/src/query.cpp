@@ -663,6 +663,7 @@ float occlusion(const imp_asset& a, const QueryParams& q, const imp_shaft& s, ui
       return occlusion_met_one<PCSO_ENCODING_HALF>(a, a.nodes[0], q, s, flags);
     case PCSO_ENCODING_FLOAT:
       return occlusion_met_one<PCSO_ENCODING_FLOAT>(a, a.nodes[0], q, s, flags);
+    case PCSO_ENCODING_BC4: return occlusion_met_one<PCSO_ENCODING_BC4>(a, a.nodes[0], q, s, flags);
     default: return occlusion_met_one<0>(a, a.nodes[0], q, s, flags);
   }
 }
@@ -689,6 +690,8 @@ void query_batch(const imp_asset& a, const QueryParams& q, const imp_shaft* shaf
       return batch_as<PCSO_ENCODING_HALF>(a, q, shafts, count, visibility, flags);
     case PCSO_ENCODING_FLOAT:
       return batch_as<PCSO_ENCODING_FLOAT>(a, q, shafts, count, visibility, flags);
+    case PCSO_ENCODING_BC4:
+      return batch_as<PCSO_ENCODING_BC4>(a, q, shafts, count, visibility, flags);
     default: return batch_as<0>(a, q, shafts, count, visibility, flags);
   }
 }

@@ -42,7 +42,9 @@ void reseal(std::vector<uint8_t>& bytes) {
   h.file_size = bytes.size();
   store(bytes, 0, h);
   // Payload checksums first: they live in the records, which the records checksum covers.
-  const uint64_t levels = uint64_t(h.plane_count) * h.level_count;
+  // A 2.0 level record starts with the 1.0 fields.
+  const uint64_t levels =
+      h.version_major >= 2 ? h.level_record_count : uint64_t(h.plane_count) * h.level_count;
   if (h.level_record_size >= sizeof(pcso_level_record) && levels <= (uint64_t(1) << 20) &&
       inside(h.levels_offset, levels * h.level_record_size, bytes.size())) {
     for (uint64_t i = 0; i < levels; ++i) {
@@ -129,46 +131,74 @@ std::vector<imp_query_config> make_configs() {
   return configs;
 }
 
+// One level of a node, through the node getters (and node 0's own, for node 0).
+void exercise_level(const imp_asset* asset, uint32_t n, uint32_t p, uint32_t l,
+                    const uint8_t* image, size_t size, bool verified, std::vector<float>& row) {
+  imp_level_info li;
+  check(imp_node_get_level(asset, n, p, l, &li) == IMP_OK, "get_level of a valid level");
+  check(li.plane == p && li.level == l, "level record position");
+  check(li.width >= 1 && li.height >= 1, "level size");
+  if (li.encoding != IMP_ENCODING_BC4) {  // BC4 payloads are sized by their block maps
+    check(li.bytes_per_texel == 1 || li.bytes_per_texel == 2 || li.bytes_per_texel == 4,
+          "bytes per texel");
+    check(li.payload_size == uint64_t(li.width) * li.height * li.bytes_per_texel, "payload size");
+  }
+  check(inside(li.payload_offset, li.payload_size, size), "payload inside the file");
+  check(static_cast<const uint8_t*>(li.payload) == image + li.payload_offset, "payload pointer");
+  check(std::isfinite(li.texel_size) && li.texel_size > 0, "texel size");
+  row.assign(li.width, -1.0f);
+  const uint32_t rows[3] = {0, li.height / 2, li.height - 1};
+  for (uint32_t y : rows) {
+    check(imp_node_level_decode_row(asset, n, p, l, y, row.data()) == IMP_OK, "decode a valid row");
+    if (verified) {
+      for (float v : row) check(finite_in_unit(v), "verified texels are in [0, 1]");
+    }
+  }
+  check(imp_node_level_decode_row(asset, n, p, l, li.height, row.data()) == IMP_ERROR_OUT_OF_RANGE,
+        "decode the row past the end");
+  if (n != 0) return;
+  check(imp_level_decode_row(asset, p, l, 0, row.data()) == IMP_OK, "node 0's own decode");
+  check(imp_level_texel(asset, p, l, li.width, 0) == 0.0f, "texel past the end");
+  check(imp_level_texel(asset, p, l, 0, li.height) == 0.0f, "texel past the end");
+  const float u_mid = li.origin_u + 0.5f * float(li.width) * li.texel_size;
+  const float v_mid = li.origin_v + 0.5f * float(li.height) * li.texel_size;
+  const float us[5] = {u_mid, li.origin_u, u_mid + 0.37f * li.texel_size, NAN, INFINITY};
+  for (float u : us) {
+    const float v = imp_level_sample(asset, p, l, u, v_mid);
+    if (verified) check(sample_in_unit(v), "verified samples are in [0, 1]");
+  }
+}
+
+// Every node (the tree's promises: children after their parent, level ranges inside the
+// pyramid), its planes and the levels it stores.
 void exercise_levels(const imp_asset* asset, const imp_asset_info& info, const uint8_t* image,
                      size_t size, bool verified) {
   std::vector<float> row;
-  for (uint32_t p = 0; p < info.plane_count; ++p) {
-    imp_plane_info plane;
-    check(imp_asset_get_plane(asset, p, &plane) == IMP_OK, "get_plane of a valid plane");
-    check(std::isfinite(plane.covered_area) && plane.covered_area >= 0, "covered_area");
-    for (uint32_t l = 0; l < info.level_count; ++l) {
+  const uint32_t nodes = imp_asset_node_count(asset);
+  check(nodes >= 1, "at least one node");
+  imp_node_info node{};
+  node.struct_size = sizeof node;
+  for (uint32_t n = 0; n < nodes; ++n) {
+    check(imp_asset_get_node(asset, n, &node) == IMP_OK, "get_node of a valid node");
+    check(node.level_begin < node.level_end && node.level_end <= info.level_count,
+          "node level range");
+    check(node.child_count == 0 ||
+              (node.first_child > n && uint64_t(node.first_child) + node.child_count <= nodes),
+          "children after their parent, inside the table");
+    check(std::isfinite(node.cutover_radius) && node.cutover_radius >= 0, "cut-over radius");
+    for (uint32_t p = 0; p < info.plane_count; ++p) {
+      imp_plane_info plane;
+      check(imp_node_get_plane(asset, n, p, &plane) == IMP_OK, "get_plane of a valid plane");
+      check(std::isfinite(plane.covered_area) && plane.covered_area >= 0, "covered_area");
+      for (uint32_t l = node.level_begin; l < node.level_end; ++l) {
+        exercise_level(asset, n, p, l, image, size, verified, row);
+      }
       imp_level_info li;
-      check(imp_asset_get_level(asset, p, l, &li) == IMP_OK, "get_level of a valid level");
-      check(li.plane == p && li.level == l, "level record position");
-      check(li.width >= 1 && li.height >= 1, "level size");
-      check(li.bytes_per_texel == 1 || li.bytes_per_texel == 2 || li.bytes_per_texel == 4,
-            "bytes per texel");
-      check(li.payload_size == uint64_t(li.width) * li.height * li.bytes_per_texel, "payload size");
-      check(inside(li.payload_offset, li.payload_size, size), "payload inside the file");
-      check(static_cast<const uint8_t*>(li.payload) == image + li.payload_offset,
-            "payload pointer");
-      check(std::isfinite(li.texel_size) && li.texel_size > 0, "texel size");
-      row.assign(li.width, -1.0f);
-      const uint32_t rows[3] = {0, li.height / 2, li.height - 1};
-      for (uint32_t y : rows) {
-        check(imp_level_decode_row(asset, p, l, y, row.data()) == IMP_OK, "decode a valid row");
-        if (verified) {
-          for (float v : row) check(finite_in_unit(v), "verified texels are in [0, 1]");
-        }
-      }
-      check(imp_level_decode_row(asset, p, l, li.height, row.data()) == IMP_ERROR_OUT_OF_RANGE,
-            "decode the row past the end");
-      check(imp_level_texel(asset, p, l, li.width, 0) == 0.0f, "texel past the end");
-      check(imp_level_texel(asset, p, l, 0, li.height) == 0.0f, "texel past the end");
-      const float u_mid = li.origin_u + 0.5f * float(li.width) * li.texel_size;
-      const float v_mid = li.origin_v + 0.5f * float(li.height) * li.texel_size;
-      const float us[5] = {u_mid, li.origin_u, u_mid + 0.37f * li.texel_size, NAN, INFINITY};
-      for (float u : us) {
-        const float v = imp_level_sample(asset, p, l, u, v_mid);
-        if (verified) check(sample_in_unit(v), "verified samples are in [0, 1]");
-      }
+      check(imp_node_get_level(asset, n, p, node.level_end, &li) == IMP_ERROR_OUT_OF_RANGE,
+            "level past the node's range");
     }
   }
+  check(imp_asset_get_node(asset, nodes, &node) == IMP_ERROR_OUT_OF_RANGE, "node past the end");
   check(imp_asset_get_level(asset, info.plane_count, 0, nullptr) != IMP_OK, "NULL info");
   imp_level_info li;
   check(imp_asset_get_level(asset, info.plane_count, 0, &li) == IMP_ERROR_OUT_OF_RANGE,
