@@ -1,12 +1,15 @@
-// Golden files pin format version 1.0: files baked by pcso 0.1.0 and committed under
+// Golden files pin format versions 1.0 and 2.0: files baked by pcso 0.1.0 and committed under
 // tests/golden/ must stay readable, with the same values, by every later version of
 // libimpostor. A change to the layout bumps the format version and adds new golden files;
 // it never edits these. Regenerate nothing here: the values below were read from the files
-// when they were made (`pcso bake tests/golden/golden_source.obj --planes 4 --resolution 16
-// [--encoding half]`).
+// when they were made (1.0: `pcso bake tests/golden/golden_source.obj --planes 4 --resolution 16
+// [--encoding half]` with pcso 0.1.0 of format 1.0; 2.0: the same command for
+// pcso-v2.0-unorm8.pcso, and `... --leaf-triangles 6 --encoding bc4` for
+// pcso-v2.0-tree-bc4.pcso).
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <string>
 #include <vector>
 
@@ -142,6 +145,135 @@ TEST(GoldenFiles, Version1_0Unorm8StaysReadable) {
 
 TEST(GoldenFiles, Version1_0HalfStaysReadable) {
   check_golden("pcso-v1.0-half.pcso", IMP_ENCODING_HALF, kHalf, std::size(kHalf));
+}
+
+// A node of a 2.0 golden file: its record, and sums over its planes and stored levels of the
+// decoded texels and (node 0 only) of imp_level_sample at (u, v) = (0.1, -0.2).
+struct GoldenNode {
+  uint32_t first_child, child_count, level_begin, level_end;
+  uint64_t triangles;
+  float cutover_radius;
+  double texel_sum, sample_sum;
+};
+
+struct GoldenFile2 {
+  const char* name;
+  uint64_t file_size, records_checksum;  // the checksum pins every record, payload checksums
+                                         // included, so every byte of the file
+  uint32_t encoding;
+  std::vector<GoldenNode> nodes;
+};
+
+imp_asset* open_golden(const char* name) {
+  imp_open_options opts = imp_open_options_default();
+  opts.flags = IMP_OPEN_VERIFY_PAYLOADS;
+  imp_asset* asset = nullptr;
+  char err[256] = "";
+  EXPECT_EQ(imp_asset_open_file(golden(name).c_str(), &opts, &asset, err, sizeof err), IMP_OK)
+      << err;
+  return asset;
+}
+
+void check_golden_2(const GoldenFile2& g) {
+  imp_asset* asset = open_golden(g.name);
+  ASSERT_NE(asset, nullptr);
+  imp_asset_info info;
+  ASSERT_EQ(imp_asset_get_info(asset, &info), IMP_OK);
+  EXPECT_EQ(info.version_major, 2u);
+  EXPECT_EQ(info.version_minor, 0u);
+  EXPECT_EQ(info.file_size, g.file_size);
+  EXPECT_EQ(info.records_checksum, g.records_checksum);
+  EXPECT_EQ(info.plane_count, 4u);
+  EXPECT_EQ(info.level_count, 6u);
+  EXPECT_EQ(info.triangle_count, 20u);
+  EXPECT_EQ(info.source_hash, 0x2c3dab86cf44cd7cull);
+  EXPECT_EQ(info.setting_encoding, g.encoding);
+  ASSERT_EQ(imp_asset_node_count(asset), g.nodes.size());
+  for (uint32_t n = 0; n < g.nodes.size(); ++n) {
+    const GoldenNode& want = g.nodes[n];
+    imp_node_info node{};
+    node.struct_size = sizeof node;
+    ASSERT_EQ(imp_asset_get_node(asset, n, &node), IMP_OK);
+    EXPECT_EQ(node.first_child, want.first_child) << n;
+    EXPECT_EQ(node.child_count, want.child_count) << n;
+    EXPECT_EQ(node.level_begin, want.level_begin) << n;
+    EXPECT_EQ(node.level_end, want.level_end) << n;
+    EXPECT_EQ(node.triangle_count, want.triangles) << n;
+    EXPECT_EQ(node.cutover_radius, want.cutover_radius) << n;
+    double sum = 0, samples = 0;
+    for (uint32_t p = 0; p < info.plane_count; ++p) {
+      for (uint32_t l = node.level_begin; l < node.level_end; ++l) {
+        imp_level_info li;
+        ASSERT_EQ(imp_node_get_level(asset, n, p, l, &li), IMP_OK);
+        EXPECT_EQ(li.encoding, g.encoding);
+        std::vector<float> row(li.width);
+        for (uint32_t y = 0; y < li.height; ++y) {
+          ASSERT_EQ(imp_node_level_decode_row(asset, n, p, l, y, row.data()), IMP_OK);
+          for (float v : row) sum += v;
+        }
+        if (n == 0) samples += imp_level_sample(asset, p, l, 0.1f, -0.2f);
+      }
+    }
+    EXPECT_NEAR(sum, want.texel_sum, 1e-5) << n;
+    EXPECT_NEAR(samples, want.sample_sum, 1e-6) << n;
+  }
+  // Queries stay well-formed (their values belong to the query algorithm).
+  imp_shaft shaft;
+  const float a[3] = {0.5f, 1.5f, -5}, b[3] = {0.5f, 1.5f, 5};
+  ASSERT_EQ(imp_shaft_point_to_sphere(a, b, 0.3f, &shaft), IMP_OK);
+  float visibility = -1;
+  ASSERT_EQ(imp_asset_query(asset, nullptr, &shaft, &visibility, nullptr), IMP_OK);
+  EXPECT_GE(visibility, 0.0f);
+  EXPECT_LT(visibility, 0.5f);  // straight through the thick arm of the L
+  imp_asset_close(asset);
+}
+
+TEST(GoldenFiles, Version2_0Unorm8StaysReadable) {
+  check_golden_2({"pcso-v2.0-unorm8.pcso",
+                  7744,
+                  0x76174ae217825475ull,
+                  IMP_ENCODING_UNORM8,
+                  {{0, 0, 0, 6, 20u, 0.0f, 1525.93731, 14.7804008}}});
+}
+
+TEST(GoldenFiles, Version2_0Bc4TreeStaysReadable) {
+  check_golden_2({"pcso-v2.0-tree-bc4.pcso",
+                  41216,
+                  0xd8f7abd11ca91c7cull,
+                  IMP_ENCODING_BC4,
+                  {{1, 2, 2, 6, 20u, 0.910013735f, 608.047092, 8.74964112},
+                   {3, 2, 1, 6, 8u, 0.572821975f, 459.623555, 0},
+                   {5, 2, 2, 6, 12u, 0.910013735f, 463.082379, 0},
+                   {0, 0, 0, 6, 6u, 0.0f, 649.827479, 0},
+                   {0, 0, 0, 5, 2u, 0.0f, 62.596082, 0},
+                   {7, 2, 2, 6, 10u, 0.800390542f, 376.760807, 0},
+                   {0, 0, 0, 5, 2u, 0.0f, 62.5490232, 0},
+                   {9, 2, 2, 6, 8u, 0.800390542f, 376.760807, 0},
+                   {0, 0, 0, 5, 2u, 0.0f, 62.5490232, 0},
+                   {0, 0, 0, 6, 6u, 0.0f, 938.815724, 0},
+                   {0, 0, 0, 6, 2u, 0.0f, 157.984323, 0}}});
+}
+
+// The one-node 2.0 golden file holds the 1.0 golden file's payloads byte for byte: the same
+// bake in the new container.
+TEST(GoldenFiles, Version2_0OneNodeHoldsTheVersion1_0Payloads) {
+  imp_asset* v1 = open_golden("pcso-v1.0-unorm8.pcso");
+  imp_asset* v2 = open_golden("pcso-v2.0-unorm8.pcso");
+  ASSERT_NE(v1, nullptr);
+  ASSERT_NE(v2, nullptr);
+  for (uint32_t p = 0; p < 4; ++p) {
+    for (uint32_t l = 0; l < 6; ++l) {
+      imp_level_info a, b;
+      ASSERT_EQ(imp_asset_get_level(v1, p, l, &a), IMP_OK);
+      ASSERT_EQ(imp_asset_get_level(v2, p, l, &b), IMP_OK);
+      ASSERT_EQ(a.payload_size, b.payload_size);
+      EXPECT_EQ(std::memcmp(a.payload, b.payload, size_t(a.payload_size)), 0) << p << " " << l;
+      EXPECT_EQ(a.origin_u, b.origin_u);
+      EXPECT_EQ(a.texel_size, b.texel_size);
+    }
+  }
+  imp_asset_close(v1);
+  imp_asset_close(v2);
 }
 
 }  // namespace
