@@ -865,6 +865,46 @@ TEST_F(ExrTest, CommandLineVerifyExportImportAndBake) {
   EXPECT_TRUE(pcso_from_exr((dir_ / "quad.exr").string()) == read_file(baked));
 }
 
+// The command line on format 2.0: inspect shows the node tree, verify checks it, bake
+// --format 1 writes 1.0 and refuses what 1.0 cannot hold, naming the mesh.
+TEST(ExrTree, CommandLineInspectVerifyAndFormat1) {
+  const fs::path dir = test::scratch_dir("cli-tree");
+  const std::string tree = (dir / "tree.pcso").string();
+  write_file_atomic(tree, serialize_pcso(test::two_sphere_tree()));
+  std::string out;
+  EXPECT_EQ(test::run_pcso_output({"inspect", tree, "--json"}, &out), 0) << out;
+  EXPECT_TRUE(contains(out, "\"node_count\":3")) << out;
+  EXPECT_TRUE(contains(out, "\"first_child\":1,\"child_count\":2,\"levels\":[2,5]")) << out;
+  EXPECT_EQ(test::run_pcso_output({"inspect", tree}, &out), 0) << out;
+  EXPECT_TRUE(contains(out, "3 nodes")) << out;
+  EXPECT_TRUE(contains(out, "\n    node 2  levels [0, 5)")) << out;  // indented under node 0
+  EXPECT_EQ(test::run_pcso_output({"verify", tree}, &out), 0) << out;
+  std::vector<uint8_t> bytes = read_file(tree);
+  pcso_file_header h;
+  std::memcpy(&h, bytes.data(), sizeof h);
+  bytes[size_t(h.nodes_offset + offsetof(pcso_node_record, child_count))] ^= 1;
+  write_file_atomic(tree, bytes);
+  EXPECT_EQ(test::run_pcso_output({"verify", tree}, &out), 1) << out;
+  EXPECT_TRUE(contains(out, "FAIL " + tree + ": records checksum")) << out;
+
+  const std::string obj = (dir / "quad.obj").string(), v1 = (dir / "quad.pcso").string();
+  std::ofstream(obj) << "v 0 0 0\nv 1 0 0\nv 1 1 0.2\nv 0 1 0\nf 1 2 3 4\n";
+  const std::vector<std::string> bake = {"bake",         obj,  "-o",       v1, "--planes", "4",
+                                         "--resolution", "16", "--format", "1"};
+  EXPECT_EQ(test::run_pcso_output(bake, &out), 0) << out;
+  EXPECT_EQ(test::run_pcso_output({"inspect", v1, "--json"}, &out), 0) << out;
+  EXPECT_TRUE(contains(out, "\"format_version\":\"1.0\"")) << out;
+  std::vector<std::string> bc4 = bake;
+  bc4.insert(bc4.end(), {"--encoding", "bc4"});
+  EXPECT_EQ(test::run_pcso_output(bc4, &out), 1) << out;
+  EXPECT_TRUE(contains(out, obj + ": encoding bc4 (5) is not in format 1.0")) << out;
+  std::vector<std::string> split = bake;
+  split.insert(split.end(), {"--leaf-triangles", "1"});
+  EXPECT_EQ(test::run_pcso_output(split, &out), 1) << out;
+  EXPECT_TRUE(contains(out, obj + ": format 1.0 holds one node")) << out;
+  fs::remove_all(dir);
+}
+
 // ---- the shared meshes ------------------------------------------------------------------
 
 TEST(ExrTestdata, SharedMeshesRoundTripThroughEXR) {
