@@ -459,7 +459,7 @@ TEST(BatchIncremental, ChangedSettingsRebakeEveryAsset) {
   changes.push_back({"levels 7 -> 3", s});
   s = tiny_settings();
   s.encoding = PCSO_ENCODING_HALF;
-  changes.push_back({"encoding unorm8 -> half", s});
+  changes.push_back({"encoding bc4 -> half", s});
   s = tiny_settings();
   s.supersample = 4;
   changes.push_back({"supersample 16 -> 4", s});
@@ -510,20 +510,22 @@ TEST(BatchIncremental, OlderFormatOutputsAreKeptUntilUpgraded) {
   const fs::path dir = test::scratch_dir("batch-upgrade");
   const fs::path in = dir / "in", out = dir / "out";
   for (int i = 0; i < 2; ++i) write_box_obj(in / ("m" + std::to_string(i) + ".obj"), i);
-  BakeSettings v1 = tiny_settings();
+  // The same settings in both formats (unorm8: 1.0 has no bc4, the 2.0 default).
+  BakeSettings v1 = tiny_settings(), v2 = tiny_settings();
   v1.format_major = 1;
+  v1.encoding = v2.encoding = PCSO_ENCODING_UNORM8;
   ASSERT_EQ(run_batch(library(in, out, v1), two_jobs()).baked, 2u);
   EXPECT_EQ(major_version_of(out / "m0.pcso"), 1);
-  // The default asks for 2.0: a 1.0 output of the same settings and mesh is still up to date.
-  EXPECT_EQ(run_batch(library(in, out), two_jobs()).up_to_date, 2u);
+  // 2.0 is asked for: a 1.0 output of the same settings and mesh is still up to date.
+  EXPECT_EQ(run_batch(library(in, out, v2), two_jobs()).up_to_date, 2u);
   EXPECT_EQ(major_version_of(out / "m0.pcso"), 1);
   BatchOptions upgrade = two_jobs();
   upgrade.upgrade = true;
-  BatchResult r = run_batch(library(in, out), upgrade);
+  BatchResult r = run_batch(library(in, out, v2), upgrade);
   ASSERT_EQ(r.baked, 2u);
   EXPECT_EQ(r.assets[0].reason, "format version 1.0 -> 2.0");
   EXPECT_EQ(major_version_of(out / "m0.pcso"), 2);
-  EXPECT_EQ(run_batch(library(in, out), upgrade).up_to_date, 2u);
+  EXPECT_EQ(run_batch(library(in, out, v2), upgrade).up_to_date, 2u);
   // Asking for 1.0 again rebuilds the 2.0 outputs (a newer major is never kept).
   r = run_batch(library(in, out, v1), two_jobs());
   ASSERT_EQ(r.baked, 2u);

@@ -857,7 +857,7 @@ TEST_F(ExrTest, CommandLineVerifyExportImportAndBake) {
   std::ofstream(obj) << "v 0 0 0\nv 1 0 0\nv 1 1 0.2\nv 0 1 0\nf 1 2 3 4\n";
   const std::string baked = (dir_ / "quad.pcso").string();
   EXPECT_EQ(test::run_pcso_output({"bake", obj, "-o", baked, "--planes", "4", "--resolution", "16",
-                                   "--levels", "3", "--exr"},
+                                   "--levels", "3", "--encoding", "unorm8", "--exr"},
                                   &out),
             0)
       << out;

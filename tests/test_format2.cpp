@@ -15,6 +15,7 @@
 #include "impostor/impostor.h"
 #include "impostor/impostor.hpp"
 #include "node_trees.h"
+#include "pcso_bytes.h"
 #include "pcso_format.h"
 #include "pcso_writer.h"
 
@@ -23,26 +24,9 @@ namespace {
 namespace fs = std::filesystem;
 using pcso::BakedImpostor;
 
-template <class T>
-T read_at(const std::vector<uint8_t>& bytes, uint64_t offset) {
-  T value;
-  std::memcpy(&value, bytes.data() + offset, sizeof value);
-  return value;
-}
-
-template <class T>
-void write_at(std::vector<uint8_t>& bytes, uint64_t offset, const T& value) {
-  std::memcpy(bytes.data() + offset, &value, sizeof value);
-}
-
-// Recomputes the records checksum after a deliberate edit, so the edit itself is tested.
-void reseal(std::vector<uint8_t>& bytes) {
-  pcso_file_header h = read_at<pcso_file_header>(bytes, 0);
-  h.records_checksum = 0;
-  write_at(bytes, 0, h);
-  h.records_checksum = imp_checksum64(bytes.data(), size_t(h.records_size), 0);
-  write_at(bytes, 0, h);
-}
+using pcso::test::read_at;
+using pcso::test::reseal;
+using pcso::test::write_at;
 
 struct Opened {
   imp_result result;
@@ -396,6 +380,21 @@ TEST(Format2, LevelMessagesNameTheNode) {
   write_at(bytes, at, r);
   reseal(bytes);
   expect_refused(bytes, IMP_ERROR_CORRUPT, "node 2, level 1 of plane 0: size 0 x");
+}
+
+TEST(Format2, Bc4LevelsAreRefusedInVersion1Files) {
+  BakedImpostor imp = pcso::test::two_sphere_tree();
+  imp.nodes.resize(1);
+  imp.nodes[0] = pcso::test::bake_test_node(pcso::test::uv_sphere(1.0, {0, 0, 0}, 8, 16),
+                                            pcso::make_planes(8), 16, 0, 5);
+  std::vector<uint8_t> bytes = pcso::serialize_pcso(imp, 1);
+  const pcso_file_header h = read_at<pcso_file_header>(bytes, 0);
+  pcso_level_record r = read_at<pcso_level_record>(bytes, h.levels_offset);
+  r.encoding = PCSO_ENCODING_BC4;
+  write_at(bytes, h.levels_offset, r);
+  reseal(bytes);
+  expect_refused(bytes, IMP_ERROR_CORRUPT,
+                 "level 0 of plane 0: encoding 5 (bc4) is a format 2.0 encoding, in a 1.0 file");
 }
 
 TEST(Format2, EveryTruncationIsRefused) {

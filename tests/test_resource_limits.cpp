@@ -147,7 +147,7 @@ TEST_F(ResourceLimits, BakePeakMemoryStaysWithinTheDocumentedBound) {
     SCOPED_TRACE(std::string(planes) + " x " + resolution);
     const fs::path out = dir_ / "bound.pcso";
     const Child c = run_pcso({"bake", mesh.string(), "-o", out.string(), "--planes", planes,
-                              "--resolution", resolution, "--threads", "2"},
+                              "--resolution", resolution, "--threads", "2", "--encoding", "unorm8"},
                              dir_);
     ASSERT_EQ(c.exit_code, 0) << c.output;
     const size_t at = c.output.find(" triangles (");

@@ -18,6 +18,7 @@
 
 #include "impostor/impostor.h"
 #include "impostor/impostor.hpp"
+#include "pcso_bytes.h"
 #include "pcso_format.h"
 #include "testdata.h"
 
@@ -95,27 +96,9 @@ void encode(const LevelSpec& l, unsigned char* out) {
   }
 }
 
-template <class T>
-T read_at(const std::vector<uint8_t>& bytes, uint64_t offset) {
-  T value;
-  std::memcpy(&value, bytes.data() + offset, sizeof value);
-  return value;
-}
-
-template <class T>
-void write_at(std::vector<uint8_t>& bytes, uint64_t offset, const T& value) {
-  std::memcpy(bytes.data() + offset, &value, sizeof value);
-}
-
-// Recomputes the records checksum after a deliberate edit, so the edit itself is tested.
-void reseal(std::vector<uint8_t>& bytes) {
-  pcso_file_header h = read_at<pcso_file_header>(bytes, 0);
-  h.records_checksum = 0;
-  write_at(bytes, 0, h);
-  h.records_checksum =
-      imp_checksum64(bytes.data(), size_t(std::min<uint64_t>(h.records_size, bytes.size())), 0);
-  write_at(bytes, 0, h);
-}
+using pcso::test::read_at;
+using pcso::test::reseal;
+using pcso::test::write_at;
 
 std::vector<uint8_t> build(const FileSpec& spec) {
   const uint32_t P = uint32_t(spec.planes.size());

@@ -16,7 +16,7 @@ def test_info_planes_and_levels_describe_the_bake(asset_path, mesh):
         info = asset.info
         planes = asset.planes
         level = asset.level_info(2, 1)
-    assert (info.version_major, info.plane_count, info.setting_resolution) == (1, 16, 16)
+    assert (info.version_major, info.plane_count, info.setting_resolution) == (2, 16, 16)
     assert info.triangle_count == len(mesh[1]) and info.source_name == "boxes"
     assert info.file_size == os.path.getsize(asset_path)
     assert np.allclose(info.bbox_min, mesh[0].min(axis=0)) and np.allclose(info.bbox_max, mesh[0].max(axis=0))

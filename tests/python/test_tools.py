@@ -37,7 +37,7 @@ def test_baking_arrays_equals_baking_the_same_mesh_from_a_file(tmp_path, mesh):
     assert from_file["degenerate"] == from_arrays["degenerate"] == 1
     assert from_arrays["input"] == "<arrays>" and from_file["input"] == str(obj)
     assert from_arrays["bytes"] == (tmp_path / "arrays.pcso").stat().st_size
-    assert from_file["encoding"] == "unorm8" and from_file["planes"] == 16
+    assert from_file["encoding"] == "bc4" and from_file["planes"] == 16  # the default
     info = pcso.Asset.open(str(tmp_path / "file.pcso")).info
     assert info.source_hash == pcso.checksum64(obj.read_bytes()) and info.degenerate_count == 1
 

@@ -229,8 +229,8 @@ BakeReport bake_mesh_file(const LoadedMesh& mesh, const std::string& input_name,
   std::vector<uint8_t> bytes;
   try {
     bytes = bake_impostor(mesh, settings);
-  } catch (const std::invalid_argument& e) {  // what the chosen format cannot hold
-    throw std::runtime_error(input_name + ": " + e.what());
+  } catch (const std::invalid_argument& e) {  // settings, or what the chosen format cannot hold
+    throw std::invalid_argument(input_name + ": " + e.what());
   }
   write_file_atomic(out_path, bytes);
   return bake_report(

@@ -16,7 +16,7 @@ struct BakeSettings {
   uint32_t planes = 144;     // plane count P (docs/results.md: why 144 x 64)
   uint32_t resolution = 64;  // level-0 texels along the longer side of each plane's extent
   uint32_t levels = 0;       // levels per plane; 0 = enough for shafts as wide as the object
-  uint32_t encoding = PCSO_ENCODING_UNORM8;
+  uint32_t encoding = PCSO_ENCODING_BC4;  // default_encoding(format_major)
   uint32_t supersample = 16;  // rasterizer sub-rows per texel (coverage is exact along rows)
   float sigma_scale = 0.5f;   // sigma_i = sigma_scale * R_i
   int threads = 0;            // worker threads, 0 = all cores; output does not depend on it
@@ -29,6 +29,12 @@ struct BakeSettings {
   uint32_t format_major = PCSO_VERSION_MAJOR;  // 2: the node tree; 1: for 1.0 readers
   LoadLimits load_limits;  // what bake_file's mesh may make the loader read (mesh_loader.h)
 };
+
+// The default texel encoding of a file format: bc4 in 2.0 (docs/results.md: the same far-field
+// accuracy as unorm8 at a third of the bytes), unorm8 in 1.0 (which has no bc4).
+inline uint32_t default_encoding(uint32_t format_major) {
+  return format_major >= 2 ? PCSO_ENCODING_BC4 : PCSO_ENCODING_UNORM8;
+}
 
 // The level count `levels = 0` resolves to for a resolution.
 uint32_t default_level_count(uint32_t resolution);

@@ -25,7 +25,7 @@ namespace {
 struct BakeOptions {
   std::vector<std::string> meshes;
   std::string output;
-  std::string encoding = "unorm8";
+  std::string encoding;  // "": the format's default
   BakeSettings settings;
   bool json = false;
   bool exr = false;  // also write <stem>.exr beside each .pcso
@@ -108,13 +108,7 @@ std::vector<std::string> output_paths(const BakeOptions& o) {
 }
 
 int run_bake(BakeOptions& o) {
-  o.settings.encoding = encoding_from_name(o.encoding);
-  if (o.settings.encoding == 0) {
-    std::fprintf(stderr,
-                 "pcso bake: error: unknown encoding '%s' (unorm8, unorm16, half, float, bc4)\n",
-                 o.encoding.c_str());
-    return 2;
-  }
+  if (!resolve_encoding("pcso bake", o.encoding, o.settings)) return 2;
   const std::vector<std::string> outputs = output_paths(o);
   if (!o.output.empty() && outputs.size() > 1) fs::create_directories(o.output);
   const bool progress = stderr_is_terminal() && !o.json;
@@ -150,7 +144,7 @@ int run_bake(BakeOptions& o) {
                             {"planes", r.planes},
                             {"levels", r.levels},
                             {"resolution", o.settings.resolution},
-                            {"encoding", o.encoding},
+                            {"encoding", encoding_name(o.settings.encoding)},
                             {"covering_similarity", r.covering_similarity},
                             {"bytes", r.bytes},
                             {"seconds", r.seconds}};
@@ -201,6 +195,27 @@ int run_bake(BakeOptions& o) {
 }
 
 }  // namespace
+
+void add_encoding_and_format_options(CLI::App* cmd, std::string& encoding, BakeSettings& s) {
+  cmd->add_option("--encoding", encoding,
+                  "Texel encoding: unorm8, unorm16, half, float, bc4 (default: bc4 in format 2, "
+                  "unorm8 with --format 1)");
+  cmd->add_option("--format", s.format_major,
+                  "File format: 2 (the node tree) or 1 (one impostor, for readers of format 1.0; "
+                  "refuses what 1.0 cannot hold)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({1u, 2u}));
+}
+
+bool resolve_encoding(const char* command, const std::string& encoding, BakeSettings& s) {
+  s.encoding = encoding.empty() ? default_encoding(s.format_major) : encoding_from_name(encoding);
+  if (s.encoding == 0) {
+    std::fprintf(stderr, "%s: error: unknown encoding '%s' (unorm8, unorm16, half, float, bc4)\n",
+                 command, encoding.c_str());
+    return false;
+  }
+  return true;
+}
 
 void add_hierarchy_options(CLI::App* cmd, BakeSettings& s) {
   cmd->add_option("--leaf-triangles", s.leaf_triangles,
@@ -255,8 +270,6 @@ void register_bake(CLI::App& app, int* status) {
                   "(default: the far regime's 0.5-10)")
       ->check(CLI::Range(0.01, 60.0))
       ->needs(target);
-  cmd->add_option("--encoding", opts->encoding, "Texel encoding: unorm8, unorm16, half, float, bc4")
-      ->capture_default_str();
   cmd->add_option("--supersample", opts->settings.supersample,
                   "Rasterizer sub-rows per texel (coverage is exact along rows)")
       ->capture_default_str()
@@ -266,10 +279,7 @@ void register_bake(CLI::App& app, int* status) {
       ->capture_default_str()
       ->check(CLI::Range(0.01, 4.0));
   add_hierarchy_options(cmd, opts->settings);
-  cmd->add_option("--format", opts->settings.format_major,
-                  "File format: 2 (default: the node tree) or 1 (one impostor, for readers of "
-                  "format 1.0; refuses what 1.0 cannot hold)")
-      ->check(CLI::IsMember({1u, 2u}));
+  add_encoding_and_format_options(cmd, opts->encoding, opts->settings);
   cmd->add_option("--threads", opts->settings.threads, "Worker threads (0: all cores)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);

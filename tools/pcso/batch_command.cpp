@@ -31,7 +31,7 @@ struct BatchCommandOptions {
   std::string report;
   std::string shard;
   uint32_t shard_count = 0;
-  std::string encoding = "unorm8";
+  std::string encoding;  // "": the format's default
   BakeSettings settings;
   batch::BatchOptions run;
   bool quiet = false;
@@ -93,10 +93,7 @@ int run_batch_command(BatchCommandOptions& o) {
     return usage_error("give directories or mesh files to bake, or --manifest FILE");
   }
   if (o.output.empty()) return usage_error("give the output directory, -o OUTDIR");
-  o.settings.encoding = encoding_from_name(o.encoding);
-  if (o.settings.encoding == 0) {
-    return usage_error("unknown encoding '" + o.encoding + "' (unorm8, unorm16, half, float, bc4)");
-  }
+  if (!resolve_encoding("pcso batch", o.encoding, o.settings)) return 2;
   std::vector<batch::BatchAsset> all;
   batch::Shard shard;
   try {
@@ -194,8 +191,6 @@ void register_batch(CLI::App& app, int* status) {
                   "Pyramid levels per plane (0: enough for shafts as wide as the object)")
       ->capture_default_str()
       ->check(CLI::Range(0, 24));
-  cmd->add_option("--encoding", opts->encoding, "Texel encoding: unorm8, unorm16, half, float, bc4")
-      ->capture_default_str();
   cmd->add_option("--supersample", s.supersample,
                   "Rasterizer sub-rows per texel (coverage is exact along rows)")
       ->capture_default_str()
@@ -204,11 +199,7 @@ void register_batch(CLI::App& app, int* status) {
                   "Gaussian sigma as a fraction of the level's blur radius")
       ->capture_default_str()
       ->check(CLI::Range(0.01, 4.0));
-  cmd->add_option("--format", s.format_major,
-                  "File format: 2 (default: the node tree) or 1 (one impostor, for readers of "
-                  "format 1.0; refuses what 1.0 cannot hold)")
-      ->capture_default_str()
-      ->check(CLI::IsMember({1u, 2u}));
+  add_encoding_and_format_options(cmd, opts->encoding, s);
   cmd->callback([opts, status] { *status = run_batch_command(*opts); });
 }
 

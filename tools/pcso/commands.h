@@ -21,6 +21,14 @@ void register_query(CLI::App& app, int* status);
 // for every command that bakes.
 void add_hierarchy_options(CLI::App* cmd, BakeSettings& settings);
 
+// --encoding NAME (into `encoding`, "" until given) and --format 1|2 (into settings), for the
+// commands that write files.
+void add_encoding_and_format_options(CLI::App* cmd, std::string& encoding, BakeSettings& settings);
+
+// Sets settings.encoding from `encoding` ("": the default of settings.format_major, see
+// default_encoding). False, after printing "COMMAND: error: ..." to stderr, for an unknown name.
+bool resolve_encoding(const char* command, const std::string& encoding, BakeSettings& settings);
+
 // True when standard error is a terminal (progress lines are drawn only there).
 bool stderr_is_terminal();
 

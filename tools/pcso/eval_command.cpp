@@ -40,7 +40,7 @@ struct EvalCliOptions {
   bool sweep = false;
   std::string chart_dir, chart_name;
   BakeSettings bake;
-  std::string encoding = "unorm8";
+  std::string encoding;  // "": the default (bc4)
   imp_query_config query = imp_query_config_default();
   std::string threshold = "auto", level_rule, fallback, wide_rule, weighting;
   uint64_t seed = 1;
@@ -116,14 +116,7 @@ bool parse_query_enums(EvalCliOptions& o) {
       return false;
     }
   }
-  o.bake.encoding = encoding_from_name(o.encoding);
-  if (o.bake.encoding == 0) {
-    std::fprintf(stderr,
-                 "pcso eval: error: unknown encoding '%s' (unorm8, unorm16, half, float, bc4)\n",
-                 o.encoding.c_str());
-    return false;
-  }
-  return true;
+  return resolve_encoding("pcso eval", o.encoding, o.bake);
 }
 
 void write_text(const fs::path& path, const std::string& text) {
@@ -451,8 +444,8 @@ void register_eval(CLI::App& app, int* status) {
   cmd->add_option("--levels", o->bake.levels, "Bake: levels per plane (0: automatic)")
       ->capture_default_str()
       ->check(CLI::Range(0, 24));
-  cmd->add_option("--encoding", o->encoding, "Bake: unorm8, unorm16, half, float, bc4")
-      ->capture_default_str();
+  cmd->add_option("--encoding", o->encoding,
+                  "Bake: unorm8, unorm16, half, float, bc4 (default: bc4)");
   cmd->add_option("--supersample", o->bake.supersample, "Bake: rasterizer sub-rows per texel")
       ->capture_default_str()
       ->check(CLI::Range(1, 256));

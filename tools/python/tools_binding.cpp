@@ -195,8 +195,9 @@ void register_tools(py::module_& m) {
   m.def("bake", &bake, py::arg("mesh_path"), py::arg("out_path"),
         "Bakes the mesh file at mesh_path (OBJ, PLY, OFF, STL, glTF/GLB) into the impostor "
         "out_path, written atomically, as `pcso bake` does. Settings keywords: planes, "
-        "resolution, levels, encoding ('unorm8', 'unorm16', 'half', 'float'), supersample, "
-        "sigma_scale, threads, max_triangles, max_mesh_bytes. Returns the bake report as a dict "
+        "resolution, levels, encoding ('bc4' by default, 'unorm8', 'unorm16', 'half', "
+        "'float'), supersample, sigma_scale, threads, max_triangles, max_mesh_bytes. Returns "
+        "the bake report as a dict "
         "(the keys of `pcso bake --json`). pcso.Error for a mesh the baker refuses "
         "(INPUT_ERROR) or a file it cannot write (IO_ERROR); ValueError for bad settings.");
   m.def("bake_mesh", &bake_mesh, py::arg("vertices"), py::arg("triangles"), py::arg("out_path"),
