@@ -39,7 +39,7 @@ if(PCSO_BUILD_TOOLS)
 
   pcso_add_test(test_baker SOURCES test_baker.cpp LIBS pcso_baker)
   pcso_add_test(test_bake_files SOURCES test_bake_files.cpp LIBS pcso_baker pcso_test_tools)
-  pcso_add_test(test_hier SOURCES test_hier.cpp LIBS pcso_baker)
+  pcso_add_test(test_hier SOURCES test_hier.cpp LIBS pcso_baker impostor::impostor)
 endif()
 
 if(PCSO_BUILD_TOOLS)

@@ -9,6 +9,9 @@
 #include <vector>
 
 #include "bake.h"
+#include "impostor/impostor.h"
+#include "impostor/impostor.hpp"
+#include "pcso_writer.h"
 #include "pyramid.h"
 #include "triangle_tree.h"
 
@@ -51,14 +54,20 @@ pcso::LoadedMesh scattered(uint32_t count, uint32_t seed) {
 // Two unit squares facing +z, side by side in x with a gap of `gap` between them.
 pcso::LoadedMesh two_squares(double gap) {
   const double a = 0.5 * gap, b = a + 1.0;
-  return make_mesh({{-b, -0.5, 0}, {-a, -0.5, 0}, {-a, 0.5, 0}, {-b, 0.5, 0},
-                    {a, -0.5, 0}, {b, -0.5, 0}, {b, 0.5, 0}, {a, 0.5, 0}},
+  return make_mesh({{-b, -0.5, 0},
+                    {-a, -0.5, 0},
+                    {-a, 0.5, 0},
+                    {-b, 0.5, 0},
+                    {a, -0.5, 0},
+                    {b, -0.5, 0},
+                    {b, 0.5, 0},
+                    {a, 0.5, 0}},
                    {{0, 1, 2}, {0, 2, 3}, {4, 5, 6}, {4, 6, 7}});
 }
 
 bool contains(const pcso::TriangleNode& n, Vec3 p) {
-  return p.x >= n.bbox_min.x && p.x <= n.bbox_max.x && p.y >= n.bbox_min.y &&
-         p.y <= n.bbox_max.y && p.z >= n.bbox_min.z && p.z <= n.bbox_max.z;
+  return p.x >= n.bbox_min.x && p.x <= n.bbox_max.x && p.y >= n.bbox_min.y && p.y <= n.bbox_max.y &&
+         p.z >= n.bbox_min.z && p.z <= n.bbox_max.z;
 }
 
 TEST(TriangleTree, EveryTriangleLandsInExactlyOneLeaf) {
@@ -197,6 +206,170 @@ TEST(HierarchicalBake, RefusesADepthBeyondTheLimit) {
   s.max_depth = 8;
   s.cutover_fraction = 0;
   EXPECT_THROW(pcso::bake_nodes(two_squares(1.0), s), std::invalid_argument);
+}
+
+// Two unit cubes, [-1.5, -0.5] and [0.5, 1.5] in x, [-0.5, 0.5] in y and z: a gap of 1.
+pcso::LoadedMesh two_cubes() {
+  std::vector<Vec3> p;
+  std::vector<std::array<uint32_t, 3>> t;
+  for (const double x0 : {-1.5, 0.5}) {
+    const uint32_t base = static_cast<uint32_t>(p.size());
+    for (int i = 0; i < 8; ++i) {
+      p.push_back({(i & 1) ? x0 + 1 : x0, (i & 2) ? 0.5 : -0.5, (i & 4) ? 0.5 : -0.5});
+    }
+    const uint32_t faces[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4},
+                                  {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
+    for (const auto& f : faces) {
+      t.push_back({base + f[0], base + f[1], base + f[2]});
+      t.push_back({base + f[0], base + f[2], base + f[3]});
+    }
+  }
+  return make_mesh(p, t);
+}
+
+struct Opened {
+  std::vector<uint8_t> bytes;
+  impostor::Asset asset;
+};
+
+Opened open(const pcso::BakedImpostor& imp) {
+  Opened o;
+  o.bytes = pcso::serialize_pcso(imp);
+  imp_open_options options = imp_open_options_default();
+  options.flags = IMP_OPEN_VERIFY_PAYLOADS;
+  o.asset = impostor::Asset::open_memory(o.bytes.data(), o.bytes.size(), options);
+  return o;
+}
+
+// The root of a hierarchical bake alone, as a one-node asset.
+pcso::BakedImpostor root_alone(pcso::BakedImpostor imp) {
+  imp.nodes.resize(1);
+  imp.nodes[0].first_child = imp.nodes[0].child_count = 0;
+  imp.nodes[0].cutover_radius = 0;
+  return imp;
+}
+
+// The cubes as a root and two leaves, and the root alone.
+struct CubesTree {
+  Opened tree, root;
+  CubesTree() {
+    pcso::BakeSettings s;
+    s.planes = 36;
+    s.resolution = 64;
+    s.leaf_triangles = 12;
+    const pcso::BakedImpostor imp = pcso::bake_nodes(two_cubes(), s);
+    EXPECT_EQ(imp.nodes.size(), 3u);
+    tree = open(imp);
+    root = open(root_alone(imp));
+  }
+};
+
+const CubesTree& cubes() {
+  static const CubesTree c;
+  return c;
+}
+
+TEST(HierarchicalQuery, WideFarShaftsAnswerAsTheRoot) {
+  const CubesTree& c = cubes();
+  ASSERT_EQ(c.tree.asset.node_count(), 3u);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+  int compared = 0;
+  for (int i = 0; i < 300; ++i) {
+    const float dx = u(rng), dy = u(rng), dz = u(rng);
+    const float len = std::sqrt(dx * dx + dy * dy + dz * dz);
+    if (len < 0.1f) continue;
+    const impostor::Vec3 a{20 * dx / len + u(rng), 20 * dy / len + u(rng), 20 * dz / len};
+    const impostor::Vec3 b{-a[0] + u(rng), -a[1] + u(rng), -a[2] + u(rng)};
+    const float radius = 2.5f + u(rng);
+    const imp_shaft shaft = impostor::Shaft::sphere_to_sphere(a, radius, b, radius);
+    const impostor::Visibility tree = c.tree.asset.query(shaft);
+    const impostor::Visibility root = c.root.asset.query(shaft);
+    ASSERT_EQ(tree.value, root.value) << "shaft " << i;
+    ASSERT_EQ(tree.flags, root.flags) << "shaft " << i;
+    compared += root.value < 1.0f;
+  }
+  EXPECT_GT(compared, 100);
+}
+
+TEST(HierarchicalQuery, NarrowShaftsThroughTheGapBeatTheRoot) {
+  // Rays along z at x across both cubes and the gap: visibility 0 through a cube, 1 outside.
+  const CubesTree& c = cubes();
+  double tree_se = 0, root_se = 0;
+  int n = 0;
+  for (float x = -1.45f; x <= 1.45f; x += 0.05f, ++n) {
+    const imp_shaft ray = impostor::Shaft::point_to_point({x, 0.1f, -5}, {x, 0.1f, 5});
+    const double truth = std::fabs(x) > 0.5f && std::fabs(x) < 1.5f ? 0.0 : 1.0;
+    const double tree = c.tree.asset.query(ray).value, root = c.root.asset.query(ray).value;
+    tree_se += (tree - truth) * (tree - truth);
+    root_se += (root - truth) * (root - truth);
+  }
+  const double tree_rmse = std::sqrt(tree_se / n), root_rmse = std::sqrt(root_se / n);
+  EXPECT_LT(tree_rmse, 0.5 * root_rmse) << "tree " << tree_rmse << ", root " << root_rmse;
+  // A ray through the middle of the gap meets neither leaf: exactly visible.
+  EXPECT_EQ(c.tree.asset.query(impostor::Shaft::point_to_point({0, 0, -5}, {0, 0, 5})).value, 1.0f);
+}
+
+TEST(HierarchicalQuery, AnswersAreContinuousAcrossTheCutover) {
+  // Shafts through the middle of the gap, ever wider: the root's cut-over band lies inside
+  // the sweep (the footprint crosses half the cut-over radius and the cut-over radius).
+  const CubesTree& c = cubes();
+  const float cutover = c.tree.asset.node(0).cutover_radius;
+  ASSERT_GT(cutover, 0.0f);
+  float previous = -1, widest_step = 0, widest_departure = 0;
+  const int steps = 400;
+  for (int i = 0; i <= steps; ++i) {
+    const float r = 0.05f + 3.0f * cutover * float(i) / steps;
+    const imp_shaft shaft = impostor::Shaft::sphere_to_sphere({0, 0, -20}, r, {0, 0, 20}, r);
+    const float v = c.tree.asset.query(shaft).value;
+    if (previous >= 0) widest_step = std::max(widest_step, std::fabs(v - previous));
+    previous = v;
+    widest_departure = std::max(widest_departure, std::fabs(v - c.root.asset.query(shaft).value));
+  }
+  EXPECT_LT(widest_step, 0.02f) << widest_step;
+  // Narrow, the children answer, and differently from the root (which answers the wide):
+  // a switch from one to the other without the blend would jump by this much.
+  EXPECT_GT(widest_departure, 4 * widest_step) << widest_departure << " " << widest_step;
+}
+
+TEST(HierarchicalQuery, FlaggedOnlyWhenAnEndIsInsideALeafBox) {
+  const CubesTree& c = cubes();
+  // From the gap (inside the root's box, outside both leaves') up and away.
+  const imp_shaft from_gap = impostor::Shaft::point_to_point({0, 0, 0}, {0.3f, 0.2f, 10});
+  EXPECT_EQ(c.tree.asset.query(from_gap).flags & IMP_FLAG_ENDPOINT_INSIDE, 0u);
+  EXPECT_NE(c.root.asset.query(from_gap).flags & IMP_FLAG_ENDPOINT_INSIDE, 0u);
+  // From inside a cube.
+  const imp_shaft from_cube = impostor::Shaft::point_to_point({-1, 0, 0}, {-1, 0, 10});
+  EXPECT_NE(c.tree.asset.query(from_cube).flags & IMP_FLAG_ENDPOINT_INSIDE, 0u);
+  // Past the gap from far away: no end near anything.
+  const imp_shaft far = impostor::Shaft::point_to_point({-1, 0, -10}, {-1, 0, 10});
+  EXPECT_EQ(c.tree.asset.query(far).flags & IMP_FLAG_UNRELIABLE_MASK, 0u);
+}
+
+TEST(HierarchicalQuery, AnInstanceAnswersAsTheAssetAndBatchesAsSingleQueries) {
+  const CubesTree& c = cubes();
+  impostor::Scene scene;
+  scene.add(c.tree.asset, {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0});
+  scene.commit();
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<float> u(-2.0f, 2.0f);
+  std::vector<imp_shaft> shafts;
+  for (int i = 0; i < 200; ++i) {
+    const float radius = 0.05f + 0.5f * std::fabs(u(rng));
+    shafts.push_back(
+        impostor::Shaft::point_to_sphere({u(rng), u(rng), -6}, {u(rng), u(rng), 6}, radius));
+  }
+  std::vector<float> batch(shafts.size());
+  std::vector<uint32_t> flags(shafts.size());
+  c.tree.asset.query_batch(shafts, batch.data(), flags.data());
+  for (size_t i = 0; i < shafts.size(); ++i) {
+    const impostor::Visibility one = c.tree.asset.query(shafts[i]);
+    const impostor::Visibility in_scene = scene.query(shafts[i]);
+    ASSERT_EQ(one.value, batch[i]) << i;
+    ASSERT_EQ(one.flags, flags[i]) << i;
+    ASSERT_NEAR(one.value, in_scene.value, 1e-6f) << i;  // the scene's object-space shaft
+    ASSERT_EQ(one.flags, in_scene.flags) << i;
+  }
 }
 
 }  // namespace
