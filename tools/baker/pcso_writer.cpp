@@ -70,8 +70,8 @@ void check_fits_version_1(const BakedImpostor& imp) {
   for (const BakedPlane& plane : imp.nodes[0].planes) {
     for (uint32_t e : plane.encodings) {
       if (e < PCSO_ENCODING_UNORM8 || e > PCSO_ENCODING_FLOAT) {
-        refuse("encoding " + std::to_string(e) +
-               " is not in format 1.0 (unorm8, unorm16, half and float are; write format 2.0)");
+        refuse(std::string("encoding ") + encoding_name(e) + " (" + std::to_string(e) +
+               ") is not in format 1.0 (unorm8, unorm16, half and float are; write format 2.0)");
       }
     }
   }
@@ -188,7 +188,8 @@ std::vector<uint8_t> serialize_pcso(const BakedImpostor& imp, uint32_t format_ma
         fill_level_record(bp.levels[k], p, node.level_begin + k, bp.encodings[k], lr);
         payload.resize(align_up(payload.size()), 0);
         const size_t start = payload.size();
-        encode_texels(bp.levels[k].image.texels, lr.encoding, &payload);
+        const CoverageImage& image = bp.levels[k].image;
+        encode_level(image.texels, image.width, image.height, lr.encoding, &payload);
         lr.payload_offset = header.payload_offset + start;
         lr.payload_size = payload.size() - start;
         lr.payload_checksum = imp_checksum64(payload.data() + start, lr.payload_size, 0);
