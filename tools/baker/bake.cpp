@@ -89,6 +89,12 @@ uint32_t node_resolution(const BakeSettings& s, const TriangleTree& tree, const 
   return static_cast<uint32_t>(std::clamp(r, 4.0, double(s.resolution)));
 }
 
+// Rasterizer sub-rows per texel of an interior node. Its coarsest answer reads level 2, a blur
+// of radius two texels, so a coverage error of 1/4 per texel along v averages out; and the
+// rasterizer's cost per small triangle is the sub-rows it crosses, so interior nodes, which
+// see every triangle again at each depth, cost a fraction of the leaves.
+constexpr uint32_t kInteriorSupersample = 4;
+
 // What one node's bake needs, set up before the per-plane work.
 struct NodeJob {
   Mesh own;  // its triangles (unused by node 0, which reads the whole mesh)
@@ -150,8 +156,11 @@ BakedImpostor bake_nodes(const LoadedMesh& loaded, const BakeSettings& settings)
       BakedPlane& bp = imp.nodes[n].planes[p];
       bp.frame = frames[p];
       CoverageImage& l0 = jobs[n].level0[p];
+      const uint32_t supersample = imp.nodes[n].child_count == 0
+                                       ? settings.supersample
+                                       : std::min(settings.supersample, kInteriorSupersample);
       l0 = rasterize_coverage(n == 0 ? mesh : jobs[n].own, imp.nodes[n].center, bp.frame,
-                              jobs[n].resolution, settings.supersample);
+                              jobs[n].resolution, supersample);
       double sum = 0;
       for (float c : l0.texels) sum += c;
       bp.covered_area = sum * l0.texel_size * l0.texel_size;
