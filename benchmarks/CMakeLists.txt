@@ -22,3 +22,9 @@ target_link_libraries(pcso_scene_benchmark PRIVATE
 target_compile_definitions(pcso_scene_benchmark PRIVATE
   PCSO_BUILD_DESCRIPTION="${CMAKE_CXX_COMPILER_ID} ${CMAKE_CXX_COMPILER_VERSION}, flags '${CMAKE_CXX_FLAGS} ${CMAKE_CXX_FLAGS_${pcso_build_type_upper}}'"
   PCSO_BUILD_TYPE="${CMAKE_BUILD_TYPE}")
+
+# The BC4 encoder on real bakes: elided blocks, libsquish against the exhaustive search, the
+# error of each and the encode time (docs/results.md, "Compression").
+add_executable(pcso_bc4_encode_stats bc4_encode_stats.cpp)
+target_link_libraries(pcso_bc4_encode_stats PRIVATE
+  impostor::impostor pcso_baker pcso_mesh_io pcso_warnings)

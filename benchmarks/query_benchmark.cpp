@@ -374,7 +374,8 @@ void bm_open(benchmark::State& state, uint32_t planes, uint32_t resolution, Open
 const std::pair<uint32_t, const char*> kEncodings[] = {{PCSO_ENCODING_UNORM8, "unorm8"},
                                                        {PCSO_ENCODING_UNORM16, "unorm16"},
                                                        {PCSO_ENCODING_HALF, "half"},
-                                                       {PCSO_ENCODING_FLOAT, "float"}};
+                                                       {PCSO_ENCODING_FLOAT, "float"},
+                                                       {PCSO_ENCODING_BC4, "bc4"}};
 
 // With --benchmark_repetitions=N, also report the fastest repetition: on a shared machine
 // the minimum is the figure least disturbed by other work.

@@ -28,32 +28,49 @@ inline uint32_t popcount64(uint64_t x) {
 #endif
 }
 
-// The stand-ins of elided blocks: e0 = e1 = 0 (every index picks e0 = 0), and e0 = e1 = 255.
-constexpr uint64_t kBc4EmptyBlock = 0;
-constexpr uint64_t kBc4FullBlock = 0xffff;
+// The stand-ins of elided blocks, as block bytes: e0 = e1 = 0 (every index picks e0 = 0),
+// then e0 = e1 = 255.
+alignas(16) constexpr unsigned char kBc4UniformBlocks[16] = {0,   0,   0, 0, 0, 0, 0, 0,
+                                                             255, 255, 0, 0, 0, 0, 0, 0};
 
 // Block `block`'s 8 bytes as a little-endian word (a uniform block's stand-in when elided).
-// `map` is the level's pcso_bc4_group array, `blocks` the stored blocks after it.
+// `map` is the level's pcso_bc4_group array, `blocks` the stored blocks after it. Without a
+// branch on the kind of block: along a silhouette it is unpredictable.
 inline uint64_t bc4_block(const unsigned char* map, const unsigned char* blocks, uint64_t block) {
   const unsigned char* group = map + (block / PCSO_BC4_GROUP_BLOCKS) * sizeof(pcso_bc4_group);
   const uint64_t stored = load_u64(group + offsetof(pcso_bc4_group, stored));
-  const uint64_t bit = uint64_t{1} << (block % PCSO_BC4_GROUP_BLOCKS);
-  if (stored & bit) {
-    uint32_t before;
-    std::memcpy(&before, group + offsetof(pcso_bc4_group, stored_before), 4);
-    const uint64_t index = uint64_t{before} + popcount64(stored & (bit - 1));
-    return load_u64(blocks + index * PCSO_BC4_BLOCK_SIZE);
-  }
   const uint64_t full = load_u64(group + offsetof(pcso_bc4_group, full));
-  return (full & bit) ? kBc4FullBlock : kBc4EmptyBlock;
+  uint32_t before;
+  std::memcpy(&before, group + offsetof(pcso_bc4_group, stored_before), 4);
+  const uint32_t k = static_cast<uint32_t>(block % PCSO_BC4_GROUP_BLOCKS);
+  const uint64_t below = stored & ((uint64_t{1} << k) - 1);
+  // An elided block's index may be one past the last stored block: only the selected
+  // address is ever read.
+  const unsigned char* stored_at =
+      blocks + (uint64_t{before} + popcount64(below)) * PCSO_BC4_BLOCK_SIZE;
+  const unsigned char* uniform_at = kBc4UniformBlocks + ((full >> k) & 1u) * PCSO_BC4_BLOCK_SIZE;
+  return load_u64((stored >> k) & 1u ? stored_at : uniform_at);
 }
 
 // The palette value q (0..255) of texel `texel` (0..15, row-major in the block) of a block:
-// integer interpolation with truncating division, as libsquish decodes BC4.
+// integer interpolation with truncating division, as libsquish decodes BC4 (pcso_bc4_palette,
+// which the tests hold this to), computed without a branch: a code is a weight of e1 out of
+// 7 or 5, the division a multiply (exact for numerators up to 7 x 255), and codes 6 and 7 of
+// the second mode select 0 and 255.
 inline uint32_t bc4_value(uint64_t block, uint32_t texel) {
-  return pcso_bc4_palette(static_cast<uint32_t>(block & 0xff),
-                          static_cast<uint32_t>((block >> 8) & 0xff),
-                          static_cast<uint32_t>(block >> (16 + 3 * texel)) & 7u);
+  const uint32_t e0 = static_cast<uint32_t>(block & 0xff);
+  const uint32_t e1 = static_cast<uint32_t>((block >> 8) & 0xff);
+  const uint32_t code = static_cast<uint32_t>(block >> (16 + 3 * texel)) & 7u;
+  const bool seven = e0 > e1;
+  const uint32_t steps = seven ? 7u : 5u;
+  // Weight of e1: code 0 -> 0, 1 -> steps, c >= 2 -> c - 1 (clamped: codes 6, 7 of the
+  // second mode, whose interpolation is not used).
+  const uint32_t weight = code == 0 ? 0u : code == 1 ? steps : code - 1;
+  const uint32_t j = weight < steps ? weight : steps;
+  const uint32_t numerator = (steps - j) * e0 + j * e1;
+  const uint32_t interpolated = (numerator * (seven ? 9363u : 13108u)) >> 16;
+  const bool extreme = !seven && code >= 6;
+  return extreme ? (code == 6 ? 0u : 255u) : interpolated;
 }
 
 // All 16 palette values of a block, row-major (what squish::Decompress gives for kBc4).
