@@ -2,11 +2,13 @@
 // prints figures.
 //
 //   build-perf/benchmarks/pcso_query_benchmark [--mesh PATH] [--planes P] [--resolution N]
-//                                              [benchmark flags]
+//                                              [--asset-cache DIR] [benchmark flags]
 //
 // Assets are baked at start-up with the real baker (the default BakeSettings unless --planes
 // or --resolution say otherwise; one bake per encoding, only those the selected benchmarks
-// use), from a generated blob or from --mesh. Every query
+// use), from a generated blob or from --mesh; with --asset-cache DIR, a bake is read from DIR
+// when an earlier run left it there (named by mesh, planes, resolution and encoding) and
+// written there otherwise, so that runs under valgrind need not bake. Every query
 // benchmark walks a fixed, seeded set of shafts around the object, so successive runs and
 // builds time the same work:
 //   query/KIND/ENC         one imp_asset_query call per shaft
@@ -31,6 +33,9 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <map>
 #include <memory>
 #include <random>
@@ -38,6 +43,7 @@
 #include <string>
 #include <vector>
 
+#include "atomic_file.h"
 #include "bake.h"
 #include "impostor/impostor.h"
 #include "impostor/impostor.hpp"
@@ -53,6 +59,7 @@ struct Options {
   std::string mesh_path;  // empty: the generated blob
   uint32_t planes = pcso::BakeSettings{}.planes;
   uint32_t resolution = pcso::BakeSettings{}.resolution;
+  std::string asset_cache;  // empty: bake every run
 };
 Options g_options;
 
@@ -101,6 +108,16 @@ const pcso::LoadedMesh& mesh() {
   return m;
 }
 
+// Where --asset-cache keeps the bake of `encoding` ("" without the option).
+std::string cache_path(uint32_t encoding) {
+  if (g_options.asset_cache.empty()) return "";
+  const std::string mesh_name = g_options.mesh_path.empty()
+                                    ? std::string("blob")
+                                    : std::filesystem::path(g_options.mesh_path).stem().string();
+  return g_options.asset_cache + "/" + mesh_name + "-" + std::to_string(g_options.planes) + "x" +
+         std::to_string(g_options.resolution) + "-encoding" + std::to_string(encoding) + ".pcso";
+}
+
 struct BakedAsset {
   std::vector<uint8_t> bytes;
   impostor::Asset asset;
@@ -117,7 +134,14 @@ const BakedAsset& baked(uint32_t encoding) {
     settings.resolution = g_options.resolution;
     settings.encoding = encoding;
     slot = std::make_unique<BakedAsset>();
-    slot->bytes = pcso::bake_impostor(mesh(), settings);
+    const std::string cached = cache_path(encoding);
+    if (!cached.empty() && std::filesystem::exists(cached)) {
+      std::ifstream in(cached, std::ios::binary);
+      slot->bytes.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+    } else {
+      slot->bytes = pcso::bake_impostor(mesh(), settings);
+      if (!cached.empty()) pcso::write_file_atomic(cached, slot->bytes);
+    }
     slot->asset = impostor::Asset::open_memory(slot->bytes.data(), slot->bytes.size());
     // What is timed, on stderr (the benchmark table goes to stdout).
     const imp_asset_info info = slot->asset.info();
@@ -553,6 +577,8 @@ int main(int argc, char** argv) {
       g_options.planes = static_cast<uint32_t>(std::strtoul(argv[++i], nullptr, 10));
     } else if (arg == "--resolution" && i + 1 < argc) {
       g_options.resolution = static_cast<uint32_t>(std::strtoul(argv[++i], nullptr, 10));
+    } else if (arg == "--asset-cache" && i + 1 < argc) {
+      g_options.asset_cache = argv[++i];
     } else if (arg == "--profile" && i + 2 < argc) {
       profile = argv[++i];
       passes = std::atoi(argv[++i]);
@@ -560,9 +586,10 @@ int main(int argc, char** argv) {
       profile_out = argv[++i];
     } else {
       std::fprintf(stderr,
-                   "usage: %s [--mesh PATH] [--planes P] [--resolution N] "
+                   "usage: %s [--mesh PATH] [--planes P] [--resolution N] [--asset-cache DIR] "
                    "[--benchmark_filter=REGEX ...]\n"
-                   "       %s [--mesh PATH] [--planes P] [--resolution N] --profile "
+                   "       %s [--mesh PATH] [--planes P] [--resolution N] [--asset-cache DIR] "
+                   "--profile "
                    "MODE/KIND/ENCODING PASSES\n"
                    "          [--profile-out FILE]\n",
                    argv[0], argv[0]);

@@ -5,6 +5,9 @@
 
 #include <cstdint>
 #include <cstring>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #include "pcso_format.h"
 
@@ -49,33 +52,77 @@ inline uint64_t bc4_block(const unsigned char* map, const unsigned char* blocks,
   const unsigned char* stored_at =
       blocks + (uint64_t{before} + popcount64(below)) * PCSO_BC4_BLOCK_SIZE;
   const unsigned char* uniform_at = kBc4UniformBlocks + ((full >> k) & 1u) * PCSO_BC4_BLOCK_SIZE;
-  return load_u64((stored >> k) & 1u ? stored_at : uniform_at);
+  // A select by mask: written as a conditional, compilers emit a branch.
+  const uintptr_t take_stored = uintptr_t{0} - static_cast<uintptr_t>((stored >> k) & 1u);
+  const uintptr_t address = (reinterpret_cast<uintptr_t>(stored_at) & take_stored) |
+                            (reinterpret_cast<uintptr_t>(uniform_at) & ~take_stored);
+  return load_u64(reinterpret_cast<const unsigned char*>(address));
 }
 
 // The palette value q (0..255) of texel `texel` (0..15, row-major in the block) of a block:
 // integer interpolation with truncating division, as libsquish decodes BC4 (pcso_bc4_palette,
-// which the tests hold this to), computed without a branch: a code is a weight of e1 out of
-// 7 or 5, the division a multiply (exact for numerators up to 7 x 255), and codes 6 and 7 of
-// the second mode select 0 and 255.
+// which the tests hold this to). In arithmetic only, without a branch (along a silhouette
+// the mode and the code are unpredictable, and compilers turn conditionals into branches):
+// a code is a weight of e1 out of 7 or 5 steps, the division a multiply (exact for
+// numerators up to 7 x 255), and codes 6 and 7 of the second mode are 0 and 255.
 inline uint32_t bc4_value(uint64_t block, uint32_t texel) {
   const uint32_t e0 = static_cast<uint32_t>(block & 0xff);
   const uint32_t e1 = static_cast<uint32_t>((block >> 8) & 0xff);
   const uint32_t code = static_cast<uint32_t>(block >> (16 + 3 * texel)) & 7u;
-  const bool seven = e0 > e1;
-  const uint32_t steps = seven ? 7u : 5u;
-  // Weight of e1: code 0 -> 0, 1 -> steps, c >= 2 -> c - 1 (clamped: codes 6, 7 of the
+  const uint32_t seven = static_cast<uint32_t>(e0 > e1);  // 1: six interpolants
+  const uint32_t steps = 5u + 2u * seven;
+  // Weight of e1: code 0 -> 0, 1 -> steps, c >= 2 -> c - 1; clamped to steps (code 7 of the
   // second mode, whose interpolation is not used).
-  const uint32_t weight = code == 0 ? 0u : code == 1 ? steps : code - 1;
-  const uint32_t j = weight < steps ? weight : steps;
+  const uint32_t weight =
+      code - 1u + static_cast<uint32_t>(code == 0) + static_cast<uint32_t>(code == 1) * steps;
+  const uint32_t j = weight - static_cast<uint32_t>(weight > steps);
   const uint32_t numerator = (steps - j) * e0 + j * e1;
-  const uint32_t interpolated = (numerator * (seven ? 9363u : 13108u)) >> 16;
-  const bool extreme = !seven && code >= 6;
-  return extreme ? (code == 6 ? 0u : 255u) : interpolated;
+  const uint32_t interpolated = (numerator * (13108u - seven * (13108u - 9363u))) >> 16;
+  const uint32_t extreme = uint32_t{0} - ((1u - seven) & static_cast<uint32_t>(code >= 6));
+  return (interpolated & ~extreme) | ((code & 1u) * 255u & extreme);
 }
 
-// All 16 palette values of a block, row-major (what squish::Decompress gives for kBc4).
+#if defined(__SSE2__)
+// The 8 palette values of a block at once (entry c in 16-bit lane c), the same arithmetic as
+// bc4_value: for lookups that read several texels of one block.
+inline __m128i bc4_palette(uint64_t block) {
+  const int e0 = static_cast<int>(block & 0xff), e1 = static_cast<int>((block >> 8) & 0xff);
+  const __m128i seven = _mm_set1_epi16(static_cast<short>(-(e0 > e1)));  // all ones: 7 steps
+  // Weight of e1 per code, each mode (codes 6, 7 of the second clamped, then replaced).
+  const __m128i weight =
+      _mm_or_si128(_mm_and_si128(seven, _mm_setr_epi16(0, 7, 1, 2, 3, 4, 5, 6)),
+                   _mm_andnot_si128(seven, _mm_setr_epi16(0, 5, 1, 2, 3, 4, 5, 5)));
+  const __m128i steps = _mm_or_si128(_mm_and_si128(seven, _mm_set1_epi16(7)),
+                                     _mm_andnot_si128(seven, _mm_set1_epi16(5)));
+  const __m128i numerator =
+      _mm_add_epi16(_mm_mullo_epi16(_mm_sub_epi16(steps, weight), _mm_set1_epi16(short(e0))),
+                    _mm_mullo_epi16(weight, _mm_set1_epi16(short(e1))));  // <= 7 x 255
+  const __m128i reciprocal = _mm_or_si128(_mm_and_si128(seven, _mm_set1_epi16(9363)),
+                                          _mm_andnot_si128(seven, _mm_set1_epi16(13108)));
+  const __m128i interpolated = _mm_mulhi_epu16(numerator, reciprocal);  // (n x r) >> 16
+  const __m128i extremes = _mm_andnot_si128(seven, _mm_setr_epi16(0, 0, 0, 0, 0, 0, -1, -1));
+  return _mm_or_si128(_mm_andnot_si128(extremes, interpolated),
+                      _mm_and_si128(extremes, _mm_setr_epi16(0, 0, 0, 0, 0, 0, 0, 255)));
+}
+
+// Palette entries as a table to index by code.
+struct Bc4Palette {
+  alignas(16) uint16_t q[8];
+  explicit Bc4Palette(uint64_t block) {
+    _mm_store_si128(reinterpret_cast<__m128i*>(q), bc4_palette(block));
+  }
+  uint32_t at(uint64_t block, uint32_t texel) const { return q[(block >> (16 + 3 * texel)) & 7u]; }
+};
+#endif
+
+// All 16 palette values of a block, row-major (what libsquish decodes).
 inline void bc4_decode_block(uint64_t block, uint8_t out[16]) {
+#if defined(__SSE2__)
+  const Bc4Palette palette(block);
+  for (uint32_t t = 0; t < 16; ++t) out[t] = static_cast<uint8_t>(palette.at(block, t));
+#else
   for (uint32_t t = 0; t < 16; ++t) out[t] = static_cast<uint8_t>(bc4_value(block, t));
+#endif
 }
 
 // A BC4 level's addressing: map, blocks and blocks per row.

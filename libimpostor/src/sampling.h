@@ -198,11 +198,21 @@ inline __m128 load_quad_bc4(const Level& level, __m128 f, __m128& frac) {
   const uint64_t w10 = tx == 3 ? bc4_block(map, blocks, b + 1) : w00;
   const uint64_t w01 = ty == 3 ? bc4_block(map, blocks, b + bx) : w00;
   const uint64_t w11 = tx == 3 ? (ty == 3 ? bc4_block(map, blocks, b + bx + 1) : w10) : w01;
-  const __m128i q = _mm_setr_epi32(static_cast<int>(bc4_value(w00, ty * 4 + tx)),
-                                   static_cast<int>(bc4_value(w10, ty * 4 + tx1)),
-                                   static_cast<int>(bc4_value(w01, ty1 * 4 + tx)),
-                                   static_cast<int>(bc4_value(w11, ty1 * 4 + tx1)));
-  return _mm_cvtepi32_ps(q);
+  uint32_t c00, c10, c01, c11;
+  if (w10 == w00 && w01 == w00 && w11 == w00) {  // one block (or equal ones): one palette
+    const Bc4Palette palette(w00);
+    c00 = palette.at(w00, ty * 4 + tx);
+    c10 = palette.at(w00, ty * 4 + tx1);
+    c01 = palette.at(w00, ty1 * 4 + tx);
+    c11 = palette.at(w00, ty1 * 4 + tx1);
+  } else {
+    c00 = bc4_value(w00, ty * 4 + tx);
+    c10 = bc4_value(w10, ty * 4 + tx1);
+    c01 = bc4_value(w01, ty1 * 4 + tx);
+    c11 = bc4_value(w11, ty1 * 4 + tx1);
+  }
+  return _mm_cvtepi32_ps(_mm_setr_epi32(static_cast<int>(c00), static_cast<int>(c10),
+                                        static_cast<int>(c01), static_cast<int>(c11)));
 }
 
 // blend() on a quad, with ax and ay in lanes 1 and 2 of `frac`: the same operations.
