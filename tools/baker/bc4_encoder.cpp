@@ -4,6 +4,7 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <array>
 #include <cstdlib>
 #include <cstring>
 
@@ -44,7 +45,7 @@ struct Histogram {
 
 // Squared error of the values against an ascending palette, each on its nearest entry; stops
 // (returning a value >= bound) as soon as the sum reaches `bound`.
-uint32_t palette_error(const Histogram& h, const int palette[8], uint32_t bound) {
+uint32_t palette_error(const Histogram& h, const uint8_t palette[8], uint32_t bound) {
   uint32_t error = 0;
   int j = 0;
   for (int k = 0; k < h.n; ++k) {
@@ -57,17 +58,25 @@ uint32_t palette_error(const Histogram& h, const int palette[8], uint32_t bound)
   return error;
 }
 
-// The palette of (e0, e1) in ascending order.
-void sorted_palette(uint32_t e0, uint32_t e1, int out[8]) {
-  int p[8];
-  for (uint32_t c = 0; c < 8; ++c) p[c] = static_cast<int>(pcso_bc4_palette(e0, e1, c));
-  if (e0 > e1) {  // e1, p7 .. p2, e0
-    const int order[8] = {1, 7, 6, 5, 4, 3, 2, 0};
-    for (int i = 0; i < 8; ++i) out[i] = p[order[i]];
-  } else {  // 0, e0, p2 .. p5, e1, 255
-    const int order[8] = {6, 0, 2, 3, 4, 5, 1, 7};
-    for (int i = 0; i < 8; ++i) out[i] = p[order[i]];
-  }
+// The palette of every endpoint pair (e0, e1), at 256 e0 + e1, in ascending order: the search
+// visits most pairs for every block, so it is computed once (512 KiB).
+const std::vector<std::array<uint8_t, 8>>& sorted_palettes() {
+  static const std::vector<std::array<uint8_t, 8>> table = [] {
+    std::vector<std::array<uint8_t, 8>> t(65536);
+    for (uint32_t e0 = 0; e0 < 256; ++e0) {
+      for (uint32_t e1 = 0; e1 < 256; ++e1) {
+        // e0 > e1: e1, p7 .. p2, e0; otherwise 0, e0, p2 .. p5, e1, 255.
+        static const uint32_t seven[8] = {1, 7, 6, 5, 4, 3, 2, 0};
+        static const uint32_t five[8] = {6, 0, 2, 3, 4, 5, 1, 7};
+        const uint32_t* order = e0 > e1 ? seven : five;
+        for (int i = 0; i < 8; ++i) {
+          t[e0 * 256 + e1][size_t(i)] = static_cast<uint8_t>(pcso_bc4_palette(e0, e1, order[i]));
+        }
+      }
+    }
+    return t;
+  }();
+  return table;
 }
 
 // The block of endpoints (e0, e1) with each texel on its nearest palette entry.
@@ -137,9 +146,9 @@ uint64_t bc4_squish_block(const Bc4Texels& t) {
 
 bool bc4_exhaustive_block(const Bc4Texels& t, uint32_t bound, uint64_t* block) {
   const Histogram h(t);
+  const std::vector<std::array<uint8_t, 8>>& palettes = sorted_palettes();
   uint32_t best = bound, best_e0 = 0, best_e1 = 0;
   bool found = false;
-  int palette[8];
   // Palettes in [lo, hi]: e0 > e1 spans [e1, e0]; e0 <= e1 spans [e0, e1] plus 0 and 255.
   // The bounds only grow as lo rises and as hi falls, so each loop stops at the first pair
   // they rule out.
@@ -151,8 +160,7 @@ bool bc4_exhaustive_block(const Bc4Texels& t, uint32_t bound, uint64_t* block) {
         if (below + above_bound(h, hi, five) >= best) break;
         const uint32_t e0 = static_cast<uint32_t>(five ? lo : hi);
         const uint32_t e1 = static_cast<uint32_t>(five ? hi : lo);
-        sorted_palette(e0, e1, palette);
-        const uint32_t error = palette_error(h, palette, best);
+        const uint32_t error = palette_error(h, palettes[e0 * 256 + e1].data(), best);
         if (error < best) {
           best = error;
           best_e0 = e0;
