@@ -154,7 +154,8 @@ void register_info_types(py::module_& m) {
           "Levels per plane")
       .def_property_readonly(
           "setting_encoding", [](const AssetInfo& i) { return i.raw.setting_encoding; },
-          "Texel encoding (ENCODING_UNORM8, ENCODING_UNORM16, ENCODING_HALF, ENCODING_FLOAT)")
+          "Texel encoding (ENCODING_UNORM8, ENCODING_UNORM16, ENCODING_HALF, ENCODING_FLOAT, "
+          "ENCODING_BC4)")
       .def_property_readonly(
           "setting_supersample", [](const AssetInfo& i) { return i.raw.setting_supersample; },
           "Rasterizer sub-rows per texel")

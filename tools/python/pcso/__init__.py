@@ -8,6 +8,7 @@ guide.
 """
 
 from ._pcso import (
+    ENCODING_BC4,
     ENCODING_FLOAT,
     ENCODING_HALF,
     ENCODING_UNORM8,

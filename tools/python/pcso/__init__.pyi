@@ -1,6 +1,7 @@
 """Type stubs of the pcso package: everything comes from the extension pcso._pcso."""
 
 from ._pcso import (
+    ENCODING_BC4 as ENCODING_BC4,
     ENCODING_FLOAT as ENCODING_FLOAT,
     ENCODING_HALF as ENCODING_HALF,
     ENCODING_UNORM8 as ENCODING_UNORM8,

@@ -31,6 +31,7 @@ ENCODING_UNORM8: int
 ENCODING_UNORM16: int
 ENCODING_HALF: int
 ENCODING_FLOAT: int
+ENCODING_BC4: int
 
 class Error(Exception):
     """A failure of libimpostor, the baker or the EXR tools: str(e) names the file and the
