@@ -5,6 +5,9 @@
 
 #include <cstdint>
 #include <cstring>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #include "pcso_format.h"
 
@@ -28,37 +31,98 @@ inline uint32_t popcount64(uint64_t x) {
 #endif
 }
 
-// The stand-ins of elided blocks: e0 = e1 = 0 (every index picks e0 = 0), and e0 = e1 = 255.
-constexpr uint64_t kBc4EmptyBlock = 0;
-constexpr uint64_t kBc4FullBlock = 0xffff;
+// The stand-ins of elided blocks, as block bytes: e0 = e1 = 0 (every index picks e0 = 0),
+// then e0 = e1 = 255.
+alignas(16) constexpr unsigned char kBc4UniformBlocks[16] = {0,   0,   0, 0, 0, 0, 0, 0,
+                                                             255, 255, 0, 0, 0, 0, 0, 0};
 
 // Block `block`'s 8 bytes as a little-endian word (a uniform block's stand-in when elided).
-// `map` is the level's pcso_bc4_group array, `blocks` the stored blocks after it.
+// `map` is the level's pcso_bc4_group array, `blocks` the stored blocks after it. Without a
+// branch on the kind of block: along a silhouette it is unpredictable.
 inline uint64_t bc4_block(const unsigned char* map, const unsigned char* blocks, uint64_t block) {
   const unsigned char* group = map + (block / PCSO_BC4_GROUP_BLOCKS) * sizeof(pcso_bc4_group);
   const uint64_t stored = load_u64(group + offsetof(pcso_bc4_group, stored));
-  const uint64_t bit = uint64_t{1} << (block % PCSO_BC4_GROUP_BLOCKS);
-  if (stored & bit) {
-    uint32_t before;
-    std::memcpy(&before, group + offsetof(pcso_bc4_group, stored_before), 4);
-    const uint64_t index = uint64_t{before} + popcount64(stored & (bit - 1));
-    return load_u64(blocks + index * PCSO_BC4_BLOCK_SIZE);
-  }
   const uint64_t full = load_u64(group + offsetof(pcso_bc4_group, full));
-  return (full & bit) ? kBc4FullBlock : kBc4EmptyBlock;
+  uint32_t before;
+  std::memcpy(&before, group + offsetof(pcso_bc4_group, stored_before), 4);
+  const uint32_t k = static_cast<uint32_t>(block % PCSO_BC4_GROUP_BLOCKS);
+  const uint64_t below = stored & ((uint64_t{1} << k) - 1);
+  // An elided block's index may be one past the last stored block: only the selected
+  // address is ever read.
+  const unsigned char* stored_at =
+      blocks + (uint64_t{before} + popcount64(below)) * PCSO_BC4_BLOCK_SIZE;
+  const unsigned char* uniform_at = kBc4UniformBlocks + ((full >> k) & 1u) * PCSO_BC4_BLOCK_SIZE;
+  // A select by mask: written as a conditional, compilers emit a branch.
+  const uintptr_t take_stored = uintptr_t{0} - static_cast<uintptr_t>((stored >> k) & 1u);
+  const uintptr_t address = (reinterpret_cast<uintptr_t>(stored_at) & take_stored) |
+                            (reinterpret_cast<uintptr_t>(uniform_at) & ~take_stored);
+  return load_u64(reinterpret_cast<const unsigned char*>(address));
 }
 
 // The palette value q (0..255) of texel `texel` (0..15, row-major in the block) of a block:
-// integer interpolation with truncating division, as libsquish decodes BC4.
+// integer interpolation with truncating division, as libsquish decodes BC4 (pcso_bc4_palette,
+// which the tests hold this to). In arithmetic only, without a branch (along a silhouette
+// the mode and the code are unpredictable, and compilers turn conditionals into branches):
+// a code is a weight of e1 out of 7 or 5 steps, the division a multiply (exact for
+// numerators up to 7 x 255), and codes 6 and 7 of the second mode are 0 and 255.
 inline uint32_t bc4_value(uint64_t block, uint32_t texel) {
-  return pcso_bc4_palette(static_cast<uint32_t>(block & 0xff),
-                          static_cast<uint32_t>((block >> 8) & 0xff),
-                          static_cast<uint32_t>(block >> (16 + 3 * texel)) & 7u);
+  const uint32_t e0 = static_cast<uint32_t>(block & 0xff);
+  const uint32_t e1 = static_cast<uint32_t>((block >> 8) & 0xff);
+  const uint32_t code = static_cast<uint32_t>(block >> (16 + 3 * texel)) & 7u;
+  const uint32_t seven = static_cast<uint32_t>(e0 > e1);  // 1: six interpolants
+  const uint32_t steps = 5u + 2u * seven;
+  // Weight of e1: code 0 -> 0, 1 -> steps, c >= 2 -> c - 1; clamped to steps (code 7 of the
+  // second mode, whose interpolation is not used).
+  const uint32_t weight =
+      code - 1u + static_cast<uint32_t>(code == 0) + static_cast<uint32_t>(code == 1) * steps;
+  const uint32_t j = weight - static_cast<uint32_t>(weight > steps);
+  const uint32_t numerator = (steps - j) * e0 + j * e1;
+  const uint32_t interpolated = (numerator * (13108u - seven * (13108u - 9363u))) >> 16;
+  const uint32_t extreme = uint32_t{0} - ((1u - seven) & static_cast<uint32_t>(code >= 6));
+  return (interpolated & ~extreme) | ((code & 1u) * 255u & extreme);
 }
 
-// All 16 palette values of a block, row-major (what squish::Decompress gives for kBc4).
+#if defined(__SSE2__)
+// The 8 palette values of a block at once (entry c in 16-bit lane c), the same arithmetic as
+// bc4_value: for lookups that read several texels of one block.
+inline __m128i bc4_palette(uint64_t block) {
+  const int e0 = static_cast<int>(block & 0xff), e1 = static_cast<int>((block >> 8) & 0xff);
+  const __m128i seven = _mm_set1_epi16(static_cast<short>(-(e0 > e1)));  // all ones: 7 steps
+  // Weight of e1 per code, each mode (codes 6, 7 of the second clamped, then replaced).
+  const __m128i weight =
+      _mm_or_si128(_mm_and_si128(seven, _mm_setr_epi16(0, 7, 1, 2, 3, 4, 5, 6)),
+                   _mm_andnot_si128(seven, _mm_setr_epi16(0, 5, 1, 2, 3, 4, 5, 5)));
+  const __m128i steps = _mm_or_si128(_mm_and_si128(seven, _mm_set1_epi16(7)),
+                                     _mm_andnot_si128(seven, _mm_set1_epi16(5)));
+  const __m128i numerator =
+      _mm_add_epi16(_mm_mullo_epi16(_mm_sub_epi16(steps, weight), _mm_set1_epi16(short(e0))),
+                    _mm_mullo_epi16(weight, _mm_set1_epi16(short(e1))));  // <= 7 x 255
+  const __m128i reciprocal = _mm_or_si128(_mm_and_si128(seven, _mm_set1_epi16(9363)),
+                                          _mm_andnot_si128(seven, _mm_set1_epi16(13108)));
+  const __m128i interpolated = _mm_mulhi_epu16(numerator, reciprocal);  // (n x r) >> 16
+  const __m128i extremes = _mm_andnot_si128(seven, _mm_setr_epi16(0, 0, 0, 0, 0, 0, -1, -1));
+  return _mm_or_si128(_mm_andnot_si128(extremes, interpolated),
+                      _mm_and_si128(extremes, _mm_setr_epi16(0, 0, 0, 0, 0, 0, 0, 255)));
+}
+
+// Palette entries as a table to index by code.
+struct Bc4Palette {
+  alignas(16) uint16_t q[8];
+  explicit Bc4Palette(uint64_t block) {
+    _mm_store_si128(reinterpret_cast<__m128i*>(q), bc4_palette(block));
+  }
+  uint32_t at(uint64_t block, uint32_t texel) const { return q[(block >> (16 + 3 * texel)) & 7u]; }
+};
+#endif
+
+// All 16 palette values of a block, row-major (what libsquish decodes).
 inline void bc4_decode_block(uint64_t block, uint8_t out[16]) {
+#if defined(__SSE2__)
+  const Bc4Palette palette(block);
+  for (uint32_t t = 0; t < 16; ++t) out[t] = static_cast<uint8_t>(palette.at(block, t));
+#else
   for (uint32_t t = 0; t < 16; ++t) out[t] = static_cast<uint8_t>(bc4_value(block, t));
+#endif
 }
 
 // A BC4 level's addressing: map, blocks and blocks per row.
