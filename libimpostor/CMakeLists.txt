@@ -21,6 +21,7 @@ add_library(impostor ${impostor_library_type}
   src/checksum.cpp
   src/platform_posix.cpp
   src/query.cpp
+  src/query_lanes.cpp
   src/result.cpp
   src/scene.cpp
   src/shaft.cpp)

@@ -605,3 +605,102 @@ TEST(RuntimeBaked, EndpointInsideFlagFollowsTheGrownBoxAtBothEnds) {
 }
 
 }  // namespace
+
+// Batches run on one shaft at a time, four (SSE2) or eight (AVX2) at a time (imp_simd); every
+// path must give the scalar path's bits, values and flags, for every encoding, kind and
+// plane set (with and without the candidate table), with shafts that the lane kernels treat
+// apart: axis-parallel directions, ends inside or on the box, short shafts, shafts that miss,
+// and batch lengths that leave a partial block. Scenes too (their leaves test four instance
+// boxes at once).
+TEST(RuntimeBaked, EverySimdPathAnswersExactlyLikeTheScalarOne) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<float> unit(-1.0f, 1.0f), radius(0.0f, 0.6f);
+  std::vector<imp_shaft> shafts;
+  for (int i = 0; i < 500; ++i) {
+    const float spread = (i % 5 == 0) ? 0.7f : 4.0f;  // some ends inside the box
+    std::array<float, 3> a = {spread * unit(rng), spread * unit(rng), spread * unit(rng)};
+    std::array<float, 3> b = {-a[0] + unit(rng), -a[1] + unit(rng), -a[2] + unit(rng)};
+    if (i % 7 == 0) b[i % 3] = a[i % 3];             // an axis-parallel direction
+    if (i % 11 == 0) b = {a[0] + 0.3f, a[1], a[2]};  // short, along x
+    if (i % 13 == 0) {                               // moved beside the box: culled
+      a[1] += 12.0f;
+      b[1] += 12.0f;
+    }
+    switch (i % 3) {
+      case 0: shafts.push_back(impostor::Shaft::point_to_point(a, b)); break;
+      case 1: shafts.push_back(impostor::Shaft::point_to_sphere(a, b, radius(rng))); break;
+      default: shafts.push_back(impostor::Shaft::sphere_to_sphere(a, radius(rng), b, radius(rng)));
+    }
+  }
+  // The same shafts sorted by kind, so that each batch kind takes its own loop (the first
+  // shaft chooses), and a batch that starts with a cone.
+  std::vector<imp_shaft> by_kind;
+  for (int kind = 0; kind < 3; ++kind) {
+    for (size_t i = static_cast<size_t>(kind); i < shafts.size(); i += 3)
+      by_kind.push_back(shafts[i]);
+  }
+  std::vector<imp_shaft> cone_first(by_kind.begin() + 167, by_kind.end());
+
+  auto answers = [](auto& object, const std::vector<imp_shaft>& set, uint32_t simd) {
+    imp_query_config config = imp_query_config_default();
+    config.simd = simd;
+    std::vector<float> values(set.size());
+    std::vector<uint32_t> flags(set.size());
+    object.query_batch(set, values.data(), flags.data(), &config);
+    return std::make_pair(values, flags);
+  };
+  for (uint32_t planes : {16u, 144u}) {
+    for (uint32_t encoding :
+         {PCSO_ENCODING_UNORM8, PCSO_ENCODING_UNORM16, PCSO_ENCODING_HALF, PCSO_ENCODING_FLOAT}) {
+      pcso::BakeSettings settings;
+      settings.planes = planes;
+      settings.resolution = 32;
+      settings.encoding = encoding;
+      const std::vector<uint8_t> bytes = pcso::bake_impostor(boxes(), settings);
+      const impostor::Asset asset = impostor::Asset::open_memory(bytes.data(), bytes.size());
+      impostor::Scene scene;
+      for (int k = 0; k < 9; ++k) {  // overlapping instances: leaves of several
+        scene.add(asset, similarity(0.5 + 0.1 * k, {0, 0, 1}, 0.7 * k,
+                                    {0.4 * (k % 3) - 0.4, 0.4 * (k / 3) - 0.4, 0}));
+      }
+      scene.commit();
+      for (const std::vector<imp_shaft>* set : {&shafts, &by_kind, &cone_first}) {
+        for (size_t length : {set->size(), size_t{1}, size_t{5}, size_t{13}}) {
+          const std::vector<imp_shaft> batch(set->begin(),
+                                             set->begin() + static_cast<ptrdiff_t>(length));
+          const auto scalar = answers(asset, batch, IMP_SIMD_SCALAR);
+          const auto scene_scalar = answers(scene, batch, IMP_SIMD_SCALAR);
+          int met = 0;
+          for (uint32_t i = 0; i < batch.size(); ++i)
+            met += (scalar.second[i] & IMP_FLAG_CULLED) == 0 && scalar.first[i] < 1.0f;
+          if (length == set->size()) {
+            EXPECT_GT(met, 50) << "the set should reach the occluders";
+          }
+          for (uint32_t simd : {IMP_SIMD_SSE2, IMP_SIMD_AVX2, IMP_SIMD_AUTO}) {
+            const auto lanes = answers(asset, batch, simd);
+            const auto scene_lanes = answers(scene, batch, simd);
+            for (size_t i = 0; i < batch.size(); ++i) {
+              ASSERT_EQ(lanes.first[i], scalar.first[i])
+                  << planes << " planes, encoding " << encoding << ", simd " << simd << ", " << i;
+              ASSERT_EQ(lanes.second[i], scalar.second[i])
+                  << planes << " planes, encoding " << encoding << ", simd " << simd << ", " << i;
+              ASSERT_EQ(scene_lanes.first[i], scene_scalar.first[i]) << "scene, simd " << simd;
+              ASSERT_EQ(scene_lanes.second[i], scene_scalar.second[i]) << "scene, simd " << simd;
+            }
+          }
+        }
+      }
+    }
+  }
+}
+
+TEST(RuntimeBaked, RejectsAnUnknownSimdPath) {
+  const std::vector<uint8_t> bytes = pcso::bake_impostor(square(1.0), pcso::BakeSettings{});
+  const impostor::Asset asset = impostor::Asset::open_memory(bytes.data(), bytes.size());
+  imp_query_config config = imp_query_config_default();
+  config.simd = IMP_SIMD_AVX2 + 1;
+  const imp_shaft shaft = impostor::Shaft::point_to_point({0, 0, -2}, {0, 0, 2});
+  float v = 0;
+  EXPECT_EQ(imp_asset_query_batch(asset.get(), &config, &shaft, 1, &v, nullptr),
+            IMP_ERROR_INVALID_ARGUMENT);
+}

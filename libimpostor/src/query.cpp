@@ -13,37 +13,15 @@
 #endif
 
 #include "error.h"
+#include "lanes.h"
 #include "query.h"
+#include "query_lanes.h"
 #include "sampling.h"
 
 namespace impostor::detail {
 namespace {
 
 constexpr float kPi = 3.14159265358979f;
-
-// Index of the lowest set bit of a non-zero mask.
-inline uint32_t lowest_bit(uint32_t mask) {
-#if defined(__GNUC__)
-  return static_cast<uint32_t>(__builtin_ctz(mask));
-#else
-  uint32_t i = 0;
-  while (!(mask & 1u)) {
-    mask >>= 1;
-    ++i;
-  }
-  return i;
-#endif
-}
-
-// Step 1: the Minkowski cull, plus the regime flags that depend on the box. Returns false
-// when the centre line misses the grown box within [t0, t1].
-PCSO_INTERNAL_ALWAYS_INLINE bool cull_and_classify(const imp_asset& a, const imp_shaft& s,
-                                                   uint32_t& flags) {
-  if (cull_box(a.box, s) == kCulled) return false;
-  if (endpoint_inside(a.box, s, a.contact_margin)) flags |= IMP_FLAG_ENDPOINT_INSIDE;
-  if (s.t1 - s.t0 < a.diagonal) flags |= IMP_FLAG_SHORT_SHAFT;
-  return true;
-}
 
 // What every plane of one query needs from the shaft: oc = origin - centre and the
 // direction d, once per query.
@@ -368,18 +346,6 @@ PCSO_INTERNAL_ALWAYS_INLINE float occlusion_met(const imp_asset& a, const QueryP
   return fallback_occlusion<Encoding>(a, q, s, frame, flags);
 }
 
-// The whole query against one impostor, inlined into the batch loop (one copy per
-// encoding), so a batch pays no call per shaft.
-template <uint32_t Encoding>
-PCSO_INTERNAL_ALWAYS_INLINE float occlusion_as(const imp_asset& a, const QueryParams& q,
-                                               const imp_shaft& s, uint32_t& flags) {
-  if (!cull_and_classify(a, s, flags)) {
-    flags |= IMP_FLAG_CULLED;
-    return 0.0f;
-  }
-  return occlusion_met<Encoding>(a, q, s, flags);
-}
-
 // One function per encoding for single queries (the scene's too), each with steps 2 to 4
 // inlined into it.
 template <uint32_t Encoding>
@@ -461,17 +427,16 @@ inline bool pipeline_fits(const imp_asset& a, const QueryParams& q) {
          (q.auto_threshold && a.candidates.side != 0 && a.candidates.max_list <= kChunk);
 }
 
-// First half. Precondition: pipeline_fits(a, q).
+// First half, for a shaft that the batch's first step (ShaftClassifier) has culled or let
+// through with `flags`. Precondition: pipeline_fits(a, q).
 template <uint32_t Encoding>
 PCSO_INTERNAL_ALWAYS_INLINE void start_query(const imp_asset& a, const QueryParams& q,
-                                             const imp_shaft& s, PendingQuery& out) {
-  out.flags = 0;
+                                             const imp_shaft& s, bool met, uint32_t flags,
+                                             PendingQuery& out) {
+  out.flags = flags;
   out.done = true;
   out.occlusion = 0.0f;
-  if (!cull_and_classify(a, s, out.flags)) {
-    out.flags |= IMP_FLAG_CULLED;
-    return;
-  }
+  if (!met) return;
   const PlaneSet set = candidate_planes(a, q, s);
   if (set.count > kChunk) {
     // A direction the table does not serve (rare): the direct query's answer, out of line.
@@ -509,9 +474,48 @@ PCSO_INTERNAL_ALWAYS_INLINE float finish_query(const PendingQuery& pending) {
 }
 #endif
 
+// The batch's first step, a block of shafts at a time: the cull and the regime flags
+// (cull_and_classify) of lane_width(simd) shafts in one pass of the lane kernels, or of one
+// shaft on the scalar path. Asked in increasing order of the shafts.
+class ShaftClassifier {
+ public:
+  ShaftClassifier(const imp_asset& a, const QueryParams& q, const imp_shaft* shafts, size_t count)
+      : a_(a), shafts_(shafts), count_(count), simd_(q.simd), width_(lane_width(q.simd)) {}
+
+  // Did the cull let shaft i through; its flags so far (IMP_FLAG_CULLED when it did not).
+  PCSO_INTERNAL_ALWAYS_INLINE bool met(size_t i, uint32_t& flags) {
+    if (width_ == 1) {
+      flags = 0;
+      if (cull_and_classify(a_, shafts_[i], flags)) return true;
+      flags = IMP_FLAG_CULLED;
+      return false;
+    }
+    if (i >= end_) {
+      begin_ = i;
+      const size_t left = count_ - i;
+      const uint32_t n = left < width_ ? static_cast<uint32_t>(left) : width_;
+      end_ = i + n;
+      met_ = classify_shafts(simd_, a_, shafts_ + i, n, flags_);
+    }
+    const size_t lane = i - begin_;
+    flags = flags_[lane];
+    return (met_ >> lane) & 1u;
+  }
+
+ private:
+  const imp_asset& a_;
+  const imp_shaft* shafts_;
+  size_t count_;
+  uint32_t simd_, width_;
+  size_t begin_ = 0, end_ = 0;
+  uint32_t met_ = 0;
+  uint32_t flags_[8];
+};
+
 template <uint32_t Encoding>
 void batch_as(const imp_asset& a, const QueryParams& q, const imp_shaft* shafts, size_t count,
               float* visibility, uint32_t* flags) {
+  ShaftClassifier classifier(a, q, shafts, count);
 #if defined(__SSE2__)
   // Trilinear shafts, two lookups per candidate, gain from the pipeline. Rays are answered
   // directly: they make one level-0 lookup per candidate after short arithmetic, and
@@ -522,9 +526,14 @@ void batch_as(const imp_asset& a, const QueryParams& q, const imp_shaft* shafts,
   if constexpr (Encoding != 0) {
     if (pipeline_fits(a, q) && count > 1 && !is_ray(q, shafts[0])) {
       PendingQuery pending[2];
-      start_query<Encoding>(a, q, shafts[0], pending[0]);
+      auto start = [&](size_t i) {
+        uint32_t f;
+        const bool met = classifier.met(i, f);
+        start_query<Encoding>(a, q, shafts[i], met, f, pending[i & 1]);
+      };
+      start(0);
       for (size_t i = 0; i < count; ++i) {
-        if (i + 1 < count) start_query<Encoding>(a, q, shafts[i + 1], pending[(i + 1) & 1]);
+        if (i + 1 < count) start(i + 1);
         const PendingQuery& done = pending[i & 1];
         visibility[i] = clamp01(1.0f - finish_query<Encoding>(done));
         if (flags != nullptr) flags[i] = done.flags;
@@ -534,8 +543,9 @@ void batch_as(const imp_asset& a, const QueryParams& q, const imp_shaft* shafts,
   }
 #endif
   for (size_t i = 0; i < count; ++i) {
-    uint32_t f = 0;
-    visibility[i] = clamp01(1.0f - occlusion_as<Encoding>(a, q, shafts[i], f));
+    uint32_t f;
+    const float occ = classifier.met(i, f) ? occlusion_met<Encoding>(a, q, shafts[i], f) : 0.0f;
+    visibility[i] = clamp01(1.0f - occ);
     if (flags != nullptr) flags[i] = f;
   }
 }
@@ -556,6 +566,7 @@ QueryParams params_from(const imp_query_config& c) {
   params.instance_mask = c.instance_mask;
   params.skip_instance = c.skip_instance;
   params.min_visibility = c.min_visibility;
+  params.simd = resolve_simd(c.simd);
   return params;
 }
 
@@ -576,7 +587,7 @@ imp_result resolve_query_config(const imp_query_config* config, QueryParams& par
   if (!threshold_ok || c.level_selection > IMP_LEVEL_BY_ENVELOPE ||
       c.fallback > IMP_FALLBACK_UNOCCLUDED || c.fallback_plane_count < 1 ||
       c.fallback_plane_count > kMaxFallbackPlanes || c.wide_rule > IMP_WIDE_CLAMP_TOP ||
-      c.weighting > IMP_WEIGHT_SIMILARITY ||
+      c.weighting > IMP_WEIGHT_SIMILARITY || c.simd > IMP_SIMD_AVX2 ||
       !(c.min_visibility >= 0.0f && c.min_visibility <= 1.0f)) {
     return IMP_ERROR_INVALID_ARGUMENT;
   }

@@ -27,6 +27,7 @@ struct QueryParams {
   uint32_t instance_mask;
   uint32_t skip_instance;
   float min_visibility;  // in [0, 1]; 0: no early stop
+  uint32_t simd;         // imp_simd, resolved (resolve_simd): never IMP_SIMD_AUTO
 };
 
 constexpr uint32_t kMaxFallbackPlanes = 8;
@@ -179,6 +180,44 @@ inline bool endpoint_inside(const Box4& box, const imp_shaft& s, float margin) {
     if (inside) return true;
   }
   return false;
+#endif
+}
+
+// Step 1: the Minkowski cull, plus the regime flags that depend on the box. Returns false
+// when the centre line misses the grown box within [t0, t1].
+PCSO_INTERNAL_ALWAYS_INLINE bool cull_and_classify(const imp_asset& a, const imp_shaft& s,
+                                                   uint32_t& flags) {
+  if (cull_box(a.box, s) == kCulled) return false;
+  if (endpoint_inside(a.box, s, a.contact_margin)) flags |= IMP_FLAG_ENDPOINT_INSIDE;
+  if (s.t1 - s.t0 < a.diagonal) flags |= IMP_FLAG_SHORT_SHAFT;
+  return true;
+}
+
+// Index of the lowest set bit of a non-zero mask.
+inline uint32_t lowest_bit(uint32_t mask) {
+#if defined(__GNUC__)
+  return static_cast<uint32_t>(__builtin_ctz(mask));
+#else
+  uint32_t i = 0;
+  while (!(mask & 1u)) {
+    mask >>= 1;
+    ++i;
+  }
+  return i;
+#endif
+}
+
+// Index of the highest set bit of a non-zero mask.
+inline uint32_t highest_bit(uint32_t mask) {
+#if defined(__GNUC__)
+  return 31u - static_cast<uint32_t>(__builtin_clz(mask));
+#else
+  uint32_t i = 31;
+  while (!(mask & 0x80000000u)) {
+    mask <<= 1;
+    --i;
+  }
+  return i;
 #endif
 }
 

@@ -339,13 +339,26 @@ typedef enum imp_weighting {
                                      threshold, a visible seam in soft shadows */
 } imp_weighting;
 
+/* Which instruction set a batch query runs on (imp_query_config.simd). Every path gives the
+ * same answers bit for bit (values and flags); only the speed differs. A path the CPU lacks
+ * is lowered to the best it has. */
+typedef enum imp_simd {
+  IMP_SIMD_AUTO = 0,   /* default: the CPU's best (cpuid, once per process), or the lower
+                          path that the environment variable IMPOSTOR_SIMD names: `scalar`,
+                          `sse2` or `avx2` */
+  IMP_SIMD_SCALAR = 1, /* one shaft at a time */
+  IMP_SIMD_SSE2 = 2,   /* four shafts at a time (every x86-64 CPU) */
+  IMP_SIMD_AVX2 = 3    /* eight shafts at a time */
+} imp_simd;
+
 /* "No instance", the default of imp_query_config.skip_instance. */
 #define IMP_INSTANCE_NONE 0xFFFFFFFFu
 /* Every mask bit: the mask of a new instance and the default imp_query_config.instance_mask. */
 #define IMP_MASK_ALL 0xFFFFFFFFu
 
-/* Query settings. NULL in a query means imp_query_config_default(). The last three fields
- * are read by scene queries only (asset queries ignore them). A caller compiled against an
+/* Query settings. NULL in a query means imp_query_config_default(). instance_mask,
+ * skip_instance and min_visibility are read by scene queries only (asset queries ignore
+ * them). A caller compiled against an
  * older, shorter struct passes its own struct_size: the fields it does not know take their
  * defaults. */
 typedef struct imp_query_config {
@@ -366,6 +379,7 @@ typedef struct imp_query_config {
                                     soon as the product of the visibilities met falls below
                                     it (the answer is then that partial product, < the cut);
                                     default 0: off, answers are the full product */
+  uint32_t simd;                 /* imp_simd, default IMP_SIMD_AUTO */
 } imp_query_config;
 
 static inline imp_query_config imp_query_config_default(void) {
@@ -380,6 +394,7 @@ static inline imp_query_config imp_query_config_default(void) {
   c.instance_mask = IMP_MASK_ALL;
   c.skip_instance = IMP_INSTANCE_NONE;
   c.min_visibility = 0.0f;
+  c.simd = IMP_SIMD_AUTO;
   return c;
 }
 

@@ -1,0 +1,87 @@
+// The SIMD width as a type: a few wrappers of one register of floats, so that a kernel is
+// written once (a template over the wrapper) and runs on 4 lanes (SSE2, every x86-64 CPU)
+// or 8 (AVX2, chosen at run time). Each wrapper's operations are the IEEE operations of the
+// scalar code, lane by lane (min and max with the SSE semantics: min(a, b) = a < b ? a : b,
+// max(a, b) = a > b ? a : b), and none fuses a multiply with an add, so a kernel gives every
+// lane the bits the one-shaft code gives it.
+//
+// The AVX2 wrapper is compiled for AVX2 inside a target region; its functions may only be
+// called from code of the same region (query_lanes.cpp includes the kernels once per
+// instruction set, each copy in its own namespace).
+#pragma once
+
+#include <cstdint>
+
+#include "impostor/impostor.h"
+
+#if defined(__SSE2__) && defined(__GNUC__)
+#define PCSO_INTERNAL_HAVE_LANES 1
+#include <immintrin.h>
+#endif
+
+namespace impostor::detail {
+
+// The SIMD path an imp_query_config::simd value asks for, lowered to what this CPU and
+// build have (and, for IMP_SIMD_AUTO, to what the environment variable IMPOSTOR_SIMD
+// names: scalar, sse2 or avx2). Never above the CPU's.
+uint32_t resolve_simd(uint32_t requested);
+
+#if defined(PCSO_INTERNAL_HAVE_LANES)
+struct Sse2Lanes {
+  static constexpr uint32_t kWidth = 4;
+  using F = __m128;
+  static F set1(float x) { return _mm_set1_ps(x); }
+  static F zero() { return _mm_setzero_ps(); }
+  static F load(const float* p) { return _mm_loadu_ps(p); }
+  static void store(float* p, F a) { _mm_storeu_ps(p, a); }
+  static F add(F a, F b) { return _mm_add_ps(a, b); }
+  static F sub(F a, F b) { return _mm_sub_ps(a, b); }
+  static F mul(F a, F b) { return _mm_mul_ps(a, b); }
+  static F div(F a, F b) { return _mm_div_ps(a, b); }
+  static F min(F a, F b) { return _mm_min_ps(a, b); }
+  static F max(F a, F b) { return _mm_max_ps(a, b); }
+  // Comparisons give all-ones lanes where true (false for NaN).
+  static F ge(F a, F b) { return _mm_cmpge_ps(a, b); }
+  static F le(F a, F b) { return _mm_cmple_ps(a, b); }
+  static F lt(F a, F b) { return _mm_cmplt_ps(a, b); }
+  static F eq(F a, F b) { return _mm_cmpeq_ps(a, b); }
+  static F and_(F a, F b) { return _mm_and_ps(a, b); }
+  static F or_(F a, F b) { return _mm_or_ps(a, b); }
+  static uint32_t bits(F a) { return static_cast<uint32_t>(_mm_movemask_ps(a)); }
+};
+
+#if defined(__clang__)
+#pragma clang attribute push(__attribute__((target("avx2"))), apply_to = function)
+#else
+#pragma GCC push_options
+#pragma GCC target("avx2")
+#endif
+struct Avx2Lanes {
+  static constexpr uint32_t kWidth = 8;
+  using F = __m256;
+  static F set1(float x) { return _mm256_set1_ps(x); }
+  static F zero() { return _mm256_setzero_ps(); }
+  static F load(const float* p) { return _mm256_loadu_ps(p); }
+  static void store(float* p, F a) { _mm256_storeu_ps(p, a); }
+  static F add(F a, F b) { return _mm256_add_ps(a, b); }
+  static F sub(F a, F b) { return _mm256_sub_ps(a, b); }
+  static F mul(F a, F b) { return _mm256_mul_ps(a, b); }
+  static F div(F a, F b) { return _mm256_div_ps(a, b); }
+  static F min(F a, F b) { return _mm256_min_ps(a, b); }
+  static F max(F a, F b) { return _mm256_max_ps(a, b); }
+  static F ge(F a, F b) { return _mm256_cmp_ps(a, b, _CMP_GE_OQ); }
+  static F le(F a, F b) { return _mm256_cmp_ps(a, b, _CMP_LE_OQ); }
+  static F lt(F a, F b) { return _mm256_cmp_ps(a, b, _CMP_LT_OQ); }
+  static F eq(F a, F b) { return _mm256_cmp_ps(a, b, _CMP_EQ_OQ); }
+  static F and_(F a, F b) { return _mm256_and_ps(a, b); }
+  static F or_(F a, F b) { return _mm256_or_ps(a, b); }
+  static uint32_t bits(F a) { return static_cast<uint32_t>(_mm256_movemask_ps(a)); }
+};
+#if defined(__clang__)
+#pragma clang attribute pop
+#else
+#pragma GCC pop_options
+#endif
+#endif
+
+}  // namespace impostor::detail

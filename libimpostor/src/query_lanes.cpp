@@ -1,0 +1,114 @@
+// The query's lane kernels (lanes_kernels.h), compiled once per instruction set, and the
+// choice among them at run time (cpuid, as meshoptimizer does: the SSE2 copy runs on every
+// x86-64 CPU, the AVX2 one where the CPU has it).
+//
+// Every header comes before the AVX2 target region, so that nothing but the kernels'
+// own copy is compiled for AVX2: an inline function of a header keeps its baseline code.
+#include "query_lanes.h"
+
+#include <cstdlib>
+#include <cstring>
+
+#include "lanes.h"
+#include "query.h"
+
+namespace impostor::detail {
+
+#if defined(PCSO_INTERNAL_HAVE_LANES)
+namespace sse2 {
+using L = Sse2Lanes;
+#include "lanes_kernels.h"
+}  // namespace sse2
+
+#if defined(__clang__)
+#pragma clang attribute push(__attribute__((target("avx2"))), apply_to = function)
+#else
+#pragma GCC push_options
+#pragma GCC target("avx2")
+#endif
+namespace avx2 {
+using L = Avx2Lanes;
+#include "lanes_kernels.h"
+}  // namespace avx2
+#if defined(__clang__)
+#pragma clang attribute pop
+#else
+#pragma GCC pop_options
+#endif
+#endif
+
+namespace {
+
+// The best path of this CPU and build.
+uint32_t cpu_simd() {
+#if defined(PCSO_INTERNAL_HAVE_LANES)
+  __builtin_cpu_init();
+  return __builtin_cpu_supports("avx2") ? IMP_SIMD_AVX2 : IMP_SIMD_SSE2;
+#else
+  return IMP_SIMD_SCALAR;
+#endif
+}
+
+// IMP_SIMD_AUTO: the CPU's best, or the lower path IMPOSTOR_SIMD names.
+uint32_t auto_simd(uint32_t best) {
+  const char* env = std::getenv("IMPOSTOR_SIMD");
+  if (env == nullptr) return best;
+  uint32_t asked = best;
+  if (std::strcmp(env, "scalar") == 0) asked = IMP_SIMD_SCALAR;
+  if (std::strcmp(env, "sse2") == 0) asked = IMP_SIMD_SSE2;
+  return asked < best ? asked : best;
+}
+
+}  // namespace
+
+uint32_t resolve_simd(uint32_t requested) {
+  // Function-local statics: read once, thread-safe initialisation.
+  static const uint32_t best = cpu_simd();
+  static const uint32_t automatic = auto_simd(best);
+  if (requested == IMP_SIMD_AUTO) return automatic;
+  return requested < best ? requested : best;
+}
+
+uint32_t lane_width(uint32_t simd) {
+  return simd == IMP_SIMD_AVX2 ? 8u : simd == IMP_SIMD_SSE2 ? 4u : 1u;
+}
+
+uint32_t classify_shafts(uint32_t simd, const imp_asset& a, const imp_shaft* shafts, uint32_t n,
+                         uint32_t* flags) {
+#if defined(PCSO_INTERNAL_HAVE_LANES)
+  if (simd == IMP_SIMD_AVX2) return avx2::classify_shafts(a, shafts, n, flags);
+  return sse2::classify_shafts(a, shafts, n, flags);
+#else
+  (void)simd;
+  uint32_t met = 0;
+  for (uint32_t i = 0; i < n; ++i) {
+    flags[i] = 0;
+    if (cull_and_classify(a, shafts[i], flags[i])) {
+      met |= 1u << i;
+    } else {
+      flags[i] = IMP_FLAG_CULLED;
+    }
+  }
+  return met;
+#endif
+}
+
+uint32_t cull_boxes4(const float (&lo)[3][4], const float (&hi)[3][4], const imp_shaft& s) {
+#if defined(PCSO_INTERNAL_HAVE_LANES)
+  return sse2::cull_boxes(lo, hi, s);
+#else
+  uint32_t met = 0;
+  for (uint32_t i = 0; i < 4; ++i) {
+    Box4 box{};
+    for (int k = 0; k < 3; ++k) {
+      box.lo[k] = lo[k][i];
+      box.hi[k] = hi[k][i];
+      box.center[k] = 0.5f * (lo[k][i] + hi[k][i]);
+    }
+    met |= cull_box(box, s) == kMet ? 1u << i : 0u;
+  }
+  return met;
+#endif
+}
+
+}  // namespace impostor::detail
