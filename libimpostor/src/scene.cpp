@@ -15,6 +15,7 @@
 #include "bvh.h"
 #include "error.h"
 #include "query.h"
+#include "query_lanes.h"
 
 namespace impostor::detail {
 namespace {
@@ -30,6 +31,16 @@ struct Instance {
   uint32_t mask;               // imp_scene_set_instance_mask; IMP_MASK_ALL when added
   uint32_t id;                 // imp_scene_add_instance's answer
 };
+
+// A leaf's instances as the query tests them: their world boxes side by side (one SSE
+// register per coordinate: the four instance culls in one pass, cull_boxes4), their masks
+// and ids, and where their records start. Lanes past `count` have empty masks.
+struct alignas(16) LeafBlock {
+  float lo[3][4], hi[3][4];  // Instance::world, lo[axis][k] for instances[first + k]
+  uint32_t mask[4], id[4];
+  uint32_t first, count;
+};
+static_assert(kBvhMaxLeafSize <= 4, "a leaf's instances fit one LeafBlock");
 
 // Largest eigenvalue of a symmetric 3x3 matrix (the closed form of Smith, 1961).
 double largest_symmetric_eigenvalue(const double m[3][3]) {
@@ -86,9 +97,11 @@ struct imp_scene {
   // In the order of the tree's leaves since the last commit (a leaf's instances side by side,
   // so that a query reads them in one sweep), new ones at the end.
   std::vector<impostor::detail::Instance> instances;
-  std::vector<uint32_t> slot;                  // id -> index into instances
-  bool committed = false;                      // no change since the last commit
-  impostor::detail::BvhWide bvh;               // over the instances' world boxes
+  std::vector<uint32_t> slot;     // id -> index into instances
+  bool committed = false;         // no change since the last commit
+  impostor::detail::BvhWide bvh;  // over the instances' world boxes; a leaf
+                                  // child's `first` indexes `leaves`
+  std::vector<impostor::detail::LeafBlock> leaves;
   std::vector<std::array<uint32_t, 4>> masks;  // per node and child: OR of the masks
                                                // of the instances below
 };
@@ -203,22 +216,44 @@ inline uint32_t children_met(const BvhWideNode& n, const imp_shaft& s, const Nod
 }
 #endif
 
-// The `count` instances of a leaf from instances[first]: multiplies `visibility` by those
-// met; false when it fell below the cut.
-inline bool visit_leaf(const imp_scene& scene, uint32_t first, uint32_t count, const QueryParams& q,
+// Instance k of the scene met by world shaft `s`: multiplies `visibility` by its
+// visibility; false when it fell below the cut.
+inline bool visit_instance(const Instance& inst, const QueryParams& q, const imp_shaft& s,
+                           float& visibility, bool& met_any, uint32_t& flags) {
+  const imp_shaft local = to_object_space(inst, s);
+  uint32_t f = 0;
+  const float occ = occlusion(*inst.asset, q, local, f);
+  if (f & IMP_FLAG_CULLED) return true;
+  met_any = true;
+  flags |= f;
+  visibility *= 1.0f - occ;
+  return !(visibility < q.min_visibility);
+}
+
+// The instances of a leaf, in order: those whose mask and id the query keeps and whose
+// world box the shaft's envelope meets. The scalar path tests them one by one; the others
+// test the leaf's four boxes in one pass. False when the product fell below the cut.
+inline bool visit_leaf(const imp_scene& scene, const LeafBlock& leaf, const QueryParams& q,
                        const imp_shaft& s, float& visibility, bool& met_any, uint32_t& flags) {
-  for (uint32_t k = first; k < first + count; ++k) {
-    const Instance& inst = scene.instances[k];
-    if (inst.id == q.skip_instance || (inst.mask & q.instance_mask) == 0) continue;
-    if (cull_box(inst.world, s) == kCulled) continue;
-    const imp_shaft local = to_object_space(inst, s);
-    uint32_t f = 0;
-    const float occ = occlusion(*inst.asset, q, local, f);
-    if (f & IMP_FLAG_CULLED) continue;
-    met_any = true;
-    flags |= f;
-    visibility *= 1.0f - occ;
-    if (visibility < q.min_visibility) return false;
+  const Instance* instances = scene.instances.data() + leaf.first;
+  if (q.simd == IMP_SIMD_SCALAR) {
+    for (uint32_t k = 0; k < leaf.count; ++k) {
+      const Instance& inst = instances[k];
+      if (inst.id == q.skip_instance || (inst.mask & q.instance_mask) == 0) continue;
+      if (cull_box(inst.world, s) == kCulled) continue;
+      if (!visit_instance(inst, q, s, visibility, met_any, flags)) return false;
+    }
+    return true;
+  }
+  uint32_t kept = 0;
+  for (uint32_t k = 0; k < 4; ++k) {
+    kept |= static_cast<uint32_t>((leaf.mask[k] & q.instance_mask) != 0 &&
+                                  leaf.id[k] != q.skip_instance)
+            << k;
+  }
+  for (uint32_t met = kept != 0 ? cull_boxes4(leaf.lo, leaf.hi, s) & kept : 0u; met != 0;
+       met &= met - 1) {
+    if (!visit_instance(instances[lowest_bit(met)], q, s, visibility, met_any, flags)) return false;
   }
   return true;
 }
@@ -247,16 +282,19 @@ inline float scene_visibility(const imp_scene& scene, const QueryParams& q, cons
         if ((scene.masks[node][i] & q.instance_mask) == 0) met &= ~(1u << i);
       }
     }
-    for (uint32_t i = 0; i < n.children; ++i) {
-      if ((met & (1u << i)) && n.count[i] > 0 &&
-          !visit_leaf(scene, n.first[i], n.count[i], q, s, visibility, met_any, flags)) {
-        top = 0;  // below the cut
-        met = 0;
-        break;
-      }
+    // The children met as bit sets, walked without a branch per child (which children a
+    // shaft meets is unpredictable).
+    uint32_t leaf_children = 0;
+    for (uint32_t i = 0; i < 4; ++i) leaf_children |= static_cast<uint32_t>(n.count[i] != 0) << i;
+    for (uint32_t leaves = met & leaf_children; leaves != 0; leaves &= leaves - 1) {
+      const LeafBlock& leaf = scene.leaves[n.first[lowest_bit(leaves)]];
+      // Below the cut (an instance was met, so the flags need no IMP_FLAG_CULLED).
+      if (!visit_leaf(scene, leaf, q, s, visibility, met_any, flags)) return clamp01(visibility);
     }
-    for (uint32_t i = n.children; i-- > 0;) {  // popped in child order
-      if ((met & (1u << i)) && n.count[i] == 0) stack[top++] = n.first[i];
+    for (uint32_t inner = met & ~leaf_children; inner != 0;) {  // popped in child order
+      const uint32_t i = highest_bit(inner);
+      inner &= ~(1u << i);
+      stack[top++] = n.first[i];
     }
   }
   if (!met_any) flags |= IMP_FLAG_CULLED;
@@ -428,8 +466,29 @@ extern "C" imp_result imp_scene_commit(imp_scene* scene) {
         }
       }
     }
+    std::vector<impostor::detail::LeafBlock> leaves;
+    for (impostor::detail::BvhWideNode& n : bvh.nodes) {
+      for (uint32_t c = 0; c < n.children; ++c) {
+        if (n.count[c] == 0) continue;
+        impostor::detail::LeafBlock leaf{};  // unused lanes: empty boxes and masks
+        leaf.first = n.first[c];
+        leaf.count = n.count[c];
+        for (uint32_t k = 0; k < leaf.count; ++k) {
+          const Instance& inst = instances[leaf.first + k];
+          for (int axis = 0; axis < 3; ++axis) {
+            leaf.lo[axis][k] = inst.world.lo[axis];
+            leaf.hi[axis][k] = inst.world.hi[axis];
+          }
+          leaf.mask[k] = inst.mask;
+          leaf.id[k] = inst.id;
+        }
+        n.first[c] = static_cast<uint32_t>(leaves.size());
+        leaves.push_back(leaf);
+      }
+    }
     scene->instances = std::move(instances);
     scene->slot = std::move(slot);
+    scene->leaves = std::move(leaves);
     scene->bvh = std::move(bvh);
     scene->masks = std::move(masks);
     scene->committed = true;
