@@ -1,49 +1,114 @@
-// The query's kernels over the lanes of a wrapper `L` (lanes.h): each lane one (box, shaft)
-// pair, either several shafts against one box (a batch against one asset) or one shaft
-// against several boxes (a scene leaf's instances). Included by query_lanes.cpp once per
-// instruction set, inside a namespace of its own that defines `L`; hence no include guard and
-// no includes.
+// The box tests of queries over the lanes of a wrapper `L` (lanes.h): each lane one (box,
+// shaft) pair, either several shafts against one box (a batch against one asset) or one
+// shaft against several boxes (a scene node's children, a scene leaf's instances). Included
+// once per instruction set inside a namespace of its own that defines `L` (query_lanes.cpp
+// for the batch's copies, scene.cpp for the SSE2 one it inlines); hence no include guard and
+// no includes, and every function inline.
 //
 // Every step is the arithmetic of the one-shaft SSE code (cull_box, endpoint_inside in
 // query.h) in the same order, so each lane gets the same bits and the same answers.
 
 using F = L::F;
 
-// One side of the pairs in lanes: a value per lane, or one value in every lane.
+// One side of the pairs in lanes: a value per lane, or one value in every lane. inv = 1 / d.
 struct LaneShafts {
-  F o[3], d[3], t0, t1, r0, k;
+  F o[3], d[3], inv[3], t0, t1, r0, k;
 };
 struct LaneBoxes {
   F lo[3], hi[3], center[3];
 };
 
-// Lanes whose direction has a zero component (no slab on that axis): cull_box's own
-// fallback answers them.
+// Every lane the shaft `s`.
+PCSO_INTERNAL_ALWAYS_INLINE LaneShafts broadcast(const imp_shaft& s) {
+  LaneShafts out;
+  for (int k = 0; k < 3; ++k) {
+    out.o[k] = L::set1(s.origin[k]);
+    out.d[k] = L::set1(s.dir[k]);
+    out.inv[k] = L::div(L::set1(1.0f), out.d[k]);
+  }
+  out.t0 = L::set1(s.t0);
+  out.t1 = L::set1(s.t1);
+  out.r0 = L::set1(s.r0);
+  out.k = L::set1(s.k);
+  return out;
+}
+
+// Lane i shaft shafts[i] for i < n, shafts[0] past it (lanes the caller masks off).
+PCSO_INTERNAL_ALWAYS_INLINE LaneShafts transpose(const imp_shaft* shafts, uint32_t n) {
+  alignas(32) float f[10][L::kWidth];
+  for (uint32_t i = 0; i < L::kWidth; ++i) {
+    const imp_shaft& s = shafts[i < n ? i : 0];
+    for (int k = 0; k < 3; ++k) {
+      f[k][i] = s.origin[k];
+      f[3 + k][i] = s.dir[k];
+    }
+    f[6][i] = s.t0;
+    f[7][i] = s.t1;
+    f[8][i] = s.r0;
+    f[9][i] = s.k;
+  }
+  LaneShafts out;
+  for (int k = 0; k < 3; ++k) {
+    out.o[k] = L::load(f[k]);
+    out.d[k] = L::load(f[3 + k]);
+    out.inv[k] = L::div(L::set1(1.0f), out.d[k]);
+  }
+  out.t0 = L::load(f[6]);
+  out.t1 = L::load(f[7]);
+  out.r0 = L::load(f[8]);
+  out.k = L::load(f[9]);
+  return out;
+}
+
+// Lanes whose direction has a zero component (no slab on that axis): the one-shaft
+// fallback (cull_box_parallel) answers them.
 PCSO_INTERNAL_ALWAYS_INLINE uint32_t axis_parallel_lanes(const LaneShafts& s) {
   const F z = L::zero();
   return L::bits(L::or_(L::or_(L::eq(s.d[0], z), L::eq(s.d[1], z)), L::eq(s.d[2], z)));
 }
 
-// cull_box in lanes: bit i set when lane i's centre line meets its box grown by 2 r(t*)
-// within [t0, t1]. Meaningless for axis_parallel_lanes().
+// The slab test of cull_box: bit i set when lane i's centre line meets its box [lo, hi]
+// grown by `grow` on every side within [t0, t1]. Meaningless for axis_parallel_lanes().
+PCSO_INTERNAL_ALWAYS_INLINE uint32_t slabs_met(const F (&lo)[3], const F (&hi)[3], F grow,
+                                               const LaneShafts& s) {
+  F enter = L::zero(), exit = L::zero();
+  for (int i = 0; i < 3; ++i) {
+    const F ta = L::mul(L::sub(L::sub(lo[i], grow), s.o[i]), s.inv[i]);
+    const F tb = L::mul(L::sub(L::add(hi[i], grow), s.o[i]), s.inv[i]);
+    const F t_min = L::min(ta, tb), t_max = L::max(tb, ta);
+    enter = i == 0 ? t_min : L::max(enter, t_min);
+    exit = i == 0 ? t_max : L::min(exit, t_max);
+  }
+  return L::bits(L::le(L::max(enter, s.t0), L::min(exit, s.t1)));
+}
+
+// cull_box in lanes: the box grown by 2 r(t*), t* = dot(center - o, d) clamped to [t0, t1].
 PCSO_INTERNAL_ALWAYS_INLINE uint32_t cull_lanes(const LaneBoxes& b, const LaneShafts& s) {
   F t_star = L::mul(L::sub(b.center[0], s.o[0]), s.d[0]);  // ((x + y) + z)
   t_star = L::add(t_star, L::mul(L::sub(b.center[1], s.o[1]), s.d[1]));
   t_star = L::add(t_star, L::mul(L::sub(b.center[2], s.o[2]), s.d[2]));
   t_star = L::min(L::max(t_star, s.t0), s.t1);
   const F r = L::add(s.r0, L::mul(s.k, t_star));
-  const F grow = L::max(L::add(r, r), L::zero());  // r > 0 ? 2 r : 0
-  const F one = L::set1(1.0f);
-  F enter = L::zero(), exit = L::zero();
+  return slabs_met(b.lo, b.hi, L::max(L::add(r, r), L::zero()), s);  // r > 0 ? 2 r : 0
+}
+
+// The scene's node test (scene.cpp explains it): the slab test on a box grown by 2 max r
+// over the box's extreme projections onto the centre line, so that it passes whenever
+// cull_lanes passes for a box and centre inside it.
+PCSO_INTERNAL_ALWAYS_INLINE uint32_t boxes_reached(const F (&lo)[3], const F (&hi)[3],
+                                                   const LaneShafts& s) {
+  F near_t = L::zero(), far_t = L::zero();
   for (int i = 0; i < 3; ++i) {
-    const F inv = L::div(one, s.d[i]);
-    const F ta = L::mul(L::sub(L::sub(b.lo[i], grow), s.o[i]), inv);
-    const F tb = L::mul(L::sub(L::add(b.hi[i], grow), s.o[i]), inv);
-    const F t_min = L::min(ta, tb), t_max = L::max(tb, ta);
-    enter = i == 0 ? t_min : L::max(enter, t_min);
-    exit = i == 0 ? t_max : L::min(exit, t_max);
+    const F a = L::mul(L::sub(lo[i], s.o[i]), s.d[i]);
+    const F b = L::mul(L::sub(hi[i], s.o[i]), s.d[i]);
+    const F mn = L::min(a, b), mx = L::max(b, a);
+    near_t = i == 0 ? mn : L::add(near_t, mn);  // ((x + y) + z), as t*
+    far_t = i == 0 ? mx : L::add(far_t, mx);
   }
-  return L::bits(L::le(L::max(enter, s.t0), L::min(exit, s.t1)));
+  near_t = L::min(L::max(near_t, s.t0), s.t1);
+  far_t = L::min(L::max(far_t, s.t0), s.t1);
+  const F r = L::max(L::add(s.r0, L::mul(s.k, near_t)), L::add(s.r0, L::mul(s.k, far_t)));
+  return slabs_met(lo, hi, L::max(L::add(r, r), L::zero()), s);
 }
 
 // endpoint_inside in lanes: bit i set when an end of lane i's shaft (its ball of radius
@@ -64,40 +129,19 @@ PCSO_INTERNAL_ALWAYS_INLINE uint32_t endpoint_inside_lanes(const LaneBoxes& b, c
   return inside;
 }
 
-// cull_and_classify (query.cpp) for shafts[0, n), n <= kWidth, against the box of `a`:
+// cull_and_classify (query.h) for shafts[0, n), n <= kWidth, against the box of `a`:
 // flags[i] gets IMP_FLAG_ENDPOINT_INSIDE and IMP_FLAG_SHORT_SHAFT as it would, or
 // IMP_FLAG_CULLED; bit i of the result is set for the shafts the cull lets through.
-uint32_t classify_shafts(const imp_asset& a, const imp_shaft* shafts, uint32_t n, uint32_t* flags) {
-  constexpr uint32_t W = L::kWidth;
-  // The shafts' fields side by side; lanes past n repeat shaft 0 and are masked off.
-  alignas(32) float f[10][W];
-  for (uint32_t i = 0; i < W; ++i) {
-    const imp_shaft& s = shafts[i < n ? i : 0];
-    for (int k = 0; k < 3; ++k) {
-      f[k][i] = s.origin[k];
-      f[3 + k][i] = s.dir[k];
-    }
-    f[6][i] = s.t0;
-    f[7][i] = s.t1;
-    f[8][i] = s.r0;
-    f[9][i] = s.k;
-  }
-  LaneShafts s;
-  for (int k = 0; k < 3; ++k) {
-    s.o[k] = L::load(f[k]);
-    s.d[k] = L::load(f[3 + k]);
-  }
-  s.t0 = L::load(f[6]);
-  s.t1 = L::load(f[7]);
-  s.r0 = L::load(f[8]);
-  s.k = L::load(f[9]);
+inline uint32_t classify_shafts(const imp_asset& a, const imp_shaft* shafts, uint32_t n,
+                                uint32_t* flags) {
+  const LaneShafts s = transpose(shafts, n);
   LaneBoxes b;
   for (int k = 0; k < 3; ++k) {
     b.lo[k] = L::set1(a.box.lo[k]);
     b.hi[k] = L::set1(a.box.hi[k]);
     b.center[k] = L::set1(a.box.center[k]);
   }
-  const uint32_t lanes = n < W ? (1u << n) - 1u : (1u << W) - 1u;
+  const uint32_t lanes = n < L::kWidth ? (1u << n) - 1u : (1u << L::kWidth) - 1u;
   uint32_t met = cull_lanes(b, s);
   for (uint32_t parallel = axis_parallel_lanes(s) & lanes; parallel != 0;
        parallel &= parallel - 1) {
@@ -117,39 +161,18 @@ uint32_t classify_shafts(const imp_asset& a, const imp_shaft* shafts, uint32_t n
   return met;
 }
 
-// cull_box of one shaft against the W boxes lo[axis][i], hi[axis][i] (centres halfway, as
-// Box4's): bit i set when box i is met. Lanes of unused boxes answer anything; the caller
-// masks them.
-uint32_t cull_boxes(const float (&lo)[3][L::kWidth], const float (&hi)[3][L::kWidth],
-                    const imp_shaft& shaft) {
-  LaneShafts s;
-  for (int k = 0; k < 3; ++k) {
-    s.o[k] = L::set1(shaft.origin[k]);
-    s.d[k] = L::set1(shaft.dir[k]);
-  }
-  s.t0 = L::set1(shaft.t0);
-  s.t1 = L::set1(shaft.t1);
-  s.r0 = L::set1(shaft.r0);
-  s.k = L::set1(shaft.k);
+// cull_box of one shaft (broadcast) against the kWidth boxes lo[axis][i], hi[axis][i], with
+// centres halfway (Box4::center's rounding): bit i set when box i is met. Precondition: no
+// axis_parallel_lanes(s).
+PCSO_INTERNAL_ALWAYS_INLINE uint32_t cull_boxes(const float (&lo)[3][L::kWidth],
+                                                const float (&hi)[3][L::kWidth],
+                                                const LaneShafts& s) {
   LaneBoxes b;
   const F half = L::set1(0.5f);
   for (int k = 0; k < 3; ++k) {
     b.lo[k] = L::load(lo[k]);
     b.hi[k] = L::load(hi[k]);
-    b.center[k] = L::mul(half, L::add(b.lo[k], b.hi[k]));  // Box4::center's rounding
-  }
-  if (axis_parallel_lanes(s) != 0) {
-    uint32_t met = 0;
-    for (uint32_t i = 0; i < L::kWidth; ++i) {
-      Box4 box{};
-      for (int k = 0; k < 3; ++k) {
-        box.lo[k] = lo[k][i];
-        box.hi[k] = hi[k][i];
-        box.center[k] = 0.5f * (lo[k][i] + hi[k][i]);
-      }
-      met |= cull_box_parallel(box, shaft) == kMet ? 1u << i : 0u;
-    }
-    return met;
+    b.center[k] = L::mul(half, L::add(b.lo[k], b.hi[k]));
   }
   return cull_lanes(b, s);
 }

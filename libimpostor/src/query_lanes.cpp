@@ -93,22 +93,4 @@ uint32_t classify_shafts(uint32_t simd, const imp_asset& a, const imp_shaft* sha
 #endif
 }
 
-uint32_t cull_boxes4(const float (&lo)[3][4], const float (&hi)[3][4], const imp_shaft& s) {
-#if defined(PCSO_INTERNAL_HAVE_LANES)
-  return sse2::cull_boxes(lo, hi, s);
-#else
-  uint32_t met = 0;
-  for (uint32_t i = 0; i < 4; ++i) {
-    Box4 box{};
-    for (int k = 0; k < 3; ++k) {
-      box.lo[k] = lo[k][i];
-      box.hi[k] = hi[k][i];
-      box.center[k] = 0.5f * (lo[k][i] + hi[k][i]);
-    }
-    met |= cull_box(box, s) == kMet ? 1u << i : 0u;
-  }
-  return met;
-#endif
-}
-
 }  // namespace impostor::detail

@@ -1,7 +1,6 @@
-// The query's steps for several shafts, or several boxes, at once (lanes.h, the kernels in
-// lanes_kernels.h): the entry points that the batch query and the scene's leaves call, with
-// the instruction set chosen by `simd` (resolve_simd). Each answers what the one-shaft code
-// answers, bit for bit.
+// The batch query's first step for several shafts at once (lanes.h, the kernels in
+// lanes_kernels.h), with the instruction set chosen by `simd` (resolve_simd). It answers what
+// the one-shaft code answers, bit for bit.
 #pragma once
 
 #include <cstdint>
@@ -19,9 +18,5 @@ uint32_t lane_width(uint32_t simd);
 // IMP_SIMD_AVX2 (resolved).
 uint32_t classify_shafts(uint32_t simd, const imp_asset& a, const imp_shaft* shafts, uint32_t n,
                          uint32_t* flags);
-
-// cull_box of `s` against four boxes lo[axis][i], hi[axis][i] (centres halfway, as Box4's):
-// bit i set when box i is met.
-uint32_t cull_boxes4(const float (&lo)[3][4], const float (&hi)[3][4], const imp_shaft& s);
 
 }  // namespace impostor::detail

@@ -14,8 +14,8 @@
 #include "asset.h"
 #include "bvh.h"
 #include "error.h"
+#include "lanes.h"
 #include "query.h"
-#include "query_lanes.h"
 
 namespace impostor::detail {
 namespace {
@@ -33,7 +33,7 @@ struct Instance {
 };
 
 // A leaf's instances as the query tests them: their world boxes side by side (one SSE
-// register per coordinate: the four instance culls in one pass, cull_boxes4), their masks
+// register per coordinate: the four instance culls in one pass), their masks
 // and ids, and where their records start. Lanes past `count` have empty masks.
 struct alignas(16) LeafBlock {
   float lo[3][4], hi[3][4];  // Instance::world, lo[axis][k] for instances[first + k]
@@ -157,62 +157,81 @@ inline uint32_t children_met_portable(const BvhWideNode& n, const imp_shaft& s) 
   return met;
 }
 
-#if defined(__SSE2__)
-// What the SSE test needs of a shaft, once per query, each value in all four lanes.
+#if defined(PCSO_INTERNAL_HAVE_LANES)
+namespace sse2 {
+using L = Sse2Lanes;
+#include "lanes_kernels.h"
+}  // namespace sse2
+
+// What the node and leaf tests need of a shaft, once per query: its values in every lane of
+// an SSE register.
 struct NodeShaft {
-  __m128 o[3], d[3], inv[3], t0, t1, r0, k;
-  bool axis_parallel;  // d has a zero component: the portable test
-  explicit NodeShaft(const imp_shaft& s) {
-    for (int i = 0; i < 3; ++i) {
-      o[i] = _mm_set1_ps(s.origin[i]);
-      d[i] = _mm_set1_ps(s.dir[i]);
-      inv[i] = _mm_set1_ps(1.0f / s.dir[i]);
-    }
-    t0 = _mm_set1_ps(s.t0);
-    t1 = _mm_set1_ps(s.t1);
-    r0 = _mm_set1_ps(s.r0);
-    k = _mm_set1_ps(s.k);
-    axis_parallel = s.dir[0] == 0.0f || s.dir[1] == 0.0f || s.dir[2] == 0.0f;
-  }
+  sse2::LaneShafts lanes;
+  bool axis_parallel;  // d has a zero component: the portable tests
+  explicit NodeShaft(const imp_shaft& s)
+      : lanes(sse2::broadcast(s)), axis_parallel(sse2::axis_parallel_lanes(lanes) != 0) {}
 };
 
 // box_met_portable for the four children at once, lane for lane the same arithmetic (and so
 // the same answers). Unused children have zero boxes; their bits are cleared.
 inline uint32_t children_met(const BvhWideNode& n, const imp_shaft& s, const NodeShaft& ns) {
   if (ns.axis_parallel) return children_met_portable(n, s);
-  __m128 lo[3], hi[3], near_t, far_t;
+  __m128 lo[3], hi[3];
   for (int i = 0; i < 3; ++i) {
     lo[i] = _mm_load_ps(n.lo[i]);
     hi[i] = _mm_load_ps(n.hi[i]);
-    const __m128 a = _mm_mul_ps(_mm_sub_ps(lo[i], ns.o[i]), ns.d[i]);
-    const __m128 b = _mm_mul_ps(_mm_sub_ps(hi[i], ns.o[i]), ns.d[i]);
-    const __m128 mn = _mm_min_ps(a, b), mx = _mm_max_ps(b, a);
-    near_t = i == 0 ? mn : _mm_add_ps(near_t, mn);  // ((x + y) + z), as the portable sums
-    far_t = i == 0 ? mx : _mm_add_ps(far_t, mx);
   }
-  near_t = _mm_min_ps(_mm_max_ps(near_t, ns.t0), ns.t1);
-  far_t = _mm_min_ps(_mm_max_ps(far_t, ns.t0), ns.t1);
-  const __m128 r = _mm_max_ps(_mm_add_ps(ns.r0, _mm_mul_ps(ns.k, near_t)),
-                              _mm_add_ps(ns.r0, _mm_mul_ps(ns.k, far_t)));
-  const __m128 grow = _mm_max_ps(_mm_add_ps(r, r), _mm_setzero_ps());
-  __m128 enter, exit;
-  for (int i = 0; i < 3; ++i) {
-    const __m128 ta = _mm_mul_ps(_mm_sub_ps(_mm_sub_ps(lo[i], grow), ns.o[i]), ns.inv[i]);
-    const __m128 tb = _mm_mul_ps(_mm_sub_ps(_mm_add_ps(hi[i], grow), ns.o[i]), ns.inv[i]);
-    const __m128 t_min = _mm_min_ps(ta, tb), t_max = _mm_max_ps(tb, ta);
-    enter = i == 0 ? t_min : _mm_max_ps(t_min, enter);
-    exit = i == 0 ? t_max : _mm_min_ps(t_max, exit);
-  }
-  const __m128 t_near = _mm_max_ps(enter, ns.t0), t_far = _mm_min_ps(exit, ns.t1);
-  const uint32_t met = static_cast<uint32_t>(_mm_movemask_ps(_mm_cmple_ps(t_near, t_far)));
-  return met & ((1u << n.children) - 1u);
+  return sse2::boxes_reached(lo, hi, ns.lanes) & ((1u << n.children) - 1u);
+}
+
+// Bit i set: child i of `n` is a leaf.
+inline uint32_t leaf_children(const BvhWideNode& n) {
+  const __m128i count = _mm_load_si128(reinterpret_cast<const __m128i*>(n.count));
+  const __m128i inner = _mm_cmpeq_epi32(count, _mm_setzero_si128());
+  return ~static_cast<uint32_t>(_mm_movemask_ps(_mm_castsi128_ps(inner))) & 15u;
+}
+
+// Bit k set: the query keeps the leaf's instance k (its mask meets the query's, its id is
+// not skip_instance).
+inline uint32_t leaf_instances_kept(const LeafBlock& leaf, const QueryParams& q) {
+  const __m128i mask = _mm_load_si128(reinterpret_cast<const __m128i*>(leaf.mask));
+  const __m128i id = _mm_load_si128(reinterpret_cast<const __m128i*>(leaf.id));
+  const __m128i zero = _mm_setzero_si128();
+  const __m128i dropped = _mm_or_si128(
+      _mm_cmpeq_epi32(_mm_and_si128(mask, _mm_set1_epi32(static_cast<int>(q.instance_mask))), zero),
+      _mm_cmpeq_epi32(id, _mm_set1_epi32(static_cast<int>(q.skip_instance))));
+  return ~static_cast<uint32_t>(_mm_movemask_ps(_mm_castsi128_ps(dropped))) & 15u;
+}
+
+// Bit k set: the shaft meets the world box of the leaf's instance k (cull_box of each, the
+// four at once). Precondition: !ns.axis_parallel.
+inline uint32_t leaf_boxes_met(const LeafBlock& leaf, const NodeShaft& ns) {
+  return sse2::cull_boxes(leaf.lo, leaf.hi, ns.lanes);
 }
 #else
 struct NodeShaft {
+  bool axis_parallel = true;  // every test the portable one
   explicit NodeShaft(const imp_shaft&) {}
 };
 inline uint32_t children_met(const BvhWideNode& n, const imp_shaft& s, const NodeShaft&) {
   return children_met_portable(n, s);
+}
+inline uint32_t leaf_children(const BvhWideNode& n) {
+  uint32_t leaves = 0;
+  for (uint32_t i = 0; i < 4; ++i) leaves |= static_cast<uint32_t>(n.count[i] != 0) << i;
+  return leaves;
+}
+inline uint32_t leaf_instances_kept(const LeafBlock& leaf, const QueryParams& q) {
+  uint32_t kept = 0;
+  for (uint32_t k = 0; k < 4; ++k) {
+    kept |= static_cast<uint32_t>((leaf.mask[k] & q.instance_mask) != 0 &&
+                                  leaf.id[k] != q.skip_instance)
+            << k;
+  }
+  return kept;
+}
+inline uint32_t leaf_boxes_met(const LeafBlock&, const NodeShaft&) {
+  return 0;  // never called: axis_parallel
 }
 #endif
 
@@ -231,12 +250,14 @@ inline bool visit_instance(const Instance& inst, const QueryParams& q, const imp
 }
 
 // The instances of a leaf, in order: those whose mask and id the query keeps and whose
-// world box the shaft's envelope meets. The scalar path tests them one by one; the others
-// test the leaf's four boxes in one pass. False when the product fell below the cut.
+// world box the shaft's envelope meets. The scalar path (and an axis-parallel shaft) tests
+// them one by one; the others test the leaf's four boxes in one pass. False when the
+// product fell below the cut.
 inline bool visit_leaf(const imp_scene& scene, const LeafBlock& leaf, const QueryParams& q,
-                       const imp_shaft& s, float& visibility, bool& met_any, uint32_t& flags) {
+                       const imp_shaft& s, const NodeShaft& ns, float& visibility, bool& met_any,
+                       uint32_t& flags) {
   const Instance* instances = scene.instances.data() + leaf.first;
-  if (q.simd == IMP_SIMD_SCALAR) {
+  if (q.simd == IMP_SIMD_SCALAR || ns.axis_parallel) {
     for (uint32_t k = 0; k < leaf.count; ++k) {
       const Instance& inst = instances[k];
       if (inst.id == q.skip_instance || (inst.mask & q.instance_mask) == 0) continue;
@@ -245,14 +266,8 @@ inline bool visit_leaf(const imp_scene& scene, const LeafBlock& leaf, const Quer
     }
     return true;
   }
-  uint32_t kept = 0;
-  for (uint32_t k = 0; k < 4; ++k) {
-    kept |= static_cast<uint32_t>((leaf.mask[k] & q.instance_mask) != 0 &&
-                                  leaf.id[k] != q.skip_instance)
-            << k;
-  }
-  for (uint32_t met = kept != 0 ? cull_boxes4(leaf.lo, leaf.hi, s) & kept : 0u; met != 0;
-       met &= met - 1) {
+  const uint32_t kept = leaf_instances_kept(leaf, q);
+  for (uint32_t met = kept != 0 ? leaf_boxes_met(leaf, ns) & kept : 0u; met != 0; met &= met - 1) {
     if (!visit_instance(instances[lowest_bit(met)], q, s, visibility, met_any, flags)) return false;
   }
   return true;
@@ -284,14 +299,14 @@ inline float scene_visibility(const imp_scene& scene, const QueryParams& q, cons
     }
     // The children met as bit sets, walked without a branch per child (which children a
     // shaft meets is unpredictable).
-    uint32_t leaf_children = 0;
-    for (uint32_t i = 0; i < 4; ++i) leaf_children |= static_cast<uint32_t>(n.count[i] != 0) << i;
-    for (uint32_t leaves = met & leaf_children; leaves != 0; leaves &= leaves - 1) {
+    const uint32_t leaf_bits = leaf_children(n);
+    for (uint32_t leaves = met & leaf_bits; leaves != 0; leaves &= leaves - 1) {
       const LeafBlock& leaf = scene.leaves[n.first[lowest_bit(leaves)]];
       // Below the cut (an instance was met, so the flags need no IMP_FLAG_CULLED).
-      if (!visit_leaf(scene, leaf, q, s, visibility, met_any, flags)) return clamp01(visibility);
+      if (!visit_leaf(scene, leaf, q, s, ns, visibility, met_any, flags))
+        return clamp01(visibility);
     }
-    for (uint32_t inner = met & ~leaf_children; inner != 0;) {  // popped in child order
+    for (uint32_t inner = met & ~leaf_bits; inner != 0;) {  // popped in child order
       const uint32_t i = highest_bit(inner);
       inner &= ~(1u << i);
       stack[top++] = n.first[i];
