@@ -129,11 +129,42 @@ PCSO_INTERNAL_ALWAYS_INLINE uint32_t endpoint_inside_lanes(const LaneBoxes& b, c
   return inside;
 }
 
+// candidate_cell (query.h) in lanes: cells[i] for lanes [0, n).
+PCSO_INTERNAL_ALWAYS_INLINE void candidate_cells(const imp_asset& a, const QueryParams& q,
+                                                 const LaneShafts& s, uint32_t n, uint32_t* cells) {
+  const CandidateTable& t = a.candidates;
+  if (!q.auto_threshold || t.side == 0) {
+    for (uint32_t i = 0; i < n; ++i) cells[i] = kEveryPlane;
+    return;
+  }
+  const F x = s.d[0], y = s.d[1], z = s.d[2];
+  const uint32_t too_long = L::bits(L::gt(L::add(L::add(L::mul(x, x), L::mul(y, y)), L::mul(z, z)),
+                                          L::set1(kCandidateMaxLength2)));
+  const F ax = L::abs(x), ay = L::abs(y), az = L::abs(z);
+  // Faces 0, 1, 2 take (major, a1, a2) = (x, y, z), (y, z, x), (z, x, y).
+  const F x_major = L::and_(L::ge(ax, ay), L::ge(ax, az)), y_major = L::ge(ay, az);
+  const F major = L::select(x_major, x, L::select(y_major, y, z));
+  const F a1 = L::select(x_major, y, L::select(y_major, z, x));
+  const F a2 = L::select(x_major, z, L::select(y_major, x, y));
+  const F inv = L::div(L::set1(1.0f), major), one = L::set1(1.0f), half = L::set1(t.half_side);
+  alignas(32) float fu[L::kWidth], fv[L::kWidth];
+  L::store(fu, L::mul(L::add(L::mul(a1, inv), one), half));
+  L::store(fv, L::mul(L::add(L::mul(a2, inv), one), half));
+  const uint32_t x_bits = L::bits(x_major), y_bits = L::bits(y_major);
+  for (uint32_t i = 0; i < n; ++i) {
+    // candidate_cell's face, without a branch: 0 when x is the largest, else 1 or 2.
+    const uint32_t not_x = ~x_bits >> i & 1u, not_y = ~y_bits >> i & 1u;
+    const uint32_t cell = table_cell(t, not_x * (1u + not_y), fu[i], fv[i]);
+    cells[i] = (too_long >> i) & 1u ? kEveryPlane : cell;
+  }
+}
+
 // cull_and_classify (query.h) for shafts[0, n), n <= kWidth, against the box of `a`:
 // flags[i] gets IMP_FLAG_ENDPOINT_INSIDE and IMP_FLAG_SHORT_SHAFT as it would, or
-// IMP_FLAG_CULLED; bit i of the result is set for the shafts the cull lets through.
-inline uint32_t classify_shafts(const imp_asset& a, const imp_shaft* shafts, uint32_t n,
-                                uint32_t* flags) {
+// IMP_FLAG_CULLED, and cells[i] the shaft's candidate_cell; bit i of the result is set for
+// the shafts the cull lets through.
+inline uint32_t classify_shafts(const imp_asset& a, const QueryParams& q, const imp_shaft* shafts,
+                                uint32_t n, uint32_t* flags, uint32_t* cells) {
   const LaneShafts s = transpose(shafts, n);
   LaneBoxes b;
   for (int k = 0; k < 3; ++k) {
@@ -158,6 +189,7 @@ inline uint32_t classify_shafts(const imp_asset& a, const imp_shaft* shafts, uin
                             : ((inside & bit) ? IMP_FLAG_ENDPOINT_INSIDE : 0u) |
                                   ((short_shaft & bit) ? IMP_FLAG_SHORT_SHAFT : 0u);
   }
+  if (met != 0) candidate_cells(a, q, s, n, cells);
   return met;
 }
 

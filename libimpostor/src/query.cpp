@@ -90,36 +90,17 @@ inline PlaneSet all_planes(const imp_asset& a) {
   return {a.normal_x.data(), a.normal_y.data(), a.normal_z.data(), nullptr, a.plane_count};
 }
 
-// The planes a query tests: through the candidate table (asset.h), the list of the cell of
-// the shaft's direction; every plane where the full scan answers (no table, an explicit
-// threshold, or a direction longer than the table allows). Only the automatic threshold
-// uses the table: an explicit one, even the same value, scans every plane, which is what the
-// tests compare the table against.
-inline PlaneSet candidate_planes(const imp_asset& a, const QueryParams& q, const imp_shaft& s) {
+// The planes of a candidate table cell (candidate_cell, query.h), or every plane.
+inline PlaneSet planes_of_cell(const imp_asset& a, uint32_t cell) {
+  if (cell == kEveryPlane) return all_planes(a);
   const CandidateTable& t = a.candidates;
-  if (!q.auto_threshold || t.side == 0) return all_planes(a);
-  const float x = s.dir[0], y = s.dir[1], z = s.dir[2];
-  // Longer than the table's bound. (NaN goes on: it finds no candidate either way.)
-  if (x * x + y * y + z * z > kCandidateMaxLength2) return all_planes(a);
-  const float ax = std::fabs(x), ay = std::fabs(y), az = std::fabs(z);
-  // The face of the largest component, and the other two in cyclic order (asset.h); the
-  // division by the signed major component folds d and -d onto the same cell.
-  // Selected without a branch (the face of a random direction is unpredictable): face 0 when
-  // x is the largest, else 1 when y is at least z, else 2.
-  const bool x_major = (ax >= ay) & (ax >= az);
-  const uint32_t face = static_cast<uint32_t>(!x_major) * (1u + static_cast<uint32_t>(!(ay >= az)));
-  const uint32_t face1 = (face + 1) % 3, face2 = (face + 2) % 3;
-  const float major = s.dir[face], a1 = s.dir[face1], a2 = s.dir[face2];
-  const float inv = 1.0f / major;
-  float fu = (a1 * inv + 1.0f) * t.half_side, fv = (a2 * inv + 1.0f) * t.half_side;
-  // Clamped before the conversion, NaN to 0: a zero direction finds a cell too.
-  fu = fu > 0.0f ? (fu < t.last ? fu : t.last) : 0.0f;
-  fv = fv > 0.0f ? (fv < t.last ? fv : t.last) : 0.0f;
-  const uint32_t cell =
-      (face * t.side + static_cast<uint32_t>(fv)) * t.side + static_cast<uint32_t>(fu);
   const uint32_t begin = t.first[cell];
   return {t.normal_x.data() + begin, t.normal_y.data() + begin, t.normal_z.data() + begin,
           t.planes.data() + begin, t.first[cell + 1] - begin};
+}
+
+inline PlaneSet candidate_planes(const imp_asset& a, const QueryParams& q, const imp_shaft& s) {
+  return planes_of_cell(a, candidate_cell(a, q, s));
 }
 
 // Steps 2 and 3's loop, the one candidate loop of every query: visit(plane, dn) for each
@@ -319,11 +300,10 @@ inline bool is_ray(const QueryParams& q, const imp_shaft& s) {
 template <uint32_t Encoding, bool kRay>
 PCSO_INTERNAL_ALWAYS_INLINE void accumulate_candidates(const imp_asset& a, const QueryParams& q,
                                                        const imp_shaft& s, const ShaftFrame& frame,
-                                                       float& weighted, float& weight_sum,
-                                                       uint32_t& flags) {
+                                                       const PlaneSet& set, float& weighted,
+                                                       float& weight_sum, uint32_t& flags) {
   const float threshold = similarity_threshold(a, q);
   const float offset = weight_offset(q, threshold);
-  const PlaneSet set = candidate_planes(a, q, s);
   for_each_candidate(a, set, s, threshold, [&](const Plane& plane, float dn) {
     const float w = std::fabs(dn) - offset;
     weight_sum += w;
@@ -331,16 +311,17 @@ PCSO_INTERNAL_ALWAYS_INLINE void accumulate_candidates(const imp_asset& a, const
   });
 }
 
-// Steps 2 to 4, for a shaft the cull let through.
+// Steps 2 to 4, for a shaft the cull let through, over its candidate_planes `set`.
 template <uint32_t Encoding>
 PCSO_INTERNAL_ALWAYS_INLINE float occlusion_met(const imp_asset& a, const QueryParams& q,
-                                                const imp_shaft& s, uint32_t& flags) {
+                                                const imp_shaft& s, const PlaneSet& set,
+                                                uint32_t& flags) {
   const ShaftFrame frame(a, s);
   float weighted = 0.0f, weight_sum = 0.0f;
   if (is_ray(q, s)) {
-    accumulate_candidates<Encoding, true>(a, q, s, frame, weighted, weight_sum, flags);
+    accumulate_candidates<Encoding, true>(a, q, s, frame, set, weighted, weight_sum, flags);
   } else {
-    accumulate_candidates<Encoding, false>(a, q, s, frame, weighted, weight_sum, flags);
+    accumulate_candidates<Encoding, false>(a, q, s, frame, set, weighted, weight_sum, flags);
   }
   if (weight_sum > 0.0f) return clamp01(weighted / weight_sum);
   return fallback_occlusion<Encoding>(a, q, s, frame, flags);
@@ -351,7 +332,7 @@ PCSO_INTERNAL_ALWAYS_INLINE float occlusion_met(const imp_asset& a, const QueryP
 template <uint32_t Encoding>
 PCSO_INTERNAL_NOINLINE float occlusion_met_one(const imp_asset& a, const QueryParams& q,
                                                const imp_shaft& s, uint32_t& flags) {
-  return occlusion_met<Encoding>(a, q, s, flags);
+  return occlusion_met<Encoding>(a, q, s, candidate_planes(a, q, s), flags);
 }
 
 #if defined(__SSE2__)
@@ -428,16 +409,16 @@ inline bool pipeline_fits(const imp_asset& a, const QueryParams& q) {
 }
 
 // First half, for a shaft that the batch's first step (ShaftClassifier) has culled or let
-// through with `flags`. Precondition: pipeline_fits(a, q).
+// through with `flags` and its candidate_cell. Precondition: pipeline_fits(a, q).
 template <uint32_t Encoding>
 PCSO_INTERNAL_ALWAYS_INLINE void start_query(const imp_asset& a, const QueryParams& q,
                                              const imp_shaft& s, bool met, uint32_t flags,
-                                             PendingQuery& out) {
+                                             uint32_t cell, PendingQuery& out) {
   out.flags = flags;
   out.done = true;
   out.occlusion = 0.0f;
   if (!met) return;
-  const PlaneSet set = candidate_planes(a, q, s);
+  const PlaneSet set = planes_of_cell(a, cell);
   if (set.count > kChunk) {
     // A direction the table does not serve (rare): the direct query's answer, out of line.
     out.occlusion = occlusion_met_one<Encoding>(a, q, s, out.flags);
@@ -474,19 +455,23 @@ PCSO_INTERNAL_ALWAYS_INLINE float finish_query(const PendingQuery& pending) {
 }
 #endif
 
-// The batch's first step, a block of shafts at a time: the cull and the regime flags
-// (cull_and_classify) of lane_width(simd) shafts in one pass of the lane kernels, or of one
-// shaft on the scalar path. Asked in increasing order of the shafts.
+// The batch's first step, a block of shafts at a time: the cull, the regime flags
+// (cull_and_classify) and the candidate_cell of lane_width(simd) shafts in one pass of the
+// lane kernels, or of one shaft on the scalar path. Asked in increasing order of the shafts.
 class ShaftClassifier {
  public:
   ShaftClassifier(const imp_asset& a, const QueryParams& q, const imp_shaft* shafts, size_t count)
-      : a_(a), shafts_(shafts), count_(count), simd_(q.simd), width_(lane_width(q.simd)) {}
+      : a_(a), q_(q), shafts_(shafts), count_(count), width_(lane_width(q.simd)) {}
 
-  // Did the cull let shaft i through; its flags so far (IMP_FLAG_CULLED when it did not).
-  PCSO_INTERNAL_ALWAYS_INLINE bool met(size_t i, uint32_t& flags) {
+  // Did the cull let shaft i through; its flags so far (IMP_FLAG_CULLED when it did not)
+  // and, when it did, its candidate cell.
+  PCSO_INTERNAL_ALWAYS_INLINE bool met(size_t i, uint32_t& flags, uint32_t& cell) {
     if (width_ == 1) {
       flags = 0;
-      if (cull_and_classify(a_, shafts_[i], flags)) return true;
+      if (cull_and_classify(a_, shafts_[i], flags)) {
+        cell = candidate_cell(a_, q_, shafts_[i]);
+        return true;
+      }
       flags = IMP_FLAG_CULLED;
       return false;
     }
@@ -495,21 +480,23 @@ class ShaftClassifier {
       const size_t left = count_ - i;
       const uint32_t n = left < width_ ? static_cast<uint32_t>(left) : width_;
       end_ = i + n;
-      met_ = classify_shafts(simd_, a_, shafts_ + i, n, flags_);
+      met_ = classify_shafts(q_.simd, a_, q_, shafts_ + i, n, flags_, cells_);
     }
     const size_t lane = i - begin_;
     flags = flags_[lane];
+    cell = cells_[lane];
     return (met_ >> lane) & 1u;
   }
 
  private:
   const imp_asset& a_;
+  const QueryParams& q_;
   const imp_shaft* shafts_;
   size_t count_;
-  uint32_t simd_, width_;
+  uint32_t width_;
   size_t begin_ = 0, end_ = 0;
   uint32_t met_ = 0;
-  uint32_t flags_[8];
+  uint32_t flags_[8], cells_[8];
 };
 
 template <uint32_t Encoding>
@@ -527,9 +514,9 @@ void batch_as(const imp_asset& a, const QueryParams& q, const imp_shaft* shafts,
     if (pipeline_fits(a, q) && count > 1 && !is_ray(q, shafts[0])) {
       PendingQuery pending[2];
       auto start = [&](size_t i) {
-        uint32_t f;
-        const bool met = classifier.met(i, f);
-        start_query<Encoding>(a, q, shafts[i], met, f, pending[i & 1]);
+        uint32_t f, cell;
+        const bool met = classifier.met(i, f, cell);
+        start_query<Encoding>(a, q, shafts[i], met, f, cell, pending[i & 1]);
       };
       start(0);
       for (size_t i = 0; i < count; ++i) {
@@ -543,8 +530,10 @@ void batch_as(const imp_asset& a, const QueryParams& q, const imp_shaft* shafts,
   }
 #endif
   for (size_t i = 0; i < count; ++i) {
-    uint32_t f;
-    const float occ = classifier.met(i, f) ? occlusion_met<Encoding>(a, q, shafts[i], f) : 0.0f;
+    uint32_t f, cell;
+    const float occ = classifier.met(i, f, cell)
+                          ? occlusion_met<Encoding>(a, q, shafts[i], planes_of_cell(a, cell), f)
+                          : 0.0f;
     visibility[i] = clamp01(1.0f - occ);
     if (flags != nullptr) flags[i] = f;
   }

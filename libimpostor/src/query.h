@@ -193,6 +193,40 @@ PCSO_INTERNAL_ALWAYS_INLINE bool cull_and_classify(const imp_asset& a, const imp
   return true;
 }
 
+// The cell of face `face` at continuous cell coordinates (fu, fv): clamped before the
+// conversion, NaN to 0, so that a zero direction finds a cell too.
+inline uint32_t table_cell(const CandidateTable& t, uint32_t face, float fu, float fv) {
+  fu = fu > 0.0f ? (fu < t.last ? fu : t.last) : 0.0f;
+  fv = fv > 0.0f ? (fv < t.last ? fv : t.last) : 0.0f;
+  return (face * t.side + static_cast<uint32_t>(fv)) * t.side + static_cast<uint32_t>(fu);
+}
+
+// The planes a query tests: through the candidate table (asset.h), the list of the cell of
+// the shaft's direction; every plane (kEveryPlane) where the full scan answers (no table, an
+// explicit threshold, or a direction longer than the table allows). Only the automatic
+// threshold uses the table: an explicit one, even the same value, scans every plane, which
+// is what the tests compare the table against.
+constexpr uint32_t kEveryPlane = 0xffffffffu;
+inline uint32_t candidate_cell(const imp_asset& a, const QueryParams& q, const imp_shaft& s) {
+  const CandidateTable& t = a.candidates;
+  if (!q.auto_threshold || t.side == 0) return kEveryPlane;
+  const float x = s.dir[0], y = s.dir[1], z = s.dir[2];
+  // Longer than the table's bound. (NaN goes on: it finds no candidate either way.)
+  if (x * x + y * y + z * z > kCandidateMaxLength2) return kEveryPlane;
+  const float ax = std::fabs(x), ay = std::fabs(y), az = std::fabs(z);
+  // The face of the largest component, and the other two in cyclic order (asset.h); the
+  // division by the signed major component folds d and -d onto the same cell.
+  // Selected without a branch (the face of a random direction is unpredictable): face 0 when
+  // x is the largest, else 1 when y is at least z, else 2.
+  const bool x_major = (ax >= ay) & (ax >= az);
+  const uint32_t face = static_cast<uint32_t>(!x_major) * (1u + static_cast<uint32_t>(!(ay >= az)));
+  const uint32_t face1 = (face + 1) % 3, face2 = (face + 2) % 3;
+  const float major = s.dir[face], a1 = s.dir[face1], a2 = s.dir[face2];
+  const float inv = 1.0f / major;
+  const float fu = (a1 * inv + 1.0f) * t.half_side, fv = (a2 * inv + 1.0f) * t.half_side;
+  return table_cell(t, face, fu, fv);
+}
+
 // Index of the lowest set bit of a non-zero mask.
 inline uint32_t lowest_bit(uint32_t mask) {
 #if defined(__GNUC__)

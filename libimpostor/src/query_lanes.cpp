@@ -73,11 +73,11 @@ uint32_t lane_width(uint32_t simd) {
   return simd == IMP_SIMD_AVX2 ? 8u : simd == IMP_SIMD_SSE2 ? 4u : 1u;
 }
 
-uint32_t classify_shafts(uint32_t simd, const imp_asset& a, const imp_shaft* shafts, uint32_t n,
-                         uint32_t* flags) {
+uint32_t classify_shafts(uint32_t simd, const imp_asset& a, const QueryParams& q,
+                         const imp_shaft* shafts, uint32_t n, uint32_t* flags, uint32_t* cells) {
 #if defined(PCSO_INTERNAL_HAVE_LANES)
-  if (simd == IMP_SIMD_AVX2) return avx2::classify_shafts(a, shafts, n, flags);
-  return sse2::classify_shafts(a, shafts, n, flags);
+  if (simd == IMP_SIMD_AVX2) return avx2::classify_shafts(a, q, shafts, n, flags, cells);
+  return sse2::classify_shafts(a, q, shafts, n, flags, cells);
 #else
   (void)simd;
   uint32_t met = 0;
@@ -85,6 +85,7 @@ uint32_t classify_shafts(uint32_t simd, const imp_asset& a, const imp_shaft* sha
     flags[i] = 0;
     if (cull_and_classify(a, shafts[i], flags[i])) {
       met |= 1u << i;
+      cells[i] = candidate_cell(a, q, shafts[i]);
     } else {
       flags[i] = IMP_FLAG_CULLED;
     }

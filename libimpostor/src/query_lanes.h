@@ -6,6 +6,7 @@
 #include <cstdint>
 
 #include "asset.h"
+#include "query.h"
 
 namespace impostor::detail {
 
@@ -13,10 +14,10 @@ namespace impostor::detail {
 uint32_t lane_width(uint32_t simd);
 
 // cull_and_classify (query.h) for shafts[0, n), n <= lane_width(simd), against the box of
-// `a`: flags[i] gets the flags it would set, or IMP_FLAG_CULLED; bit i of the result is set
-// for the shafts the cull lets through. Precondition: simd is IMP_SIMD_SSE2 or
-// IMP_SIMD_AVX2 (resolved).
-uint32_t classify_shafts(uint32_t simd, const imp_asset& a, const imp_shaft* shafts, uint32_t n,
-                         uint32_t* flags);
+// `a`: flags[i] gets the flags it would set, or IMP_FLAG_CULLED, and for the shafts the cull
+// lets through (bit i of the result set) cells[i] gets candidate_cell (query.h).
+// Precondition: simd is IMP_SIMD_SSE2 or IMP_SIMD_AVX2 (resolved).
+uint32_t classify_shafts(uint32_t simd, const imp_asset& a, const QueryParams& q,
+                         const imp_shaft* shafts, uint32_t n, uint32_t* flags, uint32_t* cells);
 
 }  // namespace impostor::detail
