@@ -609,9 +609,9 @@ TEST(RuntimeBaked, EndpointInsideFlagFollowsTheGrownBoxAtBothEnds) {
 // Batches run on one shaft at a time, four (SSE2) or eight (AVX2) at a time (imp_simd); every
 // path must give the scalar path's bits, values and flags, for every encoding, kind and
 // plane set (with and without the candidate table), with shafts that the lane kernels treat
-// apart: axis-parallel directions, ends inside or on the box, short shafts, shafts that miss,
-// and batch lengths that leave a partial block. Scenes too (their leaves test four instance
-// boxes at once).
+// apart: axis-parallel directions, directions the table does not serve, ends inside or on
+// the box, short shafts, shafts that miss, and batch lengths that leave a partial block. Scenes too
+// (their leaves test four instance boxes at once).
 TEST(RuntimeBaked, EverySimdPathAnswersExactlyLikeTheScalarOne) {
   std::mt19937 rng(11);
   std::uniform_real_distribution<float> unit(-1.0f, 1.0f), radius(0.0f, 0.6f);
@@ -630,6 +630,9 @@ TEST(RuntimeBaked, EverySimdPathAnswersExactlyLikeTheScalarOne) {
       case 0: shafts.push_back(impostor::Shaft::point_to_point(a, b)); break;
       case 1: shafts.push_back(impostor::Shaft::point_to_sphere(a, b, radius(rng))); break;
       default: shafts.push_back(impostor::Shaft::sphere_to_sphere(a, radius(rng), b, radius(rng)));
+    }
+    if (i % 17 == 0) {  // |d| = 1.0005, within the invariant, too long for the candidate table
+      for (float& x : shafts.back().dir) x *= 1.0005f;
     }
   }
   // The same shafts sorted by kind, so that each batch kind takes its own loop (the first
