@@ -62,7 +62,7 @@ baked_assets() {
   local mesh encoding
   for mesh in "$root/tests/golden/golden_source.obj" "$scratch"/samples/*; do
     [ -f "$mesh" ] || continue
-    for encoding in unorm8 unorm16 half float; do
+    for encoding in unorm8 unorm16 half float bc4; do
       "$PCSO" bake "$mesh" -o "$scratch/baked/$(basename "$mesh").$encoding.pcso" \
         --planes "$1" --resolution "$2" --levels "$3" --encoding "$encoding" >/dev/null
     done
@@ -73,6 +73,14 @@ case "$target" in
   pcso_reader)
     samples
     baked_assets 4 12 4
+    # Beside the default bakes (format 2.0): 1.0 files and trees of several nodes.
+    if need_tool PCSO; then
+      for args in "--format 1" "--leaf-triangles 4" "--leaf-triangles 6 --encoding bc4"; do
+        # shellcheck disable=SC2086
+        "$PCSO" bake "$root/tests/golden/golden_source.obj" --planes 4 --resolution 12 \
+          --levels 4 $args -o "$scratch/baked/golden.${args//[ -]/}.pcso" >/dev/null
+      done
+    fi
     add "$root"/tests/golden/*.pcso "$scratch"/baked/*.pcso
     ;;
   exr_import)
