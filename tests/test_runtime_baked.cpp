@@ -653,8 +653,8 @@ TEST(RuntimeBaked, EverySimdPathAnswersExactlyLikeTheScalarOne) {
     return std::make_pair(values, flags);
   };
   for (uint32_t planes : {16u, 144u}) {
-    for (uint32_t encoding :
-         {PCSO_ENCODING_UNORM8, PCSO_ENCODING_UNORM16, PCSO_ENCODING_HALF, PCSO_ENCODING_FLOAT}) {
+    for (uint32_t encoding : {PCSO_ENCODING_UNORM8, PCSO_ENCODING_UNORM16, PCSO_ENCODING_HALF,
+                              PCSO_ENCODING_FLOAT, PCSO_ENCODING_BC4}) {
       pcso::BakeSettings settings;
       settings.planes = planes;
       settings.resolution = 32;

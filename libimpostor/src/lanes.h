@@ -17,6 +17,16 @@
 #if defined(__SSE2__) && defined(__GNUC__)
 #define PCSO_INTERNAL_HAVE_LANES 1
 #include <immintrin.h>
+// A region of code compiled for AVX2 whatever the build's flags: only code that runs after
+// the cpuid check may live in it.
+#if defined(__clang__)
+#define PCSO_INTERNAL_AVX2_BEGIN \
+  _Pragma("clang attribute push(__attribute__((target(\"avx2\"))), apply_to = function)")
+#define PCSO_INTERNAL_AVX2_END _Pragma("clang attribute pop")
+#else
+#define PCSO_INTERNAL_AVX2_BEGIN _Pragma("GCC push_options") _Pragma("GCC target(\"avx2\")")
+#define PCSO_INTERNAL_AVX2_END _Pragma("GCC pop_options")
+#endif
 #endif
 
 namespace impostor::detail {
@@ -55,12 +65,7 @@ struct Sse2Lanes {
   static uint32_t bits(F a) { return static_cast<uint32_t>(_mm_movemask_ps(a)); }
 };
 
-#if defined(__clang__)
-#pragma clang attribute push(__attribute__((target("avx2"))), apply_to = function)
-#else
-#pragma GCC push_options
-#pragma GCC target("avx2")
-#endif
+PCSO_INTERNAL_AVX2_BEGIN
 struct Avx2Lanes {
   static constexpr uint32_t kWidth = 8;
   using F = __m256;
@@ -85,11 +90,7 @@ struct Avx2Lanes {
   static F abs(F a) { return _mm256_and_ps(a, _mm256_castsi256_ps(_mm256_set1_epi32(0x7fffffff))); }
   static uint32_t bits(F a) { return static_cast<uint32_t>(_mm256_movemask_ps(a)); }
 };
-#if defined(__clang__)
-#pragma clang attribute pop
-#else
-#pragma GCC pop_options
-#endif
+PCSO_INTERNAL_AVX2_END
 #endif
 
 }  // namespace impostor::detail

@@ -20,21 +20,12 @@ using L = Sse2Lanes;
 #include "lanes_kernels.h"
 }  // namespace sse2
 
-#if defined(__clang__)
-#pragma clang attribute push(__attribute__((target("avx2"))), apply_to = function)
-#else
-#pragma GCC push_options
-#pragma GCC target("avx2")
-#endif
+PCSO_INTERNAL_AVX2_BEGIN
 namespace avx2 {
 using L = Avx2Lanes;
 #include "lanes_kernels.h"
 }  // namespace avx2
-#if defined(__clang__)
-#pragma clang attribute pop
-#else
-#pragma GCC pop_options
-#endif
+PCSO_INTERNAL_AVX2_END
 #endif
 
 namespace {
