@@ -1,0 +1,88 @@
+// The query's lane kernels (lanes_kernels.h), compiled once per instruction set, and the
+// choice among them at run time (cpuid, as meshoptimizer does: the SSE2 copy runs on every
+// x86-64 CPU, the AVX2 one where the CPU has it).
+//
+// Every header comes before the AVX2 target region, so that nothing but the kernels'
+// own copy is compiled for AVX2: an inline function of a header keeps its baseline code.
+#include "query_lanes.h"
+
+#include <cstdlib>
+#include <cstring>
+
+#include "lanes.h"
+#include "query.h"
+
+namespace impostor::detail {
+
+#if defined(PCSO_INTERNAL_HAVE_LANES)
+namespace sse2 {
+using L = Sse2Lanes;
+#include "lanes_kernels.h"
+}  // namespace sse2
+
+PCSO_INTERNAL_AVX2_BEGIN
+namespace avx2 {
+using L = Avx2Lanes;
+#include "lanes_kernels.h"
+}  // namespace avx2
+PCSO_INTERNAL_AVX2_END
+#endif
+
+namespace {
+
+// The best path of this CPU and build.
+uint32_t cpu_simd() {
+#if defined(PCSO_INTERNAL_HAVE_LANES)
+  __builtin_cpu_init();
+  return __builtin_cpu_supports("avx2") ? IMP_SIMD_AVX2 : IMP_SIMD_SSE2;
+#else
+  return IMP_SIMD_SCALAR;
+#endif
+}
+
+// IMP_SIMD_AUTO: the CPU's best, or the lower path IMPOSTOR_SIMD names.
+uint32_t auto_simd(uint32_t best) {
+  const char* env = std::getenv("IMPOSTOR_SIMD");
+  if (env == nullptr) return best;
+  uint32_t asked = best;
+  if (std::strcmp(env, "scalar") == 0) asked = IMP_SIMD_SCALAR;
+  if (std::strcmp(env, "sse2") == 0) asked = IMP_SIMD_SSE2;
+  return asked < best ? asked : best;
+}
+
+}  // namespace
+
+uint32_t resolve_simd(uint32_t requested) {
+  // Function-local statics: read once, thread-safe initialisation.
+  static const uint32_t best = cpu_simd();
+  static const uint32_t automatic = auto_simd(best);
+  if (requested == IMP_SIMD_AUTO) return automatic;
+  return requested < best ? requested : best;
+}
+
+uint32_t lane_width(uint32_t simd) {
+  return simd == IMP_SIMD_AVX2 ? 8u : simd == IMP_SIMD_SSE2 ? 4u : 1u;
+}
+
+uint32_t classify_shafts(uint32_t simd, const imp_asset& a, const QueryParams& q,
+                         const imp_shaft* shafts, uint32_t n, uint32_t* flags, uint32_t* cells) {
+#if defined(PCSO_INTERNAL_HAVE_LANES)
+  if (simd == IMP_SIMD_AVX2) return avx2::classify_shafts(a, q, shafts, n, flags, cells);
+  return sse2::classify_shafts(a, q, shafts, n, flags, cells);
+#else
+  (void)simd;
+  uint32_t met = 0;
+  for (uint32_t i = 0; i < n; ++i) {
+    flags[i] = 0;
+    if (cull_and_classify(a, shafts[i], flags[i])) {
+      met |= 1u << i;
+      cells[i] = candidate_cell(a, q, shafts[i]);
+    } else {
+      flags[i] = IMP_FLAG_CULLED;
+    }
+  }
+  return met;
+#endif
+}
+
+}  // namespace impostor::detail
