@@ -62,6 +62,9 @@ pcso_add_test(test_runtime_reader SOURCES test_runtime_reader.cpp LIBS impostor:
 # Scenes: the BVH against a scan of every instance, masks, skip_instance, the opacity cut,
 # commit rules (the golden files' impostors as instances).
 pcso_add_test(test_scene SOURCES test_scene.cpp LIBS impostor::impostor)
+# Shaft constructors against the plain construction, and the ball-pair queries against the
+# constructors and the batch calls, bit for bit (random and degenerate inputs).
+pcso_add_test(test_shaft_spheres SOURCES test_shaft_spheres.cpp LIBS impostor::impostor)
 # libimpostor against the real baker (needs the tools).
 if(TARGET pcso_baker)
   pcso_add_test(test_runtime_baked SOURCES test_runtime_baked.cpp LIBS impostor::impostor pcso_format pcso_baker)

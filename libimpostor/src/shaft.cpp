@@ -4,9 +4,11 @@
 //
 // Computed in double from float inputs and rounded once, so the float shaft is as exact as
 // its inputs allow; every output is checked finite, so no NaN ever leaves a constructor.
+#include <algorithm>
 #include <cmath>
 #include <cstddef>
 #include <cstring>
+#include <limits>
 
 #include "impostor/impostor.h"
 
@@ -58,14 +60,14 @@ bool widths_valid(double t0, double t1, double r0, double k, double c0, double c
   return true;
 }
 
-}  // namespace
-
-extern "C" imp_result imp_shaft_sphere_to_sphere(const float a_in[3], float ra_in,
-                                                 const float b_in[3], float rb_in, imp_shaft* out) {
-  if (out == nullptr || a_in == nullptr || b_in == nullptr) return reject(out);
+// The shaft between the balls (a, ra) and (b, rb), in canonical orientation; false when it
+// cannot be built (`s` is then partly written). The one builder of every constructor and of
+// the sphere-array queries.
+bool build_between_balls(const float a_in[3], float ra_in, const float b_in[3], float rb_in,
+                         imp_shaft& s) {
   if (!finite3(a_in) || !finite3(b_in) || !std::isfinite(ra_in) || !std::isfinite(rb_in) ||
       ra_in < 0.0f || rb_in < 0.0f) {
-    return reject(out);
+    return false;
   }
   const bool keep = first_is_canonical(a_in, ra_in, b_in, rb_in);
   const float* a = keep ? a_in : b_in;
@@ -73,10 +75,8 @@ extern "C" imp_result imp_shaft_sphere_to_sphere(const float a_in[3], float ra_i
   const double ra = keep ? ra_in : rb_in, rb = keep ? rb_in : ra_in;
   const double e[3] = {double(b[0]) - a[0], double(b[1]) - a[1], double(b[2]) - a[2]};
   const double D = std::sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]);
-  if (!(D > 0.0) || !std::isfinite(D)) return reject(out);
+  if (!(D > 0.0)) return false;  // a == b (D is finite: float differences cannot overflow it)
 
-  imp_shaft s;
-  std::memset(&s, 0, sizeof s);
   for (int i = 0; i < 3; ++i) {
     s.origin[i] = a[i];
     s.dir[i] = static_cast<float>(e[i] / D);
@@ -90,11 +90,37 @@ extern "C" imp_result imp_shaft_sphere_to_sphere(const float a_in[3], float ra_i
   s.c0 = static_cast<float>(ra * ra);
   s.c1 = static_cast<float>(-2.0 * ra * ra / D);
   s.c2 = static_cast<float>((ra * ra + rb * rb) / (D * D));
+  s.reserved[0] = s.reserved[1] = s.reserved[2] = 0.0f;
   // Rounding to float can break the invariants of absurd proportions (balls 1e25 times
-  // smaller than their distance: c2 underflows to 0 and w(t)^2 turns negative), so the shaft
-  // is checked like a hand-made one: a constructor never returns a shaft that
-  // imp_shaft_check refuses. The check also covers finiteness and t0 < t1.
-  if (imp_shaft_check(&s) != IMP_OK) return reject(out);
+  // smaller than their distance: c2 underflows to 0 and w(t)^2 turns negative; a distance
+  // past FLT_MAX), so a constructor refuses exactly what imp_shaft_check refuses. Of its
+  // tests, only these can fail here: origin and r0 are finite inputs, |e[i]| <= D keeps dir
+  // finite and of length 1 within float rounding, D >= 2^-149 (the smallest float
+  // difference) keeps t1 > t0 = 0, and r0 >= 0, k >= 0 (the smaller radius first) keep
+  // r(t) >= 0.
+  if (!std::isfinite(s.t1) || !std::isfinite(s.k) || !std::isfinite(s.c0) || !std::isfinite(s.c1) ||
+      !std::isfinite(s.c2)) {
+    return false;
+  }
+  // w(t)^2 >= 0 needs no test in two cases, which cover every shaft of sane proportions:
+  // - ra = 0: c0 = 0, c1 = -0, so w(t)^2 = c2 t^2 >= 0 (the vertex lies at t0);
+  // - c0, -c1, c2 and t1 normal floats: each holds its value within a relative 2^-24, so
+  //   w(t1)^2 = rb^2 + E with |E| <= 11 rb^2 2^-24, and the minimum ra^2 rb^2 / (ra^2 + rb^2)
+  //   (at most halfway, since ra <= rb) comes out at least ra^2 (1/2 - 3 2^-24): both > 0.
+  // Anything else (subnormal or underflowed widths) takes the full test.
+  if (ra == 0.0) return true;
+  constexpr float kNormal = std::numeric_limits<float>::min();
+  if (s.c0 >= kNormal && -s.c1 >= kNormal && s.c2 >= kNormal && s.t1 >= kNormal) return true;
+  return widths_valid(s.t0, s.t1, s.r0, s.k, s.c0, s.c1, s.c2);
+}
+
+}  // namespace
+
+extern "C" imp_result imp_shaft_sphere_to_sphere(const float a[3], float ra, const float b[3],
+                                                 float rb, imp_shaft* out) {
+  if (out == nullptr || a == nullptr || b == nullptr) return reject(out);
+  imp_shaft s;  // not built in *out: a caller may pass end points that lie in it
+  if (!build_between_balls(a, ra, b, rb, s)) return reject(out);
   *out = s;
   return IMP_OK;
 }
@@ -142,4 +168,76 @@ extern "C" imp_result imp_shaft_check(const imp_shaft* s) {
   if (!widths_valid(s->t0, s->t1, s->r0, s->k, s->c0, s->c1, s->c2))
     return IMP_ERROR_INVALID_ARGUMENT;
   return IMP_OK;
+}
+
+// ---- queries of ball pairs: the shafts built and answered in one call ------------------------
+
+namespace {
+
+constexpr size_t kSphereChunk = 256;  // shafts built per batch call (16 KiB on the stack)
+
+template <class Object>
+using BatchQuery = imp_result (*)(const Object*, const imp_query_config*, const imp_shaft*, size_t,
+                                  float*, uint32_t*);
+
+// Builds the shafts of the ball pairs a chunk at a time and answers each chunk with `batch`
+// (imp_asset_query_batch or imp_scene_query_batch), so the answers are the batch call's.
+template <class Object>
+imp_result query_spheres(const Object* object, const imp_query_config* config,
+                         BatchQuery<Object> batch, const float* a, const float* ra,
+                         size_t ra_stride, const float* b, const float* rb, size_t rb_stride,
+                         size_t count, float* visibility, uint32_t* flags, size_t* bad_shaft) {
+  if (bad_shaft != nullptr) *bad_shaft = count;
+  if (object == nullptr || (count > 0 && (a == nullptr || ra == nullptr || b == nullptr ||
+                                          rb == nullptr || visibility == nullptr))) {
+    return IMP_ERROR_INVALID_ARGUMENT;
+  }
+  // The config (and a scene's commit) before any shaft: an empty batch checks them.
+  if (imp_result r = batch(object, config, nullptr, 0, nullptr, nullptr); r != IMP_OK) return r;
+  imp_shaft shafts[kSphereChunk];
+  for (size_t begin = 0; begin < count; begin += kSphereChunk) {
+    const size_t n = std::min(kSphereChunk, count - begin);
+    size_t built = 0;
+    for (; built < n; ++built) {
+      const size_t i = begin + built;
+      // + 0.0f turns a radius of -0 into +0 (the kinds' constructors see 0 either way) and
+      // keeps every other value, NaN included.
+      if (!build_between_balls(a + 3 * i, ra[i * ra_stride] + 0.0f, b + 3 * i,
+                               rb[i * rb_stride] + 0.0f, shafts[built])) {
+        break;
+      }
+    }
+    if (built > 0) {
+      const imp_result r = batch(object, config, shafts, built, visibility + begin,
+                                 flags != nullptr ? flags + begin : nullptr);
+      if (r != IMP_OK) return r;
+    }
+    if (built < n) {
+      if (bad_shaft != nullptr) *bad_shaft = begin + built;
+      return IMP_ERROR_INVALID_ARGUMENT;
+    }
+  }
+  return IMP_OK;
+}
+
+}  // namespace
+
+extern "C" imp_result imp_asset_query_spheres(const imp_asset* asset,
+                                              const imp_query_config* config, const float* a,
+                                              const float* ra, size_t ra_stride, const float* b,
+                                              const float* rb, size_t rb_stride, size_t count,
+                                              float* visibility, uint32_t* flags,
+                                              size_t* bad_shaft) {
+  return query_spheres(asset, config, &imp_asset_query_batch, a, ra, ra_stride, b, rb, rb_stride,
+                       count, visibility, flags, bad_shaft);
+}
+
+extern "C" imp_result imp_scene_query_spheres(const imp_scene* scene,
+                                              const imp_query_config* config, const float* a,
+                                              const float* ra, size_t ra_stride, const float* b,
+                                              const float* rb, size_t rb_stride, size_t count,
+                                              float* visibility, uint32_t* flags,
+                                              size_t* bad_shaft) {
+  return query_spheres(scene, config, &imp_scene_query_batch, a, ra, ra_stride, b, rb, rb_stride,
+                       count, visibility, flags, bad_shaft);
 }

@@ -447,6 +447,28 @@ IMP_API imp_result imp_asset_query_batch(const imp_asset* asset, const imp_query
                                          const imp_shaft* shafts, size_t count, float* visibility,
                                          uint32_t* flags);
 
+/* Builds count shafts from pairs of balls and answers them in one call, as the constructors
+ * and imp_asset_query_batch would, bit for bit, without a shaft array: shaft i joins the ball
+ * (a + 3 i, ra[i * ra_stride]) to the ball (b + 3 i, rb[i * rb_stride]) as
+ * imp_shaft_sphere_to_sphere builds it, so the radii choose the kind (both 0: the ray from a
+ * to b; one 0: the cone from that point to the other ball; both > 0: the frustum; a radius
+ * of -0 counts as 0). a and b hold count points of 3 floats, tightly packed. ra_stride is the
+ * distance in floats from one radius of a to the next: 1 for an array of count radii, 0 to
+ * use ra[0] for every shaft; rb_stride likewise. visibility[i] and flags[i] (flags may be
+ * NULL) answer shaft i.
+ * A pair the constructor refuses (a non-finite coordinate, a negative or non-finite radius,
+ * a == b, or proportions a float shaft cannot hold) stops the call with
+ * IMP_ERROR_INVALID_ARGUMENT and *bad_shaft = its index: the shafts before it are answered,
+ * the outputs from it on are left untouched. On success, and on every other error, *bad_shaft
+ * = count (bad_shaft may be NULL). The other errors come before any shaft is built, with
+ * nothing written: IMP_ERROR_INVALID_ARGUMENT for a NULL asset, a NULL array with count > 0
+ * or an invalid config (as imp_asset_query). count may be 0. */
+IMP_API imp_result imp_asset_query_spheres(const imp_asset* asset, const imp_query_config* config,
+                                           const float* a, const float* ra, size_t ra_stride,
+                                           const float* b, const float* rb, size_t rb_stride,
+                                           size_t count, float* visibility, uint32_t* flags,
+                                           size_t* bad_shaft);
+
 /* ------------------------------------------------------------------------------------------ */
 /* Scenes                                                                                     */
 /* ------------------------------------------------------------------------------------------ */
@@ -518,6 +540,15 @@ IMP_API imp_result imp_scene_query(const imp_scene* scene, const imp_query_confi
 IMP_API imp_result imp_scene_query_batch(const imp_scene* scene, const imp_query_config* config,
                                          const imp_shaft* shafts, size_t count, float* visibility,
                                          uint32_t* flags);
+
+/* imp_asset_query_spheres through a scene: world-space pairs of balls, answered as
+ * imp_scene_query_batch answers their shafts. Also IMP_ERROR_SCENE_NOT_COMMITTED (nothing
+ * written, *bad_shaft = count) before any shaft is built. */
+IMP_API imp_result imp_scene_query_spheres(const imp_scene* scene, const imp_query_config* config,
+                                           const float* a, const float* ra, size_t ra_stride,
+                                           const float* b, const float* rb, size_t rb_stride,
+                                           size_t count, float* visibility, uint32_t* flags,
+                                           size_t* bad_shaft);
 
 /* Destroys a scene (not its assets). NULL is a no-op. */
 IMP_API void imp_scene_destroy(imp_scene* scene);
