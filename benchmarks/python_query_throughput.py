@@ -16,9 +16,10 @@ Prints the minimum over `repeat` runs of each in ns per shaft, and the ratio Pyt
 answers of the two are compared bit for bit first.
 
 Timing on a shared machine is noisy; instruction counts are not. `--once c` or `--once python`
-runs one side once, for callgrind (docs/python.md reads the counts):
+runs one side once, for callgrind (docs/python.md reads the counts); `--asset tree.pcso` keeps
+the bake (made on the first run, reused after), so that callgrind does not count it:
     valgrind --tool=callgrind --callgrind-out-file=cg.out /usr/bin/python3 \
-        benchmarks/python_query_throughput.py --count 100000 --once python
+        benchmarks/python_query_throughput.py --count 100000 --once python --asset tree.pcso
     callgrind_annotate --inclusive=yes --threshold=100 cg.out | grep -E 'imp_|_pcso'"""
 
 import argparse
@@ -74,11 +75,12 @@ def main():
     parser.add_argument("--count", type=int, default=1_000_000)
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--once", choices=("c", "python"))
+    parser.add_argument("--asset", help="the bake's file, kept: baked when missing, else reused")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as work:
-        mesh = args.mesh or sample_tree(work)
-        path = os.path.join(work, "mesh.pcso")
-        report = pcso.bake(mesh, path)
+        path = args.asset or os.path.join(work, "mesh.pcso")
+        if not os.path.exists(path):
+            pcso.bake(args.mesh or sample_tree(work), path)
         asset = pcso.Asset.open(path)
         a, ra, b, rb = shafts_around(asset.info, args.count)
         if args.once == "python":
@@ -97,8 +99,9 @@ def main():
         py_all = best(lambda: asset.query(a, ra, b, rb, threads=0), args.repeat)
         c_asset.close()
     n = args.count
-    print(f"{os.path.basename(mesh)}: {report['triangles']} triangles, {report['planes']} planes "
-          f"x {report['resolution']} texels; {n} point-to-sphere shafts, mean visibility "
+    print(f"{asset.info.source_name}: {asset.info.plane_count} planes, "
+          f"{asset.level_info(0, 0).width} x {asset.level_info(0, 0).height} texels at level 0 "
+          f"of plane 0; {n} point-to-sphere shafts, mean visibility "
           f"{float(got.mean()):.3f}; min of {args.repeat} runs")
     print(f"C imp_asset_query_batch, 1 thread:  {1e9 * c / n:7.1f} ns/shaft")
     print(f"Python Asset.query, threads=1:      {1e9 * py / n:7.1f} ns/shaft ({py / c:.3f}x C)")

@@ -211,10 +211,12 @@ std::vector<imp_plane_info> plane_infos(const impostor::Asset& asset) {
   return planes;
 }
 
-imp_result asset_batch(const void* asset, const imp_query_config* config, const imp_shaft* shafts,
-                       size_t count, float* visibility, uint32_t* flags) {
-  return imp_asset_query_batch(static_cast<const imp_asset*>(asset), config, shafts, count,
-                               visibility, flags);
+imp_result asset_spheres(const void* asset, const imp_query_config* config, const float* a,
+                         const float* ra, size_t ra_stride, const float* b, const float* rb,
+                         size_t rb_stride, size_t count, float* visibility, uint32_t* flags,
+                         size_t* bad_shaft) {
+  return imp_asset_query_spheres(static_cast<const imp_asset*>(asset), config, a, ra, ra_stride, b,
+                                 rb, rb_stride, count, visibility, flags, bad_shaft);
 }
 
 }  // namespace
@@ -289,7 +291,7 @@ void register_asset(py::module_& m) {
             [](const AssetObject& a, const ShaftArrays& shafts, const imp_query_config& config,
                int threads) {
               const SharedAsset shared = a.shared();  // alive for the whole query
-              return run_query(shafts, shared->get(), &asset_batch, config, threads);
+              return run_query(shafts, shared->get(), &asset_spheres, config, threads);
             });
 }
 

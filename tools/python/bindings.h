@@ -98,18 +98,20 @@ struct ShaftArrays {
 ShaftArrays shaft_arrays(const py::object& a, const py::object& ra, const py::object& b,
                          const py::object& rb);
 
-// imp_asset_query_batch or imp_scene_query_batch bound to its object and config.
-using BatchQuery = imp_result (*)(const void* object, const imp_query_config* config,
-                                  const imp_shaft* shafts, size_t count, float* visibility,
-                                  uint32_t* flags);
+// imp_asset_query_spheres or imp_scene_query_spheres bound to its object.
+using SpheresQuery = imp_result (*)(const void* object, const imp_query_config* config,
+                                    const float* a, const float* ra, size_t ra_stride,
+                                    const float* b, const float* rb, size_t rb_stride, size_t count,
+                                    float* visibility, uint32_t* flags, size_t* bad_shaft);
 
-// Builds shaft i from (a[i], ra[i]) and (b[i], rb[i]) with libimpostor's constructors and
-// answers all of them with `batch` in chunks spread over `threads` workers (0: hardware
-// threads), without the GIL. Returns (visibility float32 (N,), flags uint32 (N,)). Every
-// answer is computed alone, so the thread count never changes a value. ValueError for a
-// non-finite coordinate, a negative or non-finite radius, coinciding points or a config the
-// library refuses; pcso.Error for any other failure of the batch call.
-py::tuple run_query(const ShaftArrays& shafts, const void* object, BatchQuery batch,
+// Answers the shaft of (a[i], ra[i]) and (b[i], rb[i]) for every i with `query`, which builds
+// them with libimpostor's constructor and answers them with its batch call, in chunks spread
+// over `threads` workers (0: hardware threads), without the GIL. Returns (visibility float32
+// (N,), flags uint32 (N,)). Every answer is computed alone, so the thread count never changes
+// a value. ValueError for a config the library refuses, then for the first pair it cannot
+// build (a non-finite coordinate, a negative or non-finite radius, coinciding points,
+// proportions a float shaft cannot hold); pcso.Error for any other failure.
+py::tuple run_query(const ShaftArrays& shafts, const void* object, SpheresQuery query,
                     const imp_query_config& config, int threads);
 
 // Binds `query(a, ra, b, rb, *, threads=0, **config)` on `cls`: the arrays become ShaftArrays

@@ -63,36 +63,21 @@ FloatArray radii(const py::object& value, const char* name, size_t count, bool* 
   return a;
 }
 
-// Why shaft i cannot be built, in the order the checks run; kNone when it can.
-enum class ShaftProblem { kNone, kPointA, kPointB, kRadiusA, kRadiusB, kCoincide };
+// Why shaft i cannot be built, in the order the constructor checks; kNone when it can.
+enum class ShaftProblem { kNone, kPointA, kPointB, kRadiusA, kRadiusB, kCoincide, kProportions };
 
 bool finite3(const float* p) {
   return std::isfinite(p[0]) && std::isfinite(p[1]) && std::isfinite(p[2]);
 }
 
-// The kinds follow from the radii: both 0 point to point, one 0 a cone from that point to
-// the other ball, both > 0 the frustum between the balls. The constructors refuse what they
-// cannot build (non-finite values, negative radii, a == b); diagnose() then says which.
-bool build_shaft(const float* a, float ra, const float* b, float rb, imp_shaft* out) {
-  imp_result r;
-  if (ra == 0.0f && rb == 0.0f) {
-    r = imp_shaft_point_to_point(a, b, out);
-  } else if (ra == 0.0f) {
-    r = imp_shaft_point_to_sphere(a, b, rb, out);
-  } else if (rb == 0.0f) {
-    r = imp_shaft_point_to_sphere(b, a, ra, out);
-  } else {
-    r = imp_shaft_sphere_to_sphere(a, ra, b, rb, out);
-  }
-  return r == IMP_OK;
-}
-
+// Why libimpostor refused to build the shaft of (a, ra) and (b, rb).
 ShaftProblem diagnose(const float* a, float ra, const float* b, float rb) {
   if (!finite3(a)) return ShaftProblem::kPointA;
   if (!finite3(b)) return ShaftProblem::kPointB;
   if (!(ra >= 0.0f) || !std::isfinite(ra)) return ShaftProblem::kRadiusA;
   if (!(rb >= 0.0f) || !std::isfinite(rb)) return ShaftProblem::kRadiusB;
-  return ShaftProblem::kCoincide;
+  if (a[0] == b[0] && a[1] == b[1] && a[2] == b[2]) return ShaftProblem::kCoincide;
+  return ShaftProblem::kProportions;
 }
 
 std::string point_string(const float* p) {
@@ -117,9 +102,15 @@ std::string point_string(const float* p) {
     case ShaftProblem::kRadiusB:
       throw py::value_error((s.rb_scalar ? std::string("rb") : "rb" + index) +
                             ": radius must be finite and >= 0, got " + std::to_string(rb));
-    default:
+    case ShaftProblem::kCoincide:
       throw py::value_error("a" + index + " and b" + index + ": the end points coincide at " +
                             point_string(a) + " (a shaft needs a != b)");
+    default:
+      throw py::value_error("a" + index + " and b" + index + ": a shaft from " + point_string(a) +
+                            " (radius " + std::to_string(ra) + ") to " + point_string(b) +
+                            " (radius " + std::to_string(rb) +
+                            ") cannot be held in float (its length, or its radii against its "
+                            "length, overflow or underflow)");
   }
 }
 
@@ -135,7 +126,7 @@ struct FirstFailure {
   }
 };
 
-constexpr size_t kChunk = 512;  // shafts built and answered per batch call (32 KiB)
+constexpr size_t kChunk = 512;  // shafts per task of the workers
 
 }  // namespace
 
@@ -191,7 +182,7 @@ ShaftArrays shaft_arrays(const py::object& a, const py::object& ra, const py::ob
   return s;
 }
 
-py::tuple run_query(const ShaftArrays& s, const void* object, BatchQuery batch,
+py::tuple run_query(const ShaftArrays& s, const void* object, SpheresQuery query,
                     const imp_query_config& config, int threads) {
   if (threads < 0) throw py::value_error("threads: expected >= 0, got " + std::to_string(threads));
   py::array_t<float> visibility(py::ssize_t(s.count));
@@ -203,19 +194,17 @@ py::tuple run_query(const ShaftArrays& s, const void* object, BatchQuery batch,
   FirstFailure failure;
 
   auto answer_chunks = [&](size_t first_chunk, size_t end_chunk) {
-    std::array<imp_shaft, kChunk> shafts;
     for (size_t chunk = first_chunk; chunk < end_chunk; ++chunk) {
       const size_t begin = chunk * kChunk, n = std::min(kChunk, s.count - begin);
-      for (size_t j = 0; j < n; ++j) {
-        const size_t i = begin + j;
-        const float* ai = a + 3 * i;
-        const float* bi = b + 3 * i;
-        const float rai = ra[i * ra_step], rbi = rb[i * rb_step];
-        if (!build_shaft(ai, rai, bi, rbi, &shafts[j])) {
-          return failure.record(i, diagnose(ai, rai, bi, rbi), IMP_OK);
-        }
+      size_t bad = n;
+      const imp_result r =
+          query(object, &config, a + 3 * begin, ra + begin * ra_step, ra_step, b + 3 * begin,
+                rb + begin * rb_step, rb_step, n, vis + begin, fl + begin, &bad);
+      if (bad < n) {
+        const size_t i = begin + bad;
+        return failure.record(i, diagnose(a + 3 * i, ra[i * ra_step], b + 3 * i, rb[i * rb_step]),
+                              IMP_OK);
       }
-      const imp_result r = batch(object, &config, shafts.data(), n, vis + begin, fl + begin);
       if (r != IMP_OK) return failure.record(begin, ShaftProblem::kNone, r);
     }
   };

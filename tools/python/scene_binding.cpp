@@ -75,16 +75,18 @@ uint32_t SceneObject::add(const AssetObject& asset, const py::object& matrix) {
   return id;
 }
 
-imp_result scene_batch(const void* scene, const imp_query_config* config, const imp_shaft* shafts,
-                       size_t count, float* visibility, uint32_t* flags) {
-  return imp_scene_query_batch(static_cast<const imp_scene*>(scene), config, shafts, count,
-                               visibility, flags);
+imp_result scene_spheres(const void* scene, const imp_query_config* config, const float* a,
+                         const float* ra, size_t ra_stride, const float* b, const float* rb,
+                         size_t rb_stride, size_t count, float* visibility, uint32_t* flags,
+                         size_t* bad_shaft) {
+  return imp_scene_query_spheres(static_cast<const imp_scene*>(scene), config, a, ra, ra_stride, b,
+                                 rb, rb_stride, count, visibility, flags, bad_shaft);
 }
 
 py::tuple SceneObject::query(const ShaftArrays& shafts, const imp_query_config& config,
                              int threads) const {
   std::shared_lock<std::shared_mutex> lock(mutex_);
-  return run_query(shafts, scene_.get(), &scene_batch, config, threads);
+  return run_query(shafts, scene_.get(), &scene_spheres, config, threads);
 }
 
 }  // namespace
