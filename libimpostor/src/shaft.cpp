@@ -86,29 +86,30 @@ bool build_between_balls(const float a_in[3], float ra_in, const float b_in[3], 
   // Envelope: the frustum tangent to both balls, r(t) = ra + (rb - ra) t / D.
   s.r0 = static_cast<float>(ra);
   s.k = static_cast<float>((rb - ra) / D);
-  // Footprint: w(t)^2 = ((1 - t/D) ra)^2 + (t/D rb)^2 expanded in t.
-  s.c0 = static_cast<float>(ra * ra);
-  s.c1 = static_cast<float>(-2.0 * ra * ra / D);
-  s.c2 = static_cast<float>((ra * ra + rb * rb) / (D * D));
   s.reserved[0] = s.reserved[1] = s.reserved[2] = 0.0f;
   // Rounding to float can break the invariants of absurd proportions (balls 1e25 times
   // smaller than their distance: c2 underflows to 0 and w(t)^2 turns negative; a distance
   // past FLT_MAX), so a constructor refuses exactly what imp_shaft_check refuses. Of its
   // tests, only these can fail here: origin and r0 are finite inputs, |e[i]| <= D keeps dir
   // finite and of length 1 within float rounding, D >= 2^-149 (the smallest float
-  // difference) keeps t1 > t0 = 0, and r0 >= 0, k >= 0 (the smaller radius first) keep
-  // r(t) >= 0.
-  if (!std::isfinite(s.t1) || !std::isfinite(s.k) || !std::isfinite(s.c0) || !std::isfinite(s.c1) ||
-      !std::isfinite(s.c2)) {
-    return false;
+  // difference) keeps t1 > t0 = 0, r0 >= 0 and k >= 0 (the smaller radius first) keep
+  // r(t) >= 0, and what follows.
+  if (!std::isfinite(s.t1) || !std::isfinite(s.k)) return false;
+  // Footprint: w(t)^2 = ((1 - t/D) ra)^2 + (t/D rb)^2 expanded in t.
+  if (ra == 0.0) {  // from a point: the general expressions' bits, one division fewer
+    s.c0 = 0.0f;
+    s.c1 = -0.0f;
+    s.c2 = static_cast<float>(rb * rb / (D * D));
+    return std::isfinite(s.c2);  // w(t)^2 = c2 t^2 >= 0
   }
-  // w(t)^2 >= 0 needs no test in two cases, which cover every shaft of sane proportions:
-  // - ra = 0: c0 = 0, c1 = -0, so w(t)^2 = c2 t^2 >= 0 (the vertex lies at t0);
-  // - c0, -c1, c2 and t1 normal floats: each holds its value within a relative 2^-24, so
-  //   w(t1)^2 = rb^2 + E with |E| <= 11 rb^2 2^-24, and the minimum ra^2 rb^2 / (ra^2 + rb^2)
-  //   (at most halfway, since ra <= rb) comes out at least ra^2 (1/2 - 3 2^-24): both > 0.
-  // Anything else (subnormal or underflowed widths) takes the full test.
-  if (ra == 0.0) return true;
+  s.c0 = static_cast<float>(ra * ra);
+  s.c1 = static_cast<float>(-2.0 * ra * ra / D);
+  s.c2 = static_cast<float>((ra * ra + rb * rb) / (D * D));
+  if (!std::isfinite(s.c0) || !std::isfinite(s.c1) || !std::isfinite(s.c2)) return false;
+  // With c0, -c1, c2 and t1 normal floats, each holds its value within a relative 2^-24:
+  // w(t1)^2 = rb^2 + E with |E| <= 11 rb^2 2^-24, and the minimum ra^2 rb^2 / (ra^2 + rb^2)
+  // (at most halfway, since ra <= rb) comes out at least ra^2 (1/2 - 3 2^-24), both > 0, so
+  // w(t)^2 >= 0 needs no test. Subnormal or underflowed widths take the full test.
   constexpr float kNormal = std::numeric_limits<float>::min();
   if (s.c0 >= kNormal && -s.c1 >= kNormal && s.c2 >= kNormal && s.t1 >= kNormal) return true;
   return widths_valid(s.t0, s.t1, s.r0, s.k, s.c0, s.c1, s.c2);
