@@ -156,6 +156,9 @@ def test_bad_query_inputs_raise_value_errors_naming_the_argument(asset_path):
         ((good[0], -1.0, good[1], 0), "ra: radius must be finite and >= 0"),
         ((good[0], 0, good[1], np.array([0, 0, 0, np.nan, 0])), "rb[3]: radius must be finite"),
         ((good[0], 0, good[0], 0), "a[0] and b[0]: the end points coincide"),
+        ((np.zeros((2, 3)), 1e5, np.array([[0, 0, 1], [0, 0, 1e30]]), 1e5),
+         "a[1] and b[1]: the shaft from (0, 0, 0) to (0, 0, 1e+30) with radii 100000 and 100000 "
+         "cannot be held in float"),
         ((np.array([["x", "y", "z"]]), 0, good[1][:1], 0), "a: expected numbers"),
     ]
     with pcso.Asset.open(asset_path) as asset:

@@ -32,6 +32,23 @@ def test_asset_query_equals_the_c_batch_call_bit_for_bit(asset_path, threads):
     assert (v < 0.5).any() and (f & pcso.FLAG_CULLED).any() and ((v > 0.05) & (v < 0.95)).any()
 
 
+def test_negative_zero_radii_and_shared_radii_equal_the_c_batch_call(asset_path):
+    a, ra, b, rb = random_shafts(600)
+    ra = np.where(ra == 0, -0.0, ra)  # -0 is a point, as 0 is
+    rb[::5] = -0.0
+    c = clib.CAsset(asset_path)
+    try:
+        want_v, want_f = c.query(clib.shafts(a, ra, b, rb))
+        want_shared, _ = c.query(clib.shafts(a, 0.3, b, rb))
+    finally:
+        c.close()
+    with pcso.Asset.open(asset_path) as asset:
+        v, f = asset.query(a, ra, b, rb, threads=1)
+        shared, _ = asset.query(a, 0.3, b, rb, threads=1)
+    assert np.array_equal(bits(v), bits(want_v)) and np.array_equal(f, want_f)
+    assert np.array_equal(bits(shared), bits(want_shared))
+
+
 def test_config_keywords_reach_the_library(asset_path):
     a, ra, b, rb = random_shafts(1000, seed=2)
     config = dict(similarity_threshold=0.9, level_selection=pcso.LEVEL_BY_ENVELOPE,

@@ -106,10 +106,11 @@ std::string point_string(const float* p) {
       throw py::value_error("a" + index + " and b" + index + ": the end points coincide at " +
                             point_string(a) + " (a shaft needs a != b)");
     default:
-      throw py::value_error("a" + index + " and b" + index + ": a shaft from " + point_string(a) +
-                            " (radius " + std::to_string(ra) + ") to " + point_string(b) +
-                            " (radius " + std::to_string(rb) +
-                            ") cannot be held in float (its length, or its radii against its "
+      char radii[64];
+      std::snprintf(radii, sizeof radii, "%g and %g", double(ra), double(rb));
+      throw py::value_error("a" + index + " and b" + index + ": the shaft from " + point_string(a) +
+                            " to " + point_string(b) + " with radii " + radii +
+                            " cannot be held in float (its length, or its widths against its "
                             "length, overflow or underflow)");
   }
 }

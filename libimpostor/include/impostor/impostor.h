@@ -455,7 +455,7 @@ IMP_API imp_result imp_asset_query_batch(const imp_asset* asset, const imp_query
  * of -0 counts as 0). a and b hold count points of 3 floats, tightly packed. ra_stride is the
  * distance in floats from one radius of a to the next: 1 for an array of count radii, 0 to
  * use ra[0] for every shaft; rb_stride likewise. visibility[i] and flags[i] (flags may be
- * NULL) answer shaft i.
+ * NULL) answer shaft i; no output may overlap an input.
  * A pair the constructor refuses (a non-finite coordinate, a negative or non-finite radius,
  * a == b, or proportions a float shaft cannot hold) stops the call with
  * IMP_ERROR_INVALID_ARGUMENT and *bad_shaft = its index: the shafts before it are answered,
