@@ -3,7 +3,9 @@
 // docs/guide.md "The method in one page").
 //
 // Computed in double from float inputs and rounded once, so the float shaft is as exact as
-// its inputs allow; every output is checked finite, so no NaN ever leaves a constructor.
+// its inputs allow; every output is checked finite, so no NaN ever leaves a constructor. The
+// ball-pair queries (imp_asset_query_spheres, imp_scene_query_spheres) build their shafts
+// with the same code and answer them with the batch calls.
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
