@@ -380,4 +380,37 @@ TEST(QuerySpheres, RefuseBadArgumentsBeforeAnyShaft) {
   EXPECT_EQ(v[0], 1.0f);  // an empty scene
 }
 
+TEST(QuerySpheres, CppWrapperAnswersAndNamesTheRefusedPair) {
+  const float a[9] = {0, 0, -5, 0.1f, 0, -5, 1, 1, 1}, b[9] = {0, 0, 5, 0.1f, 0, 5, 1, 1, 1};
+  const float r[3] = {0.0f, 0.2f, 0.3f};
+  float want[2], got[2];
+  uint32_t want_flags[2], got_flags[2];
+  ASSERT_EQ(imp_asset_query_spheres(golden().get(), nullptr, a, r, 1, b, r, 0, 2, want, want_flags,
+                                    nullptr),
+            IMP_OK);
+  golden().query_spheres(a, r, 1, b, r, 0, 2, got, got_flags);
+  EXPECT_EQ(bits(got[0]), bits(want[0]));
+  EXPECT_EQ(bits(got[1]), bits(want[1]));
+  EXPECT_EQ(got_flags[1], want_flags[1]);
+  try {
+    golden().query_spheres(a, r, 1, b, r, 1, 3, got, got_flags);  // the third pair: a == b
+    FAIL() << "no throw";
+  } catch (const impostor::Error& e) {
+    EXPECT_EQ(e.code(), IMP_ERROR_INVALID_ARGUMENT);
+    EXPECT_NE(std::string(e.what()).find("imp_asset_query_spheres: pair 2 builds no shaft"),
+              std::string::npos)
+        << e.what();
+  }
+  impostor::Scene scene;
+  EXPECT_THROW(scene.query_spheres(a, r, 1, b, r, 1, 2, got, got_flags), impostor::Error);
+  scene.add(golden(), impostor::Scene::identity());
+  scene.commit();
+  scene.query_spheres(a, r, 1, b, r, 1, 2, got, got_flags);
+  ASSERT_EQ(imp_asset_query_spheres(golden().get(), nullptr, a, r, 1, b, r, 1, 2, want, want_flags,
+                                    nullptr),
+            IMP_OK);
+  EXPECT_EQ(bits(got[0]), bits(want[0]));
+  EXPECT_EQ(bits(got[1]), bits(want[1]));
+}
+
 }  // namespace

@@ -40,6 +40,15 @@ inline void check_message(imp_result r, const char* message_buffer) {
                                              : std::string(imp_result_string(r)));
   }
 }
+// For the ball-pair queries: a refused pair is named by its index.
+inline void check_pairs(imp_result r, size_t bad_pair, size_t count, const char* what) {
+  if (r != IMP_OK && bad_pair < count) {
+    throw Error(r, std::string(what) + ": pair " + std::to_string(bad_pair) +
+                       " builds no shaft (a non-finite value, a negative radius, coincident "
+                       "ends, or proportions a float shaft cannot hold)");
+  }
+  check(r, what);
+}
 }  // namespace detail
 
 using Vec3 = std::array<float, 3>;
@@ -163,6 +172,17 @@ class Asset {
         imp_asset_query_batch(handle_, config, shafts.data(), shafts.size(), visibility, flags),
         "imp_asset_query_batch");
   }
+  // imp_asset_query_spheres: count pairs of balls, a and b 3 floats a point, a radius stride
+  // of 1 for an array of radii, 0 for ra[0] (rb[0]) everywhere. Throws Error naming the
+  // first pair that builds no shaft (the pairs before it are answered).
+  void query_spheres(const float* a, const float* ra, size_t ra_stride, const float* b,
+                     const float* rb, size_t rb_stride, size_t count, float* visibility,
+                     uint32_t* flags = nullptr, const imp_query_config* config = nullptr) const {
+    size_t bad = count;
+    const imp_result r = imp_asset_query_spheres(handle_, config, a, ra, ra_stride, b, rb,
+                                                 rb_stride, count, visibility, flags, &bad);
+    detail::check_pairs(r, bad, count, "imp_asset_query_spheres");
+  }
 
  private:
   imp_asset* handle_ = nullptr;
@@ -217,6 +237,15 @@ class Scene {
     detail::check(
         imp_scene_query_batch(handle_, config, shafts.data(), shafts.size(), visibility, flags),
         "imp_scene_query_batch");
+  }
+  // imp_scene_query_spheres; as Asset::query_spheres.
+  void query_spheres(const float* a, const float* ra, size_t ra_stride, const float* b,
+                     const float* rb, size_t rb_stride, size_t count, float* visibility,
+                     uint32_t* flags = nullptr, const imp_query_config* config = nullptr) const {
+    size_t bad = count;
+    const imp_result r = imp_scene_query_spheres(handle_, config, a, ra, ra_stride, b, rb,
+                                                 rb_stride, count, visibility, flags, &bad);
+    detail::check_pairs(r, bad, count, "imp_scene_query_spheres");
   }
 
  private:
