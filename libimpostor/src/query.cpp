@@ -13,37 +13,15 @@
 #endif
 
 #include "error.h"
+#include "lanes.h"
 #include "query.h"
+#include "query_lanes.h"
 #include "sampling.h"
 
 namespace impostor::detail {
 namespace {
 
 constexpr float kPi = 3.14159265358979f;
-
-// Index of the lowest set bit of a non-zero mask.
-inline uint32_t lowest_bit(uint32_t mask) {
-#if defined(__GNUC__)
-  return static_cast<uint32_t>(__builtin_ctz(mask));
-#else
-  uint32_t i = 0;
-  while (!(mask & 1u)) {
-    mask >>= 1;
-    ++i;
-  }
-  return i;
-#endif
-}
-
-// Step 1: the Minkowski cull, plus the regime flags that depend on the box. Returns false
-// when the centre line misses the grown box within [t0, t1].
-PCSO_INTERNAL_ALWAYS_INLINE bool cull_and_classify(const imp_asset& a, const imp_shaft& s,
-                                                   uint32_t& flags) {
-  if (cull_box(a.box, s) == kCulled) return false;
-  if (endpoint_inside(a.box, s, a.contact_margin)) flags |= IMP_FLAG_ENDPOINT_INSIDE;
-  if (s.t1 - s.t0 < a.diagonal) flags |= IMP_FLAG_SHORT_SHAFT;
-  return true;
-}
 
 // What every plane of one node's query needs from the shaft: oc = origin - centre (the
 // node's, where its planes pass) and the direction d, once per node.
@@ -112,36 +90,17 @@ inline PlaneSet all_planes(const imp_asset& a) {
   return {a.normal_x.data(), a.normal_y.data(), a.normal_z.data(), nullptr, a.plane_count};
 }
 
-// The planes a query tests: through the candidate table (asset.h), the list of the cell of
-// the shaft's direction; every plane where the full scan answers (no table, an explicit
-// threshold, or a direction longer than the table allows). Only the automatic threshold
-// uses the table: an explicit one, even the same value, scans every plane, which is what the
-// tests compare the table against.
-inline PlaneSet candidate_planes(const imp_asset& a, const QueryParams& q, const imp_shaft& s) {
+// The planes of a candidate table cell (candidate_cell, query.h), or every plane.
+inline PlaneSet planes_of_cell(const imp_asset& a, uint32_t cell) {
+  if (cell == kEveryPlane) return all_planes(a);
   const CandidateTable& t = a.candidates;
-  if (!q.auto_threshold || t.side == 0) return all_planes(a);
-  const float x = s.dir[0], y = s.dir[1], z = s.dir[2];
-  // Longer than the table's bound. (NaN goes on: it finds no candidate either way.)
-  if (x * x + y * y + z * z > kCandidateMaxLength2) return all_planes(a);
-  const float ax = std::fabs(x), ay = std::fabs(y), az = std::fabs(z);
-  // The face of the largest component, and the other two in cyclic order (asset.h); the
-  // division by the signed major component folds d and -d onto the same cell.
-  // Selected without a branch (the face of a random direction is unpredictable): face 0 when
-  // x is the largest, else 1 when y is at least z, else 2.
-  const bool x_major = (ax >= ay) & (ax >= az);
-  const uint32_t face = static_cast<uint32_t>(!x_major) * (1u + static_cast<uint32_t>(!(ay >= az)));
-  const uint32_t face1 = (face + 1) % 3, face2 = (face + 2) % 3;
-  const float major = s.dir[face], a1 = s.dir[face1], a2 = s.dir[face2];
-  const float inv = 1.0f / major;
-  float fu = (a1 * inv + 1.0f) * t.half_side, fv = (a2 * inv + 1.0f) * t.half_side;
-  // Clamped before the conversion, NaN to 0: a zero direction finds a cell too.
-  fu = fu > 0.0f ? (fu < t.last ? fu : t.last) : 0.0f;
-  fv = fv > 0.0f ? (fv < t.last ? fv : t.last) : 0.0f;
-  const uint32_t cell =
-      (face * t.side + static_cast<uint32_t>(fv)) * t.side + static_cast<uint32_t>(fu);
   const uint32_t begin = t.first[cell];
   return {t.normal_x.data() + begin, t.normal_y.data() + begin, t.normal_z.data() + begin,
           t.planes.data() + begin, t.first[cell + 1] - begin};
+}
+
+inline PlaneSet candidate_planes(const imp_asset& a, const QueryParams& q, const imp_shaft& s) {
+  return planes_of_cell(a, candidate_cell(a, q, s));
 }
 
 // Steps 2 and 3's loop, the one candidate loop of every query: visit(plane, dn) for each
@@ -336,11 +295,11 @@ inline bool is_ray(const QueryParams& q, const imp_shaft& s) {
 template <uint32_t Encoding, bool kRay>
 PCSO_INTERNAL_ALWAYS_INLINE void accumulate_candidates(const imp_asset& a, const Node& n,
                                                        const QueryParams& q, const imp_shaft& s,
-                                                       const ShaftFrame& frame, float& weighted,
-                                                       float& weight_sum, uint32_t& flags) {
+                                                       const ShaftFrame& frame, const PlaneSet& set,
+                                                       float& weighted, float& weight_sum,
+                                                       uint32_t& flags) {
   const float threshold = similarity_threshold(a, q);
   const float offset = weight_offset(q, threshold);
-  const PlaneSet set = candidate_planes(a, q, s);
   for_each_candidate(
       &a.planes[n.first_plane], set, s, threshold, [&](const Plane& plane, float dn) {
         const float w = std::fabs(dn) - offset;
@@ -349,32 +308,21 @@ PCSO_INTERNAL_ALWAYS_INLINE void accumulate_candidates(const imp_asset& a, const
       });
 }
 
-// Steps 2 to 4 against node n's impostor, for a shaft the cull let through.
+// Steps 2 to 4 against node n's impostor, for a shaft the cull let through, over its
+// candidate_planes `set`.
 template <uint32_t Encoding>
 PCSO_INTERNAL_ALWAYS_INLINE float occlusion_met(const imp_asset& a, const Node& n,
                                                 const QueryParams& q, const imp_shaft& s,
-                                                uint32_t& flags) {
+                                                const PlaneSet& set, uint32_t& flags) {
   const ShaftFrame frame(n, s);
   float weighted = 0.0f, weight_sum = 0.0f;
   if (is_ray(q, s)) {
-    accumulate_candidates<Encoding, true>(a, n, q, s, frame, weighted, weight_sum, flags);
+    accumulate_candidates<Encoding, true>(a, n, q, s, frame, set, weighted, weight_sum, flags);
   } else {
-    accumulate_candidates<Encoding, false>(a, n, q, s, frame, weighted, weight_sum, flags);
+    accumulate_candidates<Encoding, false>(a, n, q, s, frame, set, weighted, weight_sum, flags);
   }
   if (weight_sum > 0.0f) return clamp01(weighted / weight_sum);
   return fallback_occlusion<Encoding>(a, n, q, s, frame, flags);
-}
-
-// The whole query against one impostor, inlined into the batch loop (one copy per
-// encoding), so a batch pays no call per shaft.
-template <uint32_t Encoding>
-PCSO_INTERNAL_ALWAYS_INLINE float occlusion_as(const imp_asset& a, const QueryParams& q,
-                                               const imp_shaft& s, uint32_t& flags) {
-  if (!cull_and_classify(a, s, flags)) {
-    flags |= IMP_FLAG_CULLED;
-    return 0.0f;
-  }
-  return occlusion_met<Encoding>(a, a.nodes[0], q, s, flags);
 }
 
 // One function per encoding for single queries (the scene's too), each with steps 2 to 4
@@ -383,7 +331,7 @@ template <uint32_t Encoding>
 PCSO_INTERNAL_NOINLINE float occlusion_met_one(const imp_asset& a, const Node& n,
                                                const QueryParams& q, const imp_shaft& s,
                                                uint32_t& flags) {
-  return occlusion_met<Encoding>(a, n, q, s, flags);
+  return occlusion_met<Encoding>(a, n, q, s, candidate_planes(a, q, s), flags);
 }
 
 // The footprint radius of `s` at a node: its selecting width where the centre line passes
@@ -416,7 +364,7 @@ PCSO_INTERNAL_NOINLINE float subtree_occlusion(const imp_asset& a, const QueryPa
   float own = 0.0f;
   if (own_weight > 0.0f) {
     if (s.t1 - s.t0 < n.diagonal) flags |= IMP_FLAG_SHORT_SHAFT;
-    own = occlusion_met<Encoding>(a, n, q, s, flags);
+    own = occlusion_met<Encoding>(a, n, q, s, candidate_planes(a, q, s), flags);
     if (own_weight == 1.0f) return own;
   }
   float visible = 1.0f;
@@ -514,19 +462,19 @@ inline bool pipeline_fits(const imp_asset& a, const QueryParams& q) {
          (q.auto_threshold && a.candidates.side != 0 && a.candidates.max_list <= kChunk);
 }
 
-// First half. Precondition: pipeline_fits(a, q), and `a` is one node.
+// First half, for a shaft that the batch's first step (ShaftClassifier) has culled or let
+// through with `flags` and its candidate_cell. Precondition: pipeline_fits(a, q), and `a`
+// is one node.
 template <uint32_t Encoding>
 PCSO_INTERNAL_ALWAYS_INLINE void start_query(const imp_asset& a, const QueryParams& q,
-                                             const imp_shaft& s, PendingQuery& out) {
+                                             const imp_shaft& s, bool met, uint32_t flags,
+                                             uint32_t cell, PendingQuery& out) {
   const Node& root = a.nodes[0];
-  out.flags = 0;
+  out.flags = flags;
   out.done = true;
   out.occlusion = 0.0f;
-  if (!cull_and_classify(a, s, out.flags)) {
-    out.flags |= IMP_FLAG_CULLED;
-    return;
-  }
-  const PlaneSet set = candidate_planes(a, q, s);
+  if (!met) return;
+  const PlaneSet set = planes_of_cell(a, cell);
   if (set.count > kChunk) {
     // A direction the table does not serve (rare): the direct query's answer, out of line.
     out.occlusion = occlusion_met_one<Encoding>(a, root, q, s, out.flags);
@@ -563,9 +511,54 @@ PCSO_INTERNAL_ALWAYS_INLINE float finish_query(const PendingQuery& pending) {
 }
 #endif
 
+// The batch's first step, a block of shafts at a time: the cull, the regime flags
+// (cull_and_classify) and the candidate_cell of lane_width(simd) shafts in one pass of the
+// lane kernels, or of one shaft on the scalar path. Asked in increasing order of the shafts.
+class ShaftClassifier {
+ public:
+  ShaftClassifier(const imp_asset& a, const QueryParams& q, const imp_shaft* shafts, size_t count)
+      : a_(a), q_(q), shafts_(shafts), count_(count), width_(lane_width(q.simd)) {}
+
+  // Did the cull let shaft i through; its flags so far (IMP_FLAG_CULLED when it did not)
+  // and, when it did, its candidate cell.
+  PCSO_INTERNAL_ALWAYS_INLINE bool met(size_t i, uint32_t& flags, uint32_t& cell) {
+    if (width_ == 1) {
+      flags = 0;
+      if (cull_and_classify(a_, shafts_[i], flags)) {
+        cell = candidate_cell(a_, q_, shafts_[i]);
+        return true;
+      }
+      flags = IMP_FLAG_CULLED;
+      return false;
+    }
+    if (i >= end_) {
+      begin_ = i;
+      const size_t left = count_ - i;
+      const uint32_t n = left < width_ ? static_cast<uint32_t>(left) : width_;
+      end_ = i + n;
+      met_ = classify_shafts(q_.simd, a_, q_, shafts_ + i, n, flags_, cells_);
+    }
+    const size_t lane = i - begin_;
+    flags = flags_[lane];
+    cell = cells_[lane];
+    return (met_ >> lane) & 1u;
+  }
+
+ private:
+  const imp_asset& a_;
+  const QueryParams& q_;
+  const imp_shaft* shafts_;
+  size_t count_;
+  uint32_t width_;
+  size_t begin_ = 0, end_ = 0;
+  uint32_t met_ = 0;
+  uint32_t flags_[8], cells_[8];
+};
+
 template <uint32_t Encoding>
 void batch_as(const imp_asset& a, const QueryParams& q, const imp_shaft* shafts, size_t count,
               float* visibility, uint32_t* flags) {
+  ShaftClassifier classifier(a, q, shafts, count);
 #if defined(__SSE2__)
   // Trilinear shafts, two lookups per candidate, gain from the pipeline. Rays are answered
   // directly: they make one level-0 lookup per candidate after short arithmetic, and
@@ -576,9 +569,14 @@ void batch_as(const imp_asset& a, const QueryParams& q, const imp_shaft* shafts,
   if constexpr (Encoding != 0) {
     if (pipeline_fits(a, q) && count > 1 && !is_ray(q, shafts[0])) {
       PendingQuery pending[2];
-      start_query<Encoding>(a, q, shafts[0], pending[0]);
+      auto start = [&](size_t i) {
+        uint32_t f, cell;
+        const bool met = classifier.met(i, f, cell);
+        start_query<Encoding>(a, q, shafts[i], met, f, cell, pending[i & 1]);
+      };
+      start(0);
       for (size_t i = 0; i < count; ++i) {
-        if (i + 1 < count) start_query<Encoding>(a, q, shafts[i + 1], pending[(i + 1) & 1]);
+        if (i + 1 < count) start(i + 1);
         const PendingQuery& done = pending[i & 1];
         visibility[i] = clamp01(1.0f - finish_query<Encoding>(done));
         if (flags != nullptr) flags[i] = done.flags;
@@ -588,8 +586,12 @@ void batch_as(const imp_asset& a, const QueryParams& q, const imp_shaft* shafts,
   }
 #endif
   for (size_t i = 0; i < count; ++i) {
-    uint32_t f = 0;
-    visibility[i] = clamp01(1.0f - occlusion_as<Encoding>(a, q, shafts[i], f));
+    uint32_t f, cell;
+    const float occ =
+        classifier.met(i, f, cell)
+            ? occlusion_met<Encoding>(a, a.nodes[0], q, shafts[i], planes_of_cell(a, cell), f)
+            : 0.0f;
+    visibility[i] = clamp01(1.0f - occ);
     if (flags != nullptr) flags[i] = f;
   }
 }
@@ -610,6 +612,7 @@ QueryParams params_from(const imp_query_config& c) {
   params.instance_mask = c.instance_mask;
   params.skip_instance = c.skip_instance;
   params.min_visibility = c.min_visibility;
+  params.simd = resolve_simd(c.simd);
   return params;
 }
 
@@ -630,7 +633,7 @@ imp_result resolve_query_config(const imp_query_config* config, QueryParams& par
   if (!threshold_ok || c.level_selection > IMP_LEVEL_BY_ENVELOPE ||
       c.fallback > IMP_FALLBACK_UNOCCLUDED || c.fallback_plane_count < 1 ||
       c.fallback_plane_count > kMaxFallbackPlanes || c.wide_rule > IMP_WIDE_CLAMP_TOP ||
-      c.weighting > IMP_WEIGHT_SIMILARITY ||
+      c.weighting > IMP_WEIGHT_SIMILARITY || c.simd > IMP_SIMD_AVX2 ||
       !(c.min_visibility >= 0.0f && c.min_visibility <= 1.0f)) {
     return IMP_ERROR_INVALID_ARGUMENT;
   }
