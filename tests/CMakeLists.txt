@@ -66,6 +66,8 @@ pcso_add_test(test_scene SOURCES test_scene.cpp LIBS impostor::impostor)
 # libimpostor against the real baker (needs the tools).
 if(TARGET pcso_baker)
   pcso_add_test(test_runtime_baked SOURCES test_runtime_baked.cpp LIBS impostor::impostor pcso_format pcso_baker)
+  # The predicted error of answers (sigma) against the plain queries.
+  pcso_add_test(test_sigma SOURCES test_sigma.cpp LIBS impostor::impostor pcso_baker)
   # Format 2.0: trees written by the baker's serializer, read back, and corrupted field by field.
   pcso_add_test(test_format2 SOURCES test_format2.cpp LIBS impostor::impostor pcso_format pcso_baker)
 endif()

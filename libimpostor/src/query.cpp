@@ -17,6 +17,7 @@
 #include "query.h"
 #include "query_lanes.h"
 #include "sampling.h"
+#include "sigma.h"
 
 namespace impostor::detail {
 namespace {
@@ -720,6 +721,17 @@ extern "C" imp_result imp_asset_query(const imp_asset* asset, const imp_query_co
   });
 }
 
+extern "C" imp_result imp_asset_query_sigma(const imp_asset* asset, const imp_query_config* config,
+                                            const imp_shaft* shaft, float* visibility,
+                                            uint32_t* flags, float* sigma) {
+  uint32_t f = 0;
+  const imp_result r = imp_asset_query(asset, config, shaft, visibility, &f);
+  if (r != IMP_OK) return r;
+  if (flags != nullptr) *flags = f;
+  if (sigma != nullptr) *sigma = impostor::detail::answer_sigma(*asset, *shaft, *visibility, f);
+  return IMP_OK;
+}
+
 extern "C" imp_result imp_asset_similarity_threshold(const imp_asset* asset,
                                                      const imp_query_config* config,
                                                      float* out_threshold) {
@@ -741,6 +753,35 @@ extern "C" imp_result imp_asset_query_batch(const imp_asset* asset, const imp_qu
     QueryParams q;
     if (imp_result r = resolve_query_config(config, q); r != IMP_OK) return r;
     impostor::detail::query_batch(*asset, q, shafts, count, visibility, flags);
+    return IMP_OK;
+  });
+}
+
+extern "C" imp_result imp_asset_query_batch_sigma(const imp_asset* asset,
+                                                  const imp_query_config* config,
+                                                  const imp_shaft* shafts, size_t count,
+                                                  float* visibility, uint32_t* flags,
+                                                  float* sigma) {
+  if (sigma == nullptr)
+    return imp_asset_query_batch(asset, config, shafts, count, visibility, flags);
+  if (asset == nullptr || (count > 0 && (shafts == nullptr || visibility == nullptr)))
+    return IMP_ERROR_INVALID_ARGUMENT;
+  return impostor::detail::guarded([&] {
+    QueryParams q;
+    if (imp_result r = resolve_query_config(config, q); r != IMP_OK) return r;
+    // The answers of the plain batch (block by block, the same bits), then sigma from each
+    // answer's value and flags.
+    constexpr size_t kBlock = 256;
+    uint32_t block_flags[kBlock];
+    for (size_t begin = 0; begin < count; begin += kBlock) {
+      const size_t n = count - begin < kBlock ? count - begin : kBlock;
+      uint32_t* f = flags != nullptr ? flags + begin : block_flags;
+      impostor::detail::query_batch(*asset, q, shafts + begin, n, visibility + begin, f);
+      for (size_t i = 0; i < n; ++i) {
+        sigma[begin + i] =
+            impostor::detail::answer_sigma(*asset, shafts[begin + i], visibility[begin + i], f[i]);
+      }
+    }
     return IMP_OK;
   });
 }

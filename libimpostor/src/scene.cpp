@@ -16,6 +16,7 @@
 #include "error.h"
 #include "lanes.h"
 #include "query.h"
+#include "sigma.h"
 
 namespace impostor::detail {
 namespace {
@@ -236,15 +237,20 @@ inline uint32_t leaf_boxes_met(const LeafBlock&, const NodeShaft&) {
 #endif
 
 // Instance k of the scene met by world shaft `s`: multiplies `visibility` by its
-// visibility; false when it fell below the cut.
+// visibility; false when it fell below the cut. With `variance` (the sigma query), also
+// carries the variance of the product (sigma.h) through the factor.
 inline bool visit_instance(const Instance& inst, const QueryParams& q, const imp_shaft& s,
-                           float& visibility, bool& met_any, uint32_t& flags) {
+                           float& visibility, bool& met_any, uint32_t& flags, float* variance) {
   const imp_shaft local = to_object_space(inst, s);
   uint32_t f = 0;
   const float occ = occlusion(*inst.asset, q, local, f);
   if (f & IMP_FLAG_CULLED) return true;
   met_any = true;
   flags |= f;
+  if (variance != nullptr) {
+    const float v = clamp01(1.0f - occ);
+    *variance = product_variance(*variance, visibility, v, answer_sigma(*inst.asset, local, v, f));
+  }
   visibility *= 1.0f - occ;
   return !(visibility < q.min_visibility);
 }
@@ -255,29 +261,32 @@ inline bool visit_instance(const Instance& inst, const QueryParams& q, const imp
 // product fell below the cut.
 inline bool visit_leaf(const imp_scene& scene, const LeafBlock& leaf, const QueryParams& q,
                        const imp_shaft& s, const NodeShaft& ns, float& visibility, bool& met_any,
-                       uint32_t& flags) {
+                       uint32_t& flags, float* variance) {
   const Instance* instances = scene.instances.data() + leaf.first;
   if (q.simd == IMP_SIMD_SCALAR || ns.axis_parallel) {
     for (uint32_t k = 0; k < leaf.count; ++k) {
       const Instance& inst = instances[k];
       if (inst.id == q.skip_instance || (inst.mask & q.instance_mask) == 0) continue;
       if (cull_box(inst.world, s) == kCulled) continue;
-      if (!visit_instance(inst, q, s, visibility, met_any, flags)) return false;
+      if (!visit_instance(inst, q, s, visibility, met_any, flags, variance)) return false;
     }
     return true;
   }
   const uint32_t kept = leaf_instances_kept(leaf, q);
   for (uint32_t met = kept != 0 ? leaf_boxes_met(leaf, ns) & kept : 0u; met != 0; met &= met - 1) {
-    if (!visit_instance(instances[lowest_bit(met)], q, s, visibility, met_any, flags)) return false;
+    if (!visit_instance(instances[lowest_bit(met)], q, s, visibility, met_any, flags, variance))
+      return false;
   }
   return true;
 }
 
 // Depth first; in each node the leaves met in child order, then the inner children met in
 // child order: the order of the instances met (and so the rounding of the product) is the
-// tree's, whatever the thread or the call.
+// tree's, whatever the thread or the call. `variance` (may be null): receives the variance of
+// the answer for the sigma query.
 inline float scene_visibility(const imp_scene& scene, const QueryParams& q, const imp_shaft& s,
-                              uint32_t& flags) {
+                              uint32_t& flags, float* variance = nullptr) {
+  if (variance != nullptr) *variance = 0.0f;
   float visibility = 1.0f;
   bool met_any = false;
   const BvhWideNode* nodes = scene.bvh.nodes.data();
@@ -303,7 +312,7 @@ inline float scene_visibility(const imp_scene& scene, const QueryParams& q, cons
     for (uint32_t leaves = met & leaf_bits; leaves != 0; leaves &= leaves - 1) {
       const LeafBlock& leaf = scene.leaves[n.first[lowest_bit(leaves)]];
       // Below the cut (an instance was met, so the flags need no IMP_FLAG_CULLED).
-      if (!visit_leaf(scene, leaf, q, s, ns, visibility, met_any, flags))
+      if (!visit_leaf(scene, leaf, q, s, ns, visibility, met_any, flags, variance))
         return clamp01(visibility);
     }
     for (uint32_t inner = met & ~leaf_bits; inner != 0;) {  // popped in child order
@@ -539,6 +548,47 @@ extern "C" imp_result imp_scene_query_batch(const imp_scene* scene, const imp_qu
       uint32_t f = 0;
       visibility[i] = impostor::detail::scene_visibility(*scene, q, shafts[i], f);
       if (flags != nullptr) flags[i] = f;
+    }
+    return IMP_OK;
+  });
+}
+
+namespace {
+
+// sigma from the variance a sigma scene query carried (finite, >= 0).
+float scene_sigma(float variance) {
+  const float sigma = variance > 0.0f ? std::sqrt(variance) : 0.0f;
+  return std::isfinite(sigma) ? sigma : 0.0f;
+}
+
+}  // namespace
+
+extern "C" imp_result imp_scene_query_sigma(const imp_scene* scene, const imp_query_config* config,
+                                            const imp_shaft* shaft, float* visibility,
+                                            uint32_t* flags, float* sigma) {
+  if (shaft == nullptr || visibility == nullptr) return IMP_ERROR_INVALID_ARGUMENT;
+  return imp_scene_query_batch_sigma(scene, config, shaft, 1, visibility, flags, sigma);
+}
+
+extern "C" imp_result imp_scene_query_batch_sigma(const imp_scene* scene,
+                                                  const imp_query_config* config,
+                                                  const imp_shaft* shafts, size_t count,
+                                                  float* visibility, uint32_t* flags,
+                                                  float* sigma) {
+  if (sigma == nullptr)
+    return imp_scene_query_batch(scene, config, shafts, count, visibility, flags);
+  if (scene == nullptr || (count > 0 && (shafts == nullptr || visibility == nullptr)))
+    return IMP_ERROR_INVALID_ARGUMENT;
+  if (!scene->committed) return IMP_ERROR_SCENE_NOT_COMMITTED;
+  return guarded([&] {
+    QueryParams q;
+    if (imp_result r = resolve_query_config(config, q); r != IMP_OK) return r;
+    for (size_t i = 0; i < count; ++i) {
+      uint32_t f = 0;
+      float variance = 0.0f;
+      visibility[i] = impostor::detail::scene_visibility(*scene, q, shafts[i], f, &variance);
+      if (flags != nullptr) flags[i] = f;
+      sigma[i] = scene_sigma(variance);
     }
     return IMP_OK;
   });

@@ -516,6 +516,25 @@ IMP_API imp_result imp_asset_query_batch(const imp_asset* asset, const imp_query
                                          const imp_shaft* shafts, size_t count, float* visibility,
                                          uint32_t* flags);
 
+/* Predicted error. imp_asset_query_sigma and imp_asset_query_batch_sigma answer exactly as
+ * imp_asset_query and imp_asset_query_batch (the same visibility and flags, bit for bit) and
+ * also write sigma (may be NULL: then they cost what the plain calls cost), an estimate of the
+ * answer's RMS error against exact ray-traced visibility, finite and >= 0, 0 for a culled
+ * shaft. It grows with V (1 - V) (answers strictly between 0 and 1 straddle an edge of the
+ * silhouette), is largest for rays and narrow footprints, larger for ends near the box and for
+ * flagged answers, and is calibrated by `pcso eval` (docs/results.md, "Calibrated error"): on
+ * meshes it was not fitted on, in every regime about two thirds of the answers lie within
+ * sigma and at least 93 % within 2 sigma. A renderer traces rays where sigma is large; a bound
+ * min(1, V + 2 sigma) holds for about 95 % of answers. Computed after the answer from the
+ * shaft, the answer and node 0's box, at a few nanoseconds per query. */
+IMP_API imp_result imp_asset_query_sigma(const imp_asset* asset, const imp_query_config* config,
+                                         const imp_shaft* shaft, float* visibility, uint32_t* flags,
+                                         float* sigma);
+IMP_API imp_result imp_asset_query_batch_sigma(const imp_asset* asset,
+                                               const imp_query_config* config,
+                                               const imp_shaft* shafts, size_t count,
+                                               float* visibility, uint32_t* flags, float* sigma);
+
 /* ------------------------------------------------------------------------------------------ */
 /* Scenes                                                                                     */
 /* ------------------------------------------------------------------------------------------ */
@@ -587,6 +606,17 @@ IMP_API imp_result imp_scene_query(const imp_scene* scene, const imp_query_confi
 IMP_API imp_result imp_scene_query_batch(const imp_scene* scene, const imp_query_config* config,
                                          const imp_shaft* shafts, size_t count, float* visibility,
                                          uint32_t* flags);
+
+/* imp_scene_query and imp_scene_query_batch with the predicted error (see
+ * imp_asset_query_sigma; sigma may be NULL). The instances' sigmas combine as the errors of a
+ * product of independent factors: var(V v) = var(V) v^2 + V^2 sigma_v^2, to first order. */
+IMP_API imp_result imp_scene_query_sigma(const imp_scene* scene, const imp_query_config* config,
+                                         const imp_shaft* shaft, float* visibility, uint32_t* flags,
+                                         float* sigma);
+IMP_API imp_result imp_scene_query_batch_sigma(const imp_scene* scene,
+                                               const imp_query_config* config,
+                                               const imp_shaft* shafts, size_t count,
+                                               float* visibility, uint32_t* flags, float* sigma);
 
 /* Destroys a scene (not its assets). NULL is a no-op. */
 IMP_API void imp_scene_destroy(imp_scene* scene);

@@ -76,6 +76,7 @@ struct Shaft {
 struct Visibility {
   float value = 1.0f;  // in [0, 1]
   uint32_t flags = 0;  // IMP_FLAG_*
+  float sigma = 0.0f;  // predicted RMS error (query_with_sigma only; 0 otherwise)
   bool reliable() const { return (flags & IMP_FLAG_UNRELIABLE_MASK) == 0; }
 };
 
@@ -187,6 +188,22 @@ class Asset {
         imp_asset_query_batch(handle_, config, shafts.data(), shafts.size(), visibility, flags),
         "imp_asset_query_batch");
   }
+  // The same with the predicted error of each answer (imp_asset_query_sigma).
+  Visibility query_with_sigma(const imp_shaft& shaft,
+                              const imp_query_config* config = nullptr) const {
+    Visibility v;
+    detail::check(imp_asset_query_sigma(handle_, config, &shaft, &v.value, &v.flags, &v.sigma),
+                  "imp_asset_query_sigma");
+    return v;
+  }
+  // sigma (and flags, if not null) must hold shafts.size() entries.
+  void query_batch_sigma(const std::vector<imp_shaft>& shafts, float* visibility, float* sigma,
+                         uint32_t* flags = nullptr,
+                         const imp_query_config* config = nullptr) const {
+    detail::check(imp_asset_query_batch_sigma(handle_, config, shafts.data(), shafts.size(),
+                                              visibility, flags, sigma),
+                  "imp_asset_query_batch_sigma");
+  }
 
  private:
   imp_asset* handle_ = nullptr;
@@ -241,6 +258,22 @@ class Scene {
     detail::check(
         imp_scene_query_batch(handle_, config, shafts.data(), shafts.size(), visibility, flags),
         "imp_scene_query_batch");
+  }
+  // The same with the predicted error of each answer (imp_scene_query_sigma).
+  Visibility query_with_sigma(const imp_shaft& shaft,
+                              const imp_query_config* config = nullptr) const {
+    Visibility v;
+    detail::check(imp_scene_query_sigma(handle_, config, &shaft, &v.value, &v.flags, &v.sigma),
+                  "imp_scene_query_sigma");
+    return v;
+  }
+  // sigma (and flags, if not null) must hold shafts.size() entries.
+  void query_batch_sigma(const std::vector<imp_shaft>& shafts, float* visibility, float* sigma,
+                         uint32_t* flags = nullptr,
+                         const imp_query_config* config = nullptr) const {
+    detail::check(imp_scene_query_batch_sigma(handle_, config, shafts.data(), shafts.size(),
+                                              visibility, flags, sigma),
+                  "imp_scene_query_batch_sigma");
   }
 
  private:

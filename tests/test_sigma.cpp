@@ -1,0 +1,190 @@
+// The predicted error of an answer (imp_asset_query_sigma and the batch and scene forms): the
+// answers are the plain queries' bit for bit, sigma is finite and >= 0 for every kind of shaft,
+// 0 for culled shafts, the single and batch forms agree, and a NULL sigma is the plain query.
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include "bake.h"
+#include "generated_meshes.h"
+#include "impostor/impostor.h"
+#include "impostor/impostor.hpp"
+
+namespace {
+
+struct Baked {
+  std::vector<uint8_t> bytes;
+  impostor::Asset asset;
+};
+
+Baked bake_sphere(uint32_t leaf_triangles) {
+  pcso::LoadedMesh m;
+  m.mesh = pcso::test::uv_sphere(1.0);
+  m.stats.triangles_read = m.mesh.triangles.size();
+  m.source_name = "sphere";
+  pcso::BakeSettings settings;
+  settings.planes = 16;
+  settings.resolution = 32;
+  settings.leaf_triangles = leaf_triangles;
+  Baked b;
+  b.bytes = pcso::bake_impostor(m, settings);
+  b.asset = impostor::Asset::open_memory(b.bytes.data(), b.bytes.size());
+  return b;
+}
+
+// Rays, cones and frusta from all around, through the sphere, beside it and inside its box.
+std::vector<imp_shaft> shafts_of_every_kind() {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<float> unit(-1.0f, 1.0f), radius(0.01f, 0.8f);
+  std::vector<imp_shaft> out;
+  for (int i = 0; i < 300; ++i) {
+    const float scale = i % 5 == 0 ? 0.8f : 4.0f;  // some ends inside the box
+    const std::array<float, 3> a = {scale * unit(rng), scale * unit(rng), scale * unit(rng)};
+    const std::array<float, 3> b = {-a[0] + unit(rng), -a[1] + unit(rng), -a[2] + unit(rng)};
+    switch (i % 3) {
+      case 0: out.push_back(impostor::Shaft::point_to_point(a, b)); break;
+      case 1: out.push_back(impostor::Shaft::point_to_sphere(a, b, radius(rng))); break;
+      default: out.push_back(impostor::Shaft::sphere_to_sphere(a, radius(rng), b, radius(rng)));
+    }
+  }
+  for (int i = 0; i < 30; ++i) {  // beside the box: culled
+    const float y = 2 * unit(rng);
+    out.push_back(impostor::Shaft::point_to_sphere({3, y, -4}, {3, y, 4}, 0.1f));
+  }
+  for (int i = 0; i < 30; ++i) {  // across the silhouette's edge: fractional answers
+    const float x = 0.9f + 0.1f * unit(rng);
+    out.push_back(impostor::Shaft::point_to_sphere({x, 0, -4}, {x, 0, 4}, 0.1f));
+  }
+  return out;
+}
+
+void expect_sigma_matches_plain(const impostor::Asset& asset) {
+  const std::vector<imp_shaft> shafts = shafts_of_every_kind();
+  const size_t n = shafts.size();
+  std::vector<float> plain(n), with(n), sigma(n, -1.0f), no_sigma(n);
+  std::vector<uint32_t> plain_flags(n), with_flags(n), no_sigma_flags(n);
+  asset.query_batch(shafts, plain.data(), plain_flags.data());
+  asset.query_batch_sigma(shafts, with.data(), sigma.data(), with_flags.data());
+  ASSERT_EQ(imp_asset_query_batch_sigma(asset.get(), nullptr, shafts.data(), n, no_sigma.data(),
+                                        no_sigma_flags.data(), nullptr),
+            IMP_OK);
+  int culled = 0, partial = 0;
+  float largest = 0.0f;
+  for (size_t i = 0; i < n; ++i) {
+    ASSERT_EQ(plain[i], with[i]) << "shaft " << i;
+    ASSERT_EQ(plain_flags[i], with_flags[i]) << "shaft " << i;
+    ASSERT_EQ(plain[i], no_sigma[i]) << "shaft " << i;
+    ASSERT_EQ(plain_flags[i], no_sigma_flags[i]) << "shaft " << i;
+    ASSERT_TRUE(std::isfinite(sigma[i])) << "shaft " << i;
+    ASSERT_GE(sigma[i], 0.0f) << "shaft " << i;
+    const impostor::Visibility one = asset.query_with_sigma(shafts[i]);
+    ASSERT_EQ(one.value, plain[i]) << "shaft " << i;
+    ASSERT_EQ(one.flags, plain_flags[i]) << "shaft " << i;
+    ASSERT_EQ(one.sigma, sigma[i]) << "shaft " << i;
+    if (plain_flags[i] & IMP_FLAG_CULLED) {
+      ++culled;
+      EXPECT_EQ(sigma[i], 0.0f) << "a culled shaft is exactly visible, shaft " << i;
+    } else {
+      EXPECT_GT(sigma[i], 0.0f) << "shaft " << i;
+    }
+    if (plain[i] > 0.05f && plain[i] < 0.95f) ++partial;
+    largest = std::fmax(largest, sigma[i]);
+  }
+  EXPECT_GT(culled, 10);
+  EXPECT_GT(partial, 10);
+  EXPECT_LE(largest, 1.0f) << "an RMS error of a value in [0, 1] is at most 1";
+}
+
+TEST(Sigma, AnswersAreThePlainQueriesAndSigmaIsFiniteAndNonNegativeForEveryKind) {
+  expect_sigma_matches_plain(bake_sphere(0).asset);
+}
+
+TEST(Sigma, HierarchicalAssetsAnswerAsThePlainQueryToo) {
+  const Baked b = bake_sphere(256);
+  ASSERT_GT(imp_asset_node_count(b.asset.get()), 1u);
+  expect_sigma_matches_plain(b.asset);
+}
+
+TEST(Sigma, GrowsWithTheUncertaintyOfTheAnswer) {
+  // The same ray through the edge of the silhouette (a fractional answer) and through the
+  // middle (a full one): the straddling answer is the less sure.
+  const Baked b = bake_sphere(0);
+  const impostor::Visibility middle =
+      b.asset.query_with_sigma(impostor::Shaft::point_to_sphere({0, 0, -4}, {0, 0, 4}, 0.05f));
+  const impostor::Visibility edge = b.asset.query_with_sigma(
+      impostor::Shaft::point_to_sphere({0.99f, 0, -4}, {0.99f, 0, 4}, 0.05f));
+  EXPECT_LT(middle.value, 0.05f);
+  EXPECT_GT(edge.value, 0.1f);
+  EXPECT_LT(edge.value, 0.9f);
+  EXPECT_GT(edge.sigma, middle.sigma);
+}
+
+TEST(Sigma, SceneOfOneIdentityInstanceGivesTheAssetsSigma) {
+  const Baked b = bake_sphere(0);
+  impostor::Scene scene;
+  scene.add(b.asset, impostor::Scene::identity());
+  scene.commit();
+  const std::vector<imp_shaft> shafts = shafts_of_every_kind();
+  const size_t n = shafts.size();
+  std::vector<float> v(n), s(n), sv(n), ss(n), plain(n);
+  std::vector<uint32_t> f(n), sf(n), plain_flags(n);
+  b.asset.query_batch_sigma(shafts, v.data(), s.data(), f.data());
+  scene.query_batch_sigma(shafts, sv.data(), ss.data(), sf.data());
+  scene.query_batch(shafts, plain.data(), plain_flags.data());
+  for (size_t i = 0; i < n; ++i) {
+    ASSERT_EQ(sv[i], plain[i]) << "shaft " << i;
+    ASSERT_EQ(sf[i], plain_flags[i]) << "shaft " << i;
+    // The instance's object space is the world's up to rounding of the transform.
+    ASSERT_NEAR(sv[i], v[i], 1e-5f) << "shaft " << i;
+    EXPECT_NEAR(ss[i], s[i], 1e-4f * (1 + s[i])) << "shaft " << i;
+    const impostor::Visibility one = scene.query_with_sigma(shafts[i]);
+    ASSERT_EQ(one.value, plain[i]);
+    ASSERT_EQ(one.sigma, ss[i]);
+  }
+}
+
+TEST(Sigma, TwoInstancesCombineAsAProductOfIndependentFactors) {
+  // Two spheres one behind the other on the shaft: var = s1^2 v2^2 + v1^2 s2^2.
+  const Baked b = bake_sphere(0);
+  impostor::Scene scene;
+  scene.add(b.asset, impostor::Scene::identity());
+  scene.add(b.asset, {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 3});
+  scene.commit();
+  const imp_shaft s = impostor::Shaft::point_to_sphere({0.95f, 0, -4}, {0.95f, 0, 8}, 0.05f);
+  const impostor::Visibility both = scene.query_with_sigma(s);
+  const imp_shaft s2 = impostor::Shaft::point_to_sphere({0.95f, 0, -7}, {0.95f, 0, 5}, 0.05f);
+  const impostor::Visibility first = b.asset.query_with_sigma(s);
+  const impostor::Visibility second = b.asset.query_with_sigma(s2);
+  ASSERT_GT(first.sigma, 0.0f);
+  ASSERT_GT(second.sigma, 0.0f);
+  const float expected = std::sqrt(first.sigma * first.sigma * second.value * second.value +
+                                   first.value * first.value * second.sigma * second.sigma);
+  EXPECT_NEAR(both.sigma, expected, 1e-4f);
+}
+
+TEST(Sigma, RejectsWhatThePlainQueryRejects) {
+  const Baked b = bake_sphere(0);
+  const imp_shaft s = impostor::Shaft::point_to_point({0, 0, -4}, {0, 0, 4});
+  float v = 0, sigma = 0;
+  EXPECT_EQ(imp_asset_query_sigma(nullptr, nullptr, &s, &v, nullptr, &sigma),
+            IMP_ERROR_INVALID_ARGUMENT);
+  EXPECT_EQ(imp_asset_query_sigma(b.asset.get(), nullptr, nullptr, &v, nullptr, &sigma),
+            IMP_ERROR_INVALID_ARGUMENT);
+  imp_query_config bad = imp_query_config_default();
+  bad.fallback_plane_count = 0;
+  EXPECT_EQ(imp_asset_query_batch_sigma(b.asset.get(), &bad, &s, 1, &v, nullptr, &sigma),
+            IMP_ERROR_INVALID_ARGUMENT);
+  impostor::Scene scene;
+  scene.add(b.asset, impostor::Scene::identity());
+  EXPECT_EQ(imp_scene_query_sigma(scene.get(), nullptr, &s, &v, nullptr, &sigma),
+            IMP_ERROR_SCENE_NOT_COMMITTED);
+  scene.commit();
+  EXPECT_EQ(imp_scene_query_sigma(scene.get(), nullptr, nullptr, &v, nullptr, &sigma),
+            IMP_ERROR_INVALID_ARGUMENT);
+  EXPECT_EQ(imp_scene_query_sigma(scene.get(), nullptr, &s, &v, nullptr, &sigma), IMP_OK);
+}
+
+}  // namespace
