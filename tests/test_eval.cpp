@@ -162,6 +162,90 @@ nlohmann::json hand_made_summary() {
   return s;
 }
 
+// ---- calibration of the predicted errors ---------------------------------------------------
+
+TEST(EvalCalibration, SharesWithinOneAndTwoSigmaCountTheBoundaryAsInside) {
+  // |e| = 0.05, 0.1, 0.15, 0.3 against sigma 0.1: two within 1 sigma (0.1 on the boundary),
+  // three within 2 sigma.
+  const Calibration c = calibration_stats({0.05, -0.1, 0.15, -0.3}, {0.1, 0.1, 0.1, 0.1}, 10);
+  EXPECT_EQ(c.count, 4u);
+  EXPECT_DOUBLE_EQ(c.within_1, 0.5);
+  EXPECT_DOUBLE_EQ(c.within_2, 0.75);
+  EXPECT_DOUBLE_EQ(c.mean_sigma, 0.1);
+  EXPECT_NEAR(c.rms_sigma, 0.1, 1e-15);
+  EXPECT_NEAR(c.rmse, std::sqrt((0.0025 + 0.01 + 0.0225 + 0.09) / 4), 1e-15);
+}
+
+TEST(EvalCalibration, BinsSortByPredictedSigmaWithEqualCounts) {
+  // Six queries in three bins of two, by increasing sigma whatever the input order.
+  const std::vector<double> errors = {0.4, 0.01, -0.2, 0.02, 0.2, -0.01};
+  const std::vector<double> sigmas = {0.5, 0.01, 0.1, 0.03, 0.3, 0.02};
+  const Calibration c = calibration_stats(errors, sigmas, 3);
+  ASSERT_EQ(c.bins.size(), 3u);
+  EXPECT_EQ(c.bins[0].count, 2u);
+  EXPECT_NEAR(c.bins[0].mean_sigma, 0.015, 1e-15);  // sigma 0.01 and 0.02
+  EXPECT_NEAR(c.bins[0].rmse, 0.01, 1e-15);         // errors 0.01 and -0.01
+  EXPECT_NEAR(c.bins[1].mean_sigma, 0.065, 1e-15);  // 0.03 and 0.1
+  EXPECT_NEAR(c.bins[1].rmse, std::sqrt((0.0004 + 0.04) / 2), 1e-15);
+  EXPECT_NEAR(c.bins[2].mean_sigma, 0.4, 1e-15);  // 0.3 and 0.5
+  EXPECT_NEAR(c.bins[2].rmse, std::sqrt((0.04 + 0.16) / 2), 1e-15);
+  // More bins than queries: one per query.
+  EXPECT_EQ(calibration_stats(errors, sigmas, 100).bins.size(), 6u);
+}
+
+TEST(EvalCalibration, NothingOrMismatchedInputsGiveEmptyFigures) {
+  const Calibration none = calibration_stats({}, {});
+  EXPECT_EQ(none.count, 0u);
+  EXPECT_TRUE(none.bins.empty());
+  const Calibration mismatched = calibration_stats({0.1, 0.2}, {0.1});
+  EXPECT_DOUBLE_EQ(mismatched.within_1, 0.0);
+  EXPECT_TRUE(mismatched.bins.empty());
+}
+
+TEST(EvalCalibration, ReportTableJsonAndMarkdownCarryTheFigures) {
+  Row r;
+  r.regime = "far";
+  r.kind = "p2c+c2c";
+  r.calibration = calibration_stats({0.05, -0.1, 0.15, -0.3}, {0.1, 0.1, 0.1, 0.1}, 2);
+  std::FILE* f = std::tmpfile();
+  ASSERT_NE(f, nullptr);
+  print_calibration(f, {r});
+  std::string text(static_cast<size_t>(std::ftell(f)), '\0');
+  std::rewind(f);
+  text.resize(std::fread(text.data(), 1, text.size(), f));
+  std::fclose(f);
+  const std::string far = line_starting(text, "far ");
+  for (const char* figure : {"p2c+c2c", "50.0%", "75.0%", "0.1000"})
+    EXPECT_NE(far.find(figure), std::string::npos) << figure << " in: " << far;
+  nlohmann::json summary;
+  summary["calibration"].push_back(row_json(r));
+  const nlohmann::json& c = summary["calibration"][0].at("calibration");
+  EXPECT_DOUBLE_EQ(c.at("within_2_sigma").get<double>(), 0.75);
+  EXPECT_EQ(c.at("bins").size(), 2u);
+  const std::string md = markdown_calibration_table(summary);
+  EXPECT_NE(md.find("| far | p2c+c2c | 4 | 50.0% | 75.0% |"), std::string::npos) << md;
+  EXPECT_EQ(markdown_calibration_table(nlohmann::json::object()), "");
+}
+
+TEST(EvalCalibration, ReliabilityChartWritesOneBlockPerSeries) {
+  const fs::path dir = fs::temp_directory_path() / "pcso-test-eval-reliability";
+  fs::remove_all(dir);
+  std::vector<ReliabilitySeries> series = {{"far p2c+c2c", {{0.05, 0.04}, {0.1, 0.12}}},
+                                           {"all p2p", {{0.3, 0.35}, {0.2, 0.0}}}};
+  std::string error;
+  const bool drawn = write_reliability_chart(series, "hand-made", dir.string(), "r", &error);
+  const std::string dat = read_text(dir / "r.dat");
+  EXPECT_NE(dat.find("# far p2c+c2c\n0.05 0.04\n0.1 0.12\n"), std::string::npos) << dat;
+  EXPECT_NE(dat.find("# all p2p\n0.3 0.35\n\n"), std::string::npos) << dat;  // 0: off a log axis
+  const std::string gp = read_text(dir / "r.gp");
+  EXPECT_NE(gp.find("dat index 1 using 1:2"), std::string::npos) << gp;
+  EXPECT_NE(gp.find("plot x with lines"), std::string::npos) << gp;
+  if (drawn) {
+    EXPECT_TRUE(fs::exists(dir / "r.png"));
+  }
+  fs::remove_all(dir);
+}
+
 TEST(EvalReport, TablesShowEachRowsFigures) {
   const std::string text =
       printed_tables({hand_made_row("far", "p2c", 0.1), hand_made_row("near", "c2c", 0.2)});

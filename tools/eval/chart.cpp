@@ -1,5 +1,6 @@
 #include "chart.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -45,13 +46,27 @@ void write_points(std::ofstream& f, const std::vector<ChartPoint>& points) {
   }
 }
 
+// Runs gnuplot on DIR/STEM.gp in DIR (its log in STEM.log, removed on success).
+bool run_gnuplot(const std::string& dir, const std::string& stem, std::string* error) {
+  const std::string gp_name = stem + ".gp";
+  const std::string cmd =
+      "cd " + sh_quote(dir) + " && gnuplot " + sh_quote(gp_name) + " 2>" + sh_quote(stem + ".log");
+  if (std::system(cmd.c_str()) != 0) {
+    *error = "gnuplot failed on " + (fs::path(dir) / gp_name).string() + " (see " + stem +
+             ".log there; is gnuplot installed?)";
+    return false;
+  }
+  std::error_code ec;
+  fs::remove(fs::path(dir) / (stem + ".log"), ec);
+  return true;
+}
+
 }  // namespace
 
 bool write_chart(const Chart& chart, const std::string& dir, const std::string& stem,
                  std::string* error) {
   std::error_code ec;
   fs::create_directories(dir, ec);
-  const fs::path base = fs::path(dir) / stem;
   const std::string mc_name = stem + "-mc.dat", imp_name = stem + "-impostor.dat";
   {
     std::ofstream f(fs::path(dir) / mc_name);
@@ -124,15 +139,67 @@ bool write_chart(const Chart& chart, const std::string& dir, const std::string& 
       return false;
     }
   }
-  const std::string cmd =
-      "cd " + sh_quote(dir) + " && gnuplot " + sh_quote(gp_name) + " 2>" + sh_quote(stem + ".log");
-  if (std::system(cmd.c_str()) != 0) {
-    *error = "gnuplot failed on " + (fs::path(dir) / gp_name).string() + " (see " + stem +
-             ".log there; is gnuplot installed?)";
-    return false;
+  return run_gnuplot(dir, stem, error);
+}
+
+bool write_reliability_chart(const std::vector<ReliabilitySeries>& series, const std::string& title,
+                             const std::string& dir, const std::string& stem, std::string* error) {
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  const std::string dat_name = stem + ".dat", gp_name = stem + ".gp";
+  double lo = INFINITY, hi = 0;
+  {
+    std::ofstream f(fs::path(dir) / dat_name);
+    f << "# Predicted error against observed error, one gnuplot index block per selection: mean "
+         "sigma of a bin, RMS error of the bin\n";
+    for (const ReliabilitySeries& s : series) {
+      f << "# " << s.title << '\n';
+      for (const ReliabilityPoint& p : s.points) {
+        if (!(p.sigma > 0 && p.rmse > 0 && std::isfinite(p.sigma + p.rmse))) continue;
+        f << p.sigma << ' ' << p.rmse << '\n';
+        lo = std::min(lo, std::min(p.sigma, p.rmse));
+        hi = std::max(hi, std::max(p.sigma, p.rmse));
+      }
+      f << "\n\n";
+    }
+    if (!f) {
+      *error = "cannot write " + (fs::path(dir) / dat_name).string();
+      return false;
+    }
   }
-  fs::remove(base.string() + ".log", ec);
-  return true;
+  if (!(hi > 0)) lo = 1e-3, hi = 1;
+  {
+    std::ofstream f(fs::path(dir) / gp_name);
+    f << "# Written by `pcso eval`; regenerate the images with `gnuplot " << gp_name
+      << "` in this directory.\n";
+    f << "dat = " << gp_quote(dat_name) << "\n";
+    f << "set logscale xy\n"
+         "set grid xtics ytics mxtics mytics lc rgb '#dddddd'\n"
+         "set xlabel 'predicted sigma (bin mean)'\n"
+         "set ylabel 'observed RMS error of the bin'\n"
+         "set key outside right top box\n"
+         "set format xy '%g'\n";
+    f << "set xrange [" << lo / 1.5 << ":" << hi * 1.5 << "]\nset yrange [" << lo / 1.5 << ":"
+      << hi * 1.5 << "]\n";
+    f << "set title " << gp_quote(title) << " noenhanced\n";
+    std::string plot =
+        "plot x with lines lc rgb '#999999' dt 2 title 'calibrated (RMS error = sigma)'";
+    for (size_t b = 0; b < series.size(); ++b) {
+      plot += ", \\\n     dat index " + std::to_string(b) +
+              " using 1:2 with linespoints pt 7 ps 0.7 title " + gp_quote(series[b].title) +
+              " noenhanced";
+    }
+    f << "set terminal pngcairo size 1000,700 font ',11'\nset output " << gp_quote(stem + ".png")
+      << "\n"
+      << plot << "\n";
+    f << "set terminal svg size 1000,700 dynamic font ',11'\nset output " << gp_quote(stem + ".svg")
+      << "\nreplot\nunset output\n";
+    if (!f) {
+      *error = "cannot write " + (fs::path(dir) / gp_name).string();
+      return false;
+    }
+  }
+  return run_gnuplot(dir, stem, error);
 }
 
 }  // namespace pcso::eval

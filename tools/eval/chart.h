@@ -35,4 +35,17 @@ struct Chart {
 bool write_chart(const Chart& chart, const std::string& dir, const std::string& stem,
                  std::string* error);
 
+// The reliability chart of predicted errors: observed RMS error against the mean predicted
+// sigma of bins of queries, log-log, one series per selection, with the diagonal a calibrated
+// sigma follows. Files as write_chart's (DIR/STEM.dat, .gp, .png, .svg).
+struct ReliabilityPoint {
+  double sigma = 0, rmse = 0;
+};
+struct ReliabilitySeries {
+  std::string title;
+  std::vector<ReliabilityPoint> points;
+};
+bool write_reliability_chart(const std::vector<ReliabilitySeries>& series, const std::string& title,
+                             const std::string& dir, const std::string& stem, std::string* error);
+
 }  // namespace pcso::eval

@@ -103,6 +103,7 @@ ImpostorResult evaluate_impostor(const imp_asset* asset, const imp_query_config&
     r.group_ns.push_back(run.ns_per_query);
     r.group_query_only_ns.push_back(run.query_only_ns);
   }
+  r.sigma = predicted_errors(asset, config, set.shafts);
   return r;
 }
 
@@ -119,7 +120,7 @@ Row make_row(const GroundTruthSet& set, const ImpostorResult& result,
   for (size_t gi = 0; gi < set.groups.size(); ++gi) {
     for (size_t i = set.groups[gi].begin; i < set.groups[gi].end; ++i) group_of[i] = gi;
   }
-  std::vector<double> errors;
+  std::vector<double> errors, sigmas;
   errors.reserve(members.size());
   double se2 = 0, ref_sum = 0;
   size_t culled = 0, culled_blocked = 0, unreliable = 0, no_candidate = 0, partial = 0;
@@ -128,6 +129,7 @@ Row make_row(const GroundTruthSet& set, const ImpostorResult& result,
   for (size_t i : members) {
     const double ref = set.reference_value[i];
     errors.push_back(result.visibility[i] - ref);
+    if (!result.sigma.empty()) sigmas.push_back(result.sigma[i]);
     se2 += set.reference[i].std_error * set.reference[i].std_error;
     ref_sum += ref;
     const uint32_t f = result.flags[i];
@@ -161,7 +163,29 @@ Row make_row(const GroundTruthSet& set, const ImpostorResult& result,
   row.reference_se_rms = std::sqrt(se2 / n);
   row.mean_reference = ref_sum / n;
   row.partial = static_cast<double>(partial) / n;
+  if (!result.sigma.empty()) row.calibration = calibration_stats(errors, sigmas);
   return row;
+}
+
+std::vector<Row> calibration_rows(const GroundTruthSet& set, const ImpostorResult& result) {
+  std::vector<Row> rows;
+  std::vector<size_t> p2p, all(set.queries.size());
+  for (size_t i = 0; i < set.queries.size(); ++i) {
+    all[i] = i;
+    if (set.queries[i].shaft.kind == Kind::p2p) p2p.push_back(i);
+  }
+  for (int r = 0; r < kRegimeCount; ++r) {
+    std::vector<size_t> cones;
+    for (size_t i = 0; i < set.queries.size(); ++i) {
+      const Query& q = set.queries[i];
+      if (static_cast<int>(q.regime) == r && q.shaft.kind != Kind::p2p) cones.push_back(i);
+    }
+    if (!cones.empty())
+      rows.push_back(make_row(set, result, cones, regime_name(static_cast<Regime>(r)), "p2c+c2c"));
+  }
+  if (!p2p.empty()) rows.push_back(make_row(set, result, p2p, "all", "p2p"));
+  rows.push_back(make_row(set, result, all, "all", "all"));
+  return rows;
 }
 
 std::vector<size_t> far_field_cluster_queries(const GroundTruthSet& set) {

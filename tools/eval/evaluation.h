@@ -54,6 +54,7 @@ GroundTruthSet build_ground_truth(const Mesh& mesh, const GroundTruth& gt,
 struct ImpostorResult {
   std::vector<double> visibility;
   std::vector<uint32_t> flags;
+  std::vector<double> sigma;                // predicted error of each answer (untimed)
   std::vector<double> group_ns;             // per GroundTruthSet::groups entry
   std::vector<double> group_query_only_ns;  // the same without building the shafts
 };
@@ -77,6 +78,7 @@ struct Row {
   double reference_se_rms = 0;    // RMS of the reference's own standard errors
   double mean_reference = 0;      // mean reference visibility
   double partial = 0;             // share with reference strictly inside (0.02, 0.98)
+  Calibration calibration;        // of the predicted errors (sigma) against the errors
 };
 
 // Rows: every regime x kind, then the pooled rows "far p2c+c2c" (the headline), and per kind
@@ -87,6 +89,10 @@ std::vector<Row> summarize(const GroundTruthSet& set, const ImpostorResult& resu
 Row make_row(const GroundTruthSet& set, const ImpostorResult& result,
              const std::vector<size_t>& members, const std::string& regime,
              const std::string& kind);
+
+// The rows of the calibration report: per regime its p2c and c2c queries together, then every
+// p2p query, then every query.
+std::vector<Row> calibration_rows(const GroundTruthSet& set, const ImpostorResult& result);
 
 // The headline selection: far-field p2c and c2c queries.
 std::vector<size_t> far_field_cluster_queries(const GroundTruthSet& set);

@@ -4,6 +4,8 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <stdexcept>
+#include <string>
 
 #include "random.h"
 
@@ -33,6 +35,48 @@ ErrorStats error_stats(const std::vector<double>& errors) {
   const double f = pos - static_cast<double>(i);
   s.p99 = i + 1 < abs_err.size() ? abs_err[i] + f * (abs_err[i + 1] - abs_err[i]) : abs_err[i];
   return s;
+}
+
+Calibration calibration_stats(const std::vector<double>& errors, const std::vector<double>& sigmas,
+                              size_t bin_count) {
+  Calibration c;
+  c.count = errors.size();
+  if (errors.empty() || errors.size() != sigmas.size()) return c;
+  const double n = static_cast<double>(errors.size());
+  double e2 = 0, s_sum = 0, s2 = 0;
+  size_t in1 = 0, in2 = 0;
+  for (size_t i = 0; i < errors.size(); ++i) {
+    const double e = std::fabs(errors[i]), s = sigmas[i];
+    in1 += e <= s ? 1 : 0;
+    in2 += e <= 2 * s ? 1 : 0;
+    e2 += e * e;
+    s_sum += s;
+    s2 += s * s;
+  }
+  c.within_1 = static_cast<double>(in1) / n;
+  c.within_2 = static_cast<double>(in2) / n;
+  c.mean_sigma = s_sum / n;
+  c.rms_sigma = std::sqrt(s2 / n);
+  c.rmse = std::sqrt(e2 / n);
+  std::vector<size_t> order(errors.size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(),
+                   [&](size_t a, size_t b) { return sigmas[a] < sigmas[b]; });
+  const size_t bins = std::min(bin_count, errors.size());
+  for (size_t b = 0; b < bins; ++b) {
+    const size_t begin = b * errors.size() / bins, end = (b + 1) * errors.size() / bins;
+    CalibrationBin bin;
+    bin.count = end - begin;
+    double bs = 0, be2 = 0;
+    for (size_t k = begin; k < end; ++k) {
+      bs += sigmas[order[k]];
+      be2 += errors[order[k]] * errors[order[k]];
+    }
+    bin.mean_sigma = bs / static_cast<double>(bin.count);
+    bin.rmse = std::sqrt(be2 / static_cast<double>(bin.count));
+    c.bins.push_back(bin);
+  }
+  return c;
 }
 
 double rms_of_squares(const std::vector<double>& squares) {
@@ -122,6 +166,19 @@ ImpostorRun run_impostor(const imp_asset* asset, const imp_query_config& config,
     r.query_only_ns = query_only * 1e9 / static_cast<double>(n);
   }
   return r;
+}
+
+std::vector<double> predicted_errors(const imp_asset* asset, const imp_query_config& config,
+                                     const std::vector<ShaftQuery>& queries) {
+  const size_t n = queries.size();
+  std::vector<imp_shaft> shafts(n);
+  for (size_t i = 0; i < n; ++i) make_shaft(queries[i], &shafts[i]);
+  std::vector<float> vis(n), sigma(n);
+  const imp_result r = imp_asset_query_batch_sigma(asset, &config, shafts.data(), n, vis.data(),
+                                                   nullptr, sigma.data());
+  if (r != IMP_OK)
+    throw std::runtime_error(std::string("imp_asset_query_batch_sigma: ") + imp_result_string(r));
+  return std::vector<double>(sigma.begin(), sigma.end());
 }
 
 std::string Speedup::text() const {

@@ -30,6 +30,27 @@ struct ErrorStats {
 };
 ErrorStats error_stats(const std::vector<double>& errors);
 
+// How well predicted errors sigma_i (imp_asset_query_batch_sigma) match the errors e_i.
+struct CalibrationBin {
+  size_t count = 0;
+  double mean_sigma = 0;  // mean predicted sigma of the bin
+  double rmse = 0;        // observed RMS error of the bin
+};
+struct Calibration {
+  size_t count = 0;
+  double within_1 = 0;    // share of |e| <= sigma
+  double within_2 = 0;    // share of |e| <= 2 sigma
+  double mean_sigma = 0;  // mean of sigma
+  double rms_sigma = 0;   // root of the mean of sigma^2: the RMSE when sigma is right on average
+  double rmse = 0;        // of the errors
+  // By predicted sigma, in increasing order, of (nearly) equal counts: the reliability chart.
+  std::vector<CalibrationBin> bins;
+};
+// Over errors[i] and sigmas[i] (same length); `bin_count` bins at most (fewer when there are
+// fewer errors).
+Calibration calibration_stats(const std::vector<double>& errors, const std::vector<double>& sigmas,
+                              size_t bin_count = 10);
+
 // Root of the mean of squared errors given as a list of squares.
 double rms_of_squares(const std::vector<double>& squares);
 
@@ -77,6 +98,10 @@ struct ImpostorRun {
 };
 ImpostorRun run_impostor(const imp_asset* asset, const imp_query_config& config,
                          const std::vector<ShaftQuery>& queries, const TimingOptions& timing);
+
+// The predicted error (imp_asset_query_batch_sigma) of the impostor's answer to each query.
+std::vector<double> predicted_errors(const imp_asset* asset, const imp_query_config& config,
+                                     const std::vector<ShaftQuery>& queries);
 
 // The equal-error speed-up: the time Monte Carlo needs to reach `rmse` (interpolated log-log
 // between the bracketing points of `mc`, sorted by rays) divided by `ns`.

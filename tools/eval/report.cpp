@@ -108,7 +108,7 @@ void write_queries_csv(const std::string& path, const GroundTruthSet& set,
   if (!f) throw std::runtime_error("cannot write " + path);
   f.precision(9);
   f << "index,regime,kind,ax,ay,az,ra,bx,by,bz,rb,half_angle_deg,distance_a_h,distance_b_h,"
-       "reference,reference_se,reference_rays,impostor,error,flags,flag_names\n";
+       "reference,reference_se,reference_rays,impostor,error,flags,flag_names,sigma\n";
   for (size_t i = 0; i < set.queries.size(); ++i) {
     const Query& q = set.queries[i];
     const ShaftQuery& s = q.shaft;
@@ -117,7 +117,8 @@ void write_queries_csv(const std::string& path, const GroundTruthSet& set,
       << s.rb << ',' << q.half_angle_deg << ',' << q.distance_a << ',' << q.distance_b << ','
       << set.reference[i].value << ',' << set.reference[i].std_error << ',' << set.reference[i].rays
       << ',' << result.visibility[i] << ',' << result.visibility[i] - set.reference[i].value << ','
-      << result.flags[i] << ',' << flag_names(result.flags[i]) << '\n';
+      << result.flags[i] << ',' << flag_names(result.flags[i]) << ','
+      << (result.sigma.empty() ? 0.0 : result.sigma[i]) << '\n';
   }
   if (!f) throw std::runtime_error("error writing " + path);
 }
@@ -148,7 +149,60 @@ nlohmann::json row_json(const Row& r) {
           {"no_candidate", r.no_candidate},
           {"reference_se_rms", r.reference_se_rms},
           {"mean_reference", r.mean_reference},
-          {"partial", r.partial}};
+          {"partial", r.partial},
+          {"calibration", calibration_json(r.calibration)}};
+}
+
+nlohmann::json calibration_json(const Calibration& c) {
+  nlohmann::json bins = nlohmann::json::array();
+  for (const CalibrationBin& b : c.bins)
+    bins.push_back({{"count", b.count}, {"mean_sigma", b.mean_sigma}, {"rmse", b.rmse}});
+  return {{"count", c.count},
+          {"within_1_sigma", c.within_1},
+          {"within_2_sigma", c.within_2},
+          {"mean_sigma", c.mean_sigma},
+          {"rms_sigma", c.rms_sigma},
+          {"rmse", c.rmse},
+          {"bins", bins}};
+}
+
+void print_calibration(std::FILE* out, const std::vector<Row>& rows) {
+  std::fprintf(out, "%-10s %-8s %5s  %8s %8s  %7s %7s %9s\n", "regime", "kind", "n", "<=1 sigma",
+               "<=2 sigma", "RMSE", "mean sigma", "RMS sigma");
+  for (const Row& r : rows) {
+    const Calibration& c = r.calibration;
+    std::fprintf(out, "%-10s %-8s %5zu  %8.1f%% %8.1f%%  %7.4f %10.4f %9.4f\n", r.regime.c_str(),
+                 r.kind.c_str(), c.count, 100 * c.within_1, 100 * c.within_2, c.rmse, c.mean_sigma,
+                 c.rms_sigma);
+  }
+}
+
+bool write_reliability_chart(const std::vector<Row>& rows, const std::string& title,
+                             const std::string& dir, const std::string& stem, std::string* error) {
+  std::vector<ReliabilitySeries> series;
+  for (const Row& r : rows) {
+    ReliabilitySeries s{r.regime + " " + r.kind, {}};
+    for (const CalibrationBin& b : r.calibration.bins) s.points.push_back({b.mean_sigma, b.rmse});
+    series.push_back(s);
+  }
+  return write_reliability_chart(series, title, dir, stem, error);
+}
+
+std::string markdown_calibration_table(const nlohmann::json& s) {
+  std::ostringstream o;
+  if (!s.contains("calibration")) return "";
+  o << "| regime | kind | n | within 1 sigma | within 2 sigma | RMSE | mean sigma | RMS sigma |\n"
+       "|---|---|---:|---:|---:|---:|---:|---:|\n";
+  for (const auto& r : s.at("calibration")) {
+    const auto& c = r.at("calibration");
+    o << "| " << r.at("regime").get<std::string>() << " | " << r.at("kind").get<std::string>()
+      << " | " << c.at("count").get<uint64_t>() << " | "
+      << fmt("%.1f%%", 100 * c.at("within_1_sigma").get<double>()) << " | "
+      << fmt("%.1f%%", 100 * c.at("within_2_sigma").get<double>()) << " | "
+      << md_num(c, "rmse", "%.4f") << " | " << md_num(c, "mean_sigma", "%.4f") << " | "
+      << md_num(c, "rms_sigma", "%.4f") << " |\n";
+  }
+  return o.str();
 }
 
 nlohmann::json config_json(const ConfigResult& r) {

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "chart.h"
 #include "evaluation.h"
 
 namespace pcso::eval {
@@ -20,6 +21,16 @@ void write_queries_csv(const std::string& path, const GroundTruthSet& set,
                        const ImpostorResult& result);
 
 nlohmann::json row_json(const Row& row);
+nlohmann::json calibration_json(const Calibration& c);
+
+// The calibration of the predicted errors per row: share of errors within 1 and 2 sigma, the
+// RMSE against the mean and RMS sigma.
+void print_calibration(std::FILE* out, const std::vector<Row>& rows);
+// The reliability chart (chart.h) of the rows' calibration bins, one series per row.
+bool write_reliability_chart(const std::vector<Row>& rows, const std::string& title,
+                             const std::string& dir, const std::string& stem, std::string* error);
+// The calibration rows of a summary.json ("calibration"), as a Markdown table.
+std::string markdown_calibration_table(const nlohmann::json& summary);
 nlohmann::json config_json(const ConfigResult& r);
 // Every query setting by the names the command-line options use ("footprint", "nearest",
 // "above-threshold", ...); the similarity threshold as given (IMP_SIMILARITY_AUTO is -1).

@@ -237,6 +237,8 @@ nlohmann::json evaluation_summary(const EvalCliOptions& o, const LoadedMesh& mes
                          {"sigma_scale", info.sigma_scale},
                          {"covering_similarity", info.covering_similarity},
                          {"bytes", info.file_size},
+                         {"bbox_min", {info.bbox_min[0], info.bbox_min[1], info.bbox_min[2]}},
+                         {"bbox_max", {info.bbox_max[0], info.bbox_max[1], info.bbox_max[2]}},
                          {"bake_seconds", u.bake_seconds}};
   summary["query_config"] = query_config_json(o.query);
   summary["options"] = {{"queries_per_group", o.queries},
@@ -295,6 +297,21 @@ void run_sweep(const EvalCliOptions& o, const LoadedMesh& mesh, const GroundTrut
   const std::string name = o.chart_name.empty() ? "chart-far-field" : o.chart_name;
   std::string chart_error;
   if (!write_chart(chart, dir, name, &chart_error)) {
+    std::fprintf(stderr, "pcso eval: warning: %s\n", chart_error.c_str());
+  } else {
+    progress(o, "chart: " + (fs::path(dir) / name).string() + ".{png,svg,gp}");
+  }
+}
+
+// The reliability chart of the calibration rows, beside the far-field chart.
+void write_reliability(const EvalCliOptions& o, const LoadedMesh& mesh,
+                       const std::vector<Row>& calibration, const fs::path& out) {
+  const std::string dir = o.chart_dir.empty() ? out.string() : o.chart_dir;
+  const std::string name =
+      o.chart_name.empty() ? "chart-reliability" : o.chart_name + "-reliability";
+  std::string chart_error;
+  if (!write_reliability_chart(calibration, mesh.source_name + ": predicted sigma against error",
+                               dir, name, &chart_error)) {
     std::fprintf(stderr, "pcso eval: warning: %s\n", chart_error.c_str());
   } else {
     progress(o, "chart: " + (fs::path(dir) / name).string() + ".{png,svg,gp}");
@@ -388,11 +405,16 @@ int run_eval(EvalCliOptions& o) {
       "impostor - reference\n\n",
       set.queries.size(), o.queries, o.reference_rays);
   print_tables(stdout, rows);
+  const std::vector<Row> calibration = calibration_rows(set, result);
+  std::printf("\nPredicted error (sigma of imp_asset_query_batch_sigma) against the errors:\n");
+  print_calibration(stdout, calibration);
   std::fflush(stdout);
 
   write_queries_csv((out / "queries.csv").string(), set, result);
   nlohmann::json summary =
       evaluation_summary(o, mesh, under_test, tested, info, eo, headline, rows);
+  for (const Row& r : calibration) summary["calibration"].push_back(row_json(r));
+  write_reliability(o, mesh, calibration, out);
   if (o.sweep) {
     t = clock_type::now();
     run_sweep(o, mesh, set, eo, headline, tested, out, summary);
@@ -408,7 +430,8 @@ int run_eval(EvalCliOptions& o) {
   summary["timing_seconds"] = timing;
   write_text(out / "summary.json", summary.dump(2) + "\n");
   write_text(out / "summary.md", "## " + mesh.source_name + "\n\n" +
-                                     markdown_regime_table(summary) +
+                                     markdown_regime_table(summary) + "\n" +
+                                     markdown_calibration_table(summary) +
                                      (o.sweep ? "\n" + markdown_sweep_table(summary) : ""));
   std::printf("\nwrote %s/{queries.csv,summary.json,summary.md} in %.1f s\n", out.string().c_str(),
               timing["total"].get<double>());
