@@ -212,9 +212,9 @@ std::vector<imp_plane_info> plane_infos(const impostor::Asset& asset) {
 }
 
 imp_result asset_batch(const void* asset, const imp_query_config* config, const imp_shaft* shafts,
-                       size_t count, float* visibility, uint32_t* flags) {
-  return imp_asset_query_batch(static_cast<const imp_asset*>(asset), config, shafts, count,
-                               visibility, flags);
+                       size_t count, float* visibility, uint32_t* flags, float* sigma) {
+  return imp_asset_query_batch_sigma(static_cast<const imp_asset*>(asset), config, shafts, count,
+                                     visibility, flags, sigma);
 }
 
 }  // namespace
@@ -282,14 +282,15 @@ void register_asset(py::module_& m) {
             "Visibility of N shafts in the asset's object space.\n\n"
             "a, b: (N, 3) end points; ra, rb: (N,) radii or scalars. Both radii 0: point to "
             "point; one 0: point to sphere, from the point; both > 0: sphere to sphere. "
-            "Returns (visibility float32 (N,), flags uint32 (N,)). threads=0 uses every "
+            "Returns (visibility float32 (N,), flags uint32 (N,)), and with sigma=True a third "
+            "array, the predicted RMS error of each answer (float32 (N,)). threads=0 uses every "
             "hardware thread; answers do not depend on it. Config keywords: "
             "similarity_threshold, level_selection, fallback, fallback_plane_count, wide_rule, "
             "weighting (imp_query_config).",
             [](const AssetObject& a, const ShaftArrays& shafts, const imp_query_config& config,
-               int threads) {
+               int threads, bool sigma) {
               const SharedAsset shared = a.shared();  // alive for the whole query
-              return run_query(shafts, shared->get(), &asset_batch, config, threads);
+              return run_query(shafts, shared->get(), &asset_batch, config, threads, sigma);
             });
 }
 

@@ -98,35 +98,37 @@ struct ShaftArrays {
 ShaftArrays shaft_arrays(const py::object& a, const py::object& ra, const py::object& b,
                          const py::object& rb);
 
-// imp_asset_query_batch or imp_scene_query_batch bound to its object and config.
+// imp_asset_query_batch_sigma or imp_scene_query_batch_sigma bound to its object and config
+// (sigma may be null: the plain batch).
 using BatchQuery = imp_result (*)(const void* object, const imp_query_config* config,
                                   const imp_shaft* shafts, size_t count, float* visibility,
-                                  uint32_t* flags);
+                                  uint32_t* flags, float* sigma);
 
 // Builds shaft i from (a[i], ra[i]) and (b[i], rb[i]) with libimpostor's constructors and
 // answers all of them with `batch` in chunks spread over `threads` workers (0: hardware
-// threads), without the GIL. Returns (visibility float32 (N,), flags uint32 (N,)). Every
+// threads), without the GIL. Returns (visibility float32 (N,), flags uint32 (N,)), and with
+// `with_sigma` a third array, the predicted error sigma float32 (N,). Every
 // answer is computed alone, so the thread count never changes a value. ValueError for a
 // non-finite coordinate, a negative or non-finite radius, coinciding points or a config the
 // library refuses; pcso.Error for any other failure of the batch call.
 py::tuple run_query(const ShaftArrays& shafts, const void* object, BatchQuery batch,
-                    const imp_query_config& config, int threads);
+                    const imp_query_config& config, int threads, bool with_sigma);
 
-// Binds `query(a, ra, b, rb, *, threads=0, **config)` on `cls`: the arrays become ShaftArrays
-// and the keywords an imp_query_config (`scene_fields` as query_config), then
-// answer(self, shafts, config, threads) returns run_query's tuple.
+// Binds `query(a, ra, b, rb, *, threads=0, sigma=False, **config)` on `cls`: the arrays become
+// ShaftArrays and the keywords an imp_query_config (`scene_fields` as query_config), then
+// answer(self, shafts, config, threads, sigma) returns run_query's tuple.
 template <class Class, class Answer>
 void def_query(Class& cls, bool scene_fields, const char* doc, Answer answer) {
   cls.def(
       "query",
       [scene_fields, answer](const typename Class::type& self, const py::object& a,
                              const py::object& ra, const py::object& b, const py::object& rb,
-                             int threads, const py::kwargs& config) {
-        return answer(self, shaft_arrays(a, ra, b, rb), query_config(config, scene_fields),
-                      threads);
+                             int threads, bool sigma, const py::kwargs& config) {
+        return answer(self, shaft_arrays(a, ra, b, rb), query_config(config, scene_fields), threads,
+                      sigma);
       },
       py::arg("a"), py::arg("ra"), py::arg("b"), py::arg("rb"), py::kw_only(),
-      py::arg("threads") = 0, doc);
+      py::arg("threads") = 0, py::arg("sigma") = false, doc);
 }
 
 void register_query_constants(py::module_& m);

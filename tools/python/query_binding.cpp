@@ -192,12 +192,14 @@ ShaftArrays shaft_arrays(const py::object& a, const py::object& ra, const py::ob
 }
 
 py::tuple run_query(const ShaftArrays& s, const void* object, BatchQuery batch,
-                    const imp_query_config& config, int threads) {
+                    const imp_query_config& config, int threads, bool with_sigma) {
   if (threads < 0) throw py::value_error("threads: expected >= 0, got " + std::to_string(threads));
   py::array_t<float> visibility(py::ssize_t(s.count));
   py::array_t<uint32_t> flags(py::ssize_t(s.count));
   float* vis = visibility.mutable_data();
   uint32_t* fl = flags.mutable_data();
+  py::array_t<float> sigma(py::ssize_t(with_sigma ? s.count : 0));
+  float* sg = with_sigma ? sigma.mutable_data() : nullptr;
   const float *a = s.a.data(), *b = s.b.data(), *ra = s.ra.data(), *rb = s.rb.data();
   const size_t ra_step = s.ra_scalar ? 0 : 1, rb_step = s.rb_scalar ? 0 : 1;
   FirstFailure failure;
@@ -215,7 +217,8 @@ py::tuple run_query(const ShaftArrays& s, const void* object, BatchQuery batch,
           return failure.record(i, diagnose(ai, rai, bi, rbi), IMP_OK);
         }
       }
-      const imp_result r = batch(object, &config, shafts.data(), n, vis + begin, fl + begin);
+      const imp_result r = batch(object, &config, shafts.data(), n, vis + begin, fl + begin,
+                                 sg != nullptr ? sg + begin : nullptr);
       if (r != IMP_OK) return failure.record(begin, ShaftProblem::kNone, r);
     }
   };
@@ -248,6 +251,7 @@ py::tuple run_query(const ShaftArrays& s, const void* object, BatchQuery batch,
     throw impostor::Error(failure.result,
                           "query: " + std::string(imp_result_string(failure.result)));
   }
+  if (with_sigma) return py::make_tuple(std::move(visibility), std::move(flags), std::move(sigma));
   return py::make_tuple(std::move(visibility), std::move(flags));
 }
 

@@ -17,7 +17,8 @@ namespace {
 class SceneObject {
  public:
   uint32_t add(const AssetObject& asset, const py::object& matrix);
-  py::tuple query(const ShaftArrays& shafts, const imp_query_config& config, int threads) const;
+  py::tuple query(const ShaftArrays& shafts, const imp_query_config& config, int threads,
+                  bool sigma) const;
   void set_mask(uint32_t id, uint32_t mask) {
     std::unique_lock<std::shared_mutex> lock(mutex_);
     scene_.set_mask(id, mask);
@@ -76,15 +77,15 @@ uint32_t SceneObject::add(const AssetObject& asset, const py::object& matrix) {
 }
 
 imp_result scene_batch(const void* scene, const imp_query_config* config, const imp_shaft* shafts,
-                       size_t count, float* visibility, uint32_t* flags) {
-  return imp_scene_query_batch(static_cast<const imp_scene*>(scene), config, shafts, count,
-                               visibility, flags);
+                       size_t count, float* visibility, uint32_t* flags, float* sigma) {
+  return imp_scene_query_batch_sigma(static_cast<const imp_scene*>(scene), config, shafts, count,
+                                     visibility, flags, sigma);
 }
 
-py::tuple SceneObject::query(const ShaftArrays& shafts, const imp_query_config& config,
-                             int threads) const {
+py::tuple SceneObject::query(const ShaftArrays& shafts, const imp_query_config& config, int threads,
+                             bool sigma) const {
   std::shared_lock<std::shared_mutex> lock(mutex_);
-  return run_query(shafts, scene_.get(), &scene_batch, config, threads);
+  return run_query(shafts, scene_.get(), &scene_batch, config, threads, sigma);
 }
 
 }  // namespace
@@ -122,7 +123,7 @@ void register_scene(py::module_& m) {
             "the one a shading point lies on), min_visibility (opacity cut in [0, 1]: answers "
             "below it may be partial products).",
             [](const SceneObject& s, const ShaftArrays& shafts, const imp_query_config& config,
-               int threads) { return s.query(shafts, config, threads); });
+               int threads, bool sigma) { return s.query(shafts, config, threads, sigma); });
 }
 
 }  // namespace pcso::python

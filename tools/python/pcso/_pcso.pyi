@@ -134,7 +134,11 @@ class LevelInfo:
     def payload_checksum(self) -> int: ...
 
 Radii = Union[float, ArrayLike]
-QueryResult = Tuple[npt.NDArray[np.float32], npt.NDArray[np.uint32]]
+# (visibility, flags), and with sigma=True (visibility, flags, sigma).
+QueryResult = Union[
+    Tuple[npt.NDArray[np.float32], npt.NDArray[np.uint32]],
+    Tuple[npt.NDArray[np.float32], npt.NDArray[np.uint32], npt.NDArray[np.float32]],
+]
 
 class Asset:
     """An open, validated .pcso impostor. Level arrays and scenes keep the file mapped while
@@ -172,6 +176,7 @@ class Asset:
         rb: Radii,
         *,
         threads: int = 0,
+        sigma: bool = False,
         similarity_threshold: float = ...,
         level_selection: int = ...,
         fallback: int = ...,
@@ -202,6 +207,7 @@ class Scene:
         rb: Radii,
         *,
         threads: int = 0,
+        sigma: bool = False,
         similarity_threshold: float = ...,
         level_selection: int = ...,
         fallback: int = ...,
