@@ -32,6 +32,24 @@ def test_asset_query_equals_the_c_batch_call_bit_for_bit(asset_path, threads):
     assert (v < 0.5).any() and (f & pcso.FLAG_CULLED).any() and ((v > 0.05) & (v < 0.95)).any()
 
 
+@pytest.mark.parametrize("threads", [1, 0])
+def test_sigma_is_a_third_array_and_leaves_the_answers_alone(asset_path, threads):
+    a, ra, b, rb = random_shafts(2000, seed=5)
+    with pcso.Asset.open(asset_path) as asset:
+        v, f = asset.query(a, ra, b, rb, threads=threads)
+        v2, f2, s = asset.query(a, ra, b, rb, threads=threads, sigma=True)
+        scene = pcso.Scene()
+        scene.add(asset, np.eye(4))
+        scene.commit()
+        sv, sf, ss = scene.query(a, ra, b, rb, threads=threads, sigma=True)
+    assert s.dtype == np.float32 and s.shape == (2000,)
+    assert np.array_equal(bits(v), bits(v2)) and np.array_equal(f, f2)
+    assert np.isfinite(s).all() and (s >= 0).all() and (s <= 1).all()
+    culled = (f & pcso.FLAG_CULLED) != 0
+    assert culled.any() and (s[culled] == 0).all() and (s[~culled] > 0).all()
+    assert np.allclose(sv, v, atol=1e-5) and np.allclose(ss, s, rtol=1e-3, atol=1e-5)
+
+
 def test_config_keywords_reach_the_library(asset_path):
     a, ra, b, rb = random_shafts(1000, seed=2)
     config = dict(similarity_threshold=0.9, level_selection=pcso.LEVEL_BY_ENVELOPE,
