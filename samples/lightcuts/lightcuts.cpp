@@ -224,21 +224,23 @@ class PixelCut {
   }
 
   // The impostors' visibility of a shaft; false when there is none to ask or it is flagged.
-  bool shaft(Vec3 end, double radius, double* v) {
+  // The shaft's visibility in *v, and its predicted error in *sigma (may be null: not asked).
+  bool shaft(Vec3 end, double radius, double* v, double* sigma) {
     if (!p_.impostors) return false;
     const float a[3] = {static_cast<float>(origin_.x), static_cast<float>(origin_.y),
                         static_cast<float>(origin_.z)};
     const float b[3] = {static_cast<float>(end.x), static_cast<float>(end.y),
                         static_cast<float>(end.z)};
     imp_shaft s;
-    float vis = 1;
+    float vis = 1, sig = 0;
     uint32_t flags = 0;
     ++stats_.shafts;
     imp_query_config config = o_.query;
     config.skip_instance = p_.skip_instance;
     const bool answered =
         imp_shaft_point_to_sphere(a, b, static_cast<float>(radius), &s) == IMP_OK &&
-        imp_scene_query(p_.impostors, &config, &s, &vis, &flags) == IMP_OK;
+        imp_scene_query_sigma(p_.impostors, &config, &s, &vis, &flags,
+                              sigma != nullptr ? &sig : nullptr) == IMP_OK;
     for (size_t bit = 0; bit < stats_.flagged.size(); ++bit) {
       if (flags & (1u << bit)) ++stats_.flagged[bit];
     }
@@ -247,6 +249,7 @@ class PixelCut {
       return false;
     }
     *v = vis;
+    if (sigma != nullptr) *sigma = sig;
     return true;
   }
 
@@ -303,8 +306,10 @@ class PixelCut {
     bool by_shaft = false;
     if (o_.mode != Mode::accurate && shaft_radius >= 0 &&
         (need_estimate || (o_.mode == Mode::bound && base > 0))) {
-      by_shaft = shaft(shaft_end, shaft_radius, &v);
-      if (by_shaft && o_.mode == Mode::bound) v_bound = std::min(1.0, v + o_.bound_offset);
+      const bool bound = o_.mode == Mode::bound;
+      double sigma = 0;
+      by_shaft = shaft(shaft_end, shaft_radius, &v, bound ? &sigma : nullptr);
+      if (by_shaft && bound) v_bound = std::min(1.0, v + o_.bound_sigmas * sigma + o_.bound_offset);
     }
     if (!by_shaft && need_estimate) {
       v = parent && parent->ray_visibility >= 0 ? parent->ray_visibility

@@ -14,7 +14,9 @@
 //   smooth    V = the impostors' visibility of a point-to-cluster shaft from the shading point
 //             over the cluster (libimpostor imp_scene_query): for directional clusters the
 //             cone of their directions, for VPL clusters the ball around their box; V_ub = 1;
-//   bound     as smooth, and V_ub = min(1, V + bound_offset) (0.125: the paper's offset).
+//   bound     as smooth, and V_ub = min(1, V + bound_sigmas sigma + bound_offset), sigma the
+//             answer's predicted error (imp_scene_query_sigma); by default 2 sigma, and no
+//             offset (the paper's fixed offset is bound_sigmas 0, bound_offset 0.125).
 // Leaves keep a ray in every mode (individually discernible shadows stay sharp). A shaft
 // falls back to the accurate treatment (ray, V_ub = 1) when libimpostor flags it with any bit
 // of `fallback_flags`, when the shading point is too close to a VPL cluster for a cone, and
@@ -61,7 +63,8 @@ struct RenderOptions {
   Mode mode = Mode::accurate;
   double error_threshold = 0.01;  // relative to the pixel's total (luminance)
   uint32_t max_cut = 1000;
-  double bound_offset = 0.125;  // bound mode: V_ub = min(1, V_shaft + offset)
+  double bound_sigmas = 2.0;  // bound mode: V_ub = min(1, V_shaft + sigmas sigma + offset)
+  double bound_offset = 0.0;
   uint32_t fallback_flags = IMP_FLAG_UNRELIABLE_MASK;
   imp_query_config query = imp_query_config_default();
   int threads = 0;  // 0: all hardware threads

@@ -28,7 +28,8 @@ struct Options {
   std::string scene = "colonnade", out = "lightcuts-out", assets;
   std::string modes = "accurate,smooth,bound";
   int width = 256, height = 192;
-  double error = RenderOptions{}.error_threshold, bound_offset = RenderOptions{}.bound_offset;
+  double error = RenderOptions{}.error_threshold, bound_offset = RenderOptions{}.bound_offset,
+         bound_sigmas = RenderOptions{}.bound_sigmas;
   uint32_t max_cut = 1000;
   LightCounts lights;
   std::string reference = "brute";  // brute | none
@@ -245,17 +246,18 @@ int run(Options& o) {
   query.similarity_threshold = o.threshold;
   std::printf(
       "lights: %zu directional (%u sky + %u sun), %zu VPLs from %u paths; image %dx%d, error "
-      "threshold %.3g, max cut %u, bound offset %.3g, threads %d, query threshold %.4f%s "
+      "threshold %.3g, max cut %u, bound V + %.3g sigma + %.3g, threads %d, query threshold %.4f%s "
       "(object 0), fallback %s\n",
       lights.lights.directional.size(), o.lights.sky, o.lights.sun, lights.lights.vpls.size(),
-      o.lights.vpls, o.width, o.height, o.error, o.max_cut, o.bound_offset, o.threads,
-      static_cast<double>(scene.asset(0).similarity_threshold(&query)),
+      o.lights.vpls, o.width, o.height, o.error, o.max_cut, o.bound_sigmas, o.bound_offset,
+      o.threads, static_cast<double>(scene.asset(0).similarity_threshold(&query)),
       o.threshold == IMP_SIMILARITY_AUTO ? " automatic" : "", o.fallback.c_str());
 
   RenderOptions ro;
   ro.error_threshold = o.error;
   ro.max_cut = o.max_cut;
   ro.bound_offset = o.bound_offset;
+  ro.bound_sigmas = o.bound_sigmas;
   ro.threads = o.threads;
   ro.query.similarity_threshold = o.threshold;
   ro.fallback_flags = fallback_flags(o.fallback);
@@ -316,7 +318,14 @@ int main(int argc, char** argv) {
   app.add_option("--max-cut", o.max_cut, "Largest cut")
       ->capture_default_str()
       ->check(CLI::Range(1u, 1u << 24));
-  app.add_option("--bound-offset", o.bound_offset, "Bound mode: V_ub = min(1, V_shaft + this)")
+  app.add_option("--bound-sigmas", o.bound_sigmas,
+                 "Bound mode: V_ub = min(1, V_shaft + this x sigma + offset), sigma the shaft's "
+                 "predicted error")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 10.0));
+  app.add_option("--bound-offset", o.bound_offset,
+                 "Bound mode: the fixed offset (the paper's: --bound-sigmas 0 --bound-offset "
+                 "0.125)")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 1.0));
   app.add_option("--sky", o.lights.sky, "Directional lights of the sky dome")

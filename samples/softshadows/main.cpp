@@ -49,6 +49,7 @@ struct Options {
   bool reference_noise = false;
   std::string fallback = "rays";
   uint32_t fallback_rays = 64;
+  double max_sigma = 0;
   int threads = 0, repeat = 1;
   double repeat_limit = 30;
   uint64_t seed = 1;
@@ -355,6 +356,7 @@ int run(Options& o) {
                      : ("from " + o.pcso).c_str());
   ShadowOptions so;
   so.fallback_rays = o.fallback_rays;
+  so.max_sigma = o.max_sigma;
   so.threads = o.threads;
   so.query.similarity_threshold = o.threshold;
   std::printf(
@@ -441,6 +443,11 @@ int main(int argc, char** argv) {
   app.add_option("--fallback-rays", o.fallback_rays, "Rays per pixel of the fallback")
       ->capture_default_str()
       ->check(CLI::Range(1u, 1u << 20));
+  app.add_option("--max-sigma", o.max_sigma,
+                 "With the rays fallback: also trace rays where the shafts' predicted error "
+                 "(sigma) exceeds this (0: only where flagged)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 1.0));
   app.add_option("--threads", o.threads, "Render threads (0: all cores)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);

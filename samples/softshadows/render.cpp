@@ -173,8 +173,9 @@ float ray_visibility(const ShadowScene& scene, Vec3 p, Vec3 n, uint32_t rays, ui
 }
 
 float shaft_visibility(const ShadowScene& scene, Vec3 p, uint32_t shafts,
-                       const imp_query_config& config, uint32_t* flags) {
+                       const imp_query_config& config, uint32_t* flags, float* sigma) {
   *flags = 0;
+  if (sigma != nullptr) *sigma = 0.0f;
   const SphereLight& light = scene.light();
   const LightCone cone = light_cone(p, light);
   if (!cone.valid || shafts == 0) return 1.0f;
@@ -186,7 +187,7 @@ float shaft_visibility(const ShadowScene& scene, Vec3 p, uint32_t shafts,
   uint32_t kx, ky;
   strata_grid(shafts, &kx, &ky);
   const float a[3] = {static_cast<float>(p.x), static_cast<float>(p.y), static_cast<float>(p.z)};
-  double sum = 0;
+  double sum = 0, sigma_sum = 0;
   for (uint32_t i = 0; i < kx; ++i) {
     for (uint32_t j = 0; j < ky; ++j) {
       const Vec3 d = shafts == 1 ? cone.axis : cone_direction(cone, (i + 0.5) / kx, (j + 0.5) / ky);
@@ -195,17 +196,20 @@ float shaft_visibility(const ShadowScene& scene, Vec3 p, uint32_t shafts,
       const float b[3] = {static_cast<float>(end.x), static_cast<float>(end.y),
                           static_cast<float>(end.z)};
       imp_shaft shaft;
-      float v = 1.0f;
+      float v = 1.0f, s = 0.0f;
       uint32_t f = 0;
       if (imp_shaft_point_to_sphere(a, b, static_cast<float>(reach * tan_beta), &shaft) != IMP_OK ||
-          imp_scene_query(scene.impostors(), &config, &shaft, &v, &f) != IMP_OK) {
+          imp_scene_query_sigma(scene.impostors(), &config, &shaft, &v, &f,
+                                sigma != nullptr ? &s : nullptr) != IMP_OK) {
         v = 1.0f;
         f = kQueryFailed;
       }
       sum += v;
+      sigma_sum += s;
       *flags |= f;
     }
   }
+  if (sigma != nullptr) *sigma = static_cast<float>(sigma_sum / shafts);
   return static_cast<float>(sum / shafts);
 }
 
@@ -240,7 +244,10 @@ ShadowImage compute_shadows(const ShadowScene& scene, const ShadingPoints& point
             continue;
           }
           uint32_t f = 0;
-          float v = shaft_visibility(scene, p, method.count, options.query, &f);
+          float sigma = 0.0f;
+          const bool ask_sigma = options.max_sigma > 0 && method.fallback == Fallback::rays;
+          float v = shaft_visibility(scene, p, method.count, options.query, &f,
+                                     ask_sigma ? &sigma : nullptr);
           acc.shafts += method.count;
           for (size_t bit = 0; bit < acc.flag_counts.size(); ++bit) {
             if (f & (1u << bit)) ++acc.flag_counts[bit];
@@ -251,7 +258,9 @@ ShadowImage compute_shadows(const ShadowScene& scene, const ShadingPoints& point
           // through the box's centre do not model, whatever the flags say (libimpostor's
           // ENDPOINT_INSIDE test can miss points on the surface of a thin box, where the
           // envelope at the clamped t* has zero width).
-          if (flagged || s == Surface::mesh) {
+          // And, when asked, where the answer's predicted error is too large.
+          const bool unsure = ask_sigma && static_cast<double>(sigma) > options.max_sigma;
+          if (flagged || s == Surface::mesh || unsure) {
             ++acc.unreliable[si];
             if (method.fallback == Fallback::rays) {
               v = ray_visibility(scene, p, n, options.fallback_rays,

@@ -108,8 +108,11 @@ struct ShadowMethod {
 
 struct ShadowOptions {
   uint32_t fallback_rays = 64;  // rays per pixel where a shaft method falls back
-  uint64_t seed = 1;            // of the ray samples (per pixel streams: thread-independent)
-  int threads = 0;              // 0: all hardware threads
+  // With the rays fallback: also fall back where the shafts' predicted error (the mean of
+  // their sigmas, imp_scene_query_sigma) exceeds this; 0: only where flagged.
+  double max_sigma = 0;
+  uint64_t seed = 1;  // of the ray samples (per pixel streams: thread-independent)
+  int threads = 0;    // 0: all hardware threads
   imp_query_config query = imp_query_config_default();
 };
 
@@ -134,9 +137,11 @@ ShadowImage compute_shadows(const ShadowScene& scene, const ShadingPoints& point
 // `stream` picks the sample stream. Thread-safe.
 float ray_visibility(const ShadowScene& scene, Vec3 p, Vec3 n, uint32_t rays, uint64_t stream);
 
-// Visibility by K shafts (the `shafts` method); flags receives the OR of their flags.
+// Visibility by K shafts (the `shafts` method); flags receives the OR of their flags, sigma
+// (may be null: not asked) the mean of their predicted errors (errors of neighbouring strata
+// are alike, so they are not assumed to average out).
 float shaft_visibility(const ShadowScene& scene, Vec3 p, uint32_t shafts,
-                       const imp_query_config& config, uint32_t* flags);
+                       const imp_query_config& config, uint32_t* flags, float* sigma = nullptr);
 
 // Penumbra: lit pixels whose reference visibility is strictly between these.
 constexpr float kPenumbraLow = 0.02f, kPenumbraHigh = 0.98f;
