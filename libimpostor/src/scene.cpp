@@ -538,19 +538,7 @@ extern "C" imp_result imp_scene_query(const imp_scene* scene, const imp_query_co
 extern "C" imp_result imp_scene_query_batch(const imp_scene* scene, const imp_query_config* config,
                                             const imp_shaft* shafts, size_t count,
                                             float* visibility, uint32_t* flags) {
-  if (scene == nullptr || (count > 0 && (shafts == nullptr || visibility == nullptr)))
-    return IMP_ERROR_INVALID_ARGUMENT;
-  if (!scene->committed) return IMP_ERROR_SCENE_NOT_COMMITTED;
-  return guarded([&] {
-    QueryParams q;
-    if (imp_result r = resolve_query_config(config, q); r != IMP_OK) return r;
-    for (size_t i = 0; i < count; ++i) {
-      uint32_t f = 0;
-      visibility[i] = impostor::detail::scene_visibility(*scene, q, shafts[i], f);
-      if (flags != nullptr) flags[i] = f;
-    }
-    return IMP_OK;
-  });
+  return imp_scene_query_batch_sigma(scene, config, shafts, count, visibility, flags, nullptr);
 }
 
 namespace {
@@ -575,8 +563,6 @@ extern "C" imp_result imp_scene_query_batch_sigma(const imp_scene* scene,
                                                   const imp_shaft* shafts, size_t count,
                                                   float* visibility, uint32_t* flags,
                                                   float* sigma) {
-  if (sigma == nullptr)
-    return imp_scene_query_batch(scene, config, shafts, count, visibility, flags);
   if (scene == nullptr || (count > 0 && (shafts == nullptr || visibility == nullptr)))
     return IMP_ERROR_INVALID_ARGUMENT;
   if (!scene->committed) return IMP_ERROR_SCENE_NOT_COMMITTED;
@@ -585,10 +571,11 @@ extern "C" imp_result imp_scene_query_batch_sigma(const imp_scene* scene,
     if (imp_result r = resolve_query_config(config, q); r != IMP_OK) return r;
     for (size_t i = 0; i < count; ++i) {
       uint32_t f = 0;
-      float variance = 0.0f;
-      visibility[i] = impostor::detail::scene_visibility(*scene, q, shafts[i], f, &variance);
+      float variance = 0.0f;  // carried only when sigma is asked
+      visibility[i] = impostor::detail::scene_visibility(*scene, q, shafts[i], f,
+                                                         sigma != nullptr ? &variance : nullptr);
       if (flags != nullptr) flags[i] = f;
-      sigma[i] = scene_sigma(variance);
+      if (sigma != nullptr) sigma[i] = scene_sigma(variance);
     }
     return IMP_OK;
   });

@@ -523,10 +523,11 @@ IMP_API imp_result imp_asset_query_batch(const imp_asset* asset, const imp_query
  * shaft. It grows with V (1 - V) (answers strictly between 0 and 1 straddle an edge of the
  * silhouette), is largest for rays and narrow footprints, larger for ends near the box and for
  * flagged answers, and is calibrated by `pcso eval` (docs/results.md, "Calibrated error"): on
- * meshes it was not fitted on, in every regime about two thirds of the answers lie within
- * sigma and at least 93 % within 2 sigma. A renderer traces rays where sigma is large; a bound
- * min(1, V + 2 sigma) holds for about 95 % of answers. Computed after the answer from the
- * shaft, the answer and node 0's box, at a few nanoseconds per query. */
+ * meshes it was not fitted on, at least 93 % of the errors lie within 2 sigma in the far,
+ * near, narrow and grazing regimes and for rays (about 91 % for wide cones and for ends on
+ * the surface); it is conservative at one sigma (80-99 % within). A renderer traces rays
+ * where sigma is large; min(1, V + 2 sigma) bounds most answers. Computed after the answer from the
+ * shaft, the answer and node 0's box (a box distance, a log and an exp per answer). */
 IMP_API imp_result imp_asset_query_sigma(const imp_asset* asset, const imp_query_config* config,
                                          const imp_shaft* shaft, float* visibility, uint32_t* flags,
                                          float* sigma);
