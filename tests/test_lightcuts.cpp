@@ -6,7 +6,7 @@
 //   - every node's error bound (visibility 1) bounds the light of the node's lights, at any
 //     shading point: what makes the accurate mode's cut trustworthy;
 //   - accurate mode matches the brute-force sum over all lights within the error threshold;
-//   - bound mode (impostor visibility + 0.125 as the visibility bound) never makes the mean
+//   - bound mode (impostor visibility + 2 sigma as the visibility bound) never makes the mean
 //     cut larger than accurate mode's, and needs far fewer nodes at a heavily occluded point
 //     (under the roof, where the bound 1 makes accurate mode prove the sky away cluster by
 //     cluster).

@@ -184,7 +184,8 @@ class Asset:
         wide_rule: int = ...,
         weighting: int = ...,
     ) -> QueryResult:
-        """Visibility and flags of N shafts (a, b: (N, 3); ra, rb: (N,) or scalars)."""
+        """Visibility and flags of N shafts (a, b: (N, 3); ra, rb: (N,) or scalars); with
+        sigma=True also the predicted RMS error of each answer."""
     def close(self) -> None: ...
     def __enter__(self) -> "Asset": ...
     def __exit__(self, *args: Any) -> None: ...
