@@ -123,7 +123,8 @@ struct ShadowImage {
   uint64_t rays = 0, shafts = 0;   // cast / queried
   // Lit pixels per surface (index Surface), and of those: flagged unreliable by libimpostor
   // (IMP_FLAG_UNRELIABLE_MASK); unreliable (flagged, or on the mesh: self-shadowing is
-  // outside the method's domain whatever the flags say); fallen back to rays.
+  // outside the method's domain whatever the flags say, or with max_sigma a predicted error
+  // above it); fallen back to rays.
   std::array<uint64_t, 3> lit{}, flagged{}, unreliable{}, fallen_back{};
   std::array<uint64_t, 5> flag_counts{};  // lit pixels with flag bit i set (IMP_FLAG_* order)
   double seconds = 0;                     // wall time of the pass
