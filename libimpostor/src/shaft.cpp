@@ -181,22 +181,25 @@ constexpr size_t kSphereChunk = 256;  // shafts built per batch call (16 KiB on 
 
 template <class Object>
 using BatchQuery = imp_result (*)(const Object*, const imp_query_config*, const imp_shaft*, size_t,
-                                  float*, uint32_t*);
+                                  float*, uint32_t*, float*);
 
 // Builds the shafts of the ball pairs a chunk at a time and answers each chunk with `batch`
-// (imp_asset_query_batch or imp_scene_query_batch), so the answers are the batch call's.
+// (imp_asset_query_batch_sigma or imp_scene_query_batch_sigma, which are the plain batch
+// calls when sigma is null), so the answers are the batch call's.
 template <class Object>
 imp_result query_spheres(const Object* object, const imp_query_config* config,
                          BatchQuery<Object> batch, const float* a, const float* ra,
                          size_t ra_stride, const float* b, const float* rb, size_t rb_stride,
-                         size_t count, float* visibility, uint32_t* flags, size_t* bad_shaft) {
+                         size_t count, float* visibility, uint32_t* flags, float* sigma,
+                         size_t* bad_shaft) {
   if (bad_shaft != nullptr) *bad_shaft = count;
   if (object == nullptr || (count > 0 && (a == nullptr || ra == nullptr || b == nullptr ||
                                           rb == nullptr || visibility == nullptr))) {
     return IMP_ERROR_INVALID_ARGUMENT;
   }
   // The config (and a scene's commit) before any shaft: an empty batch checks them.
-  if (imp_result r = batch(object, config, nullptr, 0, nullptr, nullptr); r != IMP_OK) return r;
+  if (imp_result r = batch(object, config, nullptr, 0, nullptr, nullptr, nullptr); r != IMP_OK)
+    return r;
   imp_shaft shafts[kSphereChunk];
   for (size_t begin = 0; begin < count; begin += kSphereChunk) {
     const size_t n = std::min(kSphereChunk, count - begin);
@@ -212,7 +215,8 @@ imp_result query_spheres(const Object* object, const imp_query_config* config,
     }
     if (built > 0) {
       const imp_result r = batch(object, config, shafts, built, visibility + begin,
-                                 flags != nullptr ? flags + begin : nullptr);
+                                 flags != nullptr ? flags + begin : nullptr,
+                                 sigma != nullptr ? sigma + begin : nullptr);
       if (r != IMP_OK) return r;
     }
     if (built < n) {
@@ -231,8 +235,16 @@ extern "C" imp_result imp_asset_query_spheres(const imp_asset* asset,
                                               const float* rb, size_t rb_stride, size_t count,
                                               float* visibility, uint32_t* flags,
                                               size_t* bad_shaft) {
-  return query_spheres(asset, config, &imp_asset_query_batch, a, ra, ra_stride, b, rb, rb_stride,
-                       count, visibility, flags, bad_shaft);
+  return query_spheres(asset, config, &imp_asset_query_batch_sigma, a, ra, ra_stride, b, rb,
+                       rb_stride, count, visibility, flags, nullptr, bad_shaft);
+}
+
+extern "C" imp_result imp_asset_query_spheres_sigma(
+    const imp_asset* asset, const imp_query_config* config, const float* a, const float* ra,
+    size_t ra_stride, const float* b, const float* rb, size_t rb_stride, size_t count,
+    float* visibility, uint32_t* flags, float* sigma, size_t* bad_shaft) {
+  return query_spheres(asset, config, &imp_asset_query_batch_sigma, a, ra, ra_stride, b, rb,
+                       rb_stride, count, visibility, flags, sigma, bad_shaft);
 }
 
 extern "C" imp_result imp_scene_query_spheres(const imp_scene* scene,
@@ -241,6 +253,14 @@ extern "C" imp_result imp_scene_query_spheres(const imp_scene* scene,
                                               const float* rb, size_t rb_stride, size_t count,
                                               float* visibility, uint32_t* flags,
                                               size_t* bad_shaft) {
-  return query_spheres(scene, config, &imp_scene_query_batch, a, ra, ra_stride, b, rb, rb_stride,
-                       count, visibility, flags, bad_shaft);
+  return query_spheres(scene, config, &imp_scene_query_batch_sigma, a, ra, ra_stride, b, rb,
+                       rb_stride, count, visibility, flags, nullptr, bad_shaft);
+}
+
+extern "C" imp_result imp_scene_query_spheres_sigma(
+    const imp_scene* scene, const imp_query_config* config, const float* a, const float* ra,
+    size_t ra_stride, const float* b, const float* rb, size_t rb_stride, size_t count,
+    float* visibility, uint32_t* flags, float* sigma, size_t* bad_shaft) {
+  return query_spheres(scene, config, &imp_scene_query_batch_sigma, a, ra, ra_stride, b, rb,
+                       rb_stride, count, visibility, flags, sigma, bad_shaft);
 }

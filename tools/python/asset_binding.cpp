@@ -215,9 +215,10 @@ std::vector<imp_plane_info> plane_infos(const impostor::Asset& asset) {
 imp_result asset_spheres(const void* asset, const imp_query_config* config, const float* a,
                          const float* ra, size_t ra_stride, const float* b, const float* rb,
                          size_t rb_stride, size_t count, float* visibility, uint32_t* flags,
-                         size_t* bad_shaft) {
-  return imp_asset_query_spheres(static_cast<const imp_asset*>(asset), config, a, ra, ra_stride, b,
-                                 rb, rb_stride, count, visibility, flags, bad_shaft);
+                         float* sigma, size_t* bad_shaft) {
+  return imp_asset_query_spheres_sigma(static_cast<const imp_asset*>(asset), config, a, ra,
+                                       ra_stride, b, rb, rb_stride, count, visibility, flags, sigma,
+                                       bad_shaft);
 }
 
 }  // namespace
@@ -285,14 +286,15 @@ void register_asset(py::module_& m) {
             "Visibility of N shafts in the asset's object space.\n\n"
             "a, b: (N, 3) end points; ra, rb: (N,) radii or scalars. Both radii 0: point to "
             "point; one 0: point to sphere, from the point; both > 0: sphere to sphere. "
-            "Returns (visibility float32 (N,), flags uint32 (N,)). threads=0 uses every "
+            "Returns (visibility float32 (N,), flags uint32 (N,)), and with sigma=True a third "
+            "array, the predicted RMS error of each answer (float32 (N,)). threads=0 uses every "
             "hardware thread; answers do not depend on it. Config keywords: "
             "similarity_threshold, level_selection, fallback, fallback_plane_count, wide_rule, "
             "weighting (imp_query_config).",
             [](const AssetObject& a, const ShaftArrays& shafts, const imp_query_config& config,
-               int threads) {
+               int threads, bool sigma) {
               const SharedAsset shared = a.shared();  // alive for the whole query
-              return run_query(shafts, shared->get(), &asset_spheres, config, threads);
+              return run_query(shafts, shared->get(), &asset_spheres, config, threads, sigma);
             });
 }
 

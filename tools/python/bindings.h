@@ -98,37 +98,40 @@ struct ShaftArrays {
 ShaftArrays shaft_arrays(const py::object& a, const py::object& ra, const py::object& b,
                          const py::object& rb);
 
-// imp_asset_query_spheres or imp_scene_query_spheres bound to its object.
+// imp_asset_query_spheres_sigma or imp_scene_query_spheres_sigma bound to its object (sigma
+// may be null: the plain ball-pair query).
 using SpheresQuery = imp_result (*)(const void* object, const imp_query_config* config,
                                     const float* a, const float* ra, size_t ra_stride,
                                     const float* b, const float* rb, size_t rb_stride, size_t count,
-                                    float* visibility, uint32_t* flags, size_t* bad_shaft);
+                                    float* visibility, uint32_t* flags, float* sigma,
+                                    size_t* bad_shaft);
 
 // Answers the shaft of (a[i], ra[i]) and (b[i], rb[i]) for every i with `query`, which builds
 // them with libimpostor's constructor and answers them with its batch call, in chunks spread
 // over `threads` workers (0: hardware threads), without the GIL. Returns (visibility float32
-// (N,), flags uint32 (N,)). Every answer is computed alone, so the thread count never changes
+// (N,), flags uint32 (N,)), and with `with_sigma` a third array, the predicted error sigma
+// float32 (N,). Every answer is computed alone, so the thread count never changes
 // a value. ValueError for a config the library refuses, then for the first pair it cannot
 // build (a non-finite coordinate, a negative or non-finite radius, coinciding points,
 // proportions a float shaft cannot hold); pcso.Error for any other failure.
 py::tuple run_query(const ShaftArrays& shafts, const void* object, SpheresQuery query,
-                    const imp_query_config& config, int threads);
+                    const imp_query_config& config, int threads, bool with_sigma);
 
-// Binds `query(a, ra, b, rb, *, threads=0, **config)` on `cls`: the arrays become ShaftArrays
-// and the keywords an imp_query_config (`scene_fields` as query_config), then
-// answer(self, shafts, config, threads) returns run_query's tuple.
+// Binds `query(a, ra, b, rb, *, threads=0, sigma=False, **config)` on `cls`: the arrays become
+// ShaftArrays and the keywords an imp_query_config (`scene_fields` as query_config), then
+// answer(self, shafts, config, threads, sigma) returns run_query's tuple.
 template <class Class, class Answer>
 void def_query(Class& cls, bool scene_fields, const char* doc, Answer answer) {
   cls.def(
       "query",
       [scene_fields, answer](const typename Class::type& self, const py::object& a,
                              const py::object& ra, const py::object& b, const py::object& rb,
-                             int threads, const py::kwargs& config) {
-        return answer(self, shaft_arrays(a, ra, b, rb), query_config(config, scene_fields),
-                      threads);
+                             int threads, bool sigma, const py::kwargs& config) {
+        return answer(self, shaft_arrays(a, ra, b, rb), query_config(config, scene_fields), threads,
+                      sigma);
       },
       py::arg("a"), py::arg("ra"), py::arg("b"), py::arg("rb"), py::kw_only(),
-      py::arg("threads") = 0, doc);
+      py::arg("threads") = 0, py::arg("sigma") = false, doc);
 }
 
 void register_query_constants(py::module_& m);

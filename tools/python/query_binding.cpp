@@ -184,12 +184,14 @@ ShaftArrays shaft_arrays(const py::object& a, const py::object& ra, const py::ob
 }
 
 py::tuple run_query(const ShaftArrays& s, const void* object, SpheresQuery query,
-                    const imp_query_config& config, int threads) {
+                    const imp_query_config& config, int threads, bool with_sigma) {
   if (threads < 0) throw py::value_error("threads: expected >= 0, got " + std::to_string(threads));
   py::array_t<float> visibility(py::ssize_t(s.count));
   py::array_t<uint32_t> flags(py::ssize_t(s.count));
   float* vis = visibility.mutable_data();
   uint32_t* fl = flags.mutable_data();
+  py::array_t<float> sigma(py::ssize_t(with_sigma ? s.count : 0));
+  float* sg = with_sigma ? sigma.mutable_data() : nullptr;
   const float *a = s.a.data(), *b = s.b.data(), *ra = s.ra.data(), *rb = s.rb.data();
   const size_t ra_step = s.ra_scalar ? 0 : 1, rb_step = s.rb_scalar ? 0 : 1;
   FirstFailure failure;
@@ -198,9 +200,9 @@ py::tuple run_query(const ShaftArrays& s, const void* object, SpheresQuery query
     for (size_t chunk = first_chunk; chunk < end_chunk; ++chunk) {
       const size_t begin = chunk * kChunk, n = std::min(kChunk, s.count - begin);
       size_t bad = n;
-      const imp_result r =
-          query(object, &config, a + 3 * begin, ra + begin * ra_step, ra_step, b + 3 * begin,
-                rb + begin * rb_step, rb_step, n, vis + begin, fl + begin, &bad);
+      const imp_result r = query(object, &config, a + 3 * begin, ra + begin * ra_step, ra_step,
+                                 b + 3 * begin, rb + begin * rb_step, rb_step, n, vis + begin,
+                                 fl + begin, sg != nullptr ? sg + begin : nullptr, &bad);
       if (bad < n) {
         const size_t i = begin + bad;
         return failure.record(i, diagnose(a + 3 * i, ra[i * ra_step], b + 3 * i, rb[i * rb_step]),
@@ -238,6 +240,7 @@ py::tuple run_query(const ShaftArrays& s, const void* object, SpheresQuery query
     throw impostor::Error(failure.result,
                           "query: " + std::string(imp_result_string(failure.result)));
   }
+  if (with_sigma) return py::make_tuple(std::move(visibility), std::move(flags), std::move(sigma));
   return py::make_tuple(std::move(visibility), std::move(flags));
 }
 

@@ -538,6 +538,34 @@ IMP_API imp_result imp_asset_query_spheres(const imp_asset* asset, const imp_que
                                            size_t count, float* visibility, uint32_t* flags,
                                            size_t* bad_shaft);
 
+/* Predicted error. imp_asset_query_sigma and imp_asset_query_batch_sigma answer exactly as
+ * imp_asset_query and imp_asset_query_batch (the same visibility and flags, bit for bit) and
+ * also write sigma (may be NULL: then they cost what the plain calls cost), an estimate of the
+ * answer's RMS error against exact ray-traced visibility, finite and >= 0, 0 for a culled
+ * shaft. It grows with V (1 - V) (answers strictly between 0 and 1 straddle an edge of the
+ * silhouette), is largest for rays and narrow footprints, larger for ends near the box and for
+ * flagged answers, and is calibrated by `pcso eval` (docs/results.md, "Calibrated error"): on
+ * meshes it was not fitted on, at least 93 % of the errors lie within 2 sigma in the far,
+ * near, narrow and grazing regimes and for rays (about 91 % for wide cones and for ends on
+ * the surface); it is conservative at one sigma (80-99 % within). A renderer traces rays
+ * where sigma is large; min(1, V + 2 sigma) bounds most answers. Computed after the answer from the
+ * shaft, the answer and node 0's box (a box distance, a log and an exp per answer). */
+IMP_API imp_result imp_asset_query_sigma(const imp_asset* asset, const imp_query_config* config,
+                                         const imp_shaft* shaft, float* visibility, uint32_t* flags,
+                                         float* sigma);
+IMP_API imp_result imp_asset_query_batch_sigma(const imp_asset* asset,
+                                               const imp_query_config* config,
+                                               const imp_shaft* shafts, size_t count,
+                                               float* visibility, uint32_t* flags, float* sigma);
+/* imp_asset_query_spheres with the predicted error of each answer (sigma may be NULL: then it
+ * is imp_asset_query_spheres). */
+IMP_API imp_result imp_asset_query_spheres_sigma(const imp_asset* asset,
+                                                 const imp_query_config* config, const float* a,
+                                                 const float* ra, size_t ra_stride, const float* b,
+                                                 const float* rb, size_t rb_stride, size_t count,
+                                                 float* visibility, uint32_t* flags, float* sigma,
+                                                 size_t* bad_shaft);
+
 /* ------------------------------------------------------------------------------------------ */
 /* Scenes                                                                                     */
 /* ------------------------------------------------------------------------------------------ */
@@ -618,6 +646,24 @@ IMP_API imp_result imp_scene_query_spheres(const imp_scene* scene, const imp_que
                                            const float* b, const float* rb, size_t rb_stride,
                                            size_t count, float* visibility, uint32_t* flags,
                                            size_t* bad_shaft);
+
+/* imp_scene_query and imp_scene_query_batch with the predicted error (see
+ * imp_asset_query_sigma; sigma may be NULL). The instances' sigmas combine as the errors of a
+ * product of independent factors: var(V v) = var(V) v^2 + V^2 sigma_v^2, to first order. */
+IMP_API imp_result imp_scene_query_sigma(const imp_scene* scene, const imp_query_config* config,
+                                         const imp_shaft* shaft, float* visibility, uint32_t* flags,
+                                         float* sigma);
+IMP_API imp_result imp_scene_query_batch_sigma(const imp_scene* scene,
+                                               const imp_query_config* config,
+                                               const imp_shaft* shafts, size_t count,
+                                               float* visibility, uint32_t* flags, float* sigma);
+/* imp_scene_query_spheres with the predicted error of each answer (sigma may be NULL). */
+IMP_API imp_result imp_scene_query_spheres_sigma(const imp_scene* scene,
+                                                 const imp_query_config* config, const float* a,
+                                                 const float* ra, size_t ra_stride, const float* b,
+                                                 const float* rb, size_t rb_stride, size_t count,
+                                                 float* visibility, uint32_t* flags, float* sigma,
+                                                 size_t* bad_shaft);
 
 /* Destroys a scene (not its assets). NULL is a no-op. */
 IMP_API void imp_scene_destroy(imp_scene* scene);

@@ -135,7 +135,11 @@ class LevelInfo:
     def payload_checksum(self) -> int: ...
 
 Radii = Union[float, ArrayLike]
-QueryResult = Tuple[npt.NDArray[np.float32], npt.NDArray[np.uint32]]
+# (visibility, flags), and with sigma=True (visibility, flags, sigma).
+QueryResult = Union[
+    Tuple[npt.NDArray[np.float32], npt.NDArray[np.uint32]],
+    Tuple[npt.NDArray[np.float32], npt.NDArray[np.uint32], npt.NDArray[np.float32]],
+]
 
 class Asset:
     """An open, validated .pcso impostor. Level arrays and scenes keep the file mapped while
@@ -173,6 +177,7 @@ class Asset:
         rb: Radii,
         *,
         threads: int = 0,
+        sigma: bool = False,
         similarity_threshold: float = ...,
         level_selection: int = ...,
         fallback: int = ...,
@@ -180,7 +185,8 @@ class Asset:
         wide_rule: int = ...,
         weighting: int = ...,
     ) -> QueryResult:
-        """Visibility and flags of N shafts (a, b: (N, 3); ra, rb: (N,) or scalars)."""
+        """Visibility and flags of N shafts (a, b: (N, 3); ra, rb: (N,) or scalars); with
+        sigma=True also the predicted RMS error of each answer."""
     def close(self) -> None: ...
     def __enter__(self) -> "Asset": ...
     def __exit__(self, *args: Any) -> None: ...
@@ -203,6 +209,7 @@ class Scene:
         rb: Radii,
         *,
         threads: int = 0,
+        sigma: bool = False,
         similarity_threshold: float = ...,
         level_selection: int = ...,
         fallback: int = ...,
