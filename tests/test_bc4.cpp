@@ -152,6 +152,19 @@ TEST(Bc4Encoder, SearchNeverLosesToLibsquishAndStaysWithinTheEndpointBound) {
   }
 }
 
+TEST(Bc4Encoder, PrunedSearchFromLibsquishsErrorReachesTheEnumeratedLeast) {
+  // As the encoder calls it: the bound is libsquish's error, and the pairs the search rules
+  // out (by the values' extremes, by how few palette entries can serve them) must never hide
+  // a better one.
+  for (const Bc4Texels& t : sample_blocks(150, 13)) {
+    const uint64_t squish_block = pcso::bc4_squish_block(t);
+    const uint32_t squish_error = pcso::bc4_block_error(squish_block, t);
+    uint64_t block = squish_block;
+    pcso::bc4_exhaustive_block(t, squish_error, &block);
+    EXPECT_EQ(pcso::bc4_block_error(block, t), std::min(squish_error, enumerated_min_error(t)));
+  }
+}
+
 // The payload of a level through the runtime's addressing.
 struct Payload {
   std::vector<uint8_t> bytes;

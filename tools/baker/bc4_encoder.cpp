@@ -7,6 +7,9 @@
 #include <array>
 #include <cstdlib>
 #include <cstring>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #include "pcso_format.h"
 #include "texel_encoding.h"
@@ -44,8 +47,10 @@ struct Histogram {
 };
 
 // Squared error of the values against an ascending palette, each on its nearest entry; stops
-// (returning a value >= bound) as soon as the sum reaches `bound`.
-uint32_t palette_error(const Histogram& h, const uint8_t palette[8], uint32_t bound) {
+// (returning a value >= bound) as soon as the sum reaches `bound`. Where SSE2 is, the search
+// uses TexelLanes instead.
+[[maybe_unused]] uint32_t palette_error(const Histogram& h, const uint8_t palette[8],
+                                        uint32_t bound) {
   uint32_t error = 0;
   int j = 0;
   for (int k = 0; k < h.n; ++k) {
@@ -58,25 +63,113 @@ uint32_t palette_error(const Histogram& h, const uint8_t palette[8], uint32_t bo
   return error;
 }
 
-// The palette of every endpoint pair (e0, e1), at 256 e0 + e1, in ascending order: the search
-// visits most pairs for every block, so it is computed once (512 KiB).
-const std::vector<std::array<uint8_t, 8>>& sorted_palettes() {
-  static const std::vector<std::array<uint8_t, 8>> table = [] {
-    std::vector<std::array<uint8_t, 8>> t(65536);
+#if defined(__SSE2__)
+// The block's texels in one register, with 0xff on the texels of the mask: the error of a
+// palette over all texels at once, without branches on the data (the same sum palette_error
+// reaches, each texel on its nearest entry).
+struct TexelLanes {
+  __m128i q, inside;
+  explicit TexelLanes(const Bc4Texels& t) {
+    alignas(16) uint8_t m[16];
+    for (uint32_t i = 0; i < 16; ++i) m[i] = (t.mask >> i & 1u) ? 0xff : 0;
+    q = _mm_loadu_si128(reinterpret_cast<const __m128i*>(t.q));
+    inside = _mm_load_si128(reinterpret_cast<const __m128i*>(m));
+  }
+  uint32_t error(const uint8_t palette[8]) const {
+    __m128i nearest = _mm_set1_epi8(-1);
+    for (int c = 0; c < 8; ++c) {
+      const __m128i e = _mm_set1_epi8(static_cast<char>(palette[c]));
+      nearest = _mm_min_epu8(nearest, _mm_or_si128(_mm_subs_epu8(q, e), _mm_subs_epu8(e, q)));
+    }
+    nearest = _mm_and_si128(nearest, inside);
+    const __m128i zero = _mm_setzero_si128();
+    const __m128i lo = _mm_unpacklo_epi8(nearest, zero), hi = _mm_unpackhi_epi8(nearest, zero);
+    __m128i sum = _mm_add_epi32(_mm_madd_epi16(lo, lo), _mm_madd_epi16(hi, hi));
+    sum = _mm_add_epi32(sum, _mm_shuffle_epi32(sum, _MM_SHUFFLE(1, 0, 3, 2)));
+    sum = _mm_add_epi32(sum, _mm_shuffle_epi32(sum, _MM_SHUFFLE(2, 3, 0, 1)));
+    return static_cast<uint32_t>(_mm_cvtsi128_si32(sum));
+  }
+};
+#endif
+
+// The palette of every endpoint pair, ascending, per mode (0: e0 = hi > e1 = lo, 1: e0 = lo <=
+// e1 = hi) at 256 lo + hi, the order the search visits them in: it visits many pairs for every
+// block, so they are computed once (1 MiB). With it, for each mode
+// (0: e0 > e1, 1: e0 <= e1) and each gap g, the least endpoint distance d = |e0 - e1| from
+// which every pair of distance d or more has its entries between the endpoints at least g apart.
+struct PaletteTables {
+  std::array<std::vector<std::array<uint8_t, 8>>, 2> sorted;
+  std::array<std::array<uint16_t, 257>, 2> wide_from;
+};
+
+const PaletteTables& palette_tables() {
+  static const PaletteTables tables = [] {
+    PaletteTables t;
+    for (auto& s : t.sorted) s.resize(65536);
+    std::array<std::array<int, 256>, 2> min_gap;  // over the pairs of each distance
+    for (auto& m : min_gap) m.fill(256);
     for (uint32_t e0 = 0; e0 < 256; ++e0) {
       for (uint32_t e1 = 0; e1 < 256; ++e1) {
         // e0 > e1: e1, p7 .. p2, e0; otherwise 0, e0, p2 .. p5, e1, 255.
         static const uint32_t seven[8] = {1, 7, 6, 5, 4, 3, 2, 0};
         static const uint32_t five[8] = {6, 0, 2, 3, 4, 5, 1, 7};
-        const uint32_t* order = e0 > e1 ? seven : five;
+        const bool mode = e0 <= e1;
+        const uint32_t* order = mode ? five : seven;
+        std::array<uint8_t, 8>& p = mode ? t.sorted[1][e0 * 256 + e1] : t.sorted[0][e1 * 256 + e0];
         for (int i = 0; i < 8; ++i) {
-          t[e0 * 256 + e1][size_t(i)] = static_cast<uint8_t>(pcso_bc4_palette(e0, e1, order[i]));
+          p[size_t(i)] = static_cast<uint8_t>(pcso_bc4_palette(e0, e1, order[i]));
         }
+        const size_t first = mode ? 1 : 0, last = mode ? 6 : 7;  // not 0 and 255 of mode 1
+        int gap = 256;
+        for (size_t i = first; i < last; ++i) gap = std::min(gap, p[i + 1] - p[i]);
+        int& m = min_gap[mode][mode ? e1 - e0 : e0 - e1];
+        m = std::min(m, gap);
+      }
+    }
+    for (size_t mode = 0; mode < 2; ++mode) {
+      int suffix = 256;  // least gap over the distances from d up
+      std::array<int, 256> from{};
+      for (int d = 255; d >= 0; --d)
+        from[size_t(d)] = suffix = std::min(suffix, min_gap[mode][size_t(d)]);
+      for (int g = 0; g <= 256; ++g) {
+        int d = 256;
+        while (d > 0 && from[size_t(d - 1)] >= g) --d;
+        t.wide_from[mode][size_t(g)] = static_cast<uint16_t>(d);
       }
     }
     return t;
   }();
-  return table;
+  return tables;
+}
+
+// Lower bounds on the error of the values against any k points: bound[k - 1], k = 1..8, from
+// the optimal k-means of the histogram (its clusters are runs of consecutive values), less a
+// margin for rounding so that each is below the exact one.
+std::array<double, 8> cluster_bounds(const Histogram& h) {
+  double w[17] = {}, s1[17] = {}, s2[17] = {};
+  for (int k = 0; k < h.n; ++k) {
+    w[k + 1] = w[k] + h.count[k];
+    s1[k + 1] = s1[k] + double(h.count[k]) * h.value[k];
+    s2[k + 1] = s2[k] + double(h.count[k]) * h.value[k] * h.value[k];
+  }
+  const auto cost = [&](int i, int j) {  // values i .. j - 1 on their mean
+    const double s = s1[j] - s1[i];
+    return std::max(0.0, s2[j] - s2[i] - s * s / (w[j] - w[i]));
+  };
+  std::array<double, 17> dp{};  // dp[j]: values 0 .. j - 1 on k points
+  for (int j = 1; j <= h.n; ++j) dp[size_t(j)] = cost(0, j);
+  std::array<double, 8> bound{};
+  bound[0] = dp[size_t(h.n)];
+  for (size_t k = 1; k < 8; ++k) {
+    for (int j = h.n; j >= 1; --j) {  // in place: dp[i] for i < j is still k - 1 points
+      double best = dp[size_t(j)];
+      for (int i = 1; i < j; ++i) best = std::min(best, dp[size_t(i)] + cost(i, j));
+      dp[size_t(j)] = best;
+    }
+    bound[k] = dp[size_t(h.n)];
+  }
+  for (double& b : bound) b = b - 1e-6 * (b + 1.0);
+  return bound;
 }
 
 // The block of endpoints (e0, e1) with each texel on its nearest palette entry.
@@ -146,26 +239,55 @@ uint64_t bc4_squish_block(const Bc4Texels& t) {
 
 bool bc4_exhaustive_block(const Bc4Texels& t, uint32_t bound, uint64_t* block) {
   const Histogram h(t);
-  const std::vector<std::array<uint8_t, 8>>& palettes = sorted_palettes();
+#if defined(__SSE2__)
+  const TexelLanes lanes(t);
+#endif
+  const PaletteTables& tables = palette_tables();
+  const std::array<double, 8> clusters = cluster_bounds(h);
+  const int vmin = h.n > 0 ? h.value[0] : 0, vmax = h.n > 0 ? h.value[h.n - 1] : 0;
+  const int span = vmax - vmin;
   uint32_t best = bound, best_e0 = 0, best_e1 = 0;
   bool found = false;
+  // A palette's entries nearest to some value are those inside [vmin, vmax] and at most one
+  // each side. When the entries between the endpoints are at least g > 0 apart, at most
+  // span / g + 1 of them lie inside, plus 0 and 255 of the e0 <= e1 mode when they are values
+  // themselves: if k such points cannot reach `best` (clusters[k - 1] >= best), neither can
+  // the pair. The least endpoint distance so ruled out, for the current best:
+  const auto wide_from = [&](size_t mode) {
+    int k = 0;  // most points that cannot reach best
+    while (k < 8 && clusters[size_t(k)] >= double(best)) ++k;
+    const int extremes = mode == 1 ? int(vmin == 0) + int(vmax == 255) : 0;
+    const int inside = k - 3 - extremes;  // most entries inside [vmin, vmax]: inside + 1
+    if (inside < 0) return 256;
+    return int(tables.wide_from[mode][size_t(span / (inside + 1) + 1)]);
+  };
+  if (clusters[7] >= double(best)) return false;  // not even 8 free points reach it
   // Palettes in [lo, hi]: e0 > e1 spans [e1, e0]; e0 <= e1 spans [e0, e1] plus 0 and 255.
   // The bounds only grow as lo rises and as hi falls, so each loop stops at the first pair
   // they rule out.
   for (const bool five : {false, true}) {
+    const size_t mode = five ? 1 : 0;
+    int wide = wide_from(mode);
+    uint32_t above[256];
+    for (int hi = 0; hi < 256; ++hi) above[hi] = above_bound(h, hi, five);
     for (int lo = 0; lo < 256; ++lo) {
       const uint32_t below = below_bound(h, lo, five);
       if (below >= best) break;
-      for (int hi = 255; hi >= (five ? lo : lo + 1); --hi) {
-        if (below + above_bound(h, hi, five) >= best) break;
-        const uint32_t e0 = static_cast<uint32_t>(five ? lo : hi);
-        const uint32_t e1 = static_cast<uint32_t>(five ? hi : lo);
-        const uint32_t error = palette_error(h, palettes[e0 * 256 + e1].data(), best);
+      const std::array<uint8_t, 8>* row = tables.sorted[mode].data() + lo * 256;
+      for (int hi = std::min(255, lo + wide - 1); hi >= (five ? lo : lo + 1); --hi) {
+        if (below + above[hi] >= best) break;
+#if defined(__SSE2__)
+        const uint32_t error = lanes.error(row[hi].data());
+#else
+        const uint32_t error = palette_error(h, row[hi].data(), best);
+#endif
         if (error < best) {
           best = error;
-          best_e0 = e0;
-          best_e1 = e1;
+          best_e0 = static_cast<uint32_t>(five ? lo : hi);
+          best_e1 = static_cast<uint32_t>(five ? hi : lo);
           found = true;
+          wide = wide_from(mode);
+          hi = std::min(hi, lo + wide);  // the loop's --hi: distances below `wide` only
         }
       }
     }
