@@ -76,10 +76,19 @@ struct TexelLanes {
     inside = _mm_load_si128(reinterpret_cast<const __m128i*>(m));
   }
   uint32_t error(const uint8_t palette[8]) const {
+    // Entry c in all 16 bytes: bytes doubled, then words doubled, then one dword spread.
+    const __m128i bytes = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(palette));
+    const __m128i pairs = _mm_unpacklo_epi8(bytes, bytes);
+    const __m128i quads[2] = {_mm_unpacklo_epi16(pairs, pairs), _mm_unpackhi_epi16(pairs, pairs)};
+    const auto distance = [this](__m128i e) {
+      return _mm_or_si128(_mm_subs_epu8(q, e), _mm_subs_epu8(e, q));
+    };
     __m128i nearest = _mm_set1_epi8(-1);
-    for (int c = 0; c < 8; ++c) {
-      const __m128i e = _mm_set1_epi8(static_cast<char>(palette[c]));
-      nearest = _mm_min_epu8(nearest, _mm_or_si128(_mm_subs_epu8(q, e), _mm_subs_epu8(e, q)));
+    for (const __m128i& x : quads) {
+      nearest = _mm_min_epu8(nearest, distance(_mm_shuffle_epi32(x, 0x00)));
+      nearest = _mm_min_epu8(nearest, distance(_mm_shuffle_epi32(x, 0x55)));
+      nearest = _mm_min_epu8(nearest, distance(_mm_shuffle_epi32(x, 0xaa)));
+      nearest = _mm_min_epu8(nearest, distance(_mm_shuffle_epi32(x, 0xff)));
     }
     nearest = _mm_and_si128(nearest, inside);
     const __m128i zero = _mm_setzero_si128();
