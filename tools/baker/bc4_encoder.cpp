@@ -406,8 +406,11 @@ void encode_bc4(const std::vector<float>& texels, uint32_t width, uint32_t heigh
   const size_t base = out->size();
   out->resize(base + groups * sizeof(pcso_bc4_group) + stored.size() * PCSO_BC4_BLOCK_SIZE);
   std::memcpy(out->data() + base, map.data(), groups * sizeof(pcso_bc4_group));
-  std::memcpy(out->data() + base + groups * sizeof(pcso_bc4_group), stored.data(),
-              stored.size() * PCSO_BC4_BLOCK_SIZE);
+  // A level of uniform blocks only stores none (and memcpy's source may not be null).
+  if (!stored.empty()) {
+    std::memcpy(out->data() + base + groups * sizeof(pcso_bc4_group), stored.data(),
+                stored.size() * PCSO_BC4_BLOCK_SIZE);
+  }
 }
 
 }  // namespace pcso
