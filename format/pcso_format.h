@@ -75,6 +75,11 @@ extern "C" {
 
 #define PCSO_ALIGNMENT 64 /* every payload starts on a multiple of this */
 
+/* A reader blends a node's answer with its children's product for footprint radii in
+ * [PCSO_CUTOVER_BAND * cutover_radius, cutover_radius], so a producer keeps an interior
+ * node's levels down to that lower radius. */
+#define PCSO_CUTOVER_BAND 0.5
+
 #define PCSO_SOURCE_NAME_SIZE 256
 #define PCSO_TOOL_VERSION_SIZE 32
 

@@ -271,7 +271,7 @@ inline float selecting_width(const QueryParams& q, const imp_shaft& s, float t) 
 // radii [kCutoverBand c, c] of the node's cut-over radius c (the node alone above, the
 // children alone below), so that answers are continuous in the shaft's width. The baker
 // keeps every node's levels down to kCutoverBand c.
-constexpr float kCutoverBand = 0.5f;
+constexpr float kCutoverBand = static_cast<float>(PCSO_CUTOVER_BAND);  // pcso_format.h
 
 // The weight of a node's own answer for footprint radius `width`: 0 at and below
 // kCutoverBand c, 1 at and above c, linear between (a node with c = 0 always answers).

@@ -12,24 +12,13 @@
 #include <cstring>
 #include <vector>
 
+#include "../pcso_bytes.h"
 #include "fuzz_targets.h"
 #include "impostor/impostor.h"
 #include "pcso_format.h"
 
 namespace pcso::fuzz {
 namespace {
-
-template <class T>
-T load(const std::vector<uint8_t>& bytes, uint64_t at) {
-  T v;
-  std::memcpy(&v, bytes.data() + at, sizeof v);
-  return v;
-}
-
-template <class T>
-void store(std::vector<uint8_t>& bytes, uint64_t at, const T& v) {
-  std::memcpy(bytes.data() + at, &v, sizeof v);
-}
 
 bool inside(uint64_t offset, uint64_t size, uint64_t limit) {
   return offset <= limit && size <= limit - offset;
@@ -38,9 +27,9 @@ bool inside(uint64_t offset, uint64_t size, uint64_t limit) {
 // Recomputes what a reader checks by checksum, where the fields that locate it are in range.
 void reseal(std::vector<uint8_t>& bytes) {
   if (bytes.size() < sizeof(pcso_file_header)) return;
-  pcso_file_header h = load<pcso_file_header>(bytes, 0);
+  pcso_file_header h = test::read_at<pcso_file_header>(bytes, 0);
   h.file_size = bytes.size();
-  store(bytes, 0, h);
+  test::write_at(bytes, 0, h);
   // Payload checksums first: they live in the records, which the records checksum covers.
   // A 2.0 level record starts with the 1.0 fields.
   const uint64_t levels =
@@ -49,17 +38,17 @@ void reseal(std::vector<uint8_t>& bytes) {
       inside(h.levels_offset, levels * h.level_record_size, bytes.size())) {
     for (uint64_t i = 0; i < levels; ++i) {
       const uint64_t at = h.levels_offset + i * h.level_record_size;
-      pcso_level_record r = load<pcso_level_record>(bytes, at);
+      pcso_level_record r = test::read_at<pcso_level_record>(bytes, at);
       if (!inside(r.payload_offset, r.payload_size, bytes.size())) continue;
       r.payload_checksum =
           imp_checksum64(bytes.data() + r.payload_offset, size_t(r.payload_size), 0);
-      store(bytes, at, r);
+      test::write_at(bytes, at, r);
     }
   }
   constexpr uint64_t field = offsetof(pcso_file_header, records_checksum);
   if (h.records_size < field + 8 || h.records_size > bytes.size()) return;
-  store(bytes, field, uint64_t(0));
-  store(bytes, field, imp_checksum64(bytes.data(), size_t(h.records_size), 0));
+  test::write_at(bytes, field, uint64_t(0));
+  test::write_at(bytes, field, imp_checksum64(bytes.data(), size_t(h.records_size), 0));
 }
 
 bool finite_in_unit(float v) {

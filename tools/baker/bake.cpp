@@ -71,9 +71,9 @@ uint32_t default_level_count(uint32_t resolution) {
 
 namespace {
 
-// The runtime blends a node's answer with its children's from half its cut-over radius up
-// (libimpostor's query: kCutoverBand), so a node keeps every level down to that radius.
-constexpr double kCutoverBand = 0.5;
+// The runtime blends a node's answer with its children's from PCSO_CUTOVER_BAND of its cut-over
+// radius up (pcso_format.h), so a node keeps every level down to that radius.
+constexpr double kCutoverBand = PCSO_CUTOVER_BAND;
 
 // Level-0 texels along the longer side of a node's extent. A leaf keeps the root's texel
 // size (its resolution shrinks with its diagonal). An interior node answers only shafts at
