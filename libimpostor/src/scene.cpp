@@ -21,23 +21,30 @@
 namespace impostor::detail {
 namespace {
 
-struct Instance {
-  const imp_asset* asset;
-  float inv_linear[9];         // A^-1, row-major
-  float inv_translation[3];    // -A^-1 t
+// What a query needs of an instance it carries into object space, in one cache line: the
+// leaves (LeafBlock) hold what the cull before it reads, so that a forest's records stay
+// small enough for the caches.
+struct alignas(64) Instance {
+  float inv[12];               // [A^-1 | -A^-1 t], row-major: world -> object
   float envelope_scale;        // largest singular value of A^-1: bounds how far any world length
                                // can stretch, so the culling envelope never shrinks too much
   float footprint_area_scale;  // |det A^-1|: with 1 / |A^-1 d| it maps cross-section areas
-  Box4 world;                  // box of the transformed bbox, for the world-space cull
-  uint32_t mask;               // imp_scene_set_instance_mask; IMP_MASK_ALL when added
-  uint32_t id;                 // imp_scene_add_instance's answer
+  const imp_asset* asset;
+};
+static_assert(sizeof(Instance) == 64, "one instance record per cache line");
+
+// What the commit needs of an instance besides its record.
+struct Placement {
+  Box4 world;     // box of the transformed bbox, for the world-space cull
+  uint32_t mask;  // imp_scene_set_instance_mask; IMP_MASK_ALL when added
+  uint32_t id;    // imp_scene_add_instance's answer
 };
 
 // A leaf's instances as the query tests them: their world boxes side by side (one SSE
 // register per coordinate: the four instance culls in one pass), their masks
 // and ids, and where their records start. Lanes past `count` have empty masks.
 struct alignas(16) LeafBlock {
-  float lo[3][4], hi[3][4];  // Instance::world, lo[axis][k] for instances[first + k]
+  float lo[3][4], hi[3][4];  // Placement::world, lo[axis][k] for instances[first + k]
   uint32_t mask[4], id[4];
   uint32_t first, count;
 };
@@ -65,12 +72,12 @@ double largest_symmetric_eigenvalue(const double m[3][3]) {
 
 // The world shaft `s` in the object space of `inst`.
 inline imp_shaft to_object_space(const Instance& inst, const imp_shaft& s) {
-  const float* m = inst.inv_linear;
+  const float* m = inst.inv;
   imp_shaft o;
   for (int i = 0; i < 3; ++i) {
-    o.origin[i] = m[3 * i] * s.origin[0] + m[3 * i + 1] * s.origin[1] + m[3 * i + 2] * s.origin[2] +
-                  inst.inv_translation[i];
-    o.dir[i] = m[3 * i] * s.dir[0] + m[3 * i + 1] * s.dir[1] + m[3 * i + 2] * s.dir[2];
+    o.origin[i] = m[4 * i] * s.origin[0] + m[4 * i + 1] * s.origin[1] + m[4 * i + 2] * s.origin[2] +
+                  m[4 * i + 3];
+    o.dir[i] = m[4 * i] * s.dir[0] + m[4 * i + 1] * s.dir[1] + m[4 * i + 2] * s.dir[2];
   }
   // A world length t along d becomes scale * t along the normalised object direction.
   const float scale = std::sqrt(o.dir[0] * o.dir[0] + o.dir[1] * o.dir[1] + o.dir[2] * o.dir[2]);
@@ -98,10 +105,11 @@ struct imp_scene {
   // In the order of the tree's leaves since the last commit (a leaf's instances side by side,
   // so that a query reads them in one sweep), new ones at the end.
   std::vector<impostor::detail::Instance> instances;
-  std::vector<uint32_t> slot;     // id -> index into instances
-  bool committed = false;         // no change since the last commit
-  impostor::detail::BvhWide bvh;  // over the instances' world boxes; a leaf
-                                  // child's `first` indexes `leaves`
+  std::vector<impostor::detail::Placement> placements;  // placements[i] goes with instances[i]
+  std::vector<uint32_t> slot;                           // id -> index into instances
+  bool committed = false;                               // no change since the last commit
+  impostor::detail::BvhWide bvh;                        // over the instances' world boxes; a leaf
+                                                        // child's `first` indexes `leaves`
   std::vector<impostor::detail::LeafBlock> leaves;
   std::vector<std::array<uint32_t, 4>> masks;  // per node and child: OR of the masks
                                                // of the instances below
@@ -265,10 +273,15 @@ inline bool visit_leaf(const imp_scene& scene, const LeafBlock& leaf, const Quer
   const Instance* instances = scene.instances.data() + leaf.first;
   if (q.simd == IMP_SIMD_SCALAR || ns.axis_parallel) {
     for (uint32_t k = 0; k < leaf.count; ++k) {
-      const Instance& inst = instances[k];
-      if (inst.id == q.skip_instance || (inst.mask & q.instance_mask) == 0) continue;
-      if (cull_box(inst.world, s) == kCulled) continue;
-      if (!visit_instance(inst, q, s, visibility, met_any, flags, variance)) return false;
+      if (leaf.id[k] == q.skip_instance || (leaf.mask[k] & q.instance_mask) == 0) continue;
+      Box4 world{};  // Placement::world again, its centre rounded the same way
+      for (int axis = 0; axis < 3; ++axis) {
+        world.lo[axis] = leaf.lo[axis][k];
+        world.hi[axis] = leaf.hi[axis][k];
+        world.center[axis] = 0.5f * (world.lo[axis] + world.hi[axis]);
+      }
+      if (cull_box(world, s) == kCulled) continue;
+      if (!visit_instance(instances[k], q, s, visibility, met_any, flags, variance)) return false;
     }
     return true;
   }
@@ -330,6 +343,7 @@ inline float scene_visibility(const imp_scene& scene, const QueryParams& q, cons
 
 using impostor::detail::guarded;
 using impostor::detail::Instance;
+using impostor::detail::Placement;
 using impostor::detail::QueryParams;
 
 extern "C" imp_result imp_scene_create(imp_scene** out_scene) {
@@ -378,17 +392,18 @@ extern "C" imp_result imp_scene_add_instance(imp_scene* scene, const imp_asset* 
   inv[2][1] = (a[0][1] * a[2][0] - a[0][0] * a[2][1]) / det;
   inv[2][2] = (a[0][0] * a[1][1] - a[0][1] * a[1][0]) / det;
 
-  Instance inst{};  // zeroes the padding lanes of the world box
+  Instance inst{};
+  Placement place{};  // zeroes the padding lanes of the world box
   inst.asset = asset;
-  inst.mask = IMP_MASK_ALL;
-  inst.id = static_cast<uint32_t>(scene->instances.size());
+  place.mask = IMP_MASK_ALL;
+  place.id = static_cast<uint32_t>(scene->instances.size());
   for (int i = 0; i < 3; ++i) {
     double translation = 0.0;
     for (int j = 0; j < 3; ++j) {
-      inst.inv_linear[3 * i + j] = static_cast<float>(inv[i][j]);
+      inst.inv[4 * i + j] = static_cast<float>(inv[i][j]);
       translation -= inv[i][j] * t[j];
     }
-    inst.inv_translation[i] = static_cast<float>(translation);
+    inst.inv[4 * i + 3] = static_cast<float>(translation);
   }
   // Largest singular value of A^-1 = sqrt of the largest eigenvalue of A^-T A^-1, padded
   // by a hair so that float rounding never makes the culling envelope too small.
@@ -405,8 +420,8 @@ extern "C" imp_result imp_scene_add_instance(imp_scene* scene, const imp_asset* 
 
   // World box: the 8 transformed corners of the object box.
   for (int i = 0; i < 3; ++i) {
-    inst.world.lo[i] = INFINITY;
-    inst.world.hi[i] = -INFINITY;
+    place.world.lo[i] = INFINITY;
+    place.world.hi[i] = -INFINITY;
   }
   for (int corner = 0; corner < 8; ++corner) {
     const double p[3] = {(corner & 1) ? asset->bbox_max[0] : asset->bbox_min[0],
@@ -417,29 +432,33 @@ extern "C" imp_result imp_scene_add_instance(imp_scene* scene, const imp_asset* 
       // Round outwards so the float box contains the exact one.
       const float w_lo = std::nextafter(static_cast<float>(w), -INFINITY);
       const float w_hi = std::nextafter(static_cast<float>(w), INFINITY);
-      inst.world.lo[i] = std::fmin(inst.world.lo[i], w_lo);
-      inst.world.hi[i] = std::fmax(inst.world.hi[i], w_hi);
+      place.world.lo[i] = std::fmin(place.world.lo[i], w_lo);
+      place.world.hi[i] = std::fmax(place.world.hi[i], w_hi);
     }
   }
   for (int i = 0; i < 3; ++i) {
-    if (!std::isfinite(inst.world.lo[i]) || !std::isfinite(inst.world.hi[i]) ||
-        !std::isfinite(inst.inv_translation[i]))
+    if (!std::isfinite(place.world.lo[i]) || !std::isfinite(place.world.hi[i]) ||
+        !std::isfinite(inst.inv[4 * i + 3]))
       return IMP_ERROR_INVALID_ARGUMENT;
-    inst.world.center[i] = 0.5f * (inst.world.lo[i] + inst.world.hi[i]);
+    place.world.center[i] = 0.5f * (place.world.lo[i] + place.world.hi[i]);
   }
   if (!std::isfinite(inst.envelope_scale) || !std::isfinite(inst.footprint_area_scale))
     return IMP_ERROR_INVALID_ARGUMENT;
 
   return guarded([&] {
-    scene->instances.push_back(inst);
+    const size_t before = scene->instances.size();
     try {
-      scene->slot.push_back(inst.id);
-    } catch (...) {
-      scene->instances.pop_back();  // the scene as it was
+      scene->instances.push_back(inst);
+      scene->placements.push_back(place);
+      scene->slot.push_back(place.id);
+    } catch (...) {  // the scene as it was (shrinking allocates nothing)
+      scene->instances.resize(before);
+      scene->placements.resize(before);
+      scene->slot.resize(before);
       throw;
     }
     scene->committed = false;
-    if (instance_id != nullptr) *instance_id = inst.id;
+    if (instance_id != nullptr) *instance_id = place.id;
     return IMP_OK;
   });
 }
@@ -448,7 +467,7 @@ extern "C" imp_result imp_scene_set_instance_mask(imp_scene* scene, uint32_t ins
                                                   uint32_t mask) {
   if (scene == nullptr) return IMP_ERROR_INVALID_ARGUMENT;
   if (instance >= scene->instances.size()) return IMP_ERROR_OUT_OF_RANGE;
-  scene->instances[scene->slot[instance]].mask = mask;
+  scene->placements[scene->slot[instance]].mask = mask;
   scene->committed = false;
   return IMP_OK;
 }
@@ -462,18 +481,20 @@ extern "C" imp_result imp_scene_commit(imp_scene* scene) {
     const size_t count = scene->instances.size();
     std::vector<impostor::detail::BvhBox> boxes(count);
     for (size_t id = 0; id < count; ++id) {
-      const Instance& inst = scene->instances[scene->slot[id]];
+      const Placement& place = scene->placements[scene->slot[id]];
       for (int k = 0; k < 3; ++k) {
-        boxes[id].lo[k] = inst.world.lo[k];
-        boxes[id].hi[k] = inst.world.hi[k];
+        boxes[id].lo[k] = place.world.lo[k];
+        boxes[id].hi[k] = place.world.hi[k];
       }
     }
     impostor::detail::BvhWide bvh = impostor::detail::widen_bvh(
         impostor::detail::build_bvh(boxes.data(), static_cast<uint32_t>(count)));
     std::vector<Instance> instances(count);
+    std::vector<Placement> placements(count);
     std::vector<uint32_t> slot(count);
     for (size_t k = 0; k < count; ++k) {
       instances[k] = scene->instances[scene->slot[bvh.order[k]]];
+      placements[k] = scene->placements[scene->slot[bvh.order[k]]];
       slot[bvh.order[k]] = static_cast<uint32_t>(k);
     }
     bvh.order = std::vector<uint32_t>();  // the leaves index `instances` directly now
@@ -486,7 +507,7 @@ extern "C" imp_result imp_scene_commit(imp_scene* scene) {
           for (uint32_t m : masks[n.first[c]]) masks[i][c] |= m;
         } else {
           for (uint32_t k = n.first[c]; k < n.first[c] + n.count[c]; ++k)
-            masks[i][c] |= instances[k].mask;
+            masks[i][c] |= placements[k].mask;
         }
       }
     }
@@ -498,19 +519,20 @@ extern "C" imp_result imp_scene_commit(imp_scene* scene) {
         leaf.first = n.first[c];
         leaf.count = n.count[c];
         for (uint32_t k = 0; k < leaf.count; ++k) {
-          const Instance& inst = instances[leaf.first + k];
+          const Placement& place = placements[leaf.first + k];
           for (int axis = 0; axis < 3; ++axis) {
-            leaf.lo[axis][k] = inst.world.lo[axis];
-            leaf.hi[axis][k] = inst.world.hi[axis];
+            leaf.lo[axis][k] = place.world.lo[axis];
+            leaf.hi[axis][k] = place.world.hi[axis];
           }
-          leaf.mask[k] = inst.mask;
-          leaf.id[k] = inst.id;
+          leaf.mask[k] = place.mask;
+          leaf.id[k] = place.id;
         }
         n.first[c] = static_cast<uint32_t>(leaves.size());
         leaves.push_back(leaf);
       }
     }
     scene->instances = std::move(instances);
+    scene->placements = std::move(placements);
     scene->slot = std::move(slot);
     scene->leaves = std::move(leaves);
     scene->bvh = std::move(bvh);
