@@ -19,6 +19,7 @@ add_library(impostor ${impostor_library_type}
   src/asset_info.cpp
   src/bvh.cpp
   src/checksum.cpp
+  src/coherent_order.cpp
   src/platform_posix.cpp
   src/query.cpp
   src/query_lanes.cpp

@@ -318,6 +318,41 @@ TEST(Scene, SameBitsAcrossCommitsAndEightThreads) {
   }
 }
 
+TEST(Scene, LargeBatchesAnswerEachShaftAsItsOwnQuery) {
+  // A batch large enough (and a scene large enough) to be taken in the Morton order of the
+  // shafts' origins, longer than one chunk of that order, with a short tail: every shaft
+  // still gets its own answer, at its own index, bit for bit, with and without sigma and
+  // under a mask.
+  const RandomScene r = random_scene(5000, 31);
+  impostor::Scene scene;
+  fill(scene, r);
+  for (uint32_t i = 0; i < r.xforms.size(); ++i) scene.set_mask(i, 1u << (i % 2));
+  scene.commit();
+  std::vector<imp_shaft> shafts = random_shafts(r.side, (size_t(1) << 16) + 500, 32);
+  for (imp_shaft& s : shafts) s.t1 = s.t0 + 0.2f * (s.t1 - s.t0);  // shorter: a quicker test
+  imp_query_config masked = imp_query_config_default();
+  masked.instance_mask = 2u;
+  for (const imp_query_config* config : {static_cast<const imp_query_config*>(nullptr),
+                                         static_cast<const imp_query_config*>(&masked)}) {
+    std::vector<float> batch(shafts.size()), sigma(shafts.size());
+    std::vector<uint32_t> batch_flags(shafts.size());
+    ASSERT_EQ(imp_scene_query_batch_sigma(scene.get(), config, shafts.data(), shafts.size(),
+                                          batch.data(), batch_flags.data(), sigma.data()),
+              IMP_OK);
+    size_t occluded = 0;
+    for (size_t i = 0; i < shafts.size(); ++i) {
+      float v = -1.0f, one_sigma = -1.0f;
+      uint32_t f = 0;
+      ASSERT_EQ(imp_scene_query_sigma(scene.get(), config, &shafts[i], &v, &f, &one_sigma), IMP_OK);
+      ASSERT_EQ(bits(batch[i]), bits(v)) << i;
+      ASSERT_EQ(batch_flags[i], f) << i;
+      ASSERT_EQ(bits(sigma[i]), bits(one_sigma)) << i;
+      occluded += v < 1.0f;
+    }
+    EXPECT_GT(occluded, shafts.size() / 20);
+  }
+}
+
 // ---------------------------------------------------------------------------------------
 // Masks, skip_instance, min_visibility
 // ---------------------------------------------------------------------------------------

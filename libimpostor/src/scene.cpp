@@ -6,6 +6,7 @@
 // builds a BVH over the instances' world boxes (bvh.h); a query descends the nodes whose box
 // its envelope may reach and asks the instances of the leaves it reaches, behind the same
 // world-box cull as before.
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstring>
@@ -13,6 +14,7 @@
 
 #include "asset.h"
 #include "bvh.h"
+#include "coherent_order.h"
 #include "error.h"
 #include "lanes.h"
 #include "query.h"
@@ -565,6 +567,27 @@ extern "C" imp_result imp_scene_query_batch(const imp_scene* scene, const imp_qu
 
 namespace {
 
+// A batch is taken in a coherent order (coherent_order.h) when it has at least
+// kCoherentBatch shafts and the scene at least kCoherentScene instances (below that the
+// scene's nodes and records stay in the caches anyway, and the sort would cost more than it
+// saves), in chunks of kCoherentChunk shafts (bounding the sort's buffers to 1 MiB).
+constexpr size_t kCoherentBatch = 256;
+constexpr size_t kCoherentScene = 4096;
+constexpr size_t kCoherentChunk = size_t(1) << 16;
+
+// The box of every instance of a committed scene with instances.
+void scene_bounds(const imp_scene& scene, float lo[3], float hi[3]) {
+  const impostor::detail::BvhWideNode& root = scene.bvh.nodes[0];
+  for (int a = 0; a < 3; ++a) {
+    lo[a] = root.lo[a][0];
+    hi[a] = root.hi[a][0];
+    for (uint32_t c = 1; c < root.children; ++c) {
+      lo[a] = std::min(lo[a], root.lo[a][c]);
+      hi[a] = std::max(hi[a], root.hi[a][c]);
+    }
+  }
+}
+
 // sigma from the variance a sigma scene query carried (finite, >= 0).
 float scene_sigma(float variance) {
   const float sigma = variance > 0.0f ? std::sqrt(variance) : 0.0f;
@@ -591,13 +614,27 @@ extern "C" imp_result imp_scene_query_batch_sigma(const imp_scene* scene,
   return guarded([&] {
     QueryParams q;
     if (imp_result r = resolve_query_config(config, q); r != IMP_OK) return r;
-    for (size_t i = 0; i < count; ++i) {
+    auto answer = [&](size_t i) {
       uint32_t f = 0;
       float variance = 0.0f;  // carried only when sigma is asked
       visibility[i] = impostor::detail::scene_visibility(*scene, q, shafts[i], f,
                                                          sigma != nullptr ? &variance : nullptr);
       if (flags != nullptr) flags[i] = f;
       if (sigma != nullptr) sigma[i] = scene_sigma(variance);
+    };
+    // Large batches through large scenes in chunks, each in the Morton order of the shafts'
+    // origins: neighbours in that order walk mostly the same nodes and instance records.
+    const bool coherent = count >= kCoherentBatch && scene->instances.size() >= kCoherentScene;
+    float lo[3], hi[3];
+    if (coherent) scene_bounds(*scene, lo, hi);
+    for (size_t start = 0; start < count; start += kCoherentChunk) {
+      const uint32_t n = static_cast<uint32_t>(std::min(count - start, kCoherentChunk));
+      if (!coherent || n < kCoherentBatch) {
+        for (uint32_t k = 0; k < n; ++k) answer(start + k);
+        continue;
+      }
+      for (uint32_t k : impostor::detail::morton_order(shafts + start, n, lo, hi))
+        answer(start + k);
     }
     return IMP_OK;
   });
