@@ -1,6 +1,11 @@
 // pcso_scene_benchmark: shafts through forests of N instances of the sample tree against
 // Embree instanced rays, one thread, fixed seeds. Per N one table row:
 //   shaft ns     imp_scene_query_batch, per shaft
+//   1-by-1 ns    imp_scene_query, one call per shaft in the set's (random) order: what a
+//                caller that asks one shaft at a time pays (no coherent order of the batch)
+//   cut ns       imp_scene_query_batch with the opacity cut min_visibility = kCut (the
+//                traversal stops once the product falls below it; such answers are below
+//                kCut, and at least the full product)
 //   ray ns       rtcOccluded1 on a two-level Embree scene (one bottom-level scene of the
 //                tree's triangles, N instances), one ray to the light's centre
 //   MC16 ns      16 such rays to uniform points of the light's ball (a Monte Carlo estimate)
@@ -60,6 +65,7 @@ constexpr double kGroundHeight = 0.03;
 constexpr double kLightDistance = 200.0;
 constexpr double kLightRadius = 20.0;
 constexpr uint64_t kSeed = 1;
+constexpr float kCut = 0.05f;
 
 Vec3 sun_direction() {  // 50 degrees above the horizon
   const double elevation = 50.0 * pcso::eval::kPi / 180.0, azimuth = 0.6;
@@ -203,6 +209,21 @@ void run_row(const Options& o, const Tree& tree, uint64_t n) {
   std::vector<uint32_t> flags(count);
   const double shaft_s = min_seconds(
       o.repetitions, [&] { scene.query_batch(shafts, visibility.data(), flags.data()); });
+  std::vector<float> one_by_one(count);
+  const double single_s = min_seconds(o.repetitions, [&] {
+    for (size_t i = 0; i < count; ++i)
+      imp_scene_query(scene.get(), nullptr, &shafts[i], &one_by_one[i], nullptr);
+  });
+  for (size_t i = 0; i < count; ++i) {
+    if (one_by_one[i] != visibility[i])
+      throw std::runtime_error("shaft " + std::to_string(i) +
+                               ": the batch and the one-shaft query answer differently");
+  }
+  imp_query_config cut = imp_query_config_default();
+  cut.min_visibility = kCut;
+  std::vector<float> cut_visibility(count);
+  const double cut_s = min_seconds(
+      o.repetitions, [&] { scene.query_batch(shafts, cut_visibility.data(), nullptr, &cut); });
   size_t blocked = 0;
   const double ray_s = min_seconds(o.repetitions, [&] {
     blocked = 0;
@@ -235,10 +256,11 @@ void run_row(const Options& o, const Tree& tree, uint64_t n) {
   }
   const double ns = 1e9 / static_cast<double>(count);
   std::printf(
-      "| %7llu | %8.0f | %6.0f | %7.0f | %5.2f | %5.1f %% | %6.3f | %6.3f | %7.3f | %6.2f |\n",
-      static_cast<unsigned long long>(n), shaft_s * ns, ray_s * ns, mc_s * ns, shaft_s / ray_s,
-      100.0 * double(flagged) / double(count), std::sqrt(shaft_se / double(subset)),
-      std::sqrt(mc_se / double(subset)), commit_s, embree_s);
+      "| %7llu | %8.0f | %6.0f | %6.0f | %6.0f | %7.0f | %5.2f | %5.1f %% | %6.3f | %6.3f | %7.3f "
+      "| %6.2f |\n",
+      static_cast<unsigned long long>(n), shaft_s * ns, single_s * ns, cut_s * ns, ray_s * ns,
+      mc_s * ns, shaft_s / ray_s, 100.0 * double(flagged) / double(count),
+      std::sqrt(shaft_se / double(subset)), std::sqrt(mc_se / double(subset)), commit_s, embree_s);
   std::fflush(stdout);
   (void)blocked;
   (void)mc_sum;
@@ -335,9 +357,9 @@ int main(int argc, char** argv) {
         "%u against 1024-ray Monte Carlo\n",
         o.shafts, o.repetitions, std::min(o.accuracy, o.shafts));
     std::printf(
-        "| instances | shaft ns | ray ns | MC16 ns | shaft/ray | flagged | RMSE shaft "
-        "| RMSE MC16 | commit s | Embree build s |\n");
-    std::printf("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+        "| instances | shaft ns | 1-by-1 ns | cut ns | ray ns | MC16 ns | shaft/ray | flagged "
+        "| RMSE shaft | RMSE MC16 | commit s | Embree build s |\n");
+    std::printf("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
     for (uint64_t n : {1ull, 100ull, 1000ull, 10000ull, 100000ull, 1000000ull}) {
       if (n <= o.max_instances) run_row(o, tree, n);
     }
