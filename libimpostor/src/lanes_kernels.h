@@ -111,6 +111,22 @@ PCSO_INTERNAL_ALWAYS_INLINE uint32_t boxes_reached(const F (&lo)[3], const F (&h
   return slabs_met(lo, hi, L::max(L::add(r, r), L::zero()), s);
 }
 
+// boxes_reached when the caller knows, per axis, which side of the boxes holds the extreme
+// projection onto the centre line where r is largest: wide[i] is hi[i] where d[i] > 0 and
+// r grows along the line (k >= 0) or d[i] < 0 and it shrinks, lo[i] otherwise. There the
+// per-axis maximum (or minimum) of boxes_reached is that side's own product, and r at that
+// clamped projection is the larger of its two, both exactly: float rounding is monotone. So
+// the same bits, with one projection instead of two.
+PCSO_INTERNAL_ALWAYS_INLINE uint32_t boxes_reached_at(const F (&lo)[3], const F (&hi)[3],
+                                                      const F (&wide)[3], const LaneShafts& s) {
+  F t = L::mul(L::sub(wide[0], s.o[0]), s.d[0]);  // ((x + y) + z), as t*
+  t = L::add(t, L::mul(L::sub(wide[1], s.o[1]), s.d[1]));
+  t = L::add(t, L::mul(L::sub(wide[2], s.o[2]), s.d[2]));
+  t = L::min(L::max(t, s.t0), s.t1);
+  const F r = L::add(s.r0, L::mul(s.k, t));
+  return slabs_met(lo, hi, L::max(L::add(r, r), L::zero()), s);
+}
+
 // endpoint_inside in lanes: bit i set when an end of lane i's shaft (its ball of radius
 // r(t)) reaches into its box grown by `margin`.
 PCSO_INTERNAL_ALWAYS_INLINE uint32_t endpoint_inside_lanes(const LaneBoxes& b, const LaneShafts& s,
