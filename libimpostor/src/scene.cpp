@@ -179,20 +179,24 @@ using L = Sse2Lanes;
 struct NodeShaft {
   sse2::LaneShafts lanes;
   bool axis_parallel;  // d has a zero component: the portable tests
+  bool wide_hi[3];     // boxes_reached_at's side per axis: hi, or lo
   explicit NodeShaft(const imp_shaft& s)
-      : lanes(sse2::broadcast(s)), axis_parallel(sse2::axis_parallel_lanes(lanes) != 0) {}
+      : lanes(sse2::broadcast(s)), axis_parallel(sse2::axis_parallel_lanes(lanes) != 0) {
+    for (int i = 0; i < 3; ++i) wide_hi[i] = (s.dir[i] > 0.0f) == (s.k >= 0.0f);
+  }
 };
 
 // box_met_portable for the four children at once, lane for lane the same arithmetic (and so
 // the same answers). Unused children have zero boxes; their bits are cleared.
 inline uint32_t children_met(const BvhWideNode& n, const imp_shaft& s, const NodeShaft& ns) {
   if (ns.axis_parallel) return children_met_portable(n, s);
-  __m128 lo[3], hi[3];
+  __m128 lo[3], hi[3], wide[3];
   for (int i = 0; i < 3; ++i) {
     lo[i] = _mm_load_ps(n.lo[i]);
     hi[i] = _mm_load_ps(n.hi[i]);
+    wide[i] = ns.wide_hi[i] ? hi[i] : lo[i];
   }
-  return sse2::boxes_reached(lo, hi, ns.lanes) & ((1u << n.children) - 1u);
+  return sse2::boxes_reached_at(lo, hi, wide, ns.lanes) & ((1u << n.children) - 1u);
 }
 
 // Bit i set: child i of `n` is a leaf.
