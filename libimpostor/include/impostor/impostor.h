@@ -633,14 +633,7 @@ IMP_API uint32_t imp_scene_instance_count(const imp_scene* scene);
 IMP_API imp_result imp_scene_query(const imp_scene* scene, const imp_query_config* config,
                                    const imp_shaft* shaft, float* visibility, uint32_t* flags);
 
-/* imp_scene_query over count shafts; layout as imp_asset_query_batch. Every answer is the
- * same bits as imp_scene_query's for its shaft, written at its own index; but a large batch
- * through a large scene (hundreds of shafts, thousands of instances) is answered in the
- * order of the shafts' origins along a space-filling curve, so that neighbours reuse the
- * tree's nodes and instance records while they are in the caches (a batch in a random order
- * then costs less than in the caller's order). That order needs up to 1 MiB of
- * temporary memory (IMP_ERROR_OUT_OF_MEMORY when it is not there, outputs then partly
- * written). */
+/* imp_scene_query over count shafts; layout as imp_asset_query_batch. */
 IMP_API imp_result imp_scene_query_batch(const imp_scene* scene, const imp_query_config* config,
                                          const imp_shaft* shafts, size_t count, float* visibility,
                                          uint32_t* flags);
