@@ -98,6 +98,13 @@ void fill(impostor::Scene& scene, const RandomScene& r, const std::vector<bool>*
   }
 }
 
+// `r` in `scene`, instance i with mask 1 << (i % kinds), committed.
+void fill_masked(impostor::Scene& scene, const RandomScene& r, uint32_t kinds) {
+  fill(scene, r);
+  for (uint32_t i = 0; i < r.xforms.size(); ++i) scene.set_mask(i, 1u << (i % kinds));
+  scene.commit();
+}
+
 // Shafts between random points of the scene's cube (a little beyond it): p2p, p2c and c2c
 // in turn.
 std::vector<imp_shaft> random_shafts(float side, size_t count, uint32_t seed) {
@@ -325,9 +332,7 @@ TEST(Scene, LargeBatchesAnswerEachShaftAsItsOwnQuery) {
   // under a mask.
   const RandomScene r = random_scene(5000, 31);
   impostor::Scene scene;
-  fill(scene, r);
-  for (uint32_t i = 0; i < r.xforms.size(); ++i) scene.set_mask(i, 1u << (i % 2));
-  scene.commit();
+  fill_masked(scene, r, 2);
   std::vector<imp_shaft> shafts = random_shafts(r.side, (size_t(1) << 16) + 500, 32);
   for (imp_shaft& s : shafts) s.t1 = s.t0 + 0.2f * (s.t1 - s.t0);  // shorter: a quicker test
   imp_query_config masked = imp_query_config_default();
@@ -360,9 +365,7 @@ TEST(Scene, LargeBatchesAnswerEachShaftAsItsOwnQuery) {
 TEST(Scene, InstanceMaskVisitsOnlyMatchingInstances) {
   const RandomScene r = random_scene(300, 11);
   impostor::Scene scene;
-  fill(scene, r);
-  for (uint32_t i = 0; i < r.xforms.size(); ++i) scene.set_mask(i, 1u << (i % 3));
-  scene.commit();
+  fill_masked(scene, r, 3);
   const Reference reference(r);
   const std::vector<imp_shaft> shafts = random_shafts(r.side, 600, 12);
   for (uint32_t query_mask : {1u, 2u, 5u, 0u, IMP_MASK_ALL}) {

@@ -186,8 +186,9 @@ struct NodeShaft {
   }
 };
 
-// box_met_portable for the four children at once, lane for lane the same arithmetic (and so
-// the same answers). Unused children have zero boxes; their bits are cleared.
+// box_met_portable for the four children at once, with the same answers: boxes_reached_at
+// computes only the one of its two projections that it keeps. Unused children have zero
+// boxes; their bits are cleared.
 inline uint32_t children_met(const BvhWideNode& n, const imp_shaft& s, const NodeShaft& ns) {
   if (ns.axis_parallel) return children_met_portable(n, s);
   __m128 lo[3], hi[3], wide[3];
