@@ -12,7 +12,9 @@
 //   flagged      share of shafts with a bit of IMP_FLAG_UNRELIABLE_MASK
 //   RMSE         of the shaft answers and of 16-ray Monte Carlo against a 1024-ray Monte Carlo
 //                reference, over the first --accuracy shafts
-// Times are the minimum over --repetitions runs of the whole set (std::chrono::steady_clock).
+// Times are the minimum over --repetitions runs of the whole set (std::chrono::steady_clock;
+// with --cpu-time the thread's CPU time instead, which leaves out the time the thread waits
+// for a core on a loaded machine).
 //
 // The forest: trees on a square grid 1.2 crown widths apart, each moved by up to a quarter
 // of the spacing and turned about the up axis at random. The shafts: from ground points
@@ -20,10 +22,11 @@
 // sky cluster, a ball of radius 20 at 200 units towards a fixed sun direction.
 //
 //   pcso_scene_benchmark [--max N] [--shafts S] [--accuracy A] [--repetitions R]
-//                        [--assets DIR] [--pcso TREE.pcso]
+//                        [--cpu-time] [--assets DIR] [--pcso TREE.pcso]
 //   pcso_scene_benchmark --profile forest/N PASSES   (shafts only, for callgrind_per_query.sh)
 // --pcso opens an impostor of the tree baked before (e.g. `pcso bake tree.obj -o tree.pcso`,
 // the default settings) instead of baking it at start-up.
+#include <time.h>
 #include <algorithm>
 #include <array>
 #include <chrono>
@@ -55,6 +58,7 @@ struct Options {
   uint32_t shafts = 20000;
   uint32_t accuracy = 1000;
   uint32_t repetitions = 5;
+  bool cpu_time = false;  // CLOCK_THREAD_CPUTIME_ID instead of the steady clock
   std::string assets = "scene-benchmark-assets";
   std::string pcso;     // an impostor of the tree baked before, instead of baking it
   std::string profile;  // forest/N
@@ -139,14 +143,27 @@ double monte_carlo(const pcso::samples::InstancedRayScene& rays, const Query& q,
   return static_cast<double>(unblocked) / n;
 }
 
-// The least of `repetitions` runs of `body`, in seconds.
+// The thread's CPU time so far, in seconds.
+double thread_seconds() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+
+// The least of o.repetitions runs of `body`, in seconds (of o.cpu_time's clock).
 template <class Body>
-double min_seconds(uint32_t repetitions, Body&& body) {
+double min_seconds(const Options& o, Body&& body) {
   double best = INFINITY;
-  for (uint32_t r = 0; r < repetitions; ++r) {
-    const auto start = Clock::now();
-    body();
-    best = std::min(best, std::chrono::duration<double>(Clock::now() - start).count());
+  for (uint32_t r = 0; r < o.repetitions; ++r) {
+    if (o.cpu_time) {
+      const double start = thread_seconds();
+      body();
+      best = std::min(best, thread_seconds() - start);
+    } else {
+      const auto start = Clock::now();
+      body();
+      best = std::min(best, std::chrono::duration<double>(Clock::now() - start).count());
+    }
   }
   return best;
 }
@@ -207,10 +224,10 @@ void run_row(const Options& o, const Tree& tree, uint64_t n) {
 
   std::vector<float> visibility(count);
   std::vector<uint32_t> flags(count);
-  const double shaft_s = min_seconds(
-      o.repetitions, [&] { scene.query_batch(shafts, visibility.data(), flags.data()); });
+  const double shaft_s =
+      min_seconds(o, [&] { scene.query_batch(shafts, visibility.data(), flags.data()); });
   std::vector<float> one_by_one(count);
-  const double single_s = min_seconds(o.repetitions, [&] {
+  const double single_s = min_seconds(o, [&] {
     for (size_t i = 0; i < count; ++i)
       imp_scene_query(scene.get(), nullptr, &shafts[i], &one_by_one[i], nullptr);
   });
@@ -222,10 +239,10 @@ void run_row(const Options& o, const Tree& tree, uint64_t n) {
   imp_query_config cut = imp_query_config_default();
   cut.min_visibility = kCut;
   std::vector<float> cut_visibility(count);
-  const double cut_s = min_seconds(
-      o.repetitions, [&] { scene.query_batch(shafts, cut_visibility.data(), nullptr, &cut); });
+  const double cut_s =
+      min_seconds(o, [&] { scene.query_batch(shafts, cut_visibility.data(), nullptr, &cut); });
   size_t blocked = 0;
-  const double ray_s = min_seconds(o.repetitions, [&] {
+  const double ray_s = min_seconds(o, [&] {
     blocked = 0;
     for (const Query& q : queries) {
       const Vec3 to = q.b - q.a;
@@ -234,7 +251,7 @@ void run_row(const Options& o, const Tree& tree, uint64_t n) {
     }
   });
   double mc_sum = 0;
-  const double mc_s = min_seconds(o.repetitions, [&] {
+  const double mc_s = min_seconds(o, [&] {
     mc_sum = 0;
     for (size_t i = 0; i < count; ++i) {
       pcso::eval::Rng rng(pcso::eval::stream_seed(kSeed, i, 16));
@@ -313,6 +330,8 @@ bool parse(int argc, char** argv, Options& o) {
       o.accuracy = static_cast<uint32_t>(std::strtoul(argv[++i], nullptr, 10));
     } else if (arg == "--repetitions" && has_value) {
       o.repetitions = static_cast<uint32_t>(std::strtoul(argv[++i], nullptr, 10));
+    } else if (arg == "--cpu-time") {
+      o.cpu_time = true;
     } else if (arg == "--assets" && has_value) {
       o.assets = argv[++i];
     } else if (arg == "--pcso" && has_value) {
@@ -334,7 +353,7 @@ int main(int argc, char** argv) {
   if (!parse(argc, argv, o)) {
     std::fprintf(stderr,
                  "usage: %s [--max N] [--shafts S] [--accuracy A] [--repetitions R] "
-                 "[--assets DIR] [--pcso TREE.pcso]\n"
+                 "[--cpu-time] [--assets DIR] [--pcso TREE.pcso]\n"
                  "       %s [--assets DIR] [--pcso TREE.pcso] [--shafts S] --profile forest/N "
                  "PASSES\n",
                  argv[0], argv[0]);
@@ -353,9 +372,10 @@ int main(int argc, char** argv) {
       return status;
     }
     std::printf(
-        "# %u shafts per row (one thread; times: min of %u runs), accuracy over the first "
+        "# %u shafts per row (one thread; times: min of %u runs, %s), accuracy over the first "
         "%u against 1024-ray Monte Carlo\n",
-        o.shafts, o.repetitions, std::min(o.accuracy, o.shafts));
+        o.shafts, o.repetitions, o.cpu_time ? "thread CPU time" : "wall clock",
+        std::min(o.accuracy, o.shafts));
     std::printf(
         "| instances | shaft ns | 1-by-1 ns | cut ns | ray ns | MC16 ns | shaft/ray | flagged "
         "| RMSE shaft | RMSE MC16 | commit s | Embree build s |\n");
