@@ -213,6 +213,89 @@ LoadedMesh as_loaded(Mesh m) {
   return l;
 }
 
+// The mean depth of level `level` at texel (i, j): the moment over the coverage.
+double mean_depth(const CoverageImage& moment, const CoverageImage& coverage, uint32_t i,
+                  uint32_t j) {
+  return depth_level(moment, coverage, 0, 0.5).at(i, j);
+}
+
+TEST(DepthRasterizer, ATiltedQuadGivesItsDepthAtEveryCoveredTexelCentre) {
+  // z = 0.25 + 0.5 x over [0, 1]^2, seen along z from the centre (0.5, 0.5, 0.1): the depth
+  // is affine, so the mean over a texel's samples is its value at the texel centre.
+  Mesh m;
+  add_quad(m, {0, 0, 0.25}, {1, 0, 0.75}, {1, 1, 0.75}, {0, 1, 0.25});
+  const Vec3 center{0.5, 0.5, 0.1};
+  const CoverageImage cov = rasterize_coverage(m, center, face_on_z(), 16, 8);
+  const CoverageImage moment = rasterize_depth_moment(m, center, face_on_z(), cov, 8);
+  ASSERT_EQ(moment.width, cov.width);
+  ASSERT_EQ(moment.height, cov.height);
+  for (uint32_t j = 0; j < cov.height; ++j) {
+    for (uint32_t i = 0; i < cov.width; ++i) {
+      const double x = cov.origin_u + (i + 0.5) * cov.texel_size + center.x;
+      EXPECT_NEAR(mean_depth(moment, cov, i, j), 0.25 + 0.5 * x - center.z, 1e-6) << i << "," << j;
+    }
+  }
+}
+
+TEST(DepthRasterizer, OverlappingLayersGiveTheMiddleOfNearestAndFarthest) {
+  // Squares at z = 0 and z = 1 over x in [0, 1], a third at z = 3 over x in [0, 0.5] only:
+  // the left half's samples meet 0 and 3 (middle 1.5), the right half's 0 and 1 (0.5).
+  Mesh m;
+  add_quad(m, {0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0});
+  add_quad(m, {0, 0, 1}, {0, 1, 1}, {1, 1, 1}, {1, 0, 1});
+  add_quad(m, {0, 0, 3}, {0.5, 0, 3}, {0.5, 1, 3}, {0, 1, 3});
+  const CoverageImage cov = rasterize_coverage(m, {0, 0, 0}, face_on_z(), 16, 8);
+  const CoverageImage moment = rasterize_depth_moment(m, {0, 0, 0}, face_on_z(), cov, 8);
+  for (uint32_t j = 0; j < cov.height; ++j) {
+    EXPECT_NEAR(mean_depth(moment, cov, 2, j), 1.5, 1e-9);
+    EXPECT_NEAR(mean_depth(moment, cov, 13, j), 0.5, 1e-9);
+  }
+}
+
+TEST(DepthPyramid, AQuadAtOneDepthKeepsThatDepthAtEveryLevelWhereItCovers) {
+  // Blurring depth x coverage and dividing by blurred coverage gives back a constant depth,
+  // also in the padding where the blur spreads coverage; uncovered texels read 0.
+  Mesh m;
+  add_quad(m, {0, 0, -0.4}, {1, 0, -0.4}, {1, 1, -0.4}, {0, 1, -0.4});
+  const CoverageImage l0 = rasterize_coverage(m, {0, 0, 0}, face_on_z(), 32, 8);
+  const CoverageImage moment = rasterize_depth_moment(m, {0, 0, 0}, face_on_z(), l0, 8);
+  for (uint32_t l = 0; l < 6; ++l) {
+    const CoverageImage cov = l == 0 ? l0 : blur_level(l0, l, 0.5).image;
+    const CoverageImage depth = depth_level(moment, cov, l, 0.5);
+    ASSERT_EQ(depth.width, cov.width);
+    for (size_t i = 0; i < depth.texels.size(); ++i) {
+      if (cov.texels[i] > 1e-3f) {
+        EXPECT_NEAR(depth.texels[i], -0.4, 1e-5) << "level " << l << " texel " << i;
+      } else if (cov.texels[i] <= 1e-6f) {
+        EXPECT_EQ(depth.texels[i], 0.0f) << "level " << l << " texel " << i;
+      }
+    }
+  }
+}
+
+TEST(Bake, DepthIsBakedPerLevelOnlyWhenAskedAndLeavesTheFileAsItWas) {
+  const LoadedMesh sphere = as_loaded(uv_sphere(1.0, 8, 16));
+  BakeSettings s;
+  s.planes = 8;
+  s.resolution = 16;
+  const BakedImpostor plain = bake_nodes(sphere, s);
+  s.depth = true;
+  const BakedImpostor with_depth = bake_nodes(sphere, s);
+  for (size_t p = 0; p < plain.nodes[0].planes.size(); ++p) {
+    const BakedPlane& a = plain.nodes[0].planes[p];
+    const BakedPlane& b = with_depth.nodes[0].planes[p];
+    EXPECT_TRUE(a.depth.empty());
+    ASSERT_EQ(b.depth.size(), b.levels.size());
+    for (size_t l = 0; l < b.levels.size(); ++l) {
+      EXPECT_EQ(b.depth[l].width, b.levels[l].image.width);
+      EXPECT_EQ(b.depth[l].height, b.levels[l].image.height);
+      // A sphere of radius 1 about the centre: every mean depth lies within it.
+      for (float z : b.depth[l].texels) EXPECT_LE(std::fabs(z), 1.0f + 1e-6f);
+    }
+  }
+  EXPECT_EQ(serialize_pcso(plain), serialize_pcso(with_depth));
+}
+
 TEST(Bake, TwoBakesWithDifferentThreadCountsAreByteIdentical) {
   const LoadedMesh sphere = as_loaded(uv_sphere(1.0, 32, 64));
   BakeSettings s;

@@ -100,6 +100,7 @@ struct NodeJob {
   Mesh own;  // its triangles (unused by node 0, which reads the whole mesh)
   uint32_t resolution = 0, levels = 0;
   std::vector<CoverageImage> level0;  // per plane
+  std::vector<CoverageImage> depth0;  // per plane, the depth moments (settings.depth)
 };
 
 }  // namespace
@@ -143,6 +144,7 @@ BakedImpostor bake_nodes(const LoadedMesh& loaded, const BakeSettings& settings)
     jobs[n].resolution = node_resolution(settings, tree, tn, root_diagonal);
     jobs[n].levels = settings.levels ? settings.levels : default_level_count(jobs[n].resolution);
     jobs[n].level0.resize(P);
+    if (settings.depth) jobs[n].depth0.resize(P);
   }
 
   // Every (node, plane) and then every (node, plane, level) is computed by one task in a
@@ -159,8 +161,12 @@ BakedImpostor bake_nodes(const LoadedMesh& loaded, const BakeSettings& settings)
       const uint32_t supersample = imp.nodes[n].child_count == 0
                                        ? settings.supersample
                                        : std::min(settings.supersample, kInteriorSupersample);
-      l0 = rasterize_coverage(n == 0 ? mesh : jobs[n].own, imp.nodes[n].center, bp.frame,
-                              jobs[n].resolution, supersample);
+      const Mesh& own = n == 0 ? mesh : jobs[n].own;
+      l0 = rasterize_coverage(own, imp.nodes[n].center, bp.frame, jobs[n].resolution, supersample);
+      if (settings.depth) {
+        jobs[n].depth0[p] =
+            rasterize_depth_moment(own, imp.nodes[n].center, bp.frame, l0, supersample);
+      }
       double sum = 0;
       for (float c : l0.texels) sum += c;
       bp.covered_area = sum * l0.texel_size * l0.texel_size;
@@ -191,6 +197,12 @@ BakedImpostor bake_nodes(const LoadedMesh& loaded, const BakeSettings& settings)
       const CoverageImage& l0 = node.level_begin == 0 ? bp.levels[0].image : jobs[n].level0[p];
       tbb::parallel_for(std::max(node.level_begin, 1u), jobs[n].levels, [&](uint32_t l) {
         bp.levels[l - node.level_begin] = blur_level(l0, l, settings.sigma_scale);
+      });
+      if (!settings.depth) return;
+      bp.depth.resize(count);
+      tbb::parallel_for(node.level_begin, jobs[n].levels, [&](uint32_t l) {
+        bp.depth[l - node.level_begin] = depth_level(
+            jobs[n].depth0[p], bp.levels[l - node.level_begin].image, l, settings.sigma_scale);
       });
     });
   };

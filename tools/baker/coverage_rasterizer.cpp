@@ -14,6 +14,7 @@ struct Point2 {
 
 struct Span {
   double x0, x1;
+  uint32_t triangle;  // whose row crossing this is (the depth pass reads its plane)
 };
 
 // Adds the exact length of [x0, x1] falling in each unit cell of row `acc` (cells 0..n-1).
@@ -173,24 +174,15 @@ void accumulate_sub_row(const std::vector<Span>& sub, uint32_t width, double wei
   accumulate_span(cur.x0, cur.x1, weight, acc, width);
 }
 
-}  // namespace
-
-CoverageImage rasterize_coverage(const Mesh& mesh, Vec3 center, const PlaneFrame& plane,
-                                 uint32_t resolution, uint32_t supersample) {
-  if (resolution == 0 || supersample == 0) {
-    throw std::invalid_argument("resolution and supersample must be at least 1");
-  }
-  std::vector<Point2> uv;
-  CoverageImage img = project_onto_grid(mesh, center, plane, resolution, uv);
-
-  // Sweep texel rows; a triangle is active for the rows its v-range touches.
-  const uint32_t rows = img.height;
+// The row sweep shared by coverage and depth: for every texel row r, the crossings of each of
+// its `supersample` sub-rows (at v = r + (s + 0.5) / supersample) with the triangles that
+// reach it, handed to visit(r, spans) with spans[s] the sub-row's crossings.
+template <class Visit>
+void sweep_rows(const Mesh& mesh, const std::vector<Point2>& uv, uint32_t rows,
+                uint32_t supersample, Visit&& visit) {
   const RowBuckets buckets = bucket_by_row(mesh, uv, rows);
   std::vector<uint32_t> active;
   std::vector<std::vector<Span>> spans(supersample);  // per sub-row of the current texel row
-  std::vector<double> acc(img.width);
-  std::vector<uint32_t> bucket_start;
-  std::vector<Span> sorted;
   const double weight = 1.0 / supersample;
   for (uint32_t r = 0; r < rows; ++r) {
     active.erase(std::remove_if(active.begin(), active.end(),
@@ -210,19 +202,118 @@ CoverageImage rasterize_coverage(const Mesh& mesh, Vec3 center, const PlaneFrame
       for (int64_t sub = s0; sub <= s1; ++sub) {
         Span sp;
         const double y = r + (static_cast<double>(sub) + 0.5) * weight;
-        if (triangle_row_span(a, b, c, y, &sp)) spans[static_cast<size_t>(sub)].push_back(sp);
+        if (triangle_row_span(a, b, c, y, &sp)) {
+          sp.triangle = t;
+          spans[static_cast<size_t>(sub)].push_back(sp);
+        }
       }
     }
-    std::fill(acc.begin(), acc.end(), 0.0);
-    for (const auto& sub : spans) {
-      if (!sub.empty())
-        accumulate_sub_row(sub, img.width, weight, &bucket_start, &sorted, acc.data());
-    }
-    float* row = img.texels.data() + size_t(r) * img.width;
-    for (uint32_t i = 0; i < img.width; ++i) {
-      row[i] = static_cast<float>(std::clamp(acc[i], 0.0, 1.0));
-    }
+    visit(r, spans);
   }
+}
+
+}  // namespace
+
+CoverageImage rasterize_coverage(const Mesh& mesh, Vec3 center, const PlaneFrame& plane,
+                                 uint32_t resolution, uint32_t supersample) {
+  if (resolution == 0 || supersample == 0) {
+    throw std::invalid_argument("resolution and supersample must be at least 1");
+  }
+  std::vector<Point2> uv;
+  CoverageImage img = project_onto_grid(mesh, center, plane, resolution, uv);
+  std::vector<double> acc(img.width);
+  std::vector<uint32_t> bucket_start;
+  std::vector<Span> sorted;
+  const double weight = 1.0 / supersample;
+  sweep_rows(mesh, uv, img.height, supersample,
+             [&](uint32_t r, const std::vector<std::vector<Span>>& spans) {
+               std::fill(acc.begin(), acc.end(), 0.0);
+               for (const auto& sub : spans) {
+                 if (!sub.empty())
+                   accumulate_sub_row(sub, img.width, weight, &bucket_start, &sorted, acc.data());
+               }
+               float* row = img.texels.data() + size_t(r) * img.width;
+               for (uint32_t i = 0; i < img.width; ++i) {
+                 row[i] = static_cast<float>(std::clamp(acc[i], 0.0, 1.0));
+               }
+             });
+  return img;
+}
+
+CoverageImage rasterize_depth_moment(const Mesh& mesh, Vec3 center, const PlaneFrame& plane,
+                                     const CoverageImage& coverage, uint32_t supersample) {
+  if (supersample == 0) throw std::invalid_argument("supersample must be at least 1");
+  std::vector<Point2> uv;
+  // The same grid as `coverage` (project_onto_grid is deterministic for the same inputs).
+  const uint32_t resolution = std::max(coverage.width, coverage.height);
+  CoverageImage img = project_onto_grid(mesh, center, plane, resolution, uv);
+  if (img.width != coverage.width || img.height != coverage.height) {
+    throw std::invalid_argument("rasterize_depth_moment: coverage is not of this plane's grid");
+  }
+  // Depth along the normal is affine over each projected triangle: z = z0 + gx x + gy y in
+  // texel units of the grid (zero gradient for a triangle seen edge-on, which has no spans).
+  struct DepthPlane {
+    double z0, gx, gy;
+  };
+  std::vector<DepthPlane> planes(mesh.triangles.size());
+  for (size_t t = 0; t < mesh.triangles.size(); ++t) {
+    const auto& tri = mesh.triangles[t];
+    const Point2 &a = uv[tri[0]], &b = uv[tri[1]], &c = uv[tri[2]];
+    const double za = dot(mesh.positions[tri[0]] - center, plane.normal);
+    const double zb = dot(mesh.positions[tri[1]] - center, plane.normal);
+    const double zc = dot(mesh.positions[tri[2]] - center, plane.normal);
+    const double e1x = b.x - a.x, e1y = b.y - a.y, e2x = c.x - a.x, e2y = c.y - a.y;
+    const double det = e1x * e2y - e2x * e1y;
+    double gx = 0, gy = 0;
+    if (std::fabs(det) > 1e-12) {
+      gx = ((zb - za) * e2y - (zc - za) * e1y) / det;
+      gy = ((zc - za) * e1x - (zb - za) * e2x) / det;
+    }
+    planes[t] = {za - gx * a.x - gy * a.y, gx, gy};
+  }
+  // Point samples: the sweep's sub-rows times kSubColumns columns per texel. Each keeps the
+  // nearest and farthest surface it meets; the texel gets the mean of their middles.
+  constexpr uint32_t kSubColumns = 8;
+  const uint32_t columns = img.width * kSubColumns;
+  const double inf = std::numeric_limits<double>::infinity();
+  std::vector<double> near(columns), far(columns), mid_sum(img.width);
+  std::vector<uint32_t> count(img.width);
+  const double weight = 1.0 / supersample;
+  sweep_rows(mesh, uv, img.height, supersample,
+             [&](uint32_t r, const std::vector<std::vector<Span>>& spans) {
+               std::fill(mid_sum.begin(), mid_sum.end(), 0.0);
+               std::fill(count.begin(), count.end(), 0u);
+               for (size_t sub = 0; sub < spans.size(); ++sub) {
+                 if (spans[sub].empty()) continue;
+                 const double y = r + (static_cast<double>(sub) + 0.5) * weight;
+                 std::fill(near.begin(), near.end(), inf);
+                 std::fill(far.begin(), far.end(), -inf);
+                 for (const Span& sp : spans[sub]) {
+                   const double k0 = std::ceil(sp.x0 * kSubColumns - 0.5);
+                   const double k1 = std::floor(sp.x1 * kSubColumns - 0.5);
+                   if (!(k1 >= k0) || k1 < 0 || k0 >= columns) continue;
+                   const DepthPlane& d = planes[sp.triangle];
+                   const uint32_t first = static_cast<uint32_t>(std::max(k0, 0.0));
+                   const uint32_t last = static_cast<uint32_t>(std::min(k1, columns - 1.0));
+                   for (uint32_t k = first; k <= last; ++k) {
+                     const double x = (k + 0.5) / kSubColumns;
+                     const double z = d.z0 + d.gx * x + d.gy * y;
+                     near[k] = std::min(near[k], z);
+                     far[k] = std::max(far[k], z);
+                   }
+                 }
+                 for (uint32_t k = 0; k < columns; ++k) {
+                   if (near[k] > far[k]) continue;  // not covered
+                   mid_sum[k / kSubColumns] += 0.5 * (near[k] + far[k]);
+                   ++count[k / kSubColumns];
+                 }
+               }
+               float* row = img.texels.data() + size_t(r) * img.width;
+               const float* cov = coverage.texels.data() + size_t(r) * img.width;
+               for (uint32_t i = 0; i < img.width; ++i) {
+                 row[i] = count[i] ? static_cast<float>(cov[i] * mid_sum[i] / count[i]) : 0.0f;
+               }
+             });
   return img;
 }
 

@@ -29,4 +29,13 @@ struct CoverageImage {
 CoverageImage rasterize_coverage(const Mesh& mesh, Vec3 center, const PlaneFrame& plane,
                                  uint32_t resolution, uint32_t supersample);
 
+// The depth moment of the same grid as `coverage` (rasterize_coverage's output for this mesh,
+// centre and plane): per texel, its coverage times the mean depth of its occluders along the
+// plane normal, in length units from `center`. The mean is over point samples (the coverage's
+// sub-rows, 8 sub-columns per texel) of the middle of the nearest and farthest surface each
+// sample meets. Blurred like coverage and divided by the blurred coverage (depth_level,
+// pyramid.h), it gives the coverage-weighted mean depth of every level.
+CoverageImage rasterize_depth_moment(const Mesh& mesh, Vec3 center, const PlaneFrame& plane,
+                                     const CoverageImage& coverage, uint32_t supersample);
+
 }  // namespace pcso

@@ -15,6 +15,10 @@ struct BakedPlane {
   double covered_area = 0;           // world units^2, integral of level-0 coverage
   std::vector<PyramidLevel> levels;  // level 0 first; every plane has the same count
   std::vector<uint32_t> encodings;   // one PCSO_ENCODING_* per level
+  // With BakeSettings::depth, per level (as `levels`): the coverage-weighted mean depth of the
+  // occluders along the normal, length units from the node's centre. In memory only: the
+  // file does not hold it (serialize_pcso ignores it).
+  std::vector<CoverageImage> depth;
 };
 
 // One node of the impostor's tree: node 0 is the whole mesh, children come after their

@@ -98,4 +98,19 @@ PyramidLevel blur_level(const CoverageImage& level0, uint32_t level, double sigm
   return out;
 }
 
+CoverageImage depth_level(const CoverageImage& moment0, const CoverageImage& coverage,
+                          uint32_t level, double sigma_scale) {
+  CoverageImage depth = level == 0 ? moment0 : blur_level(moment0, level, sigma_scale).image;
+  if (depth.width != coverage.width || depth.height != coverage.height) {
+    throw std::invalid_argument("depth_level: coverage is not of this level's grid");
+  }
+  // Below this coverage a texel's moment is rounding noise, not an occluder.
+  constexpr float kMinCoverage = 1e-6f;
+  for (size_t i = 0; i < depth.texels.size(); ++i) {
+    const float c = coverage.texels[i];
+    depth.texels[i] = c > kMinCoverage ? depth.texels[i] / c : 0.0f;
+  }
+  return depth;
+}
+
 }  // namespace pcso

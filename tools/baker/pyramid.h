@@ -31,4 +31,10 @@ inline uint32_t level_stride(uint32_t level) {
 // at full resolution, conserves the covered area exactly.
 PyramidLevel blur_level(const CoverageImage& level0, uint32_t level, double sigma_scale);
 
+// The mean occluder depth of level `level` (>= 0) on the grid of `coverage` (that level of the
+// coverage pyramid): the depth moment (rasterize_depth_moment) blurred with the coverage's
+// kernel, divided by the blurred coverage; 0 (the plane itself) where nothing is covered.
+CoverageImage depth_level(const CoverageImage& moment0, const CoverageImage& coverage,
+                          uint32_t level, double sigma_scale);
+
 }  // namespace pcso

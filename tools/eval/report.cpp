@@ -71,6 +71,23 @@ std::string flag_names(uint32_t flags) {
   return s;
 }
 
+void print_variant_table(std::FILE* out, const std::vector<std::string>& names,
+                         const std::vector<std::vector<Row>>& rows) {
+  std::fprintf(out, "| regime | kind | MC-16 | MC-64 |");
+  for (const std::string& n : names) std::fprintf(out, " %s RMSE | bias |", n.c_str());
+  std::fprintf(out, "\n|---|---|---:|---:|");
+  for (size_t i = 0; i < names.size(); ++i) std::fprintf(out, "---:|---:|");
+  std::fprintf(out, "\n");
+  for (size_t r = 0; r < rows.front().size(); ++r) {
+    const Row& first = rows.front()[r];
+    std::fprintf(out, "| %s | %s | %.4f | %.4f |", first.regime.c_str(), first.kind.c_str(),
+                 mc_at(first, 16, false), mc_at(first, 64, false));
+    for (const std::vector<Row>& v : rows)
+      std::fprintf(out, " %.4f | %+.4f |", v[r].error.rmse, v[r].error.bias);
+    std::fprintf(out, "\n");
+  }
+}
+
 void print_tables(std::FILE* out, const std::vector<Row>& rows) {
   std::fprintf(out, "%-10s %-7s %5s  %7s %8s %7s %6s  %8s  %6s %6s  %7s %7s  %-22s %6s %6s\n",
                "regime", "kind", "n", "RMSE", "bias", "p99", ">0.1", "ns/query", "culled", "unrel",

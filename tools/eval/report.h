@@ -15,6 +15,12 @@ namespace pcso::eval {
 // Two tables: accuracy and speed per row, then the Monte Carlo curve per row.
 void print_tables(std::FILE* out, const std::vector<Row>& rows);
 
+// Several impostors (or samplings) on the same queries, as one markdown table: per row of
+// rows[0] (regime and kind), Monte Carlo's RMSE at 16 and 64 rays, then RMSE and bias of
+// each; rows[i] are summarize()'s rows of the impostor named names[i].
+void print_variant_table(std::FILE* out, const std::vector<std::string>& names,
+                         const std::vector<std::vector<Row>>& rows);
+
 // One line per query: inputs, regime, kind, reference and its standard error, the impostor's
 // value, error and flags. Throws std::runtime_error when the file cannot be written.
 void write_queries_csv(const std::string& path, const GroundTruthSet& set,

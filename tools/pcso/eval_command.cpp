@@ -18,6 +18,7 @@
 #include "chart.h"
 #include "commands.h"
 #include "config_search.h"
+#include "depth_prototype.h"
 #include "evaluation.h"
 #include "ground_truth.h"
 #include "impostor/impostor.hpp"
@@ -51,6 +52,7 @@ struct EvalCliOptions {
   double target_error = 0, max_cone_angle = 0;
   std::string write_impostor;
   bool quiet = false;
+  bool depth_prototype = false;
 };
 
 using clock_type = std::chrono::steady_clock;
@@ -311,6 +313,51 @@ void write_reliability(const EvalCliOptions& o, const LoadedMesh& mesh,
   }
 }
 
+// --depth-prototype: the tested bake again with float texels and depth (BakedImpostor in
+// memory), its queries answered by libimpostor and by the depth-aware sampling prototype's
+// variants; one markdown table per regime and kind, beside the impostor under test.
+void run_depth_prototype(const EvalCliOptions& o, const LoadedMesh& mesh, const GroundTruthSet& set,
+                         const std::vector<Row>& tested_rows, nlohmann::json& summary) {
+  BakeSettings s = o.bake;
+  s.threads = o.threads;
+  s.encoding = PCSO_ENCODING_FLOAT;
+  s.depth = true;
+  const auto t = clock_type::now();
+  const BakedImpostor baked = bake_nodes(mesh, s);
+  const std::vector<uint8_t> bytes = serialize_pcso(baked);
+  progress(o, "depth prototype: baked with depth in " + std::to_string(seconds_since(t)) + " s");
+  const impostor::Asset asset = impostor::Asset::open_memory(bytes.data(), bytes.size());
+  std::vector<std::string> names = {"impostor"};
+  std::vector<std::vector<Row>> rows = {tested_rows};
+  nlohmann::json js;
+  for (const DepthSampling& v : depth_sampling_variants()) {
+    const ImpostorResult r = evaluate_depth_sampling(baked, asset.get(), v, set);
+    if (!v.depth) {
+      // The prototype without depth is libimpostor on the same float bake.
+      double worst = 0;
+      imp_shaft sh;
+      for (size_t i = 0; i < set.queries.size(); ++i) {
+        float vis = 0;
+        make_shaft(set.queries[i].shaft, &sh);
+        imp_asset_query(asset.get(), nullptr, &sh, &vis, nullptr);
+        worst = std::max(worst, std::fabs(double(vis) - r.visibility[i]));
+      }
+      std::printf(
+          "\ndepth prototype without depth against libimpostor (float texels): "
+          "largest difference %.2g\n",
+          worst);
+      js["largest_difference_without_depth"] = worst;
+    }
+    names.push_back(v.name);
+    rows.push_back(summarize(set, r));
+    for (const Row& row : rows.back()) js[v.name].push_back(row_json(row));
+  }
+  std::printf("\nDepth-aware sampling prototype (%s with float texels; RMSE and bias):\n\n",
+              o.impostor.empty() ? "the same bake" : "the default bake");
+  print_variant_table(stdout, names, rows);
+  summary["depth_prototype"] = js;
+}
+
 // --target-error: the smallest configuration reaching the target, printed, added to the
 // summary and (with --write-impostor) written.
 void run_target_search(const EvalCliOptions& o, const LoadedMesh& mesh, const GroundTruth& gt,
@@ -413,6 +460,11 @@ int run_eval(EvalCliOptions& o) {
     run_sweep(o, mesh, set, eo, headline, tested, out, summary);
     timing["sweep"] = seconds_since(t);
   }
+  if (o.depth_prototype) {
+    t = clock_type::now();
+    run_depth_prototype(o, mesh, set, rows, summary);
+    timing["depth_prototype"] = seconds_since(t);
+  }
   if (o.target_error > 0) {
     t = clock_type::now();
     run_target_search(o, mesh, gt, eo, summary);
@@ -449,6 +501,8 @@ void register_eval(CLI::App& app, int* status) {
                   "Rays per query of the stratified reference")
       ->capture_default_str()
       ->check(CLI::Range(4, 1 << 24));
+  cmd->add_flag("--depth-prototype", o->depth_prototype,
+                "Also score depth-aware sampling (a prototype on the in-memory bake with depth)");
   cmd->add_flag("--sweep", o->sweep,
                 "Also score a sweep of configurations and draw the RMSE/time chart");
   cmd->add_option("--sweep-set", o->sweep_set,
