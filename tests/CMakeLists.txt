@@ -102,6 +102,8 @@ endif()
 # report and chart writers, the target-error search.
 if(PCSO_BUILD_TOOLS)
   pcso_add_test(test_eval SOURCES test_eval.cpp LIBS pcso_eval)
+  # The depth-aware sampling prototype (tools/eval) on a generated scene.
+  pcso_add_test(test_depth_sampling SOURCES test_depth_sampling.cpp LIBS pcso_eval)
 endif()
 
 # The Python module (tools/python) through pytest, with the build tree's package first on the

@@ -92,7 +92,18 @@ double plane_coverage(const BakedNode& node, const BakedPlane& plane, const imp_
   if (sampling.depth) {
     for (uint32_t k = 0; k < sampling.steps; ++k) {
       LevelChoice at;
-      if (sampling.depth_level >= 0) {
+      if (k == 0 && sampling.coarse_first) {
+        // Between the two levels whose radii bracket the parallax, blended, so that the read
+        // moves continuously with the direction.
+        const double tangent = std::sqrt(std::max(0.0, 1 - dn * dn)) / std::fabs(dn);
+        const double parallax = 0.5 * length(node.bbox_max - node.bbox_min) * tangent;
+        const uint32_t top = static_cast<uint32_t>(plane.depth.size()) - 1;
+        while (at.lo < top && plane.levels[at.lo + 1].blur_radius <= parallax) ++at.lo;
+        if (at.lo < top) {
+          const double r_lo = plane.levels[at.lo].blur_radius;
+          at.blend = (parallax - r_lo) / (plane.levels[at.lo + 1].blur_radius - r_lo);
+        }
+      } else if (sampling.depth_level >= 0) {
         at.lo = std::min<uint32_t>(static_cast<uint32_t>(sampling.depth_level),
                                    static_cast<uint32_t>(plane.depth.size()) - 1);
       } else {
@@ -122,10 +133,11 @@ double plane_coverage(const BakedNode& node, const BakedPlane& plane, const imp_
 }  // namespace
 
 std::vector<DepthSampling> depth_sampling_variants() {
-  return {{"no depth", false, 0, -1, 0},    {"1 step", true, 1, -1, 0},
-          {"2 steps", true, 2, -1, 0},      {"1 step L2", true, 1, 2, 0},
-          {"2 steps L2", true, 2, 2, 0},    {"2 steps L3", true, 2, 3, 0},
-          {"2 steps >=L2", true, 2, -1, 2}, {"3 steps >=L2", true, 3, -1, 2}};
+  return {{"no depth", false, 0, -1, 0},       {"1 step", true, 1, -1, 0},
+          {"2 steps", true, 2, -1, 0},         {"1 step L2", true, 1, 2, 0},
+          {"2 steps L2", true, 2, 2, 0},       {"2 steps L3", true, 2, 3, 0},
+          {"2 steps >=L2", true, 2, -1, 2},    {"3 steps >=L2", true, 3, -1, 2},
+          {"coarse, L2", true, 2, 2, 0, true}, {"coarse, L2, L2", true, 3, 2, 0, true}};
 }
 
 ImpostorResult evaluate_depth_sampling(const BakedImpostor& baked, const imp_asset* asset,

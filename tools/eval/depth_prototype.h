@@ -23,10 +23,16 @@ struct DepthSampling {
   uint32_t steps = 1;            // fixed-point steps (depth read, move along the centre line)
   int32_t depth_level = -1;      // the level whose depth is read; -1: the levels the coverage reads
   uint32_t depth_min_level = 0;  // with -1: those levels, but none finer than this one
+  // The first step reads the finest level whose blur radius reaches the largest parallax the
+  // plane can have (half the node's diagonal times the tangent of the angle between the
+  // centre line and the normal): the crossing point may lie off the occluder's footprint,
+  // where finer levels have no depth to read.
+  bool coarse_first = false;
 };
 
 // The variants `pcso eval --depth-prototype` scores: none, then one and two steps reading the
-// depth at the coverage's levels, at fixed levels, and at the coverage's but no finer than 2.
+// depth at the coverage's levels, at fixed levels, at the coverage's but no finer than 2, and
+// coarse-to-fine.
 std::vector<DepthSampling> depth_sampling_variants();
 
 // One variant's answers on `set` for node 0 of `baked` (a one-node bake with depth), whose

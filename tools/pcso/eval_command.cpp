@@ -352,6 +352,22 @@ void run_depth_prototype(const EvalCliOptions& o, const LoadedMesh& mesh, const 
     rows.push_back(summarize(set, r));
     for (const Row& row : rows.back()) js[v.name].push_back(row_json(row));
   }
+  // What storing depth would cost: texels of every level, of level 2, and of levels >= 2 (the
+  // variants that read no finer level).
+  uint64_t all = 0, level2 = 0, from2 = 0;
+  for (const BakedPlane& p : baked.nodes[0].planes) {
+    for (size_t l = 0; l < p.levels.size(); ++l) {
+      const uint64_t n = uint64_t{p.levels[l].image.width} * p.levels[l].image.height;
+      all += n;
+      if (l == 2) level2 += n;
+      if (l >= 2) from2 += n;
+    }
+  }
+  std::printf(
+      "\ndepth texels, as a share of the coverage texels: level 2 %.1f %%, levels >= 2 "
+      "%.1f %%\n",
+      100.0 * double(level2) / double(all), 100.0 * double(from2) / double(all));
+  js["texels"] = {{"coverage", all}, {"level2", level2}, {"levels_from_2", from2}};
   std::printf("\nDepth-aware sampling prototype (%s with float texels; RMSE and bias):\n\n",
               o.impostor.empty() ? "the same bake" : "the default bake");
   print_variant_table(stdout, names, rows);
