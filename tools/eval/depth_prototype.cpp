@@ -97,10 +97,13 @@ double plane_coverage(const BakedNode& node, const BakedPlane& plane, const imp_
         // moves continuously with the direction.
         const double tangent = std::sqrt(std::max(0.0, 1 - dn * dn)) / std::fabs(dn);
         const double parallax = 0.5 * length(node.bbox_max - node.bbox_min) * tangent;
+        // Level 2 at the finest, so that every read is of levels >= 2 (what storing depth
+        // from level 2 up would hold).
         const uint32_t top = static_cast<uint32_t>(plane.depth.size()) - 1;
+        at.lo = std::min(2u, top);
         while (at.lo < top && plane.levels[at.lo + 1].blur_radius <= parallax) ++at.lo;
-        if (at.lo < top) {
-          const double r_lo = plane.levels[at.lo].blur_radius;
+        const double r_lo = plane.levels[at.lo].blur_radius;
+        if (at.lo < top && parallax > r_lo) {
           at.blend = (parallax - r_lo) / (plane.levels[at.lo + 1].blur_radius - r_lo);
         }
       } else if (sampling.depth_level >= 0) {
@@ -130,14 +133,80 @@ double plane_coverage(const BakedNode& node, const BakedPlane& plane, const imp_
   return q * q * q * q * bilinear(top.image, u, v) + (1 - q * q) * limit;
 }
 
+// The faces of the convex hull of the plane normals and their opposites (every direction lies
+// in one), by brute force: a triple is a face when no point lies outside its plane. Each
+// face keeps the inverse of the matrix of its vertices, whose product with a direction gives
+// the direction's (unnormalised) barycentric coordinates.
+struct HullFace {
+  uint32_t vertex[3];  // index into the points: 2 j is n_j, 2 j + 1 is -n_j
+  double inverse[3][3];
+};
+
+std::vector<HullFace> hull_of_normals(const BakedNode& node) {
+  std::vector<Vec3> points;
+  for (const BakedPlane& p : node.planes) {
+    points.push_back(p.frame.normal);
+    points.push_back(-1.0 * p.frame.normal);
+  }
+  const uint32_t n = static_cast<uint32_t>(points.size());
+  std::vector<HullFace> faces;
+  for (uint32_t i = 0; i < n; ++i) {
+    for (uint32_t j = i + 1; j < n; ++j) {
+      for (uint32_t k = j + 1; k < n; ++k) {
+        const Vec3 a = points[i], b = points[j], c = points[k];
+        Vec3 m = cross(b - a, c - a);
+        if (length(m) < 1e-12) continue;
+        if (dot(m, a) < 0) m = -1.0 * m;
+        bool face = true;
+        for (uint32_t q = 0; q < n && face; ++q) face = dot(m, points[q] - a) <= 1e-12;
+        if (!face) continue;
+        HullFace f{{i, j, k}, {}};
+        // inverse of the matrix with columns a, b, c: rows are the cross products / det.
+        const double det = dot(a, cross(b, c));
+        const Vec3 rows[3] = {cross(b, c), cross(c, a), cross(a, b)};
+        for (int r = 0; r < 3; ++r) {
+          f.inverse[r][0] = rows[r].x / det;
+          f.inverse[r][1] = rows[r].y / det;
+          f.inverse[r][2] = rows[r].z / det;
+        }
+        faces.push_back(f);
+      }
+    }
+  }
+  return faces;
+}
+
+// The face containing d and d's barycentric weights in it (summing to 1).
+const HullFace* containing_face(const std::vector<HullFace>& faces, const Vec3& d, double w[3]) {
+  for (const HullFace& f : faces) {
+    double sum = 0;
+    bool inside = true;
+    for (int r = 0; r < 3 && inside; ++r) {
+      w[r] = f.inverse[r][0] * d.x + f.inverse[r][1] * d.y + f.inverse[r][2] * d.z;
+      inside = w[r] >= -1e-9;
+      sum += w[r];
+    }
+    if (!inside || !(sum > 0)) continue;
+    for (int r = 0; r < 3; ++r) w[r] = std::max(0.0, w[r]) / sum;
+    return &f;
+  }
+  return nullptr;
+}
+
 }  // namespace
 
 std::vector<DepthSampling> depth_sampling_variants() {
-  return {{"no depth", false, 0, -1, 0},       {"1 step", true, 1, -1, 0},
-          {"2 steps", true, 2, -1, 0},         {"1 step L2", true, 1, 2, 0},
-          {"2 steps L2", true, 2, 2, 0},       {"2 steps L3", true, 2, 3, 0},
-          {"2 steps >=L2", true, 2, -1, 2},    {"3 steps >=L2", true, 3, -1, 2},
-          {"coarse, L2", true, 2, 2, 0, true}, {"coarse, L2, L2", true, 3, 2, 0, true}};
+  return {{"no depth", false, 0, -1, 0},
+          {"1 step", true, 1, -1, 0},
+          {"2 steps", true, 2, -1, 0},
+          {"1 step L2", true, 1, 2, 0},
+          {"2 steps L2", true, 2, 2, 0},
+          {"2 steps L3", true, 2, 3, 0},
+          {"2 steps >=L2", true, 2, -1, 2},
+          {"3 steps >=L2", true, 3, -1, 2},
+          {"coarse, L2", true, 2, 2, 0, true},
+          {"coarse, L2, L2", true, 3, 2, 0, true},
+          {"3 planes, coarse, L2", true, 2, 2, 0, true, true}};
 }
 
 ImpostorResult evaluate_depth_sampling(const BakedImpostor& baked, const imp_asset* asset,
@@ -151,6 +220,8 @@ ImpostorResult evaluate_depth_sampling(const BakedImpostor& baked, const imp_ass
   if (imp_asset_similarity_threshold(asset, nullptr, &threshold) != IMP_OK) {
     throw std::runtime_error("depth prototype: no similarity threshold");
   }
+  const std::vector<HullFace> faces =
+      sampling.barycentric ? hull_of_normals(node) : std::vector<HullFace>{};
   const size_t n = set.queries.size();
   ImpostorResult r;
   r.visibility.resize(n);
@@ -171,13 +242,23 @@ ImpostorResult evaluate_depth_sampling(const BakedImpostor& baked, const imp_ass
     r.visibility[i] = vis;
     if (flags & (IMP_FLAG_CULLED | IMP_FLAG_NO_CANDIDATE)) continue;  // libimpostor's answer
     double weighted = 0, weight_sum = 0;
-    for (const BakedPlane& plane : node.planes) {
+    auto add = [&](const BakedPlane& plane, double w) {
       const double dn = s.dir[0] * plane.frame.normal.x + s.dir[1] * plane.frame.normal.y +
                         s.dir[2] * plane.frame.normal.z;
-      if (std::fabs(dn) < threshold || std::fabs(dn) < 1e-8) continue;
-      const double w = std::fabs(dn) - threshold;
       weight_sum += w;
-      weighted += w * plane_coverage(node, plane, s, dn, sampling);
+      if (std::fabs(dn) >= 1e-8) weighted += w * plane_coverage(node, plane, s, dn, sampling);
+    };
+    if (sampling.barycentric) {
+      double w[3];
+      const HullFace* face = containing_face(faces, {s.dir[0], s.dir[1], s.dir[2]}, w);
+      for (int v = 0; face != nullptr && v < 3; ++v) add(node.planes[face->vertex[v] / 2], w[v]);
+    } else {
+      for (const BakedPlane& plane : node.planes) {
+        const double sim =
+            std::fabs(s.dir[0] * plane.frame.normal.x + s.dir[1] * plane.frame.normal.y +
+                      s.dir[2] * plane.frame.normal.z);
+        if (sim >= threshold) add(plane, sim - threshold);
+      }
     }
     if (weight_sum > 0) r.visibility[i] = 1.0 - std::clamp(weighted / weight_sum, 0.0, 1.0);
   }

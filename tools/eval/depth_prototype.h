@@ -28,11 +28,15 @@ struct DepthSampling {
   // centre line and the normal): the crossing point may lie off the occluder's footprint,
   // where finer levels have no depth to read.
   bool coarse_first = false;
+  // Instead of every plane above the similarity threshold (weights s - T): the three planes
+  // of the spherical triangle that contains the direction (the convex hull of the normals
+  // and their opposites), weighted by the direction's barycentric coordinates in it.
+  bool barycentric = false;
 };
 
 // The variants `pcso eval --depth-prototype` scores: none, then one and two steps reading the
 // depth at the coverage's levels, at fixed levels, at the coverage's but no finer than 2, and
-// coarse-to-fine.
+// coarse-to-fine, and coarse-to-fine over the three planes of a spherical triangulation.
 std::vector<DepthSampling> depth_sampling_variants();
 
 // One variant's answers on `set` for node 0 of `baked` (a one-node bake with depth), whose
