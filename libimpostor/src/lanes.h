@@ -3,13 +3,15 @@
 // or 8 (AVX2, chosen at run time). Each wrapper's operations are the IEEE operations of the
 // scalar code, lane by lane (min and max with the SSE semantics: min(a, b) = a < b ? a : b,
 // max(a, b) = a > b ? a : b), and none fuses a multiply with an add, so a kernel gives every
-// lane the bits the one-shaft code gives it.
+// lane the bits the one-shaft code gives it. Integer lanes (I) carry indices and exponent
+// bits; gather(base, index) reads base[index] per lane (AVX2's gather, four loads on SSE2).
 //
 // The AVX2 wrapper is compiled for AVX2 inside a target region; its functions may only be
 // called from code of the same region (query_lanes.cpp includes the kernels once per
 // instruction set, each copy in its own namespace).
 #pragma once
 
+#include <climits>
 #include <cstdint>
 
 #include "impostor/impostor.h"
@@ -63,6 +65,33 @@ struct Sse2Lanes {
   }
   static F abs(F a) { return _mm_and_ps(a, _mm_castsi128_ps(_mm_set1_epi32(0x7fffffff))); }
   static uint32_t bits(F a) { return static_cast<uint32_t>(_mm_movemask_ps(a)); }
+  static F neg(F a) { return _mm_xor_ps(a, _mm_castsi128_ps(_mm_set1_epi32(INT32_MIN))); }
+  static F sqrt(F a) { return _mm_sqrt_ps(a); }
+  // 32-bit integers (indices, exponent bits), and their bits seen as floats for select().
+  using I = __m128i;
+  static I load_i(const int32_t* p) { return _mm_loadu_si128(reinterpret_cast<const I*>(p)); }
+  static void store_i(int32_t* p, I a) { _mm_storeu_si128(reinterpret_cast<I*>(p), a); }
+  static I set1_i(int32_t x) { return _mm_set1_epi32(x); }
+  static I add_i(I a, I b) { return _mm_add_epi32(a, b); }
+  static I sub_i(I a, I b) { return _mm_sub_epi32(a, b); }
+  template <int N>
+  static I shl_i(I a) {
+    return _mm_slli_epi32(a, N);
+  }
+  template <int N>
+  static I shr_i(I a) {
+    return _mm_srli_epi32(a, N);
+  }
+  static F eq_i(I a, I b) { return _mm_castsi128_ps(_mm_cmpeq_epi32(a, b)); }
+  static F lt_i(I a, I b) { return _mm_castsi128_ps(_mm_cmplt_epi32(a, b)); }
+  static I as_i(F a) { return _mm_castps_si128(a); }
+  static F as_f(I a) { return _mm_castsi128_ps(a); }
+  // base[index[i]] in lane i (no gather instruction before AVX2).
+  static F gather(const float* base, I index) {
+    alignas(16) int32_t k[4];
+    store_i(k, index);
+    return _mm_setr_ps(base[k[0]], base[k[1]], base[k[2]], base[k[3]]);
+  }
 };
 
 PCSO_INTERNAL_AVX2_BEGIN
@@ -89,6 +118,27 @@ struct Avx2Lanes {
   static F select(F mask, F a, F b) { return _mm256_blendv_ps(b, a, mask); }
   static F abs(F a) { return _mm256_and_ps(a, _mm256_castsi256_ps(_mm256_set1_epi32(0x7fffffff))); }
   static uint32_t bits(F a) { return static_cast<uint32_t>(_mm256_movemask_ps(a)); }
+  static F neg(F a) { return _mm256_xor_ps(a, _mm256_castsi256_ps(_mm256_set1_epi32(INT32_MIN))); }
+  static F sqrt(F a) { return _mm256_sqrt_ps(a); }
+  using I = __m256i;
+  static I load_i(const int32_t* p) { return _mm256_loadu_si256(reinterpret_cast<const I*>(p)); }
+  static void store_i(int32_t* p, I a) { _mm256_storeu_si256(reinterpret_cast<I*>(p), a); }
+  static I set1_i(int32_t x) { return _mm256_set1_epi32(x); }
+  static I add_i(I a, I b) { return _mm256_add_epi32(a, b); }
+  static I sub_i(I a, I b) { return _mm256_sub_epi32(a, b); }
+  template <int N>
+  static I shl_i(I a) {
+    return _mm256_slli_epi32(a, N);
+  }
+  template <int N>
+  static I shr_i(I a) {
+    return _mm256_srli_epi32(a, N);
+  }
+  static F eq_i(I a, I b) { return _mm256_castsi256_ps(_mm256_cmpeq_epi32(a, b)); }
+  static F lt_i(I a, I b) { return _mm256_castsi256_ps(_mm256_cmpgt_epi32(b, a)); }
+  static I as_i(F a) { return _mm256_castps_si256(a); }
+  static F as_f(I a) { return _mm256_castsi256_ps(a); }
+  static F gather(const float* base, I index) { return _mm256_i32gather_ps(base, index, 4); }
 };
 PCSO_INTERNAL_AVX2_END
 #endif

@@ -556,9 +556,124 @@ class ShaftClassifier {
   uint32_t flags_[8], cells_[8];
 };
 
+#if defined(__SSE2__)
+// The batch on the lane paths (SSE2, AVX2), a block of shafts at a time: the first step in
+// lanes (ShaftClassifier), each shaft's candidates flattened into one list of (shaft, plane)
+// pairs, the pairs' plane hits, widths and levels in lanes (candidate_lookups), then the
+// texel lookups pair by pair and each shaft's weighted mean in plane order. The same
+// arithmetic as the one-shaft code, so the same answers bit for bit. Shafts that the block
+// cannot take (a direction the table does not serve, no candidate) are answered directly.
+template <uint32_t Encoding>
+void batch_lanes(const imp_asset& a, const QueryParams& q, const imp_shaft* shafts, size_t count,
+                 float* visibility, uint32_t* flags) {
+  using B = CandidateBlock;
+  ShaftClassifier classifier(a, q, shafts, count);
+  const Node& root = a.nodes[0];
+  const Plane* planes = a.planes.data();
+  const Level* levels = a.levels.data();
+  const uint32_t level_count = root.level_end - root.level_begin;
+  const float threshold = similarity_threshold(a, q);
+  const float offset = weight_offset(q, threshold);
+  B b;
+  float occ[B::kShafts], weight_sum[B::kShafts], weight[B::kPairs];
+  uint32_t shaft_flags[B::kShafts], first_pair[B::kShafts + 1];
+  for (size_t begin = 0; begin < count;) {
+    uint32_t pairs = 0, slots = 0;
+    // The block: shafts while their candidates surely fit.
+    for (; begin + slots < count && slots < B::kShafts && pairs + kChunk <= B::kPairs; ++slots) {
+      const imp_shaft& s = shafts[begin + slots];
+      uint32_t cell;
+      first_pair[slots] = pairs;
+      occ[slots] = 0.0f;
+      weight_sum[slots] = 0.0f;
+      if (!classifier.met(begin + slots, shaft_flags[slots], cell)) continue;
+      const PlaneSet set = planes_of_cell(a, cell);
+      if (set.count > kChunk) {  // a direction the table does not serve (rare)
+        occ[slots] = occlusion_met_one<Encoding>(a, root, q, s, shaft_flags[slots]);
+        continue;
+      }
+      float sum = 0.0f;
+      for_each_candidate(planes + root.first_plane, set, s, threshold,
+                         [&](const Plane& plane, float dn) {
+                           b.shaft[pairs] = static_cast<int32_t>(slots);
+                           b.plane[pairs] = static_cast<int32_t>(&plane - planes);
+                           b.level0[pairs] = static_cast<int32_t>(plane.levels - levels);
+                           b.dn[pairs] = dn;
+                           weight[pairs] = std::fabs(dn) - offset;
+                           sum += weight[pairs];
+                           ++pairs;
+                         });
+      if (!(sum > 0.0f)) {
+        pairs = first_pair[slots];
+        occ[slots] =
+            fallback_occlusion<Encoding>(a, root, q, s, ShaftFrame(root, s), shaft_flags[slots]);
+        continue;
+      }
+      weight_sum[slots] = sum;
+      const ShaftFrame frame(root, s);
+      b.ocx[slots] = frame.ocx;
+      b.ocy[slots] = frame.ocy;
+      b.ocz[slots] = frame.ocz;
+      b.dx[slots] = s.dir[0];
+      b.dy[slots] = s.dir[1];
+      b.dz[slots] = s.dir[2];
+      b.t0[slots] = s.t0;
+      b.t1[slots] = s.t1;
+      b.w0[slots] = q.level_by_envelope ? s.r0 : s.c0;
+      b.w1[slots] = q.level_by_envelope ? s.k : s.c1;
+      b.w2[slots] = s.c2;
+    }
+    first_pair[slots] = pairs;
+    if (pairs > 0) {
+      for (uint32_t p = pairs; p < pairs + B::kPad; ++p) {  // lanes past the last pair
+        b.shaft[p] = b.shaft[pairs - 1];
+        b.plane[p] = b.plane[pairs - 1];
+        b.level0[p] = b.level0[pairs - 1];
+        b.dn[p] = b.dn[pairs - 1];
+      }
+      candidate_lookups(q.simd, a, level_count - 1, q.level_by_envelope, b, pairs);
+    }
+    for (uint32_t slot = 0; slot < slots; ++slot) {
+      if (first_pair[slot] < first_pair[slot + 1]) {
+        float weighted = 0.0f;
+        for (uint32_t p = first_pair[slot]; p < first_pair[slot + 1]; ++p) {
+          const PlanePoint point = _mm_setr_ps(0.0f, b.u[p], b.v[p], 0.0f);
+          float coverage = 0.0f;
+          switch (b.kind[p]) {
+            case kPairOne: coverage = lookup<Encoding>(levels[b.lo[p]], point); break;
+            case kPairTwo: {
+              const float c_lo = lookup<Encoding>(levels[b.lo[p]], point);
+              const float c_hi = lookup<Encoding>(levels[b.lo[p] + 1], point);
+              coverage = c_lo + b.blend[p] * (c_hi - c_lo);
+              break;
+            }
+            case kPairWide:
+              coverage = wide_coverage<Encoding>(planes[b.plane[p]], level_count, point, b.width[p],
+                                                 q, shaft_flags[slot]);
+              break;
+            default: break;
+          }
+          weighted += weight[p] * coverage;
+        }
+        occ[slot] = clamp01(weighted / weight_sum[slot]);
+      }
+      visibility[begin + slot] = clamp01(1.0f - occ[slot]);
+      if (flags != nullptr) flags[begin + slot] = shaft_flags[slot];
+    }
+    begin += slots;
+  }
+}
+#endif
+
 template <uint32_t Encoding>
 void batch_as(const imp_asset& a, const QueryParams& q, const imp_shaft* shafts, size_t count,
               float* visibility, uint32_t* flags) {
+#if defined(__SSE2__)
+  if constexpr (Encoding != 0) {
+    if (q.simd != IMP_SIMD_SCALAR && pipeline_fits(a, q) && candidate_lanes_fit(a))
+      return batch_lanes<Encoding>(a, q, shafts, count, visibility, flags);
+  }
+#endif
   ShaftClassifier classifier(a, q, shafts, count);
 #if defined(__SSE2__)
   // Trilinear shafts, two lookups per candidate, gain from the pipeline. Rays are answered

@@ -6,6 +6,7 @@
 // own copy is compiled for AVX2: an inline function of a header keeps its baseline code.
 #include "query_lanes.h"
 
+#include <cstddef>
 #include <cstdlib>
 #include <cstring>
 
@@ -17,12 +18,14 @@ namespace impostor::detail {
 #if defined(PCSO_INTERNAL_HAVE_LANES)
 namespace sse2 {
 using L = Sse2Lanes;
+#include "lanes_candidates.h"
 #include "lanes_kernels.h"
 }  // namespace sse2
 
 PCSO_INTERNAL_AVX2_BEGIN
 namespace avx2 {
 using L = Avx2Lanes;
+#include "lanes_candidates.h"
 #include "lanes_kernels.h"
 }  // namespace avx2
 PCSO_INTERNAL_AVX2_END
@@ -82,6 +85,23 @@ uint32_t classify_shafts(uint32_t simd, const imp_asset& a, const QueryParams& q
     }
   }
   return met;
+#endif
+}
+
+bool candidate_lanes_fit(const imp_asset& a) {
+  // Record index << record shift, as a 32-bit signed integer.
+  constexpr uint64_t kMax = uint64_t{1} << 31;
+  return uint64_t{a.planes.size()} * sizeof(Plane) / sizeof(float) < kMax &&
+         uint64_t{a.levels.size()} * sizeof(Level) / sizeof(float) < kMax;
+}
+
+void candidate_lookups(uint32_t simd, const imp_asset& a, uint32_t top, bool by_envelope,
+                       CandidateBlock& b, uint32_t n) {
+#if defined(PCSO_INTERNAL_HAVE_LANES)
+  if (simd == IMP_SIMD_AVX2) return avx2::candidate_lookups(a, top, by_envelope, b, n);
+  return sse2::candidate_lookups(a, top, by_envelope, b, n);
+#else
+  (void)simd, (void)a, (void)top, (void)by_envelope, (void)b, (void)n;
 #endif
 }
 

@@ -1,0 +1,124 @@
+// The candidates of a batch's block (CandidateBlock, query_lanes.h) over the lanes of a
+// wrapper `L` (lanes.h), each lane one (shaft, plane) pair: plane_coverage's steps before its
+// texel lookups (query.cpp), that is the centre line's hit on the plane, the shaft's
+// selecting width there and the level choice, with the plane frames, level radii and shaft
+// data gathered per lane. Included once per instruction set inside a namespace of its own
+// that defines `L` (query_lanes.cpp), after lanes_kernels.h; hence no include guard and no
+// includes, and every function inline.
+//
+// Every lane's arithmetic is that of the one-shaft code in the same order (hit_plane,
+// selecting_width, plane_coverage), so each pair gets the same bits and the same choices.
+
+// log2 of the size of T in floats: gathers index records by shifting a record index.
+template <class T>
+constexpr int record_shift() {
+  static_assert(sizeof(T) % sizeof(float) == 0, "a record of whole floats");
+  constexpr size_t words = sizeof(T) / sizeof(float);
+  static_assert((words & (words - 1)) == 0, "a record of a power of two floats");
+  int shift = 0;
+  while ((size_t{1} << shift) < words) ++shift;
+  return shift;
+}
+
+// The level of the one-shaft code's loops from a first guess l (plane_coverage): for the
+// rare lanes whose guess is not already bracketing.
+inline int32_t corrected_level(const float* radius, int32_t level0, int32_t l, int32_t top,
+                               float width) {
+  constexpr int kShift = record_shift<Level>();
+  auto r = [&](int32_t k) { return radius[(level0 + k) << kShift]; };
+  while (l > 0 && r(l) > width) --l;
+  while (l < top && r(l + 1) <= width) ++l;
+  return l;
+}
+
+inline void candidate_lookups(const imp_asset& a, uint32_t top_level, bool by_envelope,
+                              CandidateBlock& b, uint32_t n) {
+  using I = L::I;
+  constexpr int kPlaneShift = record_shift<Plane>(), kLevelShift = record_shift<Level>();
+  const float* planes = reinterpret_cast<const float*>(a.planes.data());
+  const float* radius =
+      reinterpret_cast<const float*>(a.levels.data()) + offsetof(Level, radius) / sizeof(float);
+  auto field = [&](size_t offset, I plane_word) {
+    return L::gather(planes + offset / sizeof(float), plane_word);
+  };
+  auto frame = [&](I plane_word, int row, int column) {
+    return field(offsetof(Plane, frame) + (4 * row + column) * sizeof(float), plane_word);
+  };
+  const int32_t top = static_cast<int32_t>(top_level);
+  const I top_i = L::set1_i(top), zero_i = L::set1_i(0), one_i = L::set1_i(1);
+  const F zero = L::zero(), one = L::set1(1.0f), all = L::as_f(L::set1_i(-1));
+  for (uint32_t p = 0; p < n; p += L::kWidth) {
+    const I s = L::load_i(b.shaft + p);
+    const I pw = L::shl_i<kPlaneShift>(L::load_i(b.plane + p));
+    const F dn = L::load(b.dn + p);
+    const F oc[3] = {L::gather(b.ocx, s), L::gather(b.ocy, s), L::gather(b.ocz, s)};
+    const F d[3] = {L::gather(b.dx, s), L::gather(b.dy, s), L::gather(b.dz, s)};
+    // hit_plane: t = -dot(oc, n) / dn, inside [t0, t1], off a plane the line is parallel to.
+    const F on = L::add(L::add(L::mul(frame(pw, 0, 0), oc[0]), L::mul(frame(pw, 1, 0), oc[1])),
+                        L::mul(frame(pw, 2, 0), oc[2]));
+    const F t = L::div(L::neg(on), dn);
+    const F met = L::and_(L::ge(L::abs(dn), L::set1(1e-8f)),
+                          L::and_(L::ge(t, L::gather(b.t0, s)), L::le(t, L::gather(b.t1, s))));
+    F x[3];
+    for (int k = 0; k < 3; ++k) x[k] = L::add(oc[k], L::mul(t, d[k]));
+    const F u = L::add(L::add(L::mul(frame(pw, 0, 1), x[0]), L::mul(frame(pw, 1, 1), x[1])),
+                       L::mul(frame(pw, 2, 1), x[2]));
+    const F v = L::add(L::add(L::mul(frame(pw, 0, 2), x[0]), L::mul(frame(pw, 1, 2), x[1])),
+                       L::mul(frame(pw, 2, 2), x[2]));
+    // selecting_width.
+    const F w0 = L::gather(b.w0, s), w1 = L::gather(b.w1, s);
+    F width;
+    if (by_envelope) {
+      width = L::add(w0, L::mul(w1, t));
+    } else {
+      const F w2 = L::add(w0, L::mul(t, L::add(w1, L::mul(t, L::gather(b.w2, s)))));
+      width = L::select(L::gt(w2, zero), L::sqrt(w2), zero);
+    }
+    const F positive = L::gt(width, zero);
+    const F wide = L::and_(positive, L::gt(width, field(offsetof(Plane, wide_radius), pw)));
+    // The level guess from the exponent of width / R_1; 0 where the width is not positive
+    // (level 0 answers: ratio <= 0 or NaN).
+    const F ratio = L::mul(width, field(offsetof(Plane, inv_radius1), pw));
+    const I guess = L::sub_i(L::shr_i<23>(L::as_i(ratio)), L::set1_i(126));
+    const F capped = L::select(L::lt_i(guess, top_i), L::as_f(guess), L::as_f(top_i));
+    I l = L::as_i(L::select(L::ge(ratio, one), capped, L::as_f(zero_i)));
+    const I level0 = L::load_i(b.level0 + p);
+    // The guess stands when it brackets the width (the loops of the one-shaft code would not
+    // move it): radius(l) <= width or l = 0, and radius(l + 1) > width or l = top.
+    auto radius_at = [&](I level) { return L::gather(radius, L::shl_i<kLevelShift>(level)); };
+    F at_top = L::eq_i(l, top_i);
+    F r_lo = radius_at(L::add_i(level0, l));
+    F r_hi = radius_at(
+        L::add_i(level0, L::as_i(L::select(at_top, L::as_f(l), L::as_f(L::add_i(l, one_i))))));
+    const F ok =
+        L::and_(L::or_(L::eq_i(l, zero_i), L::le(r_lo, width)), L::or_(at_top, L::gt(r_hi, width)));
+    const uint32_t chosen = L::bits(met) & L::bits(positive) & ~L::bits(wide);
+    if (const uint32_t moved = chosen & ~L::bits(ok); moved != 0) {
+      alignas(32) int32_t levels[L::kWidth];
+      alignas(32) float widths[L::kWidth];
+      L::store_i(levels, l);
+      L::store(widths, width);
+      for (uint32_t lanes = moved; lanes != 0; lanes &= lanes - 1) {
+        const uint32_t i = lowest_bit(lanes);
+        levels[i] = corrected_level(radius, b.level0[p + i], levels[i], top, widths[i]);
+      }
+      l = L::load_i(levels);
+      at_top = L::eq_i(l, top_i);
+      r_lo = radius_at(L::add_i(level0, l));
+      r_hi = radius_at(
+          L::add_i(level0, L::as_i(L::select(at_top, L::as_f(l), L::as_f(L::add_i(l, one_i))))));
+    }
+    // Level l alone at the top or below the first radius step, else the blend of l and l + 1.
+    const F blend = L::div(L::sub(width, r_lo), L::sub(r_hi, r_lo));
+    const F two = L::and_(positive, L::select(L::or_(at_top, L::le(blend, zero)), zero, all));
+    F kind = L::select(two, L::as_f(L::set1_i(kPairTwo)), L::as_f(L::set1_i(kPairOne)));
+    kind = L::select(wide, L::as_f(L::set1_i(kPairWide)), kind);
+    kind = L::select(met, kind, L::as_f(L::set1_i(kPairMiss)));
+    L::store_i(b.kind + p, L::as_i(kind));
+    L::store_i(b.lo + p, L::add_i(level0, l));
+    L::store(b.u + p, u);
+    L::store(b.v + p, v);
+    L::store(b.width + p, width);
+    L::store(b.blend + p, blend);
+  }
+}
