@@ -86,6 +86,8 @@ struct Sse2Lanes {
   static F lt_i(I a, I b) { return _mm_castsi128_ps(_mm_cmplt_epi32(a, b)); }
   static I as_i(F a) { return _mm_castps_si128(a); }
   static F as_f(I a) { return _mm_castsi128_ps(a); }
+  static I trunc_i(F a) { return _mm_cvttps_epi32(a); }
+  static F to_f(I a) { return _mm_cvtepi32_ps(a); }
   // base[index[i]] in lane i (no gather instruction before AVX2).
   static F gather(const float* base, I index) {
     alignas(16) int32_t k[4];
@@ -138,6 +140,8 @@ struct Avx2Lanes {
   static F lt_i(I a, I b) { return _mm256_castsi256_ps(_mm256_cmpgt_epi32(b, a)); }
   static I as_i(F a) { return _mm256_castps_si256(a); }
   static F as_f(I a) { return _mm256_castsi256_ps(a); }
+  static I trunc_i(F a) { return _mm256_cvttps_epi32(a); }
+  static F to_f(I a) { return _mm256_cvtepi32_ps(a); }
   static F gather(const float* base, I index) { return _mm256_i32gather_ps(base, index, 4); }
 };
 PCSO_INTERNAL_AVX2_END

@@ -1,10 +1,10 @@
 // The candidates of a batch's block (CandidateBlock, query_lanes.h) over the lanes of a
 // wrapper `L` (lanes.h), each lane one (shaft, plane) pair: plane_coverage's steps before its
-// texel lookups (query.cpp), that is the centre line's hit on the plane, the shaft's
-// selecting width there and the level choice, with the plane frames, level radii and shaft
-// data gathered per lane. Included once per instruction set inside a namespace of its own
-// that defines `L` (query_lanes.cpp), after lanes_kernels.h; hence no include guard and no
-// includes, and every function inline.
+// texel loads (query.cpp, sampling.h), that is the centre line's hit on the plane, the shaft's
+// selecting width there, the level choice and the lookups' texel coordinates, with the plane
+// frames, level radii and shaft data gathered per lane. Included once per instruction set inside a
+// namespace of its own that defines `L` (query_lanes.cpp), after lanes_kernels.h; hence no include
+// guard and no includes, and every function inline.
 //
 // Every lane's arithmetic is that of the one-shaft code in the same order (hit_plane,
 // selecting_width, plane_coverage), so each pair gets the same bits and the same choices.
@@ -31,34 +31,45 @@ inline int32_t corrected_level(const float* radius, int32_t level0, int32_t l, i
   return l;
 }
 
-inline void candidate_lookups(const imp_asset& a, uint32_t top_level, bool by_envelope,
-                              CandidateBlock& b, uint32_t n) {
+inline void candidate_lookups(const imp_asset& a, const float* center, uint32_t top_level,
+                              bool by_envelope, const imp_shaft* shafts, CandidateBlock& b,
+                              uint32_t n) {
   using I = L::I;
   constexpr int kPlaneShift = record_shift<Plane>(), kLevelShift = record_shift<Level>();
+  constexpr int kShaftShift = record_shift<imp_shaft>();
   const float* planes = reinterpret_cast<const float*>(a.planes.data());
-  const float* radius =
-      reinterpret_cast<const float*>(a.levels.data()) + offsetof(Level, radius) / sizeof(float);
+  const float* levels = reinterpret_cast<const float*>(a.levels.data());
+  const float* radius = levels + offsetof(Level, radius) / sizeof(float);
   auto field = [&](size_t offset, I plane_word) {
     return L::gather(planes + offset / sizeof(float), plane_word);
   };
   auto frame = [&](I plane_word, int row, int column) {
     return field(offsetof(Plane, frame) + (4 * row + column) * sizeof(float), plane_word);
   };
+  const float* shaft_words = reinterpret_cast<const float*>(shafts);
+  auto shaft_field = [&](size_t offset, I shaft_word) {
+    return L::gather(shaft_words + offset / sizeof(float), shaft_word);
+  };
   const int32_t top = static_cast<int32_t>(top_level);
   const I top_i = L::set1_i(top), zero_i = L::set1_i(0), one_i = L::set1_i(1);
   const F zero = L::zero(), one = L::set1(1.0f), all = L::as_f(L::set1_i(-1));
   for (uint32_t p = 0; p < n; p += L::kWidth) {
-    const I s = L::load_i(b.shaft + p);
+    const I s = L::shl_i<kShaftShift>(L::load_i(b.shaft + p));
     const I pw = L::shl_i<kPlaneShift>(L::load_i(b.plane + p));
     const F dn = L::load(b.dn + p);
-    const F oc[3] = {L::gather(b.ocx, s), L::gather(b.ocy, s), L::gather(b.ocz, s)};
-    const F d[3] = {L::gather(b.dx, s), L::gather(b.dy, s), L::gather(b.dz, s)};
+    F oc[3], d[3];
+    for (int k = 0; k < 3; ++k) {  // oc = origin - centre (ShaftFrame)
+      oc[k] = L::sub(shaft_field(offsetof(imp_shaft, origin) + k * sizeof(float), s),
+                     L::set1(center[k]));
+      d[k] = shaft_field(offsetof(imp_shaft, dir) + k * sizeof(float), s);
+    }
     // hit_plane: t = -dot(oc, n) / dn, inside [t0, t1], off a plane the line is parallel to.
     const F on = L::add(L::add(L::mul(frame(pw, 0, 0), oc[0]), L::mul(frame(pw, 1, 0), oc[1])),
                         L::mul(frame(pw, 2, 0), oc[2]));
     const F t = L::div(L::neg(on), dn);
     const F met = L::and_(L::ge(L::abs(dn), L::set1(1e-8f)),
-                          L::and_(L::ge(t, L::gather(b.t0, s)), L::le(t, L::gather(b.t1, s))));
+                          L::and_(L::ge(t, shaft_field(offsetof(imp_shaft, t0), s)),
+                                  L::le(t, shaft_field(offsetof(imp_shaft, t1), s))));
     F x[3];
     for (int k = 0; k < 3; ++k) x[k] = L::add(oc[k], L::mul(t, d[k]));
     const F u = L::add(L::add(L::mul(frame(pw, 0, 1), x[0]), L::mul(frame(pw, 1, 1), x[1])),
@@ -66,12 +77,15 @@ inline void candidate_lookups(const imp_asset& a, uint32_t top_level, bool by_en
     const F v = L::add(L::add(L::mul(frame(pw, 0, 2), x[0]), L::mul(frame(pw, 1, 2), x[1])),
                        L::mul(frame(pw, 2, 2), x[2]));
     // selecting_width.
-    const F w0 = L::gather(b.w0, s), w1 = L::gather(b.w1, s);
     F width;
     if (by_envelope) {
-      width = L::add(w0, L::mul(w1, t));
+      width = L::add(shaft_field(offsetof(imp_shaft, r0), s),
+                     L::mul(shaft_field(offsetof(imp_shaft, k), s), t));
     } else {
-      const F w2 = L::add(w0, L::mul(t, L::add(w1, L::mul(t, L::gather(b.w2, s)))));
+      const F c2 = shaft_field(offsetof(imp_shaft, c2), s);
+      const F c1 = shaft_field(offsetof(imp_shaft, c1), s);
+      const F w2 =
+          L::add(shaft_field(offsetof(imp_shaft, c0), s), L::mul(t, L::add(c1, L::mul(t, c2))));
       width = L::select(L::gt(w2, zero), L::sqrt(w2), zero);
     }
     const F positive = L::gt(width, zero);
@@ -82,7 +96,7 @@ inline void candidate_lookups(const imp_asset& a, uint32_t top_level, bool by_en
     const I guess = L::sub_i(L::shr_i<23>(L::as_i(ratio)), L::set1_i(126));
     const F capped = L::select(L::lt_i(guess, top_i), L::as_f(guess), L::as_f(top_i));
     I l = L::as_i(L::select(L::ge(ratio, one), capped, L::as_f(zero_i)));
-    const I level0 = L::load_i(b.level0 + p);
+    const I level0 = L::as_i(field(offsetof(Plane, first_level), pw));  // bits of a uint32
     // The guess stands when it brackets the width (the loops of the one-shaft code would not
     // move it): radius(l) <= width or l = 0, and radius(l + 1) > width or l = top.
     auto radius_at = [&](I level) { return L::gather(radius, L::shl_i<kLevelShift>(level)); };
@@ -94,15 +108,16 @@ inline void candidate_lookups(const imp_asset& a, uint32_t top_level, bool by_en
         L::and_(L::or_(L::eq_i(l, zero_i), L::le(r_lo, width)), L::or_(at_top, L::gt(r_hi, width)));
     const uint32_t chosen = L::bits(met) & L::bits(positive) & ~L::bits(wide);
     if (const uint32_t moved = chosen & ~L::bits(ok); moved != 0) {
-      alignas(32) int32_t levels[L::kWidth];
+      alignas(32) int32_t chosen_levels[L::kWidth];
       alignas(32) float widths[L::kWidth];
-      L::store_i(levels, l);
+      L::store_i(chosen_levels, l);
       L::store(widths, width);
       for (uint32_t lanes = moved; lanes != 0; lanes &= lanes - 1) {
         const uint32_t i = lowest_bit(lanes);
-        levels[i] = corrected_level(radius, b.level0[p + i], levels[i], top, widths[i]);
+        const int32_t first = static_cast<int32_t>(a.planes[b.plane[p + i]].first_level);
+        chosen_levels[i] = corrected_level(radius, first, chosen_levels[i], top, widths[i]);
       }
-      l = L::load_i(levels);
+      l = L::load_i(chosen_levels);
       at_top = L::eq_i(l, top_i);
       r_lo = radius_at(L::add_i(level0, l));
       r_hi = radius_at(
@@ -120,5 +135,29 @@ inline void candidate_lookups(const imp_asset& a, uint32_t top_level, bool by_en
     L::store(b.v + p, v);
     L::store(b.width + p, width);
     L::store(b.blend + p, blend);
+    // The lookups' texel coordinates (texel_coordinates, tap_address): level lo, and lo + 1
+    // where the pair blends two (lo again elsewhere, so that every index is a level's).
+    const I lo = L::add_i(level0, l);
+    const I hi = L::as_i(L::select(two, L::as_f(L::add_i(lo, one_i)), L::as_f(lo)));
+    for (int k = 0; k < 2; ++k) {
+      const I word = L::shl_i<kLevelShift>(k == 0 ? lo : hi);
+      auto level_field = [&](size_t offset) {
+        return L::gather(levels + offset / sizeof(float), word);
+      };
+      const F inv = level_field(offsetof(Level, inv_texel));
+      const F fx = L::add(L::mul(u, inv), level_field(offsetof(Level, offset_u)));
+      const F fy = L::add(L::mul(v, inv), level_field(offsetof(Level, offset_v)));
+      const F inside =
+          L::and_(L::and_(L::ge(fx, zero), L::lt(fx, level_field(offsetof(Level, last_x)))),
+                  L::and_(L::ge(fy, zero), L::lt(fy, level_field(offsetof(Level, last_y)))));
+      const I ix = L::trunc_i(fx), iy = L::trunc_i(fy);  // floor where inside
+      L::store(b.fx[k] + p, fx);
+      L::store(b.fy[k] + p, fy);
+      L::store_i(b.ix[k] + p, ix);
+      L::store_i(b.iy[k] + p, iy);
+      L::store(b.ax[k] + p, L::sub(fx, L::to_f(ix)));
+      L::store(b.ay[k] + p, L::sub(fy, L::to_f(iy)));
+      L::store_i(b.interior[k] + p, L::as_i(L::and_(inside, L::as_f(one_i))));
+    }
   }
 }

@@ -557,6 +557,25 @@ class ShaftClassifier {
 };
 
 #if defined(__SSE2__)
+// lookup() (sampling.h) of level `level` from the texel coordinates that the lanes found for
+// lookup k of pair p of the block: the same loads and blend.
+template <uint32_t Encoding>
+PCSO_INTERNAL_ALWAYS_INLINE float block_lookup(const Level& level, const CandidateBlock& b, int k,
+                                               uint32_t p) {
+  if (!b.interior[k][p]) return sample_border<Encoding>(level, b.fx[k][p], b.fy[k][p]);
+  __m128 frac = _mm_setr_ps(0.0f, b.ax[k][p], b.ay[k][p], 0.0f);
+  if constexpr (Encoding == PCSO_ENCODING_BC4) {
+    const __m128 f = _mm_setr_ps(0.0f, b.fx[k][p], b.fy[k][p], 0.0f);
+    return blend_quad<Encoding>(load_quad_bc4(level, f, frac), frac);
+  } else {
+    constexpr uint64_t kBytes = bytes_per_texel<Encoding>();
+    const uint64_t x = static_cast<uint32_t>(b.ix[k][p]), y = static_cast<uint32_t>(b.iy[k][p]);
+    return blend_quad<Encoding>(
+        load_quad<Encoding>(level.texels + (y * level.stride + x) * kBytes, level.stride * kBytes),
+        frac);
+  }
+}
+
 // The batch on the lane paths (SSE2, AVX2), a block of shafts at a time: the first step in
 // lanes (ShaftClassifier), each shaft's candidates flattened into one list of (shaft, plane)
 // pairs, the pairs' plane hits, widths and levels in lanes (candidate_lookups), then the
@@ -597,7 +616,6 @@ void batch_lanes(const imp_asset& a, const QueryParams& q, const imp_shaft* shaf
                          [&](const Plane& plane, float dn) {
                            b.shaft[pairs] = static_cast<int32_t>(slots);
                            b.plane[pairs] = static_cast<int32_t>(&plane - planes);
-                           b.level0[pairs] = static_cast<int32_t>(plane.levels - levels);
                            b.dn[pairs] = dn;
                            weight[pairs] = std::fabs(dn) - offset;
                            sum += weight[pairs];
@@ -610,28 +628,16 @@ void batch_lanes(const imp_asset& a, const QueryParams& q, const imp_shaft* shaf
         continue;
       }
       weight_sum[slots] = sum;
-      const ShaftFrame frame(root, s);
-      b.ocx[slots] = frame.ocx;
-      b.ocy[slots] = frame.ocy;
-      b.ocz[slots] = frame.ocz;
-      b.dx[slots] = s.dir[0];
-      b.dy[slots] = s.dir[1];
-      b.dz[slots] = s.dir[2];
-      b.t0[slots] = s.t0;
-      b.t1[slots] = s.t1;
-      b.w0[slots] = q.level_by_envelope ? s.r0 : s.c0;
-      b.w1[slots] = q.level_by_envelope ? s.k : s.c1;
-      b.w2[slots] = s.c2;
     }
     first_pair[slots] = pairs;
     if (pairs > 0) {
       for (uint32_t p = pairs; p < pairs + B::kPad; ++p) {  // lanes past the last pair
         b.shaft[p] = b.shaft[pairs - 1];
         b.plane[p] = b.plane[pairs - 1];
-        b.level0[p] = b.level0[pairs - 1];
         b.dn[p] = b.dn[pairs - 1];
       }
-      candidate_lookups(q.simd, a, level_count - 1, q.level_by_envelope, b, pairs);
+      candidate_lookups(q.simd, a, root.center, level_count - 1, q.level_by_envelope,
+                        shafts + begin, b, pairs);
     }
     for (uint32_t slot = 0; slot < slots; ++slot) {
       if (first_pair[slot] < first_pair[slot + 1]) {
@@ -640,10 +646,10 @@ void batch_lanes(const imp_asset& a, const QueryParams& q, const imp_shaft* shaf
           const PlanePoint point = _mm_setr_ps(0.0f, b.u[p], b.v[p], 0.0f);
           float coverage = 0.0f;
           switch (b.kind[p]) {
-            case kPairOne: coverage = lookup<Encoding>(levels[b.lo[p]], point); break;
+            case kPairOne: coverage = block_lookup<Encoding>(levels[b.lo[p]], b, 0, p); break;
             case kPairTwo: {
-              const float c_lo = lookup<Encoding>(levels[b.lo[p]], point);
-              const float c_hi = lookup<Encoding>(levels[b.lo[p] + 1], point);
+              const float c_lo = block_lookup<Encoding>(levels[b.lo[p]], b, 0, p);
+              const float c_hi = block_lookup<Encoding>(levels[b.lo[p] + 1], b, 1, p);
               coverage = c_lo + b.blend[p] * (c_hi - c_lo);
               break;
             }

@@ -18,15 +18,17 @@ namespace impostor::detail {
 #if defined(PCSO_INTERNAL_HAVE_LANES)
 namespace sse2 {
 using L = Sse2Lanes;
-#include "lanes_candidates.h"
 #include "lanes_kernels.h"
+// (after the kernels: it uses their F)
+#include "lanes_candidates.h"
 }  // namespace sse2
 
 PCSO_INTERNAL_AVX2_BEGIN
 namespace avx2 {
 using L = Avx2Lanes;
-#include "lanes_candidates.h"
 #include "lanes_kernels.h"
+// (after the kernels: it uses their F)
+#include "lanes_candidates.h"
 }  // namespace avx2
 PCSO_INTERNAL_AVX2_END
 #endif
@@ -95,13 +97,14 @@ bool candidate_lanes_fit(const imp_asset& a) {
          uint64_t{a.levels.size()} * sizeof(Level) / sizeof(float) < kMax;
 }
 
-void candidate_lookups(uint32_t simd, const imp_asset& a, uint32_t top, bool by_envelope,
-                       CandidateBlock& b, uint32_t n) {
+void candidate_lookups(uint32_t simd, const imp_asset& a, const float* center, uint32_t top,
+                       bool by_envelope, const imp_shaft* shafts, CandidateBlock& b, uint32_t n) {
 #if defined(PCSO_INTERNAL_HAVE_LANES)
-  if (simd == IMP_SIMD_AVX2) return avx2::candidate_lookups(a, top, by_envelope, b, n);
-  return sse2::candidate_lookups(a, top, by_envelope, b, n);
+  if (simd == IMP_SIMD_AVX2)
+    return avx2::candidate_lookups(a, center, top, by_envelope, shafts, b, n);
+  return sse2::candidate_lookups(a, center, top, by_envelope, shafts, b, n);
 #else
-  (void)simd, (void)a, (void)top, (void)by_envelope, (void)b, (void)n;
+  (void)simd, (void)a, (void)center, (void)top, (void)by_envelope, (void)shafts, (void)b, (void)n;
 #endif
 }
 

@@ -24,18 +24,12 @@ uint32_t classify_shafts(uint32_t simd, const imp_asset& a, const QueryParams& q
 // of their candidates, flattened into one list so that lanes run over pairs whatever the
 // number of candidates of each shaft. The shafts of a single-node asset only (node 0).
 struct CandidateBlock {
-  static constexpr uint32_t kShafts = 64;
+  static constexpr uint32_t kShafts = 64;  // shafts per block
   static constexpr uint32_t kPairs = 256;  // a shaft enters while at most kChunk pairs would
   static constexpr uint32_t kPad = 8;      // lanes past the last pair (copies of it)
-  // Per shaft of the block: origin - node centre, direction, [t0, t1] and the selecting
-  // width's coefficients (r0, k or c0, c1, c2: imp_level_selection).
-  alignas(32) float ocx[kShafts], ocy[kShafts], ocz[kShafts];
-  alignas(32) float dx[kShafts], dy[kShafts], dz[kShafts];
-  alignas(32) float t0[kShafts], t1[kShafts], w0[kShafts], w1[kShafts], w2[kShafts];
-  // Per pair, filled by the caller: its shaft (index into the arrays above), its plane
-  // (index into imp_asset::planes), the plane's level 0 (index into imp_asset::levels) and
-  // dn = dot(d, n).
-  alignas(32) int32_t shaft[kPairs + kPad], plane[kPairs + kPad], level0[kPairs + kPad];
+  // Per pair, filled by the caller: its shaft (index into the block's shafts), its plane
+  // (index into imp_asset::planes) and dn = dot(d, n).
+  alignas(32) int32_t shaft[kPairs + kPad], plane[kPairs + kPad];
   alignas(32) float dn[kPairs + kPad];
   // Per pair, filled by candidate_lookups: what plane_coverage (query.cpp) would do.
   alignas(32) int32_t kind[kPairs + kPad];  // a PairKind
@@ -43,6 +37,12 @@ struct CandidateBlock {
   alignas(32) float u[kPairs + kPad], v[kPairs + kPad];  // the centre line's hit, plane coords
   alignas(32) float width[kPairs + kPad];                // kWide: the selecting width
   alignas(32) float blend[kPairs + kPad];                // kTwo: (1 - blend) lo + blend (lo + 1)
+  // Per pair and lookup (0: level lo, 1: level lo + 1), the texel coordinates of
+  // sampling.h's lookup: f = (fx, fy), interior (all four taps inside the grid: 1, else 0),
+  // and for interior lookups tap (ix, iy) and the fractions (ax, ay).
+  alignas(32) float fx[2][kPairs + kPad], fy[2][kPairs + kPad];
+  alignas(32) float ax[2][kPairs + kPad], ay[2][kPairs + kPad];
+  alignas(32) int32_t ix[2][kPairs + kPad], iy[2][kPairs + kPad], interior[2][kPairs + kPad];
 };
 
 enum PairKind : int32_t {
@@ -56,13 +56,14 @@ enum PairKind : int32_t {
 // float words of their records, fit the lanes' 32-bit integers.
 bool candidate_lanes_fit(const imp_asset& a);
 
-// For pairs [0, n) of `b` (n <= kPairs; lanes [n, n + kPad) copies of pair n - 1), with
-// `top` the index of the planes' last level and `by_envelope` the level selection: the
-// plane hit, the selecting width and the level choice of plane_coverage (query.cpp),
-// lane_width(simd) pairs at a time, each lane's arithmetic that of the one-shaft code in the
-// same order (the same bits). Precondition: simd is IMP_SIMD_SSE2 or IMP_SIMD_AVX2,
-// candidate_lanes_fit(a).
-void candidate_lookups(uint32_t simd, const imp_asset& a, uint32_t top, bool by_envelope,
-                       CandidateBlock& b, uint32_t n);
+// For pairs [0, n) of `b` (n <= kPairs; lanes [n, n + kPad) copies of pair n - 1), whose
+// shafts are shafts[b.shaft[i]], against the node of centre `center` whose planes' last
+// level is `top`, with `by_envelope` the level selection: the
+// plane hit, the selecting width and the level choice of plane_coverage (query.cpp), and
+// the texel coordinates of its lookups (sampling.h), lane_width(simd) pairs at a time, each lane's
+// arithmetic that of the one-shaft code in the same order (the same bits). Precondition: simd is
+// IMP_SIMD_SSE2 or IMP_SIMD_AVX2, candidate_lanes_fit(a).
+void candidate_lookups(uint32_t simd, const imp_asset& a, const float* center, uint32_t top,
+                       bool by_envelope, const imp_shaft* shafts, CandidateBlock& b, uint32_t n);
 
 }  // namespace impostor::detail
