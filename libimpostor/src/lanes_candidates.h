@@ -139,7 +139,8 @@ inline void candidate_lookups(const imp_asset& a, const float* center, uint32_t 
     // where the pair blends two (lo again elsewhere, so that every index is a level's).
     const I lo = L::add_i(level0, l);
     const I hi = L::as_i(L::select(two, L::as_f(L::add_i(lo, one_i)), L::as_f(lo)));
-    for (int k = 0; k < 2; ++k) {
+    const int lookups = L::bits(two) != 0 ? 2 : 1;
+    for (int k = 0; k < lookups; ++k) {
       const I word = L::shl_i<kLevelShift>(k == 0 ? lo : hi);
       auto level_field = [&](size_t offset) {
         return L::gather(levels + offset / sizeof(float), word);

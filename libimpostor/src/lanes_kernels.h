@@ -33,30 +33,25 @@ PCSO_INTERNAL_ALWAYS_INLINE LaneShafts broadcast(const imp_shaft& s) {
   return out;
 }
 
-// Lane i shaft shafts[i] for i < n, shafts[0] past it (lanes the caller masks off).
+// Lane i shaft shafts[i] for i < n, shafts[0] past it (lanes the caller masks off): each
+// field gathered from the shafts' own records (16 floats each).
 PCSO_INTERNAL_ALWAYS_INLINE LaneShafts transpose(const imp_shaft* shafts, uint32_t n) {
-  alignas(32) float f[10][L::kWidth];
-  for (uint32_t i = 0; i < L::kWidth; ++i) {
-    const imp_shaft& s = shafts[i < n ? i : 0];
-    for (int k = 0; k < 3; ++k) {
-      f[k][i] = s.origin[k];
-      f[3 + k][i] = s.dir[k];
-    }
-    f[6][i] = s.t0;
-    f[7][i] = s.t1;
-    f[8][i] = s.r0;
-    f[9][i] = s.k;
-  }
+  static_assert(sizeof(imp_shaft) == 16 * sizeof(float), "imp_shaft is 16 packed floats");
+  alignas(32) int32_t lane[L::kWidth];
+  for (uint32_t i = 0; i < L::kWidth; ++i) lane[i] = static_cast<int32_t>(i < n ? i : 0) << 4;
+  const L::I index = L::load_i(lane);
+  const float* words = reinterpret_cast<const float*>(shafts);
+  auto field = [&](size_t offset) { return L::gather(words + offset / sizeof(float), index); };
   LaneShafts out;
   for (int k = 0; k < 3; ++k) {
-    out.o[k] = L::load(f[k]);
-    out.d[k] = L::load(f[3 + k]);
+    out.o[k] = field(offsetof(imp_shaft, origin) + k * sizeof(float));
+    out.d[k] = field(offsetof(imp_shaft, dir) + k * sizeof(float));
     out.inv[k] = L::div(L::set1(1.0f), out.d[k]);
   }
-  out.t0 = L::load(f[6]);
-  out.t1 = L::load(f[7]);
-  out.r0 = L::load(f[8]);
-  out.k = L::load(f[9]);
+  out.t0 = field(offsetof(imp_shaft, t0));
+  out.t1 = field(offsetof(imp_shaft, t1));
+  out.r0 = field(offsetof(imp_shaft, r0));
+  out.k = field(offsetof(imp_shaft, k));
   return out;
 }
 

@@ -281,9 +281,15 @@ inline float cutover_weight(float width, float cutover) {
   return width > low ? (width - low) / (cutover - low) : 0.0f;
 }
 
-// [0, 1], NaN -> 0: the last line of defence for hand-made shafts and odd payloads.
+// [0, 1], NaN -> 0: the last line of defence for hand-made shafts and odd payloads. The SSE
+// form is min(max(x, 0), 1) with maxss's NaN rule (its second operand, 0): the same values
+// without a branch.
 inline float clamp01(float x) {
+#if defined(__SSE2__)
+  return _mm_cvtss_f32(_mm_min_ss(_mm_max_ss(_mm_set_ss(x), _mm_setzero_ps()), _mm_set_ss(1.0f)));
+#else
   return x > 0.0f ? (x < 1.0f ? x : 1.0f) : 0.0f;
+#endif
 }
 
 }  // namespace impostor::detail
