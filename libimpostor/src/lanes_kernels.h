@@ -128,13 +128,14 @@ PCSO_INTERNAL_ALWAYS_INLINE uint32_t endpoint_inside_lanes(const LaneBoxes& b, c
 PCSO_INTERNAL_ALWAYS_INLINE void candidate_cells(const imp_asset& a, const QueryParams& q,
                                                  const LaneShafts& s, uint32_t n, uint32_t* cells) {
   const CandidateTable& t = a.candidates;
+  static_assert(kEveryPlane == 0xffffffffu, "-1 in a lane");
   if (!q.auto_threshold || t.side == 0) {
     for (uint32_t i = 0; i < n; ++i) cells[i] = kEveryPlane;
     return;
   }
   const F x = s.d[0], y = s.d[1], z = s.d[2];
-  const uint32_t too_long = L::bits(L::gt(L::add(L::add(L::mul(x, x), L::mul(y, y)), L::mul(z, z)),
-                                          L::set1(kCandidateMaxLength2)));
+  const F too_long = L::gt(L::add(L::add(L::mul(x, x), L::mul(y, y)), L::mul(z, z)),
+                           L::set1(kCandidateMaxLength2));
   const F ax = L::abs(x), ay = L::abs(y), az = L::abs(z);
   // Faces 0, 1, 2 take (major, a1, a2) = (x, y, z), (y, z, x), (z, x, y).
   const F x_major = L::and_(L::ge(ax, ay), L::ge(ax, az)), y_major = L::ge(ay, az);
@@ -142,16 +143,20 @@ PCSO_INTERNAL_ALWAYS_INLINE void candidate_cells(const imp_asset& a, const Query
   const F a1 = L::select(x_major, y, L::select(y_major, z, x));
   const F a2 = L::select(x_major, z, L::select(y_major, x, y));
   const F inv = L::div(L::set1(1.0f), major), one = L::set1(1.0f), half = L::set1(t.half_side);
-  alignas(32) float fu[L::kWidth], fv[L::kWidth];
-  L::store(fu, L::mul(L::add(L::mul(a1, inv), one), half));
-  L::store(fv, L::mul(L::add(L::mul(a2, inv), one), half));
-  const uint32_t x_bits = L::bits(x_major), y_bits = L::bits(y_major);
-  for (uint32_t i = 0; i < n; ++i) {
-    // candidate_cell's face, without a branch: 0 when x is the largest, else 1 or 2.
-    const uint32_t not_x = ~x_bits >> i & 1u, not_y = ~y_bits >> i & 1u;
-    const uint32_t cell = table_cell(t, not_x * (1u + not_y), fu[i], fv[i]);
-    cells[i] = (too_long >> i) & 1u ? kEveryPlane : cell;
-  }
+  const F fu = L::mul(L::add(L::mul(a1, inv), one), half);
+  const F fv = L::mul(L::add(L::mul(a2, inv), one), half);
+  // table_cell in lanes: the clamp to [0, last] is min(max(f, 0), last) with maxps's NaN rule
+  // (NaN -> 0), and the cell (face side + row) side + column is exact in float (tables have
+  // 3 side^2 cells, side at most 32: asset_validate.cpp).
+  const F last = L::set1(t.last), side = L::set1(static_cast<float>(t.side));
+  const F column = L::to_f(L::trunc_i(L::min(L::max(fu, L::zero()), last)));
+  const F row = L::to_f(L::trunc_i(L::min(L::max(fv, L::zero()), last)));
+  // candidate_cell's face, without a branch: 0 when x is the largest, else 1 or 2.
+  const F face = L::select(x_major, L::zero(), L::select(y_major, one, L::set1(2.0f)));
+  const L::I cell = L::trunc_i(L::add(L::mul(L::add(L::mul(face, side), row), side), column));
+  alignas(32) int32_t lanes[L::kWidth];
+  L::store_i(lanes, L::as_i(L::select(too_long, L::as_f(L::set1_i(-1)), L::as_f(cell))));
+  for (uint32_t i = 0; i < n; ++i) cells[i] = static_cast<uint32_t>(lanes[i]);  // -1: kEveryPlane
 }
 
 // cull_and_classify (query.h) for shafts[0, n), n <= kWidth, against the box of `a`:
