@@ -142,7 +142,14 @@ struct Avx2Lanes {
   static F as_f(I a) { return _mm256_castsi256_ps(a); }
   static I trunc_i(F a) { return _mm256_cvttps_epi32(a); }
   static F to_f(I a) { return _mm256_cvtepi32_ps(a); }
-  static F gather(const float* base, I index) { return _mm256_i32gather_ps(base, index, 4); }
+  // Eight loads, not vgatherdps: on the CPUs we measured (docs/results.md) the gather
+  // instruction took longer than the loads it replaces.
+  static F gather(const float* base, I index) {
+    alignas(32) int32_t k[8];
+    store_i(k, index);
+    return _mm256_setr_ps(base[k[0]], base[k[1]], base[k[2]], base[k[3]], base[k[4]], base[k[5]],
+                          base[k[6]], base[k[7]]);
+  }
 };
 PCSO_INTERNAL_AVX2_END
 #endif
