@@ -610,8 +610,9 @@ TEST(RuntimeBaked, EndpointInsideFlagFollowsTheGrownBoxAtBothEnds) {
 // path must give the scalar path's bits, values and flags, for every encoding, kind and
 // plane set (with and without the candidate table), with shafts that the lane kernels treat
 // apart: axis-parallel directions, directions the table does not serve, ends inside or on
-// the box, short shafts, shafts that miss, and batch lengths that leave a partial block. Scenes too
-// (their leaves test four instance boxes at once).
+// the box, short shafts, shafts that miss, shafts wider than the pyramid, and batch lengths that
+// leave a partial block; hierarchical assets, the level chosen by the envelope and an explicit
+// threshold too. Scenes too (their leaves test four instance boxes at once).
 TEST(RuntimeBaked, EverySimdPathAnswersExactlyLikeTheScalarOne) {
   std::mt19937 rng(11);
   std::uniform_real_distribution<float> unit(-1.0f, 1.0f), radius(0.0f, 0.6f);
@@ -629,7 +630,12 @@ TEST(RuntimeBaked, EverySimdPathAnswersExactlyLikeTheScalarOne) {
     switch (i % 3) {
       case 0: shafts.push_back(impostor::Shaft::point_to_point(a, b)); break;
       case 1: shafts.push_back(impostor::Shaft::point_to_sphere(a, b, radius(rng))); break;
-      default: shafts.push_back(impostor::Shaft::sphere_to_sphere(a, radius(rng), b, radius(rng)));
+      default: {
+        const float ra = radius(rng), rb = radius(rng);
+        const bool wide = i % 23 == 2;  // wider than the pyramid's top level
+        shafts.push_back(
+            impostor::Shaft::sphere_to_sphere(a, wide ? 2.5f : ra, b, wide ? 2.5f : rb));
+      }
     }
     if (i % 17 == 0) {  // |d| = 1.0005, within the invariant, too long for the candidate table
       for (float& x : shafts.back().dir) x *= 1.0005f;
@@ -644,51 +650,85 @@ TEST(RuntimeBaked, EverySimdPathAnswersExactlyLikeTheScalarOne) {
   }
   std::vector<imp_shaft> cone_first(by_kind.begin() + 167, by_kind.end());
 
-  auto answers = [](auto& object, const std::vector<imp_shaft>& set, uint32_t simd) {
+  // Configurations that take the lanes' other branches: the level chosen by the envelope,
+  // and an explicit threshold (every plane scanned) with the paper's weights.
+  auto answers = [](auto& object, const std::vector<imp_shaft>& set, uint32_t simd,
+                    int variant = 0) {
     imp_query_config config = imp_query_config_default();
     config.simd = simd;
+    if (variant == 1) config.level_selection = IMP_LEVEL_BY_ENVELOPE;
+    if (variant == 2) {
+      config.similarity_threshold = 0.9f;
+      config.weighting = IMP_WEIGHT_SIMILARITY;
+    }
     std::vector<float> values(set.size());
     std::vector<uint32_t> flags(set.size());
     object.query_batch(set, values.data(), flags.data(), &config);
     return std::make_pair(values, flags);
   };
+  struct Bake {
+    uint32_t planes, encoding, leaf_triangles;  // leaf_triangles > 0: a hierarchical asset
+  };
+  std::vector<Bake> bakes;
   for (uint32_t planes : {16u, 144u}) {
     for (uint32_t encoding : {PCSO_ENCODING_UNORM8, PCSO_ENCODING_UNORM16, PCSO_ENCODING_HALF,
-                              PCSO_ENCODING_FLOAT, PCSO_ENCODING_BC4}) {
-      pcso::BakeSettings settings;
-      settings.planes = planes;
-      settings.resolution = 32;
-      settings.encoding = encoding;
-      const std::vector<uint8_t> bytes = pcso::bake_impostor(boxes(), settings);
-      const impostor::Asset asset = impostor::Asset::open_memory(bytes.data(), bytes.size());
-      impostor::Scene scene;
-      for (int k = 0; k < 9; ++k) {  // overlapping instances: leaves of several
-        scene.add(asset, similarity(0.5 + 0.1 * k, {0, 0, 1}, 0.7 * k,
-                                    {0.4 * (k % 3) - 0.4, 0.4 * (k / 3) - 0.4, 0}));
-      }
-      scene.commit();
-      for (const std::vector<imp_shaft>* set : {&shafts, &by_kind, &cone_first}) {
-        for (size_t length : {set->size(), size_t{1}, size_t{5}, size_t{13}}) {
-          const std::vector<imp_shaft> batch(set->begin(),
-                                             set->begin() + static_cast<ptrdiff_t>(length));
-          const auto scalar = answers(asset, batch, IMP_SIMD_SCALAR);
-          const auto scene_scalar = answers(scene, batch, IMP_SIMD_SCALAR);
-          int met = 0;
-          for (uint32_t i = 0; i < batch.size(); ++i)
-            met += (scalar.second[i] & IMP_FLAG_CULLED) == 0 && scalar.first[i] < 1.0f;
-          if (length == set->size()) {
-            EXPECT_GT(met, 50) << "the set should reach the occluders";
+                              PCSO_ENCODING_FLOAT, PCSO_ENCODING_BC4})
+      bakes.push_back({planes, encoding, 0});
+  }
+  bakes.push_back({16, PCSO_ENCODING_UNORM8, 6});
+  bakes.push_back({16, PCSO_ENCODING_BC4, 6});
+  for (const Bake& bake : bakes) {
+    const uint32_t planes = bake.planes, encoding = bake.encoding;
+    pcso::BakeSettings settings;
+    settings.planes = planes;
+    settings.resolution = 32;
+    settings.encoding = encoding;
+    settings.leaf_triangles = bake.leaf_triangles;
+    const std::vector<uint8_t> bytes = pcso::bake_impostor(boxes(), settings);
+    const impostor::Asset asset = impostor::Asset::open_memory(bytes.data(), bytes.size());
+    impostor::Scene scene;
+    for (int k = 0; k < 9; ++k) {  // overlapping instances: leaves of several
+      scene.add(asset, similarity(0.5 + 0.1 * k, {0, 0, 1}, 0.7 * k,
+                                  {0.4 * (k % 3) - 0.4, 0.4 * (k / 3) - 0.4, 0}));
+    }
+    scene.commit();
+    for (const std::vector<imp_shaft>* set : {&shafts, &by_kind, &cone_first}) {
+      for (size_t length : {set->size(), size_t{1}, size_t{5}, size_t{13}}) {
+        const std::vector<imp_shaft> batch(set->begin(),
+                                           set->begin() + static_cast<ptrdiff_t>(length));
+        const auto scalar = answers(asset, batch, IMP_SIMD_SCALAR);
+        const auto scene_scalar = answers(scene, batch, IMP_SIMD_SCALAR);
+        int met = 0;
+        for (uint32_t i = 0; i < batch.size(); ++i)
+          met += (scalar.second[i] & IMP_FLAG_CULLED) == 0 && scalar.first[i] < 1.0f;
+        if (length == set->size()) {
+          EXPECT_GT(met, 50) << "the set should reach the occluders";
+          EXPECT_TRUE(std::any_of(scalar.second.begin(), scalar.second.end(), [](uint32_t f) {
+            return (f & IMP_FLAG_WIDER_THAN_PYRAMID) != 0;
+          })) << "the set should hold shafts wider than the pyramid";
+        }
+        for (uint32_t simd : {IMP_SIMD_SSE2, IMP_SIMD_AVX2, IMP_SIMD_AUTO}) {
+          const auto lanes = answers(asset, batch, simd);
+          const auto scene_lanes = answers(scene, batch, simd);
+          for (size_t i = 0; i < batch.size(); ++i) {
+            ASSERT_EQ(lanes.first[i], scalar.first[i])
+                << planes << " planes, encoding " << encoding << ", simd " << simd << ", " << i;
+            ASSERT_EQ(lanes.second[i], scalar.second[i])
+                << planes << " planes, encoding " << encoding << ", simd " << simd << ", " << i;
+            ASSERT_EQ(scene_lanes.first[i], scene_scalar.first[i]) << "scene, simd " << simd;
+            ASSERT_EQ(scene_lanes.second[i], scene_scalar.second[i]) << "scene, simd " << simd;
           }
-          for (uint32_t simd : {IMP_SIMD_SSE2, IMP_SIMD_AVX2, IMP_SIMD_AUTO}) {
-            const auto lanes = answers(asset, batch, simd);
-            const auto scene_lanes = answers(scene, batch, simd);
+        }
+        if (length != set->size()) continue;
+        for (int variant : {1, 2}) {
+          const auto variant_scalar = answers(asset, batch, IMP_SIMD_SCALAR, variant);
+          for (uint32_t simd : {IMP_SIMD_SSE2, IMP_SIMD_AVX2}) {
+            const auto lanes = answers(asset, batch, simd, variant);
             for (size_t i = 0; i < batch.size(); ++i) {
-              ASSERT_EQ(lanes.first[i], scalar.first[i])
-                  << planes << " planes, encoding " << encoding << ", simd " << simd << ", " << i;
-              ASSERT_EQ(lanes.second[i], scalar.second[i])
-                  << planes << " planes, encoding " << encoding << ", simd " << simd << ", " << i;
-              ASSERT_EQ(scene_lanes.first[i], scene_scalar.first[i]) << "scene, simd " << simd;
-              ASSERT_EQ(scene_lanes.second[i], scene_scalar.second[i]) << "scene, simd " << simd;
+              ASSERT_EQ(lanes.first[i], variant_scalar.first[i])
+                  << planes << " planes, encoding " << encoding << ", variant " << variant;
+              ASSERT_EQ(lanes.second[i], variant_scalar.second[i])
+                  << planes << " planes, encoding " << encoding << ", variant " << variant;
             }
           }
         }
