@@ -4,7 +4,8 @@
 // scalar code, lane by lane (min and max with the SSE semantics: min(a, b) = a < b ? a : b,
 // max(a, b) = a > b ? a : b), and none fuses a multiply with an add, so a kernel gives every
 // lane the bits the one-shaft code gives it. Integer lanes (I) carry indices and exponent
-// bits; gather(base, index) reads base[index] per lane (AVX2's gather, four loads on SSE2).
+// bits; gather(base, index) reads base[index] per lane (one load per lane), gather4 the four
+// floats from there (one load per lane and a transpose).
 //
 // The AVX2 wrapper is compiled for AVX2 inside a target region; its functions may only be
 // called from code of the same region (query_lanes.cpp includes the kernels once per
@@ -94,6 +95,17 @@ struct Sse2Lanes {
     store_i(k, index);
     return _mm_setr_ps(base[k[0]], base[k[1]], base[k[2]], base[k[3]]);
   }
+  // base[index[i] + j] in lane i of out[j], j < 4: four neighbouring fields of each lane's
+  // record, one load per lane and a transpose.
+  static void gather4(const float* base, I index, F (&out)[4]) {
+    alignas(16) int32_t k[4];
+    store_i(k, index);
+    out[0] = _mm_loadu_ps(base + k[0]);
+    out[1] = _mm_loadu_ps(base + k[1]);
+    out[2] = _mm_loadu_ps(base + k[2]);
+    out[3] = _mm_loadu_ps(base + k[3]);
+    _MM_TRANSPOSE4_PS(out[0], out[1], out[2], out[3]);
+  }
 };
 
 PCSO_INTERNAL_AVX2_BEGIN
@@ -149,6 +161,22 @@ struct Avx2Lanes {
     store_i(k, index);
     return _mm256_setr_ps(base[k[0]], base[k[1]], base[k[2]], base[k[3]], base[k[4]], base[k[5]],
                           base[k[6]], base[k[7]]);
+  }
+  static void gather4(const float* base, I index, F (&out)[4]) {
+    alignas(32) int32_t k[8];
+    store_i(k, index);
+    F r[4];  // lanes i (low half) and i + 4 (high half) of the records
+    for (int i = 0; i < 4; ++i) {
+      r[i] = _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(base + k[i])),
+                                  _mm_loadu_ps(base + k[i + 4]), 1);
+    }
+    // A 4 x 4 transpose in each half.
+    const F t0 = _mm256_unpacklo_ps(r[0], r[1]), t1 = _mm256_unpackhi_ps(r[0], r[1]);
+    const F t2 = _mm256_unpacklo_ps(r[2], r[3]), t3 = _mm256_unpackhi_ps(r[2], r[3]);
+    out[0] = _mm256_shuffle_ps(t0, t2, _MM_SHUFFLE(1, 0, 1, 0));
+    out[1] = _mm256_shuffle_ps(t0, t2, _MM_SHUFFLE(3, 2, 3, 2));
+    out[2] = _mm256_shuffle_ps(t1, t3, _MM_SHUFFLE(1, 0, 1, 0));
+    out[3] = _mm256_shuffle_ps(t1, t3, _MM_SHUFFLE(3, 2, 3, 2));
   }
 };
 PCSO_INTERNAL_AVX2_END

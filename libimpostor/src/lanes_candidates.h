@@ -43,13 +43,27 @@ inline void candidate_lookups(const imp_asset& a, const float* center, uint32_t 
   auto field = [&](size_t offset, I plane_word) {
     return L::gather(planes + offset / sizeof(float), plane_word);
   };
-  auto frame = [&](I plane_word, int row, int column) {
-    return field(offsetof(Plane, frame) + (4 * row + column) * sizeof(float), plane_word);
-  };
   const float* shaft_words = reinterpret_cast<const float*>(shafts);
   auto shaft_field = [&](size_t offset, I shaft_word) {
     return L::gather(shaft_words + offset / sizeof(float), shaft_word);
   };
+  // Neighbouring fields read four at a time (gather4).
+  auto four = [](const float* base, size_t offset, I word, F(&out)[4]) {
+    L::gather4(base + offset / sizeof(float), word, out);
+  };
+  static_assert(offsetof(imp_shaft, dir) == 3 * sizeof(float) &&
+                    offsetof(imp_shaft, t0) == 6 * sizeof(float) &&
+                    offsetof(imp_shaft, t1) == 7 * sizeof(float) &&
+                    offsetof(imp_shaft, k) == 9 * sizeof(float) &&
+                    offsetof(imp_shaft, c0) == 10 * sizeof(float) &&
+                    offsetof(imp_shaft, c1) == 11 * sizeof(float),
+                "imp_shaft's fields in the order the rows below read them");
+  static_assert(offsetof(Plane, wide_radius) == offsetof(Plane, inv_radius1) + sizeof(float),
+                "Plane: inv_radius1, wide_radius");
+  static_assert(offsetof(Level, offset_u) == offsetof(Level, inv_texel) + sizeof(float) &&
+                    offsetof(Level, offset_v) == offsetof(Level, inv_texel) + 2 * sizeof(float) &&
+                    offsetof(Level, last_x) == offsetof(Level, inv_texel) + 3 * sizeof(float),
+                "Level: inv_texel, offset_u, offset_v, last_x");
   const int32_t top = static_cast<int32_t>(top_level);
   const I top_i = L::set1_i(top), zero_i = L::set1_i(0), one_i = L::set1_i(1);
   const F zero = L::zero(), one = L::set1(1.0f), all = L::as_f(L::set1_i(-1));
@@ -57,42 +71,45 @@ inline void candidate_lookups(const imp_asset& a, const float* center, uint32_t 
     const I s = L::shl_i<kShaftShift>(L::load_i(b.shaft + p));
     const I pw = L::shl_i<kPlaneShift>(L::load_i(b.plane + p));
     const F dn = L::load(b.dn + p);
-    F oc[3], d[3];
-    for (int k = 0; k < 3; ++k) {  // oc = origin - centre (ShaftFrame)
-      oc[k] = L::sub(shaft_field(offsetof(imp_shaft, origin) + k * sizeof(float), s),
-                     L::set1(center[k]));
-      d[k] = shaft_field(offsetof(imp_shaft, dir) + k * sizeof(float), s);
+    F row0[4], row1[4], row2[4];  // (o0, o1, o2, d0), (d1, d2, t0, t1), (r0, k, c0, c1)
+    four(shaft_words, 0, s, row0);
+    four(shaft_words, 4 * sizeof(float), s, row1);
+    F oc[3];
+    for (int k = 0; k < 3; ++k) oc[k] = L::sub(row0[k], L::set1(center[k]));  // ShaftFrame
+    const F d[3] = {row0[3], row1[0], row1[1]};
+    F frame[3][4];  // frame[row][column] of each lane's plane
+    for (int row = 0; row < 3; ++row) {
+      four(planes, offsetof(Plane, frame) + 4 * row * sizeof(float), pw, frame[row]);
     }
     // hit_plane: t = -dot(oc, n) / dn, inside [t0, t1], off a plane the line is parallel to.
-    const F on = L::add(L::add(L::mul(frame(pw, 0, 0), oc[0]), L::mul(frame(pw, 1, 0), oc[1])),
-                        L::mul(frame(pw, 2, 0), oc[2]));
+    const F on = L::add(L::add(L::mul(frame[0][0], oc[0]), L::mul(frame[1][0], oc[1])),
+                        L::mul(frame[2][0], oc[2]));
     const F t = L::div(L::neg(on), dn);
-    const F met = L::and_(L::ge(L::abs(dn), L::set1(1e-8f)),
-                          L::and_(L::ge(t, shaft_field(offsetof(imp_shaft, t0), s)),
-                                  L::le(t, shaft_field(offsetof(imp_shaft, t1), s))));
+    const F met =
+        L::and_(L::ge(L::abs(dn), L::set1(1e-8f)), L::and_(L::ge(t, row1[2]), L::le(t, row1[3])));
     F x[3];
     for (int k = 0; k < 3; ++k) x[k] = L::add(oc[k], L::mul(t, d[k]));
-    const F u = L::add(L::add(L::mul(frame(pw, 0, 1), x[0]), L::mul(frame(pw, 1, 1), x[1])),
-                       L::mul(frame(pw, 2, 1), x[2]));
-    const F v = L::add(L::add(L::mul(frame(pw, 0, 2), x[0]), L::mul(frame(pw, 1, 2), x[1])),
-                       L::mul(frame(pw, 2, 2), x[2]));
+    const F u = L::add(L::add(L::mul(frame[0][1], x[0]), L::mul(frame[1][1], x[1])),
+                       L::mul(frame[2][1], x[2]));
+    const F v = L::add(L::add(L::mul(frame[0][2], x[0]), L::mul(frame[1][2], x[1])),
+                       L::mul(frame[2][2], x[2]));
     // selecting_width.
+    four(shaft_words, offsetof(imp_shaft, r0), s, row2);
     F width;
     if (by_envelope) {
-      width = L::add(shaft_field(offsetof(imp_shaft, r0), s),
-                     L::mul(shaft_field(offsetof(imp_shaft, k), s), t));
+      width = L::add(row2[0], L::mul(row2[1], t));
     } else {
       const F c2 = shaft_field(offsetof(imp_shaft, c2), s);
-      const F c1 = shaft_field(offsetof(imp_shaft, c1), s);
-      const F w2 =
-          L::add(shaft_field(offsetof(imp_shaft, c0), s), L::mul(t, L::add(c1, L::mul(t, c2))));
+      const F w2 = L::add(row2[2], L::mul(t, L::add(row2[3], L::mul(t, c2))));
       width = L::select(L::gt(w2, zero), L::sqrt(w2), zero);
     }
+    F radii[4];  // inv_radius1, wide_radius, ...
+    four(planes, offsetof(Plane, inv_radius1), pw, radii);
     const F positive = L::gt(width, zero);
-    const F wide = L::and_(positive, L::gt(width, field(offsetof(Plane, wide_radius), pw)));
+    const F wide = L::and_(positive, L::gt(width, radii[1]));
     // The level guess from the exponent of width / R_1; 0 where the width is not positive
     // (level 0 answers: ratio <= 0 or NaN).
-    const F ratio = L::mul(width, field(offsetof(Plane, inv_radius1), pw));
+    const F ratio = L::mul(width, radii[0]);
     const I guess = L::sub_i(L::shr_i<23>(L::as_i(ratio)), L::set1_i(126));
     const F capped = L::select(L::lt_i(guess, top_i), L::as_f(guess), L::as_f(top_i));
     I l = L::as_i(L::select(L::ge(ratio, one), capped, L::as_f(zero_i)));
@@ -142,15 +159,13 @@ inline void candidate_lookups(const imp_asset& a, const float* center, uint32_t 
     const int lookups = L::bits(two) != 0 ? 2 : 1;
     for (int k = 0; k < lookups; ++k) {
       const I word = L::shl_i<kLevelShift>(k == 0 ? lo : hi);
-      auto level_field = [&](size_t offset) {
-        return L::gather(levels + offset / sizeof(float), word);
-      };
-      const F inv = level_field(offsetof(Level, inv_texel));
-      const F fx = L::add(L::mul(u, inv), level_field(offsetof(Level, offset_u)));
-      const F fy = L::add(L::mul(v, inv), level_field(offsetof(Level, offset_v)));
-      const F inside =
-          L::and_(L::and_(L::ge(fx, zero), L::lt(fx, level_field(offsetof(Level, last_x)))),
-                  L::and_(L::ge(fy, zero), L::lt(fy, level_field(offsetof(Level, last_y)))));
+      F mapping[4];  // inv_texel, offset_u, offset_v, last_x
+      four(levels, offsetof(Level, inv_texel), word, mapping);
+      const F last_y = L::gather(levels + offsetof(Level, last_y) / sizeof(float), word);
+      const F fx = L::add(L::mul(u, mapping[0]), mapping[1]);
+      const F fy = L::add(L::mul(v, mapping[0]), mapping[2]);
+      const F inside = L::and_(L::and_(L::ge(fx, zero), L::lt(fx, mapping[3])),
+                               L::and_(L::ge(fy, zero), L::lt(fy, last_y)));
       const I ix = L::trunc_i(fx), iy = L::trunc_i(fy);  // floor where inside
       L::store(b.fx[k] + p, fx);
       L::store(b.fy[k] + p, fy);
