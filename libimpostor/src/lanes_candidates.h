@@ -51,13 +51,6 @@ inline void candidate_lookups(const imp_asset& a, const float* center, uint32_t 
   auto four = [](const float* base, size_t offset, I word, F(&out)[4]) {
     L::gather4(base + offset / sizeof(float), word, out);
   };
-  static_assert(offsetof(imp_shaft, dir) == 3 * sizeof(float) &&
-                    offsetof(imp_shaft, t0) == 6 * sizeof(float) &&
-                    offsetof(imp_shaft, t1) == 7 * sizeof(float) &&
-                    offsetof(imp_shaft, k) == 9 * sizeof(float) &&
-                    offsetof(imp_shaft, c0) == 10 * sizeof(float) &&
-                    offsetof(imp_shaft, c1) == 11 * sizeof(float),
-                "imp_shaft's fields in the order the rows below read them");
   static_assert(offsetof(Plane, wide_radius) == offsetof(Plane, inv_radius1) + sizeof(float),
                 "Plane: inv_radius1, wide_radius");
   static_assert(offsetof(Level, offset_u) == offsetof(Level, inv_texel) + sizeof(float) &&
@@ -71,7 +64,7 @@ inline void candidate_lookups(const imp_asset& a, const float* center, uint32_t 
     const I s = L::shl_i<kShaftShift>(L::load_i(b.shaft + p));
     const I pw = L::shl_i<kPlaneShift>(L::load_i(b.plane + p));
     const F dn = L::load(b.dn + p);
-    F row0[4], row1[4], row2[4];  // (o0, o1, o2, d0), (d1, d2, t0, t1), (r0, k, c0, c1)
+    F row0[4], row1[4], row2[4];  // the rows of transpose (lanes_kernels.h)
     four(shaft_words, 0, s, row0);
     four(shaft_words, 4 * sizeof(float), s, row1);
     F oc[3];

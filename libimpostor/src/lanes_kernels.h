@@ -41,17 +41,27 @@ PCSO_INTERNAL_ALWAYS_INLINE LaneShafts transpose(const imp_shaft* shafts, uint32
   for (uint32_t i = 0; i < L::kWidth; ++i) lane[i] = static_cast<int32_t>(i < n ? i : 0) << 4;
   const L::I index = L::load_i(lane);
   const float* words = reinterpret_cast<const float*>(shafts);
-  auto field = [&](size_t offset) { return L::gather(words + offset / sizeof(float), index); };
+  // Rows (o0, o1, o2, d0), (d1, d2, t0, t1), (r0, k, c0, c1) of the records.
+  static_assert(offsetof(imp_shaft, dir) == 3 * sizeof(float) &&
+                    offsetof(imp_shaft, t0) == 6 * sizeof(float) &&
+                    offsetof(imp_shaft, t1) == 7 * sizeof(float) &&
+                    offsetof(imp_shaft, k) == 9 * sizeof(float) &&
+                    offsetof(imp_shaft, c0) == 10 * sizeof(float) &&
+                    offsetof(imp_shaft, c1) == 11 * sizeof(float),
+                "imp_shaft's fields in the order these rows");
+  F row[3][4];
+  for (int r = 0; r < 3; ++r) L::gather4(words + 4 * r, index, row[r]);
   LaneShafts out;
+  const F d[3] = {row[0][3], row[1][0], row[1][1]};
   for (int k = 0; k < 3; ++k) {
-    out.o[k] = field(offsetof(imp_shaft, origin) + k * sizeof(float));
-    out.d[k] = field(offsetof(imp_shaft, dir) + k * sizeof(float));
+    out.o[k] = row[0][k];
+    out.d[k] = d[k];
     out.inv[k] = L::div(L::set1(1.0f), out.d[k]);
   }
-  out.t0 = field(offsetof(imp_shaft, t0));
-  out.t1 = field(offsetof(imp_shaft, t1));
-  out.r0 = field(offsetof(imp_shaft, r0));
-  out.k = field(offsetof(imp_shaft, k));
+  out.t0 = row[1][2];
+  out.t1 = row[1][3];
+  out.r0 = row[2][0];
+  out.k = row[2][1];
   return out;
 }
 
