@@ -33,13 +33,15 @@ struct CandidateBlock {
   alignas(32) float dn[kPairs + kPad];
   // Per pair, filled by candidate_lookups: what plane_coverage (query.cpp) would do.
   alignas(32) int32_t kind[kPairs + kPad];  // a PairKind
-  alignas(32) int32_t lo[kPairs + kPad];    // kOne, kTwo: the (first) level, imp_asset::levels
+  alignas(
+      32) int32_t lo[kPairs + kPad];  // kPairOne, kPairTwo: the (first) level, imp_asset::levels
   alignas(32) float u[kPairs + kPad], v[kPairs + kPad];  // the centre line's hit, plane coords
-  alignas(32) float width[kPairs + kPad];                // kWide: the selecting width
-  alignas(32) float blend[kPairs + kPad];                // kTwo: (1 - blend) lo + blend (lo + 1)
+  alignas(32) float width[kPairs + kPad];                // kPairWide: the selecting width
+  alignas(32) float blend[kPairs + kPad];  // kPairTwo: (1 - blend) lo + blend (lo + 1)
   // Per pair and lookup (0: level lo, 1: level lo + 1), the texel coordinates of
   // sampling.h's lookup: f = (fx, fy), interior (all four taps inside the grid: 1, else 0),
-  // and for interior lookups tap (ix, iy) and the fractions (ax, ay).
+  // and for interior lookups tap (ix, iy) and the fractions (ax, ay). Lookup 1 is written
+  // only for the lane groups where some pair blends two levels.
   alignas(32) float fx[2][kPairs + kPad], fy[2][kPairs + kPad];
   alignas(32) float ax[2][kPairs + kPad], ay[2][kPairs + kPad];
   alignas(32) int32_t ix[2][kPairs + kPad], iy[2][kPairs + kPad], interior[2][kPairs + kPad];
