@@ -621,8 +621,10 @@ void batch_lanes(const imp_asset& a, const QueryParams& q, const imp_shaft* shaf
                            sum += weight[pairs];
                            ++pairs;
                          });
+      // No weight (candidates at the threshold only, or none): the fallback answers, but the
+      // candidates' pairs stay, for the flags their coverage sets (the wide rule's), as in
+      // the one-shaft code.
       if (!(sum > 0.0f)) {
-        pairs = first_pair[slots];
         occ[slots] =
             fallback_occlusion<Encoding>(a, root, q, s, ShaftFrame(root, s), shaft_flags[slots]);
         continue;
@@ -661,7 +663,7 @@ void batch_lanes(const imp_asset& a, const QueryParams& q, const imp_shaft* shaf
           }
           weighted += weight[p] * coverage;
         }
-        occ[slot] = clamp01(weighted / weight_sum[slot]);
+        if (weight_sum[slot] > 0.0f) occ[slot] = clamp01(weighted / weight_sum[slot]);
       }
       visibility[begin + slot] = clamp01(1.0f - occ[slot]);
       if (flags != nullptr) flags[begin + slot] = shaft_flags[slot];
