@@ -686,6 +686,9 @@ TEST(RuntimeBaked, EverySimdPathAnswersExactlyLikeTheScalarOne) {
     settings.leaf_triangles = bake.leaf_triangles;
     const std::vector<uint8_t> bytes = pcso::bake_impostor(boxes(), settings);
     const impostor::Asset asset = impostor::Asset::open_memory(bytes.data(), bytes.size());
+    if (bake.leaf_triangles > 0) {
+      ASSERT_GT(asset.node_count(), 1u) << "a hierarchical asset";
+    }
     impostor::Scene scene;
     for (int k = 0; k < 9; ++k) {  // overlapping instances: leaves of several
       scene.add(asset, similarity(0.5 + 0.1 * k, {0, 0, 1}, 0.7 * k,
