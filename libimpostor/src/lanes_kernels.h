@@ -33,30 +33,35 @@ PCSO_INTERNAL_ALWAYS_INLINE LaneShafts broadcast(const imp_shaft& s) {
   return out;
 }
 
-// Lane i shaft shafts[i] for i < n, shafts[0] past it (lanes the caller masks off).
+// Lane i shaft shafts[i] for i < n, shafts[0] past it (lanes the caller masks off): each
+// field gathered from the shafts' own records (16 floats each).
 PCSO_INTERNAL_ALWAYS_INLINE LaneShafts transpose(const imp_shaft* shafts, uint32_t n) {
-  alignas(32) float f[10][L::kWidth];
-  for (uint32_t i = 0; i < L::kWidth; ++i) {
-    const imp_shaft& s = shafts[i < n ? i : 0];
-    for (int k = 0; k < 3; ++k) {
-      f[k][i] = s.origin[k];
-      f[3 + k][i] = s.dir[k];
-    }
-    f[6][i] = s.t0;
-    f[7][i] = s.t1;
-    f[8][i] = s.r0;
-    f[9][i] = s.k;
-  }
+  static_assert(sizeof(imp_shaft) == 16 * sizeof(float), "imp_shaft is 16 packed floats");
+  alignas(32) int32_t lane[L::kWidth];
+  for (uint32_t i = 0; i < L::kWidth; ++i) lane[i] = static_cast<int32_t>(i < n ? i : 0) << 4;
+  const L::I index = L::load_i(lane);
+  const float* words = reinterpret_cast<const float*>(shafts);
+  // Rows (o0, o1, o2, d0), (d1, d2, t0, t1), (r0, k, c0, c1) of the records.
+  static_assert(offsetof(imp_shaft, dir) == 3 * sizeof(float) &&
+                    offsetof(imp_shaft, t0) == 6 * sizeof(float) &&
+                    offsetof(imp_shaft, t1) == 7 * sizeof(float) &&
+                    offsetof(imp_shaft, k) == 9 * sizeof(float) &&
+                    offsetof(imp_shaft, c0) == 10 * sizeof(float) &&
+                    offsetof(imp_shaft, c1) == 11 * sizeof(float),
+                "imp_shaft's fields in the order these rows");
+  F row[3][4];
+  for (int r = 0; r < 3; ++r) L::gather4(words + 4 * r, index, row[r]);
   LaneShafts out;
+  const F d[3] = {row[0][3], row[1][0], row[1][1]};
   for (int k = 0; k < 3; ++k) {
-    out.o[k] = L::load(f[k]);
-    out.d[k] = L::load(f[3 + k]);
+    out.o[k] = row[0][k];
+    out.d[k] = d[k];
     out.inv[k] = L::div(L::set1(1.0f), out.d[k]);
   }
-  out.t0 = L::load(f[6]);
-  out.t1 = L::load(f[7]);
-  out.r0 = L::load(f[8]);
-  out.k = L::load(f[9]);
+  out.t0 = row[1][2];
+  out.t1 = row[1][3];
+  out.r0 = row[2][0];
+  out.k = row[2][1];
   return out;
 }
 
@@ -149,13 +154,14 @@ PCSO_INTERNAL_ALWAYS_INLINE uint32_t endpoint_inside_lanes(const LaneBoxes& b, c
 PCSO_INTERNAL_ALWAYS_INLINE void candidate_cells(const imp_asset& a, const QueryParams& q,
                                                  const LaneShafts& s, uint32_t n, uint32_t* cells) {
   const CandidateTable& t = a.candidates;
+  static_assert(kEveryPlane == 0xffffffffu, "-1 in a lane");
   if (!q.auto_threshold || t.side == 0) {
     for (uint32_t i = 0; i < n; ++i) cells[i] = kEveryPlane;
     return;
   }
   const F x = s.d[0], y = s.d[1], z = s.d[2];
-  const uint32_t too_long = L::bits(L::gt(L::add(L::add(L::mul(x, x), L::mul(y, y)), L::mul(z, z)),
-                                          L::set1(kCandidateMaxLength2)));
+  const F too_long = L::gt(L::add(L::add(L::mul(x, x), L::mul(y, y)), L::mul(z, z)),
+                           L::set1(kCandidateMaxLength2));
   const F ax = L::abs(x), ay = L::abs(y), az = L::abs(z);
   // Faces 0, 1, 2 take (major, a1, a2) = (x, y, z), (y, z, x), (z, x, y).
   const F x_major = L::and_(L::ge(ax, ay), L::ge(ax, az)), y_major = L::ge(ay, az);
@@ -163,16 +169,20 @@ PCSO_INTERNAL_ALWAYS_INLINE void candidate_cells(const imp_asset& a, const Query
   const F a1 = L::select(x_major, y, L::select(y_major, z, x));
   const F a2 = L::select(x_major, z, L::select(y_major, x, y));
   const F inv = L::div(L::set1(1.0f), major), one = L::set1(1.0f), half = L::set1(t.half_side);
-  alignas(32) float fu[L::kWidth], fv[L::kWidth];
-  L::store(fu, L::mul(L::add(L::mul(a1, inv), one), half));
-  L::store(fv, L::mul(L::add(L::mul(a2, inv), one), half));
-  const uint32_t x_bits = L::bits(x_major), y_bits = L::bits(y_major);
-  for (uint32_t i = 0; i < n; ++i) {
-    // candidate_cell's face, without a branch: 0 when x is the largest, else 1 or 2.
-    const uint32_t not_x = ~x_bits >> i & 1u, not_y = ~y_bits >> i & 1u;
-    const uint32_t cell = table_cell(t, not_x * (1u + not_y), fu[i], fv[i]);
-    cells[i] = (too_long >> i) & 1u ? kEveryPlane : cell;
-  }
+  const F fu = L::mul(L::add(L::mul(a1, inv), one), half);
+  const F fv = L::mul(L::add(L::mul(a2, inv), one), half);
+  // table_cell in lanes: the clamp to [0, last] is min(max(f, 0), last) with maxps's NaN rule
+  // (NaN -> 0), and the cell (face side + row) side + column is exact in float (tables have
+  // 3 side^2 cells, side at most 32: asset_validate.cpp).
+  const F last = L::set1(t.last), side = L::set1(static_cast<float>(t.side));
+  const F column = L::to_f(L::trunc_i(L::min(L::max(fu, L::zero()), last)));
+  const F row = L::to_f(L::trunc_i(L::min(L::max(fv, L::zero()), last)));
+  // candidate_cell's face, without a branch: 0 when x is the largest, else 1 or 2.
+  const F face = L::select(x_major, L::zero(), L::select(y_major, one, L::set1(2.0f)));
+  const L::I cell = L::trunc_i(L::add(L::mul(L::add(L::mul(face, side), row), side), column));
+  alignas(32) int32_t lanes[L::kWidth];
+  L::store_i(lanes, L::as_i(L::select(too_long, L::as_f(L::set1_i(-1)), L::as_f(cell))));
+  for (uint32_t i = 0; i < n; ++i) cells[i] = static_cast<uint32_t>(lanes[i]);  // -1: kEveryPlane
 }
 
 // cull_and_classify (query.h) for shafts[0, n), n <= kWidth, against the box of `a`:

@@ -556,9 +556,132 @@ class ShaftClassifier {
   uint32_t flags_[8], cells_[8];
 };
 
+#if defined(__SSE2__)
+// lookup() (sampling.h) of level `level` from the texel coordinates that the lanes found for
+// lookup k of pair p of the block: the same loads and blend.
+template <uint32_t Encoding>
+PCSO_INTERNAL_ALWAYS_INLINE float block_lookup(const Level& level, const CandidateBlock& b, int k,
+                                               uint32_t p) {
+  if (!b.interior[k][p]) return sample_border<Encoding>(level, b.fx[k][p], b.fy[k][p]);
+  __m128 frac = _mm_setr_ps(0.0f, b.ax[k][p], b.ay[k][p], 0.0f);
+  if constexpr (Encoding == PCSO_ENCODING_BC4) {
+    const __m128 f = _mm_setr_ps(0.0f, b.fx[k][p], b.fy[k][p], 0.0f);
+    return blend_quad<Encoding>(load_quad_bc4(level, f, frac), frac);
+  } else {
+    constexpr uint64_t kBytes = bytes_per_texel<Encoding>();
+    const uint64_t x = static_cast<uint32_t>(b.ix[k][p]), y = static_cast<uint32_t>(b.iy[k][p]);
+    return blend_quad<Encoding>(
+        load_quad<Encoding>(level.texels + (y * level.stride + x) * kBytes, level.stride * kBytes),
+        frac);
+  }
+}
+
+// The batch on the lane paths (SSE2, AVX2), a block of shafts at a time: the first step in
+// lanes (ShaftClassifier), each shaft's candidates flattened into one list of (shaft, plane)
+// pairs, the pairs' plane hits, widths and levels in lanes (candidate_lookups), then the
+// texel lookups pair by pair and each shaft's weighted mean in plane order. The same
+// arithmetic as the one-shaft code, so the same answers bit for bit. Shafts that the block
+// cannot take (a direction the table does not serve, no candidate) are answered directly.
+template <uint32_t Encoding>
+void batch_lanes(const imp_asset& a, const QueryParams& q, const imp_shaft* shafts, size_t count,
+                 float* visibility, uint32_t* flags) {
+  using B = CandidateBlock;
+  ShaftClassifier classifier(a, q, shafts, count);
+  const Node& root = a.nodes[0];
+  const Plane* planes = a.planes.data();
+  const Level* levels = a.levels.data();
+  const uint32_t level_count = root.level_end - root.level_begin;
+  const float threshold = similarity_threshold(a, q);
+  const float offset = weight_offset(q, threshold);
+  B b;
+  float occ[B::kShafts], weight_sum[B::kShafts], weight[B::kPairs];
+  uint32_t shaft_flags[B::kShafts], first_pair[B::kShafts + 1];
+  for (size_t begin = 0; begin < count;) {
+    uint32_t pairs = 0, slots = 0;
+    // The block: shafts while their candidates surely fit.
+    for (; begin + slots < count && slots < B::kShafts && pairs + kChunk <= B::kPairs; ++slots) {
+      const imp_shaft& s = shafts[begin + slots];
+      uint32_t cell;
+      first_pair[slots] = pairs;
+      occ[slots] = 0.0f;
+      weight_sum[slots] = 0.0f;
+      if (!classifier.met(begin + slots, shaft_flags[slots], cell)) continue;
+      const PlaneSet set = planes_of_cell(a, cell);
+      if (set.count > kChunk) {  // a direction the table does not serve (rare)
+        occ[slots] = occlusion_met_one<Encoding>(a, root, q, s, shaft_flags[slots]);
+        continue;
+      }
+      float sum = 0.0f;
+      for_each_candidate(planes + root.first_plane, set, s, threshold,
+                         [&](const Plane& plane, float dn) {
+                           b.shaft[pairs] = static_cast<int32_t>(slots);
+                           b.plane[pairs] = static_cast<int32_t>(&plane - planes);
+                           b.dn[pairs] = dn;
+                           weight[pairs] = std::fabs(dn) - offset;
+                           sum += weight[pairs];
+                           ++pairs;
+                         });
+      // No weight (candidates at the threshold only, or none): the fallback answers, but the
+      // candidates' pairs stay, for the flags their coverage sets (the wide rule's), as in
+      // the one-shaft code.
+      if (!(sum > 0.0f)) {
+        occ[slots] =
+            fallback_occlusion<Encoding>(a, root, q, s, ShaftFrame(root, s), shaft_flags[slots]);
+        continue;
+      }
+      weight_sum[slots] = sum;
+    }
+    first_pair[slots] = pairs;
+    if (pairs > 0) {
+      for (uint32_t p = pairs; p < pairs + B::kPad; ++p) {  // lanes past the last pair
+        b.shaft[p] = b.shaft[pairs - 1];
+        b.plane[p] = b.plane[pairs - 1];
+        b.dn[p] = b.dn[pairs - 1];
+      }
+      candidate_lookups(q.simd, a, root.center, level_count - 1, q.level_by_envelope,
+                        shafts + begin, b, pairs);
+    }
+    for (uint32_t slot = 0; slot < slots; ++slot) {
+      if (first_pair[slot] < first_pair[slot + 1]) {
+        float weighted = 0.0f;
+        for (uint32_t p = first_pair[slot]; p < first_pair[slot + 1]; ++p) {
+          const PlanePoint point = _mm_setr_ps(0.0f, b.u[p], b.v[p], 0.0f);
+          float coverage = 0.0f;
+          switch (b.kind[p]) {
+            case kPairOne: coverage = block_lookup<Encoding>(levels[b.lo[p]], b, 0, p); break;
+            case kPairTwo: {
+              const float c_lo = block_lookup<Encoding>(levels[b.lo[p]], b, 0, p);
+              const float c_hi = block_lookup<Encoding>(levels[b.lo[p] + 1], b, 1, p);
+              coverage = c_lo + b.blend[p] * (c_hi - c_lo);
+              break;
+            }
+            case kPairWide:
+              coverage = wide_coverage<Encoding>(planes[b.plane[p]], level_count, point, b.width[p],
+                                                 q, shaft_flags[slot]);
+              break;
+            default: break;
+          }
+          weighted += weight[p] * coverage;
+        }
+        if (weight_sum[slot] > 0.0f) occ[slot] = clamp01(weighted / weight_sum[slot]);
+      }
+      visibility[begin + slot] = clamp01(1.0f - occ[slot]);
+      if (flags != nullptr) flags[begin + slot] = shaft_flags[slot];
+    }
+    begin += slots;
+  }
+}
+#endif
+
 template <uint32_t Encoding>
 void batch_as(const imp_asset& a, const QueryParams& q, const imp_shaft* shafts, size_t count,
               float* visibility, uint32_t* flags) {
+#if defined(__SSE2__)
+  if constexpr (Encoding != 0) {
+    if (q.simd != IMP_SIMD_SCALAR && pipeline_fits(a, q) && candidate_lanes_fit(a))
+      return batch_lanes<Encoding>(a, q, shafts, count, visibility, flags);
+  }
+#endif
   ShaftClassifier classifier(a, q, shafts, count);
 #if defined(__SSE2__)
   // Trilinear shafts, two lookups per candidate, gain from the pipeline. Rays are answered

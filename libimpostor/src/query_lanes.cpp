@@ -6,6 +6,7 @@
 // own copy is compiled for AVX2: an inline function of a header keeps its baseline code.
 #include "query_lanes.h"
 
+#include <cstddef>
 #include <cstdlib>
 #include <cstring>
 
@@ -18,12 +19,16 @@ namespace impostor::detail {
 namespace sse2 {
 using L = Sse2Lanes;
 #include "lanes_kernels.h"
+// (after the kernels: it uses their F)
+#include "lanes_candidates.h"
 }  // namespace sse2
 
 PCSO_INTERNAL_AVX2_BEGIN
 namespace avx2 {
 using L = Avx2Lanes;
 #include "lanes_kernels.h"
+// (after the kernels: it uses their F)
+#include "lanes_candidates.h"
 }  // namespace avx2
 PCSO_INTERNAL_AVX2_END
 #endif
@@ -82,6 +87,24 @@ uint32_t classify_shafts(uint32_t simd, const imp_asset& a, const QueryParams& q
     }
   }
   return met;
+#endif
+}
+
+bool candidate_lanes_fit(const imp_asset& a) {
+  // Record index << record shift, as a 32-bit signed integer.
+  constexpr uint64_t kMax = uint64_t{1} << 31;
+  return uint64_t{a.planes.size()} * sizeof(Plane) / sizeof(float) < kMax &&
+         uint64_t{a.levels.size()} * sizeof(Level) / sizeof(float) < kMax;
+}
+
+void candidate_lookups(uint32_t simd, const imp_asset& a, const float* center, uint32_t top,
+                       bool by_envelope, const imp_shaft* shafts, CandidateBlock& b, uint32_t n) {
+#if defined(PCSO_INTERNAL_HAVE_LANES)
+  if (simd == IMP_SIMD_AVX2)
+    return avx2::candidate_lookups(a, center, top, by_envelope, shafts, b, n);
+  return sse2::candidate_lookups(a, center, top, by_envelope, shafts, b, n);
+#else
+  (void)simd, (void)a, (void)center, (void)top, (void)by_envelope, (void)shafts, (void)b, (void)n;
 #endif
 }
 
