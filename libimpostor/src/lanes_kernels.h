@@ -99,29 +99,11 @@ PCSO_INTERNAL_ALWAYS_INLINE uint32_t cull_lanes(const LaneBoxes& b, const LaneSh
 
 // The scene's node test (scene.cpp explains it): the slab test on a box grown by 2 max r
 // over the box's extreme projections onto the centre line, so that it passes whenever
-// cull_lanes passes for a box and centre inside it.
-PCSO_INTERNAL_ALWAYS_INLINE uint32_t boxes_reached(const F (&lo)[3], const F (&hi)[3],
-                                                   const LaneShafts& s) {
-  F near_t = L::zero(), far_t = L::zero();
-  for (int i = 0; i < 3; ++i) {
-    const F a = L::mul(L::sub(lo[i], s.o[i]), s.d[i]);
-    const F b = L::mul(L::sub(hi[i], s.o[i]), s.d[i]);
-    const F mn = L::min(a, b), mx = L::max(b, a);
-    near_t = i == 0 ? mn : L::add(near_t, mn);  // ((x + y) + z), as t*
-    far_t = i == 0 ? mx : L::add(far_t, mx);
-  }
-  near_t = L::min(L::max(near_t, s.t0), s.t1);
-  far_t = L::min(L::max(far_t, s.t0), s.t1);
-  const F r = L::max(L::add(s.r0, L::mul(s.k, near_t)), L::add(s.r0, L::mul(s.k, far_t)));
-  return slabs_met(lo, hi, L::max(L::add(r, r), L::zero()), s);
-}
-
-// boxes_reached when the caller knows, per axis, which side of the boxes holds the extreme
-// projection onto the centre line where r is largest: wide[i] is hi[i] where d[i] > 0 and
-// r grows along the line (k >= 0) or d[i] < 0 and it shrinks, lo[i] otherwise. There the
-// per-axis maximum (or minimum) of boxes_reached is that side's own product, and r at that
-// clamped projection is the larger of its two, both exactly: float rounding is monotone. So
-// the same bits, with one projection instead of two.
+// cull_lanes passes for a box and centre inside it. The caller knows, per axis, which side of
+// the boxes holds the extreme projection where r is largest: wide[i] is hi[i] where d[i] > 0
+// and r grows along the line (k >= 0) or d[i] < 0 and it shrinks, lo[i] otherwise. The largest
+// r over the box is then r at that one clamped projection, exactly: float rounding is
+// monotone, so one projection gives the bits of testing both extremes.
 PCSO_INTERNAL_ALWAYS_INLINE uint32_t boxes_reached_at(const F (&lo)[3], const F (&hi)[3],
                                                       const F (&wide)[3], const LaneShafts& s) {
   F t = L::mul(L::sub(wide[0], s.o[0]), s.d[0]);  // ((x + y) + z), as t*
