@@ -69,6 +69,12 @@ struct Evaluation {
   Rgb estimate;
   double bound = 0;
   double ray_visibility = -1;  // the representative's ray, when one was cast (for reuse)
+  // Bound mode with lazy bounds: a node that needs no estimate (its representative adds no
+  // light) enters the heap with its visibility-free bound, and its shaft (to shaft_end,
+  // radius shaft_radius) is asked only when it reaches the top and would be refined.
+  bool bound_pending = false;
+  Vec3 shaft_end;
+  double shaft_radius = -1;
 };
 
 struct CutEntry {
@@ -166,8 +172,20 @@ class PixelCut {
     while (!heap.empty() && cut < o_.max_cut) {
       if (!(heap.front().bound > o_.error_threshold * std::max(0.0, total.luminance()))) break;
       std::pop_heap(heap.begin(), heap.end(), less);
-      const CutEntry top = heap.back();
+      CutEntry top = heap.back();
       heap.pop_back();
+      if (top.eval.bound_pending) {
+        // Its bound so far had visibility 1, an upper bound of the shaft's: with the shaft's
+        // bound it goes back (the cut unchanged), and the top is refined only if it still leads.
+        top.eval.bound_pending = false;
+        top.eval.bound *= visibility_bound(top.eval.shaft_end, top.eval.shaft_radius);
+        top.bound = top.eval.bound;
+        if (top.bound > 0) {
+          heap.push_back(top);
+          std::push_heap(heap.begin(), heap.end(), less);
+        }
+        continue;
+      }
       total -= top.eval.estimate;
       --cut;
       if (top.kind == TreeKind::directional) --directional_;
@@ -253,6 +271,16 @@ class PixelCut {
     return true;
   }
 
+  // Bound mode's visibility bound from a shaft's answer and its predicted error.
+  double bound_of(double v, double sigma) const {
+    return std::min(1.0, v + o_.bound_sigmas * sigma + o_.bound_offset);
+  }
+  // The visibility bound of a shaft asked for the bound alone: 1 when it falls back.
+  double visibility_bound(Vec3 end, double radius) {
+    double v = 1, sigma = 0;
+    return shaft(end, radius, &v, &sigma) ? bound_of(v, sigma) : 1.0;
+  }
+
   Evaluation evaluate(TreeKind kind, int32_t index, const Evaluation* parent) {
     const bool directional = kind == TreeKind::directional;
     const LightTree& tree = directional ? h_.directional : h_.points;
@@ -302,6 +330,13 @@ class PixelCut {
       return e;
     }
     if (!need_estimate && !(base > 0)) return e;
+    if (!need_estimate && o_.mode == Mode::bound && o_.lazy_bounds && shaft_radius >= 0) {
+      e.bound = base;
+      e.bound_pending = true;
+      e.shaft_end = shaft_end;
+      e.shaft_radius = shaft_radius;
+      return e;
+    }
     double v = 1, v_bound = 1;
     bool by_shaft = false;
     if (o_.mode != Mode::accurate && shaft_radius >= 0 &&
@@ -309,7 +344,7 @@ class PixelCut {
       const bool bound = o_.mode == Mode::bound;
       double sigma = 0;
       by_shaft = shaft(shaft_end, shaft_radius, &v, bound ? &sigma : nullptr);
-      if (by_shaft && bound) v_bound = std::min(1.0, v + o_.bound_sigmas * sigma + o_.bound_offset);
+      if (by_shaft && bound) v_bound = bound_of(v, sigma);
     }
     if (!by_shaft && need_estimate) {
       v = parent && parent->ray_visibility >= 0 ? parent->ray_visibility

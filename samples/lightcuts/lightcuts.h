@@ -65,6 +65,11 @@ struct RenderOptions {
   uint32_t max_cut = 1000;
   double bound_sigmas = 2.0;  // bound mode: V_ub = min(1, V_shaft + sigmas sigma + offset)
   double bound_offset = 0.0;
+  // Bound mode: a cluster whose representative adds no light (so no estimate needs its
+  // shaft) enters the heap with the bound of visibility 1 and asks its shaft only when it
+  // reaches the top and would be refined; then it goes back with the shaft's bound. The
+  // same cut and image as asking every shaft at once (false), with fewer shafts.
+  bool lazy_bounds = true;
   uint32_t fallback_flags = IMP_FLAG_UNRELIABLE_MASK;
   imp_query_config query = imp_query_config_default();
   int threads = 0;  // 0: all hardware threads

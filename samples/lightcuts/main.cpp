@@ -43,6 +43,7 @@ struct Options {
   double exposure = 1.5;
   uint32_t cut_scale = 0;  // 0: the largest cut of the accurate run
   bool images = true;
+  bool eager_bounds = false;
 };
 
 // A blue - cyan - green - yellow - red ramp over t in [0, 1].
@@ -258,6 +259,7 @@ int run(Options& o) {
   ro.max_cut = o.max_cut;
   ro.bound_offset = o.bound_offset;
   ro.bound_sigmas = o.bound_sigmas;
+  ro.lazy_bounds = !o.eager_bounds;
   ro.threads = o.threads;
   ro.query.similarity_threshold = o.threshold;
   ro.fallback_flags = fallback_flags(o.fallback);
@@ -328,6 +330,9 @@ int main(int argc, char** argv) {
                  "0.125)")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 1.0));
+  app.add_flag("--eager-bounds", o.eager_bounds,
+               "Bound mode: ask every cluster's shaft when it enters the cut (the same cut and "
+               "image as the default lazy bounds, more shafts)");
   app.add_option("--sky", o.lights.sky, "Directional lights of the sky dome")
       ->capture_default_str()
       ->check(CLI::Range(0u, 1u << 20));
