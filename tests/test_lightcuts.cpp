@@ -236,6 +236,44 @@ TEST_F(LightcutsTest, LazyBoundsGiveTheEagerCutBitForBit) {
   EXPECT_LT(a.shafts, b.shafts);
 }
 
+// A hierarchical object (the shelter's roof, each face a leaf) is baked as a node tree; the
+// points on it are shaded with rays unless shafts_on_hierarchical asks theirs (through every
+// instance, the roof's own included).
+TEST(LightcutsHierarchical, ObjectIsBakedAsATreeAndItsPointsUseRays) {
+  SceneDescription d = make_shelter_scene();
+  d.objects[0].convex = false;
+  d.objects[0].leaf_triangles = 2;
+  pcso::BakeSettings bake;  // coarse: the test is about which points ask shafts
+  bake.planes = 32;
+  bake.resolution = 32;
+  const LightcutsScene scene(std::move(d), bake, 1);
+  EXPECT_GT(scene.asset(0).node_count(), 1u);
+  EXPECT_TRUE(scene.hierarchical(0));
+  EXPECT_FALSE(scene.shafts_from(0));
+  LightCounts counts;
+  counts.sky = 256;
+  counts.sun = 4;
+  counts.vpls = 64;
+  const LightHierarchy lights = make_lights(scene, counts, 3);
+  RenderOptions o;
+  o.mode = Mode::bound;
+  o.error_threshold = kError;
+  o.threads = 1;
+  const Image rays = render(scene, lights, 24, 18, o);
+  o.shafts_on_hierarchical = true;
+  const Image shafts = render(scene, lights, 24, 18, o);
+  EXPECT_GT(rays.rays_only, 0u);  // the roof's pixels
+  EXPECT_EQ(shafts.rays_only, 0u);
+  EXPECT_GT(shafts.shafts, rays.shafts);
+  // Only the roof's pixels depend on the option, not the ground's.
+  ASSERT_EQ(rays.radiance.size(), shafts.radiance.size());
+  uint64_t differing = 0;
+  for (size_t i = 0; i < rays.radiance.size(); ++i) {
+    if (rays.radiance[i].luminance() != shafts.radiance[i].luminance()) ++differing;
+  }
+  EXPECT_LE(differing, rays.rays_only);
+}
+
 TEST(LightcutsModes, NamesRoundTripAndUnknownNamesAreRefused) {
   for (Mode m : {Mode::accurate, Mode::smooth, Mode::bound, Mode::brute_force}) {
     EXPECT_EQ(parse_mode(mode_name(m)), m);

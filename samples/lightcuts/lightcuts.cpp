@@ -465,6 +465,8 @@ Image render(const LightcutsScene& scene, const LightHierarchy& lights, int widt
                      scene.shafts_from(instance)) {
             p.impostors = scene.impostors();
             p.skip_instance = instance;
+          } else if (options.shafts_on_hierarchical && scene.hierarchical(instance)) {
+            p.impostors = scene.impostors();
           } else {
             ++acc.rays_only;
           }

@@ -70,6 +70,10 @@ struct RenderOptions {
   // reaches the top and would be refined; then it goes back with the shaft's bound. The
   // same cut and image as asking every shaft at once (false), with fewer shafts.
   bool lazy_bounds = true;
+  // Points on a hierarchical object (Object::leaf_triangles > 0) ask shafts through every
+  // instance, their own included, and fall back where its leaves flag them (an end inside a
+  // leaf box); false: they are shaded with rays, as on any non-convex object.
+  bool shafts_on_hierarchical = false;
   uint32_t fallback_flags = IMP_FLAG_UNRELIABLE_MASK;
   imp_query_config query = imp_query_config_default();
   int threads = 0;  // 0: all hardware threads

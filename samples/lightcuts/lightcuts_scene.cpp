@@ -17,7 +17,11 @@ LightcutsScene::LightcutsScene(SceneDescription description, const BakeSettings&
   const SceneDescription& d = description_;
   const auto start = std::chrono::steady_clock::now();
   for (const Object& object : d.objects) {
-    baked_.push_back(bake_impostor(object.mesh, bake));
+    BakeSettings settings = bake;
+    settings.leaf_triangles = object.leaf_triangles == 0 ? 0
+                              : bake.leaf_triangles > 0  ? bake.leaf_triangles
+                                                         : object.leaf_triangles;
+    baked_.push_back(bake_impostor(object.mesh, settings));
     assets_.push_back(impostor::Asset::open_memory(baked_.back().data(), baked_.back().size()));
   }
   bake_seconds_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -69,6 +73,12 @@ LightcutsScene::LightcutsScene(SceneDescription description, const BakeSettings&
 bool LightcutsScene::shafts_from(uint32_t instance) const {
   const SceneDescription& d = description_;
   return instance < d.instances.size() && d.objects[d.instances[instance].object].convex;
+}
+
+bool LightcutsScene::hierarchical(uint32_t instance) const {
+  const SceneDescription& d = description_;
+  return instance < d.instances.size() &&
+         d.objects[d.instances[instance].object].leaf_triangles > 0;
 }
 
 const Material& LightcutsScene::material_of_hit(const RayScene::Hit& hit) const {

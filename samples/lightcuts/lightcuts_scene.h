@@ -37,6 +37,12 @@ struct Object {
   // the instance the point lies on). A shading point on a
   // non-convex object (self-shadowing, outside the method's domain) is shaded with rays.
   bool convex = false;
+  // > 0: the object is baked as a hierarchical impostor whose leaves hold at most this many
+  // triangles (the run's cut-over): parts that meet share parent impostors. Such an object
+  // is not convex: shading points on it use rays (RenderOptions::shafts_on_hierarchical:
+  // shafts through every instance, its own included, falling back where its leaves flag
+  // them).
+  uint32_t leaf_triangles = 0;
 };
 
 struct Instance {
@@ -70,10 +76,11 @@ struct SceneDescription {
 // The baked, ready scene. Immutable after construction; queries are thread-safe.
 class LightcutsScene {
  public:
-  // Bakes every object once with `bake` (the bytes stay in memory), builds the Embree scene
-  // of the instanced triangles and the ground, and the committed libimpostor scene (instance
-  // i of the description is its instance i). Throws
-  // std::runtime_error (Embree, a bad placement) or whatever bake_impostor throws.
+  // Bakes every object once with `bake` (the bytes stay in memory; bake.leaf_triangles > 0
+  // overrides the leaf budget of the hierarchical objects, and no other is hierarchical), builds
+  // the Embree scene of the instanced triangles and the ground, and the committed libimpostor scene
+  // (instance i of the description is its instance i). Throws std::runtime_error (Embree, a bad
+  // placement) or whatever bake_impostor throws.
   LightcutsScene(SceneDescription description, const BakeSettings& bake, int embree_threads = 0);
 
   const SceneDescription& description() const { return description_; }
@@ -83,6 +90,8 @@ class LightcutsScene {
   // May a shading point on `instance` use shafts through impostors() (skipping `instance`)?
   // True when the instance's object is convex; shade the points of the others with rays.
   bool shafts_from(uint32_t instance) const;
+  // Is the instance's object hierarchical (Object::leaf_triangles > 0)?
+  bool hierarchical(uint32_t instance) const;
   const impostor::Asset& asset(uint32_t object) const { return assets_[object]; }
 
   // Which instance a triangle of the Embree mesh belongs to (RayScene::Hit::primitive).

@@ -44,6 +44,7 @@ struct Options {
   uint32_t cut_scale = 0;  // 0: the largest cut of the accurate run
   bool images = true;
   bool eager_bounds = false;
+  bool shafts_on_hierarchical = false;
 };
 
 // A blue - cyan - green - yellow - red ramp over t in [0, 1].
@@ -260,6 +261,7 @@ int run(Options& o) {
   ro.bound_offset = o.bound_offset;
   ro.bound_sigmas = o.bound_sigmas;
   ro.lazy_bounds = !o.eager_bounds;
+  ro.shafts_on_hierarchical = o.shafts_on_hierarchical;
   ro.threads = o.threads;
   ro.query.similarity_threshold = o.threshold;
   ro.fallback_flags = fallback_flags(o.fallback);
@@ -300,9 +302,11 @@ int main(int argc, char** argv) {
   CLI::App app{
       "pcso-lightcuts: lightcuts with impostor shafts for smooth clusters and tighter "
       "visibility bounds"};
-  app.add_option("--scene", o.scene, "airwar, colonnade, forest (or the tests' shelter)")
+  app.add_option("--scene", o.scene,
+                 "airwar, colonnade, forest, colonnade-slabs (the building as four separately "
+                 "baked slabs) or the tests' shelter")
       ->capture_default_str()
-      ->check(CLI::IsMember({"airwar", "colonnade", "forest", "shelter"}));
+      ->check(CLI::IsMember({"airwar", "colonnade", "forest", "colonnade-slabs", "shelter"}));
   app.add_option("-o,--out", o.out, "Output directory")->capture_default_str();
   app.add_option("--assets", o.assets,
                  "Directory of the sample assets (default: generated into OUT/assets)");
@@ -333,6 +337,10 @@ int main(int argc, char** argv) {
   app.add_flag("--eager-bounds", o.eager_bounds,
                "Bound mode: ask every cluster's shaft when it enters the cut (the same cut and "
                "image as the default lazy bounds, more shafts)");
+  app.add_flag("--shafts-on-hierarchical", o.shafts_on_hierarchical,
+               "Points on a hierarchical object (the colonnade's building) ask shafts through "
+               "every instance, their own included, falling back where its leaves flag them "
+               "(default: rays, as on any non-convex object)");
   app.add_option("--sky", o.lights.sky, "Directional lights of the sky dome")
       ->capture_default_str()
       ->check(CLI::Range(0u, 1u << 20));
@@ -370,6 +378,16 @@ int main(int argc, char** argv) {
   app.add_option("--resolution", o.bake.resolution, "Bake: level-0 texels along the longer side")
       ->capture_default_str()
       ->check(CLI::Range(4, 8192));
+  app.add_option("--leaf-triangles", o.bake.leaf_triangles,
+                 "Bake: leaf budget of the hierarchical objects (0: the scene's; 2, one face a "
+                 "leaf, for the colonnade's building)")
+      ->capture_default_str()
+      ->check(CLI::Range(0u, 1u << 24));
+  app.add_option("--cutover-fraction", o.bake.cutover_fraction,
+                 "Bake: cut-over of the hierarchical objects (the colonnade's building), as a "
+                 "fraction of a node's diagonal")
+      ->capture_default_str()
+      ->check(CLI::Range(0.01f, 4.0f));
   app.add_option("--exposure", o.exposure, "PNG: radiance scale before the sRGB curve")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);

@@ -99,17 +99,18 @@ LoadedMesh aeroplane_mesh() {
 }
 
 const std::vector<std::string>& scene_names() {
-  static const std::vector<std::string> names{"airwar", "colonnade", "forest"};
+  static const std::vector<std::string> names{"airwar", "colonnade", "forest", "colonnade-slabs"};
   return names;
 }
 
 SceneDescription make_scene(const std::string& name, const std::string& assets_dir) {
   if (name == "airwar") return make_airwar_scene();
   if (name == "colonnade") return make_colonnade_scene(assets_dir);
+  if (name == "colonnade-slabs") return make_colonnade_scene(assets_dir, ColonnadeBuilding::slabs);
   if (name == "forest") return make_forest_scene(assets_dir);
   if (name == "shelter") return make_shelter_scene();
   throw std::invalid_argument("unknown scene '" + name +
-                              "' (expected airwar, colonnade, forest or shelter)");
+                              "' (expected airwar, colonnade, colonnade-slabs, forest or shelter)");
 }
 
 SceneDescription make_airwar_scene(int aeroplanes) {
@@ -131,27 +132,53 @@ SceneDescription make_airwar_scene(int aeroplanes) {
   return d;
 }
 
-SceneDescription make_colonnade_scene(const std::string& assets_dir) {
+SceneDescription make_colonnade_scene(const std::string& assets_dir, ColonnadeBuilding building) {
   SceneDescription d;
-  d.name = "colonnade";
+  d.name = building == ColonnadeBuilding::slabs ? "colonnade-slabs" : "colonnade";
   d.materials = {{{0.50, 0.50, 0.48}, 0, 1},       // floor (the ground)
                  {{0.72, 0.70, 0.64}, 0, 1},       // walls and roof
                  {{0.78, 0.74, 0.66}, 0.1, 20},    // columns
                  {{0.70, 0.32, 0.25}, 0.35, 30}};  // the object
   const double half = 4, height = 3.5, t = 0.2;
-  d.objects.push_back({box_mesh("wall", {-half - t, 0, -t / 2}, {half + t, height, t / 2}), true});
-  d.objects.push_back({box_mesh("roof", {-half - t, 0, -half - t}, {half + t, t, half + t}), true});
+  // The building's objects first (the wall and roof slabs, or the one building), then the
+  // column and the object; the building's instances first.
+  if (building == ColonnadeBuilding::slabs) {
+    d.objects.push_back(
+        {box_mesh("wall", {-half - t, 0, -t / 2}, {half + t, height, t / 2}), true});
+    d.objects.push_back(
+        {box_mesh("roof", {-half - t, 0, -half - t}, {half + t, t, half + t}), true});
+  } else {
+    // The back, left and right walls and the roof as one mesh, baked as one tree of
+    // impostors with each face (two triangles) a leaf: 64 x 48, 2 % error, smooth mode's
+    // relative RMSE against brute force 0.035 (bias +2.8 %) with faces, 0.059 (+6.0 %) with
+    // two faces a leaf, 0.066 (+7.0 %) with each box a leaf, 0.068 (+7.3 %) with the four
+    // slabs of colonnade-slabs and rays on their points.
+    Mesh m;
+    append_box(m, {-half - t, 0, -half - t}, {half + t, height, -half});
+    append_box(m, {-half - t, 0, -half - t}, {-half, height, half + t});
+    append_box(m, {half, 0, -half - t}, {half + t, height, half + t});
+    append_box(m, {-half - t, height, -half - t}, {half + t, height + t, half + t});
+    Object b{named("building", std::move(m)), false};
+    b.leaf_triangles = 2;
+    d.objects.push_back(std::move(b));
+  }
+  const uint32_t column = static_cast<uint32_t>(d.objects.size()), object = column + 1;
   d.objects.push_back({column_mesh("column", 0.22, height, 12), true});
   d.objects.push_back({load_mesh(assets_dir + "/blob.gltf"), false});
   const double q = 0.5 * 3.14159265358979323846;
-  d.instances.push_back({0, yaw(0, {0, 0, -half - t / 2}), 1});  // back
-  d.instances.push_back({0, yaw(q, {-half - t / 2, 0, 0}), 1});  // left
-  d.instances.push_back({0, yaw(q, {half + t / 2, 0, 0}), 1});   // right
-  d.instances.push_back({1, yaw(0, {0, height, 0}), 1});         // roof
-  for (int i = 0; i < 7; ++i) {
-    d.instances.push_back({2, yaw(0, {-3.6 + 1.2 * i, 0, half - 0.1}), 2});
+  if (building == ColonnadeBuilding::slabs) {
+    d.instances.push_back({0, yaw(0, {0, 0, -half - t / 2}), 1});  // back
+    d.instances.push_back({0, yaw(q, {-half - t / 2, 0, 0}), 1});  // left
+    d.instances.push_back({0, yaw(q, {half + t / 2, 0, 0}), 1});   // right
+    d.instances.push_back({1, yaw(0, {0, height, 0}), 1});         // roof
+  } else {
+    d.instances.push_back({0, Placement{}, 1});
   }
-  d.instances.push_back({3, on_ground_at(d.objects[3].mesh.mesh, 1.8, {0, 0, -1.0}, 0.4), 3});
+  for (int i = 0; i < 7; ++i) {
+    d.instances.push_back({column, yaw(0, {-3.6 + 1.2 * i, 0, half - 0.1}), 2});
+  }
+  d.instances.push_back(
+      {object, on_ground_at(d.objects[object].mesh.mesh, 1.8, {0, 0, -1.0}, 0.4), 3});
   d.ground_half_size = 30;
   d.camera = {{1.6, 1.8, 3.5}, {-1.0, 0.7, -2.5}, {0, 1, 0}, 62};
   d.sky.sun_direction = normalize(Vec3{0.3, 0.55, 0.78});

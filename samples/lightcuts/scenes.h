@@ -27,7 +27,12 @@ const std::vector<std::string>& scene_names();
 SceneDescription make_scene(const std::string& name, const std::string& assets_dir);
 
 SceneDescription make_airwar_scene(int aeroplanes = 80);
-SceneDescription make_colonnade_scene(const std::string& assets_dir);
+// The colonnade's building (back, left and right walls and the roof): one mesh baked as a
+// hierarchical impostor, one face a leaf (the default), or two convex slabs (a wall and the
+// roof) in four instances, each its own impostor ("colonnade-slabs").
+enum class ColonnadeBuilding { hierarchical, slabs };
+SceneDescription make_colonnade_scene(const std::string& assets_dir,
+                                      ColonnadeBuilding building = ColonnadeBuilding::hierarchical);
 SceneDescription make_forest_scene(const std::string& assets_dir);
 
 // The tests' tiny scene: a square roof (a convex slab, side `roof_size`, at `roof_height`)
