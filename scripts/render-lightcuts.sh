@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Regenerates the lightcuts table and images of docs/results.md: pcso-lightcuts (samples/lightcuts) on its
-# three scenes (airwar, colonnade, forest), each in the modes accurate, smooth and bound
+# three scenes (airwar, colonnade, forest) and the colonnade with its building as four
+# separately baked slabs (colonnade-slabs, for comparison), each in the modes accurate, smooth and bound
 # against a brute-force reference (every light, a ray each), with the default bake settings
 # of the baker (BakeSettings) and the default query configuration. It writes the run
 # directories, copies the PNGs to docs/images/lightcuts/, and rewrites the generated table of
@@ -14,7 +15,7 @@
 # look; then also set PCSO_LIGHTCUTS_DOCS=0 so that docs/ is left alone),
 # PCSO_LIGHTCUTS_RENDER=0 (render nothing: rewrite the table and images from the run
 # directories already there), PCSO_LIGHTCUTS_THREADS (render threads, default 2).
-# On 2 shared cores the whole script takes about 10 minutes.
+# On 2 shared cores the whole script takes about 15 minutes.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build="${1:-$root/build}"
@@ -23,7 +24,7 @@ extra=(${PCSO_LIGHTCUTS_ARGS:-})
 docs="${PCSO_LIGHTCUTS_DOCS:-1}"
 render_runs="${PCSO_LIGHTCUTS_RENDER:-1}"
 threads="${PCSO_LIGHTCUTS_THREADS:-2}"
-scenes=(airwar colonnade forest)
+scenes=(airwar colonnade colonnade-slabs forest)
 
 # The settings of the table: 256 x 192, one sample per pixel, 2 % error threshold, at most
 # 1000 nodes per cut, 2048 sky + 64 sun directional lights and 2048 VPL paths.
@@ -67,7 +68,8 @@ done
 python3 - "$root/docs/results.md" "$out" "${scenes[@]}" <<'PY'
 import csv, re, sys
 path, out, scenes = sys.argv[1], sys.argv[2], sys.argv[3:]
-names = {"airwar": "Air War", "colonnade": "Colonnade", "forest": "Forest"}
+names = {"airwar": "Air War", "colonnade": "Colonnade", "colonnade-slabs": "Colonnade (slabs)",
+         "forest": "Forest"}
 lines = ["| scene | accurate: time (s) | cut size | smooth: time (s) | cut size | rel. error "
          "| bound: time (s) | cut size | rel. error | speed-up (bound) | cut ratio "
          "| accurate rel. error |",
