@@ -20,7 +20,9 @@
 // Leaves keep a ray in every mode (individually discernible shadows stay sharp). A shaft
 // falls back to the accurate treatment (ray, V_ub = 1) when libimpostor flags it with any bit
 // of `fallback_flags`, when the shading point is too close to a VPL cluster for a cone, and
-// for every cluster of a shading point on a non-convex object (self-shadowing).
+// for every cluster of a shading point on a non-convex object (self-shadowing; a hierarchical
+// object counts as non-convex unless RenderOptions::shafts_on_hierarchical). Bound mode asks
+// the shaft of a cluster that needs no estimate only when it would be refined (lazy_bounds).
 #pragma once
 
 #include <array>
