@@ -20,7 +20,9 @@
 // Leaves keep a ray in every mode (individually discernible shadows stay sharp). A shaft
 // falls back to the accurate treatment (ray, V_ub = 1) when libimpostor flags it with any bit
 // of `fallback_flags`, when the shading point is too close to a VPL cluster for a cone, and
-// for every cluster of a shading point on a non-convex object (self-shadowing).
+// for every cluster of a shading point on a non-convex object (self-shadowing; a hierarchical
+// object counts as non-convex unless RenderOptions::shafts_on_hierarchical). Bound mode asks
+// the shaft of a cluster that needs no estimate only when it would be refined (lazy_bounds).
 #pragma once
 
 #include <array>
@@ -65,6 +67,15 @@ struct RenderOptions {
   uint32_t max_cut = 1000;
   double bound_sigmas = 2.0;  // bound mode: V_ub = min(1, V_shaft + sigmas sigma + offset)
   double bound_offset = 0.0;
+  // Bound mode: a cluster whose representative adds no light (so no estimate needs its
+  // shaft) enters the heap with the bound of visibility 1 and asks its shaft only when it
+  // reaches the top and would be refined; then it goes back with the shaft's bound. The
+  // same cut and image as asking every shaft at once (false), with fewer shafts.
+  bool lazy_bounds = true;
+  // Points on a hierarchical object (Object::leaf_triangles > 0) ask shafts through every
+  // instance, their own included, and fall back where its leaves flag them (an end inside a
+  // leaf box); false: they are shaded with rays, as on any non-convex object.
+  bool shafts_on_hierarchical = false;
   uint32_t fallback_flags = IMP_FLAG_UNRELIABLE_MASK;
   imp_query_config query = imp_query_config_default();
   int threads = 0;  // 0: all hardware threads
