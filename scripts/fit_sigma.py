@@ -4,21 +4,23 @@
     scripts/fit_sigma.py [--check] RUN_DIR...
 
 RUN_DIR: output directories of `pcso eval MESH -o RUN_DIR` (queries.csv and summary.json).
-The model, as sigma.h computes it:
+queries.csv carries, per query, what the library computes sigma from (imp_asset_sigma_terms:
+the shaft's kind, the candidates' count, spread and best similarity, the threshold, the
+footprint w / D and the nearer end's distance e / D); this script only combines them. The
+model, as sigma.h computes it:
 
-    sigma = (V (1 - V) + floor^2)^p_kind
-            * exp(c_kind + c_width ln(w / D + 0.01) + c_near / (1 + 4 e / D) + c_unreliable f)
+    sigma = (V (1 - V) + floor^2)^p_kind * (spread + spread_floor)^p_spread
+            * exp(c_kind + c_width ln(w / D + 0.01) + c_near / (1 + 4 e / D)
+                  + c_angle (1 - s_best) / (1 - T) + c_contact [contact] + c_unreliable [flagged])
 
-w: footprint radius at the box centre's projection on the centre line (cones only), e: the
-nearer end's ball distance to the box, D: the box diagonal, f: a flag of the unreliable mask.
-p_kind: one power for rays, one for cones. Culled answers (sigma 0) are left out. For each
-floor of a small grid, damped Newton maximises the Gaussian likelihood of the errors (log sigma
-is linear in the other coefficients, so the problem is convex); then one offset of c_kind for
-rays and one for cones scale sigma so that the worst regime keeps 93.5 % of its errors within
-2 sigma; then a coordinate search moves every coefficient towards the targets themselves
-(per regime, 63-72 % within sigma and 93.5 % within 2 sigma; contact is reported, not fitted).
-Prints the coefficients in the order of SigmaModel and the per-regime calibration. --check prints the calibration of the queries.csv
-`sigma` column (what the library computed) instead of fitting.
+contact: IMP_FLAG_ENDPOINT_INSIDE; flagged: another bit of the unreliable mask. Culled
+answers (sigma 0) are left out. For each (floor, spread_floor) of a small grid, damped Newton
+maximises the Gaussian likelihood of the errors (log sigma is linear in the other
+coefficients, so the problem is convex); then a coordinate search moves every coefficient
+towards the targets themselves (per regime and kind, 63-72 % within sigma and 94 % within
+2 sigma). Prints the coefficients in the order of SigmaModel and the per-regime calibration.
+--check prints the calibration of the queries.csv `sigma` column (what the library computed)
+instead of fitting.
 
 Pure Python (no numpy) on purpose: it runs wherever `pcso eval` does.
 """
@@ -28,63 +30,42 @@ import math
 import sys
 from pathlib import Path
 
-CULLED, UNRELIABLE = 0x1, 0x2 | 0x4 | 0x8 | 0x10
+CULLED, CONTACT, OTHER_UNRELIABLE = 0x1, 0x8, 0x2 | 0x4 | 0x10
 KINDS = ("p2p", "p2c", "c2c")
+# The coefficients of SigmaModel in its order, and which of them are the nonlinear floors.
+NAMES = ("floor", "kind_ray", "kind_point", "kind_clusters", "width", "near", "unreliable",
+         "power_ray", "power_cones", "spread_floor", "power_spread", "angle", "contact")
 
 
-def sub(a, b):
-    return [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-
-
-def dot(a, b):
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-
-
-def box_distance(lo, hi, p):
-    d2 = 0.0
-    for i in range(3):
-        out = max(lo[i] - p[i], p[i] - hi[i], 0.0)
-        d2 += out * out
-    return math.sqrt(d2)
-
-
-def features(row, lo, hi, diag):
-    """(kind index, width term, near term, flagged) of one queries.csv row, as sigma.h."""
-    a = [float(row["ax"]), float(row["ay"]), float(row["az"])]
-    b = [float(row["bx"]), float(row["by"]), float(row["bz"])]
-    ra, rb = float(row["ra"]), float(row["rb"])
-    kind = KINDS.index(row["kind"])
-    D = math.sqrt(dot(sub(b, a), sub(b, a)))
-    centre = [(lo[i] + hi[i]) / 2 for i in range(3)]
-    tau = min(max(dot(sub(centre, a), sub(b, a)) / (D * D), 0.0), 1.0)
-    width = 0.0
-    if kind != 0:
-        w = math.sqrt(((1 - tau) * ra) ** 2 + (tau * rb) ** 2)
-        width = math.log(w / diag + 0.01)
-    e = min(box_distance(lo, hi, a) - ra, box_distance(lo, hi, b) - rb)
-    near = 1.0 / (1.0 + 4.0 * max(e, 0.0) / diag)
-    flagged = 1.0 if int(row["flags"]) & UNRELIABLE else 0.0
-    return kind, width, near, flagged
+def features(row):
+    """The terms of one queries.csv row that enter log sigma linearly, in SigmaModel's order
+    (c_kind one-hot, width, near, unreliable; the angle and contact terms after the powers)."""
+    kind = int(row["sigma_kind"])
+    width = math.log(float(row["footprint"]) + 0.01) if kind != 0 else 0.0
+    near = 1.0 / (1.0 + 4.0 * float(row["end_distance"]))
+    flags = int(row["flags"])
+    threshold, best = float(row["threshold"]), float(row["best_similarity"])
+    angle = (1.0 - best) / (1.0 - threshold) if int(row["candidates"]) > 0 and threshold < 1 else 0.0
+    x = [1.0 if kind == k else 0.0 for k in range(3)]
+    x += [width, near, 1.0 if flags & OTHER_UNRELIABLE else 0.0]
+    return x, [angle, 1.0 if flags & CONTACT else 0.0]
 
 
 def load(run_dirs):
     rows = []
     for d in run_dirs:
         summary = json.loads((Path(d) / "summary.json").read_text())
-        lo, hi = summary["impostor"]["bbox_min"], summary["impostor"]["bbox_max"]
-        diag = math.sqrt(dot(sub(hi, lo), sub(hi, lo)))
         with open(Path(d) / "queries.csv", newline="") as f:
             for r in csv.DictReader(f):
-                flags = int(r["flags"])
-                if flags & CULLED:
+                if int(r["flags"]) & CULLED:
                     continue
-                kind, width, near, flagged = features(r, lo, hi, diag)
+                x, tail = features(r)
                 v = min(max(float(r["impostor"]), 0.0), 1.0)
-                x = [1.0 if kind == k else 0.0 for k in range(3)] + [width, near, flagged]
                 rows.append({
-                    "mesh": summary["mesh"]["name"], "ray": kind == 0,
+                    "mesh": summary["mesh"]["name"], "ray": r["kind"] == "p2p",
                     "regime": r["regime"], "kind": r["kind"], "u": v * (1 - v), "x": x,
-                    "e": float(r["error"]), "sigma_lib": float(r["sigma"]),
+                    "tail": tail, "spread": float(r["spread"]), "e": float(r["error"]),
+                    "sigma_lib": float(r["sigma"]),
                 })
     return rows
 
@@ -106,59 +87,71 @@ def solve(h, g):
     return [m[i][n] / m[i][i] for i in range(n)]
 
 
-def nll_of(rows, base, beta):
-    total = 0.0
-    for r, b0 in zip(rows, base):
-        z = b0 + sum(xi * bi for xi, bi in zip(r["x"], beta))
-        total += z + 0.5 * r["e"] * r["e"] * math.exp(-2 * z)
-    return total
-
-
-def fit(rows, floor, iterations=40):
-    """Damped Newton on the Gaussian negative log-likelihood (convex in beta)."""
-    n = len(rows[0]["x"])
-    rows = [dict(r, x=r["x"] + power_terms(r, floor)) for r in rows]
-    n += 2
-    base = [0.0] * len(rows)
-    beta = [-1.0] * 3 + [0.0] * (n - 5) + [0.5, 0.5]
-    nll = nll_of(rows, base, beta)
-    for _ in range(iterations):
-        g = [0.0] * n
-        h = [[1e-6 * (i == j) for j in range(n)] for i in range(n)]
-        for r, b0 in zip(rows, base):
-            z = b0 + sum(xi * bi for xi, bi in zip(r["x"], beta))
-            q = r["e"] * r["e"] * math.exp(-2 * z)
-            for i, xi in enumerate(r["x"]):
-                if xi == 0.0:
-                    continue
-                g[i] += xi * (1 - q)
-                for j, xj in enumerate(r["x"]):
-                    h[i][j] += 2 * q * xi * xj
-        step = solve(h, g)
-        t = 1.0
-        while t > 1e-4:
-            trial = [bi - t * si for bi, si in zip(beta, step)]
-            trial_nll = nll_of(rows, base, trial)
-            if trial_nll <= nll:
-                break
-            t /= 2
-        if t <= 1e-4:
-            break
-        beta, nll = trial, trial_nll
-        if max(abs(t * s) for s in step) < 1e-5:
-            break
-    return beta, nll
-
-
-def power_terms(r, floor):
-    """ln(V (1 - V) + floor^2), for rays and for cones: its powers are coefficients too."""
+def linear_terms(r, floor, spread_floor):
+    """Every term of log sigma that multiplies a coefficient, for the given floors, in the order
+    of SigmaModel less the two floors."""
     lu = math.log(r["u"] + floor * floor)
-    return [lu, 0.0] if r["ray"] else [0.0, lu]
+    return r["x"] + ([lu, 0.0] if r["ray"] else [0.0, lu]) + \
+        [math.log(r["spread"] + spread_floor)] + r["tail"]
 
 
-def sigma_of(r, floor, beta):
-    x = r["x"] + power_terms(r, floor)
-    return min(1.0, math.exp(min(50.0, sum(xi * b for xi, b in zip(x, beta)))))
+def to_params(floor, spread_floor, beta):
+    """SigmaModel's order: floor, the 8 first coefficients, spread_floor, the last 3."""
+    return [floor] + beta[:8] + [spread_floor] + beta[8:]
+
+
+def from_params(p):
+    return p[0], p[9], p[1:9] + p[10:]
+
+
+def fit(rows, floor, spread_floor, eps=0.003):
+    """Least squares of log(|e| + eps) on the terms: a model of the typical error, which the
+    heavy tails do not pull around as they pull a Gaussian likelihood (the tails are the
+    calibration step's business). Returns the coefficients and the residual sum of squares."""
+    xs = [linear_terms(r, floor, spread_floor) for r in rows]
+    ys = [math.log(abs(r["e"]) + eps) for r in rows]
+    n = len(xs[0])
+    h = [[1e-6 * (i == j) for j in range(n)] for i in range(n)]
+    g = [0.0] * n
+    for x, y in zip(xs, ys):
+        for i, xi in enumerate(x):
+            if xi == 0.0:
+                continue
+            g[i] += xi * y
+            for j, xj in enumerate(x):
+                h[i][j] += xi * xj
+    beta = solve(h, g)
+    rss = sum((y - sum(xi * bi for xi, bi in zip(x, beta))) ** 2 for x, y in zip(xs, ys))
+    return beta, rss
+
+
+def shift_to_targets(rows, params):
+    """One offset on every c_kind (a common scale of sigma) so that the pooled share within
+    2 sigma is 94 %: the calibration step's starting point."""
+    lo, hi = -6.0, 6.0
+    for _ in range(40):
+        mid = (lo + hi) / 2
+        p = params[:]
+        for i in (1, 2, 3):
+            p[i] += mid
+        sig = sigmas(rows, p)
+        share = sum(abs(r["e"]) <= 2 * s for r, s in zip(rows, sig)) / len(rows)
+        if share >= 0.94:
+            hi = mid
+        else:
+            lo = mid
+    for i in (1, 2, 3):
+        params[i] += hi
+    return params
+
+
+def sigmas(rows, params):
+    floor, spread_floor, beta = from_params(params)
+    out = []
+    for r in rows:
+        z = sum(xi * b for xi, b in zip(linear_terms(r, floor, spread_floor), beta))
+        out.append(min(1.0, math.exp(min(50.0, z))))
+    return out
 
 
 def calibration(rows, sig):
@@ -181,33 +174,28 @@ def print_calibration(cal):
 
 
 def loss(cal):
-    """How far a calibration is from the targets, over the regimes the targets cover (contact,
-    an end on the surface, is reported but not fitted: its errors are the self-shadowing the
-    cross-sections cannot model)."""
+    """How far a calibration is from the targets (every regime and kind: 63-72 % within sigma,
+    94 % within 2 sigma), the 2-sigma share weighted most."""
     total = 0.0
-    for key, (_, w1, w2, _, _) in cal.items():
-        if key.startswith("contact"):
-            continue
-        total += 20 * max(0.0, 0.935 - w2) + 2 * max(0.0, w1 - 0.72) + 2 * max(0.0, 0.63 - w1)
+    for _, w1, w2, _, _ in cal.values():
+        total += 20 * max(0.0, 0.94 - w2) + 2 * max(0.0, w1 - 0.72) + 2 * max(0.0, 0.63 - w1)
     return total
 
 
-def refine(rows, floor, beta, rounds=12):
+def refine(rows, params, rounds=30):
     """Coordinate search from the likelihood fit on the calibration targets themselves."""
-    params = [floor] + beta
-
     def score(p):
-        return loss(calibration(rows, [sigma_of(r, p[0], p[1:]) for r in rows]))
+        return loss(calibration(rows, sigmas(rows, p)))
 
     best = score(params)
-    step = [0.01] + [0.1] * len(beta)
+    step = [0.2 * max(abs(p), 0.1) if i in (0, 9) else 0.3 for i, p in enumerate(params)]
     for _ in range(rounds):
         improved = False
         for i in range(len(params)):
             for sign in (1, -1):
                 trial = params[:]
                 trial[i] += sign * step[i]
-                if trial[0] <= 0:
+                if trial[0] <= 0 or trial[9] <= 0:
                     continue
                 s = score(trial)
                 if s < best:
@@ -215,7 +203,7 @@ def refine(rows, floor, beta, rounds=12):
         if not improved:
             step = [x / 2 for x in step]
         print(f"refine: loss {best:.4f}", flush=True)
-    return params[0], params[1:]
+    return params
 
 
 def main(argv):
@@ -229,29 +217,19 @@ def main(argv):
         print_calibration(calibration(rows, [r["sigma_lib"] for r in rows]))
         return 0
     best = None
-    for floor in (0.02, 0.04, 0.06, 0.08, 0.1, 0.14):
-        beta, nll = fit(rows, floor)
-        print(f"floor {floor:.2f}: NLL {nll:.1f}")
-        if best is None or nll < best[2]:
-            best = (floor, beta, nll)
-    floor, beta, _ = best
-    # Then one offset for rays (p2p) and one for cones (p2c and c2c): the smallest with which
-    # every regime keeps at least 93.5 % of its errors within 2 sigma.
-    for kinds, suffix in (((0,), " p2p"), ((1, 2), " cones")):
-        lo, hi = -4.0, 4.0
-        for _ in range(50):
-            mid = (lo + hi) / 2
-            b = [c + (mid if i in kinds else 0.0) for i, c in enumerate(beta)]
-            cal = calibration(rows, [sigma_of(r, floor, b) for r in rows])
-            if min(v[2] for k, v in cal.items() if k.endswith(suffix)) >= 0.935:
-                hi = mid
-            else:
-                lo = mid
-        beta = [c + (hi if i in kinds else 0.0) for i, c in enumerate(beta)]
-    floor, beta = refine(rows, floor, beta)
-    print(f"\nSigmaModel {{floor, kind_ray, kind_point, kind_clusters, width, near, unreliable, power_ray, power_cones}}:")
-    print("{" + ", ".join(f"{c:.3f}f" for c in [floor] + beta) + "}\n")
-    print_calibration(calibration(rows, [sigma_of(r, floor, beta) for r in rows]))
+    for floor in (0.02, 0.05, 0.1):
+        for spread_floor in (0.003, 0.01, 0.03):
+            beta, rss = fit(rows, floor, spread_floor)
+            print(f"floor {floor:.3f} spread_floor {spread_floor:.3f}: RSS {rss:.1f}", flush=True)
+            if best is None or rss < best[1]:
+                best = (to_params(floor, spread_floor, beta), rss)
+    params = shift_to_targets(rows, best[0])
+    print(params)
+    print_calibration(calibration(rows, sigmas(rows, params)))
+    params = refine(rows, params)
+    print(f"\nSigmaModel {{{', '.join(NAMES)}}}:")
+    print("{" + ", ".join(f"{c:.3f}f" for c in params) + "}\n")
+    print_calibration(calibration(rows, sigmas(rows, params)))
     return 0
 
 

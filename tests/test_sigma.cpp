@@ -1,11 +1,15 @@
 // The predicted error of an answer (imp_asset_query_sigma and the batch and scene forms): the
 // answers are the plain queries' bit for bit, sigma is finite and >= 0 for every kind of shaft,
 // 0 for culled shafts, the single and batch forms agree, and a NULL sigma is the plain query.
+// What sigma is computed from (imp_asset_sigma_terms): the candidates' spread is the weighted
+// deviation of their coverages, worked out here by hand from the public introspection calls.
 #include <gtest/gtest.h>
 
 #include <array>
 #include <cmath>
+#include <cstring>
 #include <random>
+#include <utility>
 #include <vector>
 
 #include "bake.h"
@@ -20,9 +24,9 @@ struct Baked {
   impostor::Asset asset;
 };
 
-Baked bake_sphere(uint32_t leaf_triangles) {
+Baked bake_mesh(pcso::Mesh mesh, uint32_t leaf_triangles) {
   pcso::LoadedMesh m;
-  m.mesh = pcso::test::uv_sphere(1.0);
+  m.mesh = std::move(mesh);
   m.stats.triangles_read = m.mesh.triangles.size();
   m.source_name = "sphere";
   pcso::BakeSettings settings;
@@ -33,6 +37,22 @@ Baked bake_sphere(uint32_t leaf_triangles) {
   b.bytes = pcso::bake_impostor(m, settings);
   b.asset = impostor::Asset::open_memory(b.bytes.data(), b.bytes.size());
   return b;
+}
+
+Baked bake_sphere(uint32_t leaf_triangles) {
+  return bake_mesh(pcso::test::uv_sphere(1.0), leaf_triangles);
+}
+
+// Two balls one behind the other along z, offset in x: planes of different directions see
+// them overlap differently, so near their edges the candidates disagree.
+Baked bake_two_balls() {
+  pcso::Mesh m = pcso::test::uv_sphere(0.5, {0, 0, -1});
+  const pcso::Mesh other = pcso::test::uv_sphere(0.5, {0.6, 0, 1});
+  const uint32_t base = static_cast<uint32_t>(m.positions.size());
+  m.positions.insert(m.positions.end(), other.positions.begin(), other.positions.end());
+  for (const auto& t : other.triangles)
+    m.triangles.push_back({t[0] + base, t[1] + base, t[2] + base});
+  return bake_mesh(std::move(m), 0);
 }
 
 // Rays, cones and frusta from all around, through the sphere, beside it and inside its box.
@@ -163,6 +183,139 @@ TEST(Sigma, TwoInstancesCombineAsAProductOfIndependentFactors) {
   const float expected = std::sqrt(first.sigma * first.sigma * second.value * second.value +
                                    first.value * first.value * second.sigma * second.sigma);
   EXPECT_NEAR(both.sigma, expected, 1e-4f);
+}
+
+imp_sigma_terms terms_of(const impostor::Asset& asset, const imp_shaft& s) {
+  imp_sigma_terms t{};
+  t.struct_size = sizeof t;
+  EXPECT_EQ(imp_asset_sigma_terms(asset.get(), nullptr, &s, &t), IMP_OK);
+  return t;
+}
+
+// The candidates of a ray from a to b by hand: every plane within the threshold, its level-0
+// coverage where the centre line crosses it (imp_level_sample), weighted by similarity less
+// the threshold. Returns the weighted standard deviation; `count` and `best` as the terms.
+double spread_by_hand(const impostor::Asset& asset, const std::array<float, 3>& a,
+                      const std::array<float, 3>& b, uint32_t& count, double& best) {
+  imp_asset_info info{};
+  EXPECT_EQ(imp_asset_get_info(asset.get(), &info), IMP_OK);
+  float threshold = 0;
+  EXPECT_EQ(imp_asset_similarity_threshold(asset.get(), nullptr, &threshold), IMP_OK);
+  double d[3], oc[3], length = 0;
+  for (int k = 0; k < 3; ++k) {
+    d[k] = b[k] - a[k];
+    length += d[k] * d[k];
+    oc[k] = a[k] - 0.5 * (info.bbox_min[k] + info.bbox_max[k]);
+  }
+  length = std::sqrt(length);
+  for (double& x : d) x /= length;
+  double wsum = 0, wc = 0, wc2 = 0;
+  count = 0;
+  best = 0;
+  for (uint32_t j = 0; j < info.plane_count; ++j) {
+    imp_plane_info p{};
+    EXPECT_EQ(imp_asset_get_plane(asset.get(), j, &p), IMP_OK);
+    const double dn = d[0] * p.normal[0] + d[1] * p.normal[1] + d[2] * p.normal[2];
+    if (std::fabs(dn) < threshold) continue;
+    const double t = -(oc[0] * p.normal[0] + oc[1] * p.normal[1] + oc[2] * p.normal[2]) / dn;
+    double x[3], u = 0, v = 0;
+    for (int k = 0; k < 3; ++k) x[k] = oc[k] + t * d[k];
+    for (int k = 0; k < 3; ++k) {
+      u += x[k] * p.axis_u[k];
+      v += x[k] * p.axis_v[k];
+    }
+    const double c =
+        imp_level_sample(asset.get(), j, 0, static_cast<float>(u), static_cast<float>(v));
+    const double w = std::fabs(dn) - threshold;
+    wsum += w;
+    wc += w * c;
+    wc2 += w * c * c;
+    ++count;
+    best = std::fmax(best, std::fabs(dn));
+  }
+  const double mean = wc / wsum;
+  return std::sqrt(std::fmax(0.0, wc2 / wsum - mean * mean));
+}
+
+TEST(SigmaTerms, CandidatesThatAgreeHaveNoSpread) {
+  // Through the middle of the sphere every candidate plane is fully covered.
+  const Baked b = bake_sphere(0);
+  const imp_shaft s = impostor::Shaft::point_to_point({0.05f, 0.02f, -4}, {-0.03f, 0.01f, 4});
+  const imp_sigma_terms t = terms_of(b.asset, s);
+  EXPECT_EQ(t.kind, 0u);
+  EXPECT_GE(t.candidates, 1u);
+  EXPECT_EQ(t.spread, 0.0f);
+  EXPECT_GE(t.best_similarity, t.threshold);
+  EXPECT_LE(t.best_similarity, 1.0f);
+  EXPECT_EQ(t.footprint, 0.0f) << "a ray has no footprint";
+  EXPECT_GT(t.end_distance, 0.5f) << "both ends far outside the box";
+}
+
+TEST(SigmaTerms, SpreadIsTheWeightedDeviationOfTheCandidatesCoverages) {
+  // Rays along z across the two balls' edges, tilted a little so that several planes are
+  // candidates.
+  const Baked b = bake_two_balls();
+  int spread_out = 0;
+  for (int i = 0; i <= 24; ++i) {
+    const float x = -0.6f + 0.075f * static_cast<float>(i);
+    const std::array<float, 3> a = {x, 0.1f, -4}, e = {x + 0.1f, 0.05f, 4};
+    uint32_t count = 0;
+    double best = 0;
+    const double expected = spread_by_hand(b.asset, a, e, count, best);
+    const imp_sigma_terms t = terms_of(b.asset, impostor::Shaft::point_to_point(a, e));
+    EXPECT_EQ(t.candidates, count) << "x " << x;
+    EXPECT_NEAR(t.best_similarity, best, 1e-5) << "x " << x;
+    EXPECT_NEAR(t.spread, expected, 2e-4) << "x " << x;
+    spread_out += t.spread > 0.01f;
+  }
+  EXPECT_GT(spread_out, 0) << "some of these rays see the candidates disagree";
+}
+
+TEST(SigmaTerms, KindFootprintAndNearEnd) {
+  const Baked b = bake_sphere(0);
+  imp_asset_info info{};
+  ASSERT_EQ(imp_asset_get_info(b.asset.get(), &info), IMP_OK);
+  double diagonal = 0;
+  for (int k = 0; k < 3; ++k) diagonal += std::pow(info.bbox_max[k] - info.bbox_min[k], 2.0);
+  diagonal = std::sqrt(diagonal);
+  // A cone from a point 4 from the centre to a ball of radius 0.4 at 4 beyond it: the
+  // footprint at the centre (half way) is 0.2.
+  const imp_sigma_terms cone =
+      terms_of(b.asset, impostor::Shaft::point_to_sphere({0, 0, -4}, {0, 0, 4}, 0.4f));
+  EXPECT_EQ(cone.kind, 1u);
+  EXPECT_NEAR(cone.footprint, 0.2 / diagonal, 1e-4);
+  EXPECT_NEAR(cone.end_distance, (4.0 - info.bbox_max[2] - 0.4) / diagonal, 1e-3)
+      << "the ball's end is the nearer: its surface is 0.4 nearer the box than the point";
+  const imp_sigma_terms frustum =
+      terms_of(b.asset, impostor::Shaft::sphere_to_sphere({0, 0, -4}, 0.3f, {0, 0, 4}, 0.3f));
+  EXPECT_EQ(frustum.kind, 2u);
+  // Every field of a shorter struct, and nothing past it, is written.
+  imp_sigma_terms shorter{};
+  std::memset(&shorter, 0x7f, sizeof shorter);
+  shorter.struct_size = 3 * sizeof(uint32_t);
+  const imp_shaft s = impostor::Shaft::point_to_point({0, 0, -4}, {0, 0, 4});
+  ASSERT_EQ(imp_asset_sigma_terms(b.asset.get(), nullptr, &s, &shorter), IMP_OK);
+  EXPECT_EQ(shorter.kind, 0u);
+  EXPECT_GE(shorter.candidates, 1u);
+  uint32_t untouched;
+  std::memcpy(&untouched, &shorter.spread, sizeof untouched);
+  EXPECT_EQ(untouched, 0x7f7f7f7fu);
+}
+
+TEST(SigmaTerms, RejectsBadArguments) {
+  const Baked b = bake_sphere(0);
+  const imp_shaft s = impostor::Shaft::point_to_point({0, 0, -4}, {0, 0, 4});
+  imp_sigma_terms t{};
+  t.struct_size = sizeof t;
+  EXPECT_EQ(imp_asset_sigma_terms(nullptr, nullptr, &s, &t), IMP_ERROR_INVALID_ARGUMENT);
+  EXPECT_EQ(imp_asset_sigma_terms(b.asset.get(), nullptr, nullptr, &t), IMP_ERROR_INVALID_ARGUMENT);
+  EXPECT_EQ(imp_asset_sigma_terms(b.asset.get(), nullptr, &s, nullptr), IMP_ERROR_INVALID_ARGUMENT);
+  t.struct_size = 4;
+  EXPECT_EQ(imp_asset_sigma_terms(b.asset.get(), nullptr, &s, &t), IMP_ERROR_INVALID_ARGUMENT);
+  t.struct_size = sizeof t;
+  imp_query_config bad = imp_query_config_default();
+  bad.fallback_plane_count = 0;
+  EXPECT_EQ(imp_asset_sigma_terms(b.asset.get(), &bad, &s, &t), IMP_ERROR_INVALID_ARGUMENT);
 }
 
 TEST(Sigma, RejectsWhatThePlainQueryRejects) {

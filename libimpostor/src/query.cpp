@@ -599,6 +599,31 @@ void batch_as(const imp_asset& a, const QueryParams& q, const imp_shaft* shafts,
 
 }  // namespace
 
+CandidateSpread candidate_spread(const imp_asset& a, const QueryParams& q, const imp_shaft& s) {
+  const Node& n = a.nodes[0];
+  const ShaftFrame frame(n, s);
+  const float threshold = similarity_threshold(a, q);
+  const float offset = weight_offset(q, threshold);
+  CandidateSpread out{0, 0.0f, 0.0f};
+  float weight_sum = 0.0f, mean = 0.0f, m2 = 0.0f;
+  uint32_t flags = 0;  // the query's own flags are the caller's
+  for_each_candidate(&a.planes[n.first_plane], candidate_planes(a, q, s), s, threshold,
+                     [&](const Plane& plane, float dn) {
+                       const float w = std::fabs(dn) - offset;
+                       const float c = plane_coverage<0, false>(n, q, s, frame, plane, dn, flags);
+                       ++out.count;
+                       out.best_similarity = std::fmax(out.best_similarity, std::fabs(dn));
+                       // West's weighted running variance: no cancellation of large sums.
+                       weight_sum += w;
+                       if (!(weight_sum > 0.0f)) return;
+                       const float delta = c - mean;
+                       mean += delta * w / weight_sum;
+                       m2 += w * delta * (c - mean);
+                     });
+  if (weight_sum > 0.0f && m2 > 0.0f) out.spread = std::sqrt(m2 / weight_sum);
+  return out;
+}
+
 namespace {
 
 QueryParams params_from(const imp_query_config& c) {
@@ -724,12 +749,42 @@ extern "C" imp_result imp_asset_query(const imp_asset* asset, const imp_query_co
 extern "C" imp_result imp_asset_query_sigma(const imp_asset* asset, const imp_query_config* config,
                                             const imp_shaft* shaft, float* visibility,
                                             uint32_t* flags, float* sigma) {
-  uint32_t f = 0;
-  const imp_result r = imp_asset_query(asset, config, shaft, visibility, &f);
-  if (r != IMP_OK) return r;
-  if (flags != nullptr) *flags = f;
-  if (sigma != nullptr) *sigma = impostor::detail::answer_sigma(*asset, *shaft, *visibility, f);
-  return IMP_OK;
+  if (sigma == nullptr) return imp_asset_query(asset, config, shaft, visibility, flags);
+  if (asset == nullptr || shaft == nullptr || visibility == nullptr)
+    return IMP_ERROR_INVALID_ARGUMENT;
+  return impostor::detail::guarded([&] {
+    QueryParams q;
+    if (imp_result r = resolve_query_config(config, q); r != IMP_OK) return r;
+    uint32_t f = 0;
+    *visibility = clamp01(1.0f - impostor::detail::occlusion(*asset, q, *shaft, f));
+    if (flags != nullptr) *flags = f;
+    *sigma = impostor::detail::answer_sigma(*asset, q, *shaft, *visibility, f);
+    return IMP_OK;
+  });
+}
+
+extern "C" imp_result imp_asset_sigma_terms(const imp_asset* asset, const imp_query_config* config,
+                                            const imp_shaft* shaft, imp_sigma_terms* terms) {
+  if (asset == nullptr || shaft == nullptr || terms == nullptr ||
+      terms->struct_size < 2 * sizeof(uint32_t))
+    return IMP_ERROR_INVALID_ARGUMENT;
+  return impostor::detail::guarded([&] {
+    QueryParams q;
+    if (imp_result r = resolve_query_config(config, q); r != IMP_OK) return r;
+    const impostor::detail::SigmaTerms t = impostor::detail::sigma_terms(*asset, q, *shaft);
+    imp_sigma_terms out;
+    out.struct_size =
+        terms->struct_size < sizeof out ? terms->struct_size : static_cast<uint32_t>(sizeof out);
+    out.kind = t.kind;
+    out.candidates = t.candidates.count;
+    out.spread = t.candidates.spread;
+    out.best_similarity = t.candidates.best_similarity;
+    out.threshold = t.threshold;
+    out.footprint = t.footprint;
+    out.end_distance = t.end_distance;
+    std::memcpy(terms, &out, out.struct_size);
+    return IMP_OK;
+  });
 }
 
 extern "C" imp_result imp_asset_similarity_threshold(const imp_asset* asset,
@@ -778,8 +833,8 @@ extern "C" imp_result imp_asset_query_batch_sigma(const imp_asset* asset,
       uint32_t* f = flags != nullptr ? flags + begin : block_flags;
       impostor::detail::query_batch(*asset, q, shafts + begin, n, visibility + begin, f);
       for (size_t i = 0; i < n; ++i) {
-        sigma[begin + i] =
-            impostor::detail::answer_sigma(*asset, shafts[begin + i], visibility[begin + i], f[i]);
+        sigma[begin + i] = impostor::detail::answer_sigma(*asset, q, shafts[begin + i],
+                                                          visibility[begin + i], f[i]);
       }
     }
     return IMP_OK;

@@ -65,6 +65,18 @@ imp_result resolve_query_config(const imp_query_config* config, QueryParams& par
 float occlusion(const imp_asset& asset, const QueryParams& params, const imp_shaft& shaft,
                 uint32_t& flags);
 
+// The candidate step of a query once more, for its predicted error (sigma.h): at node 0, the
+// same candidates, weights and coverages as the query's (through the scalar sampler, which
+// gives the same bits), kept apart instead of summed. Only the sigma entry points call it, so
+// plain queries neither change nor pay for it.
+struct CandidateSpread {
+  uint32_t count;         // candidates (0: no plane reached the threshold)
+  float spread;           // standard deviation of their coverages under the query's weights
+  float best_similarity;  // the largest |dot(d, n)| among them (0 without candidates)
+};
+CandidateSpread candidate_spread(const imp_asset& asset, const QueryParams& params,
+                                 const imp_shaft& shaft);
+
 // The outcome of the cull.
 enum CullResult : uint32_t {
   kCulled = 0,

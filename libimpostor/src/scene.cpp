@@ -249,7 +249,8 @@ inline bool visit_instance(const Instance& inst, const QueryParams& q, const imp
   flags |= f;
   if (variance != nullptr) {
     const float v = clamp01(1.0f - occ);
-    *variance = product_variance(*variance, visibility, v, answer_sigma(*inst.asset, local, v, f));
+    *variance =
+        product_variance(*variance, visibility, v, answer_sigma(*inst.asset, q, local, v, f));
   }
   visibility *= 1.0f - occ;
   return !(visibility < q.min_visibility);

@@ -103,7 +103,7 @@ ImpostorResult evaluate_impostor(const imp_asset* asset, const imp_query_config&
     r.group_ns.push_back(run.ns_per_query);
     r.group_query_only_ns.push_back(run.query_only_ns);
   }
-  r.sigma = predicted_errors(asset, config, set.shafts);
+  r.sigma = predicted_errors(asset, config, set.shafts, &r.sigma_terms);
   return r;
 }
 

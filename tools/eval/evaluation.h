@@ -54,9 +54,10 @@ GroundTruthSet build_ground_truth(const Mesh& mesh, const GroundTruth& gt,
 struct ImpostorResult {
   std::vector<double> visibility;
   std::vector<uint32_t> flags;
-  std::vector<double> sigma;                // predicted error of each answer (untimed)
-  std::vector<double> group_ns;             // per GroundTruthSet::groups entry
-  std::vector<double> group_query_only_ns;  // the same without building the shafts
+  std::vector<double> sigma;                 // predicted error of each answer (untimed)
+  std::vector<imp_sigma_terms> sigma_terms;  // what each sigma was computed from
+  std::vector<double> group_ns;              // per GroundTruthSet::groups entry
+  std::vector<double> group_query_only_ns;   // the same without building the shafts
 };
 ImpostorResult evaluate_impostor(const imp_asset* asset, const imp_query_config& config,
                                  const GroundTruthSet& set, const EvalOptions& options);

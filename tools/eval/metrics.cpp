@@ -169,7 +169,8 @@ ImpostorRun run_impostor(const imp_asset* asset, const imp_query_config& config,
 }
 
 std::vector<double> predicted_errors(const imp_asset* asset, const imp_query_config& config,
-                                     const std::vector<ShaftQuery>& queries) {
+                                     const std::vector<ShaftQuery>& queries,
+                                     std::vector<imp_sigma_terms>* terms) {
   const size_t n = queries.size();
   std::vector<imp_shaft> shafts(n);
   for (size_t i = 0; i < n; ++i) make_shaft(queries[i], &shafts[i]);
@@ -178,6 +179,15 @@ std::vector<double> predicted_errors(const imp_asset* asset, const imp_query_con
                                                    nullptr, sigma.data());
   if (r != IMP_OK)
     throw std::runtime_error(std::string("imp_asset_query_batch_sigma: ") + imp_result_string(r));
+  if (terms != nullptr) {
+    terms->assign(n, imp_sigma_terms{});
+    for (size_t i = 0; i < n; ++i) {
+      (*terms)[i].struct_size = sizeof(imp_sigma_terms);
+      const imp_result tr = imp_asset_sigma_terms(asset, &config, &shafts[i], &(*terms)[i]);
+      if (tr != IMP_OK)
+        throw std::runtime_error(std::string("imp_asset_sigma_terms: ") + imp_result_string(tr));
+    }
+  }
   return std::vector<double>(sigma.begin(), sigma.end());
 }
 

@@ -99,9 +99,11 @@ struct ImpostorRun {
 ImpostorRun run_impostor(const imp_asset* asset, const imp_query_config& config,
                          const std::vector<ShaftQuery>& queries, const TimingOptions& timing);
 
-// The predicted error (imp_asset_query_batch_sigma) of the impostor's answer to each query.
+// The predicted error (imp_asset_query_batch_sigma) of the impostor's answer to each query,
+// and with `terms` non-null what it was computed from (imp_asset_sigma_terms), for refitting.
 std::vector<double> predicted_errors(const imp_asset* asset, const imp_query_config& config,
-                                     const std::vector<ShaftQuery>& queries);
+                                     const std::vector<ShaftQuery>& queries,
+                                     std::vector<imp_sigma_terms>* terms = nullptr);
 
 // The equal-error speed-up: the time Monte Carlo needs to reach `rmse` (interpolated log-log
 // between the bracketing points of `mc`, sorted by rays) divided by `ns`.

@@ -108,7 +108,8 @@ void write_queries_csv(const std::string& path, const GroundTruthSet& set,
   if (!f) throw std::runtime_error("cannot write " + path);
   f.precision(9);
   f << "index,regime,kind,ax,ay,az,ra,bx,by,bz,rb,half_angle_deg,distance_a_h,distance_b_h,"
-       "reference,reference_se,reference_rays,impostor,error,flags,flag_names,sigma\n";
+       "reference,reference_se,reference_rays,impostor,error,flags,flag_names,sigma,"
+       "sigma_kind,candidates,spread,best_similarity,threshold,footprint,end_distance\n";
   for (size_t i = 0; i < set.queries.size(); ++i) {
     const Query& q = set.queries[i];
     const ShaftQuery& s = q.shaft;
@@ -118,7 +119,11 @@ void write_queries_csv(const std::string& path, const GroundTruthSet& set,
       << set.reference[i].value << ',' << set.reference[i].std_error << ',' << set.reference[i].rays
       << ',' << result.visibility[i] << ',' << result.visibility[i] - set.reference[i].value << ','
       << result.flags[i] << ',' << flag_names(result.flags[i]) << ','
-      << (result.sigma.empty() ? 0.0 : result.sigma[i]) << '\n';
+      << (result.sigma.empty() ? 0.0 : result.sigma[i]);
+    const imp_sigma_terms t =
+        i < result.sigma_terms.size() ? result.sigma_terms[i] : imp_sigma_terms{};
+    f << ',' << t.kind << ',' << t.candidates << ',' << t.spread << ',' << t.best_similarity << ','
+      << t.threshold << ',' << t.footprint << ',' << t.end_distance << '\n';
   }
   if (!f) throw std::runtime_error("error writing " + path);
 }

@@ -557,6 +557,27 @@ IMP_API imp_result imp_asset_query_batch_sigma(const imp_asset* asset,
                                                const imp_query_config* config,
                                                const imp_shaft* shafts, size_t count,
                                                float* visibility, uint32_t* flags, float* sigma);
+/* What the predicted error of an answer is computed from besides the answer's value and
+ * flags (the model is libimpostor's, fitted by `pcso eval` runs; docs/results.md): for a
+ * caller who wants to see why sigma is large, and for refitting the model. Set struct_size to
+ * sizeof(imp_sigma_terms) before the call: a shorter, older struct gets its own fields. */
+typedef struct imp_sigma_terms {
+  uint32_t struct_size;  /* sizeof(imp_sigma_terms), set by the caller */
+  uint32_t kind;         /* 0: a ray, 1: a cone from a point, 2: a frustum between two balls */
+  uint32_t candidates;   /* candidate planes of node 0 (0: no plane reached the threshold) */
+  float spread;          /* standard deviation of the candidates' coverages, in the query's
+                            weights: 0 when the planes agree on the answer */
+  float best_similarity; /* the largest |dot(d, n)| of a candidate (0 without candidates) */
+  float threshold;       /* the similarity threshold the query used */
+  float footprint;       /* footprint radius at node 0's box centre / its diagonal (0: rays) */
+  float end_distance;    /* the nearer end's ball's distance to node 0's box / its diagonal */
+} imp_sigma_terms;
+
+/* The terms of one shaft. Preconditions: asset, shaft, terms non-NULL, terms->struct_size at
+ * least 8, config NULL or valid (else IMP_ERROR_INVALID_ARGUMENT). */
+IMP_API imp_result imp_asset_sigma_terms(const imp_asset* asset, const imp_query_config* config,
+                                         const imp_shaft* shaft, imp_sigma_terms* terms);
+
 /* imp_asset_query_spheres with the predicted error of each answer (sigma may be NULL: then it
  * is imp_asset_query_spheres). */
 IMP_API imp_result imp_asset_query_spheres_sigma(const imp_asset* asset,
