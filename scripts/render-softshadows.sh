@@ -50,7 +50,8 @@ mkdir -p "$out"
 sweep="rays:1,rays:2,rays:4,rays:8,rays:16,rays:32,rays:64,rays:128,rays:256,rays:512"
 sweep="$sweep,rays:1024,rays:2048"
 shafts="shaft@none,shaft@rays,shafts:4@none,shafts:4@rays"
-timing=(--threads 1 --repeat 3 --repeat-limit 30)
+# --max-sigma 0: the shaft methods fall back where flagged only (the tables' "fallback").
+timing=(--threads 1 --repeat 3 --repeat-limit 30 --max-sigma 0)
 
 # render NAME MESH_ARGS...: the default bake with the full sweep, then the paper's layout.
 render() {
@@ -68,7 +69,7 @@ render() {
 
 render tree --mesh "$out/assets/tree.obj"
 mkdir -p "$out/tree-2threads"
-"$bin" --mesh "$out/assets/tree.obj" --threads 2 --repeat 3 --repeat-limit 30 \
+"$bin" --mesh "$out/assets/tree.obj" --threads 2 --repeat 3 --repeat-limit 30 --max-sigma 0 \
   --reference-exr "$out/tree/reference.exr" --no-images \
   --methods "rays:16,rays:32,rays:64,rays:2048,shaft@none,shaft@rays" \
   -o "$out/tree-2threads" "${extra[@]}" | tee "$out/tree-2threads/log.txt"

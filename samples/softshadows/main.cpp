@@ -49,7 +49,9 @@ struct Options {
   bool reference_noise = false;
   std::string fallback = "rays";
   uint32_t fallback_rays = 64;
-  double max_sigma = 0;
+  // Chosen from measurement (docs/results.md, "Rays where sigma is large"): the largest value
+  // whose penumbra RMSE stays at 64 rays' on the sample tree.
+  double max_sigma = 0.08;
   int threads = 0, repeat = 1;
   double repeat_limit = 30;
   uint64_t seed = 1;
