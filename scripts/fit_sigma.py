@@ -14,11 +14,12 @@ model, as sigma.h computes it:
                   + c_angle (1 - s_best) / (1 - T) + c_contact [contact] + c_unreliable [flagged])
 
 contact: IMP_FLAG_ENDPOINT_INSIDE; flagged: another bit of the unreliable mask. Culled
-answers (sigma 0) are left out. For each (floor, spread_floor) of a small grid, damped Newton
-maximises the Gaussian likelihood of the errors (log sigma is linear in the other
-coefficients, so the problem is convex); then a coordinate search moves every coefficient
-towards the targets themselves (per regime and kind, 63-72 % within sigma and 94 % within
-2 sigma). Prints the coefficients in the order of SigmaModel and the per-regime calibration.
+answers (sigma 0) are left out. For each (floor, spread_floor) of a small grid, least squares
+of log(|error| + 0.003) on the terms (log sigma is linear in the other coefficients; a
+Gaussian likelihood, tried first, let the heavy tails drown the candidates' spread); then one
+common offset so that 94 % of the pooled errors lie within 2 sigma, then a coordinate search
+moves every coefficient towards the targets themselves (per regime and kind, 63-72 % within
+sigma and 94 % within 2 sigma, the 2-sigma share weighted most). Prints the coefficients in the order of SigmaModel and the per-regime calibration.
 --check prints the calibration of the queries.csv `sigma` column (what the library computed)
 instead of fitting.
 
@@ -224,7 +225,6 @@ def main(argv):
             if best is None or rss < best[1]:
                 best = (to_params(floor, spread_floor, beta), rss)
     params = shift_to_targets(rows, best[0])
-    print(params)
     print_calibration(calibration(rows, sigmas(rows, params)))
     params = refine(rows, params)
     print(f"\nSigmaModel {{{', '.join(NAMES)}}}:")

@@ -13,6 +13,7 @@
 
 #include "chart.h"
 #include "config_search.h"
+#include "bake.h"
 #include "evaluation.h"
 #include "generated_meshes.h"
 #include "impostor/impostor.hpp"
@@ -464,6 +465,32 @@ TEST_F(EvalSearch, AnImpossibleTargetChoosesNothingAfterTryingEveryCandidate) {
   EXPECT_EQ(r.tried[0].config.bake.planes, 16u);
   EXPECT_EQ(r.tried[1].config.bake.planes, 36u);
   for (const ConfigResult& t : r.tried) EXPECT_GT(t.far.error.rmse, 1e-9);
+}
+
+TEST_F(EvalSearch, PredictedErrorsComeWithTheTermsTheyWereComputedFrom) {
+  // What queries.csv carries beside each answer for scripts/fit_sigma.py: the library's sigma
+  // and its terms, one per query, of the query's kind.
+  BakeSettings settings;
+  settings.planes = 16;
+  settings.resolution = 32;
+  settings.threads = 2;
+  const std::vector<uint8_t> bytes = pcso::bake_impostor(*mesh_, settings);
+  const impostor::Asset asset = impostor::Asset::open_memory(bytes.data(), bytes.size());
+  const imp_query_config config = imp_query_config_default();
+  std::vector<imp_sigma_terms> terms;
+  const std::vector<double> sigma = predicted_errors(asset.get(), config, set_->shafts, &terms);
+  ASSERT_EQ(sigma.size(), set_->shafts.size());
+  ASSERT_EQ(terms.size(), set_->shafts.size());
+  for (size_t i = 0; i < terms.size(); ++i) {
+    EXPECT_EQ(terms[i].kind, static_cast<uint32_t>(set_->shafts[i].kind)) << "query " << i;
+    EXPECT_GE(terms[i].spread, 0.0f) << "query " << i;
+    EXPECT_GE(terms[i].end_distance, 0.0f) << "query " << i;
+    imp_shaft s;
+    ASSERT_EQ(make_shaft(set_->shafts[i], &s), IMP_OK);
+    float v = 0, one = 0;
+    ASSERT_EQ(imp_asset_query_sigma(asset.get(), &config, &s, &v, nullptr, &one), IMP_OK);
+    EXPECT_EQ(static_cast<float>(sigma[i]), one) << "query " << i;
+  }
 }
 
 }  // namespace

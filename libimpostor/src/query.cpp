@@ -749,15 +749,15 @@ extern "C" imp_result imp_asset_query(const imp_asset* asset, const imp_query_co
 extern "C" imp_result imp_asset_query_sigma(const imp_asset* asset, const imp_query_config* config,
                                             const imp_shaft* shaft, float* visibility,
                                             uint32_t* flags, float* sigma) {
-  if (sigma == nullptr) return imp_asset_query(asset, config, shaft, visibility, flags);
-  if (asset == nullptr || shaft == nullptr || visibility == nullptr)
-    return IMP_ERROR_INVALID_ARGUMENT;
+  // The plain query's answer (the same call, so the same bits), then sigma beside it.
+  uint32_t f = 0;
+  const imp_result r = imp_asset_query(asset, config, shaft, visibility, &f);
+  if (r != IMP_OK) return r;
+  if (flags != nullptr) *flags = f;
+  if (sigma == nullptr) return IMP_OK;
   return impostor::detail::guarded([&] {
     QueryParams q;
-    if (imp_result r = resolve_query_config(config, q); r != IMP_OK) return r;
-    uint32_t f = 0;
-    *visibility = clamp01(1.0f - impostor::detail::occlusion(*asset, q, *shaft, f));
-    if (flags != nullptr) *flags = f;
+    if (imp_result rc = resolve_query_config(config, q); rc != IMP_OK) return rc;
     *sigma = impostor::detail::answer_sigma(*asset, q, *shaft, *visibility, f);
     return IMP_OK;
   });

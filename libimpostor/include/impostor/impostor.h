@@ -543,13 +543,14 @@ IMP_API imp_result imp_asset_query_spheres(const imp_asset* asset, const imp_que
  * also write sigma (may be NULL: then they cost what the plain calls cost), an estimate of the
  * answer's RMS error against exact ray-traced visibility, finite and >= 0, 0 for a culled
  * shaft. It grows with V (1 - V) (answers strictly between 0 and 1 straddle an edge of the
- * silhouette), is largest for rays and narrow footprints, larger for ends near the box and for
- * flagged answers, and is calibrated by `pcso eval` (docs/results.md, "Calibrated error"): on
- * meshes it was not fitted on, at least 93 % of the errors lie within 2 sigma in the far,
- * near, narrow and grazing regimes and for rays (about 91 % for wide cones and for ends on
- * the surface); it is conservative at one sigma (80-99 % within). A renderer traces rays
- * where sigma is large; min(1, V + 2 sigma) bounds most answers. Computed after the answer from the
- * shaft, the answer and node 0's box (a box distance, a log and an exp per answer). */
+ * silhouette) and with the disagreement of the candidate planes (imp_sigma_terms), is largest
+ * for rays and narrow footprints, larger for ends near or in the box, for shafts far from their
+ * nearest plane and for flagged answers, and is calibrated by `pcso eval` (docs/results.md,
+ * "Calibrated error"): on meshes it was not fitted on, at least 93 % of the errors lie within
+ * 2 sigma in every regime but cones with an end on the surface (92 %); it is conservative at
+ * one sigma (77-100 % within). A renderer traces rays where sigma is large; min(1, V + 2 sigma)
+ * bounds most answers. Computed beside the answer from the shaft, the answer and node 0's box
+ * and candidate planes (their step is run a second time: about one more query's cost). */
 IMP_API imp_result imp_asset_query_sigma(const imp_asset* asset, const imp_query_config* config,
                                          const imp_shaft* shaft, float* visibility, uint32_t* flags,
                                          float* sigma);
