@@ -1,5 +1,5 @@
 /*
- * pcso_format.h -- the on-disk structs of the .pcso impostor format, versions 1.0 and 2.0.
+ * pcso_format.h -- the on-disk structs of the .pcso impostor format, versions 1.0, 2.0 and 2.1.
  *
  * This header is the contract between producers (the baker in tools/) and readers
  * (libimpostor/). It holds plain-old-data records only; the prose lives in
@@ -13,7 +13,8 @@
  *
  * Memory map of a 2.0 file with P planes, N nodes and R = sum over nodes of P * (level_end -
  * level_begin) level records (a 1.0 file has no node or node-plane records, and R = P * L
- * level records of 64 B):
+ * level records of 64 B; a 2.1 file has the 2.0 layout with level records of 56 B,
+ * pcso_level_record2_1, and payloads packed on multiples of 8 B, in record order):
  *
  *   0x0000  +----------------------------------+
  *           | pcso_file_header      (256 B)    |  magic, versions, counts, offsets, bbox,
@@ -36,10 +37,10 @@
  *           | pcso_node_plane_record[N*P] (8 B)|  covered area of node n, plane p at n*P+p
  *           +----------------------------------+  <- records_size (end of checksummed part)
  *           | zero padding to 64 B             |
- *           +----------------------------------+  <- payload_offset (multiple of 64)
+ *           +----------------------------------+  <- payload_offset (multiple of 64; 2.1: 8)
  *           | level payload (record 0)         |  texels, row-major (BC4: block map and
  *           |                                  |  blocks, below), each payload starts
- *           | zero padding to 64 B             |  on a multiple of 64 bytes
+ *           | zero padding to 64 B (2.1: 8 B)  |  on a multiple of 64 bytes (2.1: 8)
  *           | level payload (record 1)         |
  *           | ...                              |
  *           +----------------------------------+  <- file_size
@@ -68,12 +69,16 @@ extern "C" {
 #define PCSO_MAGIC "\x89PCSO\r\n\x1a"
 
 #define PCSO_VERSION_MAJOR 2 /* file ABI: readers refuse a newer major */
-#define PCSO_VERSION_MINOR 0 /* additive: fields taken from reserved space */
+#define PCSO_VERSION_MINOR 1 /* additive: fields taken from reserved space (2.1: packing) */
 /* The newest minor of each major this header describes (1.0 is still read and written). */
 #define PCSO_VERSION_1_MINOR 0
-#define PCSO_VERSION_2_MINOR 0
+#define PCSO_VERSION_2_MINOR 1
 
-#define PCSO_ALIGNMENT 64 /* every payload starts on a multiple of this */
+/* Payload alignment. 1.0 and 2.0 files start every payload on a multiple of 64; 2.1 files on a
+ * multiple of 8 (BC4 blocks and groups are 8-byte units, and readers load through memcpy), so
+ * a reader accepts any multiple of PCSO_ALIGNMENT_2_1 in every version. */
+#define PCSO_ALIGNMENT 64
+#define PCSO_ALIGNMENT_2_1 8
 
 /* A reader blends a node's answer with its children's product for footprint radii in
  * [PCSO_CUTOVER_BAND * cutover_radius, cutover_radius], so a producer keeps an interior
@@ -117,7 +122,7 @@ typedef struct pcso_file_header {
   uint64_t levels_offset;         /* 1.0: pcso_level_record[P*L], plane-major;
                                      2.0: pcso_level_record2[level_record_count] */
   uint64_t bake_info_offset;      /* pcso_bake_info */
-  uint64_t payload_offset;        /* first payload byte, multiple of PCSO_ALIGNMENT */
+  uint64_t payload_offset;        /* first payload byte, multiple of PCSO_ALIGNMENT (2.1: _2_1) */
   float bbox_min[3];              /* object-space bounding box of the mesh (2.0: node 0's) */
   float bbox_max[3];
   float center[3];           /* where the planes pass (the bbox centre; 2.0: node 0's) */
@@ -155,7 +160,7 @@ typedef struct pcso_level_record {
   float texel_size;          /* world units per texel, square texels */
   float blur_radius;         /* world units: R_i * level0_texel_size, 0 at level 0 */
   float sigma;               /* world units: sigma_scale * blur_radius */
-  uint64_t payload_offset;   /* absolute, multiple of PCSO_ALIGNMENT */
+  uint64_t payload_offset;   /* absolute, multiple of PCSO_ALIGNMENT (2.1: PCSO_ALIGNMENT_2_1) */
   uint64_t payload_size;     /* width * height * bytes per texel; BC4: see below */
   uint64_t payload_checksum; /* XXH64 of the payload bytes */
 } pcso_level_record;
@@ -168,6 +173,24 @@ typedef struct pcso_level_record2 {
   uint32_t reserved0;
   uint64_t reserved1;
 } pcso_level_record2;
+
+/* A 2.1 level record: the 2.0 record less what its position already says (plane, level and
+ * node, which a 2.0 reader requires to match the position) and less reserved space. Fields
+ * mean what they mean in pcso_level_record. A 2.1 file's payloads follow one another in record
+ * order (each starts at or after the end of the one before), on multiples of PCSO_ALIGNMENT_2_1. */
+typedef struct pcso_level_record2_1 {
+  uint32_t width;
+  uint32_t height;
+  uint32_t encoding;
+  float origin_u;
+  float origin_v;
+  float texel_size;
+  float blur_radius;
+  float sigma;
+  uint64_t payload_offset; /* absolute, multiple of PCSO_ALIGNMENT_2_1 */
+  uint64_t payload_size;
+  uint64_t payload_checksum;
+} pcso_level_record2_1;
 
 /* One node of the impostor tree (2.0). Node 0 is the whole mesh; children come after their
  * parent, in one contiguous range; every non-root node is the child of exactly one node.
@@ -272,6 +295,19 @@ PCSO_STATIC_ASSERT(offsetof(pcso_level_record2, node) == 64, "2.0 level layout")
 PCSO_STATIC_ASSERT(offsetof(pcso_level_record2, reserved0) == 68, "2.0 level layout");
 PCSO_STATIC_ASSERT(offsetof(pcso_level_record2, reserved1) == 72, "2.0 level layout");
 
+PCSO_STATIC_ASSERT(sizeof(pcso_level_record2_1) == 56, "2.1 level record size");
+PCSO_STATIC_ASSERT(offsetof(pcso_level_record2_1, width) == 0, "2.1 level layout");
+PCSO_STATIC_ASSERT(offsetof(pcso_level_record2_1, height) == 4, "2.1 level layout");
+PCSO_STATIC_ASSERT(offsetof(pcso_level_record2_1, encoding) == 8, "2.1 level layout");
+PCSO_STATIC_ASSERT(offsetof(pcso_level_record2_1, origin_u) == 12, "2.1 level layout");
+PCSO_STATIC_ASSERT(offsetof(pcso_level_record2_1, origin_v) == 16, "2.1 level layout");
+PCSO_STATIC_ASSERT(offsetof(pcso_level_record2_1, texel_size) == 20, "2.1 level layout");
+PCSO_STATIC_ASSERT(offsetof(pcso_level_record2_1, blur_radius) == 24, "2.1 level layout");
+PCSO_STATIC_ASSERT(offsetof(pcso_level_record2_1, sigma) == 28, "2.1 level layout");
+PCSO_STATIC_ASSERT(offsetof(pcso_level_record2_1, payload_offset) == 32, "2.1 level layout");
+PCSO_STATIC_ASSERT(offsetof(pcso_level_record2_1, payload_size) == 40, "2.1 level layout");
+PCSO_STATIC_ASSERT(offsetof(pcso_level_record2_1, payload_checksum) == 48, "2.1 level layout");
+
 PCSO_STATIC_ASSERT(sizeof(pcso_node_record) == 128, "node record size");
 PCSO_STATIC_ASSERT(offsetof(pcso_node_record, bbox_min) == 0, "node layout");
 PCSO_STATIC_ASSERT(offsetof(pcso_node_record, bbox_max) == 12, "node layout");
@@ -320,7 +356,7 @@ static inline int pcso_encoding_is_known(uint32_t encoding) {
 
 /* PCSO_ENCODING_BC4 payload of a width x height level:
  *
- *   +--------------------------------------+  payload_offset (multiple of 64)
+ *   +--------------------------------------+  payload_offset (multiple of 64; 2.1: 8)
  *   | pcso_bc4_group[G]       (24 B each)  |  the block map: 64 blocks per group
  *   +--------------------------------------+  payload_offset + 24 G (a multiple of 8)
  *   | stored blocks[S]        (8 B each)   |  BC4 (UNORM) blocks, in block order
@@ -369,6 +405,43 @@ static inline uint32_t pcso_bc4_palette(uint32_t e0, uint32_t e1, uint32_t code)
   if (e0 > e1) return ((8 - code) * e0 + (code - 1) * e1) / 7;
   if (code >= 6) return code == 6 ? 0u : 255u;
   return ((6 - code) * e0 + (code - 1) * e1) / 5;
+}
+
+/* The 2.1 record of a level, and back: the 1.0 fields with plane and level given by the
+ * record's position (a 2.0 record adds the node, also its position). */
+static inline pcso_level_record2_1 pcso_level_record_pack(const pcso_level_record* r) {
+  pcso_level_record2_1 p;
+  p.width = r->width;
+  p.height = r->height;
+  p.encoding = r->encoding;
+  p.origin_u = r->origin_u;
+  p.origin_v = r->origin_v;
+  p.texel_size = r->texel_size;
+  p.blur_radius = r->blur_radius;
+  p.sigma = r->sigma;
+  p.payload_offset = r->payload_offset;
+  p.payload_size = r->payload_size;
+  p.payload_checksum = r->payload_checksum;
+  return p;
+}
+
+static inline pcso_level_record pcso_level_record_unpack(const pcso_level_record2_1* p,
+                                                         uint32_t plane, uint32_t level) {
+  pcso_level_record r;
+  r.plane = plane;
+  r.level = level;
+  r.width = p->width;
+  r.height = p->height;
+  r.encoding = p->encoding;
+  r.origin_u = p->origin_u;
+  r.origin_v = p->origin_v;
+  r.texel_size = p->texel_size;
+  r.blur_radius = p->blur_radius;
+  r.sigma = p->sigma;
+  r.payload_offset = p->payload_offset;
+  r.payload_size = p->payload_size;
+  r.payload_checksum = p->payload_checksum;
+  return r;
 }
 
 /* Bytes of the block map of a width x height BC4 level. */

@@ -516,20 +516,20 @@ TEST(BatchIncremental, OlderFormatOutputsAreKeptUntilUpgraded) {
   v1.encoding = v2.encoding = PCSO_ENCODING_UNORM8;
   ASSERT_EQ(run_batch(library(in, out, v1), two_jobs()).baked, 2u);
   EXPECT_EQ(major_version_of(out / "m0.pcso"), 1);
-  // 2.0 is asked for: a 1.0 output of the same settings and mesh is still up to date.
+  // 2.1 is asked for: a 1.0 output of the same settings and mesh is still up to date.
   EXPECT_EQ(run_batch(library(in, out, v2), two_jobs()).up_to_date, 2u);
   EXPECT_EQ(major_version_of(out / "m0.pcso"), 1);
   BatchOptions upgrade = two_jobs();
   upgrade.upgrade = true;
   BatchResult r = run_batch(library(in, out, v2), upgrade);
   ASSERT_EQ(r.baked, 2u);
-  EXPECT_EQ(r.assets[0].reason, "format version 1.0 -> 2.0");
+  EXPECT_EQ(r.assets[0].reason, "format version 1.0 -> 2.1");
   EXPECT_EQ(major_version_of(out / "m0.pcso"), 2);
   EXPECT_EQ(run_batch(library(in, out, v2), upgrade).up_to_date, 2u);
-  // Asking for 1.0 again rebuilds the 2.0 outputs (a newer major is never kept).
+  // Asking for 1.0 again rebuilds the 2.1 outputs (a newer major is never kept).
   r = run_batch(library(in, out, v1), two_jobs());
   ASSERT_EQ(r.baked, 2u);
-  EXPECT_EQ(r.assets[0].reason, "format version 2.0 -> 1.0");
+  EXPECT_EQ(r.assets[0].reason, "format version 2.1 -> 1.0");
   EXPECT_EQ(major_version_of(out / "m1.pcso"), 1);
   fs::remove_all(dir);
 }

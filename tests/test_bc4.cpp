@@ -22,6 +22,7 @@
 #include "generated_meshes.h"
 #include "impostor/impostor.h"
 #include "impostor/impostor.hpp"
+#include "pcso_bytes.h"
 #include "pcso_format.h"
 #include "run_tool.h"
 #include "sampling.h"
@@ -392,24 +393,17 @@ struct Corruptible {
     std::memcpy(&h, bytes.data(), sizeof h);
     return h;
   }
-  // Level 0 of plane 0 (48 x 43 texels: 12 x 11 blocks, three groups).
-  uint64_t record_offset() const { return header().levels_offset; }
+  // Level 0 of plane 0 (48 x 43 texels: 12 x 11 blocks, three groups): level record 0.
   uint64_t last_group() const {
     const pcso_level_record r = record();
     return (pcso_bc4_block_count(r.width, r.height) - 1) / PCSO_BC4_GROUP_BLOCKS;
   }
-  pcso_level_record record() const {
-    pcso_level_record r;
-    std::memcpy(&r, bytes.data() + record_offset(), sizeof r);
-    return r;
-  }
+  pcso_level_record record() const { return pcso::test::level_record_at(bytes, 0).base; }
   void set_record(const pcso_level_record& r) {
-    std::memcpy(bytes.data() + record_offset(), &r, sizeof r);
-    const pcso_file_header h = header();
-    const uint64_t zero = 0;
-    std::memcpy(bytes.data() + offsetof(pcso_file_header, records_checksum), &zero, 8);
-    const uint64_t sum = imp_checksum64(bytes.data(), h.records_size, 0);
-    std::memcpy(bytes.data() + offsetof(pcso_file_header, records_checksum), &sum, 8);
+    pcso_level_record2 record = pcso::test::level_record_at(bytes, 0);
+    record.base = r;
+    pcso::test::set_level_record_at(bytes, 0, record);
+    pcso::test::reseal(bytes);
   }
   pcso_bc4_group group(uint64_t g) const {
     pcso_bc4_group out;

@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <iterator>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -24,9 +25,19 @@ namespace {
 namespace fs = std::filesystem;
 using pcso::BakedImpostor;
 
+using pcso::test::level_record_at;
 using pcso::test::read_at;
 using pcso::test::reseal;
+using pcso::test::set_level_record_at;
 using pcso::test::write_at;
+
+// Edits the header of `bytes` and reseals.
+void edit_header(std::vector<uint8_t>& bytes, const std::function<void(pcso_file_header&)>& edit) {
+  pcso_file_header h = read_at<pcso_file_header>(bytes, 0);
+  edit(h);
+  write_at(bytes, 0, h);
+  reseal(bytes);
+}
 
 struct Opened {
   imp_result result;
@@ -72,10 +83,7 @@ std::vector<uint8_t> with_node(uint32_t n, const std::function<void(pcso_node_re
 
 std::vector<uint8_t> with_header(const std::function<void(pcso_file_header&)>& edit) {
   std::vector<uint8_t> bytes = tree_bytes();
-  pcso_file_header h = read_at<pcso_file_header>(bytes, 0);
-  edit(h);
-  write_at(bytes, 0, h);
-  reseal(bytes);
+  edit_header(bytes, edit);
   return bytes;
 }
 
@@ -97,7 +105,7 @@ TEST(Format2, TreeRoundTripsThroughTheReader) {
   asset.verify_payloads();
   const imp_asset_info info = asset.info();
   EXPECT_EQ(info.version_major, 2u);
-  EXPECT_EQ(info.version_minor, 0u);
+  EXPECT_EQ(info.version_minor, 1u);  // the baker writes the newest minor: 2.1
   EXPECT_EQ(info.level_count, 5u);
   ASSERT_EQ(asset.node_count(), 3u);
   for (uint32_t n = 0; n < 3; ++n) {
@@ -283,26 +291,70 @@ TEST(Format2, RejectsBadLevelRanges) {
                  IMP_ERROR_CORRUPT, "run past level_record_count");
 }
 
+// The 2.0 golden tree (a 2.0 level record names its node, plane and level; a 2.1 record's
+// position says them, so only a 2.0 file can disagree).
+std::vector<uint8_t> golden_2_0_tree() {
+  std::ifstream in(std::string(PCSO_SOURCE_DIR) + "/tests/golden/pcso-v2.0-tree-bc4.pcso",
+                   std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
 TEST(Format2, RejectsLevelRecordsOfAnotherNode) {
-  std::vector<uint8_t> bytes = tree_bytes();
-  const pcso_file_header h = read_at<pcso_file_header>(bytes, 0);
+  std::vector<uint8_t> bytes = golden_2_0_tree();
+  ASSERT_FALSE(bytes.empty());
   const pcso_node_record n1 = read_at<pcso_node_record>(bytes, node_offset(bytes, 1));
-  const uint64_t at = h.levels_offset + n1.first_level_record * h.level_record_size;
-  pcso_level_record2 r = read_at<pcso_level_record2>(bytes, at);
+  pcso_level_record2 r = level_record_at(bytes, n1.first_level_record);
   r.node = 2;
-  write_at(bytes, at, r);
+  set_level_record_at(bytes, n1.first_level_record, r);
   reseal(bytes);
-  expect_refused(bytes, IMP_ERROR_CORRUPT, "says node 2 plane 0 level 0 where node 1 plane 0");
+  expect_refused(bytes, IMP_ERROR_CORRUPT, "says node 2 plane 0 level 1 where node 1 plane 0");
   // The level is the pyramid's index, not the rank in the node's range.
-  bytes = tree_bytes();
-  const uint64_t root = h.levels_offset;
-  r = read_at<pcso_level_record2>(bytes, root);
+  bytes = golden_2_0_tree();
+  r = level_record_at(bytes, 0);
   EXPECT_EQ(r.base.level, 2u);
   r.base.level = 0;
-  write_at(bytes, root, r);
+  set_level_record_at(bytes, 0, r);
   reseal(bytes);
   expect_refused(bytes, IMP_ERROR_CORRUPT,
                  "says node 0 plane 0 level 0 where node 0 plane 0 level 2");
+  // A 2.0 file keeps its 80 B records.
+  bytes = golden_2_0_tree();
+  edit_header(bytes, [](pcso_file_header& h) { h.level_record_size = 64; });
+  expect_refused(bytes, IMP_ERROR_CORRUPT, "level_record_size 64 B is smaller than 80 B");
+}
+
+// 2.1 payloads follow one another in record order on multiples of 8: one that starts inside
+// the one before is refused, whatever the checksums say; offsets that are multiples of 8 but
+// not of 64 are what the baker writes.
+TEST(Format2, Version2_1PayloadsArePackedInRecordOrder) {
+  std::vector<uint8_t> bytes = tree_bytes();
+  const pcso_file_header h = read_at<pcso_file_header>(bytes, 0);
+  ASSERT_EQ(h.level_record_size, sizeof(pcso_level_record2_1));
+  uint64_t unaligned_to_64 = 0;
+  for (uint64_t i = 0; i < h.level_record_count; ++i) {
+    const pcso_level_record r = level_record_at(bytes, i).base;
+    EXPECT_EQ(r.payload_offset % PCSO_ALIGNMENT_2_1, 0u) << i;
+    if (i + 1 < h.level_record_count) {
+      EXPECT_EQ(level_record_at(bytes, i + 1).base.payload_offset,
+                (r.payload_offset + r.payload_size + 7) / 8 * 8)
+          << i;
+    }
+    unaligned_to_64 += r.payload_offset % PCSO_ALIGNMENT != 0;
+  }
+  EXPECT_GT(unaligned_to_64, 0u);
+  pcso_level_record2 second = level_record_at(bytes, 1);
+  second.base.payload_offset -= PCSO_ALIGNMENT_2_1;
+  set_level_record_at(bytes, 1, second);
+  reseal(bytes);
+  expect_refused(bytes, IMP_ERROR_CORRUPT, "before the end 0x");
+  bytes = tree_bytes();
+  pcso_level_record2 first = level_record_at(bytes, 0);
+  first.base.payload_offset += 4;
+  set_level_record_at(bytes, 0, first);
+  reseal(bytes);
+  expect_refused(bytes, IMP_ERROR_CORRUPT, "payload offset 0x");
+  expect_refused(with_header([](pcso_file_header& hh) { hh.level_record_size = 48; }),
+                 IMP_ERROR_CORRUPT, "level_record_size 48 B is smaller than 56 B");
 }
 
 TEST(Format2, RejectsCountsOverTheLimits) {
@@ -326,8 +378,6 @@ TEST(Format2, RejectsBadRecordSizesAndRegions) {
                  IMP_ERROR_CORRUPT, "node_record_size 64 B is smaller than 128 B");
   expect_refused(with_header([](pcso_file_header& h) { h.node_plane_record_size = 4; }),
                  IMP_ERROR_CORRUPT, "node_plane_record_size 4 B is smaller than 8 B");
-  expect_refused(with_header([](pcso_file_header& h) { h.level_record_size = 64; }),
-                 IMP_ERROR_CORRUPT, "level_record_size 64 B is smaller than 80 B");
   expect_refused(with_header([](pcso_file_header& h) { h.nodes_offset = h.bake_info_offset; }),
                  IMP_ERROR_CORRUPT, "overlap");
   expect_refused(with_header([](pcso_file_header& h) { h.node_planes_offset = h.records_size; }),
@@ -372,12 +422,10 @@ TEST(Format2, FlippedNodeBytesAreChecksumErrors) {
 
 TEST(Format2, LevelMessagesNameTheNode) {
   std::vector<uint8_t> bytes = tree_bytes();
-  const pcso_file_header h = read_at<pcso_file_header>(bytes, 0);
   const pcso_node_record n2 = read_at<pcso_node_record>(bytes, node_offset(bytes, 2));
-  const uint64_t at = h.levels_offset + (n2.first_level_record + 1) * h.level_record_size;
-  pcso_level_record2 r = read_at<pcso_level_record2>(bytes, at);
+  pcso_level_record2 r = level_record_at(bytes, n2.first_level_record + 1);
   r.base.width = 0;
-  write_at(bytes, at, r);
+  set_level_record_at(bytes, n2.first_level_record + 1, r);
   reseal(bytes);
   expect_refused(bytes, IMP_ERROR_CORRUPT, "node 2, level 1 of plane 0: size 0 x");
 }

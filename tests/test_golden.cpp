@@ -1,11 +1,11 @@
-// Golden files pin format versions 1.0 and 2.0: files baked by pcso 0.1.0 and committed under
+// Golden files pin format versions 1.0, 2.0 and 2.1: files baked by pcso 0.1.0 and committed under
 // tests/golden/ must stay readable, with the same values, by every later version of
 // libimpostor. A change to the layout bumps the format version and adds new golden files;
 // it never edits these. Regenerate nothing here: the values below were read from the files
 // when they were made (1.0: `pcso bake tests/golden/golden_source.obj --planes 4 --resolution 16
 // [--encoding half]` with pcso 0.1.0 of format 1.0; 2.0: the same command for
 // pcso-v2.0-unorm8.pcso, and `... --leaf-triangles 6 --encoding bc4` for
-// pcso-v2.0-tree-bc4.pcso).
+// pcso-v2.0-tree-bc4.pcso; 2.1: that last command again for pcso-v2.1-tree-bc4.pcso).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -158,6 +158,7 @@ struct GoldenNode {
 
 struct GoldenFile2 {
   const char* name;
+  uint32_t minor;
   uint64_t file_size, records_checksum;  // the checksum pins every record, payload checksums
                                          // included, so every byte of the file
   uint32_t encoding;
@@ -180,7 +181,7 @@ void check_golden_2(const GoldenFile2& g) {
   imp_asset_info info;
   ASSERT_EQ(imp_asset_get_info(asset, &info), IMP_OK);
   EXPECT_EQ(info.version_major, 2u);
-  EXPECT_EQ(info.version_minor, 0u);
+  EXPECT_EQ(info.version_minor, g.minor);
   EXPECT_EQ(info.file_size, g.file_size);
   EXPECT_EQ(info.records_checksum, g.records_checksum);
   EXPECT_EQ(info.plane_count, 4u);
@@ -230,28 +231,80 @@ void check_golden_2(const GoldenFile2& g) {
 
 TEST(GoldenFiles, Version2_0Unorm8StaysReadable) {
   check_golden_2({"pcso-v2.0-unorm8.pcso",
+                  0,
                   7744,
                   0x76174ae217825475ull,
                   IMP_ENCODING_UNORM8,
                   {{0, 0, 0, 6, 20u, 0.0f, 1525.93731, 14.7804008}}});
 }
 
+// The nodes of the 2.0 bc4 tree golden file.
+const std::vector<GoldenNode> kBc4Tree = {{1, 2, 2, 6, 20u, 0.910013735f, 608.047092, 8.74964112},
+                                          {3, 2, 1, 6, 8u, 0.572821975f, 459.623555, 0},
+                                          {5, 2, 2, 6, 12u, 0.910013735f, 463.082379, 0},
+                                          {0, 0, 0, 6, 6u, 0.0f, 649.827479, 0},
+                                          {0, 0, 0, 5, 2u, 0.0f, 62.596082, 0},
+                                          {7, 2, 2, 6, 10u, 0.800390542f, 376.760807, 0},
+                                          {0, 0, 0, 5, 2u, 0.0f, 62.5490232, 0},
+                                          {9, 2, 2, 6, 8u, 0.800390542f, 376.760807, 0},
+                                          {0, 0, 0, 5, 2u, 0.0f, 62.5490232, 0},
+                                          {0, 0, 0, 6, 6u, 0.0f, 938.815724, 0},
+                                          {0, 0, 0, 6, 2u, 0.0f, 157.984323, 0}};
+
 TEST(GoldenFiles, Version2_0Bc4TreeStaysReadable) {
-  check_golden_2({"pcso-v2.0-tree-bc4.pcso",
-                  41216,
-                  0xd8f7abd11ca91c7cull,
-                  IMP_ENCODING_BC4,
-                  {{1, 2, 2, 6, 20u, 0.910013735f, 608.047092, 8.74964112},
-                   {3, 2, 1, 6, 8u, 0.572821975f, 459.623555, 0},
-                   {5, 2, 2, 6, 12u, 0.910013735f, 463.082379, 0},
-                   {0, 0, 0, 6, 6u, 0.0f, 649.827479, 0},
-                   {0, 0, 0, 5, 2u, 0.0f, 62.596082, 0},
-                   {7, 2, 2, 6, 10u, 0.800390542f, 376.760807, 0},
-                   {0, 0, 0, 5, 2u, 0.0f, 62.5490232, 0},
-                   {9, 2, 2, 6, 8u, 0.800390542f, 376.760807, 0},
-                   {0, 0, 0, 5, 2u, 0.0f, 62.5490232, 0},
-                   {0, 0, 0, 6, 6u, 0.0f, 938.815724, 0},
-                   {0, 0, 0, 6, 2u, 0.0f, 157.984323, 0}}});
+  check_golden_2(
+      {"pcso-v2.0-tree-bc4.pcso", 0, 41216, 0xd8f7abd11ca91c7cull, IMP_ENCODING_BC4, kBc4Tree});
+}
+
+// The same tree baked for 2.1: the same nodes; the texel sums of nodes 0, 1, 2, 5 and 7 differ
+// from 2.0's (the bc4 encoder's search came after the 2.0 golden file).
+TEST(GoldenFiles, Version2_1Bc4TreeStaysReadable) {
+  std::vector<GoldenNode> nodes = kBc4Tree;
+  nodes[0].texel_sum = 608.431407;
+  nodes[0].sample_sum = 8.74504811;
+  nodes[1].texel_sum = 458.925515;
+  nodes[2].texel_sum = 463.247085;
+  nodes[5].texel_sum = 377.074533;
+  nodes[7].texel_sum = 377.074533;
+  check_golden_2(
+      {"pcso-v2.1-tree-bc4.pcso", 1, 30560, 0xc152fa835e27d7e8ull, IMP_ENCODING_BC4, nodes});
+}
+
+// 2.1 packs the 2.0 bake tighter (56 B level records, payloads on multiples of 8 in place of
+// 64) and changes nothing else in the layout: every level has the 2.0 golden file's size,
+// mapping and payload size, at new offsets. (The bytes of the blocks differ: the bc4 encoder's
+// search came after the 2.0 golden file.)
+TEST(GoldenFiles, Version2_1TreeIsTheVersion2_0TreePackedTighter) {
+  imp_asset* v20 = open_golden("pcso-v2.0-tree-bc4.pcso");
+  imp_asset* v21 = open_golden("pcso-v2.1-tree-bc4.pcso");
+  ASSERT_NE(v20, nullptr);
+  ASSERT_NE(v21, nullptr);
+  uint64_t moved = 0;
+  for (uint32_t n = 0; n < imp_asset_node_count(v20); ++n) {
+    imp_node_info node{};
+    node.struct_size = sizeof node;
+    ASSERT_EQ(imp_asset_get_node(v20, n, &node), IMP_OK);
+    for (uint32_t p = 0; p < 4; ++p) {
+      for (uint32_t l = node.level_begin; l < node.level_end; ++l) {
+        imp_level_info a, b;
+        ASSERT_EQ(imp_node_get_level(v20, n, p, l, &a), IMP_OK);
+        ASSERT_EQ(imp_node_get_level(v21, n, p, l, &b), IMP_OK);
+        ASSERT_EQ(a.payload_size, b.payload_size);
+        EXPECT_EQ(a.width, b.width);
+        EXPECT_EQ(a.height, b.height);
+        EXPECT_EQ(a.origin_u, b.origin_u);
+        EXPECT_EQ(a.origin_v, b.origin_v);
+        EXPECT_EQ(a.texel_size, b.texel_size);
+        EXPECT_EQ(a.blur_radius, b.blur_radius);
+        EXPECT_EQ(a.sigma, b.sigma);
+        EXPECT_EQ(b.payload_offset % 8, 0u);
+        moved += a.payload_offset != b.payload_offset;
+      }
+    }
+  }
+  EXPECT_GT(moved, 0u);
+  imp_asset_close(v20);
+  imp_asset_close(v21);
 }
 
 // The one-node 2.0 golden file holds the 1.0 golden file's payloads byte for byte: the same

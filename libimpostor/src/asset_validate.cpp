@@ -47,6 +47,17 @@ double dot3(const float a[3], const float b[3]) {
 }
 
 // a * b, or false when it does not fit in 64 bits.
+// 2.1 and later minors of major 2: level records of pcso_level_record2_1, payloads packed in
+// record order on multiples of 8.
+bool packs_payloads(const pcso_file_header& h) {
+  return h.version_major == 2 && h.version_minor >= 1;
+}
+
+size_t level_record_size_known(const pcso_file_header& h) {
+  if (h.version_major < 2) return sizeof(pcso_level_record);
+  return packs_payloads(h) ? sizeof(pcso_level_record2_1) : sizeof(pcso_level_record2);
+}
+
 bool mul_u64(uint64_t a, uint64_t b, uint64_t& out) {
   if (a != 0 && b > std::numeric_limits<uint64_t>::max() / a) return false;
   out = a * b;
@@ -208,7 +219,7 @@ imp_result validate_regions(const pcso_file_header& h, const OpenLimits& lim, Ta
     return err.fail(IMP_ERROR_LIMIT, "level_count %u exceeds the limit %u", h.level_count,
                     lim.max_levels);
   }
-  const size_t level_record_known = v2 ? sizeof(pcso_level_record2) : sizeof(pcso_level_record);
+  const size_t level_record_known = level_record_size_known(h);
   const struct {
     const char* name;
     uint32_t size;
@@ -259,12 +270,13 @@ imp_result validate_regions(const pcso_file_header& h, const OpenLimits& lim, Ta
       }
     }
   }
-  if (h.payload_offset % PCSO_ALIGNMENT != 0 || h.payload_offset < h.records_size ||
+  if (h.payload_offset % PCSO_ALIGNMENT_2_1 != 0 || h.payload_offset < h.records_size ||
       h.payload_offset > h.file_size) {
     return err.fail(IMP_ERROR_CORRUPT,
                     "payload_offset 0x%llx must be a multiple of %d in [records_size %llu B, "
                     "file size %llu B]",
-                    ull(h.payload_offset), PCSO_ALIGNMENT, ull(h.records_size), ull(h.file_size));
+                    ull(h.payload_offset), PCSO_ALIGNMENT_2_1, ull(h.records_size),
+                    ull(h.file_size));
   }
   return IMP_OK;
 }
@@ -419,9 +431,9 @@ imp_result validate_level(const pcso_file_header& h, const LevelPlace& at,
                       at.where, ull(r.payload_size), r.width, r.height, bytes, ull(expected));
     }
   }
-  if (r.payload_offset % PCSO_ALIGNMENT != 0) {
+  if (r.payload_offset % PCSO_ALIGNMENT_2_1 != 0) {
     return err.fail(IMP_ERROR_CORRUPT, "%s: payload offset 0x%llx is not a multiple of %d",
-                    at.where, ull(r.payload_offset), PCSO_ALIGNMENT);
+                    at.where, ull(r.payload_offset), PCSO_ALIGNMENT_2_1);
   }
   if (r.payload_offset < h.payload_offset) {
     return err.fail(IMP_ERROR_CORRUPT,
@@ -884,14 +896,37 @@ void finish_plane(uint32_t index, uint32_t count, imp_asset& a) {
 // Running sums over the levels validated so far, checked against the file and the limits.
 struct LevelTotals {
   uint64_t payload = 0, texels = 0;
+  uint64_t payload_end = 0;  // 2.1: where the last payload ended
 };
 
-// Reads one level record: the 1.0 fields (1.x, node 0), or the 2.0 record.
-void read_level_record(const imp_asset& a, uint64_t index, pcso_level_record2& record) {
+// Reads one level record into the 2.0 form: the 1.0 fields (1.x, node 0), the 2.0 record, or
+// the 2.1 record with the place it stands for (`at`: its node, plane and level).
+void read_level_record(const imp_asset& a, const LevelPlace& at, pcso_level_record2& record) {
   const pcso_file_header& h = a.header;
-  const unsigned char* at = a.bytes + h.levels_offset + index * h.level_record_size;
+  const unsigned char* bytes = a.bytes + h.levels_offset + at.index * h.level_record_size;
   record = pcso_level_record2{};
-  std::memcpy(&record, at, h.version_major < 2 ? sizeof record.base : sizeof record);
+  if (!packs_payloads(h)) {
+    std::memcpy(&record, bytes, h.version_major < 2 ? sizeof record.base : sizeof record);
+    return;
+  }
+  pcso_level_record2_1 packed;
+  std::memcpy(&packed, bytes, sizeof packed);
+  record.base = pcso_level_record_unpack(&packed, at.plane, at.level);
+  record.node = at.node;
+}
+
+// 2.1 payloads follow one another in record order: each starts at or after the end of the one
+// before (so no two overlap). `end` is where the previous one ended (0 before the first).
+imp_result check_payload_order(const LevelPlace& at, const pcso_level_record& r, uint64_t& end,
+                               ErrorSink& err) {
+  if (r.payload_offset < end) {
+    return err.fail(IMP_ERROR_CORRUPT,
+                    "%s: payload [offset 0x%llx, %llu B] starts before the end 0x%llx of the "
+                    "previous level's (2.1 payloads follow one another in record order)",
+                    at.where, ull(r.payload_offset), ull(r.payload_size), ull(end));
+  }
+  end = r.payload_offset + r.payload_size;  // validated inside the file: no overflow
+  return IMP_OK;
 }
 
 // Reads, validates and unpacks the level records of plane p of node n.
@@ -906,10 +941,14 @@ imp_result unpack_levels(uint32_t n, uint32_t p, const OpenLimits& lim, LevelTot
     LevelPlace at{n, p, node.level_begin + k, first + k, {}};
     name_level(a, n, p, at.level, at.where);
     pcso_level_record2& record = a.level_records[at.index];
-    read_level_record(a, at.index, record);
+    read_level_record(a, at, record);
     if (imp_result r = validate_level(h, at, record, previous_radius, lim, err); r != IMP_OK)
       return r;
     const pcso_level_record& lr = record.base;
+    if (packs_payloads(h)) {
+      if (imp_result r = check_payload_order(at, lr, totals.payload_end, err); r != IMP_OK)
+        return r;
+    }
     if (lr.encoding == PCSO_ENCODING_BC4) {
       if (imp_result r = validate_bc4_map(a.bytes + lr.payload_offset, at.where, lr, err);
           r != IMP_OK)

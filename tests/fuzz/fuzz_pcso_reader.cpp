@@ -31,18 +31,17 @@ void reseal(std::vector<uint8_t>& bytes) {
   h.file_size = bytes.size();
   test::write_at(bytes, 0, h);
   // Payload checksums first: they live in the records, which the records checksum covers.
-  // A 2.0 level record starts with the 1.0 fields.
   const uint64_t levels =
       h.version_major >= 2 ? h.level_record_count : uint64_t(h.plane_count) * h.level_count;
-  if (h.level_record_size >= sizeof(pcso_level_record) && levels <= (uint64_t(1) << 20) &&
+  if (h.level_record_size >= test::level_record_layout_size(h) && levels <= (uint64_t(1) << 20) &&
       inside(h.levels_offset, levels * h.level_record_size, bytes.size())) {
     for (uint64_t i = 0; i < levels; ++i) {
-      const uint64_t at = h.levels_offset + i * h.level_record_size;
-      pcso_level_record r = test::read_at<pcso_level_record>(bytes, at);
-      if (!inside(r.payload_offset, r.payload_size, bytes.size())) continue;
-      r.payload_checksum =
-          imp_checksum64(bytes.data() + r.payload_offset, size_t(r.payload_size), 0);
-      test::write_at(bytes, at, r);
+      pcso_level_record2 r = test::level_record_at(bytes, i);
+      pcso_level_record& base = r.base;
+      if (!inside(base.payload_offset, base.payload_size, bytes.size())) continue;
+      base.payload_checksum =
+          imp_checksum64(bytes.data() + base.payload_offset, size_t(base.payload_size), 0);
+      test::set_level_record_at(bytes, i, r);
     }
   }
   constexpr uint64_t field = offsetof(pcso_file_header, records_checksum);

@@ -11,8 +11,8 @@
 namespace pcso {
 namespace {
 
-uint64_t align_up(uint64_t x) {
-  return (x + PCSO_ALIGNMENT - 1) / PCSO_ALIGNMENT * PCSO_ALIGNMENT;
+uint64_t align_up(uint64_t x, uint64_t alignment) {
+  return (x + alignment - 1) / alignment * alignment;
 }
 
 void put_vec(float out[3], Vec3 v) {
@@ -127,7 +127,9 @@ std::vector<uint8_t> serialize_pcso(const BakedImpostor& imp, uint32_t format_ma
   for (const BakedNode& node : imp.nodes) {
     level_record_count += uint64_t(plane_count) * node.planes[0].levels.size();
   }
-  const uint64_t level_record_size = v2 ? sizeof(pcso_level_record2) : sizeof(pcso_level_record);
+  // 2.x files are written as 2.1: packed level records, payloads on multiples of 8.
+  const uint64_t level_record_size = v2 ? sizeof(pcso_level_record2_1) : sizeof(pcso_level_record);
+  const uint64_t alignment = v2 ? PCSO_ALIGNMENT_2_1 : PCSO_ALIGNMENT;
 
   pcso_file_header header{};
   std::memcpy(header.magic, PCSO_MAGIC, PCSO_MAGIC_SIZE);
@@ -154,7 +156,7 @@ std::vector<uint8_t> serialize_pcso(const BakedImpostor& imp, uint32_t format_ma
     header.records_size = header.node_planes_offset +
                           uint64_t(node_count) * plane_count * sizeof(pcso_node_plane_record);
   }
-  header.payload_offset = align_up(header.records_size);
+  header.payload_offset = align_up(header.records_size, alignment);
   put_vec(header.bbox_min, root.bbox_min);
   put_vec(header.bbox_max, root.bbox_max);
   put_vec(header.center, root.center);
@@ -170,7 +172,7 @@ std::vector<uint8_t> serialize_pcso(const BakedImpostor& imp, uint32_t format_ma
     put_vec(planes[p].axis_v, bp.frame.axis_v);
     planes[p].covered_area = static_cast<float>(bp.covered_area);
   }
-  std::vector<pcso_level_record2> levels(level_record_count);
+  std::vector<pcso_level_record> levels(level_record_count);  // 1.0 fields; node by position
   std::vector<pcso_node_record> nodes(node_count);
   std::vector<pcso_node_plane_record> node_planes(size_t(node_count) * plane_count);
   std::vector<uint8_t> payload;  // everything from payload_offset on
@@ -182,11 +184,9 @@ std::vector<uint8_t> serialize_pcso(const BakedImpostor& imp, uint32_t format_ma
       const BakedPlane& bp = node.planes[p];
       node_planes[size_t(n) * plane_count + p].covered_area = static_cast<float>(bp.covered_area);
       for (uint32_t k = 0; k < bp.levels.size(); ++k, ++record) {
-        pcso_level_record2& level = levels[record];
-        pcso_level_record& lr = level.base;
-        level.node = n;
+        pcso_level_record& lr = levels[record];
         fill_level_record(bp.levels[k], p, node.level_begin + k, bp.encodings[k], lr);
-        payload.resize(align_up(payload.size()), 0);
+        payload.resize(align_up(payload.size(), alignment), 0);
         const size_t start = payload.size();
         const CoverageImage& image = bp.levels[k].image;
         encode_level(image.texels, image.width, image.height, lr.encoding, &payload);
@@ -196,20 +196,23 @@ std::vector<uint8_t> serialize_pcso(const BakedImpostor& imp, uint32_t format_ma
       }
     }
   }
-  payload.resize(align_up(payload.size()), 0);
+  payload.resize(align_up(payload.size(), alignment), 0);
   header.file_size = header.payload_offset + payload.size();
 
   std::vector<uint8_t> file(header.file_size, 0);
   put_records(file, header.planes_offset, planes);
+  for (uint64_t i = 0; i < level_record_count; ++i) {
+    uint8_t* at = file.data() + header.levels_offset + i * level_record_size;
+    if (v2) {
+      const pcso_level_record2_1 packed = pcso_level_record_pack(&levels[i]);
+      std::memcpy(at, &packed, sizeof packed);
+    } else {
+      std::memcpy(at, &levels[i], sizeof(pcso_level_record));
+    }
+  }
   if (v2) {
-    put_records(file, header.levels_offset, levels);
     put_records(file, header.nodes_offset, nodes);
     put_records(file, header.node_planes_offset, node_planes);
-  } else {
-    for (uint64_t i = 0; i < level_record_count; ++i) {
-      std::memcpy(file.data() + header.levels_offset + i * sizeof(pcso_level_record),
-                  &levels[i].base, sizeof(pcso_level_record));
-    }
   }
   std::memcpy(file.data() + header.bake_info_offset, &imp.bake_info, sizeof(pcso_bake_info));
   std::memcpy(file.data() + header.payload_offset, payload.data(), payload.size());

@@ -72,8 +72,9 @@ bool read_output_record(const std::string& path, bool verify_payloads, OutputRec
 std::string stale_reason(const OutputRecord& record, const BakeSettings& settings, bool upgrade) {
   const uint32_t major = settings.format_major;
   const uint32_t minor = major == 1 ? PCSO_VERSION_1_MINOR : PCSO_VERSION_2_MINOR;
-  const bool kept_older_major = record.version_major < major && !upgrade;
-  if ((record.version_major != major || record.version_minor != minor) && !kept_older_major) {
+  const bool older = record.version_major < major ||
+                     (record.version_major == major && record.version_minor < minor);
+  if ((record.version_major != major || record.version_minor != minor) && !(older && !upgrade)) {
     return "format version " + std::to_string(record.version_major) + "." +
            std::to_string(record.version_minor) + " -> " + std::to_string(major) + "." +
            std::to_string(minor);

@@ -29,8 +29,9 @@ bool read_output_record(const std::string& path, bool verify_payloads, OutputRec
 
 // Why `record` was not made with the format version and `settings` asked for (levels resolved
 // as the baker resolves 0), e.g. "settings changed: planes 16 -> 32"; empty when they match.
-// A file of an older major version than settings.format_major (a 1.0 file when 2.0 is asked
-// for) is still up to date unless `upgrade` is set; any other version difference is stale. The
+// A file of an older version than settings.format_major's newest minor (a 1.0 or 2.0 file when
+// 2.1 is asked for) is still up to date unless `upgrade` is set; any other version difference
+// (a newer minor, or a newer major than asked for) is stale. The
 // source hash is compared separately, since computing it needs the mesh file.
 std::string stale_reason(const OutputRecord& record, const BakeSettings& settings,
                          bool upgrade = false);
