@@ -334,10 +334,40 @@ TEST(ExrTree, NodesTravelAsPartsAndAttributes) {
                        "attribute pcso/nodeLevelEnd = 6 is outside [1, 5]"))
       << exr_error((dir / "range.exr").string());
   parts = read_parts(exr);
-  parts[3 * 4].header.insert("pcso/nodeChildCount", Imf::IntAttribute(5));
+  for (Part& part : parts) {  // on every part of node 1, so that its copies agree
+    if (part.header.name().rfind("node001.", 0) == 0) {
+      part.header.insert("pcso/nodeChildCount", Imf::IntAttribute(5));
+    }
+  }
   write_parts((dir / "children.exr").string(), parts);
   EXPECT_TRUE(contains(exr_error((dir / "children.exr").string()), "must come after it"))
       << exr_error((dir / "children.exr").string());
+  // Every part carries its node's record, and every copy is read: one that disagrees with the
+  // node's first part (in name order) is refused, naming both parts.
+  parts = read_parts(exr);
+  find_part(parts, "node002.plane03.level4")
+      .header.insert("pcso/nodeCutoverRadius", Imf::FloatAttribute(0.5f));
+  write_parts((dir / "cutover.exr").string(), parts);
+  EXPECT_TRUE(contains(exr_error((dir / "cutover.exr").string()),
+                       "part node002.plane03.level4: attribute pcso/nodeCutoverRadius differs "
+                       "from node002.plane00.level0's: a node's attributes must be the same on "
+                       "all its parts"))
+      << exr_error((dir / "cutover.exr").string());
+  parts = read_parts(exr);
+  find_part(parts, "node001.plane01.level0")
+      .header.insert("pcso/nodeTriangleCount", Imf::StringAttribute("7"));
+  write_parts((dir / "triangles.exr").string(), parts);
+  EXPECT_TRUE(contains(exr_error((dir / "triangles.exr").string()),
+                       "part node001.plane01.level0: attribute pcso/nodeTriangleCount differs"))
+      << exr_error((dir / "triangles.exr").string());
+  parts = read_parts(exr);
+  find_part(parts, "node000.plane02.level3")
+      .header.insert("pcso/nodeBboxMax", Imf::V3fAttribute(Imath::V3f(9, 9, 9)));
+  write_parts((dir / "box.exr").string(), parts);
+  EXPECT_TRUE(contains(exr_error((dir / "box.exr").string()),
+                       "part node000.plane02.level3: attribute pcso/nodeBboxMax differs from "
+                       "node000.plane00.level2's"))
+      << exr_error((dir / "box.exr").string());
   fs::remove_all(dir);
 }
 

@@ -498,11 +498,13 @@ PartIndex index_parts(const std::string& path, const Imf::MultiPartInputFile& fi
   return index;
 }
 
-// Which parts a file holds: per node, the levels it stores (1.x: one node, every level).
+// Which parts a file holds: per node, the levels it stores (1.x: one node, every level), and
+// (2.x) the part each node's record was read from.
 struct Layout {
   bool v2 = false;
-  uint32_t plane_count = 0;
+  uint32_t plane_count = 0, level_count = 0;  // level_count: the full pyramid's
   std::vector<uint32_t> level_begin, level_end;
+  std::vector<std::string> node_part;
 
   std::string name(uint32_t n, uint32_t p, uint32_t l) const {
     return v2 ? exr_part_name(n, p, l) : exr_part_name(p, l);
@@ -523,6 +525,7 @@ Layout read_layout(const std::string& path, const Imf::MultiPartInputFile& file,
   Layout layout;
   layout.v2 = shape.major >= 2;
   layout.plane_count = shape.plane_count;
+  layout.level_count = shape.level_count;
   const uint32_t N = static_cast<uint32_t>(imp.nodes.size());
   for (uint32_t n = 0; n < N; ++n) {
     uint32_t begin = 0, end = shape.level_count;
@@ -537,6 +540,7 @@ Layout read_layout(const std::string& path, const Imf::MultiPartInputFile& file,
       const PartReader r(path, it->first, file.header(it->second));
       end = read_node_attributes(r, n, shape.level_count, imp.nodes[n]);
       begin = imp.nodes[n].level_begin;
+      layout.node_part.push_back(it->first);
     }
     layout.level_begin.push_back(begin);
     layout.level_end.push_back(end);
@@ -594,6 +598,30 @@ void read_plane_attributes(const PartReader& r, const std::string& first, bool i
   }
 }
 
+// Every part of a 2.x node carries the node's record; it must agree with the record read
+// from the part `first` (node n's first part in name order, whose record is `node`, levels
+// up to `level_end`).
+void check_node_attributes(const PartReader& r, uint32_t n, uint32_t level_count,
+                           const std::string& first, const BakedNode& node, uint32_t level_end) {
+  BakedNode here;
+  const uint32_t end = read_node_attributes(r, n, level_count, here);
+  auto same = [](Vec3 a, Vec3 b) { return a.x == b.x && a.y == b.y && a.z == b.z; };
+  const char* differs = !same(here.bbox_min, node.bbox_min)          ? s::kNodeBboxMin
+                        : !same(here.bbox_max, node.bbox_max)        ? s::kNodeBboxMax
+                        : !same(here.center, node.center)            ? s::kNodeCenter
+                        : here.first_child != node.first_child       ? s::kNodeFirstChild
+                        : here.child_count != node.child_count       ? s::kNodeChildCount
+                        : here.level_begin != node.level_begin       ? s::kNodeLevelBegin
+                        : end != level_end                           ? s::kNodeLevelEnd
+                        : here.cutover_radius != node.cutover_radius ? s::kNodeCutoverRadius
+                        : here.triangle_count != node.triangle_count ? s::kNodeTriangleCount
+                                                                     : nullptr;
+  if (differs != nullptr) {
+    r.fail(std::string("attribute ") + differs + " differs from " + first +
+           "'s: a node's attributes must be the same on all its parts");
+  }
+}
+
 // Layouts and attributes of every part before any pixel is read: the sizes are bounded.
 void read_part_headers(const std::string& path, const Imf::MultiPartInputFile& file,
                        const PartIndex& index, size_t file_bytes, const Layout& layout,
@@ -612,6 +640,10 @@ void read_part_headers(const std::string& path, const Imf::MultiPartInputFile& f
     const std::string name = layout.name(n, p, l);
     const Imf::Header& h = file.header(index.at(name));
     const PartReader r(path, name, h);
+    if (layout.v2 && name != layout.node_part[n]) {
+      check_node_attributes(r, n, layout.level_count, layout.node_part[n], imp.nodes[n],
+                            layout.level_end[n]);
+    }
     CoverageImage& img = plane.levels[k].image;
     read_part_layout(r, h, &img.width, &img.height);
     read_plane_attributes(r, layout.name(n, p, begin), k == 0, plane);
