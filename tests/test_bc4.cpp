@@ -216,6 +216,48 @@ TEST(Bc4Encoder, ElidesUniformBlocksWhichDecodeToExactly0And1) {
   }
 }
 
+// Blocks within kBc4UniformSteps (2) steps of 0 or of 255 everywhere are elided as empty or
+// full; one texel a step further keeps the block stored.
+TEST(Bc4Encoder, ElidesBlocksWithinTwoStepsOfUniform) {
+  // 16 x 4 texels, four blocks: q in {0, 1, 2}; the same with one 3; q in {253, 254, 255};
+  // the same with one 252.
+  Payload p{{}, 16, 4};
+  std::vector<float> texels(size_t(p.width) * p.height);
+  for (uint32_t y = 0; y < p.height; ++y) {
+    for (uint32_t x = 0; x < p.width; ++x) {
+      const uint32_t b = x / 4, i = y * 4 + x % 4;
+      int q = b < 2 ? int(i % 3) : 255 - int(i % 3);
+      if (i == 5 && b == 1) q = 3;
+      if (i == 5 && b == 3) q = 252;
+      texels[size_t(y) * p.width + x] = float(q) / 255.0f;
+    }
+  }
+  ASSERT_EQ(pcso::kBc4UniformSteps, 2);
+  pcso::Bc4Stats stats;
+  pcso::encode_bc4(texels, p.width, p.height, &p.bytes, &stats);
+  EXPECT_EQ(stats.blocks, 4u);
+  EXPECT_EQ(stats.empty, 1u);
+  EXPECT_EQ(stats.full, 1u);
+  EXPECT_EQ(stats.nearly_uniform, 2u);
+  const pcso_bc4_group g = p.group(0);
+  EXPECT_EQ(g.stored, 0b1010u);
+  EXPECT_EQ(g.full, 0b0100u);
+  ASSERT_EQ(p.bytes.size(), sizeof(pcso_bc4_group) + 2 * PCSO_BC4_BLOCK_SIZE);
+  const rt::Bc4Grid grid = p.grid();
+  for (uint32_t y = 0; y < p.height; ++y) {
+    for (uint32_t x = 0; x < p.width; ++x) {
+      const uint32_t q = rt::bc4_texel(grid, x, y);
+      const int expected = int(std::lround(texels[size_t(y) * p.width + x] * 255.0f));
+      if (x < 4) {
+        EXPECT_EQ(q, 0u);
+      } else if (x >= 8 && x < 12) {
+        EXPECT_EQ(q, 255u);
+      }
+      EXPECT_LE(std::abs(int(q) - expected), pcso::kBc4UniformSteps) << x << "," << y;
+    }
+  }
+}
+
 TEST(Bc4Encoder, IndexesStoredBlocksAcrossGroups) {
   // 52 x 24 texels: 13 x 6 = 78 blocks, two groups; a checkerboard of empty blocks and blocks
   // of values 36 k (k = 0..6), which one palette (e0 = 252, e1 = 0) holds exactly.

@@ -309,6 +309,7 @@ void Bc4Stats::add(const Bc4Stats& o) {
   blocks += o.blocks;
   empty += o.empty;
   full += o.full;
+  nearly_uniform += o.nearly_uniform;
   exhaustive_better += o.exhaustive_better;
   ties += o.ties;
   texels += o.texels;
@@ -332,20 +333,18 @@ uint32_t max_texel_error(uint64_t block, const Bc4Texels& t) {
 
 // One block of the level: its kind, its bytes when stored, and what it adds to the stats.
 BlockKind encode_block(const Bc4Texels& t, uint64_t* block, Bc4Stats* stats) {
-  bool all_zero = true, all_full = true;
+  bool all_zero = true, all_full = true, exact = true;
   for (uint32_t i = 0; i < 16; ++i) {
     if (!(t.mask >> i & 1u)) continue;
-    all_zero = all_zero && t.q[i] == 0;
-    all_full = all_full && t.q[i] == 255;
+    all_zero = all_zero && t.q[i] <= kBc4UniformSteps;
+    all_full = all_full && t.q[i] >= 255 - kBc4UniformSteps;
+    exact = exact && (t.q[i] == 0 || t.q[i] == 255);
   }
   ++stats->blocks;
-  if (all_zero) {
-    ++stats->empty;
-    return kEmpty;
-  }
-  if (all_full) {
-    ++stats->full;
-    return kFull;
+  if (all_zero || all_full) {
+    ++(all_zero ? stats->empty : stats->full);
+    stats->nearly_uniform += !exact;
+    return all_zero ? kEmpty : kFull;
   }
   const uint64_t squish_block = bc4_squish_block(t);
   const uint32_t squish_error = bc4_block_error(squish_block, t);

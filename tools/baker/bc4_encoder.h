@@ -28,9 +28,16 @@ uint64_t bc4_squish_block(const Bc4Texels& texels);
 // false and leaves *block alone when none beats it.
 bool bc4_exhaustive_block(const Bc4Texels& texels, uint32_t bound, uint64_t* block);
 
+// A block whose texels all lie within this many 8-bit steps of 0 (of 255) is elided as empty
+// (full): its largest error, 2 / 255, is below the RMS error of the blocks the encoder stores
+// (2.6-4.0 steps on the testdata meshes), and such blocks are the faint tails of the blurred
+// levels, about 3-6 % of the stored blocks of a default bake.
+constexpr int kBc4UniformSteps = 2;
+
 // What the encoder did, summed over the levels it encoded.
 struct Bc4Stats {
   uint64_t blocks = 0, empty = 0, full = 0;  // empty + full: elided
+  uint64_t nearly_uniform = 0;               // of those, not exactly 0 or 255 everywhere
   uint64_t exhaustive_better = 0;            // stored blocks where the search beat libsquish
   uint64_t ties = 0;                         // stored blocks where it did not (libsquish kept)
   uint64_t texels = 0;                       // inside the grid, in stored blocks
