@@ -534,6 +534,40 @@ TEST(BatchIncremental, OlderFormatOutputsAreKeptUntilUpgraded) {
   fs::remove_all(dir);
 }
 
+// A library baked as 1.0 unorm8 (the 1.0 default), batched again with today's defaults (2.1,
+// bc4): the version alone would keep the files, the encoding does not, and the reason says
+// both; the results record each output's format and encoding.
+TEST(BatchIncremental, A1_0Unorm8LibraryWithTodaysDefaultsSaysWhyItIsRebaked) {
+  const fs::path dir = test::scratch_dir("batch-defaults");
+  const fs::path in = dir / "in", out = dir / "out";
+  for (int i = 0; i < 2; ++i) write_box_obj(in / ("m" + std::to_string(i) + ".obj"), i);
+  BakeSettings v1 = tiny_settings();
+  v1.format_major = 1;
+  v1.encoding = default_encoding(1);
+  BatchResult r = run_batch(library(in, out, v1), two_jobs());
+  ASSERT_EQ(r.baked, 2u);
+  EXPECT_EQ(r.assets[0].format, "1.0");
+  EXPECT_EQ(r.assets[0].encoding, "unorm8");
+  r = run_batch(library(in, out), two_jobs());  // tiny_settings(): format 2, bc4
+  ASSERT_EQ(r.baked, 2u);
+  EXPECT_EQ(r.assets[0].reason,
+            "settings changed: encoding unorm8 -> bc4 (bc4 is the default of format 2; this 1.0 "
+            "file is rebaked as 2.1, --encoding unorm8 would keep it)");
+  EXPECT_EQ(r.assets[0].format, "2.1");
+  EXPECT_EQ(r.assets[0].encoding, "bc4");
+  EXPECT_EQ(major_version_of(out / "m0.pcso"), 2);
+  r = run_batch(library(in, out), two_jobs());
+  EXPECT_EQ(r.up_to_date, 2u);
+  EXPECT_EQ(r.assets[1].format, "2.1");
+  EXPECT_EQ(r.assets[1].encoding, "bc4");
+  // An explicit non-default encoding is a plain settings change.
+  BakeSettings half = tiny_settings();
+  half.encoding = PCSO_ENCODING_HALF;
+  r = run_batch(library(in, out, half), two_jobs());
+  EXPECT_EQ(r.assets[0].reason, "settings changed: encoding bc4 -> half");
+  fs::remove_all(dir);
+}
+
 TEST(BatchIncremental, AnotherFormatVersionOrADamagedOutputIsRebuilt) {
   const fs::path dir = test::scratch_dir("batch-version");
   const fs::path in = dir / "in", out = dir / "out";
@@ -735,6 +769,10 @@ TEST(BatchCommand, MalformedMeshIsReportedWithItsErrorAndTheRestBaked) {
   EXPECT_TRUE(m["a.obj"]["error"].is_null());
   EXPECT_EQ(m["a.obj"]["triangles"], 12);
   EXPECT_GT(m["a.obj"]["bytes"].get<uint64_t>(), 0u);
+  EXPECT_EQ(m["a.obj"]["format"], "2.1");
+  EXPECT_EQ(m["a.obj"]["encoding"], "bc4");
+  EXPECT_TRUE(m["broken/bad.obj"]["format"].is_null());
+  EXPECT_TRUE(m["broken/bad.obj"]["encoding"].is_null());
   EXPECT_EQ(m["c.ply"]["output"], (out / "c.pcso").string());
   EXPECT_FALSE(fs::exists(out / "broken" / "bad.pcso"));
   // The log names the failure and ends with the summary table.

@@ -36,8 +36,8 @@ struct BakedImpostor {
   std::vector<BakedNode> nodes;  // node 0 first; the file header's bbox and centre are its
 };
 
-// The complete file image, checksums included, in format `format_major`.0: 2 (the default)
-// writes the node table; 1 writes the one-impostor layout and refuses, with
+// The complete file image, checksums included, in format 1.0 or 2.1: `format_major` 2 (the
+// default) writes the node table in 2.1's packing; 1 writes the one-impostor layout and refuses, with
 // std::invalid_argument saying why, what 1.0 cannot hold (several nodes, a root that does
 // not store level 0, an encoding newer than 1.0's). Inconsistent input (planes or level
 // counts that differ between planes, children outside the table) is refused the same way.

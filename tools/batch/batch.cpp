@@ -16,6 +16,7 @@
 #include "bake.h"
 #include "incremental.h"
 #include "mesh_loader.h"
+#include "texel_encoding.h"
 
 #if PCSO_BATCH_HAVE_EXR
 #include "exr_layers.h"
@@ -101,6 +102,8 @@ AssetResult process_asset(const BatchAsset& asset, const BatchOptions& options) 
       r.status = AssetStatus::kUpToDate;
       r.triangles = record.triangle_count;
       r.bytes = record.file_size;
+      r.format = version_text(record.version_major, record.version_minor);
+      r.encoding = encoding_name(record.encoding);
       std::error_code ec;
       if (options.exr && !fs::exists(r.exr, ec)) {
         write_exr(asset.output, r.exr);
@@ -124,6 +127,8 @@ AssetResult process_asset(const BatchAsset& asset, const BatchOptions& options) 
     r.reason = why;
     r.triangles = mesh->mesh.triangles.size();
     r.bytes = bytes.size();
+    r.format = version_text(settings.format_major, newest_minor(settings.format_major));
+    r.encoding = encoding_name(settings.encoding);
   } catch (const std::bad_alloc&) {
     r.status = AssetStatus::kFailed;
     r.error = "out of memory";

@@ -26,7 +26,9 @@ struct AssetResult {
   std::string reason;  // why it was baked ("new", "mesh changed", "settings changed: ...")
   std::string error;   // why it failed
   uint64_t triangles = 0;
-  uint64_t bytes = 0;  // size of the .pcso (baked or up to date)
+  uint64_t bytes = 0;    // size of the .pcso (baked or up to date)
+  std::string format;    // its format version, "2.1" (baked or up to date)
+  std::string encoding;  // its levels' encoding, "bc4"
   double seconds = 0;
 };
 
@@ -34,7 +36,7 @@ struct BatchOptions {
   unsigned jobs = 0;     // meshes in flight at once; 0 = as many as threads
   unsigned threads = 0;  // worker threads shared by all bakes; 0 = CPUs this process may use
   bool force = false;    // rebake every asset, up to date or not
-  bool upgrade = false;  // rebake outputs of an older format major (1.0 -> 2.0)
+  bool upgrade = false;  // rebake outputs of an older format version (1.0, 2.0 -> 2.1)
   bool verify_existing = false;  // also check payload checksums of outputs before trusting them
   bool exr = false;              // write <stem>.exr beside every .pcso
 };

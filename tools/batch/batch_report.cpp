@@ -52,6 +52,8 @@ nlohmann::ordered_json report_json(const BatchResult& result, const Shard& shard
     a["error"] = r.status == AssetStatus::kFailed ? nlohmann::ordered_json(r.error) : nullptr;
     a["triangles"] = r.triangles;
     a["bytes"] = r.bytes;
+    a["format"] = r.format.empty() ? nullptr : nlohmann::ordered_json(r.format);
+    a["encoding"] = r.encoding.empty() ? nullptr : nlohmann::ordered_json(r.encoding);
     a["seconds"] = r.seconds;
     assets.push_back(std::move(a));
   }

@@ -31,6 +31,14 @@ void compare(std::string& out, const char* name, T was, T now) {
 
 }  // namespace
 
+uint32_t newest_minor(uint32_t major) {
+  return major == 1 ? PCSO_VERSION_1_MINOR : PCSO_VERSION_2_MINOR;
+}
+
+std::string version_text(uint32_t major, uint32_t minor) {
+  return std::to_string(major) + "." + std::to_string(minor);
+}
+
 bool read_output_record(const std::string& path, bool verify_payloads, OutputRecord* record,
                         std::string* why) {
   std::error_code ec;
@@ -71,13 +79,12 @@ bool read_output_record(const std::string& path, bool verify_payloads, OutputRec
 
 std::string stale_reason(const OutputRecord& record, const BakeSettings& settings, bool upgrade) {
   const uint32_t major = settings.format_major;
-  const uint32_t minor = major == 1 ? PCSO_VERSION_1_MINOR : PCSO_VERSION_2_MINOR;
+  const uint32_t minor = newest_minor(major);
   const bool older = record.version_major < major ||
                      (record.version_major == major && record.version_minor < minor);
   if ((record.version_major != major || record.version_minor != minor) && !(older && !upgrade)) {
-    return "format version " + std::to_string(record.version_major) + "." +
-           std::to_string(record.version_minor) + " -> " + std::to_string(major) + "." +
-           std::to_string(minor);
+    return "format version " + version_text(record.version_major, record.version_minor) + " -> " +
+           version_text(major, minor);
   }
   const uint32_t levels =
       settings.levels ? settings.levels : default_level_count(settings.resolution);
@@ -88,6 +95,15 @@ std::string stale_reason(const OutputRecord& record, const BakeSettings& setting
   if (record.encoding != settings.encoding) {
     out += std::string(out.empty() ? "settings changed: " : ", ") + "encoding " +
            encoding_name(record.encoding) + " -> " + encoding_name(settings.encoding);
+    // An older file kept for its version is rebaked for the newer format's default encoding,
+    // into the newer format: say so, and how to keep it.
+    if (older && settings.encoding == default_encoding(major)) {
+      out += std::string(" (") + encoding_name(settings.encoding) + " is the default of format " +
+             std::to_string(major) + "; this " +
+             version_text(record.version_major, record.version_minor) + " file is rebaked as " +
+             version_text(major, minor) + ", --encoding " + encoding_name(record.encoding) +
+             " would keep it)";
+    }
   }
   compare(out, "supersample", record.supersample, settings.supersample);
   // The header stores the float the baker was given, so exact comparison is the right one.

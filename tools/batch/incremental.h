@@ -11,6 +11,10 @@
 
 namespace pcso::batch {
 
+// The newest minor version of format `major` (the one the baker writes), and "M.m".
+uint32_t newest_minor(uint32_t major);
+std::string version_text(uint32_t major, uint32_t minor);
+
 // What an existing output says about how it was made.
 struct OutputRecord {
   uint32_t version_major = 0, version_minor = 0;
