@@ -31,7 +31,7 @@ bool bc4_exhaustive_block(const Bc4Texels& texels, uint32_t bound, uint64_t* blo
 // A block whose texels all lie within this many 8-bit steps of 0 (of 255) is elided as empty
 // (full): its largest error, 2 / 255, is below the RMS error of the blocks the encoder stores
 // (2.6-4.0 steps on the testdata meshes), and such blocks are the faint tails of the blurred
-// levels, about 3-6 % of the stored blocks of a default bake.
+// levels, about 4-6 % of the stored blocks of a default bake.
 constexpr int kBc4UniformSteps = 2;
 
 // What the encoder did, summed over the levels it encoded.
