@@ -42,4 +42,18 @@ asan="$root/build-test-asan"
 "$root/scripts/build.sh" "$asan" -DPCSO_WERROR=ON -DPCSO_SANITIZE=address \
   -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O1 -g1" \
   -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1" -DPCSO_BUILD_SAMPLES=OFF
-ctest --test-dir "$asan" --output-on-failure -j "$jobs"
+# LeakSanitizer's stop-the-world tracer itself sometimes crashes at process exit ("Tracer
+# caught signal 11", "LeakSanitizer has encountered a fatal error"), after a test body that
+# passed: a known flake of the sanitizer runtime, seen in this project's CI once, in test_exr
+# (whose OpenImageIO worker threads exit with the process). When that signature is in the
+# output, the failed tests run once more, alone; they must pass then. Any other failure fails
+# the run.
+log="$asan/ctest-output.txt"
+if ! ctest --test-dir "$asan" --output-on-failure -j "$jobs" 2>&1 | tee "$log"; then
+  if grep -q 'LeakSanitizer has encountered a fatal error' "$log"; then
+    echo "== LeakSanitizer's tracer crashed at exit; the failed tests once more, one at a time"
+    ctest --test-dir "$asan" --rerun-failed --output-on-failure -j 1
+  else
+    exit 1
+  fi
+fi
