@@ -11,9 +11,9 @@
 #include <string>
 #include <vector>
 
+#include "bake.h"
 #include "chart.h"
 #include "config_search.h"
-#include "bake.h"
 #include "evaluation.h"
 #include "generated_meshes.h"
 #include "impostor/impostor.hpp"

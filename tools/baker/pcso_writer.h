@@ -41,10 +41,10 @@ struct BakedImpostor {
 };
 
 // The complete file image, checksums included, in format 1.0 or 2.1: `format_major` 2 (the
-// default) writes the node table in 2.1's packing; 1 writes the one-impostor layout and refuses, with
-// std::invalid_argument saying why, what 1.0 cannot hold (several nodes, a root that does
-// not store level 0, an encoding newer than 1.0's). Inconsistent input (planes or level
-// counts that differ between planes, children outside the table) is refused the same way.
+// default) writes the node table in 2.1's packing; 1 writes the one-impostor layout and refuses,
+// with std::invalid_argument saying why, what 1.0 cannot hold (several nodes, a root that does not
+// store level 0, an encoding newer than 1.0's). Inconsistent input (planes or level counts that
+// differ between planes, children outside the table) is refused the same way.
 std::vector<uint8_t> serialize_pcso(const BakedImpostor& impostor,
                                     uint32_t format_major = PCSO_VERSION_MAJOR);
 
