@@ -170,3 +170,34 @@ inline void candidate_lookups(const imp_asset& a, const float* center, uint32_t 
     }
   }
 }
+
+// pair_coverages (query_lanes.h): lookup k of the pairs [p, p + kWidth) from their taps, as
+// blend_quad (sampling.h) blends them, or their value where they are not interior.
+PCSO_INTERNAL_ALWAYS_INLINE F pair_lookups(const CandidateBlock& b, int k, uint32_t p, L::I rows,
+                                           F scale) {
+  F c[4];  // c00, c10, c01, c11
+  L::gather4(b.quad[k][p], rows, c);
+  const F ax = L::load(b.ax[k] + p), ay = L::load(b.ay[k] + p);
+  const F top = L::add(c[0], L::mul(ax, L::sub(c[1], c[0])));
+  const F bottom = L::add(c[2], L::mul(ax, L::sub(c[3], c[2])));
+  const F value = L::mul(L::add(top, L::mul(ay, L::sub(bottom, top))), scale);
+  const F interior = L::eq_i(L::load_i(b.interior[k] + p), L::set1_i(1));
+  return L::select(interior, value, L::load(b.value[k] + p));
+}
+
+inline void pair_coverages(CandidateBlock& b, uint32_t n, float raw_scale) {
+  alignas(32) int32_t quads[L::kWidth];  // lane i reads the quad of pair p + i
+  for (uint32_t i = 0; i < L::kWidth; ++i) quads[i] = static_cast<int32_t>(4 * i);
+  const L::I rows = L::load_i(quads);
+  const F scale = L::set1(raw_scale);
+  const L::I two_i = L::set1_i(kPairTwo);
+  for (uint32_t p = 0; p < n; p += L::kWidth) {
+    F c = pair_lookups(b, 0, p, rows, scale);
+    // Lookup 1 was made only for the lane groups where some pair blends two levels.
+    if (const F two = L::eq_i(L::load_i(b.kind + p), two_i); L::bits(two) != 0) {
+      const F hi = pair_lookups(b, 1, p, rows, scale);
+      c = L::select(two, L::add(c, L::mul(L::load(b.blend + p), L::sub(hi, c))), c);
+    }
+    L::store(b.weighted + p, L::mul(L::load(b.weight + p), c));
+  }
+}

@@ -558,28 +558,31 @@ class ShaftClassifier {
 
 #if defined(__SSE2__)
 // lookup() (sampling.h) of level `level` from the texel coordinates that the lanes found for
-// lookup k of pair p of the block: the same loads and blend.
+// lookup k of pair p of the block, up to its blend: the four raw taps of an interior lookup
+// (the same loads), or the whole lookup of a border one, for pair_coverages to finish.
 template <uint32_t Encoding>
-PCSO_INTERNAL_ALWAYS_INLINE float block_lookup(const Level& level, const CandidateBlock& b, int k,
-                                               uint32_t p) {
-  if (!b.interior[k][p]) return sample_border<Encoding>(level, b.fx[k][p], b.fy[k][p]);
-  __m128 frac = _mm_setr_ps(0.0f, b.ax[k][p], b.ay[k][p], 0.0f);
+PCSO_INTERNAL_ALWAYS_INLINE void stage_lookup(const Level& level, CandidateBlock& b, int k,
+                                              uint32_t p) {
+  if (!b.interior[k][p]) {
+    b.value[k][p] = sample_border<Encoding>(level, b.fx[k][p], b.fy[k][p]);
+    return;
+  }
+  const uint32_t x = static_cast<uint32_t>(b.ix[k][p]), y = static_cast<uint32_t>(b.iy[k][p]);
   if constexpr (Encoding == PCSO_ENCODING_BC4) {
-    const __m128 f = _mm_setr_ps(0.0f, b.fx[k][p], b.fy[k][p], 0.0f);
-    return blend_quad<Encoding>(load_quad_bc4(level, f, frac), frac);
+    _mm_store_ps(b.quad[k][p], bc4_quad(level, x, y));
   } else {
     constexpr uint64_t kBytes = bytes_per_texel<Encoding>();
-    const uint64_t x = static_cast<uint32_t>(b.ix[k][p]), y = static_cast<uint32_t>(b.iy[k][p]);
-    return blend_quad<Encoding>(
-        load_quad<Encoding>(level.texels + (y * level.stride + x) * kBytes, level.stride * kBytes),
-        frac);
+    _mm_store_ps(b.quad[k][p],
+                 load_quad<Encoding>(level.texels + (uint64_t{y} * level.stride + x) * kBytes,
+                                     level.stride * kBytes));
   }
 }
 
 // The batch on the lane paths (SSE2, AVX2), a block of shafts at a time: the first step in
 // lanes (ShaftClassifier), each shaft's candidates flattened into one list of (shaft, plane)
-// pairs, the pairs' plane hits, widths and levels in lanes (candidate_lookups), then the
-// texel lookups pair by pair and each shaft's weighted mean in plane order. The same
+// pairs, the pairs' plane hits, widths and levels in lanes (candidate_lookups), the texel
+// loads pair by pair, their blends in lanes (pair_coverages), and each shaft's weighted mean
+// in plane order. The same
 // arithmetic as the one-shaft code, so the same answers bit for bit. Shafts that the block
 // cannot take (a direction the table does not serve, no candidate) are answered directly.
 template <uint32_t Encoding>
@@ -594,7 +597,7 @@ void batch_lanes(const imp_asset& a, const QueryParams& q, const imp_shaft* shaf
   const float threshold = similarity_threshold(a, q);
   const float offset = weight_offset(q, threshold);
   B b;
-  float occ[B::kShafts], weight_sum[B::kShafts], weight[B::kPairs];
+  float occ[B::kShafts], weight_sum[B::kShafts];
   uint32_t shaft_flags[B::kShafts], first_pair[B::kShafts + 1];
   for (size_t begin = 0; begin < count;) {
     uint32_t pairs = 0, slots = 0;
@@ -617,8 +620,8 @@ void batch_lanes(const imp_asset& a, const QueryParams& q, const imp_shaft* shaf
                            b.shaft[pairs] = static_cast<int32_t>(slots);
                            b.plane[pairs] = static_cast<int32_t>(&plane - planes);
                            b.dn[pairs] = dn;
-                           weight[pairs] = std::fabs(dn) - offset;
-                           sum += weight[pairs];
+                           b.weight[pairs] = std::fabs(dn) - offset;
+                           sum += b.weight[pairs];
                            ++pairs;
                          });
       // No weight (candidates at the threshold only, or none): the fallback answers, but the
@@ -637,32 +640,36 @@ void batch_lanes(const imp_asset& a, const QueryParams& q, const imp_shaft* shaf
         b.shaft[p] = b.shaft[pairs - 1];
         b.plane[p] = b.plane[pairs - 1];
         b.dn[p] = b.dn[pairs - 1];
+        b.weight[p] = b.weight[pairs - 1];
       }
       candidate_lookups(q.simd, a, root.center, level_count - 1, q.level_by_envelope,
                         shafts + begin, b, pairs);
+      for (uint32_t p = 0; p < pairs; ++p) {
+        switch (b.kind[p]) {
+          case kPairOne: stage_lookup<Encoding>(levels[b.lo[p]], b, 0, p); break;
+          case kPairTwo:
+            stage_lookup<Encoding>(levels[b.lo[p]], b, 0, p);
+            stage_lookup<Encoding>(levels[b.lo[p] + 1], b, 1, p);
+            break;
+          case kPairWide:
+            b.value[0][p] = wide_coverage<Encoding>(
+                planes[b.plane[p]], level_count, _mm_setr_ps(0.0f, b.u[p], b.v[p], 0.0f),
+                b.width[p], q, shaft_flags[b.shaft[p]]);
+            b.interior[0][p] = 0;
+            break;
+          default:
+            b.value[0][p] = 0.0f;
+            b.interior[0][p] = 0;
+            break;
+        }
+      }
+      pair_coverages(q.simd, b, pairs, raw_scale<Encoding>());
     }
     for (uint32_t slot = 0; slot < slots; ++slot) {
       if (first_pair[slot] < first_pair[slot + 1]) {
         float weighted = 0.0f;
-        for (uint32_t p = first_pair[slot]; p < first_pair[slot + 1]; ++p) {
-          const PlanePoint point = _mm_setr_ps(0.0f, b.u[p], b.v[p], 0.0f);
-          float coverage = 0.0f;
-          switch (b.kind[p]) {
-            case kPairOne: coverage = block_lookup<Encoding>(levels[b.lo[p]], b, 0, p); break;
-            case kPairTwo: {
-              const float c_lo = block_lookup<Encoding>(levels[b.lo[p]], b, 0, p);
-              const float c_hi = block_lookup<Encoding>(levels[b.lo[p] + 1], b, 1, p);
-              coverage = c_lo + b.blend[p] * (c_hi - c_lo);
-              break;
-            }
-            case kPairWide:
-              coverage = wide_coverage<Encoding>(planes[b.plane[p]], level_count, point, b.width[p],
-                                                 q, shaft_flags[slot]);
-              break;
-            default: break;
-          }
-          weighted += weight[p] * coverage;
-        }
+        for (uint32_t p = first_pair[slot]; p < first_pair[slot + 1]; ++p)
+          weighted += b.weighted[p];
         if (weight_sum[slot] > 0.0f) occ[slot] = clamp01(weighted / weight_sum[slot]);
       }
       visibility[begin + slot] = clamp01(1.0f - occ[slot]);

@@ -108,4 +108,13 @@ void candidate_lookups(uint32_t simd, const imp_asset& a, const float* center, u
 #endif
 }
 
+void pair_coverages(uint32_t simd, CandidateBlock& b, uint32_t n, float raw_scale) {
+#if defined(PCSO_INTERNAL_HAVE_LANES)
+  if (simd == IMP_SIMD_AVX2) return avx2::pair_coverages(b, n, raw_scale);
+  return sse2::pair_coverages(b, n, raw_scale);
+#else
+  (void)simd, (void)b, (void)n, (void)raw_scale;
+#endif
+}
+
 }  // namespace impostor::detail

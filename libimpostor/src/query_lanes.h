@@ -45,6 +45,16 @@ struct CandidateBlock {
   alignas(32) float fx[2][kPairs + kPad], fy[2][kPairs + kPad];
   alignas(32) float ax[2][kPairs + kPad], ay[2][kPairs + kPad];
   alignas(32) int32_t ix[2][kPairs + kPad], iy[2][kPairs + kPad], interior[2][kPairs + kPad];
+  // Per pair, filled by the caller after candidate_lookups, for pair_coverages: the weight of
+  // the pair's plane in its shaft's mean, and per lookup either the four raw taps of an
+  // interior lookup (c00, c10, c01, c11, as load_quad in sampling.h gives them) or, where
+  // interior is 0, the lookup's value (a border lookup's; for lookup 0 of a kPairMiss or
+  // kPairWide pair, the pair's coverage, with interior set to 0).
+  alignas(32) float weight[kPairs + kPad];
+  alignas(32) float quad[2][kPairs + kPad][4];
+  alignas(32) float value[2][kPairs + kPad];
+  // Per pair, filled by pair_coverages: weight times the pair's coverage.
+  alignas(32) float weighted[kPairs + kPad];
 };
 
 enum PairKind : int32_t {
@@ -67,5 +77,13 @@ bool candidate_lanes_fit(const imp_asset& a);
 // IMP_SIMD_SSE2 or IMP_SIMD_AVX2, candidate_lanes_fit(a).
 void candidate_lookups(uint32_t simd, const imp_asset& a, const float* center, uint32_t top,
                        bool by_envelope, const imp_shaft* shafts, CandidateBlock& b, uint32_t n);
+
+// For pairs [0, n) of `b`, their taps and values filled in: each pair's coverage from its
+// lookups (the bilinear blend of sampling.h's blend_quad, times `raw_scale`, or the value of
+// a lookup that is not interior; for kPairTwo, (1 - blend) lo + blend (lo + 1) as
+// plane_coverage blends), times its weight, into b.weighted, lane_width(simd) pairs at a
+// time with the one-shaft code's arithmetic in the same order (the same bits).
+// Precondition: simd is IMP_SIMD_SSE2 or IMP_SIMD_AVX2.
+void pair_coverages(uint32_t simd, CandidateBlock& b, uint32_t n, float raw_scale);
 
 }  // namespace impostor::detail

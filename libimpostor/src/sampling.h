@@ -182,13 +182,10 @@ inline __m128 load_quad(const unsigned char* t, uint64_t stride) {
   }
 }
 
-// The four taps of an interior BC4 lookup at f (as tap_address reads it), raw, in the lanes of
-// one register. Taps that share a block (all four in 9 of 16 positions) share its fetch.
-inline __m128 load_quad_bc4(const Level& level, __m128 f, __m128& frac) {
-  const __m128i i = _mm_cvttps_epi32(f);  // floor: f >= 0 in the lanes that count
-  frac = _mm_sub_ps(f, _mm_cvtepi32_ps(i));
-  const uint32_t ix = static_cast<uint32_t>(_mm_cvtsi128_si32(_mm_shuffle_epi32(i, 1)));
-  const uint32_t iy = static_cast<uint32_t>(_mm_cvtsi128_si32(_mm_shuffle_epi32(i, 2)));
+// The four taps c00, c10, c01, c11 of an interior BC4 lookup whose tap is (ix, iy), raw, in
+// the lanes of one register. Taps that share a block (all four in 9 of 16 positions) share
+// its fetch.
+inline __m128 bc4_quad(const Level& level, uint32_t ix, uint32_t iy) {
   const uint64_t bx = level.stride;
   const uint64_t b = uint64_t{iy / 4} * bx + ix / 4;
   const uint32_t tx = ix % 4, ty = iy % 4, tx1 = (tx + 1) % 4, ty1 = (ty + 1) % 4;
@@ -213,6 +210,15 @@ inline __m128 load_quad_bc4(const Level& level, __m128 f, __m128& frac) {
   }
   return _mm_cvtepi32_ps(_mm_setr_epi32(static_cast<int>(c00), static_cast<int>(c10),
                                         static_cast<int>(c01), static_cast<int>(c11)));
+}
+
+// The same at f (as tap_address reads it), with (ax, ay) in lanes 1 and 2 of frac.
+inline __m128 load_quad_bc4(const Level& level, __m128 f, __m128& frac) {
+  const __m128i i = _mm_cvttps_epi32(f);  // floor: f >= 0 in the lanes that count
+  frac = _mm_sub_ps(f, _mm_cvtepi32_ps(i));
+  const uint32_t ix = static_cast<uint32_t>(_mm_cvtsi128_si32(_mm_shuffle_epi32(i, 1)));
+  const uint32_t iy = static_cast<uint32_t>(_mm_cvtsi128_si32(_mm_shuffle_epi32(i, 2)));
+  return bc4_quad(level, ix, iy);
 }
 
 // blend() on a quad, with ax and ay in lanes 1 and 2 of `frac`: the same operations.
