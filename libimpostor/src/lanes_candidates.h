@@ -44,9 +44,11 @@ inline void candidate_lookups(const imp_asset& a, const float* center, uint32_t 
     return L::gather(planes + offset / sizeof(float), plane_word);
   };
   const float* shaft_words = reinterpret_cast<const float*>(shafts);
-  auto shaft_field = [&](size_t offset, I shaft_word) {
-    return L::gather(shaft_words + offset / sizeof(float), shaft_word);
-  };
+  static_assert(offsetof(imp_shaft, k) == offsetof(imp_shaft, r0) + sizeof(float) &&
+                    offsetof(imp_shaft, c1) == offsetof(imp_shaft, c0) + sizeof(float) &&
+                    offsetof(imp_shaft, c2) == offsetof(imp_shaft, c0) + 2 * sizeof(float) &&
+                    offsetof(imp_shaft, c2) + 2 * sizeof(float) <= sizeof(imp_shaft),
+                "imp_shaft: r0, k and c0, c1, c2, each read four floats at a time");
   // Neighbouring fields read four at a time (gather4).
   auto four = [](const float* base, size_t offset, I word, F(&out)[4]) {
     L::gather4(base + offset / sizeof(float), word, out);
@@ -86,14 +88,13 @@ inline void candidate_lookups(const imp_asset& a, const float* center, uint32_t 
                        L::mul(frame[2][1], x[2]));
     const F v = L::add(L::add(L::mul(frame[0][2], x[0]), L::mul(frame[1][2], x[1])),
                        L::mul(frame[2][2], x[2]));
-    // selecting_width.
-    four(shaft_words, offsetof(imp_shaft, r0), s, row2);
+    // selecting_width: (r0, k) or (c0, c1, c2).
+    four(shaft_words, by_envelope ? offsetof(imp_shaft, r0) : offsetof(imp_shaft, c0), s, row2);
     F width;
     if (by_envelope) {
       width = L::add(row2[0], L::mul(row2[1], t));
     } else {
-      const F c2 = shaft_field(offsetof(imp_shaft, c2), s);
-      const F w2 = L::add(row2[2], L::mul(t, L::add(row2[3], L::mul(t, c2))));
+      const F w2 = L::add(row2[0], L::mul(t, L::add(row2[1], L::mul(t, row2[2]))));
       width = L::select(L::gt(w2, zero), L::sqrt(w2), zero);
     }
     F radii[4];  // inv_radius1, wide_radius, ...
@@ -171,12 +172,23 @@ inline void candidate_lookups(const imp_asset& a, const float* center, uint32_t 
   }
 }
 
-// pair_coverages (query_lanes.h): lookup k of the pairs [p, p + kWidth) from their taps, as
-// blend_quad (sampling.h) blends them, or their value where they are not interior.
+// pair_coverages (query_lanes.h): lookup k of the pairs [p, p + kWidth) from their taps
+// (kByteTaps: one byte each in b.taps, else floats in b.quad), as blend_quad (sampling.h)
+// blends them, or their value where they are not interior.
+template <bool kBytes>
 PCSO_INTERNAL_ALWAYS_INLINE F pair_lookups(const CandidateBlock& b, int k, uint32_t p, L::I rows,
                                            F scale) {
   F c[4];  // c00, c10, c01, c11
-  L::gather4(b.quad[k][p], rows, c);
+  if constexpr (kBytes) {
+    const L::I taps = L::load_i(b.taps[k] + p);
+    const F byte = L::as_f(L::set1_i(0xff));
+    c[0] = L::to_f(L::as_i(L::and_(L::as_f(taps), byte)));
+    c[1] = L::to_f(L::as_i(L::and_(L::as_f(L::shr_i<8>(taps)), byte)));
+    c[2] = L::to_f(L::as_i(L::and_(L::as_f(L::shr_i<16>(taps)), byte)));
+    c[3] = L::to_f(L::shr_i<24>(taps));
+  } else {
+    L::gather4(b.quad[k][p], rows, c);
+  }
   const F ax = L::load(b.ax[k] + p), ay = L::load(b.ay[k] + p);
   const F top = L::add(c[0], L::mul(ax, L::sub(c[1], c[0])));
   const F bottom = L::add(c[2], L::mul(ax, L::sub(c[3], c[2])));
@@ -185,6 +197,7 @@ PCSO_INTERNAL_ALWAYS_INLINE F pair_lookups(const CandidateBlock& b, int k, uint3
   return L::select(interior, value, L::load(b.value[k] + p));
 }
 
+template <bool kBytes>
 inline void pair_coverages(CandidateBlock& b, uint32_t n, float raw_scale) {
   alignas(32) int32_t quads[L::kWidth];  // lane i reads the quad of pair p + i
   for (uint32_t i = 0; i < L::kWidth; ++i) quads[i] = static_cast<int32_t>(4 * i);
@@ -192,10 +205,10 @@ inline void pair_coverages(CandidateBlock& b, uint32_t n, float raw_scale) {
   const F scale = L::set1(raw_scale);
   const L::I two_i = L::set1_i(kPairTwo);
   for (uint32_t p = 0; p < n; p += L::kWidth) {
-    F c = pair_lookups(b, 0, p, rows, scale);
+    F c = pair_lookups<kBytes>(b, 0, p, rows, scale);
     // Lookup 1 was made only for the lane groups where some pair blends two levels.
     if (const F two = L::eq_i(L::load_i(b.kind + p), two_i); L::bits(two) != 0) {
-      const F hi = pair_lookups(b, 1, p, rows, scale);
+      const F hi = pair_lookups<kBytes>(b, 1, p, rows, scale);
       c = L::select(two, L::add(c, L::mul(L::load(b.blend + p), L::sub(hi, c))), c);
     }
     L::store(b.weighted + p, L::mul(L::load(b.weight + p), c));

@@ -568,13 +568,14 @@ PCSO_INTERNAL_ALWAYS_INLINE void stage_lookup(const Level& level, CandidateBlock
     return;
   }
   const uint32_t x = static_cast<uint32_t>(b.ix[k][p]), y = static_cast<uint32_t>(b.iy[k][p]);
+  constexpr uint64_t kBytes = bytes_per_texel<Encoding>();
+  const unsigned char* t = level.texels + (uint64_t{y} * level.stride + x) * kBytes;
   if constexpr (Encoding == PCSO_ENCODING_BC4) {
-    _mm_store_ps(b.quad[k][p], bc4_quad(level, x, y));
+    b.taps[k][p] = static_cast<int32_t>(bc4_quad_bytes(level, x, y));
+  } else if constexpr (Encoding == PCSO_ENCODING_UNORM8) {
+    b.taps[k][p] = static_cast<int32_t>(unorm8_quad_bytes(t, level.stride));
   } else {
-    constexpr uint64_t kBytes = bytes_per_texel<Encoding>();
-    _mm_store_ps(b.quad[k][p],
-                 load_quad<Encoding>(level.texels + (uint64_t{y} * level.stride + x) * kBytes,
-                                     level.stride * kBytes));
+    _mm_store_ps(b.quad[k][p], load_quad<Encoding>(t, level.stride * kBytes));
   }
 }
 
@@ -663,7 +664,7 @@ void batch_lanes(const imp_asset& a, const QueryParams& q, const imp_shaft* shaf
             break;
         }
       }
-      pair_coverages(q.simd, b, pairs, raw_scale<Encoding>());
+      pair_coverages(q.simd, b, pairs, raw_scale<Encoding>(), kByteTaps<Encoding>);
     }
     for (uint32_t slot = 0; slot < slots; ++slot) {
       if (first_pair[slot] < first_pair[slot + 1]) {

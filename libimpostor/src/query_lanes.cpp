@@ -108,12 +108,17 @@ void candidate_lookups(uint32_t simd, const imp_asset& a, const float* center, u
 #endif
 }
 
-void pair_coverages(uint32_t simd, CandidateBlock& b, uint32_t n, float raw_scale) {
+void pair_coverages(uint32_t simd, CandidateBlock& b, uint32_t n, float raw_scale,
+                    bool byte_taps) {
 #if defined(PCSO_INTERNAL_HAVE_LANES)
-  if (simd == IMP_SIMD_AVX2) return avx2::pair_coverages(b, n, raw_scale);
-  return sse2::pair_coverages(b, n, raw_scale);
+  if (simd == IMP_SIMD_AVX2) {
+    return byte_taps ? avx2::pair_coverages<true>(b, n, raw_scale)
+                     : avx2::pair_coverages<false>(b, n, raw_scale);
+  }
+  return byte_taps ? sse2::pair_coverages<true>(b, n, raw_scale)
+                   : sse2::pair_coverages<false>(b, n, raw_scale);
 #else
-  (void)simd, (void)b, (void)n, (void)raw_scale;
+  (void)simd, (void)b, (void)n, (void)raw_scale, (void)byte_taps;
 #endif
 }
 

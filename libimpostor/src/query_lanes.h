@@ -47,10 +47,12 @@ struct CandidateBlock {
   alignas(32) int32_t ix[2][kPairs + kPad], iy[2][kPairs + kPad], interior[2][kPairs + kPad];
   // Per pair, filled by the caller after candidate_lookups, for pair_coverages: the weight of
   // the pair's plane in its shaft's mean, and per lookup either the four raw taps of an
-  // interior lookup (c00, c10, c01, c11, as load_quad in sampling.h gives them) or, where
-  // interior is 0, the lookup's value (a border lookup's; for lookup 0 of a kPairMiss or
-  // kPairWide pair, the pair's coverage, with interior set to 0).
+  // interior lookup (c00, c10, c01, c11, as load_quad in sampling.h gives them; a word of
+  // bytes in `taps` for the encodings of kByteTaps, floats in `quad` for the others) or,
+  // where interior is 0, the lookup's value (a border lookup's; for lookup 0 of a kPairMiss
+  // or kPairWide pair, the pair's coverage, with interior set to 0).
   alignas(32) float weight[kPairs + kPad];
+  alignas(32) int32_t taps[2][kPairs + kPad];
   alignas(32) float quad[2][kPairs + kPad][4];
   alignas(32) float value[2][kPairs + kPad];
   // Per pair, filled by pair_coverages: weight times the pair's coverage.
@@ -82,8 +84,10 @@ void candidate_lookups(uint32_t simd, const imp_asset& a, const float* center, u
 // lookups (the bilinear blend of sampling.h's blend_quad, times `raw_scale`, or the value of
 // a lookup that is not interior; for kPairTwo, (1 - blend) lo + blend (lo + 1) as
 // plane_coverage blends), times its weight, into b.weighted, lane_width(simd) pairs at a
-// time with the one-shaft code's arithmetic in the same order (the same bits).
-// Precondition: simd is IMP_SIMD_SSE2 or IMP_SIMD_AVX2.
-void pair_coverages(uint32_t simd, CandidateBlock& b, uint32_t n, float raw_scale);
+// time with the one-shaft code's arithmetic in the same order (the same bits). byte_taps:
+// the taps are in b.taps, else in b.quad. Precondition: simd is IMP_SIMD_SSE2 or
+// IMP_SIMD_AVX2.
+void pair_coverages(uint32_t simd, CandidateBlock& b, uint32_t n, float raw_scale,
+                    bool byte_taps);
 
 }  // namespace impostor::detail

@@ -142,16 +142,31 @@ inline uint32_t load_u32(const unsigned char* p) {
   return v;
 }
 
+// Encodings whose raw taps are bytes (UNORM8's texels, BC4's palette values): a lookup's
+// four fit one 32-bit word, c00, c10, c01, c11 from the lowest byte up.
+template <uint32_t Encoding>
+constexpr bool kByteTaps = Encoding == PCSO_ENCODING_UNORM8 || Encoding == PCSO_ENCODING_BC4;
+
+// The four UNORM8 taps of the texel pair at `t` and the pair one row below, as such a word.
+inline uint32_t unorm8_quad_bytes(const unsigned char* t, uint64_t stride) {
+  return uint32_t{load_u16(t)} | uint32_t{load_u16(t + stride)} << 16;
+}
+
+// Four taps of a word in the lanes of one register, as floats.
+inline __m128 quad_from_bytes(uint32_t taps) {
+  const __m128i zero = _mm_setzero_si128();
+  const __m128i bytes = _mm_cvtsi32_si128(static_cast<int>(taps));
+  return _mm_cvtepi32_ps(_mm_unpacklo_epi16(_mm_unpacklo_epi8(bytes, zero), zero));
+}
+
 // The four taps c00, c10, c01, c11 of the texel pair at `t` and the pair one row below, as
 // raw values (see raw_texel) in the lanes of one register: one conversion for all four.
 template <uint32_t Encoding>
 inline __m128 load_quad(const unsigned char* t, uint64_t stride) {
-  const __m128i zero = _mm_setzero_si128();
   if constexpr (Encoding == PCSO_ENCODING_UNORM8) {
-    const uint32_t pairs = uint32_t{load_u16(t)} | uint32_t{load_u16(t + stride)} << 16;
-    const __m128i bytes = _mm_cvtsi32_si128(static_cast<int>(pairs));
-    return _mm_cvtepi32_ps(_mm_unpacklo_epi16(_mm_unpacklo_epi8(bytes, zero), zero));
+    return quad_from_bytes(unorm8_quad_bytes(t, stride));
   } else {
+    const __m128i zero = _mm_setzero_si128();
     if constexpr (Encoding == PCSO_ENCODING_FLOAT) {
       return _mm_castsi128_ps(
           _mm_unpacklo_epi64(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(t)),
@@ -182,10 +197,10 @@ inline __m128 load_quad(const unsigned char* t, uint64_t stride) {
   }
 }
 
-// The four taps c00, c10, c01, c11 of an interior BC4 lookup whose tap is (ix, iy), raw, in
-// the lanes of one register. Taps that share a block (all four in 9 of 16 positions) share
+// The four taps c00, c10, c01, c11 of an interior BC4 lookup whose tap is (ix, iy), raw, as
+// a word of bytes (kByteTaps). Taps that share a block (all four in 9 of 16 positions) share
 // its fetch.
-inline __m128 bc4_quad(const Level& level, uint32_t ix, uint32_t iy) {
+inline uint32_t bc4_quad_bytes(const Level& level, uint32_t ix, uint32_t iy) {
   const uint64_t bx = level.stride;
   const uint64_t b = uint64_t{iy / 4} * bx + ix / 4;
   const uint32_t tx = ix % 4, ty = iy % 4, tx1 = (tx + 1) % 4, ty1 = (ty + 1) % 4;
@@ -208,8 +223,7 @@ inline __m128 bc4_quad(const Level& level, uint32_t ix, uint32_t iy) {
     c01 = bc4_value(w01, ty1 * 4 + tx);
     c11 = bc4_value(w11, ty1 * 4 + tx1);
   }
-  return _mm_cvtepi32_ps(_mm_setr_epi32(static_cast<int>(c00), static_cast<int>(c10),
-                                        static_cast<int>(c01), static_cast<int>(c11)));
+  return c00 | c10 << 8 | c01 << 16 | c11 << 24;
 }
 
 // The same at f (as tap_address reads it), with (ax, ay) in lanes 1 and 2 of frac.
@@ -218,7 +232,7 @@ inline __m128 load_quad_bc4(const Level& level, __m128 f, __m128& frac) {
   frac = _mm_sub_ps(f, _mm_cvtepi32_ps(i));
   const uint32_t ix = static_cast<uint32_t>(_mm_cvtsi128_si32(_mm_shuffle_epi32(i, 1)));
   const uint32_t iy = static_cast<uint32_t>(_mm_cvtsi128_si32(_mm_shuffle_epi32(i, 2)));
-  return bc4_quad(level, ix, iy);
+  return quad_from_bytes(bc4_quad_bytes(level, ix, iy));
 }
 
 // blend() on a quad, with ax and ay in lanes 1 and 2 of `frac`: the same operations.
