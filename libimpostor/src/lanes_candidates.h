@@ -214,3 +214,16 @@ inline void pair_coverages(CandidateBlock& b, uint32_t n, float raw_scale) {
     L::store(b.weighted + p, L::mul(L::load(b.weight + p), c));
   }
 }
+
+// shaft_answers (query_lanes.h); clamp01 as min(max(x, 0), 1) with maxps's NaN rule (NaN ->
+// 0), as query.h's SSE form.
+inline void shaft_answers(CandidateBlock& b, uint32_t n) {
+  const F zero = L::zero(), one = L::set1(1.0f);
+  auto clamp01 = [&](F x) { return L::min(L::max(x, zero), one); };
+  for (uint32_t i = 0; i < n; i += L::kWidth) {
+    const F sum = L::load(b.weight_sum + i);
+    const F mean = clamp01(L::div(L::load(b.weighted_sum + i), sum));
+    const F occ = L::select(L::gt(sum, zero), mean, L::load(b.occ + i));
+    L::store(b.visibility + i, clamp01(L::sub(one, occ)));
+  }
+}

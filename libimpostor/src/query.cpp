@@ -598,21 +598,20 @@ void batch_lanes(const imp_asset& a, const QueryParams& q, const imp_shaft* shaf
   const float threshold = similarity_threshold(a, q);
   const float offset = weight_offset(q, threshold);
   B b;
-  float occ[B::kShafts], weight_sum[B::kShafts];
-  uint32_t shaft_flags[B::kShafts], first_pair[B::kShafts + 1];
+  uint32_t shaft_flags[B::kShafts];
   for (size_t begin = 0; begin < count;) {
     uint32_t pairs = 0, slots = 0;
     // The block: shafts while their candidates surely fit.
     for (; begin + slots < count && slots < B::kShafts && pairs + kChunk <= B::kPairs; ++slots) {
       const imp_shaft& s = shafts[begin + slots];
       uint32_t cell;
-      first_pair[slots] = pairs;
-      occ[slots] = 0.0f;
-      weight_sum[slots] = 0.0f;
+      b.occ[slots] = 0.0f;
+      b.weight_sum[slots] = 0.0f;
+      b.weighted_sum[slots] = 0.0f;
       if (!classifier.met(begin + slots, shaft_flags[slots], cell)) continue;
       const PlaneSet set = planes_of_cell(a, cell);
       if (set.count > kChunk) {  // a direction the table does not serve (rare)
-        occ[slots] = occlusion_met_one<Encoding>(a, root, q, s, shaft_flags[slots]);
+        b.occ[slots] = occlusion_met_one<Encoding>(a, root, q, s, shaft_flags[slots]);
         continue;
       }
       float sum = 0.0f;
@@ -629,13 +628,12 @@ void batch_lanes(const imp_asset& a, const QueryParams& q, const imp_shaft* shaf
       // candidates' pairs stay, for the flags their coverage sets (the wide rule's), as in
       // the one-shaft code.
       if (!(sum > 0.0f)) {
-        occ[slots] =
+        b.occ[slots] =
             fallback_occlusion<Encoding>(a, root, q, s, ShaftFrame(root, s), shaft_flags[slots]);
         continue;
       }
-      weight_sum[slots] = sum;
+      b.weight_sum[slots] = sum;
     }
-    first_pair[slots] = pairs;
     if (pairs > 0) {
       for (uint32_t p = pairs; p < pairs + B::kPad; ++p) {  // lanes past the last pair
         b.shaft[p] = b.shaft[pairs - 1];
@@ -665,17 +663,12 @@ void batch_lanes(const imp_asset& a, const QueryParams& q, const imp_shaft* shaf
         }
       }
       pair_coverages(q.simd, b, pairs, raw_scale<Encoding>(), kByteTaps<Encoding>);
+      // Each shaft's sum in plane order (its pairs are consecutive, in plane order).
+      for (uint32_t p = 0; p < pairs; ++p) b.weighted_sum[b.shaft[p]] += b.weighted[p];
     }
-    for (uint32_t slot = 0; slot < slots; ++slot) {
-      if (first_pair[slot] < first_pair[slot + 1]) {
-        float weighted = 0.0f;
-        for (uint32_t p = first_pair[slot]; p < first_pair[slot + 1]; ++p)
-          weighted += b.weighted[p];
-        if (weight_sum[slot] > 0.0f) occ[slot] = clamp01(weighted / weight_sum[slot]);
-      }
-      visibility[begin + slot] = clamp01(1.0f - occ[slot]);
-      if (flags != nullptr) flags[begin + slot] = shaft_flags[slot];
-    }
+    shaft_answers(q.simd, b, slots);
+    std::memcpy(visibility + begin, b.visibility, slots * sizeof(float));
+    if (flags != nullptr) std::memcpy(flags + begin, shaft_flags, slots * sizeof(uint32_t));
     begin += slots;
   }
 }

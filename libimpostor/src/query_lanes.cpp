@@ -122,4 +122,13 @@ void pair_coverages(uint32_t simd, CandidateBlock& b, uint32_t n, float raw_scal
 #endif
 }
 
+void shaft_answers(uint32_t simd, CandidateBlock& b, uint32_t n) {
+#if defined(PCSO_INTERNAL_HAVE_LANES)
+  if (simd == IMP_SIMD_AVX2) return avx2::shaft_answers(b, n);
+  return sse2::shaft_answers(b, n);
+#else
+  (void)simd, (void)b, (void)n;
+#endif
+}
+
 }  // namespace impostor::detail

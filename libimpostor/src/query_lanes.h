@@ -57,6 +57,11 @@ struct CandidateBlock {
   alignas(32) float value[2][kPairs + kPad];
   // Per pair, filled by pair_coverages: weight times the pair's coverage.
   alignas(32) float weighted[kPairs + kPad];
+  // Per shaft, filled by the caller for shaft_answers: the sums of its pairs' weights and of
+  // their `weighted` (in plane order), and its occlusion where it has no weight (culled, or
+  // answered apart); then shaft_answers' visibility.
+  alignas(32) float weight_sum[kShafts + kPad], weighted_sum[kShafts + kPad];
+  alignas(32) float occ[kShafts + kPad], visibility[kShafts + kPad];
 };
 
 enum PairKind : int32_t {
@@ -89,5 +94,11 @@ void candidate_lookups(uint32_t simd, const imp_asset& a, const float* center, u
 // IMP_SIMD_AVX2.
 void pair_coverages(uint32_t simd, CandidateBlock& b, uint32_t n, float raw_scale,
                     bool byte_taps);
+
+// For shafts [0, n) of `b`: visibility = clamp01(1 - occlusion) (query.h), the occlusion
+// clamp01(weighted_sum / weight_sum) where weight_sum > 0, else occ; lane_width(simd) shafts
+// at a time, the one-shaft code's arithmetic. Precondition: simd is IMP_SIMD_SSE2 or
+// IMP_SIMD_AVX2.
+void shaft_answers(uint32_t simd, CandidateBlock& b, uint32_t n);
 
 }  // namespace impostor::detail
