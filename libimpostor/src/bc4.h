@@ -83,26 +83,32 @@ inline uint32_t bc4_value(uint64_t block, uint32_t texel) {
 }
 
 #if defined(__SSE2__)
-// The 8 palette values of a block at once (entry c in 16-bit lane c), the same arithmetic as
-// bc4_value: for lookups that read several texels of one block.
+// bc4_value's terms per mode (0: e0 <= e1, five interpolants, codes 6 and 7 for 0 and 255;
+// 1: e0 > e1, seven interpolants) and code (16-bit lane c): the weights of e0 and of e1 out of
+// the mode's steps, a constant, and the reciprocal of the steps. An entry is
+// (w0 e0 + w1 e1 + constant) x reciprocal >> 16: the interpolation of bc4_value, and for the
+// first mode's codes 6 and 7 weights 0 with constants 0 and 1275 (1275 x 13108 >> 16 = 255).
+alignas(16) constexpr uint16_t kBc4PaletteTerms[2][4][8] = {
+    {{5, 0, 4, 3, 2, 1, 0, 0},
+     {0, 5, 1, 2, 3, 4, 0, 0},
+     {0, 0, 0, 0, 0, 0, 0, 1275},
+     {13108, 13108, 13108, 13108, 13108, 13108, 13108, 13108}},
+    {{7, 0, 6, 5, 4, 3, 2, 1},
+     {0, 7, 1, 2, 3, 4, 5, 6},
+     {0, 0, 0, 0, 0, 0, 0, 0},
+     {9363, 9363, 9363, 9363, 9363, 9363, 9363, 9363}}};
+
+// The 8 palette values of a block at once (entry c in 16-bit lane c), the values of
+// bc4_value: for lookups that read several texels of one block. The mode picks its terms by
+// a load, without a branch.
 inline __m128i bc4_palette(uint64_t block) {
   const int e0 = static_cast<int>(block & 0xff), e1 = static_cast<int>((block >> 8) & 0xff);
-  const __m128i seven = _mm_set1_epi16(static_cast<short>(-(e0 > e1)));  // all ones: 7 steps
-  // Weight of e1 per code, each mode (codes 6, 7 of the second clamped, then replaced).
-  const __m128i weight =
-      _mm_or_si128(_mm_and_si128(seven, _mm_setr_epi16(0, 7, 1, 2, 3, 4, 5, 6)),
-                   _mm_andnot_si128(seven, _mm_setr_epi16(0, 5, 1, 2, 3, 4, 5, 5)));
-  const __m128i steps = _mm_or_si128(_mm_and_si128(seven, _mm_set1_epi16(7)),
-                                     _mm_andnot_si128(seven, _mm_set1_epi16(5)));
-  const __m128i numerator =
-      _mm_add_epi16(_mm_mullo_epi16(_mm_sub_epi16(steps, weight), _mm_set1_epi16(short(e0))),
-                    _mm_mullo_epi16(weight, _mm_set1_epi16(short(e1))));  // <= 7 x 255
-  const __m128i reciprocal = _mm_or_si128(_mm_and_si128(seven, _mm_set1_epi16(9363)),
-                                          _mm_andnot_si128(seven, _mm_set1_epi16(13108)));
-  const __m128i interpolated = _mm_mulhi_epu16(numerator, reciprocal);  // (n x r) >> 16
-  const __m128i extremes = _mm_andnot_si128(seven, _mm_setr_epi16(0, 0, 0, 0, 0, 0, -1, -1));
-  return _mm_or_si128(_mm_andnot_si128(extremes, interpolated),
-                      _mm_and_si128(extremes, _mm_setr_epi16(0, 0, 0, 0, 0, 0, 0, 255)));
+  const __m128i* terms = reinterpret_cast<const __m128i*>(kBc4PaletteTerms[e0 > e1]);
+  const __m128i numerator = _mm_add_epi16(  // <= 7 x 255
+      _mm_add_epi16(_mm_mullo_epi16(_mm_load_si128(terms), _mm_set1_epi16(short(e0))),
+                    _mm_mullo_epi16(_mm_load_si128(terms + 1), _mm_set1_epi16(short(e1)))),
+      _mm_load_si128(terms + 2));
+  return _mm_mulhi_epu16(numerator, _mm_load_si128(terms + 3));  // (n x r) >> 16
 }
 
 // Palette entries as a table to index by code.

@@ -217,11 +217,11 @@ inline uint32_t bc4_quad_bytes(const Level& level, uint32_t ix, uint32_t iy) {
     c10 = palette.at(w00, ty * 4 + tx1);
     c01 = palette.at(w00, ty1 * 4 + tx);
     c11 = palette.at(w00, ty1 * 4 + tx1);
-  } else {
-    c00 = bc4_value(w00, ty * 4 + tx);
-    c10 = bc4_value(w10, ty * 4 + tx1);
-    c01 = bc4_value(w01, ty1 * 4 + tx);
-    c11 = bc4_value(w11, ty1 * 4 + tx1);
+  } else {  // a palette per tap: four SSE palettes cost fewer instructions than bc4_value
+    c00 = Bc4Palette(w00).at(w00, ty * 4 + tx);
+    c10 = Bc4Palette(w10).at(w10, ty * 4 + tx1);
+    c01 = Bc4Palette(w01).at(w01, ty1 * 4 + tx);
+    c11 = Bc4Palette(w11).at(w11, ty1 * 4 + tx1);
   }
   return c00 | c10 << 8 | c01 << 16 | c11 << 24;
 }
