@@ -97,46 +97,52 @@ inline void candidate_lookups(const imp_asset& a, const float* center, uint32_t 
       const F w2 = L::add(row2[0], L::mul(t, L::add(row2[1], L::mul(t, row2[2]))));
       width = L::select(L::gt(w2, zero), L::sqrt(w2), zero);
     }
-    F radii[4];  // inv_radius1, wide_radius, ...
-    four(planes, offsetof(Plane, inv_radius1), pw, radii);
     const F positive = L::gt(width, zero);
-    const F wide = L::and_(positive, L::gt(width, radii[1]));
-    // The level guess from the exponent of width / R_1; 0 where the width is not positive
-    // (level 0 answers: ratio <= 0 or NaN).
-    const F ratio = L::mul(width, radii[0]);
-    const I guess = L::sub_i(L::shr_i<23>(L::as_i(ratio)), L::set1_i(126));
-    const F capped = L::select(L::lt_i(guess, top_i), L::as_f(guess), L::as_f(top_i));
-    I l = L::as_i(L::select(L::ge(ratio, one), capped, L::as_f(zero_i)));
     const I level0 = L::as_i(field(offsetof(Plane, first_level), pw));  // bits of a uint32
-    // The guess stands when it brackets the width (the loops of the one-shaft code would not
-    // move it): radius(l) <= width or l = 0, and radius(l + 1) > width or l = top.
-    auto radius_at = [&](I level) { return L::gather(radius, L::shl_i<kLevelShift>(level)); };
-    F at_top = L::eq_i(l, top_i);
-    F r_lo = radius_at(L::add_i(level0, l));
-    F r_hi = radius_at(
-        L::add_i(level0, L::as_i(L::select(at_top, L::as_f(l), L::as_f(L::add_i(l, one_i))))));
-    const F ok =
-        L::and_(L::or_(L::eq_i(l, zero_i), L::le(r_lo, width)), L::or_(at_top, L::gt(r_hi, width)));
-    const uint32_t chosen = L::bits(met) & L::bits(positive) & ~L::bits(wide);
-    if (const uint32_t moved = chosen & ~L::bits(ok); moved != 0) {
-      alignas(32) int32_t chosen_levels[L::kWidth];
-      alignas(32) float widths[L::kWidth];
-      L::store_i(chosen_levels, l);
-      L::store(widths, width);
-      for (uint32_t lanes = moved; lanes != 0; lanes &= lanes - 1) {
-        const uint32_t i = lowest_bit(lanes);
-        const int32_t first = static_cast<int32_t>(a.planes[b.plane[p + i]].first_level);
-        chosen_levels[i] = corrected_level(radius, first, chosen_levels[i], top, widths[i]);
-      }
-      l = L::load_i(chosen_levels);
-      at_top = L::eq_i(l, top_i);
-      r_lo = radius_at(L::add_i(level0, l));
-      r_hi = radius_at(
+    // Level 0 alone where the width is not positive (every pair of a batch of rays: the
+    // level choice is skipped), as plane_coverage answers.
+    I l = zero_i;
+    F wide = zero, blend = zero, two = zero;
+    if (L::bits(positive) != 0) {
+      F radii[4];  // inv_radius1, wide_radius, ...
+      four(planes, offsetof(Plane, inv_radius1), pw, radii);
+      wide = L::and_(positive, L::gt(width, radii[1]));
+      // The level guess from the exponent of width / R_1; 0 where the width is not positive
+      // (level 0 answers: ratio <= 0 or NaN).
+      const F ratio = L::mul(width, radii[0]);
+      const I guess = L::sub_i(L::shr_i<23>(L::as_i(ratio)), L::set1_i(126));
+      const F capped = L::select(L::lt_i(guess, top_i), L::as_f(guess), L::as_f(top_i));
+      l = L::as_i(L::select(L::ge(ratio, one), capped, L::as_f(zero_i)));
+      // The guess stands when it brackets the width (the loops of the one-shaft code would not
+      // move it): radius(l) <= width or l = 0, and radius(l + 1) > width or l = top.
+      auto radius_at = [&](I level) { return L::gather(radius, L::shl_i<kLevelShift>(level)); };
+      F at_top = L::eq_i(l, top_i);
+      F r_lo = radius_at(L::add_i(level0, l));
+      F r_hi = radius_at(
           L::add_i(level0, L::as_i(L::select(at_top, L::as_f(l), L::as_f(L::add_i(l, one_i))))));
+      const F ok =
+          L::and_(L::or_(L::eq_i(l, zero_i), L::le(r_lo, width)), L::or_(at_top, L::gt(r_hi, width)));
+      const uint32_t chosen = L::bits(met) & L::bits(positive) & ~L::bits(wide);
+      if (const uint32_t moved = chosen & ~L::bits(ok); moved != 0) {
+        alignas(32) int32_t chosen_levels[L::kWidth];
+        alignas(32) float widths[L::kWidth];
+        L::store_i(chosen_levels, l);
+        L::store(widths, width);
+        for (uint32_t lanes = moved; lanes != 0; lanes &= lanes - 1) {
+          const uint32_t i = lowest_bit(lanes);
+          const int32_t first = static_cast<int32_t>(a.planes[b.plane[p + i]].first_level);
+          chosen_levels[i] = corrected_level(radius, first, chosen_levels[i], top, widths[i]);
+        }
+        l = L::load_i(chosen_levels);
+        at_top = L::eq_i(l, top_i);
+        r_lo = radius_at(L::add_i(level0, l));
+        r_hi = radius_at(
+            L::add_i(level0, L::as_i(L::select(at_top, L::as_f(l), L::as_f(L::add_i(l, one_i))))));
+      }
+      // Level l alone at the top or below the first radius step, else the blend of l and l + 1.
+      blend = L::div(L::sub(width, r_lo), L::sub(r_hi, r_lo));
+      two = L::and_(positive, L::select(L::or_(at_top, L::le(blend, zero)), zero, all));
     }
-    // Level l alone at the top or below the first radius step, else the blend of l and l + 1.
-    const F blend = L::div(L::sub(width, r_lo), L::sub(r_hi, r_lo));
-    const F two = L::and_(positive, L::select(L::or_(at_top, L::le(blend, zero)), zero, all));
     F kind = L::select(two, L::as_f(L::set1_i(kPairTwo)), L::as_f(L::set1_i(kPairOne)));
     kind = L::select(wide, L::as_f(L::set1_i(kPairWide)), kind);
     kind = L::select(met, kind, L::as_f(L::set1_i(kPairMiss)));
