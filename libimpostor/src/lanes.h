@@ -83,6 +83,13 @@ struct Sse2Lanes {
   static I shr_i(I a) {
     return _mm_srli_epi32(a, N);
   }
+  // The low 32 bits of a b (SSE2 has no 32-bit multiply: two 64-bit ones and a shuffle).
+  static I mullo_i(I a, I b) {
+    const I even = _mm_mul_epu32(a, b);
+    const I odd = _mm_mul_epu32(_mm_srli_epi64(a, 32), _mm_srli_epi64(b, 32));
+    return _mm_unpacklo_epi32(_mm_shuffle_epi32(even, _MM_SHUFFLE(0, 0, 2, 0)),
+                              _mm_shuffle_epi32(odd, _MM_SHUFFLE(0, 0, 2, 0)));
+  }
   static F eq_i(I a, I b) { return _mm_castsi128_ps(_mm_cmpeq_epi32(a, b)); }
   static F lt_i(I a, I b) { return _mm_castsi128_ps(_mm_cmplt_epi32(a, b)); }
   static I as_i(F a) { return _mm_castps_si128(a); }
@@ -148,6 +155,7 @@ struct Avx2Lanes {
   static I shr_i(I a) {
     return _mm256_srli_epi32(a, N);
   }
+  static I mullo_i(I a, I b) { return _mm256_mullo_epi32(a, b); }
   static F eq_i(I a, I b) { return _mm256_castsi256_ps(_mm256_cmpeq_epi32(a, b)); }
   static F lt_i(I a, I b) { return _mm256_castsi256_ps(_mm256_cmpgt_epi32(b, a)); }
   static I as_i(F a) { return _mm256_castps_si256(a); }

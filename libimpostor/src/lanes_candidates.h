@@ -171,6 +171,9 @@ inline void candidate_lookups(const imp_asset& a, const float* center, uint32_t 
       L::store(b.fy[k] + p, fy);
       L::store_i(b.ix[k] + p, ix);
       L::store_i(b.iy[k] + p, iy);
+      // width = last_x + 1 exactly (at most 2^24)
+      const I columns = L::trunc_i(L::add(mapping[3], one));
+      L::store_i(b.texel[k] + p, L::add_i(L::mullo_i(iy, columns), ix));
       L::store(b.ax[k] + p, L::sub(fx, L::to_f(ix)));
       L::store(b.ay[k] + p, L::sub(fy, L::to_f(iy)));
       L::store_i(b.interior[k] + p, L::as_i(L::and_(inside, L::as_f(one_i))));

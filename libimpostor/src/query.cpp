@@ -567,15 +567,17 @@ PCSO_INTERNAL_ALWAYS_INLINE void stage_lookup(const Level& level, CandidateBlock
     b.value[k][p] = sample_border<Encoding>(level, b.fx[k][p], b.fy[k][p]);
     return;
   }
-  const uint32_t x = static_cast<uint32_t>(b.ix[k][p]), y = static_cast<uint32_t>(b.iy[k][p]);
-  constexpr uint64_t kBytes = bytes_per_texel<Encoding>();
-  const unsigned char* t = level.texels + (uint64_t{y} * level.stride + x) * kBytes;
   if constexpr (Encoding == PCSO_ENCODING_BC4) {
-    b.taps[k][p] = static_cast<int32_t>(bc4_quad_bytes(level, x, y));
-  } else if constexpr (Encoding == PCSO_ENCODING_UNORM8) {
-    b.taps[k][p] = static_cast<int32_t>(unorm8_quad_bytes(t, level.stride));
+    b.taps[k][p] = static_cast<int32_t>(bc4_quad_bytes(level, static_cast<uint32_t>(b.ix[k][p]),
+                                                       static_cast<uint32_t>(b.iy[k][p])));
   } else {
-    _mm_store_ps(b.quad[k][p], load_quad<Encoding>(t, level.stride * kBytes));
+    constexpr uint64_t kBytes = bytes_per_texel<Encoding>();
+    const unsigned char* t = level.texels + uint64_t{static_cast<uint32_t>(b.texel[k][p])} * kBytes;
+    if constexpr (Encoding == PCSO_ENCODING_UNORM8) {
+      b.taps[k][p] = static_cast<int32_t>(unorm8_quad_bytes(t, level.stride));
+    } else {
+      _mm_store_ps(b.quad[k][p], load_quad<Encoding>(t, level.stride * kBytes));
+    }
   }
 }
 

@@ -94,7 +94,7 @@ bool candidate_lanes_fit(const imp_asset& a) {
   // Record index << record shift, as a 32-bit signed integer.
   constexpr uint64_t kMax = uint64_t{1} << 31;
   return uint64_t{a.planes.size()} * sizeof(Plane) / sizeof(float) < kMax &&
-         uint64_t{a.levels.size()} * sizeof(Level) / sizeof(float) < kMax;
+         uint64_t{a.levels.size()} * sizeof(Level) / sizeof(float) < kMax && a.size < kMax;
 }
 
 void candidate_lookups(uint32_t simd, const imp_asset& a, const float* center, uint32_t top,

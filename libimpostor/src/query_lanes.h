@@ -45,6 +45,9 @@ struct CandidateBlock {
   alignas(32) float fx[2][kPairs + kPad], fy[2][kPairs + kPad];
   alignas(32) float ax[2][kPairs + kPad], ay[2][kPairs + kPad];
   alignas(32) int32_t ix[2][kPairs + kPad], iy[2][kPairs + kPad], interior[2][kPairs + kPad];
+  // For interior lookups, the texel index iy width + ix of tap (ix, iy) (per-texel encodings:
+  // the row stride is the width).
+  alignas(32) int32_t texel[2][kPairs + kPad];
   // Per pair, filled by the caller after candidate_lookups, for pair_coverages: the weight of
   // the pair's plane in its shaft's mean, and per lookup either the four raw taps of an
   // interior lookup (c00, c10, c01, c11, as load_quad in sampling.h gives them; a word of
@@ -72,7 +75,8 @@ enum PairKind : int32_t {
 };
 
 // Can candidate_lookups take the pairs of asset `a`: its plane and level indices, scaled to
-// float words of their records, fit the lanes' 32-bit integers.
+// float words of their records, and its texel indices (an asset of less than 2 GiB) fit the
+// lanes' 32-bit integers.
 bool candidate_lanes_fit(const imp_asset& a);
 
 // For pairs [0, n) of `b` (n <= kPairs; lanes [n, n + kPad) copies of pair n - 1), whose
