@@ -120,8 +120,8 @@ inline void candidate_lookups(const imp_asset& a, const float* center, uint32_t 
       F r_lo = radius_at(L::add_i(level0, l));
       F r_hi = radius_at(
           L::add_i(level0, L::as_i(L::select(at_top, L::as_f(l), L::as_f(L::add_i(l, one_i))))));
-      const F ok =
-          L::and_(L::or_(L::eq_i(l, zero_i), L::le(r_lo, width)), L::or_(at_top, L::gt(r_hi, width)));
+      const F ok = L::and_(L::or_(L::eq_i(l, zero_i), L::le(r_lo, width)),
+                           L::or_(at_top, L::gt(r_hi, width)));
       const uint32_t chosen = L::bits(met) & L::bits(positive) & ~L::bits(wide);
       if (const uint32_t moved = chosen & ~L::bits(ok); moved != 0) {
         alignas(32) int32_t chosen_levels[L::kWidth];

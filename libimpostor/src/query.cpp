@@ -653,9 +653,9 @@ void batch_lanes(const imp_asset& a, const QueryParams& q, const imp_shaft* shaf
             stage_lookup<Encoding>(levels[b.lo[p] + 1], b, 1, p);
             break;
           case kPairWide:
-            b.value[0][p] = wide_coverage<Encoding>(
-                planes[b.plane[p]], level_count, _mm_setr_ps(0.0f, b.u[p], b.v[p], 0.0f),
-                b.width[p], q, shaft_flags[b.shaft[p]]);
+            b.value[0][p] = wide_coverage<Encoding>(planes[b.plane[p]], level_count,
+                                                    _mm_setr_ps(0.0f, b.u[p], b.v[p], 0.0f),
+                                                    b.width[p], q, shaft_flags[b.shaft[p]]);
             b.interior[0][p] = 0;
             break;
           default:

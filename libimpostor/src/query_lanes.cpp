@@ -108,8 +108,7 @@ void candidate_lookups(uint32_t simd, const imp_asset& a, const float* center, u
 #endif
 }
 
-void pair_coverages(uint32_t simd, CandidateBlock& b, uint32_t n, float raw_scale,
-                    bool byte_taps) {
+void pair_coverages(uint32_t simd, CandidateBlock& b, uint32_t n, float raw_scale, bool byte_taps) {
 #if defined(PCSO_INTERNAL_HAVE_LANES)
   if (simd == IMP_SIMD_AVX2) {
     return byte_taps ? avx2::pair_coverages<true>(b, n, raw_scale)

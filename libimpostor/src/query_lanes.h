@@ -96,8 +96,7 @@ void candidate_lookups(uint32_t simd, const imp_asset& a, const float* center, u
 // time with the one-shaft code's arithmetic in the same order (the same bits). byte_taps:
 // the taps are in b.taps, else in b.quad. Precondition: simd is IMP_SIMD_SSE2 or
 // IMP_SIMD_AVX2.
-void pair_coverages(uint32_t simd, CandidateBlock& b, uint32_t n, float raw_scale,
-                    bool byte_taps);
+void pair_coverages(uint32_t simd, CandidateBlock& b, uint32_t n, float raw_scale, bool byte_taps);
 
 // For shafts [0, n) of `b`: visibility = clamp01(1 - occlusion) (query.h), the occlusion
 // clamp01(weighted_sum / weight_sum) where weight_sum > 0, else occ; lane_width(simd) shafts
