@@ -73,6 +73,24 @@ TEST(Bc4Decoder, MatchesLibsquishForEveryEndpointPairAndCode) {
   }
 }
 
+// The query's two decoders of a palette entry, the SSE palette of a whole block (from its
+// mode's table of terms) and the scalar bc4_value (the border path's), agree on every entry
+// of every endpoint pair, both modes.
+TEST(Bc4Decoder, ThePaletteOfABlockIsItsTexelsOneByOne) {
+  uint64_t indices = 0;
+  for (uint32_t t = 0; t < 16; ++t) indices |= uint64_t{t % 8} << (3 * t);
+  for (uint64_t e0 = 0; e0 < 256; ++e0) {
+    for (uint64_t e1 = 0; e1 < 256; ++e1) {
+      const uint64_t block = e0 | e1 << 8 | indices << 16;
+      const rt::Bc4Palette palette(block);
+      for (uint32_t t = 0; t < 8; ++t) {
+        ASSERT_EQ(palette.at(block, t), rt::bc4_value(block, t))
+            << "e0 " << e0 << ", e1 " << e1 << ", code " << t;
+      }
+    }
+  }
+}
+
 // ---- the encoder ------------------------------------------------------------------------
 
 // The least squared error of any endpoint pair, each texel on its nearest entry: every pair.
