@@ -132,13 +132,13 @@ PCSO_INTERNAL_ALWAYS_INLINE uint32_t endpoint_inside_lanes(const LaneBoxes& b, c
   return inside;
 }
 
-// candidate_cell (query.h) in lanes: cells[i] for lanes [0, n).
+// candidate_cell (query.h) in lanes: cells[i] for lanes [0, kWidth).
 PCSO_INTERNAL_ALWAYS_INLINE void candidate_cells(const imp_asset& a, const QueryParams& q,
-                                                 const LaneShafts& s, uint32_t n, uint32_t* cells) {
+                                                 const LaneShafts& s, uint32_t* cells) {
   const CandidateTable& t = a.candidates;
   static_assert(kEveryPlane == 0xffffffffu, "-1 in a lane");
   if (!q.auto_threshold || t.side == 0) {
-    for (uint32_t i = 0; i < n; ++i) cells[i] = kEveryPlane;
+    for (uint32_t i = 0; i < L::kWidth; ++i) cells[i] = kEveryPlane;
     return;
   }
   const F x = s.d[0], y = s.d[1], z = s.d[2];
@@ -162,15 +162,15 @@ PCSO_INTERNAL_ALWAYS_INLINE void candidate_cells(const imp_asset& a, const Query
   // candidate_cell's face, without a branch: 0 when x is the largest, else 1 or 2.
   const F face = L::select(x_major, L::zero(), L::select(y_major, one, L::set1(2.0f)));
   const L::I cell = L::trunc_i(L::add(L::mul(L::add(L::mul(face, side), row), side), column));
-  alignas(32) int32_t lanes[L::kWidth];
-  L::store_i(lanes, L::as_i(L::select(too_long, L::as_f(L::set1_i(-1)), L::as_f(cell))));
-  for (uint32_t i = 0; i < n; ++i) cells[i] = static_cast<uint32_t>(lanes[i]);  // -1: kEveryPlane
+  // -1: kEveryPlane
+  L::store_i(reinterpret_cast<int32_t*>(cells),
+             L::as_i(L::select(too_long, L::as_f(L::set1_i(-1)), L::as_f(cell))));
 }
 
 // cull_and_classify (query.h) for shafts[0, n), n <= kWidth, against the box of `a`:
 // flags[i] gets IMP_FLAG_ENDPOINT_INSIDE and IMP_FLAG_SHORT_SHAFT as it would, or
 // IMP_FLAG_CULLED, and cells[i] the shaft's candidate_cell; bit i of the result is set for
-// the shafts the cull lets through.
+// the shafts the cull lets through. Both arrays hold kWidth entries (past n: meaningless).
 inline uint32_t classify_shafts(const imp_asset& a, const QueryParams& q, const imp_shaft* shafts,
                                 uint32_t n, uint32_t* flags, uint32_t* cells) {
   const LaneShafts s = transpose(shafts, n);
@@ -191,13 +191,21 @@ inline uint32_t classify_shafts(const imp_asset& a, const QueryParams& q, const 
   met &= lanes;
   const uint32_t inside = endpoint_inside_lanes(b, s, L::set1(a.contact_margin));
   const uint32_t short_shaft = L::bits(L::lt(L::sub(s.t1, s.t0), L::set1(a.diagonal)));
-  for (uint32_t i = 0; i < n; ++i) {
-    const uint32_t bit = 1u << i;
-    flags[i] = !(met & bit) ? IMP_FLAG_CULLED
-                            : ((inside & bit) ? IMP_FLAG_ENDPOINT_INSIDE : 0u) |
-                                  ((short_shaft & bit) ? IMP_FLAG_SHORT_SHAFT : 0u);
-  }
-  if (met != 0) candidate_cells(a, q, s, n, cells);
+  // The flags in lanes: lane i of lanes_of(bits) is set when bit i is.
+  alignas(32) int32_t bit[L::kWidth];
+  for (uint32_t i = 0; i < L::kWidth; ++i) bit[i] = static_cast<int32_t>(1u << i);
+  const L::I lane_bit = L::load_i(bit);
+  auto lanes_of = [&](uint32_t bits) {
+    return L::eq_i(
+        L::as_i(L::and_(L::as_f(L::set1_i(static_cast<int32_t>(bits))), L::as_f(lane_bit))),
+        lane_bit);
+  };
+  auto flag = [&](uint32_t f) { return L::as_f(L::set1_i(static_cast<int32_t>(f))); };
+  const F regime = L::or_(L::and_(lanes_of(inside), flag(IMP_FLAG_ENDPOINT_INSIDE)),
+                          L::and_(lanes_of(short_shaft), flag(IMP_FLAG_SHORT_SHAFT)));
+  L::store_i(reinterpret_cast<int32_t*>(flags),
+             L::as_i(L::select(lanes_of(met), regime, flag(IMP_FLAG_CULLED))));
+  if (met != 0) candidate_cells(a, q, s, cells);
   return met;
 }
 

@@ -15,7 +15,8 @@ uint32_t lane_width(uint32_t simd);
 
 // cull_and_classify (query.h) for shafts[0, n), n <= lane_width(simd), against the box of
 // `a`: flags[i] gets the flags it would set, or IMP_FLAG_CULLED, and for the shafts the cull
-// lets through (bit i of the result set) cells[i] gets candidate_cell (query.h).
+// lets through (bit i of the result set) cells[i] gets candidate_cell (query.h). flags and
+// cells have room for lane_width(simd) entries (those past n are written, meaningless).
 // Precondition: simd is IMP_SIMD_SSE2 or IMP_SIMD_AVX2 (resolved).
 uint32_t classify_shafts(uint32_t simd, const imp_asset& a, const QueryParams& q,
                          const imp_shaft* shafts, uint32_t n, uint32_t* flags, uint32_t* cells);
