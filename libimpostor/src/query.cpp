@@ -646,22 +646,19 @@ void batch_lanes(const imp_asset& a, const QueryParams& q, const imp_shaft* shaf
       candidate_lookups(q.simd, a, root.center, level_count - 1, q.level_by_envelope,
                         shafts + begin, b, pairs);
       for (uint32_t p = 0; p < pairs; ++p) {
-        switch (b.kind[p]) {
-          case kPairOne: stage_lookup<Encoding>(levels[b.lo[p]], b, 0, p); break;
-          case kPairTwo:
-            stage_lookup<Encoding>(levels[b.lo[p]], b, 0, p);
-            stage_lookup<Encoding>(levels[b.lo[p] + 1], b, 1, p);
-            break;
-          case kPairWide:
-            b.value[0][p] = wide_coverage<Encoding>(planes[b.plane[p]], level_count,
-                                                    _mm_setr_ps(0.0f, b.u[p], b.v[p], 0.0f),
-                                                    b.width[p], q, shaft_flags[b.shaft[p]]);
-            b.interior[0][p] = 0;
-            break;
-          default:
-            b.value[0][p] = 0.0f;
-            b.interior[0][p] = 0;
-            break;
+        const int32_t kind = b.kind[p];
+        if (kind == kPairOne || kind == kPairTwo) {  // nearly every pair
+          const Level* level = &levels[b.lo[p]];
+          stage_lookup<Encoding>(level[0], b, 0, p);
+          if (kind == kPairTwo) stage_lookup<Encoding>(level[1], b, 1, p);
+        } else if (kind == kPairWide) {
+          b.value[0][p] = wide_coverage<Encoding>(planes[b.plane[p]], level_count,
+                                                  _mm_setr_ps(0.0f, b.u[p], b.v[p], 0.0f),
+                                                  b.width[p], q, shaft_flags[b.shaft[p]]);
+          b.interior[0][p] = 0;
+        } else {  // kPairMiss
+          b.value[0][p] = 0.0f;
+          b.interior[0][p] = 0;
         }
       }
       pair_coverages(q.simd, b, pairs, raw_scale<Encoding>(), kByteTaps<Encoding>);
