@@ -9,11 +9,15 @@
 //   - bound mode (impostor visibility + 2 sigma as the visibility bound) never makes the mean
 //     cut larger than accurate mode's, and needs far fewer nodes at a heavily occluded point
 //     (under the roof, where the bound 1 makes accurate mode prove the sky away cluster by
-//     cluster).
+//     cluster);
+//   - bound mode with ray estimates is accurate mode plus shafts: without shafts it is
+//     accurate mode bit for bit, the shafts it predicts flagged and skips change nothing, and
+//     its image matches the brute-force sum as accurate mode's does.
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <memory>
 #include <vector>
 
@@ -215,9 +219,12 @@ TEST_F(LightcutsTest, ImagesDoNotDependOnTheThreadCount) {
 }
 
 // Lazy bounds (a cluster whose representative adds no light asks its shaft only when it
-// would be refined) give the cut and image of asking every shaft at once, with fewer shafts.
+// would be refined) give the cut and image of asking every shaft at once, with fewer shafts
+// (with the smooth mode's shaft estimates; with ray estimates the lazy shafts also skip the
+// refinements they cannot stop, which changes the order of refinement).
 TEST_F(LightcutsTest, LazyBoundsGiveTheEagerCutBitForBit) {
   RenderOptions lazy = options(Mode::bound), eager = options(Mode::bound);
+  lazy.bound_estimate = eager.bound_estimate = BoundEstimate::shaft;
   lazy.lazy_bounds = true;
   eager.lazy_bounds = false;
   const Image a = render(*scene_, *lights_, kWidth, kHeight, lazy);
@@ -234,6 +241,66 @@ TEST_F(LightcutsTest, LazyBoundsGiveTheEagerCutBitForBit) {
   std::printf("bound-mode shafts: lazy %llu, eager %llu\n",
               static_cast<unsigned long long>(a.shafts), static_cast<unsigned long long>(b.shafts));
   EXPECT_LT(a.shafts, b.shafts);
+}
+
+// Same images, cuts and rays, pixel for pixel.
+void expect_same_images(const Image& a, const Image& b, const char* what) {
+  ASSERT_EQ(a.radiance.size(), b.radiance.size());
+  size_t differing = 0;
+  for (size_t i = 0; i < a.radiance.size(); ++i) {
+    const bool same = a.radiance[i].r == b.radiance[i].r && a.radiance[i].g == b.radiance[i].g &&
+                      a.radiance[i].b == b.radiance[i].b && a.cut_size[i] == b.cut_size[i];
+    if (!same) ++differing;
+  }
+  EXPECT_EQ(differing, 0u) << what;
+  EXPECT_EQ(a.rays, b.rays) << what;
+}
+
+// Bound mode with ray estimates is accurate mode plus shafts that may tighten bounds: with
+// no cluster large enough to ask one, it is accurate mode bit for bit.
+TEST_F(LightcutsTest, BoundModeWithoutShaftsIsAccurateMode) {
+  RenderOptions none = options(Mode::bound);
+  none.min_shaft_lights = std::numeric_limits<uint32_t>::max();
+  const Image bound = render(*scene_, *lights_, kWidth, kHeight, none);
+  const Image accurate = render(*scene_, *lights_, kWidth, kHeight, options(Mode::accurate));
+  EXPECT_EQ(bound.shafts, 0u);
+  expect_same_images(bound, accurate, "no shafts against accurate");
+  // With them, fewer nodes at the same error against brute force as accurate mode's test.
+  const Image with = render(*scene_, *lights_, kWidth, kHeight, options(Mode::bound));
+  const Image brute = render(*scene_, *lights_, kWidth, kHeight, options(Mode::brute_force));
+  const ErrorStats e = compare(with, brute, kError);
+  std::printf(
+      "bound (ray estimates): mean cut %.2f (accurate %.2f), %llu shafts, %llu stopped "
+      "their refinement; mean relative %.5f, max %.5f\n",
+      with.mean_cut(), accurate.mean_cut(), static_cast<unsigned long long>(with.shafts),
+      static_cast<unsigned long long>(with.decisive), e.mean_relative, e.max_relative);
+  EXPECT_GT(with.shafts, 0u);
+  EXPECT_GT(with.decisive, 0u);
+  EXPECT_LT(with.mean_cut(), accurate.mean_cut());
+  EXPECT_LE(e.mean_relative, kError);
+  EXPECT_LE(e.over_threshold, 0.05);
+  EXPECT_LE(e.max_relative, 5 * kError);
+}
+
+// The shafts that bound mode predicts flagged (an end in the roof's box, wider than its
+// pyramid, or missing it) and does not ask would have given the bound 1: the images are the
+// ones of asking them, with fewer shafts.
+TEST_F(LightcutsTest, PredictedFlagsAreTheFlagsOfTheShafts) {
+  RenderOptions predict = options(Mode::bound), ask = options(Mode::bound);
+  ask.predict_flags = false;
+  const Image a = render(*scene_, *lights_, kWidth, kHeight, predict);
+  const Image b = render(*scene_, *lights_, kWidth, kHeight, ask);
+  std::printf(
+      "shafts: predicting %llu (%llu predicted, %llu fell back), asking %llu (%llu fell "
+      "back)\n",
+      static_cast<unsigned long long>(a.shafts),
+      static_cast<unsigned long long>(a.predicted_flagged),
+      static_cast<unsigned long long>(a.fallbacks), static_cast<unsigned long long>(b.shafts),
+      static_cast<unsigned long long>(b.fallbacks));
+  expect_same_images(a, b, "predicting flags against asking");
+  EXPECT_GT(a.predicted_flagged, 0u);
+  EXPECT_EQ(a.shafts + a.predicted_flagged, b.shafts);
+  EXPECT_LT(a.fallbacks, b.fallbacks);
 }
 
 // A hierarchical object (the shelter's roof, each face a leaf) is baked as a node tree; the
@@ -256,7 +323,7 @@ TEST(LightcutsHierarchical, ObjectIsBakedAsATreeAndItsPointsUseRays) {
   counts.vpls = 64;
   const LightHierarchy lights = make_lights(scene, counts, 3);
   RenderOptions o;
-  o.mode = Mode::bound;
+  o.mode = Mode::smooth;  // every cluster that adds light asks its shaft
   o.error_threshold = kError;
   o.threads = 1;
   const Image rays = render(scene, lights, 24, 18, o);

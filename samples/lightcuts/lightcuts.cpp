@@ -69,9 +69,11 @@ struct Evaluation {
   Rgb estimate;
   double bound = 0;
   double ray_visibility = -1;  // the representative's ray, when one was cast (for reuse)
-  // Bound mode with lazy bounds: a node that needs no estimate (its representative adds no
-  // light) enters the heap with its visibility-free bound, and its shaft (to shaft_end,
-  // radius shaft_radius) is asked only when it reaches the top and would be refined.
+  double base = 0;             // the bound with visibility 1
+
+  // Bound mode with lazy bounds: a node whose estimate needs no shaft enters the heap with
+  // its visibility-free bound, and its shaft (to shaft_end, radius shaft_radius) is asked
+  // only when it reaches the top and would be refined.
   bool bound_pending = false;
   Vec3 shaft_end;
   double shaft_radius = -1;
@@ -142,12 +144,207 @@ double unoccluded_bound(const LightHierarchy& h, LightKind kind, const LightNode
 
 namespace {
 
+// What libimpostor will flag, known before asking (bound mode with ray estimates skips the
+// shafts it predicts flagged: a flagged shaft falls back to the bound 1, so skipping it gives
+// the same bound without its cost). Two flags are predicted, from the instances' boxes in
+// their object space (the query's own test, up to rounding):
+//   ENDPOINT_INSIDE: an end's ball reaches into a box grown by its contact margin (1e-3 of
+//     its diagonal): the asset's box, or for a hierarchical asset its leaves' boxes (inner
+//     nodes hand such shafts to their children). The origin's (a ball of radius 0 for the
+//     cones from the shading point) per point; a VPL cluster's ball per tree node; a
+//     directional cluster's far ball per shaft.
+//   WIDER_THAN_PYRAMID: a cone of slope k (footprint k t at distance t) is wider than the
+//     pyramid at every plane of an instance when k dist > R, dist the distance from the origin
+//     to the instance's box and R the largest top-level radius of its planes (world units;
+//     the candidate planes meet the centre line no nearer than the box, up to their tilt).
+//     Predicted when it holds at an instance (not the one the point skips) that the cone
+//     meets: its centre line meets the box grown by twice the envelope at the point nearest
+//     the box's centre, the query's cull. Hierarchical instances are never predicted wide
+//     (their leaves answer with their own pyramids).
+class FlagPredictor {
+ public:
+  FlagPredictor(const LightcutsScene& scene, const LightHierarchy& h) {
+    const SceneDescription& d = scene.description();
+    for (const Instance& inst : d.instances) {
+      Shape shape;
+      shape.placement = inst.placement;
+      const impostor::Asset& asset = scene.asset(inst.object);
+      const bool tree = asset.node_count() > 1;
+      for (uint32_t n = 0; n < asset.node_count(); ++n) {
+        const imp_node_info node = asset.node(n);
+        if (n > 0 && node.child_count > 0) continue;  // inner nodes hand ends down
+        if (n == 0 && tree) {
+          shape.bounds = box_of(node, 0);
+          continue;
+        }
+        const Box b = box_of(node, 0);
+        shape.flag_boxes.push_back(box_of(node, 1e-3 * length(b.hi - b.lo)));
+        if (n == 0) shape.bounds = b;
+      }
+      if (!tree) {
+        shape.short_length = inst.placement.scale * length(shape.bounds.hi - shape.bounds.lo);
+        longest_short_ = std::max(longest_short_, shape.short_length);
+        const imp_asset_info info = asset.info();
+        for (uint32_t plane = 0; plane < info.plane_count; ++plane) {
+          imp_level_info level{};
+          if (imp_asset_get_level(asset.get(), plane, info.level_count - 1, &level) != IMP_OK)
+            continue;
+          shape.wide_radius = std::max(
+              shape.wide_radius,
+              inst.placement.scale * std::max<double>(level.blur_radius, 0.5 * level.texel_size));
+        }
+      } else {
+        shape.wide_radius = std::numeric_limits<double>::infinity();
+      }
+      shapes_.push_back(std::move(shape));
+    }
+    // Per VPL node: the first two instances whose flag boxes its ball reaches.
+    vpl_inside_.assign(h.points.nodes.size(), {kNone, kNone});
+    for (size_t i = 0; i < h.points.nodes.size(); ++i) {
+      const LightNode& node = h.points.nodes[i];
+      if (node.leaf()) continue;
+      const Vec3 c = (node.lo + node.hi) * 0.5;
+      const double radius = 0.5 * length(node.hi - node.lo);
+      uint32_t found = 0;
+      for (uint32_t k = 0; k < shapes_.size() && found < 2; ++k) {
+        if (ball_reaches(shapes_[k], c, radius)) vpl_inside_[i][found++] = k;
+      }
+    }
+  }
+
+  // Per shading point (origin, the instance it skips): would every shaft from it be flagged
+  // ENDPOINT_INSIDE? Otherwise `slopes` receives, per instance but the skipped one, the
+  // largest slope of a cone it answers without WIDER_THAN_PYRAMID, smallest first.
+  bool at(Vec3 origin, uint32_t skip, std::vector<std::pair<double, uint32_t>>& slopes) const {
+    slopes.clear();
+    for (uint32_t i = 0; i < shapes_.size(); ++i) {
+      if (i == skip) continue;
+      const Shape& shape = shapes_[i];
+      if (ball_reaches(shape, origin, 0)) return true;
+      const double dist =
+          shape.placement.scale *
+          std::sqrt(box_distance2(object_point(shape, origin), shape.bounds.lo, shape.bounds.hi));
+      slopes.push_back(
+          {dist > 0 ? shape.wide_radius / dist : std::numeric_limits<double>::infinity(), i});
+    }
+    std::sort(slopes.begin(), slopes.end(),
+              [](const auto& a, const auto& b) { return a.first < b.first; });
+    return false;
+  }
+  // Does the cone from `origin` to the ball (end, radius) meet an instance where it is wider
+  // than the pyramid or shorter than the box diagonal (SHORT_SHAFT), or meet none (culled:
+  // visibility 1)? `slopes` as at() gave them.
+  bool cone_wide_or_culled(Vec3 origin, Vec3 end, double radius,
+                           const std::vector<std::pair<double, uint32_t>>& slopes) const {
+    const Vec3 axis = end - origin;
+    const double length2 = dot(axis, axis);
+    if (!(length2 > 0)) return false;
+    const double reach = std::sqrt(length2), k = radius / reach;
+    const Vec3 d = axis * (1 / reach);
+    const bool may_be_short = reach < longest_short_;
+    bool met = false;
+    for (const auto& [slope, i] : slopes) {
+      // Neither this instance nor the rest see it wide (or short).
+      if (met && !(slope < k) && !may_be_short) return false;
+      const Shape& shape = shapes_[i];
+      if (cone_meets(shape, origin, d, reach, k)) {
+        if (slope < k || reach < shape.short_length) return true;
+        met = true;
+      }
+    }
+    return !met;
+  }
+  // Does the ball reach into the flag box of an instance other than skip?
+  bool ball_inside(Vec3 center, double radius, uint32_t skip) const {
+    for (uint32_t i = 0; i < shapes_.size(); ++i) {
+      if (i != skip && ball_reaches(shapes_[i], center, radius)) return true;
+    }
+    return false;
+  }
+  // Does the ball of VPL node `node` reach into the flag box of an instance other than skip?
+  bool vpl_end_inside(size_t node, uint32_t skip) const {
+    const std::array<uint32_t, 2>& ids = vpl_inside_[node];
+    return (ids[0] != kNone && ids[0] != skip) || (ids[1] != kNone && ids[1] != skip);
+  }
+
+ private:
+  static constexpr uint32_t kNone = 0xffffffffu;
+  struct Box {
+    Vec3 lo, hi;
+  };
+  struct Shape {
+    Placement placement;
+    Box bounds;                   // object space: node 0's box
+    std::vector<Box> flag_boxes;  // object space, grown by their contact margins
+    double wide_radius = 0;       // world units
+    double short_length = 0;      // world: node 0's diagonal (0 for hierarchical assets)
+  };
+  static Box box_of(const imp_node_info& n, double grow) {
+    return {{n.bbox_min[0] - grow, n.bbox_min[1] - grow, n.bbox_min[2] - grow},
+            {n.bbox_max[0] + grow, n.bbox_max[1] + grow, n.bbox_max[2] + grow}};
+  }
+  // world = scale R object + offset, so object = R^T (world - offset) / scale.
+  static Vec3 object_point(const Shape& s, Vec3 w) {
+    const std::array<double, 9>& r = s.placement.rotation;
+    const Vec3 x = (w - s.placement.offset) * (1 / s.placement.scale);
+    return {r[0] * x.x + r[3] * x.y + r[6] * x.z, r[1] * x.x + r[4] * x.y + r[7] * x.z,
+            r[2] * x.x + r[5] * x.y + r[8] * x.z};
+  }
+  static Vec3 object_direction(const Shape& s, Vec3 w) {
+    const std::array<double, 9>& r = s.placement.rotation;
+    return {r[0] * w.x + r[3] * w.y + r[6] * w.z, r[1] * w.x + r[4] * w.y + r[7] * w.z,
+            r[2] * w.x + r[5] * w.y + r[8] * w.z};
+  }
+  // The query's cull in the instance's object space: the centre line over [0, reach] against
+  // node 0's box grown by twice the envelope (slope k) where the line passes nearest its
+  // centre.
+  static bool cone_meets(const Shape& s, Vec3 origin, Vec3 dir, double reach, double k) {
+    const Vec3 o = object_point(s, origin), d = object_direction(s, dir);
+    const double length = reach / s.placement.scale;
+    const Vec3 c = (s.bounds.lo + s.bounds.hi) * 0.5;
+    const double t_star = std::clamp(dot(c - o, d), 0.0, length);
+    const double grow = 2 * k * t_star;
+    double near = 0, far = length;
+    const double oa[3] = {o.x, o.y, o.z}, da[3] = {d.x, d.y, d.z};
+    const double lo[3] = {s.bounds.lo.x - grow, s.bounds.lo.y - grow, s.bounds.lo.z - grow};
+    const double hi[3] = {s.bounds.hi.x + grow, s.bounds.hi.y + grow, s.bounds.hi.z + grow};
+    for (int a = 0; a < 3; ++a) {
+      if (std::fabs(da[a]) < 1e-12) {
+        if (oa[a] < lo[a] || oa[a] > hi[a]) return false;
+        continue;
+      }
+      double t0 = (lo[a] - oa[a]) / da[a], t1 = (hi[a] - oa[a]) / da[a];
+      if (t0 > t1) std::swap(t0, t1);
+      near = std::max(near, t0);
+      far = std::min(far, t1);
+      if (near > far) return false;
+    }
+    return true;
+  }
+  static bool ball_reaches(const Shape& s, Vec3 world_center, double world_radius) {
+    const Vec3 c = object_point(s, world_center);
+    const double r = world_radius / s.placement.scale;
+    for (const Box& b : s.flag_boxes) {
+      if (c.x >= b.lo.x - r && c.x <= b.hi.x + r && c.y >= b.lo.y - r && c.y <= b.hi.y + r &&
+          c.z >= b.lo.z - r && c.z <= b.hi.z + r)
+        return true;
+    }
+    return false;
+  }
+
+  std::vector<Shape> shapes_;
+  double longest_short_ = 0;  // the largest Shape::short_length
+  std::vector<std::array<uint32_t, 2>> vpl_inside_;
+};
+
 class PixelCut {
  public:
-  PixelCut(const LightcutsScene& scene, const LightHierarchy& h, const ShadingPoint& p,
-           const RenderOptions& o, PixelStats& stats)
-      : scene_(scene), h_(h), p_(p), o_(o), stats_(stats) {
+  PixelCut(const LightcutsScene& scene, const LightHierarchy& h, const FlagPredictor& flags,
+           const ShadingPoint& p, const RenderOptions& o, PixelStats& stats)
+      : scene_(scene), h_(h), flags_(flags), p_(p), o_(o), stats_(stats) {
     origin_ = p.position + p.normal * (4 * scene.ray_epsilon());
+    ray_estimates_ = o.mode == Mode::bound && o.bound_estimate == BoundEstimate::ray;
+    predict_ = ray_estimates_ && o.predict_flags && p.impostors != nullptr;
   }
 
   Rgb run() {
@@ -176,15 +373,41 @@ class PixelCut {
       heap.pop_back();
       if (top.eval.bound_pending) {
         // Its bound so far had visibility 1, an upper bound of the shaft's: with the shaft's
-        // bound it goes back (the cut unchanged), and the top is refined only if it still leads.
+        // bound it goes back (the cut unchanged), and the top is refined only if it still
+        // leads. With ray estimates the shaft is asked only where it may stop the refinement
+        // and pay for itself: the bound cannot fall below the estimate (a cluster's error is
+        // at most the larger of its estimate and its light), a bound below min_shaft_ratio
+        // times the limit is cheaper to refine, and a shaft predicted flagged gives the
+        // bound 1; the traversal may stop at the visibility the decision needs.
         top.eval.bound_pending = false;
-        top.eval.bound *= visibility_bound(top.eval.shaft_end, top.eval.shaft_radius);
-        top.bound = top.eval.bound;
-        if (top.bound > 0) {
-          heap.push_back(top);
-          std::push_heap(heap.begin(), heap.end(), less);
+        const double limit = o_.error_threshold * std::max(0.0, total.luminance());
+        if (!ray_estimates_) {
+          top.eval.bound *= visibility_bound(top.eval.shaft_end, top.eval.shaft_radius);
+          top.bound = top.eval.bound;
+          if (top.bound > 0) {
+            heap.push_back(top);
+            std::push_heap(heap.begin(), heap.end(), less);
+          }
+          continue;
         }
-        continue;
+        if (top.eval.estimate.luminance() > limit) {
+          ++stats_.skipped_estimate;
+        } else if (top.bound < o_.min_shaft_ratio * limit) {
+          ++stats_.skipped_ratio;
+        } else if (predicted_flagged(top.kind == TreeKind::directional, top.node,
+                                     top.eval.shaft_end, top.eval.shaft_radius)) {
+          ++stats_.predicted_flagged;
+        } else {
+          const double stop = o_.opacity_cut && top.eval.base > 0 ? limit / top.eval.base : 0.0;
+          with_shaft(top.eval, visibility_bound(top.eval.shaft_end, top.eval.shaft_radius, stop));
+          top.bound = top.eval.bound;
+          if (!(top.bound > limit)) ++stats_.decisive;
+          if (top.bound > 0) {
+            heap.push_back(top);
+            std::push_heap(heap.begin(), heap.end(), less);
+          }
+          continue;
+        }
       }
       total -= top.eval.estimate;
       --cut;
@@ -193,8 +416,7 @@ class PixelCut {
       const LightNode& node = tree.nodes[static_cast<size_t>(top.node)];
       for (int32_t child : {node.left, node.right}) {
         const LightNode& c = tree.nodes[static_cast<size_t>(child)];
-        const Evaluation* parent = c.rep == node.rep ? &top.eval : nullptr;
-        push(top.kind, child, evaluate(top.kind, child, parent));
+        push(top.kind, child, evaluate(top.kind, child, c.rep == node.rep ? &top.eval : nullptr));
       }
     }
     stats_.cut_size = cut;
@@ -243,7 +465,9 @@ class PixelCut {
 
   // The impostors' visibility of a shaft; false when there is none to ask or it is flagged.
   // The shaft's visibility in *v, and its predicted error in *sigma (may be null: not asked).
-  bool shaft(Vec3 end, double radius, double* v, double* sigma) {
+  // cut > 0: the traversal may stop once the visibility falls below it (then *v is the
+  // partial product, still < cut).
+  bool shaft(Vec3 end, double radius, double* v, double* sigma, double cut = 0) {
     if (!p_.impostors) return false;
     const float a[3] = {static_cast<float>(origin_.x), static_cast<float>(origin_.y),
                         static_cast<float>(origin_.z)};
@@ -255,6 +479,7 @@ class PixelCut {
     ++stats_.shafts;
     imp_query_config config = o_.query;
     config.skip_instance = p_.skip_instance;
+    config.min_visibility = static_cast<float>(std::clamp(cut, 0.0, 1.0));
     const bool answered =
         imp_shaft_point_to_sphere(a, b, static_cast<float>(radius), &s) == IMP_OK &&
         imp_scene_query_sigma(p_.impostors, &config, &s, &vis, &flags,
@@ -271,16 +496,40 @@ class PixelCut {
     return true;
   }
 
+  // Would libimpostor flag the shaft of node `index` (FlagPredictor)?
+  bool predicted_flagged(bool directional, int32_t index, Vec3 end, double radius) {
+    if (!predict_) return false;
+    if (!origin_known_) {  // at the first shaft the point may ask
+      origin_known_ = true;
+      origin_inside_ = flags_.at(origin_, p_.skip_instance, slopes_);
+    }
+    if (origin_inside_) return true;
+    if (!directional && flags_.vpl_end_inside(static_cast<size_t>(index), p_.skip_instance))
+      return true;
+    if (flags_.cone_wide_or_culled(origin_, end, radius, slopes_)) return true;
+    // A directional cluster's far end is a wide ball at the edge of the scene.
+    return directional && flags_.ball_inside(end, radius, p_.skip_instance);
+  }
+
   // Bound mode's visibility bound from a shaft's answer and its predicted error.
   double bound_of(double v, double sigma) const {
     return std::min(1.0, v + o_.bound_sigmas * sigma + o_.bound_offset);
   }
   // The visibility bound of a shaft asked for the bound alone: 1 when it falls back.
-  double visibility_bound(Vec3 end, double radius) {
+  double visibility_bound(Vec3 end, double radius, double cut = 0) {
     double v = 1, sigma = 0;
-    return shaft(end, radius, &v, &sigma) ? bound_of(v, sigma) : 1.0;
+    return shaft(end, radius, &v, o_.bound_sigmas > 0 ? &sigma : nullptr, cut) ? bound_of(v, sigma)
+                                                                               : 1.0;
+  }
+  // Bound mode with ray estimates: a cluster's error is at most the larger of its estimate
+  // and its light (at most base v_bound with its shaft's visibility bound v_bound), and never
+  // above the bound with visibility 1.
+  static void with_shaft(Evaluation& e, double v_bound) {
+    e.bound = std::min(e.base, std::max(e.estimate.luminance(), e.base * v_bound));
   }
 
+  // `parent`: the evaluation of the node's parent when the node's representative is the
+  // parent's (its ray is reused); null otherwise.
   Evaluation evaluate(TreeKind kind, int32_t index, const Evaluation* parent) {
     const bool directional = kind == TreeKind::directional;
     const LightTree& tree = directional ? h_.directional : h_.points;
@@ -330,7 +579,29 @@ class PixelCut {
       return e;
     }
     if (!need_estimate && !(base > 0)) return e;
-    if (!need_estimate && o_.mode == Mode::bound && o_.lazy_bounds && shaft_radius >= 0) {
+    e.base = base;
+    const bool bound_mode = o_.mode == Mode::bound;
+    if (ray_estimates_) {
+      // The accurate mode's estimate and bound; a shaft may tighten the bound.
+      if (need_estimate) {
+        e.ray_visibility = parent && parent->ray_visibility >= 0 ? parent->ray_visibility
+                           : directional ? ray_to_directional(h_.lights.directional[node.rep])
+                                         : ray_to_point(h_.lights.vpls[node.rep]);
+        e.estimate = node.intensity * mg * e.ray_visibility;
+      }
+      e.bound = base;
+      if (shaft_radius < 0 || !p_.impostors || !(base > 0) || node.count <= o_.min_shaft_lights)
+        return e;
+      if (o_.lazy_bounds) {
+        e.bound_pending = true;
+        e.shaft_end = shaft_end;
+        e.shaft_radius = shaft_radius;
+      } else {
+        with_shaft(e, visibility_bound(shaft_end, shaft_radius));
+      }
+      return e;
+    }
+    if (!need_estimate && bound_mode && o_.lazy_bounds && shaft_radius >= 0) {
       e.bound = base;
       e.bound_pending = true;
       e.shaft_end = shaft_end;
@@ -359,10 +630,16 @@ class PixelCut {
 
   const LightcutsScene& scene_;
   const LightHierarchy& h_;
+  const FlagPredictor& flags_;
   const ShadingPoint& p_;
   const RenderOptions& o_;
   PixelStats& stats_;
   Vec3 origin_;
+  bool ray_estimates_ = false;  // bound mode with ray estimates
+  // With predict_flags (predict_), at the first shaft the point may ask (origin_known_):
+  // would every shaft from it be flagged ENDPOINT_INSIDE, and the slopes of FlagPredictor::at.
+  bool predict_ = false, origin_known_ = false, origin_inside_ = false;
+  std::vector<std::pair<double, uint32_t>> slopes_;
   std::vector<CutEntry> heap_;
   uint32_t directional_ = 0, leaves_ = 0;
 };
@@ -409,7 +686,8 @@ Rgb shade_point(const LightcutsScene& scene, const LightHierarchy& lights, const
   PixelStats local;
   PixelStats& s = stats ? *stats : local;
   s = PixelStats{};
-  PixelCut cut(scene, lights, p, options, s);
+  const FlagPredictor flags(scene, lights);
+  PixelCut cut(scene, lights, flags, p, options, s);
   return options.mode == Mode::brute_force ? cut.brute_force() : cut.run();
 }
 
@@ -435,10 +713,12 @@ Image render(const LightcutsScene& scene, const LightHierarchy& lights, int widt
   img.cut_size.assign(count, 0);
   img.surface.assign(count, 0);
   struct Counters {
-    uint64_t rays = 0, shafts = 0, fallbacks = 0, shaded = 0, rays_only = 0;
+    uint64_t rays = 0, shafts = 0, fallbacks = 0, skipped = 0, predicted = 0, decisive = 0,
+             ratio = 0, shaded = 0, rays_only = 0;
     std::array<uint64_t, 5> flagged{};
   };
   std::vector<Counters> counters(samples::worker_count(options.threads));
+  const FlagPredictor flags(scene, lights);
   const auto start = std::chrono::steady_clock::now();
   img.cpu_seconds = samples::parallel_chunks(
       count, static_cast<size_t>(width), options.threads,
@@ -471,13 +751,18 @@ Image render(const LightcutsScene& scene, const LightHierarchy& lights, int widt
             ++acc.rays_only;
           }
           PixelStats s;
-          img.radiance[i] = shade_point(scene, lights, p, options, &s);
+          PixelCut cut(scene, lights, flags, p, options, s);
+          img.radiance[i] = options.mode == Mode::brute_force ? cut.brute_force() : cut.run();
           img.cut_size[i] = s.cut_size;
           img.surface[i] = 1;
           ++acc.shaded;
           acc.rays += s.rays;
           acc.shafts += s.shafts;
           acc.fallbacks += s.fallbacks;
+          acc.skipped += s.skipped_estimate;
+          acc.predicted += s.predicted_flagged;
+          acc.decisive += s.decisive;
+          acc.ratio += s.skipped_ratio;
           for (size_t k = 0; k < acc.flagged.size(); ++k) acc.flagged[k] += s.flagged[k];
         }
       });
@@ -486,6 +771,10 @@ Image render(const LightcutsScene& scene, const LightHierarchy& lights, int widt
     img.rays += c.rays;
     img.shafts += c.shafts;
     img.fallbacks += c.fallbacks;
+    img.skipped_estimate += c.skipped;
+    img.predicted_flagged += c.predicted;
+    img.decisive += c.decisive;
+    img.skipped_ratio += c.ratio;
     img.shaded += c.shaded;
     img.rays_only += c.rays_only;
     for (size_t k = 0; k < img.flagged.size(); ++k) img.flagged[k] += c.flagged[k];

@@ -61,6 +61,8 @@ struct LightCounts {
 // weighed by the light region's diameter). Deterministic for a seed.
 LightHierarchy make_lights(const LightcutsScene& scene, const LightCounts& counts, uint64_t seed);
 
+enum class BoundEstimate : uint8_t { ray, shaft };
+
 struct RenderOptions {
   Mode mode = Mode::accurate;
   double error_threshold = 0.01;  // relative to the pixel's total (luminance)
@@ -72,6 +74,25 @@ struct RenderOptions {
   // reaches the top and would be refined; then it goes back with the shaft's bound. The
   // same cut and image as asking every shaft at once (false), with fewer shafts.
   bool lazy_bounds = true;
+  // Bound mode: what an inner cluster's estimate uses. ray (the default): the
+  // representative's ray, as accurate mode; a shaft serves the bound alone, asked only where
+  // its answer can stop a refinement (see shade_point). shaft: the smooth mode's shaft, which
+  // every cluster that adds light asks for its estimate (the paper's approximate mode).
+  BoundEstimate bound_estimate = BoundEstimate::ray;
+  // Bound mode with ray estimates: clusters of at most this many lights ask no shaft (their
+  // refinement costs fewer rays than a shaft costs).
+  uint32_t min_shaft_lights = 16;
+  // Bound mode with ray estimates: a shaft asked for the bound alone stops its traversal of
+  // the scene once the visibility falls below what the refinement decision needs
+  // (imp_query_config::min_visibility); the bound then comes from that partial product.
+  bool opacity_cut = true;
+  // Bound mode with ray estimates: shafts that libimpostor would flag (an end inside an
+  // instance's box, or wider than the pyramid at every instance) are not asked; their bound
+  // stays 1, as a flagged shaft's would.
+  bool predict_flags = true;
+  // Bound mode with ray estimates: a cluster asks its shaft only where its bound is at least
+  // this many times the limit (below, its refinement costs less than the shaft).
+  double min_shaft_ratio = 2;
   // Points on a hierarchical object (Object::leaf_triangles > 0) ask shafts through every
   // instance, their own included, and fall back where its leaves flag them (an end inside a
   // leaf box); false: they are shaded with rays, as on any non-convex object.
@@ -104,6 +125,12 @@ struct PixelStats {
   uint32_t cut_size = 0;
   uint32_t cut_directional = 0, cut_leaves = 0;  // of the cut: directional nodes; leaves
   uint32_t rays = 0, shafts = 0, fallbacks = 0;  // fallbacks: shafts refused or flagged
+  // Bound mode: shafts not asked at a refinement because the cluster's estimate alone passed
+  // the limit (the shaft could not have stopped it).
+  uint32_t skipped_estimate = 0;
+  uint32_t skipped_ratio = 0;      // ... because the bound was below min_shaft_ratio x the limit
+  uint32_t predicted_flagged = 0;  // shafts not asked: predicted flagged
+  uint32_t decisive = 0;           // shafts whose bound stopped the refinement they were asked for
   // Shafts whose libimpostor flags held bit i (IMP_FLAG_* order: culled, no candidate, wider
   // than the pyramid, endpoint inside, short shaft), whether or not they fell back.
   std::array<uint32_t, 5> flagged{};
@@ -119,6 +146,10 @@ struct Image {
   std::vector<uint32_t> cut_size;  // 0 on the background
   std::vector<uint8_t> surface;    // 1 where a camera ray met a surface
   uint64_t rays = 0, shafts = 0, fallbacks = 0;
+  uint64_t skipped_estimate = 0;        // summed PixelStats::skipped_estimate
+  uint64_t skipped_ratio = 0;           // summed PixelStats::skipped_ratio
+  uint64_t predicted_flagged = 0;       // summed PixelStats::predicted_flagged
+  uint64_t decisive = 0;                // summed PixelStats::decisive
   std::array<uint64_t, 5> flagged{};    // summed PixelStats::flagged
   uint64_t shaded = 0;                  // pixels with a surface
   uint64_t rays_only = 0;               // of those, on non-convex objects (no shafts)

@@ -44,6 +44,11 @@ struct Options {
   uint32_t cut_scale = 0;  // 0: the largest cut of the accurate run
   bool images = true;
   bool eager_bounds = false;
+  std::string bound_estimate = "ray";
+  uint32_t min_shaft_lights = RenderOptions{}.min_shaft_lights;
+  bool opacity_cut = RenderOptions{}.opacity_cut;
+  bool predict_flags = RenderOptions{}.predict_flags;
+  double min_shaft_ratio = RenderOptions{}.min_shaft_ratio;
   bool shafts_on_hierarchical = false;
 };
 
@@ -199,15 +204,21 @@ void report_runs(const Options& o, const RunContext& c,
     if (o.images) write_outputs(o, mode_name(mode), img, scale);
   }
   for (const auto& [mode, img] : runs) {
-    if (img.shafts == 0) continue;
+    if (img.shafts == 0 && img.skipped_estimate == 0 && img.predicted_flagged == 0) continue;
     std::printf(
         "%s: shafts flagged culled %llu, no candidate %llu, wider than pyramid %llu, endpoint "
-        "inside %llu, short %llu\n",
+        "inside %llu, short %llu; refinements that asked no shaft (the estimate passed the "
+        "limit) %llu, (the bound below the ratio) %llu, (predicted flagged) %llu; shafts that "
+        "stopped their refinement %llu\n",
         mode_name(mode), static_cast<unsigned long long>(img.flagged[0]),
         static_cast<unsigned long long>(img.flagged[1]),
         static_cast<unsigned long long>(img.flagged[2]),
         static_cast<unsigned long long>(img.flagged[3]),
-        static_cast<unsigned long long>(img.flagged[4]));
+        static_cast<unsigned long long>(img.flagged[4]),
+        static_cast<unsigned long long>(img.skipped_estimate),
+        static_cast<unsigned long long>(img.skipped_ratio),
+        static_cast<unsigned long long>(img.predicted_flagged),
+        static_cast<unsigned long long>(img.decisive));
   }
   if (!runs.empty()) {
     const Image& any = runs.front().second;
@@ -261,6 +272,11 @@ int run(Options& o) {
   ro.bound_offset = o.bound_offset;
   ro.bound_sigmas = o.bound_sigmas;
   ro.lazy_bounds = !o.eager_bounds;
+  ro.bound_estimate = o.bound_estimate == "shaft" ? BoundEstimate::shaft : BoundEstimate::ray;
+  ro.min_shaft_lights = o.min_shaft_lights;
+  ro.opacity_cut = o.opacity_cut;
+  ro.predict_flags = o.predict_flags;
+  ro.min_shaft_ratio = o.min_shaft_ratio;
   ro.shafts_on_hierarchical = o.shafts_on_hierarchical;
   ro.threads = o.threads;
   ro.query.similarity_threshold = o.threshold;
@@ -337,6 +353,26 @@ int main(int argc, char** argv) {
   app.add_flag("--eager-bounds", o.eager_bounds,
                "Bound mode: ask every cluster's shaft when it enters the cut (the same cut and "
                "image as the default lazy bounds, more shafts)");
+  app.add_option("--bound-estimate", o.bound_estimate,
+                 "Bound mode: the estimate of an inner cluster: ray (the representative's, as "
+                 "accurate mode; shafts tighten the bound alone) or shaft (the smooth mode's)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"ray", "shaft"}));
+  app.add_option("--min-shaft-lights", o.min_shaft_lights,
+                 "Bound mode with ray estimates: clusters of at most this many lights ask no "
+                 "shaft")
+      ->capture_default_str();
+  app.add_flag("!--no-opacity-cut", o.opacity_cut,
+               "Bound mode: shafts asked for the bound alone traverse every instance they meet "
+               "(default: they stop once the visibility is below what the decision needs)");
+  app.add_option("--min-shaft-ratio", o.min_shaft_ratio,
+                 "Bound mode with ray estimates: a cluster asks its shaft only where its bound "
+                 "is at least this many times the limit")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 1e6));
+  app.add_flag("!--no-predict-flags", o.predict_flags,
+               "Bound mode with ray estimates: ask shafts that libimpostor will flag too "
+               "(default: predicted from the instances' boxes and skipped)");
   app.add_flag("--shafts-on-hierarchical", o.shafts_on_hierarchical,
                "Points on a hierarchical object (the colonnade's building) ask shafts through "
                "every instance, their own included, falling back where its leaves flag them "
