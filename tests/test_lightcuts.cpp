@@ -218,31 +218,6 @@ TEST_F(LightcutsTest, ImagesDoNotDependOnTheThreadCount) {
   }
 }
 
-// Lazy bounds (a cluster whose representative adds no light asks its shaft only when it
-// would be refined) give the cut and image of asking every shaft at once, with fewer shafts
-// (with the smooth mode's shaft estimates; with ray estimates the lazy shafts also skip the
-// refinements they cannot stop, which changes the order of refinement).
-TEST_F(LightcutsTest, LazyBoundsGiveTheEagerCutBitForBit) {
-  RenderOptions lazy = options(Mode::bound), eager = options(Mode::bound);
-  lazy.bound_estimate = eager.bound_estimate = BoundEstimate::shaft;
-  lazy.lazy_bounds = true;
-  eager.lazy_bounds = false;
-  const Image a = render(*scene_, *lights_, kWidth, kHeight, lazy);
-  const Image b = render(*scene_, *lights_, kWidth, kHeight, eager);
-  ASSERT_EQ(a.radiance.size(), b.radiance.size());
-  size_t differing = 0;
-  for (size_t i = 0; i < a.radiance.size(); ++i) {
-    const bool same = a.radiance[i].r == b.radiance[i].r && a.radiance[i].g == b.radiance[i].g &&
-                      a.radiance[i].b == b.radiance[i].b && a.cut_size[i] == b.cut_size[i];
-    if (!same) ++differing;
-  }
-  EXPECT_EQ(differing, 0u);
-  EXPECT_EQ(a.rays, b.rays);
-  std::printf("bound-mode shafts: lazy %llu, eager %llu\n",
-              static_cast<unsigned long long>(a.shafts), static_cast<unsigned long long>(b.shafts));
-  EXPECT_LT(a.shafts, b.shafts);
-}
-
 // Same images, cuts and rays, pixel for pixel.
 void expect_same_images(const Image& a, const Image& b, const char* what) {
   ASSERT_EQ(a.radiance.size(), b.radiance.size());
@@ -254,6 +229,23 @@ void expect_same_images(const Image& a, const Image& b, const char* what) {
   }
   EXPECT_EQ(differing, 0u) << what;
   EXPECT_EQ(a.rays, b.rays) << what;
+}
+
+// Lazy bounds (a cluster whose representative adds no light asks its shaft only when it
+// would be refined) give the cut and image of asking every shaft at once, with fewer shafts
+// (with the smooth mode's shaft estimates; with ray estimates the lazy shafts also skip the
+// refinements they cannot stop, which changes the order of refinement).
+TEST_F(LightcutsTest, LazyBoundsGiveTheEagerCutBitForBit) {
+  RenderOptions lazy = options(Mode::bound), eager = options(Mode::bound);
+  lazy.bound_estimate = eager.bound_estimate = BoundEstimate::shaft;
+  lazy.lazy_bounds = true;
+  eager.lazy_bounds = false;
+  const Image a = render(*scene_, *lights_, kWidth, kHeight, lazy);
+  const Image b = render(*scene_, *lights_, kWidth, kHeight, eager);
+  expect_same_images(a, b, "lazy against eager");
+  std::printf("bound-mode shafts: lazy %llu, eager %llu\n",
+              static_cast<unsigned long long>(a.shafts), static_cast<unsigned long long>(b.shafts));
+  EXPECT_LT(a.shafts, b.shafts);
 }
 
 // Bound mode with ray estimates is accurate mode plus shafts that may tighten bounds: with

@@ -14,15 +14,22 @@
 //   smooth    V = the impostors' visibility of a point-to-cluster shaft from the shading point
 //             over the cluster (libimpostor imp_scene_query): for directional clusters the
 //             cone of their directions, for VPL clusters the ball around their box; V_ub = 1;
-//   bound     as smooth, and V_ub = min(1, V + bound_sigmas sigma + bound_offset), sigma the
-//             answer's predicted error (imp_scene_query_sigma); by default 2 sigma, and no
-//             offset (the paper's fixed offset is bound_sigmas 0, bound_offset 0.125).
+//   bound     V as accurate (a ray to the representative; RenderOptions::bound_estimate
+//             shaft: as smooth), and V_ub = min(1, V_s + bound_sigmas sigma + bound_offset)
+//             from the cluster's shaft, V_s its visibility and sigma its predicted error
+//             (imp_scene_query_sigma); by default 2 sigma, and no offset (the paper's fixed
+//             offset is bound_sigmas 0, bound_offset 0.125). With ray estimates a cluster's
+//             error bound is min(I M_ub G_ub, max(estimate, I M_ub G_ub V_ub)): its error is at
+//             most the larger of its estimate and its light.
 // Leaves keep a ray in every mode (individually discernible shadows stay sharp). A shaft
 // falls back to the accurate treatment (ray, V_ub = 1) when libimpostor flags it with any bit
 // of `fallback_flags`, when the shading point is too close to a VPL cluster for a cone, and
 // for every cluster of a shading point on a non-convex object (self-shadowing; a hierarchical
 // object counts as non-convex unless RenderOptions::shafts_on_hierarchical). Bound mode asks
-// the shaft of a cluster that needs no estimate only when it would be refined (lazy_bounds).
+// a shaft needed for the bound alone only when its cluster would be refined (lazy_bounds);
+// with ray estimates every shaft is such, and it is asked only where it can stop the
+// refinement and costs less than the refinement (RenderOptions: min_shaft_lights,
+// min_shaft_ratio, predict_flags, opacity_cut).
 #pragma once
 
 #include <array>
@@ -69,10 +76,11 @@ struct RenderOptions {
   uint32_t max_cut = 1000;
   double bound_sigmas = 2.0;  // bound mode: V_ub = min(1, V_shaft + sigmas sigma + offset)
   double bound_offset = 0.0;
-  // Bound mode: a cluster whose representative adds no light (so no estimate needs its
-  // shaft) enters the heap with the bound of visibility 1 and asks its shaft only when it
-  // reaches the top and would be refined; then it goes back with the shaft's bound. The
-  // same cut and image as asking every shaft at once (false), with fewer shafts.
+  // Bound mode: a cluster whose estimate needs no shaft enters the heap with the bound of
+  // visibility 1 and asks its shaft only when it reaches the top and would be refined; then
+  // it goes back with the shaft's bound. With shaft estimates the same cut and image as
+  // asking every shaft at once (false), with fewer shafts; with ray estimates false asks
+  // the shaft of every cluster of more than min_shaft_lights lights as it enters the cut.
   bool lazy_bounds = true;
   // Bound mode: what an inner cluster's estimate uses. ray (the default): the
   // representative's ray, as accurate mode; a shaft serves the bound alone, asked only where
@@ -80,15 +88,17 @@ struct RenderOptions {
   // every cluster that adds light asks for its estimate (the paper's approximate mode).
   BoundEstimate bound_estimate = BoundEstimate::ray;
   // Bound mode with ray estimates: clusters of at most this many lights ask no shaft (their
-  // refinement costs fewer rays than a shaft costs).
+  // refinement costs fewer rays than a shaft costs). Shafts are asked lazily, and not where
+  // the cluster's estimate alone passes the limit (the shaft cannot stop the refinement).
   uint32_t min_shaft_lights = 16;
   // Bound mode with ray estimates: a shaft asked for the bound alone stops its traversal of
   // the scene once the visibility falls below what the refinement decision needs
   // (imp_query_config::min_visibility); the bound then comes from that partial product.
   bool opacity_cut = true;
   // Bound mode with ray estimates: shafts that libimpostor would flag (an end inside an
-  // instance's box, or wider than the pyramid at every instance) are not asked; their bound
-  // stays 1, as a flagged shaft's would.
+  // instance's box, wider than the pyramid or shorter than the box diagonal at an instance
+  // they meet) or cull (meeting no instance) are predicted from the instances' boxes and not
+  // asked; their bound stays 1, as a flagged or culled shaft's would.
   bool predict_flags = true;
   // Bound mode with ray estimates: a cluster asks its shaft only where its bound is at least
   // this many times the limit (below, its refinement costs less than the shaft).

@@ -351,8 +351,9 @@ int main(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::Range(0.0, 1.0));
   app.add_flag("--eager-bounds", o.eager_bounds,
-               "Bound mode: ask every cluster's shaft when it enters the cut (the same cut and "
-               "image as the default lazy bounds, more shafts)");
+               "Bound mode: ask every cluster's shaft when it enters the cut (with "
+               "--bound-estimate shaft the same cut and image as the default lazy bounds, more "
+               "shafts)");
   app.add_option("--bound-estimate", o.bound_estimate,
                  "Bound mode: the estimate of an inner cluster: ray (the representative's, as "
                  "accurate mode; shafts tighten the bound alone) or shaft (the smooth mode's)")
@@ -363,7 +364,7 @@ int main(int argc, char** argv) {
                  "shaft")
       ->capture_default_str();
   app.add_flag("!--no-opacity-cut", o.opacity_cut,
-               "Bound mode: shafts asked for the bound alone traverse every instance they meet "
+               "Bound mode with ray estimates: shafts traverse every instance they meet "
                "(default: they stop once the visibility is below what the decision needs)");
   app.add_option("--min-shaft-ratio", o.min_shaft_ratio,
                  "Bound mode with ray estimates: a cluster asks its shaft only where its bound "
