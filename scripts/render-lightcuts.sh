@@ -97,7 +97,7 @@ for s in scenes:
 logs = []
 for s in scenes:
     for l in open(f"{out}/{s}/log.txt").read().splitlines():
-        if l.startswith(("scene ", "lights:", "reference brute")):
+        if l.startswith(("scene ", "lights:", "reference brute", "bound:")):
             logs.append(l)
 block = ("\n".join(lines) + "\n\n" + "\n".join(details) + "\n\n```\n" + "\n".join(logs) +
          "\n```\n")
