@@ -144,10 +144,10 @@ double unoccluded_bound(const LightHierarchy& h, LightKind kind, const LightNode
 
 namespace {
 
-// What libimpostor will flag, known before asking (bound mode with ray estimates skips the
-// shafts it predicts flagged: a flagged shaft falls back to the bound 1, so skipping it gives
-// the same bound without its cost). Two flags are predicted, from the instances' boxes in
-// their object space (the query's own test, up to rounding):
+// What libimpostor will flag or cull, known before asking (bound mode with ray estimates
+// skips such shafts: a flagged shaft falls back to the bound 1 and a culled one answers 1,
+// so skipping it gives the same bound without its cost). Predicted from the instances' boxes
+// in their object space (the query's own tests, up to rounding):
 //   ENDPOINT_INSIDE: an end's ball reaches into a box grown by its contact margin (1e-3 of
 //     its diagonal): the asset's box, or for a hierarchical asset its leaves' boxes (inner
 //     nodes hand such shafts to their children). The origin's (a ball of radius 0 for the
@@ -161,6 +161,9 @@ namespace {
 //     meets: its centre line meets the box grown by twice the envelope at the point nearest
 //     the box's centre, the query's cull. Hierarchical instances are never predicted wide
 //     (their leaves answer with their own pyramids).
+//   SHORT_SHAFT: a cone shorter than the box diagonal of an instance it meets (not predicted
+//     for hierarchical instances either: their answering nodes are smaller).
+//   Culled: a cone that meets no instance.
 class FlagPredictor {
  public:
   FlagPredictor(const LightcutsScene& scene, const LightHierarchy& h) {
