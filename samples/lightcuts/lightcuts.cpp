@@ -144,6 +144,11 @@ double unoccluded_bound(const LightHierarchy& h, LightKind kind, const LightNode
 
 namespace {
 
+// Does a render with these options predict flags (bound mode with ray estimates)?
+bool predicts_flags(const RenderOptions& o) {
+  return o.mode == Mode::bound && o.bound_estimate == BoundEstimate::ray && o.predict_flags;
+}
+
 // What libimpostor will flag or cull, known before asking (bound mode with ray estimates
 // skips such shafts: a flagged shaft falls back to the bound 1 and a culled one answers 1,
 // so skipping it gives the same bound without its cost). Predicted from the instances' boxes
@@ -166,7 +171,9 @@ namespace {
 //   Culled: a cone that meets no instance.
 class FlagPredictor {
  public:
-  FlagPredictor(const LightcutsScene& scene, const LightHierarchy& h) {
+  // For a render that predicts no flags (PixelCut asks it nothing): empty.
+  FlagPredictor(const LightcutsScene& scene, const LightHierarchy& h, const RenderOptions& o) {
+    if (!predicts_flags(o)) return;
     const SceneDescription& d = scene.description();
     for (const Instance& inst : d.instances) {
       Shape shape;
@@ -347,7 +354,7 @@ class PixelCut {
       : scene_(scene), h_(h), flags_(flags), p_(p), o_(o), stats_(stats) {
     origin_ = p.position + p.normal * (4 * scene.ray_epsilon());
     ray_estimates_ = o.mode == Mode::bound && o.bound_estimate == BoundEstimate::ray;
-    predict_ = ray_estimates_ && o.predict_flags && p.impostors != nullptr;
+    predict_ = predicts_flags(o) && p.impostors != nullptr;
   }
 
   Rgb run() {
@@ -689,7 +696,7 @@ Rgb shade_point(const LightcutsScene& scene, const LightHierarchy& lights, const
   PixelStats local;
   PixelStats& s = stats ? *stats : local;
   s = PixelStats{};
-  const FlagPredictor flags(scene, lights);
+  const FlagPredictor flags(scene, lights, options);
   PixelCut cut(scene, lights, flags, p, options, s);
   return options.mode == Mode::brute_force ? cut.brute_force() : cut.run();
 }
@@ -721,7 +728,7 @@ Image render(const LightcutsScene& scene, const LightHierarchy& lights, int widt
     std::array<uint64_t, 5> flagged{};
   };
   std::vector<Counters> counters(samples::worker_count(options.threads));
-  const FlagPredictor flags(scene, lights);
+  const FlagPredictor flags(scene, lights, options);
   const auto start = std::chrono::steady_clock::now();
   img.cpu_seconds = samples::parallel_chunks(
       count, static_cast<size_t>(width), options.threads,
