@@ -21,7 +21,7 @@
 // 3 cm above the ground, uniform over the forest's cells (under and between trees), to a
 // sky cluster, a ball of radius 20 at 200 units towards a fixed sun direction.
 //
-//   pcso_scene_benchmark [--max N] [--shafts S] [--accuracy A] [--repetitions R]
+//   pcso_scene_benchmark [--min N] [--max N] [--shafts S] [--accuracy A] [--repetitions R]
 //                        [--cpu-time] [--assets DIR] [--pcso TREE.pcso]
 //   pcso_scene_benchmark --profile forest/N PASSES   (shafts only, for callgrind_per_query.sh)
 // --pcso opens an impostor of the tree baked before (e.g. `pcso bake tree.obj -o tree.pcso`,
@@ -54,6 +54,7 @@ using pcso::Vec3;
 using Clock = std::chrono::steady_clock;
 
 struct Options {
+  uint64_t min_instances = 1;
   uint64_t max_instances = 1000000;
   uint32_t shafts = 20000;
   uint32_t accuracy = 1000;
@@ -322,7 +323,9 @@ bool parse(int argc, char** argv, Options& o) {
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
     const bool has_value = i + 1 < argc;
-    if (arg == "--max" && has_value) {
+    if (arg == "--min" && has_value) {
+      o.min_instances = std::strtoull(argv[++i], nullptr, 10);
+    } else if (arg == "--max" && has_value) {
       o.max_instances = std::strtoull(argv[++i], nullptr, 10);
     } else if (arg == "--shafts" && has_value) {
       o.shafts = static_cast<uint32_t>(std::strtoul(argv[++i], nullptr, 10));
@@ -352,7 +355,7 @@ int main(int argc, char** argv) {
   Options o;
   if (!parse(argc, argv, o)) {
     std::fprintf(stderr,
-                 "usage: %s [--max N] [--shafts S] [--accuracy A] [--repetitions R] "
+                 "usage: %s [--min N] [--max N] [--shafts S] [--accuracy A] [--repetitions R] "
                  "[--cpu-time] [--assets DIR] [--pcso TREE.pcso]\n"
                  "       %s [--assets DIR] [--pcso TREE.pcso] [--shafts S] --profile forest/N "
                  "PASSES\n",
@@ -381,7 +384,7 @@ int main(int argc, char** argv) {
         "| RMSE shaft | RMSE MC16 | commit s | Embree build s |\n");
     std::printf("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
     for (uint64_t n : {1ull, 100ull, 1000ull, 10000ull, 100000ull, 1000000ull}) {
-      if (n <= o.max_instances) run_row(o, tree, n);
+      if (n >= o.min_instances && n <= o.max_instances) run_row(o, tree, n);
     }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "error: %s\n", e.what());

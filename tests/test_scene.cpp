@@ -327,9 +327,10 @@ TEST(Scene, SameBitsAcrossCommitsAndEightThreads) {
 
 TEST(Scene, LargeBatchesAnswerEachShaftAsItsOwnQuery) {
   // A batch large enough (and a scene large enough) to be taken in the Morton order of the
-  // shafts' origins, longer than one chunk of that order, with a short tail: every shaft
-  // still gets its own answer, at its own index, bit for bit, with and without sigma and
-  // under a mask.
+  // shafts' origins, longer than one chunk of that order, with a short tail, and walked
+  // several shafts at a time (scenes of 4096 instances and more): every shaft still gets its
+  // own answer, at its own index, bit for bit, with and without sigma, under a mask and with
+  // the opacity cut. Small batches (fewer shafts than walks in flight, and a few more) too.
   const RandomScene r = random_scene(5000, 31);
   impostor::Scene scene;
   fill_masked(scene, r, 2);
@@ -337,24 +338,32 @@ TEST(Scene, LargeBatchesAnswerEachShaftAsItsOwnQuery) {
   for (imp_shaft& s : shafts) s.t1 = s.t0 + 0.2f * (s.t1 - s.t0);  // shorter: a quicker test
   imp_query_config masked = imp_query_config_default();
   masked.instance_mask = 2u;
+  imp_query_config cut = imp_query_config_default();
+  cut.min_visibility = 0.7f;
   for (const imp_query_config* config : {static_cast<const imp_query_config*>(nullptr),
-                                         static_cast<const imp_query_config*>(&masked)}) {
-    std::vector<float> batch(shafts.size()), sigma(shafts.size());
-    std::vector<uint32_t> batch_flags(shafts.size());
-    ASSERT_EQ(imp_scene_query_batch_sigma(scene.get(), config, shafts.data(), shafts.size(),
-                                          batch.data(), batch_flags.data(), sigma.data()),
-              IMP_OK);
-    size_t occluded = 0;
-    for (size_t i = 0; i < shafts.size(); ++i) {
-      float v = -1.0f, one_sigma = -1.0f;
-      uint32_t f = 0;
-      ASSERT_EQ(imp_scene_query_sigma(scene.get(), config, &shafts[i], &v, &f, &one_sigma), IMP_OK);
-      ASSERT_EQ(bits(batch[i]), bits(v)) << i;
-      ASSERT_EQ(batch_flags[i], f) << i;
-      ASSERT_EQ(bits(sigma[i]), bits(one_sigma)) << i;
-      occluded += v < 1.0f;
+                                         static_cast<const imp_query_config*>(&masked),
+                                         static_cast<const imp_query_config*>(&cut)}) {
+    for (size_t count : {shafts.size(), size_t(3), size_t(13)}) {
+      std::vector<float> batch(count), sigma(count);
+      std::vector<uint32_t> batch_flags(count);
+      ASSERT_EQ(imp_scene_query_batch_sigma(scene.get(), config, shafts.data(), count, batch.data(),
+                                            batch_flags.data(), sigma.data()),
+                IMP_OK);
+      size_t occluded = 0;
+      for (size_t i = 0; i < count; ++i) {
+        float v = -1.0f, one_sigma = -1.0f;
+        uint32_t f = 0;
+        ASSERT_EQ(imp_scene_query_sigma(scene.get(), config, &shafts[i], &v, &f, &one_sigma),
+                  IMP_OK);
+        ASSERT_EQ(bits(batch[i]), bits(v)) << count << " " << i;
+        ASSERT_EQ(batch_flags[i], f) << count << " " << i;
+        ASSERT_EQ(bits(sigma[i]), bits(one_sigma)) << count << " " << i;
+        occluded += v < 1.0f;
+      }
+      if (count == shafts.size()) {
+        EXPECT_GT(occluded, shafts.size() / 20);
+      }
     }
-    EXPECT_GT(occluded, shafts.size() / 20);
   }
 }
 

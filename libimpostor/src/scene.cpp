@@ -180,6 +180,7 @@ struct NodeShaft {
   sse2::LaneShafts lanes;
   bool axis_parallel;  // d has a zero component: the portable tests
   bool wide_hi[3];     // boxes_reached_at's side per axis: hi, or lo
+  NodeShaft() = default;
   explicit NodeShaft(const imp_shaft& s)
       : lanes(sse2::broadcast(s)), axis_parallel(sse2::axis_parallel_lanes(lanes) != 0) {
     for (int i = 0; i < 3; ++i) wide_hi[i] = (s.dir[i] > 0.0f) == (s.k >= 0.0f);
@@ -189,7 +190,8 @@ struct NodeShaft {
 // box_met_portable for the four children at once, with the same answers: boxes_reached_at
 // computes only the one of its two projections that it keeps. Unused children have zero
 // boxes; their bits are cleared.
-inline uint32_t children_met(const BvhWideNode& n, const imp_shaft& s, const NodeShaft& ns) {
+PCSO_INTERNAL_ALWAYS_INLINE uint32_t children_met(const BvhWideNode& n, const imp_shaft& s,
+                                                  const NodeShaft& ns) {
   if (ns.axis_parallel) return children_met_portable(n, s);
   __m128 lo[3], hi[3], wide[3];
   for (int i = 0; i < 3; ++i) {
@@ -227,6 +229,7 @@ inline uint32_t leaf_boxes_met(const LeafBlock& leaf, const NodeShaft& ns) {
 #else
 struct NodeShaft {
   bool axis_parallel = true;  // every test the portable one
+  NodeShaft() = default;
   explicit NodeShaft(const imp_shaft&) {}
 };
 inline uint32_t children_met(const BvhWideNode& n, const imp_shaft& s, const NodeShaft&) {
@@ -271,15 +274,13 @@ inline bool visit_instance(const Instance& inst, const QueryParams& q, const imp
   return !(visibility < q.min_visibility);
 }
 
-// The instances of a leaf, in order: those whose mask and id the query keeps and whose
-// world box the shaft's envelope meets. The scalar path (and an axis-parallel shaft) tests
-// them one by one; the others test the leaf's four boxes in one pass. False when the
-// product fell below the cut.
-inline bool visit_leaf(const imp_scene& scene, const LeafBlock& leaf, const QueryParams& q,
-                       const imp_shaft& s, const NodeShaft& ns, float& visibility, bool& met_any,
-                       uint32_t& flags, float* variance) {
-  const Instance* instances = scene.instances.data() + leaf.first;
+// Bit k set: the query visits the leaf's instance k (its mask and id kept, its world box met
+// by the shaft's envelope). The scalar path (and an axis-parallel shaft) tests the instances
+// one by one; the others test the leaf's four boxes in one pass.
+inline uint32_t leaf_met(const LeafBlock& leaf, const QueryParams& q, const imp_shaft& s,
+                         const NodeShaft& ns) {
   if (q.simd == IMP_SIMD_SCALAR || ns.axis_parallel) {
+    uint32_t met = 0;
     for (uint32_t k = 0; k < leaf.count; ++k) {
       if (leaf.id[k] == q.skip_instance || (leaf.mask[k] & q.instance_mask) == 0) continue;
       Box4 world{};  // Placement::world again, its centre rounded the same way
@@ -288,62 +289,214 @@ inline bool visit_leaf(const imp_scene& scene, const LeafBlock& leaf, const Quer
         world.hi[axis] = leaf.hi[axis][k];
         world.center[axis] = 0.5f * (world.lo[axis] + world.hi[axis]);
       }
-      if (cull_box(world, s) == kCulled) continue;
-      if (!visit_instance(instances[k], q, s, visibility, met_any, flags, variance)) return false;
+      if (cull_box(world, s) == kMet) met |= 1u << k;
     }
-    return true;
+    return met;
   }
   const uint32_t kept = leaf_instances_kept(leaf, q);
-  for (uint32_t met = kept != 0 ? leaf_boxes_met(leaf, ns) & kept : 0u; met != 0; met &= met - 1) {
-    if (!visit_instance(instances[lowest_bit(met)], q, s, visibility, met_any, flags, variance))
-      return false;
-  }
-  return true;
+  return kept != 0 ? leaf_boxes_met(leaf, ns) & kept : 0u;
 }
 
-// Depth first; in each node the leaves met in child order, then the inner children met in
-// child order: the order of the instances met (and so the rounding of the product) is the
-// tree's, whatever the thread or the call. `variance` (may be null): receives the variance of
-// the answer for the sigma query.
-inline float scene_visibility(const imp_scene& scene, const QueryParams& q, const imp_shaft& s,
-                              uint32_t& flags, float* variance = nullptr) {
-  if (variance != nullptr) *variance = 0.0f;
+// A hint that `p`'s cache line will be read soon.
+inline void prefetch_line(const void* p) {
+#if defined(__GNUC__)
+  __builtin_prefetch(p);
+#else
+  (void)p;
+#endif
+}
+
+// Every cache line of `*p` (a record of at most a few lines, 16-byte aligned).
+template <class T>
+inline void prefetch_record(const T* p) {
+  const char* bytes = reinterpret_cast<const char*>(p);
+  for (size_t at = 0; at < sizeof(T); at += 64) prefetch_line(bytes + at);
+  if (sizeof(T) % 64 != 0) prefetch_line(bytes + sizeof(T) - 1);
+}
+
+// One shaft's walk through the tree: depth first; in each node the leaves met in child order
+// (each leaf's instances met in order), then the inner children met in child order: the order
+// of the instances met (and so the rounding of the product) is the tree's, whatever the
+// thread, the call or the walks beside it.
+//
+// A walk goes one item of its stack at a time. Walked alone (kDeferred false), a node's
+// leaves and their instances are visited at once and only inner children are pushed. A batch
+// through a large scene takes several walks in turn (kDeferred true): a node pushes its leaves
+// too and a leaf its instances, each item's record prefetched as it is pushed and read when
+// the walk comes back to it, while the other walks' steps hide the wait for memory. The items
+// are pushed so that they pop in the same order.
+enum WalkItem : uint32_t { kNodeItem, kLeafItem, kInstanceItem };
+
+// A node pops one item and pushes at most 4 (its children); a leaf at most 4 (its instances):
+// at most 3 pending siblings per level of the path, and 4 on top.
+constexpr uint32_t kWalkStack = 3 * kBvhMaxDepth + 4;
+
+struct Walk {
+  const imp_shaft* s = nullptr;
+  size_t shaft = 0;  // the shaft's index in its batch
+  NodeShaft ns;
   float visibility = 1.0f;
+  float variance = 0.0f;  // of the product (sigma.h), when asked
+  uint32_t flags = 0;
   bool met_any = false;
-  const BvhWideNode* nodes = scene.bvh.nodes.data();
-  // Subtrees whose masks miss the query's are skipped; with every bit asked, the instances'
-  // own test suffices.
-  const bool prune_masks = q.instance_mask != IMP_MASK_ALL;
-  const NodeShaft ns(s);
-  uint32_t stack[3 * kBvhMaxDepth + 1];  // the builder bounds the depth
   uint32_t top = 0;
-  if (!scene.bvh.nodes.empty()) stack[top++] = 0;
-  while (top > 0) {
-    const uint32_t node = stack[--top];
-    const BvhWideNode& n = nodes[node];
-    uint32_t met = children_met(n, s, ns);
-    if (prune_masks) {
-      for (uint32_t i = 0; i < n.children; ++i) {
-        if ((scene.masks[node][i] & q.instance_mask) == 0) met &= ~(1u << i);
+  uint64_t item[kWalkStack];  // index << 2 | WalkItem: a node, a leaf or an instance
+
+  void push(WalkItem kind, uint32_t index) { item[top++] = uint64_t(index) << 2 | kind; }
+};
+
+inline void start_walk(const imp_scene& scene, const imp_shaft& s, size_t index, Walk& w) {
+  w.s = &s;
+  w.shaft = index;
+  w.ns = NodeShaft(s);
+  w.visibility = 1.0f;
+  w.variance = 0.0f;
+  w.flags = 0;
+  w.met_any = false;
+  w.top = 0;
+  if (!scene.bvh.nodes.empty()) w.push(kNodeItem, 0);
+}
+
+// What a query asks of every step of its walks.
+struct WalkParams {
+  const imp_scene& scene;
+  const QueryParams& q;
+  bool prune_masks;  // subtrees whose masks miss the query's are skipped (with every bit
+                     // asked, the instances' own test suffices)
+  bool variance;     // the walk carries the variance of the product (the sigma query)
+};
+
+// The walk's top item (precondition: w.top > 0). False when the walk is over: no item left,
+// or the product fell below the cut (an instance was met, so the flags need no
+// IMP_FLAG_CULLED).
+template <bool kDeferred>
+PCSO_INTERNAL_ALWAYS_INLINE bool walk_step(const WalkParams& p, Walk& w) {
+  const imp_scene& scene = p.scene;
+  const uint64_t top = w.item[--w.top];
+  const uint32_t index = static_cast<uint32_t>(top >> 2);
+  auto visit = [&](uint32_t instance) {
+    return visit_instance(scene.instances[instance], p.q, *w.s, w.visibility, w.met_any, w.flags,
+                          p.variance ? &w.variance : nullptr);
+  };
+  switch (static_cast<WalkItem>(top & 3u)) {
+    case kNodeItem: {
+      const BvhWideNode& n = scene.bvh.nodes[index];
+      uint32_t met = children_met(n, *w.s, w.ns);
+      if (p.prune_masks) {
+        for (uint32_t i = 0; i < n.children; ++i) {
+          if ((scene.masks[index][i] & p.q.instance_mask) == 0) met &= ~(1u << i);
+        }
       }
+      // The children met as bit sets, walked without a branch per child (which children a
+      // shaft meets is unpredictable), the last to pop pushed first.
+      const uint32_t leaf_bits = leaf_children(n);
+      if (!kDeferred) {
+        for (uint32_t leaves = met & leaf_bits; leaves != 0; leaves &= leaves - 1) {
+          const LeafBlock& leaf = scene.leaves[n.first[lowest_bit(leaves)]];
+          for (uint32_t hit = leaf_met(leaf, p.q, *w.s, w.ns); hit != 0; hit &= hit - 1) {
+            if (!visit(leaf.first + lowest_bit(hit))) return false;
+          }
+        }
+      }
+      for (uint32_t inner = met & ~leaf_bits; inner != 0;) {
+        const uint32_t i = highest_bit(inner);
+        inner &= ~(1u << i);
+        if (kDeferred) prefetch_record(&scene.bvh.nodes[n.first[i]]);
+        w.push(kNodeItem, n.first[i]);
+      }
+      if (kDeferred) {
+        for (uint32_t leaves = met & leaf_bits; leaves != 0;) {
+          const uint32_t i = highest_bit(leaves);
+          leaves &= ~(1u << i);
+          prefetch_record(&scene.leaves[n.first[i]]);
+          w.push(kLeafItem, n.first[i]);
+        }
+      }
+      break;
     }
-    // The children met as bit sets, walked without a branch per child (which children a
-    // shaft meets is unpredictable).
-    const uint32_t leaf_bits = leaf_children(n);
-    for (uint32_t leaves = met & leaf_bits; leaves != 0; leaves &= leaves - 1) {
-      const LeafBlock& leaf = scene.leaves[n.first[lowest_bit(leaves)]];
-      // Below the cut (an instance was met, so the flags need no IMP_FLAG_CULLED).
-      if (!visit_leaf(scene, leaf, q, s, ns, visibility, met_any, flags, variance))
-        return clamp01(visibility);
+    case kLeafItem: {  // deferred walks only
+      const LeafBlock& leaf = scene.leaves[index];
+      for (uint32_t hit = leaf_met(leaf, p.q, *w.s, w.ns); hit != 0;) {
+        const uint32_t k = highest_bit(hit);
+        hit &= ~(1u << k);
+        prefetch_line(&scene.instances[leaf.first + k]);
+        w.push(kInstanceItem, leaf.first + k);
+      }
+      break;
     }
-    for (uint32_t inner = met & ~leaf_bits; inner != 0;) {  // popped in child order
-      const uint32_t i = highest_bit(inner);
-      inner &= ~(1u << i);
-      stack[top++] = n.first[i];
+    case kInstanceItem:  // deferred walks only
+      if (!visit(index)) return false;
+      break;
+  }
+  return w.top > 0;
+}
+
+// The answer of a walk that is over (its flags in w.flags).
+inline float walk_answer(Walk& w) {
+  if (!w.met_any) w.flags |= IMP_FLAG_CULLED;
+  return clamp01(w.visibility);
+}
+
+// Takes `w` to its end and returns its answer.
+template <bool kDeferred>
+inline float finish_walk(const WalkParams& p, Walk& w) {
+  while (w.top > 0 && walk_step<kDeferred>(p, w)) {
+  }
+  return walk_answer(w);
+}
+
+// How many walks a batch takes in turn: enough that the other walks' steps cover a miss to
+// memory, few enough that their stacks and records stay in the first-level cache.
+constexpr uint32_t kWalksInFlight = 8;
+// Scenes from this many instances on: below, the nodes, leaves and records stay in the
+// caches, and a walk alone (fewer steps, no prefetches) is cheaper.
+constexpr size_t kDeferredScene = 4096;
+
+// Walks shafts[order[k]] (order: null for 0 .. count - 1) and hands each answer to
+// `answer(index, visibility, w)` as its walk ends: through a large scene kWalksInFlight walks
+// at a time, else one after another.
+template <class Answer>
+void walk_batch(const imp_scene& scene, const QueryParams& q, const imp_shaft* shafts,
+                const uint32_t* order, size_t count, bool variance, Answer&& answer) {
+  const WalkParams p{scene, q, q.instance_mask != IMP_MASK_ALL, variance};
+  auto shaft_at = [&](size_t k) { return order != nullptr ? size_t(order[k]) : k; };
+  if (scene.instances.size() < kDeferredScene || count < 2) {
+    Walk w;
+    for (size_t k = 0; k < count; ++k) {
+      start_walk(scene, shafts[shaft_at(k)], shaft_at(k), w);
+      answer(w.shaft, finish_walk<false>(p, w), w);
+    }
+    return;
+  }
+  Walk walks[kWalksInFlight];
+  const size_t first = std::min<size_t>(count, kWalksInFlight);
+  for (size_t k = 0; k < first; ++k) start_walk(scene, shafts[shaft_at(k)], shaft_at(k), walks[k]);
+  // Each walk one step in turn; a walk that ends gives its place to the next shaft.
+  for (size_t next = first; next < count;) {
+    for (uint32_t k = 0; k < kWalksInFlight && next < count; ++k) {
+      Walk& w = walks[k];
+      if (walk_step<true>(p, w)) continue;
+      answer(w.shaft, walk_answer(w), w);
+      if (next + kWalksInFlight < count) prefetch_record(&shafts[shaft_at(next + kWalksInFlight)]);
+      start_walk(scene, shafts[shaft_at(next)], shaft_at(next), w);
+      ++next;
     }
   }
-  if (!met_any) flags |= IMP_FLAG_CULLED;
-  return clamp01(visibility);
+  for (size_t k = 0; k < first; ++k)
+    answer(walks[k].shaft, finish_walk<true>(p, walks[k]), walks[k]);
+}
+
+// One shaft's visibility through the scene, walked alone. `variance` (may be null):
+// receives the variance of the answer for the sigma query.
+inline float scene_visibility(const imp_scene& scene, const QueryParams& q, const imp_shaft& s,
+                              uint32_t& flags, float* variance = nullptr) {
+  const WalkParams p{scene, q, q.instance_mask != IMP_MASK_ALL, variance != nullptr};
+  Walk w;
+  start_walk(scene, s, 0, w);
+  const float visibility = finish_walk<false>(p, w);
+  flags |= w.flags;
+  if (variance != nullptr) *variance = w.variance;
+  return visibility;
 }
 
 }  // namespace
@@ -620,13 +773,10 @@ extern "C" imp_result imp_scene_query_batch_sigma(const imp_scene* scene,
   return guarded([&] {
     QueryParams q;
     if (imp_result r = resolve_query_config(config, q); r != IMP_OK) return r;
-    auto answer = [&](size_t i) {
-      uint32_t f = 0;
-      float variance = 0.0f;  // carried only when sigma is asked
-      visibility[i] = impostor::detail::scene_visibility(*scene, q, shafts[i], f,
-                                                         sigma != nullptr ? &variance : nullptr);
-      if (flags != nullptr) flags[i] = f;
-      if (sigma != nullptr) sigma[i] = scene_sigma(variance);
+    auto answer = [&](size_t i, float v, const impostor::detail::Walk& w) {
+      visibility[i] = v;
+      if (flags != nullptr) flags[i] = w.flags;
+      if (sigma != nullptr) sigma[i] = scene_sigma(w.variance);
     };
     // Large batches through large scenes in chunks, each in the Morton order of the shafts'
     // origins: neighbours in that order walk mostly the same nodes and instance records.
@@ -635,12 +785,17 @@ extern "C" imp_result imp_scene_query_batch_sigma(const imp_scene* scene,
     if (coherent) scene_bounds(*scene, lo, hi);
     for (size_t start = 0; start < count; start += kCoherentChunk) {
       const uint32_t n = static_cast<uint32_t>(std::min(count - start, kCoherentChunk));
+      const imp_shaft* chunk = shafts + start;
+      auto chunk_answer = [&](size_t k, float v, const impostor::detail::Walk& w) {
+        answer(start + k, v, w);
+      };
       if (!coherent || n < kCoherentBatch) {
-        for (uint32_t k = 0; k < n; ++k) answer(start + k);
+        impostor::detail::walk_batch(*scene, q, chunk, nullptr, n, sigma != nullptr, chunk_answer);
         continue;
       }
-      for (uint32_t k : impostor::detail::morton_order(shafts + start, n, lo, hi))
-        answer(start + k);
+      const std::vector<uint32_t> order = impostor::detail::morton_order(chunk, n, lo, hi);
+      impostor::detail::walk_batch(*scene, q, chunk, order.data(), n, sigma != nullptr,
+                                   chunk_answer);
     }
     return IMP_OK;
   });
