@@ -391,6 +391,42 @@ TEST(Scene, InstanceMaskVisitsOnlyMatchingInstances) {
   }
 }
 
+TEST(Scene, MaskZeroHidesAnInstanceFromEveryQuery) {
+  // Instances whose mask is 0 are met by no query, not even one that asks every bit: the
+  // scene answers like the scene without them, one shaft at a time and in batches, in a
+  // small scene and in one large enough for the batch to walk several shafts at a time.
+  for (size_t n : {size_t(300), size_t(4500)}) {
+    const RandomScene r = random_scene(n, 41);
+    std::vector<bool> keep(n);
+    for (size_t i = 0; i < n; ++i) keep[i] = i % 5 != 0;
+    impostor::Scene scene, without;
+    fill(scene, r);
+    for (uint32_t i = 0; i < n; ++i) {
+      if (!keep[i]) scene.set_mask(i, 0u);
+    }
+    scene.commit();
+    fill(without, r, &keep);
+    without.commit();
+    const std::vector<imp_shaft> shafts = random_shafts(r.side, 600, 42);
+    std::vector<float> batch(shafts.size());
+    std::vector<uint32_t> batch_flags(shafts.size());
+    scene.query_batch(shafts, batch.data(), batch_flags.data());
+    size_t hidden = 0;
+    for (size_t i = 0; i < shafts.size(); ++i) {
+      const impostor::Visibility expected = without.query(shafts[i]);
+      const impostor::Visibility got = scene.query(shafts[i]);
+      ASSERT_NEAR(got.value, expected.value, 1e-6f) << n << " " << i;
+      ASSERT_EQ(got.flags, expected.flags) << n << " " << i;
+      ASSERT_EQ(bits(batch[i]), bits(got.value)) << n << " " << i;
+      ASSERT_EQ(batch_flags[i], got.flags) << n << " " << i;
+      imp_query_config zero = imp_query_config_default();
+      zero.instance_mask = 0u;  // no instance at all
+      hidden += scene.query(shafts[i], &zero).value == 1.0f;
+    }
+    EXPECT_EQ(hidden, shafts.size());
+  }
+}
+
 TEST(Scene, SkipInstanceAnswersLikeTheSceneWithoutIt) {
   const RandomScene r = random_scene(200, 13);
   impostor::Scene scene;

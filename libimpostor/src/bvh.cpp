@@ -194,7 +194,7 @@ uint32_t widen(const Bvh& bvh, uint32_t index, BvhWide& wide) {
       w.lo[a][i] = child.lo[a];
       w.hi[a][i] = child.hi[a];
     }
-    w.count[i] = child.count;
+    w.count[i] = static_cast<uint8_t>(child.count);
     w.first[i] = child.count > 0 ? child.first : widen(bvh, kids[i], wide);
   }
   wide.nodes[out] = w;
@@ -221,7 +221,7 @@ BvhWide widen_bvh(Bvh bvh) {
       w.hi[a][0] = root.hi[a];
     }
     w.first[0] = root.first;
-    w.count[0] = root.count;
+    w.count[0] = static_cast<uint8_t>(root.count);
     wide.nodes.push_back(w);
     return wide;
   }

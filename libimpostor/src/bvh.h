@@ -24,7 +24,7 @@ struct BvhNode {
 };
 static_assert(sizeof(BvhNode) == 32, "two nodes per cache line");
 
-constexpr uint32_t kBvhMaxLeafSize = 4;
+constexpr uint32_t kBvhMaxLeafSize = 4;  // at most 255 (BvhWideNode::count)
 // No leaf is deeper than this (the root has depth 0), whatever the boxes: a traversal that
 // keeps the right child while it descends the left needs a stack of kBvhMaxDepth entries.
 constexpr uint32_t kBvhMaxDepth = 64;
@@ -40,16 +40,17 @@ Bvh build_bvh(const BvhBox* boxes, uint32_t count);
 
 // The same tree with four children per node (a binary node's grandchildren pulled up, the
 // largest first), their boxes side by side so that one SSE register holds one coordinate of
-// all four: one test answers for four children, and the tree is half as deep.
-struct alignas(16) BvhWideNode {
+// all four: one test answers for four children, and the tree is half as deep. A node is two
+// cache lines, on a line boundary: a visit reads two lines, not three.
+struct alignas(64) BvhWideNode {
   float lo[3][4];     // lo[axis][child]; unused children: 0
   float hi[3][4];     // the same for hi
   uint32_t first[4];  // inner child: index of its wide node; leaf: index into Bvh::order
-  uint32_t count[4];  // 0: inner child; leaf: its number of boxes
+  uint8_t count[4];   // 0: inner child; leaf: its number of boxes
   uint32_t children;  // 1 .. 4 (1 only for a root that is a leaf)
-  uint32_t reserved[3];
+  uint32_t reserved[2];
 };
-static_assert(sizeof(BvhWideNode) == 144, "nine 16-byte rows");
+static_assert(sizeof(BvhWideNode) == 128, "two cache lines");
 
 struct BvhWide {
   std::vector<BvhWideNode> nodes;  // nodes[0] is the root; empty for no boxes

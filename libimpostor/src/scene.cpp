@@ -9,6 +9,8 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstddef>
+#include <cstdint>
 #include <cstring>
 #include <vector>
 
@@ -43,14 +45,21 @@ struct Placement {
 };
 
 // A leaf's instances as the query tests them: their world boxes side by side (one SSE
-// register per coordinate: the four instance culls in one pass), their masks
-// and ids, and where their records start. Lanes past `count` have empty masks.
-struct alignas(16) LeafBlock {
+// register per coordinate: the four instance culls in one pass), where their records start,
+// their masks and ids. Lanes past `count` have empty masks. A query that asks every mask
+// bit and skips no instance reads only the first two cache lines (`live` in place of the
+// masks and ids).
+struct alignas(64) LeafBlock {
   float lo[3][4], hi[3][4];  // Placement::world, lo[axis][k] for instances[first + k]
-  uint32_t mask[4], id[4];
   uint32_t first, count;
+  uint32_t live;  // bit k: instance k's mask is not 0
+  uint32_t reserved;
+  uint32_t mask[4], id[4];
 };
 static_assert(kBvhMaxLeafSize <= 4, "a leaf's instances fit one LeafBlock");
+static_assert(offsetof(LeafBlock, mask) == 112 && offsetof(LeafBlock, id) == 128,
+              "boxes, first, count and live in the first two cache lines, ids in the third");
+static_assert(sizeof(BvhWideNode) == 128 && alignof(BvhWideNode) == 64, "a node in two lines");
 
 // Largest eigenvalue of a symmetric 3x3 matrix (the closed form of Smith, 1961).
 double largest_symmetric_eigenvalue(const double m[3][3]) {
@@ -204,9 +213,10 @@ PCSO_INTERNAL_ALWAYS_INLINE uint32_t children_met(const BvhWideNode& n, const im
 
 // Bit i set: child i of `n` is a leaf.
 inline uint32_t leaf_children(const BvhWideNode& n) {
-  const __m128i count = _mm_load_si128(reinterpret_cast<const __m128i*>(n.count));
-  const __m128i inner = _mm_cmpeq_epi32(count, _mm_setzero_si128());
-  return ~static_cast<uint32_t>(_mm_movemask_ps(_mm_castsi128_ps(inner))) & 15u;
+  int32_t counts;
+  std::memcpy(&counts, n.count, sizeof counts);
+  const __m128i inner = _mm_cmpeq_epi8(_mm_cvtsi32_si128(counts), _mm_setzero_si128());
+  return ~static_cast<uint32_t>(_mm_movemask_epi8(inner)) & 15u;
 }
 
 // Bit k set: the query keeps the leaf's instance k (its mask meets the query's, its id is
@@ -276,9 +286,10 @@ inline bool visit_instance(const Instance& inst, const QueryParams& q, const imp
 
 // Bit k set: the query visits the leaf's instance k (its mask and id kept, its world box met
 // by the shaft's envelope). The scalar path (and an axis-parallel shaft) tests the instances
-// one by one; the others test the leaf's four boxes in one pass.
-inline uint32_t leaf_met(const LeafBlock& leaf, const QueryParams& q, const imp_shaft& s,
-                         const NodeShaft& ns) {
+// one by one; the others test the leaf's four boxes in one pass. `plain`: the query asks
+// every mask bit and skips no instance of the scene.
+inline uint32_t leaf_met(const LeafBlock& leaf, const QueryParams& q, bool plain,
+                         const imp_shaft& s, const NodeShaft& ns) {
   if (q.simd == IMP_SIMD_SCALAR || ns.axis_parallel) {
     uint32_t met = 0;
     for (uint32_t k = 0; k < leaf.count; ++k) {
@@ -293,7 +304,7 @@ inline uint32_t leaf_met(const LeafBlock& leaf, const QueryParams& q, const imp_
     }
     return met;
   }
-  const uint32_t kept = leaf_instances_kept(leaf, q);
+  const uint32_t kept = plain ? leaf.live : leaf_instances_kept(leaf, q);
   return kept != 0 ? leaf_boxes_met(leaf, ns) & kept : 0u;
 }
 
@@ -306,12 +317,14 @@ inline void prefetch_line(const void* p) {
 #endif
 }
 
-// Every cache line of `*p` (a record of at most a few lines, 16-byte aligned).
-template <class T>
-inline void prefetch_record(const T* p) {
-  const char* bytes = reinterpret_cast<const char*>(p);
-  for (size_t at = 0; at < sizeof(T); at += 64) prefetch_line(bytes + at);
-  if (sizeof(T) % 64 != 0) prefetch_line(bytes + sizeof(T) - 1);
+// Both cache lines of a record of two lines on a line boundary (a node, the part of a leaf
+// that a plain query reads), or of an imp_shaft (64 bytes, anywhere).
+inline void prefetch_two_lines(const void* first, const void* second) {
+  prefetch_line(first);
+  prefetch_line(second);
+}
+inline void prefetch_two_lines(const void* record) {
+  prefetch_two_lines(record, static_cast<const char*>(record) + 64);
 }
 
 // One shaft's walk through the tree: depth first; in each node the leaves met in child order
@@ -364,7 +377,13 @@ struct WalkParams {
   bool prune_masks;  // subtrees whose masks miss the query's are skipped (with every bit
                      // asked, the instances' own test suffices)
   bool variance;     // the walk carries the variance of the product (the sigma query)
+  bool plain;        // every mask bit asked, no instance of the scene skipped (leaf_met)
 };
+
+inline WalkParams walk_params(const imp_scene& scene, const QueryParams& q, bool variance) {
+  const bool every_mask = q.instance_mask == IMP_MASK_ALL;
+  return {scene, q, !every_mask, variance, every_mask && q.skip_instance >= scene.instances.size()};
+}
 
 // The walk's top item (precondition: w.top > 0). False when the walk is over: no item left,
 // or the product fell below the cut (an instance was met, so the flags need no
@@ -393,7 +412,7 @@ PCSO_INTERNAL_ALWAYS_INLINE bool walk_step(const WalkParams& p, Walk& w) {
       if (!kDeferred) {
         for (uint32_t leaves = met & leaf_bits; leaves != 0; leaves &= leaves - 1) {
           const LeafBlock& leaf = scene.leaves[n.first[lowest_bit(leaves)]];
-          for (uint32_t hit = leaf_met(leaf, p.q, *w.s, w.ns); hit != 0; hit &= hit - 1) {
+          for (uint32_t hit = leaf_met(leaf, p.q, p.plain, *w.s, w.ns); hit != 0; hit &= hit - 1) {
             if (!visit(leaf.first + lowest_bit(hit))) return false;
           }
         }
@@ -401,14 +420,16 @@ PCSO_INTERNAL_ALWAYS_INLINE bool walk_step(const WalkParams& p, Walk& w) {
       for (uint32_t inner = met & ~leaf_bits; inner != 0;) {
         const uint32_t i = highest_bit(inner);
         inner &= ~(1u << i);
-        if (kDeferred) prefetch_record(&scene.bvh.nodes[n.first[i]]);
+        if (kDeferred) prefetch_two_lines(&scene.bvh.nodes[n.first[i]]);
         w.push(kNodeItem, n.first[i]);
       }
       if (kDeferred) {
         for (uint32_t leaves = met & leaf_bits; leaves != 0;) {
           const uint32_t i = highest_bit(leaves);
           leaves &= ~(1u << i);
-          prefetch_record(&scene.leaves[n.first[i]]);
+          const LeafBlock& leaf = scene.leaves[n.first[i]];
+          prefetch_two_lines(&leaf);
+          if (!p.plain) prefetch_line(leaf.id);
           w.push(kLeafItem, n.first[i]);
         }
       }
@@ -416,7 +437,7 @@ PCSO_INTERNAL_ALWAYS_INLINE bool walk_step(const WalkParams& p, Walk& w) {
     }
     case kLeafItem: {  // deferred walks only
       const LeafBlock& leaf = scene.leaves[index];
-      for (uint32_t hit = leaf_met(leaf, p.q, *w.s, w.ns); hit != 0;) {
+      for (uint32_t hit = leaf_met(leaf, p.q, p.plain, *w.s, w.ns); hit != 0;) {
         const uint32_t k = highest_bit(hit);
         hit &= ~(1u << k);
         prefetch_line(&scene.instances[leaf.first + k]);
@@ -458,7 +479,7 @@ constexpr size_t kDeferredScene = 4096;
 template <class Answer>
 void walk_batch(const imp_scene& scene, const QueryParams& q, const imp_shaft* shafts,
                 const uint32_t* order, size_t count, bool variance, Answer&& answer) {
-  const WalkParams p{scene, q, q.instance_mask != IMP_MASK_ALL, variance};
+  const WalkParams p = walk_params(scene, q, variance);
   auto shaft_at = [&](size_t k) { return order != nullptr ? size_t(order[k]) : k; };
   if (scene.instances.size() < kDeferredScene || count < 2) {
     Walk w;
@@ -477,7 +498,10 @@ void walk_batch(const imp_scene& scene, const QueryParams& q, const imp_shaft* s
       Walk& w = walks[k];
       if (walk_step<true>(p, w)) continue;
       answer(w.shaft, walk_answer(w), w);
-      if (next + kWalksInFlight < count) prefetch_record(&shafts[shaft_at(next + kWalksInFlight)]);
+      if (next + kWalksInFlight < count) {
+        const imp_shaft& ahead = shafts[shaft_at(next + kWalksInFlight)];
+        prefetch_two_lines(&ahead, &ahead.reserved[2]);
+      }
       start_walk(scene, shafts[shaft_at(next)], shaft_at(next), w);
       ++next;
     }
@@ -490,7 +514,7 @@ void walk_batch(const imp_scene& scene, const QueryParams& q, const imp_shaft* s
 // receives the variance of the answer for the sigma query.
 inline float scene_visibility(const imp_scene& scene, const QueryParams& q, const imp_shaft& s,
                               uint32_t& flags, float* variance = nullptr) {
-  const WalkParams p{scene, q, q.instance_mask != IMP_MASK_ALL, variance != nullptr};
+  const WalkParams p = walk_params(scene, q, variance != nullptr);
   Walk w;
   start_walk(scene, s, 0, w);
   const float visibility = finish_walk<false>(p, w);
@@ -686,6 +710,7 @@ extern "C" imp_result imp_scene_commit(imp_scene* scene) {
             leaf.hi[axis][k] = place.world.hi[axis];
           }
           leaf.mask[k] = place.mask;
+          if (place.mask != 0) leaf.live |= 1u << k;
           leaf.id[k] = place.id;
         }
         n.first[c] = static_cast<uint32_t>(leaves.size());
