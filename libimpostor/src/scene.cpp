@@ -335,13 +335,13 @@ inline void prefetch_two_lines(const void* record) {
 // A walk goes one item of its stack at a time. Walked alone (kDeferred false), a node's
 // leaves and their instances are visited at once and only inner children are pushed. A batch
 // through a large scene takes several walks in turn (kDeferred true): a node pushes its leaves
-// too and a leaf its instances, each item's record prefetched as it is pushed and read when
-// the walk comes back to it, while the other walks' steps hide the wait for memory. The items
-// are pushed so that they pop in the same order.
-enum WalkItem : uint32_t { kNodeItem, kLeafItem, kInstanceItem };
+// too and a leaf the instances it meets (one item), each item's records prefetched as it is
+// pushed and read when the walk comes back to it, while the other walks' steps hide the wait
+// for memory. The items are pushed so that they pop in the same order.
+enum WalkItem : uint32_t { kNodeItem, kLeafItem, kInstancesItem };
 
-// A node pops one item and pushes at most 4 (its children); a leaf at most 4 (its instances):
-// at most 3 pending siblings per level of the path, and 4 on top.
+// A node pops one item and pushes at most 4 (its children), a leaf at most 1: at most 3
+// pending siblings per level of the path, and 4 on top.
 constexpr uint32_t kWalkStack = 3 * kBvhMaxDepth + 4;
 
 struct Walk {
@@ -353,9 +353,13 @@ struct Walk {
   uint32_t flags = 0;
   bool met_any = false;
   uint32_t top = 0;
-  uint64_t item[kWalkStack];  // index << 2 | WalkItem: a node, a leaf or an instance
+  // index << 6 | instances << 2 | WalkItem: a node, a leaf, or the instances of a leaf
+  // (bit k of `instances`: instance index + k)
+  uint64_t item[kWalkStack];
 
-  void push(WalkItem kind, uint32_t index) { item[top++] = uint64_t(index) << 2 | kind; }
+  void push(WalkItem kind, uint32_t index, uint32_t instances = 0) {
+    item[top++] = uint64_t(index) << 6 | instances << 2 | kind;
+  }
 };
 
 inline void start_walk(const imp_scene& scene, const imp_shaft& s, size_t index, Walk& w) {
@@ -385,19 +389,18 @@ inline WalkParams walk_params(const imp_scene& scene, const QueryParams& q, bool
   return {scene, q, !every_mask, variance, every_mask && q.skip_instance >= scene.instances.size()};
 }
 
-// The walk's top item (precondition: w.top > 0). False when the walk is over: no item left,
-// or the product fell below the cut (an instance was met, so the flags need no
-// IMP_FLAG_CULLED).
+// The walk's top item (precondition: w.top > 0). False when the product fell below the cut
+// (an instance was met, so the flags need no IMP_FLAG_CULLED).
 template <bool kDeferred>
-PCSO_INTERNAL_ALWAYS_INLINE bool walk_step(const WalkParams& p, Walk& w) {
+PCSO_INTERNAL_ALWAYS_INLINE bool walk_item(const WalkParams& p, Walk& w) {
   const imp_scene& scene = p.scene;
   const uint64_t top = w.item[--w.top];
-  const uint32_t index = static_cast<uint32_t>(top >> 2);
+  const uint32_t index = static_cast<uint32_t>(top >> 6);
   auto visit = [&](uint32_t instance) {
     return visit_instance(scene.instances[instance], p.q, *w.s, w.visibility, w.met_any, w.flags,
                           p.variance ? &w.variance : nullptr);
   };
-  switch (static_cast<WalkItem>(top & 3u)) {
+  switch (kDeferred ? static_cast<WalkItem>(top & 3u) : kNodeItem) {
     case kNodeItem: {
       const BvhWideNode& n = scene.bvh.nodes[index];
       uint32_t met = children_met(n, *w.s, w.ns);
@@ -437,18 +440,31 @@ PCSO_INTERNAL_ALWAYS_INLINE bool walk_step(const WalkParams& p, Walk& w) {
     }
     case kLeafItem: {  // deferred walks only
       const LeafBlock& leaf = scene.leaves[index];
-      for (uint32_t hit = leaf_met(leaf, p.q, p.plain, *w.s, w.ns); hit != 0;) {
-        const uint32_t k = highest_bit(hit);
-        hit &= ~(1u << k);
-        prefetch_line(&scene.instances[leaf.first + k]);
-        w.push(kInstanceItem, leaf.first + k);
-      }
+      const uint32_t hits = leaf_met(leaf, p.q, p.plain, *w.s, w.ns);
+      if (hits == 0) break;
+      for (uint32_t hit = hits; hit != 0; hit &= hit - 1)
+        prefetch_line(&scene.instances[leaf.first + lowest_bit(hit)]);
+      w.push(kInstancesItem, leaf.first, hits);
       break;
     }
-    case kInstanceItem:  // deferred walks only
-      if (!visit(index)) return false;
+    case kInstancesItem:  // deferred walks only
+      for (uint32_t hit = static_cast<uint32_t>(top >> 2) & 15u; hit != 0; hit &= hit - 1) {
+        if (!visit(index + lowest_bit(hit))) return false;
+      }
       break;
   }
+  return true;
+}
+
+// One step of a walk (precondition: w.top > 0): its top item, and in a deferred walk the
+// nodes that come next (the upper levels of the tree stay in the caches; a walk waits for
+// its leaves and instance records, not for its nodes). False when the walk is over: no item
+// left, or the product fell below the cut.
+template <bool kDeferred>
+PCSO_INTERNAL_ALWAYS_INLINE bool walk_step(const WalkParams& p, Walk& w) {
+  do {
+    if (!walk_item<kDeferred>(p, w)) return false;
+  } while (kDeferred && w.top > 0 && (w.item[w.top - 1] & 3u) == kNodeItem);
   return w.top > 0;
 }
 
