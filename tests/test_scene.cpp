@@ -343,11 +343,16 @@ TEST(Scene, LargeBatchesAnswerEachShaftAsItsOwnQuery) {
   for (const imp_query_config* config : {static_cast<const imp_query_config*>(nullptr),
                                          static_cast<const imp_query_config*>(&masked),
                                          static_cast<const imp_query_config*>(&cut)}) {
-    for (size_t count : {shafts.size(), size_t(3), size_t(13)}) {
-      std::vector<float> batch(count), sigma(count);
-      std::vector<uint32_t> batch_flags(count);
+    for (size_t count : {shafts.size(), size_t(3), size_t(13), size_t(40)}) {
+      // With sigma, and without (the batch then answers its instances through the asset's
+      // batch query, where it has no opacity cut).
+      std::vector<float> batch(count), sigma(count), plain(count);
+      std::vector<uint32_t> batch_flags(count), plain_flags(count);
       ASSERT_EQ(imp_scene_query_batch_sigma(scene.get(), config, shafts.data(), count, batch.data(),
                                             batch_flags.data(), sigma.data()),
+                IMP_OK);
+      ASSERT_EQ(imp_scene_query_batch(scene.get(), config, shafts.data(), count, plain.data(),
+                                      plain_flags.data()),
                 IMP_OK);
       size_t occluded = 0;
       for (size_t i = 0; i < count; ++i) {
@@ -358,6 +363,8 @@ TEST(Scene, LargeBatchesAnswerEachShaftAsItsOwnQuery) {
         ASSERT_EQ(bits(batch[i]), bits(v)) << count << " " << i;
         ASSERT_EQ(batch_flags[i], f) << count << " " << i;
         ASSERT_EQ(bits(sigma[i]), bits(one_sigma)) << count << " " << i;
+        ASSERT_EQ(bits(plain[i]), bits(v)) << count << " " << i;
+        ASSERT_EQ(plain_flags[i], f) << count << " " << i;
         occluded += v < 1.0f;
       }
       if (count == shafts.size()) {

@@ -12,6 +12,8 @@
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
+#include <new>
+#include <stdexcept>
 #include <vector>
 
 #include "asset.h"
@@ -275,14 +277,78 @@ inline bool visit_instance(const Instance& inst, const QueryParams& q, const imp
   if (f & IMP_FLAG_CULLED) return true;
   met_any = true;
   flags |= f;
-  if (variance != nullptr) {
-    const float v = clamp01(1.0f - occ);
+  const float v = clamp01(1.0f - occ);  // the asset query's answer
+  if (variance != nullptr)
     *variance =
         product_variance(*variance, visibility, v, answer_sigma(*inst.asset, q, local, v, f));
-  }
-  visibility *= 1.0f - occ;
+  visibility *= v;
   return !(visibility < q.min_visibility);
 }
+
+// The instance queries of a batch's walks, gathered and answered a run of one asset at a time
+// through the asset's batch query (which answers every shaft bit for bit as the one-shaft
+// query does, for fewer instructions a shaft); then each shaft's factors multiply in the
+// order its walk met them: the answers of walks that visit their instances at once, for a
+// query without sigma and without the opacity cut (which would stop a walk early).
+class InstanceBatch {
+ public:
+  InstanceBatch(const imp_query_config* config, size_t shafts)
+      : config_(config), visibility_(shafts, 1.0f), flags_(shafts, 0u), met_(shafts, 0u) {
+    local_.reserve(kCapacity);
+    asset_.reserve(kCapacity);
+    owner_.reserve(kCapacity);
+  }
+
+  // Instance `inst`, met by the world shaft `s` of walk `shaft` of the batch.
+  void add(size_t shaft, const Instance& inst, const imp_shaft& s) {
+    local_.push_back(to_object_space(inst, s));
+    asset_.push_back(inst.asset);
+    owner_.push_back(static_cast<uint32_t>(shaft));
+    if (local_.size() == kCapacity) flush();
+  }
+
+  // Answers the instances gathered so far and multiplies them into their shafts' products.
+  void flush() {
+    const size_t n = local_.size();
+    answer_.resize(n);
+    answer_flags_.resize(n);
+    for (size_t begin = 0; begin < n;) {
+      size_t end = begin + 1;
+      while (end < n && asset_[end] == asset_[begin]) ++end;
+      const imp_result r = imp_asset_query_batch(asset_[begin], config_, &local_[begin],
+                                                 end - begin, &answer_[begin], &answer_flags_[begin]);
+      if (r == IMP_ERROR_OUT_OF_MEMORY) throw std::bad_alloc();
+      if (r != IMP_OK) throw std::logic_error("the scene's config refused by its asset");
+      begin = end;
+    }
+    for (size_t i = 0; i < n; ++i) {
+      if (answer_flags_[i] & IMP_FLAG_CULLED) continue;
+      const uint32_t k = owner_[i];
+      met_[k] = 1;
+      flags_[k] |= answer_flags_[i];
+      visibility_[k] *= answer_[i];
+    }
+    local_.clear();
+    asset_.clear();
+    owner_.clear();
+  }
+
+  // Walk k's answer, once every walk is over and flush() has run.
+  float visibility(size_t k) const { return clamp01(visibility_[k]); }
+  uint32_t flags(size_t k) const { return met_[k] ? flags_[k] : uint32_t(IMP_FLAG_CULLED); }
+
+ private:
+  static constexpr size_t kCapacity = 1024;  // instances gathered before a flush
+  const imp_query_config* config_;
+  std::vector<float> visibility_;  // per walk
+  std::vector<uint32_t> flags_;
+  std::vector<uint8_t> met_;
+  std::vector<imp_shaft> local_;  // per instance gathered: its object-space shaft,
+  std::vector<const imp_asset*> asset_;
+  std::vector<uint32_t> owner_;  // its walk
+  std::vector<float> answer_;
+  std::vector<uint32_t> answer_flags_;
+};
 
 // Bit k set: the query visits the leaf's instance k (its mask and id kept, its world box met
 // by the shaft's envelope). The scalar path (and an axis-parallel shaft) tests the instances
@@ -382,11 +448,14 @@ struct WalkParams {
                      // asked, the instances' own test suffices)
   bool variance;     // the walk carries the variance of the product (the sigma query)
   bool plain;        // every mask bit asked, no instance of the scene skipped (leaf_met)
+  InstanceBatch* gather;  // where the instances met go (null: visited at once)
 };
 
-inline WalkParams walk_params(const imp_scene& scene, const QueryParams& q, bool variance) {
+inline WalkParams walk_params(const imp_scene& scene, const QueryParams& q, bool variance,
+                              InstanceBatch* gather = nullptr) {
   const bool every_mask = q.instance_mask == IMP_MASK_ALL;
-  return {scene, q, !every_mask, variance, every_mask && q.skip_instance >= scene.instances.size()};
+  return {scene, q, !every_mask, variance,
+          every_mask && q.skip_instance >= scene.instances.size(), gather};
 }
 
 // The walk's top item (precondition: w.top > 0). False when the product fell below the cut
@@ -397,7 +466,12 @@ PCSO_INTERNAL_ALWAYS_INLINE bool walk_item(const WalkParams& p, Walk& w) {
   const uint64_t top = w.item[--w.top];
   const uint32_t index = static_cast<uint32_t>(top >> 6);
   auto visit = [&](uint32_t instance) {
-    return visit_instance(scene.instances[instance], p.q, *w.s, w.visibility, w.met_any, w.flags,
+    const Instance& inst = scene.instances[instance];
+    if (p.gather != nullptr) {
+      p.gather->add(w.shaft, inst, *w.s);
+      return true;
+    }
+    return visit_instance(inst, p.q, *w.s, w.visibility, w.met_any, w.flags,
                           p.variance ? &w.variance : nullptr);
   };
   switch (kDeferred ? static_cast<WalkItem>(top & 3u) : kNodeItem) {
@@ -490,12 +564,14 @@ constexpr uint32_t kWalksInFlight = 8;
 constexpr size_t kDeferredScene = 4096;
 
 // Walks shafts[order[k]] (order: null for 0 .. count - 1) and hands each answer to
-// `answer(index, visibility, w)` as its walk ends: through a large scene kWalksInFlight walks
-// at a time, else one after another.
+// `answer(index, visibility, w)` as its walk ends (with `gather`, the instances met go there
+// instead, and the answers come from it): through a large scene kWalksInFlight walks at a
+// time, else one after another.
 template <class Answer>
 void walk_batch(const imp_scene& scene, const QueryParams& q, const imp_shaft* shafts,
-                const uint32_t* order, size_t count, bool variance, Answer&& answer) {
-  const WalkParams p = walk_params(scene, q, variance);
+                const uint32_t* order, size_t count, bool variance, InstanceBatch* gather,
+                Answer&& answer) {
+  const WalkParams p = walk_params(scene, q, variance, gather);
   auto shaft_at = [&](size_t k) { return order != nullptr ? size_t(order[k]) : k; };
   if (scene.instances.size() < kDeferredScene || count < 2) {
     Walk w;
@@ -774,6 +850,8 @@ namespace {
 constexpr size_t kCoherentBatch = 256;
 constexpr size_t kCoherentScene = 4096;
 constexpr size_t kCoherentChunk = size_t(1) << 16;
+// Batches of at least this many shafts gather their instances (InstanceBatch), when they may.
+constexpr size_t kGatherBatch = 16;
 
 // The box of every instance of a committed scene with instances.
 void scene_bounds(const imp_scene& scene, float lo[3], float hi[3]) {
@@ -824,19 +902,29 @@ extern "C" imp_result imp_scene_query_batch_sigma(const imp_scene* scene,
     const bool coherent = count >= kCoherentBatch && scene->instances.size() >= kCoherentScene;
     float lo[3], hi[3];
     if (coherent) scene_bounds(*scene, lo, hi);
+    // Without sigma and the opacity cut, batches gather their instances for the asset's
+    // batch query (InstanceBatch).
+    const bool gather = sigma == nullptr && q.min_visibility == 0.0f && count >= kGatherBatch;
     for (size_t start = 0; start < count; start += kCoherentChunk) {
       const uint32_t n = static_cast<uint32_t>(std::min(count - start, kCoherentChunk));
       const imp_shaft* chunk = shafts + start;
-      auto chunk_answer = [&](size_t k, float v, const impostor::detail::Walk& w) {
-        answer(start + k, v, w);
-      };
-      if (!coherent || n < kCoherentBatch) {
-        impostor::detail::walk_batch(*scene, q, chunk, nullptr, n, sigma != nullptr, chunk_answer);
+      std::vector<uint32_t> order;
+      if (coherent && n >= kCoherentBatch) order = impostor::detail::morton_order(chunk, n, lo, hi);
+      const uint32_t* in_order = order.empty() ? nullptr : order.data();
+      if (!gather) {
+        impostor::detail::walk_batch(
+            *scene, q, chunk, in_order, n, sigma != nullptr, nullptr,
+            [&](size_t k, float v, const impostor::detail::Walk& w) { answer(start + k, v, w); });
         continue;
       }
-      const std::vector<uint32_t> order = impostor::detail::morton_order(chunk, n, lo, hi);
-      impostor::detail::walk_batch(*scene, q, chunk, order.data(), n, sigma != nullptr,
-                                   chunk_answer);
+      impostor::detail::InstanceBatch instances(config, n);
+      impostor::detail::walk_batch(*scene, q, chunk, in_order, n, false, &instances,
+                                   [](size_t, float, const impostor::detail::Walk&) {});
+      instances.flush();
+      for (uint32_t k = 0; k < n; ++k) {
+        visibility[start + k] = instances.visibility(k);
+        if (flags != nullptr) flags[start + k] = instances.flags(k);
+      }
     }
     return IMP_OK;
   });
