@@ -345,7 +345,7 @@ TEST(Scene, LargeBatchesAnswerEachShaftAsItsOwnQuery) {
                                          static_cast<const imp_query_config*>(&cut)}) {
     for (size_t count : {shafts.size(), size_t(3), size_t(13), size_t(40)}) {
       // With sigma, and without (the batch then answers its instances through the asset's
-      // batch query, where it has no opacity cut).
+      // batch query).
       std::vector<float> batch(count), sigma(count), plain(count);
       std::vector<uint32_t> batch_flags(count), plain_flags(count);
       ASSERT_EQ(imp_scene_query_batch_sigma(scene.get(), config, shafts.data(), count, batch.data(),

@@ -288,12 +288,17 @@ inline bool visit_instance(const Instance& inst, const QueryParams& q, const imp
 // The instance queries of a batch's walks, gathered and answered a run of one asset at a time
 // through the asset's batch query (which answers every shaft bit for bit as the one-shaft
 // query does, for fewer instructions a shaft); then each shaft's factors multiply in the
-// order its walk met them: the answers of walks that visit their instances at once, for a
-// query without sigma and without the opacity cut (which would stop a walk early).
+// order its walk met them, up to the first that takes the product below the opacity cut: the
+// answers of walks that visit their instances at once (for a query without sigma; a walk
+// with a cut asks more instances than it needs, where its product fell below it).
 class InstanceBatch {
  public:
-  InstanceBatch(const imp_query_config* config, size_t shafts)
-      : config_(config), visibility_(shafts, 1.0f), flags_(shafts, 0u), met_(shafts, 0u) {
+  InstanceBatch(const imp_query_config* config, float min_visibility, size_t shafts)
+      : config_(config),
+        min_visibility_(min_visibility),
+        visibility_(shafts, 1.0f),
+        flags_(shafts, 0u),
+        met_(shafts, kNone) {
     local_.reserve(kCapacity);
     asset_.reserve(kCapacity);
     owner_.reserve(kCapacity);
@@ -315,18 +320,19 @@ class InstanceBatch {
     for (size_t begin = 0; begin < n;) {
       size_t end = begin + 1;
       while (end < n && asset_[end] == asset_[begin]) ++end;
-      const imp_result r = imp_asset_query_batch(asset_[begin], config_, &local_[begin],
-                                                 end - begin, &answer_[begin], &answer_flags_[begin]);
+      const imp_result r =
+          imp_asset_query_batch(asset_[begin], config_, &local_[begin], end - begin,
+                                &answer_[begin], &answer_flags_[begin]);
       if (r == IMP_ERROR_OUT_OF_MEMORY) throw std::bad_alloc();
       if (r != IMP_OK) throw std::logic_error("the scene's config refused by its asset");
       begin = end;
     }
     for (size_t i = 0; i < n; ++i) {
-      if (answer_flags_[i] & IMP_FLAG_CULLED) continue;
       const uint32_t k = owner_[i];
-      met_[k] = 1;
+      if ((answer_flags_[i] & IMP_FLAG_CULLED) || met_[k] == kBelowCut) continue;
       flags_[k] |= answer_flags_[i];
       visibility_[k] *= answer_[i];
+      met_[k] = visibility_[k] < min_visibility_ ? kBelowCut : kMet;
     }
     local_.clear();
     asset_.clear();
@@ -335,11 +341,15 @@ class InstanceBatch {
 
   // Walk k's answer, once every walk is over and flush() has run.
   float visibility(size_t k) const { return clamp01(visibility_[k]); }
-  uint32_t flags(size_t k) const { return met_[k] ? flags_[k] : uint32_t(IMP_FLAG_CULLED); }
+  uint32_t flags(size_t k) const {
+    return met_[k] != kNone ? flags_[k] : uint32_t(IMP_FLAG_CULLED);
+  }
 
  private:
-  static constexpr size_t kCapacity = 1024;  // instances gathered before a flush
+  static constexpr size_t kCapacity = 1024;   // instances gathered before a flush
+  enum : uint8_t { kNone, kMet, kBelowCut };  // per walk: no instance met yet, ...
   const imp_query_config* config_;
+  float min_visibility_;
   std::vector<float> visibility_;  // per walk
   std::vector<uint32_t> flags_;
   std::vector<uint8_t> met_;
@@ -444,18 +454,18 @@ inline void start_walk(const imp_scene& scene, const imp_shaft& s, size_t index,
 struct WalkParams {
   const imp_scene& scene;
   const QueryParams& q;
-  bool prune_masks;  // subtrees whose masks miss the query's are skipped (with every bit
-                     // asked, the instances' own test suffices)
-  bool variance;     // the walk carries the variance of the product (the sigma query)
-  bool plain;        // every mask bit asked, no instance of the scene skipped (leaf_met)
+  bool prune_masks;       // subtrees whose masks miss the query's are skipped (with every bit
+                          // asked, the instances' own test suffices)
+  bool variance;          // the walk carries the variance of the product (the sigma query)
+  bool plain;             // every mask bit asked, no instance of the scene skipped (leaf_met)
   InstanceBatch* gather;  // where the instances met go (null: visited at once)
 };
 
 inline WalkParams walk_params(const imp_scene& scene, const QueryParams& q, bool variance,
                               InstanceBatch* gather = nullptr) {
   const bool every_mask = q.instance_mask == IMP_MASK_ALL;
-  return {scene, q, !every_mask, variance,
-          every_mask && q.skip_instance >= scene.instances.size(), gather};
+  return {scene, q, !every_mask, variance, every_mask && q.skip_instance >= scene.instances.size(),
+          gather};
 }
 
 // The walk's top item (precondition: w.top > 0). False when the product fell below the cut
@@ -902,9 +912,9 @@ extern "C" imp_result imp_scene_query_batch_sigma(const imp_scene* scene,
     const bool coherent = count >= kCoherentBatch && scene->instances.size() >= kCoherentScene;
     float lo[3], hi[3];
     if (coherent) scene_bounds(*scene, lo, hi);
-    // Without sigma and the opacity cut, batches gather their instances for the asset's
-    // batch query (InstanceBatch).
-    const bool gather = sigma == nullptr && q.min_visibility == 0.0f && count >= kGatherBatch;
+    // Without sigma, batches gather their instances for the asset's batch query
+    // (InstanceBatch).
+    const bool gather = sigma == nullptr && count >= kGatherBatch;
     for (size_t start = 0; start < count; start += kCoherentChunk) {
       const uint32_t n = static_cast<uint32_t>(std::min(count - start, kCoherentChunk));
       const imp_shaft* chunk = shafts + start;
@@ -917,7 +927,7 @@ extern "C" imp_result imp_scene_query_batch_sigma(const imp_scene* scene,
             [&](size_t k, float v, const impostor::detail::Walk& w) { answer(start + k, v, w); });
         continue;
       }
-      impostor::detail::InstanceBatch instances(config, n);
+      impostor::detail::InstanceBatch instances(config, q.min_visibility, n);
       impostor::detail::walk_batch(*scene, q, chunk, in_order, n, false, &instances,
                                    [](size_t, float, const impostor::detail::Walk&) {});
       instances.flush();
