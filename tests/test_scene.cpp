@@ -329,8 +329,9 @@ TEST(Scene, LargeBatchesAnswerEachShaftAsItsOwnQuery) {
   // A batch large enough (and a scene large enough) to be taken in the Morton order of the
   // shafts' origins, longer than one chunk of that order, with a short tail, and walked
   // several shafts at a time (scenes of 4096 instances and more): every shaft still gets its
-  // own answer, at its own index, bit for bit, with and without sigma, under a mask and with
-  // the opacity cut. Small batches (fewer shafts than walks in flight, and a few more) too.
+  // own answer, at its own index, bit for bit, with and without sigma, under a mask, with
+  // the opacity cut and skipping an instance. Small batches (fewer shafts than walks in
+  // flight, and a few more) too.
   const RandomScene r = random_scene(5000, 31);
   impostor::Scene scene;
   fill_masked(scene, r, 2);
@@ -340,9 +341,12 @@ TEST(Scene, LargeBatchesAnswerEachShaftAsItsOwnQuery) {
   masked.instance_mask = 2u;
   imp_query_config cut = imp_query_config_default();
   cut.min_visibility = 0.7f;
-  for (const imp_query_config* config : {static_cast<const imp_query_config*>(nullptr),
-                                         static_cast<const imp_query_config*>(&masked),
-                                         static_cast<const imp_query_config*>(&cut)}) {
+  imp_query_config skip = imp_query_config_default();
+  skip.skip_instance = 1234u;
+  for (const imp_query_config* config :
+       {static_cast<const imp_query_config*>(nullptr),
+        static_cast<const imp_query_config*>(&masked), static_cast<const imp_query_config*>(&cut),
+        static_cast<const imp_query_config*>(&skip)}) {
     for (size_t count : {shafts.size(), size_t(3), size_t(13), size_t(40)}) {
       // With sigma, and without (the batch then answers its instances through the asset's
       // batch query).

@@ -46,21 +46,21 @@ struct Placement {
   uint32_t id;    // imp_scene_add_instance's answer
 };
 
-// A leaf's instances as the query tests them: their world boxes side by side (one SSE
-// register per coordinate: the four instance culls in one pass), where their records start,
-// their masks and ids. Lanes past `count` have empty masks. A query that asks every mask
-// bit and skips no instance reads only the first two cache lines (`live` in place of the
-// masks and ids).
+// A leaf's instances as the query tests them, in two cache lines: their world boxes side by
+// side (one SSE register per coordinate: the four instance culls in one pass), where their
+// records start, and their masks. Lanes past `count` have empty masks. (The instance a query
+// skips is found by its record's index, imp_scene::slot, not by its id.)
 struct alignas(64) LeafBlock {
   float lo[3][4], hi[3][4];  // Placement::world, lo[axis][k] for instances[first + k]
   uint32_t first, count;
-  uint32_t live;  // bit k: instance k's mask is not 0
+  uint32_t live;  // bit k: instance k's mask is not 0 (what a query of every mask bit keeps)
   uint32_t reserved;
-  uint32_t mask[4], id[4];
+  uint32_t mask[4];
 };
 static_assert(kBvhMaxLeafSize <= 4, "a leaf's instances fit one LeafBlock");
-static_assert(offsetof(LeafBlock, mask) == 112 && offsetof(LeafBlock, id) == 128,
-              "boxes, first, count and live in the first two cache lines, ids in the third");
+static_assert(sizeof(LeafBlock) == 128, "a leaf in two lines");
+// No instance to skip (WalkParams::skip_record).
+constexpr uint64_t kNoRecord = UINT64_MAX;
 static_assert(sizeof(BvhWideNode) == 128 && alignof(BvhWideNode) == 64, "a node in two lines");
 
 // Largest eigenvalue of a symmetric 3x3 matrix (the closed form of Smith, 1961).
@@ -221,15 +221,11 @@ inline uint32_t leaf_children(const BvhWideNode& n) {
   return ~static_cast<uint32_t>(_mm_movemask_epi8(inner)) & 15u;
 }
 
-// Bit k set: the query keeps the leaf's instance k (its mask meets the query's, its id is
-// not skip_instance).
-inline uint32_t leaf_instances_kept(const LeafBlock& leaf, const QueryParams& q) {
+// Bit k set: the leaf's instance k has a mask that meets the query's.
+inline uint32_t leaf_masks_kept(const LeafBlock& leaf, uint32_t instance_mask) {
   const __m128i mask = _mm_load_si128(reinterpret_cast<const __m128i*>(leaf.mask));
-  const __m128i id = _mm_load_si128(reinterpret_cast<const __m128i*>(leaf.id));
-  const __m128i zero = _mm_setzero_si128();
-  const __m128i dropped = _mm_or_si128(
-      _mm_cmpeq_epi32(_mm_and_si128(mask, _mm_set1_epi32(static_cast<int>(q.instance_mask))), zero),
-      _mm_cmpeq_epi32(id, _mm_set1_epi32(static_cast<int>(q.skip_instance))));
+  const __m128i dropped = _mm_cmpeq_epi32(
+      _mm_and_si128(mask, _mm_set1_epi32(static_cast<int>(instance_mask))), _mm_setzero_si128());
   return ~static_cast<uint32_t>(_mm_movemask_ps(_mm_castsi128_ps(dropped))) & 15u;
 }
 
@@ -252,13 +248,10 @@ inline uint32_t leaf_children(const BvhWideNode& n) {
   for (uint32_t i = 0; i < 4; ++i) leaves |= static_cast<uint32_t>(n.count[i] != 0) << i;
   return leaves;
 }
-inline uint32_t leaf_instances_kept(const LeafBlock& leaf, const QueryParams& q) {
+inline uint32_t leaf_masks_kept(const LeafBlock& leaf, uint32_t instance_mask) {
   uint32_t kept = 0;
-  for (uint32_t k = 0; k < 4; ++k) {
-    kept |= static_cast<uint32_t>((leaf.mask[k] & q.instance_mask) != 0 &&
-                                  leaf.id[k] != q.skip_instance)
-            << k;
-  }
+  for (uint32_t k = 0; k < 4; ++k)
+    kept |= static_cast<uint32_t>((leaf.mask[k] & instance_mask) != 0) << k;
   return kept;
 }
 inline uint32_t leaf_boxes_met(const LeafBlock&, const NodeShaft&) {
@@ -360,16 +353,17 @@ class InstanceBatch {
   std::vector<uint32_t> answer_flags_;
 };
 
-// Bit k set: the query visits the leaf's instance k (its mask and id kept, its world box met
-// by the shaft's envelope). The scalar path (and an axis-parallel shaft) tests the instances
-// one by one; the others test the leaf's four boxes in one pass. `plain`: the query asks
-// every mask bit and skips no instance of the scene.
+// Bit k set: the query visits the leaf's instance k (its mask kept, its record not
+// `skip_record`, its world box met by the shaft's envelope). The scalar path (and an
+// axis-parallel shaft) tests the instances one by one; the others test the leaf's four boxes
+// in one pass. `plain`: the query asks every mask bit and skips no instance of the scene.
 inline uint32_t leaf_met(const LeafBlock& leaf, const QueryParams& q, bool plain,
-                         const imp_shaft& s, const NodeShaft& ns) {
+                         uint64_t skip_record, const imp_shaft& s, const NodeShaft& ns) {
   if (q.simd == IMP_SIMD_SCALAR || ns.axis_parallel) {
     uint32_t met = 0;
     for (uint32_t k = 0; k < leaf.count; ++k) {
-      if (leaf.id[k] == q.skip_instance || (leaf.mask[k] & q.instance_mask) == 0) continue;
+      if (uint64_t(leaf.first) + k == skip_record || (leaf.mask[k] & q.instance_mask) == 0)
+        continue;
       Box4 world{};  // Placement::world again, its centre rounded the same way
       for (int axis = 0; axis < 3; ++axis) {
         world.lo[axis] = leaf.lo[axis][k];
@@ -380,7 +374,8 @@ inline uint32_t leaf_met(const LeafBlock& leaf, const QueryParams& q, bool plain
     }
     return met;
   }
-  const uint32_t kept = plain ? leaf.live : leaf_instances_kept(leaf, q);
+  uint32_t kept = plain ? leaf.live : leaf_masks_kept(leaf, q.instance_mask);
+  if (const uint64_t at = skip_record - leaf.first; at < leaf.count) kept &= ~(1u << at);
   return kept != 0 ? leaf_boxes_met(leaf, ns) & kept : 0u;
 }
 
@@ -458,14 +453,16 @@ struct WalkParams {
                           // asked, the instances' own test suffices)
   bool variance;          // the walk carries the variance of the product (the sigma query)
   bool plain;             // every mask bit asked, no instance of the scene skipped (leaf_met)
+  uint64_t skip_record;   // index into imp_scene::instances of skip_instance, or kNoRecord
   InstanceBatch* gather;  // where the instances met go (null: visited at once)
 };
 
 inline WalkParams walk_params(const imp_scene& scene, const QueryParams& q, bool variance,
                               InstanceBatch* gather = nullptr) {
   const bool every_mask = q.instance_mask == IMP_MASK_ALL;
-  return {scene, q, !every_mask, variance, every_mask && q.skip_instance >= scene.instances.size(),
-          gather};
+  const uint64_t skip =
+      q.skip_instance < scene.slot.size() ? uint64_t(scene.slot[q.skip_instance]) : kNoRecord;
+  return {scene, q, !every_mask, variance, every_mask && skip == kNoRecord, skip, gather};
 }
 
 // The walk's top item (precondition: w.top > 0). False when the product fell below the cut
@@ -499,7 +496,8 @@ PCSO_INTERNAL_ALWAYS_INLINE bool walk_item(const WalkParams& p, Walk& w) {
       if (!kDeferred) {
         for (uint32_t leaves = met & leaf_bits; leaves != 0; leaves &= leaves - 1) {
           const LeafBlock& leaf = scene.leaves[n.first[lowest_bit(leaves)]];
-          for (uint32_t hit = leaf_met(leaf, p.q, p.plain, *w.s, w.ns); hit != 0; hit &= hit - 1) {
+          for (uint32_t hit = leaf_met(leaf, p.q, p.plain, p.skip_record, *w.s, w.ns); hit != 0;
+               hit &= hit - 1) {
             if (!visit(leaf.first + lowest_bit(hit))) return false;
           }
         }
@@ -516,7 +514,6 @@ PCSO_INTERNAL_ALWAYS_INLINE bool walk_item(const WalkParams& p, Walk& w) {
           leaves &= ~(1u << i);
           const LeafBlock& leaf = scene.leaves[n.first[i]];
           prefetch_two_lines(&leaf);
-          if (!p.plain) prefetch_line(leaf.id);
           w.push(kLeafItem, n.first[i]);
         }
       }
@@ -524,7 +521,7 @@ PCSO_INTERNAL_ALWAYS_INLINE bool walk_item(const WalkParams& p, Walk& w) {
     }
     case kLeafItem: {  // deferred walks only
       const LeafBlock& leaf = scene.leaves[index];
-      const uint32_t hits = leaf_met(leaf, p.q, p.plain, *w.s, w.ns);
+      const uint32_t hits = leaf_met(leaf, p.q, p.plain, p.skip_record, *w.s, w.ns);
       if (hits == 0) break;
       for (uint32_t hit = hits; hit != 0; hit &= hit - 1)
         prefetch_line(&scene.instances[leaf.first + lowest_bit(hit)]);
@@ -813,7 +810,6 @@ extern "C" imp_result imp_scene_commit(imp_scene* scene) {
           }
           leaf.mask[k] = place.mask;
           if (place.mask != 0) leaf.live |= 1u << k;
-          leaf.id[k] = place.id;
         }
         n.first[c] = static_cast<uint32_t>(leaves.size());
         leaves.push_back(leaf);
