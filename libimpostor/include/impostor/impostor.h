@@ -658,9 +658,11 @@ IMP_API imp_result imp_scene_query(const imp_scene* scene, const imp_query_confi
 /* imp_scene_query over count shafts; layout as imp_asset_query_batch. Each answer is the
  * bits imp_scene_query gives for its shaft. Large batches through large scenes are answered
  * in chunks of up to 65536 shafts, each chunk in the order of its shafts' origins along a
- * space-filling curve (answers still land at their own index); the order's buffers take up
- * to 1 MiB, and IMP_ERROR_OUT_OF_MEMORY is returned when they cannot be had (answers of
- * earlier chunks may already be written). */
+ * space-filling curve (answers still land at their own index); the instances a chunk's shafts
+ * meet are asked in batches of up to 1024 through imp_asset_query_batch. The order's buffers
+ * take up to 1 MiB and a chunk's products and gathered instances up to about 0.7 MiB more,
+ * and IMP_ERROR_OUT_OF_MEMORY is returned when they cannot be had (answers of earlier chunks
+ * may already be written). */
 IMP_API imp_result imp_scene_query_batch(const imp_scene* scene, const imp_query_config* config,
                                          const imp_shaft* shafts, size_t count, float* visibility,
                                          uint32_t* flags);
