@@ -327,9 +327,11 @@ TEST(Scene, SameBitsAcrossCommitsAndEightThreads) {
 
 TEST(Scene, LargeBatchesAnswerEachShaftAsItsOwnQuery) {
   // A batch large enough (and a scene large enough) to be taken in the Morton order of the
-  // shafts' origins, longer than one chunk of that order, with a short tail: every shaft
-  // still gets its own answer, at its own index, bit for bit, with and without sigma and
-  // under a mask.
+  // shafts' origins, longer than one chunk of that order, with a short tail, and walked
+  // several shafts at a time (scenes of 4096 instances and more): every shaft still gets its
+  // own answer, at its own index, bit for bit, with and without sigma, under a mask, with
+  // the opacity cut and skipping an instance. Small batches (fewer shafts than walks in
+  // flight, and a few more) too.
   const RandomScene r = random_scene(5000, 31);
   impostor::Scene scene;
   fill_masked(scene, r, 2);
@@ -337,24 +339,42 @@ TEST(Scene, LargeBatchesAnswerEachShaftAsItsOwnQuery) {
   for (imp_shaft& s : shafts) s.t1 = s.t0 + 0.2f * (s.t1 - s.t0);  // shorter: a quicker test
   imp_query_config masked = imp_query_config_default();
   masked.instance_mask = 2u;
-  for (const imp_query_config* config : {static_cast<const imp_query_config*>(nullptr),
-                                         static_cast<const imp_query_config*>(&masked)}) {
-    std::vector<float> batch(shafts.size()), sigma(shafts.size());
-    std::vector<uint32_t> batch_flags(shafts.size());
-    ASSERT_EQ(imp_scene_query_batch_sigma(scene.get(), config, shafts.data(), shafts.size(),
-                                          batch.data(), batch_flags.data(), sigma.data()),
-              IMP_OK);
-    size_t occluded = 0;
-    for (size_t i = 0; i < shafts.size(); ++i) {
-      float v = -1.0f, one_sigma = -1.0f;
-      uint32_t f = 0;
-      ASSERT_EQ(imp_scene_query_sigma(scene.get(), config, &shafts[i], &v, &f, &one_sigma), IMP_OK);
-      ASSERT_EQ(bits(batch[i]), bits(v)) << i;
-      ASSERT_EQ(batch_flags[i], f) << i;
-      ASSERT_EQ(bits(sigma[i]), bits(one_sigma)) << i;
-      occluded += v < 1.0f;
+  imp_query_config cut = imp_query_config_default();
+  cut.min_visibility = 0.7f;
+  imp_query_config skip = imp_query_config_default();
+  skip.skip_instance = 1234u;
+  for (const imp_query_config* config :
+       {static_cast<const imp_query_config*>(nullptr),
+        static_cast<const imp_query_config*>(&masked), static_cast<const imp_query_config*>(&cut),
+        static_cast<const imp_query_config*>(&skip)}) {
+    for (size_t count : {shafts.size(), size_t(3), size_t(13), size_t(40)}) {
+      // With sigma, and without (the batch then answers its instances through the asset's
+      // batch query).
+      std::vector<float> batch(count), sigma(count), plain(count);
+      std::vector<uint32_t> batch_flags(count), plain_flags(count);
+      ASSERT_EQ(imp_scene_query_batch_sigma(scene.get(), config, shafts.data(), count, batch.data(),
+                                            batch_flags.data(), sigma.data()),
+                IMP_OK);
+      ASSERT_EQ(imp_scene_query_batch(scene.get(), config, shafts.data(), count, plain.data(),
+                                      plain_flags.data()),
+                IMP_OK);
+      size_t occluded = 0;
+      for (size_t i = 0; i < count; ++i) {
+        float v = -1.0f, one_sigma = -1.0f;
+        uint32_t f = 0;
+        ASSERT_EQ(imp_scene_query_sigma(scene.get(), config, &shafts[i], &v, &f, &one_sigma),
+                  IMP_OK);
+        ASSERT_EQ(bits(batch[i]), bits(v)) << count << " " << i;
+        ASSERT_EQ(batch_flags[i], f) << count << " " << i;
+        ASSERT_EQ(bits(sigma[i]), bits(one_sigma)) << count << " " << i;
+        ASSERT_EQ(bits(plain[i]), bits(v)) << count << " " << i;
+        ASSERT_EQ(plain_flags[i], f) << count << " " << i;
+        occluded += v < 1.0f;
+      }
+      if (count == shafts.size()) {
+        EXPECT_GT(occluded, shafts.size() / 20);
+      }
     }
-    EXPECT_GT(occluded, shafts.size() / 20);
   }
 }
 
@@ -379,6 +399,42 @@ TEST(Scene, InstanceMaskVisitsOnlyMatchingInstances) {
       ASSERT_NEAR(got.value, expected.value, 1e-6f) << query_mask << " " << i;
       ASSERT_EQ(got.flags, expected.flags) << query_mask << " " << i;
     }
+  }
+}
+
+TEST(Scene, MaskZeroHidesAnInstanceFromEveryQuery) {
+  // Instances whose mask is 0 are met by no query, not even one that asks every bit: the
+  // scene answers like the scene without them, one shaft at a time and in batches, in a
+  // small scene and in one large enough for the batch to walk several shafts at a time.
+  for (size_t n : {size_t(300), size_t(4500)}) {
+    const RandomScene r = random_scene(n, 41);
+    std::vector<bool> keep(n);
+    for (size_t i = 0; i < n; ++i) keep[i] = i % 5 != 0;
+    impostor::Scene scene, without;
+    fill(scene, r);
+    for (uint32_t i = 0; i < n; ++i) {
+      if (!keep[i]) scene.set_mask(i, 0u);
+    }
+    scene.commit();
+    fill(without, r, &keep);
+    without.commit();
+    const std::vector<imp_shaft> shafts = random_shafts(r.side, 600, 42);
+    std::vector<float> batch(shafts.size());
+    std::vector<uint32_t> batch_flags(shafts.size());
+    scene.query_batch(shafts, batch.data(), batch_flags.data());
+    size_t hidden = 0;
+    for (size_t i = 0; i < shafts.size(); ++i) {
+      const impostor::Visibility expected = without.query(shafts[i]);
+      const impostor::Visibility got = scene.query(shafts[i]);
+      ASSERT_NEAR(got.value, expected.value, 1e-6f) << n << " " << i;
+      ASSERT_EQ(got.flags, expected.flags) << n << " " << i;
+      ASSERT_EQ(bits(batch[i]), bits(got.value)) << n << " " << i;
+      ASSERT_EQ(batch_flags[i], got.flags) << n << " " << i;
+      imp_query_config zero = imp_query_config_default();
+      zero.instance_mask = 0u;  // no instance at all
+      hidden += scene.query(shafts[i], &zero).value == 1.0f;
+    }
+    EXPECT_EQ(hidden, shafts.size());
   }
 }
 

@@ -9,7 +9,11 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstddef>
+#include <cstdint>
 #include <cstring>
+#include <new>
+#include <stdexcept>
 #include <vector>
 
 #include "asset.h"
@@ -42,15 +46,22 @@ struct Placement {
   uint32_t id;    // imp_scene_add_instance's answer
 };
 
-// A leaf's instances as the query tests them: their world boxes side by side (one SSE
-// register per coordinate: the four instance culls in one pass), their masks
-// and ids, and where their records start. Lanes past `count` have empty masks.
-struct alignas(16) LeafBlock {
+// A leaf's instances as the query tests them, in two cache lines: their world boxes side by
+// side (one SSE register per coordinate: the four instance culls in one pass), where their
+// records start, and their masks. Lanes past `count` have empty masks. (The instance a query
+// skips is found by its record's index, imp_scene::slot, not by its id.)
+struct alignas(64) LeafBlock {
   float lo[3][4], hi[3][4];  // Placement::world, lo[axis][k] for instances[first + k]
-  uint32_t mask[4], id[4];
   uint32_t first, count;
+  uint32_t live;  // bit k: instance k's mask is not 0 (what a query of every mask bit keeps)
+  uint32_t reserved;
+  uint32_t mask[4];
 };
 static_assert(kBvhMaxLeafSize <= 4, "a leaf's instances fit one LeafBlock");
+static_assert(sizeof(LeafBlock) == 128, "a leaf in two lines");
+// No instance to skip (WalkParams::skip_record).
+constexpr uint64_t kNoRecord = UINT64_MAX;
+static_assert(sizeof(BvhWideNode) == 128 && alignof(BvhWideNode) == 64, "a node in two lines");
 
 // Largest eigenvalue of a symmetric 3x3 matrix (the closed form of Smith, 1961).
 double largest_symmetric_eigenvalue(const double m[3][3]) {
@@ -180,6 +191,7 @@ struct NodeShaft {
   sse2::LaneShafts lanes;
   bool axis_parallel;  // d has a zero component: the portable tests
   bool wide_hi[3];     // boxes_reached_at's side per axis: hi, or lo
+  NodeShaft() = default;
   explicit NodeShaft(const imp_shaft& s)
       : lanes(sse2::broadcast(s)), axis_parallel(sse2::axis_parallel_lanes(lanes) != 0) {
     for (int i = 0; i < 3; ++i) wide_hi[i] = (s.dir[i] > 0.0f) == (s.k >= 0.0f);
@@ -189,7 +201,8 @@ struct NodeShaft {
 // box_met_portable for the four children at once, with the same answers: boxes_reached_at
 // computes only the one of its two projections that it keeps. Unused children have zero
 // boxes; their bits are cleared.
-inline uint32_t children_met(const BvhWideNode& n, const imp_shaft& s, const NodeShaft& ns) {
+PCSO_INTERNAL_ALWAYS_INLINE uint32_t children_met(const BvhWideNode& n, const imp_shaft& s,
+                                                  const NodeShaft& ns) {
   if (ns.axis_parallel) return children_met_portable(n, s);
   __m128 lo[3], hi[3], wide[3];
   for (int i = 0; i < 3; ++i) {
@@ -202,20 +215,17 @@ inline uint32_t children_met(const BvhWideNode& n, const imp_shaft& s, const Nod
 
 // Bit i set: child i of `n` is a leaf.
 inline uint32_t leaf_children(const BvhWideNode& n) {
-  const __m128i count = _mm_load_si128(reinterpret_cast<const __m128i*>(n.count));
-  const __m128i inner = _mm_cmpeq_epi32(count, _mm_setzero_si128());
-  return ~static_cast<uint32_t>(_mm_movemask_ps(_mm_castsi128_ps(inner))) & 15u;
+  int32_t counts;
+  std::memcpy(&counts, n.count, sizeof counts);
+  const __m128i inner = _mm_cmpeq_epi8(_mm_cvtsi32_si128(counts), _mm_setzero_si128());
+  return ~static_cast<uint32_t>(_mm_movemask_epi8(inner)) & 15u;
 }
 
-// Bit k set: the query keeps the leaf's instance k (its mask meets the query's, its id is
-// not skip_instance).
-inline uint32_t leaf_instances_kept(const LeafBlock& leaf, const QueryParams& q) {
+// Bit k set: the leaf's instance k has a mask that meets the query's.
+inline uint32_t leaf_masks_kept(const LeafBlock& leaf, uint32_t instance_mask) {
   const __m128i mask = _mm_load_si128(reinterpret_cast<const __m128i*>(leaf.mask));
-  const __m128i id = _mm_load_si128(reinterpret_cast<const __m128i*>(leaf.id));
-  const __m128i zero = _mm_setzero_si128();
-  const __m128i dropped = _mm_or_si128(
-      _mm_cmpeq_epi32(_mm_and_si128(mask, _mm_set1_epi32(static_cast<int>(q.instance_mask))), zero),
-      _mm_cmpeq_epi32(id, _mm_set1_epi32(static_cast<int>(q.skip_instance))));
+  const __m128i dropped = _mm_cmpeq_epi32(
+      _mm_and_si128(mask, _mm_set1_epi32(static_cast<int>(instance_mask))), _mm_setzero_si128());
   return ~static_cast<uint32_t>(_mm_movemask_ps(_mm_castsi128_ps(dropped))) & 15u;
 }
 
@@ -227,6 +237,7 @@ inline uint32_t leaf_boxes_met(const LeafBlock& leaf, const NodeShaft& ns) {
 #else
 struct NodeShaft {
   bool axis_parallel = true;  // every test the portable one
+  NodeShaft() = default;
   explicit NodeShaft(const imp_shaft&) {}
 };
 inline uint32_t children_met(const BvhWideNode& n, const imp_shaft& s, const NodeShaft&) {
@@ -237,13 +248,10 @@ inline uint32_t leaf_children(const BvhWideNode& n) {
   for (uint32_t i = 0; i < 4; ++i) leaves |= static_cast<uint32_t>(n.count[i] != 0) << i;
   return leaves;
 }
-inline uint32_t leaf_instances_kept(const LeafBlock& leaf, const QueryParams& q) {
+inline uint32_t leaf_masks_kept(const LeafBlock& leaf, uint32_t instance_mask) {
   uint32_t kept = 0;
-  for (uint32_t k = 0; k < 4; ++k) {
-    kept |= static_cast<uint32_t>((leaf.mask[k] & q.instance_mask) != 0 &&
-                                  leaf.id[k] != q.skip_instance)
-            << k;
-  }
+  for (uint32_t k = 0; k < 4; ++k)
+    kept |= static_cast<uint32_t>((leaf.mask[k] & instance_mask) != 0) << k;
   return kept;
 }
 inline uint32_t leaf_boxes_met(const LeafBlock&, const NodeShaft&) {
@@ -262,88 +270,356 @@ inline bool visit_instance(const Instance& inst, const QueryParams& q, const imp
   if (f & IMP_FLAG_CULLED) return true;
   met_any = true;
   flags |= f;
-  if (variance != nullptr) {
-    const float v = clamp01(1.0f - occ);
+  const float v = clamp01(1.0f - occ);  // the asset query's answer
+  if (variance != nullptr)
     *variance =
         product_variance(*variance, visibility, v, answer_sigma(*inst.asset, q, local, v, f));
-  }
-  visibility *= 1.0f - occ;
+  visibility *= v;
   return !(visibility < q.min_visibility);
 }
 
-// The instances of a leaf, in order: those whose mask and id the query keeps and whose
-// world box the shaft's envelope meets. The scalar path (and an axis-parallel shaft) tests
-// them one by one; the others test the leaf's four boxes in one pass. False when the
-// product fell below the cut.
-inline bool visit_leaf(const imp_scene& scene, const LeafBlock& leaf, const QueryParams& q,
-                       const imp_shaft& s, const NodeShaft& ns, float& visibility, bool& met_any,
-                       uint32_t& flags, float* variance) {
-  const Instance* instances = scene.instances.data() + leaf.first;
+// The instance queries of a batch's walks, gathered and answered a run of one asset at a time
+// through the asset's batch query (which answers every shaft bit for bit as the one-shaft
+// query does, for fewer instructions a shaft); then each shaft's factors multiply in the
+// order its walk met them, up to the first that takes the product below the opacity cut: the
+// answers of walks that visit their instances at once (for a query without sigma; a walk
+// with a cut asks more instances than it needs, where its product fell below it).
+class InstanceBatch {
+ public:
+  InstanceBatch(const imp_query_config* config, float min_visibility, size_t shafts)
+      : config_(config),
+        min_visibility_(min_visibility),
+        visibility_(shafts, 1.0f),
+        flags_(shafts, 0u),
+        met_(shafts, kNone) {
+    local_.reserve(kCapacity);
+    asset_.reserve(kCapacity);
+    owner_.reserve(kCapacity);
+  }
+
+  // Instance `inst`, met by the world shaft `s` of walk `shaft` of the batch.
+  void add(size_t shaft, const Instance& inst, const imp_shaft& s) {
+    local_.push_back(to_object_space(inst, s));
+    asset_.push_back(inst.asset);
+    owner_.push_back(static_cast<uint32_t>(shaft));
+    if (local_.size() == kCapacity) flush();
+  }
+
+  // Answers the instances gathered so far and multiplies them into their shafts' products.
+  void flush() {
+    const size_t n = local_.size();
+    answer_.resize(n);
+    answer_flags_.resize(n);
+    for (size_t begin = 0; begin < n;) {
+      size_t end = begin + 1;
+      while (end < n && asset_[end] == asset_[begin]) ++end;
+      const imp_result r =
+          imp_asset_query_batch(asset_[begin], config_, &local_[begin], end - begin,
+                                &answer_[begin], &answer_flags_[begin]);
+      if (r == IMP_ERROR_OUT_OF_MEMORY) throw std::bad_alloc();
+      if (r != IMP_OK) throw std::logic_error("the scene's config refused by its asset");
+      begin = end;
+    }
+    for (size_t i = 0; i < n; ++i) {
+      const uint32_t k = owner_[i];
+      if ((answer_flags_[i] & IMP_FLAG_CULLED) || met_[k] == kBelowCut) continue;
+      flags_[k] |= answer_flags_[i];
+      visibility_[k] *= answer_[i];
+      met_[k] = visibility_[k] < min_visibility_ ? kBelowCut : kMet;
+    }
+    local_.clear();
+    asset_.clear();
+    owner_.clear();
+  }
+
+  // Walk k's answer, once every walk is over and flush() has run.
+  float visibility(size_t k) const { return clamp01(visibility_[k]); }
+  uint32_t flags(size_t k) const {
+    return met_[k] != kNone ? flags_[k] : uint32_t(IMP_FLAG_CULLED);
+  }
+
+ private:
+  static constexpr size_t kCapacity = 1024;   // instances gathered before a flush
+  enum : uint8_t { kNone, kMet, kBelowCut };  // per walk: no instance met yet, ...
+  const imp_query_config* config_;
+  float min_visibility_;
+  std::vector<float> visibility_;  // per walk
+  std::vector<uint32_t> flags_;
+  std::vector<uint8_t> met_;
+  std::vector<imp_shaft> local_;  // per instance gathered: its object-space shaft,
+  std::vector<const imp_asset*> asset_;
+  std::vector<uint32_t> owner_;  // its walk
+  std::vector<float> answer_;
+  std::vector<uint32_t> answer_flags_;
+};
+
+// Bit k set: the query visits the leaf's instance k (its mask kept, its record not
+// `skip_record`, its world box met by the shaft's envelope). The scalar path (and an
+// axis-parallel shaft) tests the instances one by one; the others test the leaf's four boxes
+// in one pass. `plain`: the query asks every mask bit and skips no instance of the scene.
+inline uint32_t leaf_met(const LeafBlock& leaf, const QueryParams& q, bool plain,
+                         uint64_t skip_record, const imp_shaft& s, const NodeShaft& ns) {
   if (q.simd == IMP_SIMD_SCALAR || ns.axis_parallel) {
+    uint32_t met = 0;
     for (uint32_t k = 0; k < leaf.count; ++k) {
-      if (leaf.id[k] == q.skip_instance || (leaf.mask[k] & q.instance_mask) == 0) continue;
+      if (uint64_t(leaf.first) + k == skip_record || (leaf.mask[k] & q.instance_mask) == 0)
+        continue;
       Box4 world{};  // Placement::world again, its centre rounded the same way
       for (int axis = 0; axis < 3; ++axis) {
         world.lo[axis] = leaf.lo[axis][k];
         world.hi[axis] = leaf.hi[axis][k];
         world.center[axis] = 0.5f * (world.lo[axis] + world.hi[axis]);
       }
-      if (cull_box(world, s) == kCulled) continue;
-      if (!visit_instance(instances[k], q, s, visibility, met_any, flags, variance)) return false;
+      if (cull_box(world, s) == kMet) met |= 1u << k;
     }
-    return true;
+    return met;
   }
-  const uint32_t kept = leaf_instances_kept(leaf, q);
-  for (uint32_t met = kept != 0 ? leaf_boxes_met(leaf, ns) & kept : 0u; met != 0; met &= met - 1) {
-    if (!visit_instance(instances[lowest_bit(met)], q, s, visibility, met_any, flags, variance))
-      return false;
+  uint32_t kept = plain ? leaf.live : leaf_masks_kept(leaf, q.instance_mask);
+  if (const uint64_t at = skip_record - leaf.first; at < leaf.count) kept &= ~(1u << at);
+  return kept != 0 ? leaf_boxes_met(leaf, ns) & kept : 0u;
+}
+
+// A hint that `p`'s cache line will be read soon.
+inline void prefetch_line(const void* p) {
+#if defined(__GNUC__)
+  __builtin_prefetch(p);
+#else
+  (void)p;
+#endif
+}
+
+// Both cache lines of a record of two lines on a line boundary (a node, the part of a leaf
+// that a plain query reads), or of an imp_shaft (64 bytes, anywhere).
+inline void prefetch_two_lines(const void* first, const void* second) {
+  prefetch_line(first);
+  prefetch_line(second);
+}
+inline void prefetch_two_lines(const void* record) {
+  prefetch_two_lines(record, static_cast<const char*>(record) + 64);
+}
+
+// One shaft's walk through the tree: depth first; in each node the leaves met in child order
+// (each leaf's instances met in order), then the inner children met in child order: the order
+// of the instances met (and so the rounding of the product) is the tree's, whatever the
+// thread, the call or the walks beside it.
+//
+// A walk goes one item of its stack at a time. Walked alone (kDeferred false), a node's
+// leaves and their instances are visited at once and only inner children are pushed. A batch
+// through a large scene takes several walks in turn (kDeferred true): a node pushes its leaves
+// too and a leaf the instances it meets (one item), each item's records prefetched as it is
+// pushed and read when the walk comes back to it, while the other walks' steps hide the wait
+// for memory. The items are pushed so that they pop in the same order.
+enum WalkItem : uint32_t { kNodeItem, kLeafItem, kInstancesItem };
+
+// A node pops one item and pushes at most 4 (its children), a leaf at most 1: at most 3
+// pending siblings per level of the path, and 4 on top.
+constexpr uint32_t kWalkStack = 3 * kBvhMaxDepth + 4;
+
+struct Walk {
+  const imp_shaft* s = nullptr;
+  size_t shaft = 0;  // the shaft's index in its batch
+  NodeShaft ns;
+  float visibility = 1.0f;
+  float variance = 0.0f;  // of the product (sigma.h), when asked
+  uint32_t flags = 0;
+  bool met_any = false;
+  uint32_t top = 0;
+  // index << 6 | instances << 2 | WalkItem: a node, a leaf, or the instances of a leaf
+  // (bit k of `instances`: instance index + k)
+  uint64_t item[kWalkStack];
+
+  void push(WalkItem kind, uint32_t index, uint32_t instances = 0) {
+    item[top++] = uint64_t(index) << 6 | instances << 2 | kind;
+  }
+};
+
+inline void start_walk(const imp_scene& scene, const imp_shaft& s, size_t index, Walk& w) {
+  w.s = &s;
+  w.shaft = index;
+  w.ns = NodeShaft(s);
+  w.visibility = 1.0f;
+  w.variance = 0.0f;
+  w.flags = 0;
+  w.met_any = false;
+  w.top = 0;
+  if (!scene.bvh.nodes.empty()) w.push(kNodeItem, 0);
+}
+
+// What a query asks of every step of its walks.
+struct WalkParams {
+  const imp_scene& scene;
+  const QueryParams& q;
+  bool prune_masks;       // subtrees whose masks miss the query's are skipped (with every bit
+                          // asked, the instances' own test suffices)
+  bool variance;          // the walk carries the variance of the product (the sigma query)
+  bool plain;             // every mask bit asked, no instance of the scene skipped (leaf_met)
+  uint64_t skip_record;   // index into imp_scene::instances of skip_instance, or kNoRecord
+  InstanceBatch* gather;  // where the instances met go (null: visited at once)
+};
+
+inline WalkParams walk_params(const imp_scene& scene, const QueryParams& q, bool variance,
+                              InstanceBatch* gather = nullptr) {
+  const bool every_mask = q.instance_mask == IMP_MASK_ALL;
+  const uint64_t skip =
+      q.skip_instance < scene.slot.size() ? uint64_t(scene.slot[q.skip_instance]) : kNoRecord;
+  return {scene, q, !every_mask, variance, every_mask && skip == kNoRecord, skip, gather};
+}
+
+// The walk's top item (precondition: w.top > 0). False when the product fell below the cut
+// (an instance was met, so the flags need no IMP_FLAG_CULLED).
+template <bool kDeferred>
+PCSO_INTERNAL_ALWAYS_INLINE bool walk_item(const WalkParams& p, Walk& w) {
+  const imp_scene& scene = p.scene;
+  const uint64_t top = w.item[--w.top];
+  const uint32_t index = static_cast<uint32_t>(top >> 6);
+  auto visit = [&](uint32_t instance) {
+    const Instance& inst = scene.instances[instance];
+    if (p.gather != nullptr) {
+      p.gather->add(w.shaft, inst, *w.s);
+      return true;
+    }
+    return visit_instance(inst, p.q, *w.s, w.visibility, w.met_any, w.flags,
+                          p.variance ? &w.variance : nullptr);
+  };
+  switch (kDeferred ? static_cast<WalkItem>(top & 3u) : kNodeItem) {
+    case kNodeItem: {
+      const BvhWideNode& n = scene.bvh.nodes[index];
+      uint32_t met = children_met(n, *w.s, w.ns);
+      if (p.prune_masks) {
+        for (uint32_t i = 0; i < n.children; ++i) {
+          if ((scene.masks[index][i] & p.q.instance_mask) == 0) met &= ~(1u << i);
+        }
+      }
+      // The children met as bit sets, walked without a branch per child (which children a
+      // shaft meets is unpredictable), the last to pop pushed first.
+      const uint32_t leaf_bits = leaf_children(n);
+      if (!kDeferred) {
+        for (uint32_t leaves = met & leaf_bits; leaves != 0; leaves &= leaves - 1) {
+          const LeafBlock& leaf = scene.leaves[n.first[lowest_bit(leaves)]];
+          for (uint32_t hit = leaf_met(leaf, p.q, p.plain, p.skip_record, *w.s, w.ns); hit != 0;
+               hit &= hit - 1) {
+            if (!visit(leaf.first + lowest_bit(hit))) return false;
+          }
+        }
+      }
+      for (uint32_t inner = met & ~leaf_bits; inner != 0;) {
+        const uint32_t i = highest_bit(inner);
+        inner &= ~(1u << i);
+        if (kDeferred) prefetch_two_lines(&scene.bvh.nodes[n.first[i]]);
+        w.push(kNodeItem, n.first[i]);
+      }
+      if (kDeferred) {
+        for (uint32_t leaves = met & leaf_bits; leaves != 0;) {
+          const uint32_t i = highest_bit(leaves);
+          leaves &= ~(1u << i);
+          const LeafBlock& leaf = scene.leaves[n.first[i]];
+          prefetch_two_lines(&leaf);
+          w.push(kLeafItem, n.first[i]);
+        }
+      }
+      break;
+    }
+    case kLeafItem: {  // deferred walks only
+      const LeafBlock& leaf = scene.leaves[index];
+      const uint32_t hits = leaf_met(leaf, p.q, p.plain, p.skip_record, *w.s, w.ns);
+      if (hits == 0) break;
+      for (uint32_t hit = hits; hit != 0; hit &= hit - 1)
+        prefetch_line(&scene.instances[leaf.first + lowest_bit(hit)]);
+      w.push(kInstancesItem, leaf.first, hits);
+      break;
+    }
+    case kInstancesItem:  // deferred walks only
+      for (uint32_t hit = static_cast<uint32_t>(top >> 2) & 15u; hit != 0; hit &= hit - 1) {
+        if (!visit(index + lowest_bit(hit))) return false;
+      }
+      break;
   }
   return true;
 }
 
-// Depth first; in each node the leaves met in child order, then the inner children met in
-// child order: the order of the instances met (and so the rounding of the product) is the
-// tree's, whatever the thread or the call. `variance` (may be null): receives the variance of
-// the answer for the sigma query.
-inline float scene_visibility(const imp_scene& scene, const QueryParams& q, const imp_shaft& s,
-                              uint32_t& flags, float* variance = nullptr) {
-  if (variance != nullptr) *variance = 0.0f;
-  float visibility = 1.0f;
-  bool met_any = false;
-  const BvhWideNode* nodes = scene.bvh.nodes.data();
-  // Subtrees whose masks miss the query's are skipped; with every bit asked, the instances'
-  // own test suffices.
-  const bool prune_masks = q.instance_mask != IMP_MASK_ALL;
-  const NodeShaft ns(s);
-  uint32_t stack[3 * kBvhMaxDepth + 1];  // the builder bounds the depth
-  uint32_t top = 0;
-  if (!scene.bvh.nodes.empty()) stack[top++] = 0;
-  while (top > 0) {
-    const uint32_t node = stack[--top];
-    const BvhWideNode& n = nodes[node];
-    uint32_t met = children_met(n, s, ns);
-    if (prune_masks) {
-      for (uint32_t i = 0; i < n.children; ++i) {
-        if ((scene.masks[node][i] & q.instance_mask) == 0) met &= ~(1u << i);
+// One step of a walk (precondition: w.top > 0): its top item, and in a deferred walk the
+// nodes that come next (the upper levels of the tree stay in the caches; a walk waits for
+// its leaves and instance records, not for its nodes). False when the walk is over: no item
+// left, or the product fell below the cut.
+template <bool kDeferred>
+PCSO_INTERNAL_ALWAYS_INLINE bool walk_step(const WalkParams& p, Walk& w) {
+  do {
+    if (!walk_item<kDeferred>(p, w)) return false;
+  } while (kDeferred && w.top > 0 && (w.item[w.top - 1] & 3u) == kNodeItem);
+  return w.top > 0;
+}
+
+// The answer of a walk that is over (its flags in w.flags).
+inline float walk_answer(Walk& w) {
+  if (!w.met_any) w.flags |= IMP_FLAG_CULLED;
+  return clamp01(w.visibility);
+}
+
+// Takes `w` to its end and returns its answer.
+template <bool kDeferred>
+inline float finish_walk(const WalkParams& p, Walk& w) {
+  while (w.top > 0 && walk_step<kDeferred>(p, w)) {
+  }
+  return walk_answer(w);
+}
+
+// How many walks a batch takes in turn: enough that the other walks' steps cover a miss to
+// memory, few enough that their stacks and records stay in the first-level cache.
+constexpr uint32_t kWalksInFlight = 8;
+// Scenes from this many instances on: below, the nodes, leaves and records stay in the
+// caches, and a walk alone (fewer steps, no prefetches) is cheaper.
+constexpr size_t kDeferredScene = 4096;
+
+// Walks shafts[order[k]] (order: null for 0 .. count - 1) and hands each answer to
+// `answer(index, visibility, w)` as its walk ends (with `gather`, the instances met go there
+// instead, and the answers come from it): through a large scene kWalksInFlight walks at a
+// time, else one after another.
+template <class Answer>
+void walk_batch(const imp_scene& scene, const QueryParams& q, const imp_shaft* shafts,
+                const uint32_t* order, size_t count, bool variance, InstanceBatch* gather,
+                Answer&& answer) {
+  const WalkParams p = walk_params(scene, q, variance, gather);
+  auto shaft_at = [&](size_t k) { return order != nullptr ? size_t(order[k]) : k; };
+  if (scene.instances.size() < kDeferredScene || count < 2) {
+    Walk w;
+    for (size_t k = 0; k < count; ++k) {
+      start_walk(scene, shafts[shaft_at(k)], shaft_at(k), w);
+      answer(w.shaft, finish_walk<false>(p, w), w);
+    }
+    return;
+  }
+  Walk walks[kWalksInFlight];
+  const size_t first = std::min<size_t>(count, kWalksInFlight);
+  for (size_t k = 0; k < first; ++k) start_walk(scene, shafts[shaft_at(k)], shaft_at(k), walks[k]);
+  // Each walk one step in turn; a walk that ends gives its place to the next shaft.
+  for (size_t next = first; next < count;) {
+    for (uint32_t k = 0; k < kWalksInFlight && next < count; ++k) {
+      Walk& w = walks[k];
+      if (walk_step<true>(p, w)) continue;
+      answer(w.shaft, walk_answer(w), w);
+      if (next + kWalksInFlight < count) {
+        const imp_shaft& ahead = shafts[shaft_at(next + kWalksInFlight)];
+        prefetch_two_lines(&ahead, &ahead.reserved[2]);
       }
-    }
-    // The children met as bit sets, walked without a branch per child (which children a
-    // shaft meets is unpredictable).
-    const uint32_t leaf_bits = leaf_children(n);
-    for (uint32_t leaves = met & leaf_bits; leaves != 0; leaves &= leaves - 1) {
-      const LeafBlock& leaf = scene.leaves[n.first[lowest_bit(leaves)]];
-      // Below the cut (an instance was met, so the flags need no IMP_FLAG_CULLED).
-      if (!visit_leaf(scene, leaf, q, s, ns, visibility, met_any, flags, variance))
-        return clamp01(visibility);
-    }
-    for (uint32_t inner = met & ~leaf_bits; inner != 0;) {  // popped in child order
-      const uint32_t i = highest_bit(inner);
-      inner &= ~(1u << i);
-      stack[top++] = n.first[i];
+      start_walk(scene, shafts[shaft_at(next)], shaft_at(next), w);
+      ++next;
     }
   }
-  if (!met_any) flags |= IMP_FLAG_CULLED;
-  return clamp01(visibility);
+  for (size_t k = 0; k < first; ++k)
+    answer(walks[k].shaft, finish_walk<true>(p, walks[k]), walks[k]);
+}
+
+// One shaft's visibility through the scene, walked alone. `variance` (may be null):
+// receives the variance of the answer for the sigma query.
+inline float scene_visibility(const imp_scene& scene, const QueryParams& q, const imp_shaft& s,
+                              uint32_t& flags, float* variance = nullptr) {
+  const WalkParams p = walk_params(scene, q, variance != nullptr);
+  Walk w;
+  start_walk(scene, s, 0, w);
+  const float visibility = finish_walk<false>(p, w);
+  flags |= w.flags;
+  if (variance != nullptr) *variance = w.variance;
+  return visibility;
 }
 
 }  // namespace
@@ -533,7 +809,7 @@ extern "C" imp_result imp_scene_commit(imp_scene* scene) {
             leaf.hi[axis][k] = place.world.hi[axis];
           }
           leaf.mask[k] = place.mask;
-          leaf.id[k] = place.id;
+          if (place.mask != 0) leaf.live |= 1u << k;
         }
         n.first[c] = static_cast<uint32_t>(leaves.size());
         leaves.push_back(leaf);
@@ -580,6 +856,8 @@ namespace {
 constexpr size_t kCoherentBatch = 256;
 constexpr size_t kCoherentScene = 4096;
 constexpr size_t kCoherentChunk = size_t(1) << 16;
+// Batches of at least this many shafts gather their instances (InstanceBatch), when they may.
+constexpr size_t kGatherBatch = 16;
 
 // The box of every instance of a committed scene with instances.
 void scene_bounds(const imp_scene& scene, float lo[3], float hi[3]) {
@@ -620,27 +898,39 @@ extern "C" imp_result imp_scene_query_batch_sigma(const imp_scene* scene,
   return guarded([&] {
     QueryParams q;
     if (imp_result r = resolve_query_config(config, q); r != IMP_OK) return r;
-    auto answer = [&](size_t i) {
-      uint32_t f = 0;
-      float variance = 0.0f;  // carried only when sigma is asked
-      visibility[i] = impostor::detail::scene_visibility(*scene, q, shafts[i], f,
-                                                         sigma != nullptr ? &variance : nullptr);
-      if (flags != nullptr) flags[i] = f;
-      if (sigma != nullptr) sigma[i] = scene_sigma(variance);
+    auto answer = [&](size_t i, float v, const impostor::detail::Walk& w) {
+      visibility[i] = v;
+      if (flags != nullptr) flags[i] = w.flags;
+      if (sigma != nullptr) sigma[i] = scene_sigma(w.variance);
     };
     // Large batches through large scenes in chunks, each in the Morton order of the shafts'
     // origins: neighbours in that order walk mostly the same nodes and instance records.
     const bool coherent = count >= kCoherentBatch && scene->instances.size() >= kCoherentScene;
     float lo[3], hi[3];
     if (coherent) scene_bounds(*scene, lo, hi);
+    // Without sigma, batches gather their instances for the asset's batch query
+    // (InstanceBatch).
+    const bool gather = sigma == nullptr && count >= kGatherBatch;
     for (size_t start = 0; start < count; start += kCoherentChunk) {
       const uint32_t n = static_cast<uint32_t>(std::min(count - start, kCoherentChunk));
-      if (!coherent || n < kCoherentBatch) {
-        for (uint32_t k = 0; k < n; ++k) answer(start + k);
+      const imp_shaft* chunk = shafts + start;
+      std::vector<uint32_t> order;
+      if (coherent && n >= kCoherentBatch) order = impostor::detail::morton_order(chunk, n, lo, hi);
+      const uint32_t* in_order = order.empty() ? nullptr : order.data();
+      if (!gather) {
+        impostor::detail::walk_batch(
+            *scene, q, chunk, in_order, n, sigma != nullptr, nullptr,
+            [&](size_t k, float v, const impostor::detail::Walk& w) { answer(start + k, v, w); });
         continue;
       }
-      for (uint32_t k : impostor::detail::morton_order(shafts + start, n, lo, hi))
-        answer(start + k);
+      impostor::detail::InstanceBatch instances(config, q.min_visibility, n);
+      impostor::detail::walk_batch(*scene, q, chunk, in_order, n, false, &instances,
+                                   [](size_t, float, const impostor::detail::Walk&) {});
+      instances.flush();
+      for (uint32_t k = 0; k < n; ++k) {
+        visibility[start + k] = instances.visibility(k);
+        if (flags != nullptr) flags[start + k] = instances.flags(k);
+      }
     }
     return IMP_OK;
   });
