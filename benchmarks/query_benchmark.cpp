@@ -2,15 +2,15 @@
 // prints figures.
 //
 //   build-perf/benchmarks/pcso_query_benchmark [--mesh PATH] [--planes P] [--resolution N]
-//                                              [--asset-cache DIR] [benchmark flags]
+//                                              [--no-depth] [--asset-cache DIR] [benchmark flags]
 //
-// Assets are baked at start-up with the real baker (the default BakeSettings unless --planes
-// or --resolution say otherwise; one bake per encoding, only those the selected benchmarks
-// use), from a generated blob or from --mesh; with --asset-cache DIR, a bake is read from DIR
-// when an earlier run left it there (named by mesh, planes, resolution and encoding) and
-// written there otherwise, so that runs under valgrind need not bake. Every query
-// benchmark walks a fixed, seeded set of shafts around the object, so successive runs and
-// builds time the same work:
+// Assets are baked at start-up with the real baker (the default BakeSettings unless --planes,
+// --resolution or --no-depth, format 2.1 without the depth channel, say otherwise; one bake per
+// encoding, only those the selected benchmarks use), from a generated blob or from --mesh; with
+// --asset-cache DIR, a bake is read from DIR when an earlier run left it there (named by mesh,
+// planes, resolution and encoding) and written there otherwise, so that runs under valgrind need
+// not bake. Every query benchmark walks a fixed, seeded set of shafts around the object, so
+// successive runs and builds time the same work:
 //   query/KIND/ENC         one imp_asset_query call per shaft
 //   batch/KIND/ENC         imp_asset_query_batch over the whole set
 //   scene_batch/KIND/ENC   imp_scene_query_batch, a scene of one instance (rotated, scaled)
@@ -59,6 +59,7 @@ struct Options {
   std::string mesh_path;  // empty: the generated blob
   uint32_t planes = pcso::BakeSettings{}.planes;
   uint32_t resolution = pcso::BakeSettings{}.resolution;
+  bool depth = pcso::BakeSettings{}.depth;
   std::string asset_cache;  // empty: bake every run
 };
 Options g_options;
@@ -115,7 +116,8 @@ std::string cache_path(uint32_t encoding) {
                                     ? std::string("blob")
                                     : std::filesystem::path(g_options.mesh_path).stem().string();
   return g_options.asset_cache + "/" + mesh_name + "-" + std::to_string(g_options.planes) + "x" +
-         std::to_string(g_options.resolution) + "-encoding" + std::to_string(encoding) + ".pcso";
+         std::to_string(g_options.resolution) + "-encoding" + std::to_string(encoding) +
+         (g_options.depth ? "" : "-nodepth") + ".pcso";
 }
 
 struct BakedAsset {
@@ -133,6 +135,7 @@ const BakedAsset& baked(uint32_t encoding) {
     settings.planes = g_options.planes;
     settings.resolution = g_options.resolution;
     settings.encoding = encoding;
+    settings.depth = g_options.depth;
     slot = std::make_unique<BakedAsset>();
     const std::string cached = cache_path(encoding);
     if (!cached.empty() && std::filesystem::exists(cached)) {
@@ -579,6 +582,8 @@ int main(int argc, char** argv) {
       g_options.resolution = static_cast<uint32_t>(std::strtoul(argv[++i], nullptr, 10));
     } else if (arg == "--asset-cache" && i + 1 < argc) {
       g_options.asset_cache = argv[++i];
+    } else if (arg == "--no-depth") {
+      g_options.depth = false;
     } else if (arg == "--profile" && i + 2 < argc) {
       profile = argv[++i];
       passes = std::atoi(argv[++i]);
@@ -586,7 +591,8 @@ int main(int argc, char** argv) {
       profile_out = argv[++i];
     } else {
       std::fprintf(stderr,
-                   "usage: %s [--mesh PATH] [--planes P] [--resolution N] [--asset-cache DIR] "
+                   "usage: %s [--mesh PATH] [--planes P] [--resolution N] [--no-depth] "
+                   "[--asset-cache DIR] "
                    "[--benchmark_filter=REGEX ...]\n"
                    "       %s [--mesh PATH] [--planes P] [--resolution N] [--asset-cache DIR] "
                    "--profile "

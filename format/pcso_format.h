@@ -1,5 +1,6 @@
 /*
- * pcso_format.h -- the on-disk structs of the .pcso impostor format, versions 1.0, 2.0 and 2.1.
+ * pcso_format.h -- the on-disk structs of the .pcso impostor format, versions 1.0, 2.0, 2.1
+ * and 2.2.
  *
  * This header is the contract between producers (the baker in tools/) and readers
  * (libimpostor/). It holds plain-old-data records only; the prose lives in
@@ -14,7 +15,10 @@
  * Memory map of a 2.0 file with P planes, N nodes and R = sum over nodes of P * (level_end -
  * level_begin) level records (a 1.0 file has no node or node-plane records, and R = P * L
  * level records of 64 B; a 2.1 file has the 2.0 layout with level records of 56 B,
- * pcso_level_record2_1, and payloads packed on multiples of 8 B, in record order):
+ * pcso_level_record2_1, and payloads packed on multiples of 8 B, in record order; a 2.2 file
+ * is a 2.1 file that may carry a depth channel: PCSO_FLAG_DEPTH, a pcso_depth_record per
+ * level record after the node-plane records, and each depth payload right after its level's
+ * coverage payload):
  *
  *   0x0000  +----------------------------------+
  *           | pcso_file_header      (256 B)    |  magic, versions, counts, offsets, bbox,
@@ -35,11 +39,13 @@
  *           |                                  |  cut-over radius, first level record
  *           +----------------------------------+
  *           | pcso_node_plane_record[N*P] (8 B)|  covered area of node n, plane p at n*P+p
+ *           +----------------------------------+  (2.2: and the depth range)
+ *           | pcso_depth_record[R] (24 B each) |  2.2 with PCSO_FLAG_DEPTH: depth payloads
  *           +----------------------------------+  <- records_size (end of checksummed part)
  *           | zero padding to 64 B             |
  *           +----------------------------------+  <- payload_offset (multiple of 64; 2.1: 8)
  *           | level payload (record 0)         |  texels, row-major (BC4: block map and
- *           |                                  |  blocks, below), each payload starts
+ *           | (2.2: its depth payload)         |  blocks, below), each payload starts
  *           | zero padding to 64 B (2.1: 8 B)  |  on a multiple of 64 bytes (2.1: 8)
  *           | level payload (record 1)         |
  *           | ...                              |
@@ -69,10 +75,21 @@ extern "C" {
 #define PCSO_MAGIC "\x89PCSO\r\n\x1a"
 
 #define PCSO_VERSION_MAJOR 2 /* file ABI: readers refuse a newer major */
-#define PCSO_VERSION_MINOR 1 /* additive: fields taken from reserved space (2.1: packing) */
+#define PCSO_VERSION_MINOR \
+  2 /* additive: fields taken from reserved space (2.1: packing, 2.2: depth) */
 /* The newest minor of each major this header describes (1.0 is still read and written). */
 #define PCSO_VERSION_1_MINOR 0
-#define PCSO_VERSION_2_MINOR 1
+#define PCSO_VERSION_2_MINOR 2
+/* The minor of a 2.x file without depth: the baker writes 2.1 unless the file holds depth. */
+#define PCSO_VERSION_2_MINOR_NO_DEPTH 1
+
+/* Header flags (2.2; 0 before). */
+#define PCSO_FLAG_DEPTH 1u /* the file has a depth channel: depth records, depth payloads */
+#define PCSO_KNOWN_FLAGS PCSO_FLAG_DEPTH
+
+/* The finest level of the pyramid that a 2.2 baker gives a depth channel (the runtime's
+ * depth reads start there). */
+#define PCSO_DEPTH_LEVEL_BEGIN 3
 
 /* Payload alignment. 1.0 and 2.0 files start every payload on a multiple of 64; 2.1 files on a
  * multiple of 8 (BC4 blocks and groups are 8-byte units, and readers load through memcpy), so
@@ -137,7 +154,11 @@ typedef struct pcso_file_header {
   uint64_t level_record_count;     /* R: sum over nodes of P * (level_end - level_begin) */
   uint32_t node_plane_record_size; /* sizeof(pcso_node_plane_record) or larger */
   uint32_t reserved0;
-  uint64_t reserved[9];
+  /* 2.2, taken from reserved space (all zero without PCSO_FLAG_DEPTH): */
+  uint64_t depth_records_offset; /* pcso_depth_record[level_record_count], as the level records */
+  uint32_t depth_record_size;    /* sizeof(pcso_depth_record) or larger */
+  uint32_t depth_level_begin;    /* levels >= this (pyramid index) have depth; <= level_count */
+  uint64_t reserved[7];
 } pcso_file_header;
 
 typedef struct pcso_plane_record {
@@ -214,8 +235,25 @@ typedef struct pcso_node_record {
 /* What one node's impostor knows of one plane (2.0): node n, plane p at n * P + p. */
 typedef struct pcso_node_plane_record {
   float covered_area; /* world units^2: integral of the node's level-0 coverage on plane p */
-  uint32_t reserved;
+  float depth_range;  /* 2.2 with PCSO_FLAG_DEPTH: h >= 0, world units, the depth channel's
+                         scale: occluder depths along the normal from the node's centre lie in
+                         [-h, h] (half the node box's extent along the normal); 0 otherwise */
 } pcso_node_plane_record;
+
+/* The depth channel of one level (2.2, PCSO_FLAG_DEPTH): record i belongs to level record i.
+ * A level whose pyramid index is at least the header's depth_level_begin has a depth payload
+ * of the same width, height and encoding as its coverage (the same size rules; a BC4 payload
+ * with its own block map); its texel value d in [0, 1] is the coverage-weighted mean occluder
+ * depth z along the normal, premultiplied and offset: d = c (1 + z / h) / 2, with c the
+ * level's coverage there and h the node-plane record's depth_range, so an uncovered texel
+ * reads 0 and z = h (2 d / c - 1) where c > 0. Levels below depth_level_begin have a record
+ * of zeros. Each depth payload starts at or after the end of its level's coverage payload,
+ * and the next level's coverage payload at or after its end (record order, coverage first). */
+typedef struct pcso_depth_record {
+  uint64_t payload_offset;   /* absolute, multiple of PCSO_ALIGNMENT_2_1 */
+  uint64_t payload_size;     /* as the coverage payload's rules for the level's encoding */
+  uint64_t payload_checksum; /* XXH64 of the payload bytes */
+} pcso_depth_record;
 
 typedef struct pcso_bake_info {
   char source_name[PCSO_SOURCE_NAME_SIZE];   /* UTF-8 file name of the mesh, NUL-padded */
@@ -265,7 +303,10 @@ PCSO_STATIC_ASSERT(offsetof(pcso_file_header, node_planes_offset) == 160, "heade
 PCSO_STATIC_ASSERT(offsetof(pcso_file_header, level_record_count) == 168, "header layout");
 PCSO_STATIC_ASSERT(offsetof(pcso_file_header, node_plane_record_size) == 176, "header layout");
 PCSO_STATIC_ASSERT(offsetof(pcso_file_header, reserved0) == 180, "header layout");
-PCSO_STATIC_ASSERT(offsetof(pcso_file_header, reserved) == 184, "header layout");
+PCSO_STATIC_ASSERT(offsetof(pcso_file_header, depth_records_offset) == 184, "header layout");
+PCSO_STATIC_ASSERT(offsetof(pcso_file_header, depth_record_size) == 192, "header layout");
+PCSO_STATIC_ASSERT(offsetof(pcso_file_header, depth_level_begin) == 196, "header layout");
+PCSO_STATIC_ASSERT(offsetof(pcso_file_header, reserved) == 200, "header layout");
 
 PCSO_STATIC_ASSERT(sizeof(pcso_plane_record) == 64, "plane record size");
 PCSO_STATIC_ASSERT(offsetof(pcso_plane_record, normal) == 0, "plane layout");
@@ -323,7 +364,12 @@ PCSO_STATIC_ASSERT(offsetof(pcso_node_record, reserved) == 72, "node layout");
 
 PCSO_STATIC_ASSERT(sizeof(pcso_node_plane_record) == 8, "node-plane record size");
 PCSO_STATIC_ASSERT(offsetof(pcso_node_plane_record, covered_area) == 0, "node-plane layout");
-PCSO_STATIC_ASSERT(offsetof(pcso_node_plane_record, reserved) == 4, "node-plane layout");
+PCSO_STATIC_ASSERT(offsetof(pcso_node_plane_record, depth_range) == 4, "node-plane layout");
+
+PCSO_STATIC_ASSERT(sizeof(pcso_depth_record) == 24, "depth record size");
+PCSO_STATIC_ASSERT(offsetof(pcso_depth_record, payload_offset) == 0, "depth record layout");
+PCSO_STATIC_ASSERT(offsetof(pcso_depth_record, payload_size) == 8, "depth record layout");
+PCSO_STATIC_ASSERT(offsetof(pcso_depth_record, payload_checksum) == 16, "depth record layout");
 
 PCSO_STATIC_ASSERT(sizeof(pcso_bake_info) == 512, "bake info size");
 PCSO_STATIC_ASSERT(offsetof(pcso_bake_info, source_name) == 0, "bake info layout");

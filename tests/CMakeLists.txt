@@ -102,8 +102,10 @@ endif()
 # report and chart writers, the target-error search.
 if(PCSO_BUILD_TOOLS)
   pcso_add_test(test_eval SOURCES test_eval.cpp LIBS pcso_eval)
-  # The depth-aware sampling prototype (tools/eval) on a generated scene.
+  # Depth-aware sampling in libimpostor on a generated scene, and the depth channel of format
+  # 2.2 against corruption.
   pcso_add_test(test_depth_sampling SOURCES test_depth_sampling.cpp LIBS pcso_eval)
+  pcso_add_test(test_depth_format SOURCES test_depth_format.cpp LIBS pcso_baker)
 endif()
 
 # The Python module (tools/python) through pytest, with the build tree's package first on the

@@ -273,11 +273,13 @@ TEST(DepthPyramid, AQuadAtOneDepthKeepsThatDepthAtEveryLevelWhereItCovers) {
   }
 }
 
-TEST(Bake, DepthIsBakedPerLevelOnlyWhenAskedAndLeavesTheFileAsItWas) {
+TEST(Bake, DepthIsBakedPerLevelUnlessTurnedOffAndAddsOnlyTheDepthChannel) {
   const LoadedMesh sphere = as_loaded(uv_sphere(1.0, 8, 16));
   BakeSettings s;
   s.planes = 8;
   s.resolution = 16;
+  s.encoding = PCSO_ENCODING_UNORM8;  // (format 1.0 below)
+  s.depth = false;
   const BakedImpostor plain = bake_nodes(sphere, s);
   s.depth = true;
   const BakedImpostor with_depth = bake_nodes(sphere, s);
@@ -287,13 +289,24 @@ TEST(Bake, DepthIsBakedPerLevelOnlyWhenAskedAndLeavesTheFileAsItWas) {
     EXPECT_TRUE(a.depth.empty());
     ASSERT_EQ(b.depth.size(), b.levels.size());
     for (size_t l = 0; l < b.levels.size(); ++l) {
+      if (l < PCSO_DEPTH_LEVEL_BEGIN) {
+        EXPECT_TRUE(b.depth[l].texels.empty()) << "only the levels the file holds";
+        continue;
+      }
       EXPECT_EQ(b.depth[l].width, b.levels[l].image.width);
       EXPECT_EQ(b.depth[l].height, b.levels[l].image.height);
       // A sphere of radius 1 about the centre: every mean depth lies within it.
       for (float z : b.depth[l].texels) EXPECT_LE(std::fabs(z), 1.0f + 1e-6f);
     }
   }
-  EXPECT_EQ(serialize_pcso(plain), serialize_pcso(with_depth));
+  // Without depth the file is 2.1; with it 2.2, and dropping the depth again gives the 2.1
+  // file byte for byte. Format 1.0 holds no depth.
+  const std::vector<uint8_t> a = serialize_pcso(plain), b = serialize_pcso(with_depth);
+  EXPECT_NE(a, b);
+  BakedImpostor dropped = with_depth;
+  for (BakedPlane& plane : dropped.nodes[0].planes) plane.depth.clear();
+  EXPECT_EQ(serialize_pcso(dropped), a);
+  EXPECT_EQ(serialize_pcso(with_depth, 1), serialize_pcso(plain, 1));
 }
 
 TEST(Bake, TwoBakesWithDifferentThreadCountsAreByteIdentical) {

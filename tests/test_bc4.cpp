@@ -304,6 +304,7 @@ std::vector<uint8_t> bake(uint32_t encoding, uint32_t resolution = 32) {
   s.encoding = encoding;
   s.supersample = 4;
   s.threads = 2;
+  s.depth = false;  // the coverage's encoding alone (the depth channel moves the reads)
   return pcso::bake_impostor(sphere_and_box(), s);
 }
 

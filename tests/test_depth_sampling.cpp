@@ -1,21 +1,22 @@
-// The depth-aware sampling prototype of tools/eval on a generated scene: it reads each plane
-// where the centre line meets the occluders (a ray through an off-centre ball is blocked,
-// which the plain sampling misses), it is libimpostor without depth, and its answers are
-// symmetric and continuous in direction and width.
+// Depth-aware sampling in libimpostor on a generated scene, baked with and without the depth
+// channel: with depth each candidate plane is read where the centre line meets the occluders
+// (a ray through an off-centre ball is blocked, which the plain sampling misses); answers stay
+// symmetric, continuous in direction and in width across level boundaries; a file without
+// depth answers as it always did.
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <vector>
 
 #include "bake.h"
-#include "depth_prototype.h"
+#include "evaluation.h"
 #include "generated_meshes.h"
 #include "impostor/impostor.hpp"
 
 namespace {
 
 using namespace pcso::eval;
-using pcso::BakedImpostor;
 using pcso::BakeSettings;
 using pcso::LoadedMesh;
 using pcso::Vec3;
@@ -24,51 +25,50 @@ constexpr double kPi = 3.14159265358979323846;
 
 // Two small balls far apart along x (the box centre, where the planes pass, lies between
 // them): a shaft along x meets one of them 2 units from the planes.
-struct Scene {
-  BakedImpostor baked;
+LoadedMesh two_balls() {
+  LoadedMesh m;
+  m.mesh = pcso::test::uv_sphere(0.15, {2, 0, 0}, 12, 24);
+  const pcso::Mesh other = pcso::test::uv_sphere(0.15, {-2, 1, 0}, 12, 24);
+  const uint32_t base = static_cast<uint32_t>(m.mesh.positions.size());
+  m.mesh.positions.insert(m.mesh.positions.end(), other.positions.begin(), other.positions.end());
+  for (const auto& t : other.triangles)
+    m.mesh.triangles.push_back({t[0] + base, t[1] + base, t[2] + base});
+  m.source_name = "two-balls";
+  return m;
+}
+
+struct Baked {
   std::vector<uint8_t> bytes;
   impostor::Asset asset;
-  Scene() {
-    LoadedMesh m;
-    m.mesh = pcso::test::uv_sphere(0.15, {2, 0, 0}, 12, 24);
-    const pcso::Mesh other = pcso::test::uv_sphere(0.15, {-2, 1, 0}, 12, 24);
-    const uint32_t base = static_cast<uint32_t>(m.mesh.positions.size());
-    m.mesh.positions.insert(m.mesh.positions.end(), other.positions.begin(), other.positions.end());
-    for (const auto& t : other.triangles)
-      m.mesh.triangles.push_back({t[0] + base, t[1] + base, t[2] + base});
-    m.source_name = "two-balls";
+  explicit Baked(bool depth) {
     BakeSettings s;
     s.planes = 64;
     s.resolution = 64;
-    s.encoding = PCSO_ENCODING_FLOAT;
-    s.depth = true;
-    baked = pcso::bake_nodes(m, s);
-    bytes = pcso::serialize_pcso(baked);
+    s.depth = depth;
+    bytes = pcso::bake_impostor(two_balls(), s);
     asset = impostor::Asset::open_memory(bytes.data(), bytes.size());
   }
 };
 
-const Scene& scene() {
-  static const Scene s;
-  return s;
+const Baked& with_depth() {
+  static const Baked b(true);
+  return b;
+}
+const Baked& without_depth() {
+  static const Baked b(false);
+  return b;
 }
 
-// Coarse to fine: the first step at a level that reaches the parallax, the second at level 2.
-DepthSampling two_steps() {
-  for (const DepthSampling& v : depth_sampling_variants())
-    if (v.coarse_first && v.steps == 2 && v.depth_level == 2) return v;
-  ADD_FAILURE() << "no coarse-to-fine variant";
-  return {};
-}
-
-DepthSampling no_depth() {
-  return depth_sampling_variants().front();
-}
-
-std::vector<double> answers(const std::vector<ShaftQuery>& queries, const DepthSampling& v) {
-  GroundTruthSet set;
-  for (const ShaftQuery& q : queries) set.queries.push_back({q, Regime::far, 0, 0, 0});
-  return evaluate_depth_sampling(scene().baked, scene().asset.get(), v, set).visibility;
+std::vector<float> answers(const Baked& b, const std::vector<ShaftQuery>& queries) {
+  std::vector<float> out;
+  for (const ShaftQuery& q : queries) {
+    imp_shaft s;
+    EXPECT_EQ(make_shaft(q, &s), IMP_OK);
+    float v = -1;
+    EXPECT_EQ(imp_asset_query(b.asset.get(), nullptr, &s, &v, nullptr), IMP_OK);
+    out.push_back(v);
+  }
+  return out;
 }
 
 // A segment through the ball at (2, 0, 0), `angle` degrees off the x axis in the xz plane.
@@ -78,25 +78,30 @@ ShaftQuery through_ball(double angle_deg, Kind kind = Kind::p2p, double rb = 0) 
   return {kind, Vec3{2, 0, 0} - 6.0 * d, 0, Vec3{2, 0, 0} + 3.0 * d, rb};
 }
 
-TEST(DepthSampling, WithoutDepthItIsLibimpostorsQuery) {
-  std::vector<ShaftQuery> qs;
-  for (int i = 0; i < 40; ++i)
-    qs.push_back(through_ball(0.5 * i, i % 2 ? Kind::p2c : Kind::p2p, 0.05 * (i % 3)));
-  const std::vector<double> v = answers(qs, no_depth());
-  for (size_t i = 0; i < qs.size(); ++i) {
-    imp_shaft s;
-    ASSERT_EQ(make_shaft(qs[i], &s), IMP_OK);
-    float lib = 0;
-    ASSERT_EQ(imp_asset_query(scene().asset.get(), nullptr, &s, &lib, nullptr), IMP_OK);
-    EXPECT_NEAR(v[i], lib, 1e-4) << "query " << i;
-  }
+TEST(DepthSampling, TheBakerWritesDepthAs2_2AndWithoutItAs2_1) {
+  const imp_asset_info a = with_depth().asset.info(), b = without_depth().asset.info();
+  EXPECT_EQ(a.version_minor, 2u);
+  EXPECT_EQ(b.version_minor, 1u);
+  pcso_file_header h;
+  std::memcpy(&h, with_depth().bytes.data(), sizeof h);
+  EXPECT_EQ(h.flags, PCSO_FLAG_DEPTH);
+  EXPECT_EQ(h.depth_level_begin, uint32_t{PCSO_DEPTH_LEVEL_BEGIN});
+  std::memcpy(&h, without_depth().bytes.data(), sizeof h);
+  EXPECT_EQ(h.flags, 0u);
+  EXPECT_EQ(h.depth_records_offset, 0u);
+  // Both hold the same coverage.
+  imp_level_info la, lb;
+  ASSERT_EQ(imp_asset_get_level(with_depth().asset.get(), 3, 2, &la), IMP_OK);
+  ASSERT_EQ(imp_asset_get_level(without_depth().asset.get(), 3, 2, &lb), IMP_OK);
+  ASSERT_EQ(la.payload_size, lb.payload_size);
+  EXPECT_EQ(std::memcmp(la.payload, lb.payload, la.payload_size), 0);
 }
 
 TEST(DepthSampling, ARayThroughAnOffCentreBallIsBlockedWhereThePlainSamplingMissesIt) {
   std::vector<ShaftQuery> qs;
   for (int i = 1; i <= 20; ++i) qs.push_back(through_ball(0.7 * i));  // up to 14 degrees
-  const std::vector<double> with = answers(qs, two_steps());
-  const std::vector<double> without = answers(qs, no_depth());
+  const std::vector<float> with = answers(with_depth(), qs);
+  const std::vector<float> without = answers(without_depth(), qs);
   double mean_with = 0, mean_without = 0;
   for (size_t i = 0; i < qs.size(); ++i) {
     mean_with += with[i] / static_cast<double>(qs.size());
@@ -104,6 +109,19 @@ TEST(DepthSampling, ARayThroughAnOffCentreBallIsBlockedWhereThePlainSamplingMiss
   }
   EXPECT_LT(mean_with, 0.15);  // every ray is blocked: exact visibility 0
   EXPECT_GT(mean_without, mean_with + 0.2);
+}
+
+TEST(DepthSampling, ARayPastTheBallStaysUnblocked) {
+  // Beside the ball (1 unit off its centre, 0.15 radius) at small angles: with depth the read
+  // moves along the ray, not onto the ball.
+  std::vector<ShaftQuery> qs;
+  for (int i = 1; i <= 20; ++i) {
+    ShaftQuery q = through_ball(0.7 * i);
+    q.a.y -= 1.0;
+    q.b.y -= 1.0;
+    qs.push_back(q);
+  }
+  for (float v : answers(with_depth(), qs)) EXPECT_GT(v, 0.9f);
 }
 
 TEST(DepthSampling, AnswersAreTheSameBothWaysAlongAShaft) {
@@ -119,31 +137,72 @@ TEST(DepthSampling, AnswersAreTheSameBothWaysAlongAShaft) {
     forward.push_back(q);
     backward.push_back({q.kind, q.b, q.rb, q.a, q.ra});
   }
-  const std::vector<double> f = answers(forward, two_steps());
-  const std::vector<double> b = answers(backward, two_steps());
-  for (size_t i = 0; i < f.size(); ++i) EXPECT_NEAR(f[i], b[i], 1e-4) << "shaft " << i;
+  const std::vector<float> f = answers(with_depth(), forward);
+  const std::vector<float> b = answers(with_depth(), backward);
+  for (size_t i = 0; i < f.size(); ++i) EXPECT_EQ(f[i], b[i]) << "shaft " << i;
 }
 
 TEST(DepthSampling, AnswersAreContinuousInDirectionAndAcrossLevels) {
   // A cone grazing the ball, turned in steps of 0.02 degrees, then widened in steps of 1 %
-  // through every level: no jump between neighbours (candidates enter with zero weight,
-  // levels blend linearly, and the depth is read from a blurred level).
-  std::vector<ShaftQuery> turning, widening;
+  // through every level boundary: no jump between neighbours (candidates enter with zero
+  // weight, levels blend linearly, and the depth is read from blurred levels, the first one
+  // blended between the levels that bracket the parallax).
+  std::vector<ShaftQuery> turning, widening, rays;
   for (int i = 0; i < 500; ++i) {
     ShaftQuery q = through_ball(0.02 * i, Kind::p2c, 0.2);
     q.b.y += 0.15;
     turning.push_back(q);
+    ShaftQuery r = through_ball(0.02 * i);
+    r.b.y += 0.1;
+    rays.push_back(r);
   }
   for (int i = 0; i < 400; ++i) {
     ShaftQuery q = through_ball(3.0, Kind::p2c, 0.005 * std::pow(1.01, i));
     q.b.y += 0.1;
     widening.push_back(q);
   }
-  for (const std::vector<ShaftQuery>* qs : {&turning, &widening}) {
-    const std::vector<double> v = answers(*qs, two_steps());
+  const struct {
+    const char* name;
+    const std::vector<ShaftQuery>* set;
+    double bound;
+  } cases[] = {{"turning", &turning, 0.03}, {"widening", &widening, 0.03}, {"rays", &rays, 0.06}};
+  for (const auto& c : cases) {
+    const std::vector<float> v = answers(with_depth(), *c.set);
     double worst = 0;
-    for (size_t i = 1; i < v.size(); ++i) worst = std::max(worst, std::fabs(v[i] - v[i - 1]));
-    EXPECT_LT(worst, 0.03) << (qs == &turning ? "turning" : "widening");
+    for (size_t i = 1; i < v.size(); ++i)
+      worst = std::max(worst, std::fabs(double(v[i] - v[i - 1])));
+    EXPECT_LT(worst, c.bound) << c.name;
+  }
+}
+
+TEST(DepthSampling, BatchAndSigmaEntryPointsAnswerAsSingleQueries) {
+  std::vector<imp_shaft> shafts;
+  for (int i = 0; i < 60; ++i) {
+    imp_shaft s;
+    ASSERT_EQ(make_shaft(through_ball(0.3 * i, i % 3 == 0 ? Kind::p2p : Kind::p2c, 0.02 * i), &s),
+              IMP_OK);
+    shafts.push_back(s);
+  }
+  const std::vector<float> single = [&] {
+    std::vector<float> v;
+    for (const imp_shaft& s : shafts) {
+      float x = -1;
+      EXPECT_EQ(imp_asset_query(with_depth().asset.get(), nullptr, &s, &x, nullptr), IMP_OK);
+      v.push_back(x);
+    }
+    return v;
+  }();
+  std::vector<float> batch(shafts.size()), sigma_batch(shafts.size()), sigma(shafts.size());
+  ASSERT_EQ(imp_asset_query_batch(with_depth().asset.get(), nullptr, shafts.data(), shafts.size(),
+                                  batch.data(), nullptr),
+            IMP_OK);
+  ASSERT_EQ(imp_asset_query_batch_sigma(with_depth().asset.get(), nullptr, shafts.data(),
+                                        shafts.size(), sigma_batch.data(), nullptr, sigma.data()),
+            IMP_OK);
+  for (size_t i = 0; i < shafts.size(); ++i) {
+    EXPECT_EQ(batch[i], single[i]) << i;
+    EXPECT_EQ(sigma_batch[i], single[i]) << i;
+    EXPECT_TRUE(std::isfinite(sigma[i]) && sigma[i] >= 0.0f) << i;
   }
 }
 

@@ -78,6 +78,7 @@ BakeSettings small_settings(uint32_t encoding, uint32_t format_major = 1) {
   s.resolution = 24;
   s.levels = 5;
   s.encoding = encoding;
+  s.depth = false;  // the EXR view holds coverage only
   s.supersample = 4;
   return s;
 }
@@ -278,6 +279,25 @@ INSTANTIATE_TEST_SUITE_P(Encodings, ExrRoundTrip,
 
 // A 2.0 tree: parts nodeNNN.planePP.levelL for the levels each node stores, the node's record
 // as typed attributes on each of its parts, and the same bytes back.
+
+// The EXR view holds coverage only: an asset with a depth channel (format 2.2) is refused by
+// name, not exported without its depth.
+TEST(Exr, ExportRefusesAnAssetWithDepth) {
+  const fs::path dir = test::scratch_dir("exr-depth");
+  const std::string path = (dir / "depth.pcso").string();
+  BakeSettings s = small_settings(PCSO_ENCODING_UNORM8, 2);
+  s.depth = true;
+  write_file_atomic(path, bake_impostor(test_mesh(), s));
+  const std::string exr = (dir / "depth.exr").string();
+  try {
+    export_exr_file(path, exr);
+    ADD_FAILURE() << "exported an asset with depth";
+  } catch (const ExrError& e) {
+    EXPECT_TRUE(contains(e.what(), exr + ": the asset has a depth channel")) << e.what();
+  }
+  EXPECT_FALSE(fs::exists(exr));
+}
+
 TEST(ExrTree, NodesTravelAsPartsAndAttributes) {
   const fs::path dir = test::scratch_dir("exr-tree");
   const std::string asset = (dir / "tree.pcso").string(), exr = (dir / "tree.exr").string();
@@ -888,6 +908,12 @@ TEST_F(ExrTest, CommandLineVerifyExportImportAndBake) {
   const std::string baked = (dir_ / "quad.pcso").string();
   EXPECT_EQ(test::run_pcso_output({"bake", obj, "-o", baked, "--planes", "4", "--resolution", "16",
                                    "--levels", "3", "--encoding", "unorm8", "--exr"},
+                                  &out),
+            2)
+      << out;
+  EXPECT_TRUE(contains(out, "--exr: the EXR view does not hold the depth channel")) << out;
+  EXPECT_EQ(test::run_pcso_output({"bake", obj, "-o", baked, "--planes", "4", "--resolution", "16",
+                                   "--levels", "3", "--encoding", "unorm8", "--exr", "--no-depth"},
                                   &out),
             0)
       << out;

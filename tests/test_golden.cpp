@@ -1,11 +1,13 @@
-// Golden files pin format versions 1.0, 2.0 and 2.1: files baked by pcso 0.1.0 and committed under
-// tests/golden/ must stay readable, with the same values, by every later version of
+// Golden files pin format versions 1.0, 2.0, 2.1 and 2.2: files baked by pcso 0.1.0 and committed
+// under tests/golden/ must stay readable, with the same values, by every later version of
 // libimpostor. A change to the layout bumps the format version and adds new golden files;
 // it never edits these. Regenerate nothing here: the values below were read from the files
 // when they were made (1.0: `pcso bake tests/golden/golden_source.obj --planes 4 --resolution 16
 // [--encoding half]` with pcso 0.1.0 of format 1.0; 2.0: the same command for
 // pcso-v2.0-unorm8.pcso, and `... --leaf-triangles 6 --encoding bc4` for
-// pcso-v2.0-tree-bc4.pcso; 2.1: that last command again for pcso-v2.1-tree-bc4.pcso).
+// pcso-v2.0-tree-bc4.pcso; 2.1: that last command again for pcso-v2.1-tree-bc4.pcso; 2.2: the
+// same once more, with the depth channel the baker writes by default, for
+// pcso-v2.2-tree-bc4-depth.pcso).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -268,6 +270,57 @@ TEST(GoldenFiles, Version2_1Bc4TreeStaysReadable) {
   nodes[7].texel_sum = 377.074533;
   check_golden_2(
       {"pcso-v2.1-tree-bc4.pcso", 1, 30560, 0xc152fa835e27d7e8ull, IMP_ENCODING_BC4, nodes});
+}
+
+// The same tree baked for 2.2 with its depth channel (by a later baker than the 2.1 file's, whose
+// bc4 blocks differ): the 2.1 file's nodes and level grids, and depth from level 3 up.
+TEST(GoldenFiles, Version2_2DepthTreeStaysReadable) {
+  std::vector<GoldenNode> nodes = kBc4Tree;
+  const double sums[11] = {608.415720, 458.807868, 463.200026, 649.717675, 62.462749, 377.043160,
+                           62.415690,  377.043160, 62.415690,  938.776509, 157.890205};
+  for (size_t n = 0; n < nodes.size(); ++n) nodes[n].texel_sum = sums[n];
+  nodes[0].sample_sum = 8.74504811;
+  check_golden_2(
+      {"pcso-v2.2-tree-bc4-depth.pcso", 2, 41184, 0x73f2d0ba2956fb61ull, IMP_ENCODING_BC4, nodes});
+  imp_asset* v21 = open_golden("pcso-v2.1-tree-bc4.pcso");
+  imp_asset* v22 = open_golden("pcso-v2.2-tree-bc4-depth.pcso");
+  ASSERT_NE(v21, nullptr);
+  ASSERT_NE(v22, nullptr);
+  double depth_sum = 0;
+  uint32_t depth_levels = 0;
+  for (uint32_t n = 0; n < imp_asset_node_count(v22); ++n) {
+    imp_node_info node{};
+    node.struct_size = sizeof node;
+    ASSERT_EQ(imp_asset_get_node(v22, n, &node), IMP_OK);
+    for (uint32_t p = 0; p < 4; ++p) {
+      for (uint32_t l = node.level_begin; l < node.level_end; ++l) {
+        imp_level_info a, b;
+        ASSERT_EQ(imp_node_get_level(v21, n, p, l, &a), IMP_OK);
+        ASSERT_EQ(imp_node_get_level(v22, n, p, l, &b), IMP_OK);
+        EXPECT_EQ(a.width, b.width);
+        EXPECT_EQ(a.height, b.height);
+        EXPECT_EQ(a.origin_u, b.origin_u);
+        EXPECT_EQ(a.texel_size, b.texel_size);
+        imp_depth_info d;
+        const imp_result r = imp_node_get_depth(v22, n, p, l, &d);
+        EXPECT_EQ(r, l >= 3 ? IMP_OK : IMP_ERROR_OUT_OF_RANGE) << n << " " << p << " " << l;
+        EXPECT_EQ(imp_node_get_depth(v21, n, p, l, &d), IMP_ERROR_OUT_OF_RANGE);
+        if (l < 3) continue;
+        ++depth_levels;
+        EXPECT_EQ(d.payload_offset % 8, 0u);
+        EXPECT_GE(d.payload_offset, b.payload_offset + b.payload_size);
+        std::vector<float> row(b.width);
+        for (uint32_t y = 0; y < b.height; ++y) {
+          ASSERT_EQ(imp_node_depth_decode_row(v22, n, p, l, y, row.data()), IMP_OK);
+          for (float v : row) depth_sum += v;
+        }
+      }
+    }
+  }
+  EXPECT_EQ(depth_levels, 120u);
+  EXPECT_NEAR(depth_sum, 350.674530, 1e-5);
+  imp_asset_close(v21);
+  imp_asset_close(v22);
 }
 
 // 2.1 packs the 2.0 bake tighter (56 B level records, payloads on multiples of 8 in place of

@@ -86,10 +86,11 @@ struct Baked {
   impostor::Asset asset;
 };
 
-Baked bake(const pcso::LoadedMesh& mesh, uint32_t planes, uint32_t resolution) {
+Baked bake(const pcso::LoadedMesh& mesh, uint32_t planes, uint32_t resolution, bool depth = true) {
   pcso::BakeSettings settings;
   settings.planes = planes;
   settings.resolution = resolution;
+  settings.depth = depth;
   Baked b;
   b.bytes = pcso::bake_impostor(mesh, settings);
   imp_open_options options = imp_open_options_default();
@@ -202,17 +203,24 @@ TEST(RuntimeBaked, InstanceUnderQuarterTurnAndUniformScaleMatchesABakeOfTheMoved
   // A quarter turn about z maps the baker's plane set (a concentric map of a square grid
   // around z) onto itself: both impostors see the mesh along the same directions, and differ
   // only by the resampling of their texel grids. Stated tolerance: RMSE < 0.01, worst < 0.25.
+  // With the depth channel the resampling moves each read a little, and a read near a
+  // silhouette edge changes more: measured RMSE 0.045; stated bound 0.06.
   const pcso::LoadedMesh mesh = boxes();
   const Mat34 xform = similarity(1.7, {0, 0, 1}, 3.14159265358979 / 2, {-3, 1, 2});
-  const Baked object = bake(mesh, 16, 64);
-  const Baked moved = bake(transformed(mesh, xform), 16, 64);
-  impostor::Scene scene;
-  scene.add(object.asset, xform);
-  scene.commit();
-  const Agreement a = compare(scene, moved.asset, far_field_queries({-3, 1, 2}, 12.0, 4000, 3));
-  std::printf("quarter turn + scale 1.7, 4000 shafts: RMSE %.4f, worst %.4f\n", a.rmse, a.max_abs);
-  EXPECT_LT(a.rmse, 0.01);
-  EXPECT_LT(a.max_abs, 0.25);
+  for (const bool depth : {false, true}) {
+    const Baked object = bake(mesh, 16, 64, depth);
+    const Baked moved = bake(transformed(mesh, xform), 16, 64, depth);
+    impostor::Scene scene;
+    scene.add(object.asset, xform);
+    scene.commit();
+    const Agreement a = compare(scene, moved.asset, far_field_queries({-3, 1, 2}, 12.0, 4000, 3));
+    std::printf("quarter turn + scale 1.7, 4000 shafts, depth %d: RMSE %.4f, worst %.4f\n",
+                int(depth), a.rmse, a.max_abs);
+    EXPECT_LT(a.rmse, depth ? 0.06 : 0.01);
+    if (!depth) {
+      EXPECT_LT(a.max_abs, 0.25);
+    }
+  }
 }
 
 // Exact visibility of a shaft by Monte Carlo rays against the triangles (the definition of
@@ -668,15 +676,19 @@ TEST(RuntimeBaked, EverySimdPathAnswersExactlyLikeTheScalarOne) {
   };
   struct Bake {
     uint32_t planes, encoding, leaf_triangles;  // leaf_triangles > 0: a hierarchical asset
+    bool depth;                                 // with the depth channel (format 2.2)
   };
   std::vector<Bake> bakes;
   for (uint32_t planes : {16u, 144u}) {
     for (uint32_t encoding : {PCSO_ENCODING_UNORM8, PCSO_ENCODING_UNORM16, PCSO_ENCODING_HALF,
                               PCSO_ENCODING_FLOAT, PCSO_ENCODING_BC4})
-      bakes.push_back({planes, encoding, 0});
+      bakes.push_back({planes, encoding, 0, false});
+    for (uint32_t encoding : {PCSO_ENCODING_UNORM8, PCSO_ENCODING_HALF, PCSO_ENCODING_BC4})
+      bakes.push_back({planes, encoding, 0, true});
   }
-  bakes.push_back({16, PCSO_ENCODING_UNORM8, 6});
-  bakes.push_back({16, PCSO_ENCODING_BC4, 6});
+  bakes.push_back({16, PCSO_ENCODING_UNORM8, 6, false});
+  bakes.push_back({16, PCSO_ENCODING_BC4, 6, false});
+  bakes.push_back({16, PCSO_ENCODING_BC4, 6, true});
   for (const Bake& bake : bakes) {
     const uint32_t planes = bake.planes, encoding = bake.encoding;
     pcso::BakeSettings settings;
@@ -684,6 +696,7 @@ TEST(RuntimeBaked, EverySimdPathAnswersExactlyLikeTheScalarOne) {
     settings.resolution = 32;
     settings.encoding = encoding;
     settings.leaf_triangles = bake.leaf_triangles;
+    settings.depth = bake.depth;
     const std::vector<uint8_t> bytes = pcso::bake_impostor(boxes(), settings);
     const impostor::Asset asset = impostor::Asset::open_memory(bytes.data(), bytes.size());
     if (bake.leaf_triangles > 0) {
@@ -715,7 +728,8 @@ TEST(RuntimeBaked, EverySimdPathAnswersExactlyLikeTheScalarOne) {
           const auto scene_lanes = answers(scene, batch, simd);
           for (size_t i = 0; i < batch.size(); ++i) {
             ASSERT_EQ(lanes.first[i], scalar.first[i])
-                << planes << " planes, encoding " << encoding << ", simd " << simd << ", " << i;
+                << planes << " planes, encoding " << encoding << ", depth " << bake.depth
+                << ", simd " << simd << ", " << i;
             ASSERT_EQ(lanes.second[i], scalar.second[i])
                 << planes << " planes, encoding " << encoding << ", simd " << simd << ", " << i;
             ASSERT_EQ(scene_lanes.first[i], scene_scalar.first[i]) << "scene, simd " << simd;

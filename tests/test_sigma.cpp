@@ -33,6 +33,9 @@ Baked bake_mesh(pcso::Mesh mesh, uint32_t leaf_triangles) {
   settings.planes = 16;
   settings.resolution = 32;
   settings.leaf_triangles = leaf_triangles;
+  // The spread by hand below reads each candidate at its plane crossing: no depth channel
+  // (which would move the read).
+  settings.depth = false;
   Baked b;
   b.bytes = pcso::bake_impostor(m, settings);
   b.asset = impostor::Asset::open_memory(b.bytes.data(), b.bytes.size());

@@ -51,6 +51,13 @@ struct alignas(64) Plane {
   float covered_area;
   float top_radius;      // blur radius of the last level
   uint32_t first_level;  // index of level 0 in Asset::levels
+  // The depth channel (a 2.2 file with depth), levels beside `levels` (depth[k] has the grid
+  // and encoding of levels[k]; its texels are c (1 + z / depth_range) / 2 for coverage c and
+  // mean occluder depth z along the normal), readable from depth[depth_first] on; nullptr
+  // without depth.
+  const Level* depth;
+  uint32_t depth_first;
+  float depth_range;
 };
 
 // Direction -> candidate planes for the automatic threshold, built at open
@@ -139,6 +146,10 @@ struct imp_asset {
   // level records (node-major, then plane-major).
   std::vector<impostor::detail::Node> nodes;
   std::vector<impostor::detail::Level> levels;
+  // The depth channel beside `levels` (2.2 with PCSO_FLAG_DEPTH; empty otherwise): entry i is
+  // level record i's depth (unset below the header's depth_level_begin).
+  std::vector<impostor::detail::Level> depth_levels;
+  std::vector<pcso_depth_record> depth_records;   // verbatim, as level_records
   std::vector<pcso_level_record2> level_records;  // verbatim (1.x: node 0), for introspection
   std::vector<pcso_plane_record> plane_records;   // verbatim, for introspection
   std::vector<pcso_node_record> node_records;     // verbatim (1.x: made from the header)

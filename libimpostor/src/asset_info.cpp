@@ -113,6 +113,42 @@ extern "C" imp_result imp_node_get_level(const imp_asset* asset, uint32_t node, 
   return IMP_OK;
 }
 
+// The depth record index of a level of a node, or false where it has none.
+static bool find_depth_index(const imp_asset* asset, uint32_t node, uint32_t plane, uint32_t level,
+                             size_t& index) {
+  if (!find_level_index(asset, node, plane, level, index)) return false;
+  return index < asset->depth_records.size() && asset->depth_records[index].payload_size != 0;
+}
+
+extern "C" imp_result imp_node_get_depth(const imp_asset* asset, uint32_t node, uint32_t plane,
+                                         uint32_t level, imp_depth_info* info) {
+  if (asset == nullptr || info == nullptr) return IMP_ERROR_INVALID_ARGUMENT;
+  size_t index = 0;
+  if (!find_depth_index(asset, node, plane, level, index)) return IMP_ERROR_OUT_OF_RANGE;
+  const pcso_depth_record& d = asset->depth_records[index];
+  info->depth_range = asset->planes[size_t(node) * asset->plane_count + plane].depth_range;
+  info->reserved = 0;
+  info->payload_offset = d.payload_offset;
+  info->payload_size = d.payload_size;
+  info->payload_checksum = d.payload_checksum;
+  info->payload = asset->depth_levels[index].texels;
+  return IMP_OK;
+}
+
+extern "C" imp_result imp_node_depth_decode_row(const imp_asset* asset, uint32_t node,
+                                                uint32_t plane, uint32_t level, uint32_t row,
+                                                float* out) {
+  if (asset == nullptr || out == nullptr) return IMP_ERROR_INVALID_ARGUMENT;
+  size_t index = 0;
+  if (!find_depth_index(asset, node, plane, level, index)) return IMP_ERROR_OUT_OF_RANGE;
+  const impostor::detail::Level& l = asset->depth_levels[index];
+  if (row >= uint32_t(l.height)) return IMP_ERROR_OUT_OF_RANGE;
+  for (int32_t x = 0; x < l.width; ++x) {
+    out[x] = impostor::detail::texel_value(l, static_cast<uint32_t>(x), row);
+  }
+  return IMP_OK;
+}
+
 extern "C" imp_result imp_asset_get_level(const imp_asset* asset, uint32_t plane, uint32_t level,
                                           imp_level_info* info) {
   return imp_node_get_level(asset, 0, plane, level, info);

@@ -53,6 +53,12 @@ bool packs_payloads(const pcso_file_header& h) {
   return h.version_major == 2 && h.version_minor >= 1;
 }
 
+// 2.2 and later minors of major 2 with PCSO_FLAG_DEPTH: a depth channel (depth records, depth
+// payloads). The flag in an older file is refused by validate_header_fields.
+bool has_depth(const pcso_file_header& h) {
+  return h.version_major == 2 && h.version_minor >= 2 && (h.flags & PCSO_FLAG_DEPTH) != 0;
+}
+
 size_t level_record_size_known(const pcso_file_header& h) {
   if (h.version_major < 2) return sizeof(pcso_level_record);
   return packs_payloads(h) ? sizeof(pcso_level_record2_1) : sizeof(pcso_level_record2);
@@ -238,19 +244,29 @@ imp_result validate_regions(const pcso_file_header& h, const OpenLimits& lim, Ta
   }
   // Counts are 32-bit and limited, record sizes 32-bit, but the limits come from the caller:
   // check every product.
-  uint64_t planes_bytes = 0, levels_bytes = 0, nodes_bytes = 0, node_planes_bytes = 0;
+  const bool depth = has_depth(h);
+  if (depth) {
+    if (imp_result r = check_record_size("depth_record_size", h.depth_record_size,
+                                         sizeof(pcso_depth_record), err);
+        r != IMP_OK)
+      return r;
+  }
+  uint64_t planes_bytes = 0, levels_bytes = 0, nodes_bytes = 0, node_planes_bytes = 0,
+           depth_bytes = 0;
   if (!mul_u64(h.plane_count, h.plane_record_size, planes_bytes) ||
       !mul_u64(t.level_records, h.level_record_size, levels_bytes) ||
       !mul_u64(h.node_count, h.node_record_size, nodes_bytes) ||
-      !mul_u64(t.node_planes, h.node_plane_record_size, node_planes_bytes)) {
+      !mul_u64(t.node_planes, h.node_plane_record_size, node_planes_bytes) ||
+      (depth && !mul_u64(t.level_records, h.depth_record_size, depth_bytes))) {
     return err.fail(IMP_ERROR_CORRUPT, "record table sizes overflow 64 bits");
   }
-  const Region regions[5] = {{"plane records", h.planes_offset, planes_bytes},
+  const Region regions[6] = {{"plane records", h.planes_offset, planes_bytes},
                              {"level records", h.levels_offset, levels_bytes},
                              {"bake info", h.bake_info_offset, h.bake_info_size},
                              {"node records", h.nodes_offset, nodes_bytes},
-                             {"node-plane records", h.node_planes_offset, node_planes_bytes}};
-  const int count = v2 ? 5 : 3;
+                             {"node-plane records", h.node_planes_offset, node_planes_bytes},
+                             {"depth records", h.depth_records_offset, depth_bytes}};
+  const int count = depth ? 6 : v2 ? 5 : 3;
   for (int i = 0; i < count; ++i) {
     const Region& r = regions[i];
     if (r.offset < h.header_size || !range_inside(r.offset, r.size, h.records_size)) {
@@ -305,8 +321,17 @@ imp_result validate_box(const char* what, const float lo[3], const float hi[3],
 }
 
 imp_result validate_header_fields(const pcso_file_header& h, ErrorSink& err) {
-  if (h.flags != 0) {  // SPEC.md: 0 in versions 1 and 2
-    return err.fail(IMP_ERROR_CORRUPT, "header flags 0x%x, expected 0", h.flags);
+  // SPEC.md: 0 before 2.2; 2.2 knows PCSO_FLAG_DEPTH.
+  const bool v2_2 = h.version_major == 2 && h.version_minor >= 2;
+  const uint32_t known = v2_2 ? PCSO_KNOWN_FLAGS : 0u;
+  if ((h.flags & ~known) != 0) {
+    return err.fail(IMP_ERROR_CORRUPT, "header flags 0x%x: bits 0x%x are unknown in a %u.%u file",
+                    h.flags, h.flags & ~known, unsigned(h.version_major),
+                    unsigned(h.version_minor));
+  }
+  if (has_depth(h) && h.depth_level_begin > h.level_count) {
+    return err.fail(IMP_ERROR_CORRUPT, "depth_level_begin %u is past level_count %u",
+                    h.depth_level_begin, h.level_count);
   }
   if (imp_result r = validate_box("header", h.bbox_min, h.bbox_max, h.center, err); r != IMP_OK)
     return r;
@@ -384,6 +409,51 @@ struct LevelPlace {
   char where[64];
 };
 
+// A level's payload fields (the coverage's, or its depth channel's: `what` is "" or "depth "):
+// its size for the level's size and encoding, its offset a multiple of 8, the payload in the
+// payload area. Dimensions and encoding are checked before.
+imp_result validate_payload(const pcso_file_header& h, const char* where, const char* what,
+                            const pcso_level_record& r, ErrorSink& err) {
+  if (r.encoding == PCSO_ENCODING_BC4) {
+    // The exact size depends on the block map, checked with the payload (validate_bc4_map);
+    // here, that the map fits and what follows it is whole blocks.
+    const uint64_t map = pcso_bc4_map_size(r.width, r.height);  // <= 2^45: no overflow
+    if (r.payload_size < map || (r.payload_size - map) % PCSO_BC4_BLOCK_SIZE != 0) {
+      return err.fail(IMP_ERROR_CORRUPT,
+                      "%s: %sbc4 payload_size %llu B is not the %llu B block map "
+                      "of %u x %u texels plus whole %d B blocks",
+                      where, what, ull(r.payload_size), ull(map), r.width, r.height,
+                      PCSO_BC4_BLOCK_SIZE);
+    }
+  } else {
+    const uint32_t bytes = pcso_encoding_texel_bytes(r.encoding);
+    const uint64_t expected = uint64_t(r.width) * r.height * bytes;  // <= 2^50: no overflow
+    if (r.payload_size != expected) {
+      return err.fail(IMP_ERROR_CORRUPT,
+                      "%s: %spayload_size %llu B, but %u x %u texels of %u B "
+                      "need %llu B",
+                      where, what, ull(r.payload_size), r.width, r.height, bytes, ull(expected));
+    }
+  }
+  if (r.payload_offset % PCSO_ALIGNMENT_2_1 != 0) {
+    return err.fail(IMP_ERROR_CORRUPT, "%s: %spayload offset 0x%llx is not a multiple of %d", where,
+                    what, ull(r.payload_offset), PCSO_ALIGNMENT_2_1);
+  }
+  if (r.payload_offset < h.payload_offset) {
+    return err.fail(IMP_ERROR_CORRUPT,
+                    "%s: %spayload [offset 0x%llx, %llu B] starts before the "
+                    "payload area at 0x%llx",
+                    where, what, ull(r.payload_offset), ull(r.payload_size), ull(h.payload_offset));
+  }
+  if (!range_inside(r.payload_offset, r.payload_size, h.file_size)) {
+    return err.fail(IMP_ERROR_CORRUPT,
+                    "%s: %spayload [offset 0x%llx, %llu B] ends past the file "
+                    "size %llu B",
+                    where, what, ull(r.payload_offset), ull(r.payload_size), ull(h.file_size));
+  }
+  return IMP_OK;
+}
+
 imp_result validate_level(const pcso_file_header& h, const LevelPlace& at,
                           const pcso_level_record2& record, float previous_radius,
                           const OpenLimits& lim, ErrorSink& err) {
@@ -410,43 +480,7 @@ imp_result validate_level(const pcso_file_header& h, const LevelPlace& at,
                     "%s: encoding %u (bc4) is a format 2.0 encoding, in a %u.%u file", at.where,
                     r.encoding, unsigned(h.version_major), unsigned(h.version_minor));
   }
-  if (r.encoding == PCSO_ENCODING_BC4) {
-    // The exact size depends on the block map, checked with the payload (validate_bc4_map);
-    // here, that the map fits and what follows it is whole blocks.
-    const uint64_t map = pcso_bc4_map_size(r.width, r.height);  // <= 2^45: no overflow
-    if (r.payload_size < map || (r.payload_size - map) % PCSO_BC4_BLOCK_SIZE != 0) {
-      return err.fail(IMP_ERROR_CORRUPT,
-                      "%s: bc4 payload_size %llu B is not the %llu B block map "
-                      "of %u x %u texels plus whole %d B blocks",
-                      at.where, ull(r.payload_size), ull(map), r.width, r.height,
-                      PCSO_BC4_BLOCK_SIZE);
-    }
-  } else {
-    const uint32_t bytes = pcso_encoding_texel_bytes(r.encoding);
-    const uint64_t expected = uint64_t(r.width) * r.height * bytes;  // <= 2^50: no overflow
-    if (r.payload_size != expected) {
-      return err.fail(IMP_ERROR_CORRUPT,
-                      "%s: payload_size %llu B, but %u x %u texels of %u B "
-                      "need %llu B",
-                      at.where, ull(r.payload_size), r.width, r.height, bytes, ull(expected));
-    }
-  }
-  if (r.payload_offset % PCSO_ALIGNMENT_2_1 != 0) {
-    return err.fail(IMP_ERROR_CORRUPT, "%s: payload offset 0x%llx is not a multiple of %d",
-                    at.where, ull(r.payload_offset), PCSO_ALIGNMENT_2_1);
-  }
-  if (r.payload_offset < h.payload_offset) {
-    return err.fail(IMP_ERROR_CORRUPT,
-                    "%s: payload [offset 0x%llx, %llu B] starts before the "
-                    "payload area at 0x%llx",
-                    at.where, ull(r.payload_offset), ull(r.payload_size), ull(h.payload_offset));
-  }
-  if (!range_inside(r.payload_offset, r.payload_size, h.file_size)) {
-    return err.fail(IMP_ERROR_CORRUPT,
-                    "%s: payload [offset 0x%llx, %llu B] ends past the file "
-                    "size %llu B",
-                    at.where, ull(r.payload_offset), ull(r.payload_size), ull(h.file_size));
-  }
+  if (imp_result res = validate_payload(h, at.where, "", r, err); res != IMP_OK) return res;
   const float floats[5] = {r.origin_u, r.origin_v, r.texel_size, r.blur_radius, r.sigma};
   for (float f : floats) {
     if (!std::isfinite(f)) {
@@ -800,11 +834,13 @@ imp_result unpack_node_records(imp_asset& a, uint64_t level_records, ErrorSink& 
   return validate_tree(a.node_records, h, level_records, err);
 }
 
-// The covered area of node n on plane p: the node-plane record (2.0) or the plane record.
+// The covered area of node n on plane p: the node-plane record (2.0) or the plane record; and
+// its depth range (2.2 with depth; else 0).
 imp_result node_covered_area(const imp_asset& a, uint32_t n, uint32_t p, float& area,
-                             ErrorSink& err) {
+                             float& depth_range, ErrorSink& err) {
   const pcso_file_header& h = a.header;
   area = a.plane_records[p].covered_area;
+  depth_range = 0.0f;
   if (h.version_major < 2) return IMP_OK;
   pcso_node_plane_record r;
   const uint64_t index = uint64_t(n) * h.plane_count + p;
@@ -821,6 +857,13 @@ imp_result node_covered_area(const imp_asset& a, uint32_t n, uint32_t p, float& 
                     double(r.covered_area), double(area));
   }
   area = r.covered_area;
+  if (!has_depth(h)) return IMP_OK;
+  if (!(std::isfinite(r.depth_range) && r.depth_range >= 0.0f)) {
+    return err.fail(IMP_ERROR_CORRUPT,
+                    "node %u, plane %u: depth_range %g is not a finite number >= 0", n, p,
+                    double(r.depth_range));
+  }
+  depth_range = r.depth_range;
   return IMP_OK;
 }
 
@@ -893,6 +936,20 @@ void finish_plane(uint32_t index, uint32_t count, imp_asset& a) {
   plane.levels = levels;
 }
 
+// The plane's depth channel (2.2 with depth): its levels beside the coverage's, from the first
+// one at or above depth_level_begin; none when the node stores no such level.
+void finish_plane_depth(const Node& node, float depth_range, uint32_t index, imp_asset& a) {
+  detail::Plane& plane = a.planes[index];
+  plane.depth = nullptr;
+  plane.depth_first = 0;
+  plane.depth_range = depth_range;
+  if (a.depth_levels.empty()) return;
+  const uint32_t begin = std::max(node.level_begin, a.header.depth_level_begin);
+  if (begin >= node.level_end) return;
+  plane.depth = &a.depth_levels[plane.first_level];
+  plane.depth_first = begin - node.level_begin;
+}
+
 // Running sums over the levels validated so far, checked against the file and the limits.
 struct LevelTotals {
   uint64_t payload = 0, texels = 0;
@@ -926,6 +983,57 @@ imp_result check_payload_order(const LevelPlace& at, const pcso_level_record& r,
                     at.where, ull(r.payload_offset), ull(r.payload_size), ull(end));
   }
   end = r.payload_offset + r.payload_size;  // validated inside the file: no overflow
+  return IMP_OK;
+}
+
+// The level's coverage record with its depth record's payload fields: the depth channel has
+// the coverage's grid and encoding.
+pcso_level_record depth_level_record(const pcso_level_record& coverage,
+                                     const pcso_depth_record& d) {
+  pcso_level_record r = coverage;
+  r.payload_offset = d.payload_offset;
+  r.payload_size = d.payload_size;
+  r.payload_checksum = d.payload_checksum;
+  return r;
+}
+
+// The depth record of a validated level (2.2 with depth): zero below depth_level_begin, else
+// a payload of the coverage's rules right after the coverage's; unpacked beside the level.
+imp_result unpack_depth(const LevelPlace& at, const pcso_level_record& lr, LevelTotals& totals,
+                        imp_asset& a, ErrorSink& err) {
+  const pcso_file_header& h = a.header;
+  pcso_depth_record& d = a.depth_records[at.index];
+  std::memcpy(&d, a.bytes + h.depth_records_offset + at.index * h.depth_record_size, sizeof d);
+  if (at.level < h.depth_level_begin) {
+    if (d.payload_offset != 0 || d.payload_size != 0 || d.payload_checksum != 0) {
+      return err.fail(IMP_ERROR_CORRUPT,
+                      "%s: depth record [offset 0x%llx, %llu B, checksum 0x%016llx] is not zero "
+                      "below depth_level_begin %u",
+                      at.where, ull(d.payload_offset), ull(d.payload_size), ull(d.payload_checksum),
+                      h.depth_level_begin);
+    }
+    return IMP_OK;
+  }
+  const pcso_level_record r = depth_level_record(lr, d);
+  if (imp_result res = validate_payload(h, at.where, "depth ", r, err); res != IMP_OK) return res;
+  char where[80];
+  std::snprintf(where, sizeof where, "%s (depth)", at.where);
+  LevelPlace depth_at = at;
+  std::memcpy(depth_at.where, where, sizeof depth_at.where);
+  depth_at.where[sizeof depth_at.where - 1] = '\0';
+  if (imp_result res = check_payload_order(depth_at, r, totals.payload_end, err); res != IMP_OK)
+    return res;
+  if (r.encoding == PCSO_ENCODING_BC4) {
+    if (imp_result res = validate_bc4_map(a.bytes + r.payload_offset, where, r, err); res != IMP_OK)
+      return res;
+  }
+  totals.payload += r.payload_size;  // as the coverage's: no overflow
+  if (totals.payload > h.file_size - h.payload_offset) {
+    return err.fail(IMP_ERROR_CORRUPT,
+                    "%s: payloads so far total %llu B, more than the %llu B of the payload area",
+                    where, ull(totals.payload), ull(h.file_size - h.payload_offset));
+  }
+  unpack_level(a, r, a.depth_levels[at.index]);
   return IMP_OK;
 }
 
@@ -970,6 +1078,9 @@ imp_result unpack_levels(uint32_t n, uint32_t p, const OpenLimits& lim, LevelTot
     }
     unpack_level(a, lr, a.levels[at.index]);
     a.encoding = at.index == 0 || a.encoding == lr.encoding ? lr.encoding : 0u;
+    if (has_depth(h)) {
+      if (imp_result r = unpack_depth(at, lr, totals, a, err); r != IMP_OK) return r;
+    }
   }
   return IMP_OK;
 }
@@ -986,12 +1097,13 @@ imp_result unpack_nodes(const OpenLimits& lim, imp_asset& a, ErrorSink& err) {
     unpack_node(nr, n, P, a.nodes[n]);
     const uint32_t count = nr.level_end - nr.level_begin;
     for (uint32_t p = 0; p < P; ++p) {
-      float area = 0.0f;
-      if (imp_result r = node_covered_area(a, n, p, area, err); r != IMP_OK) return r;
+      float area = 0.0f, depth_range = 0.0f;
+      if (imp_result r = node_covered_area(a, n, p, area, depth_range, err); r != IMP_OK) return r;
       const uint32_t index = n * P + p;
       unpack_plane(a.plane_records[p], area, index, nr.first_level_record + uint64_t(p) * count, a);
       if (imp_result r = unpack_levels(n, p, lim, totals, a, err); r != IMP_OK) return r;
       finish_plane(index, count, a);
+      finish_plane_depth(a.nodes[n], depth_range, index, a);
     }
   }
   return IMP_OK;
@@ -1075,6 +1187,10 @@ imp_result validate_and_unpack(imp_asset& a, const OpenLimits& lim, ErrorSink& e
   if (imp_result r = unpack_node_records(a, tables.level_records, err); r != IMP_OK) return r;
   a.level_records.resize(tables.level_records);
   a.levels.resize(tables.level_records);
+  if (has_depth(h)) {
+    a.depth_records.resize(tables.level_records);
+    a.depth_levels.resize(tables.level_records);
+  }
   if (imp_result r = unpack_nodes(lim, a, err); r != IMP_OK) return r;
 
   build_candidate_table(a);
@@ -1098,6 +1214,10 @@ imp_result verify_padding(const imp_asset& a, ErrorSink& err) {
     const pcso_level_record& r = record.base;
     covered.emplace_back(r.payload_offset, r.payload_offset + r.payload_size);
   }
+  for (const pcso_depth_record& d : a.depth_records) {
+    if (d.payload_size != 0)
+      covered.emplace_back(d.payload_offset, d.payload_offset + d.payload_size);
+  }
   std::sort(covered.begin(), covered.end());
   uint64_t at = a.header.records_size;
   auto check_gap = [&](uint64_t begin, uint64_t end) {
@@ -1120,32 +1240,45 @@ imp_result verify_padding(const imp_asset& a, ErrorSink& err) {
   return at < a.size ? check_gap(at, a.size) : IMP_OK;
 }
 
+// One payload (a level's coverage, or its depth channel: `what` "" or "depth "): its checksum,
+// and half and float texels in [0, 1].
+imp_result verify_payload(const pcso_level_record& r, const detail::Level& level, const char* where,
+                          const char* what, ErrorSink& err) {
+  const uint64_t computed = imp_checksum64(level.texels, static_cast<size_t>(r.payload_size), 0);
+  if (computed != r.payload_checksum) {
+    return err.fail(IMP_ERROR_CHECKSUM,
+                    "%s: %spayload [offset 0x%llx, %llu B] has checksum "
+                    "0x%016llx, the record says 0x%016llx",
+                    where, what, ull(r.payload_offset), ull(r.payload_size), ull(computed),
+                    ull(r.payload_checksum));
+  }
+  if (r.encoding == PCSO_ENCODING_HALF || r.encoding == PCSO_ENCODING_FLOAT) {
+    const uint64_t texels = uint64_t(r.width) * r.height;
+    for (uint64_t i = 0; i < texels; ++i) {
+      const float value = decode_texel_any(r.encoding, level.texels, i);
+      if (!(value >= 0.0f && value <= 1.0f)) {
+        return err.fail(IMP_ERROR_CORRUPT, "%s: %stexel (%llu, %llu) = %g is outside [0, 1]", where,
+                        what, ull(i % r.width), ull(i / r.width), double(value));
+      }
+    }
+  }
+  return IMP_OK;
+}
+
 }  // namespace
 
 imp_result verify_payloads(const imp_asset& a, ErrorSink& err) {
   for (size_t index = 0; index < a.level_records.size(); ++index) {
     const pcso_level_record& r = a.level_records[index].base;
-    const detail::Level& level = a.levels[index];
     char where[64];
     name_level(a, a.level_records[index].node, r.plane, r.level, where);
-    const uint64_t computed = imp_checksum64(level.texels, static_cast<size_t>(r.payload_size), 0);
-    if (computed != r.payload_checksum) {
-      return err.fail(IMP_ERROR_CHECKSUM,
-                      "%s: payload [offset 0x%llx, %llu B] has checksum "
-                      "0x%016llx, the record says 0x%016llx",
-                      where, ull(r.payload_offset), ull(r.payload_size), ull(computed),
-                      ull(r.payload_checksum));
-    }
-    if (r.encoding == PCSO_ENCODING_HALF || r.encoding == PCSO_ENCODING_FLOAT) {
-      const uint64_t texels = uint64_t(r.width) * r.height;
-      for (uint64_t i = 0; i < texels; ++i) {
-        const float value = decode_texel_any(r.encoding, level.texels, i);
-        if (!(value >= 0.0f && value <= 1.0f)) {
-          return err.fail(IMP_ERROR_CORRUPT, "%s: texel (%llu, %llu) = %g is outside [0, 1]", where,
-                          ull(i % r.width), ull(i / r.width), double(value));
-        }
-      }
-    }
+    if (imp_result res = verify_payload(r, a.levels[index], where, "", err); res != IMP_OK)
+      return res;
+    if (a.depth_records.empty() || a.depth_records[index].payload_size == 0) continue;
+    const pcso_level_record d = depth_level_record(r, a.depth_records[index]);
+    if (imp_result res = verify_payload(d, a.depth_levels[index], where, "depth ", err);
+        res != IMP_OK)
+      return res;
   }
   return verify_padding(a, err);
 }

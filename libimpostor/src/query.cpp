@@ -133,29 +133,83 @@ PCSO_INTERNAL_ALWAYS_INLINE void for_each_candidate(const Plane* planes, const P
 // products at once. False when t is outside [t0, t1] (the plane contributes nothing).
 // Both paths evaluate the formulas in the same order (that of the scalar code before the SSE
 // one), so they give the same bits.
-inline bool hit_plane(const ShaftFrame& f, const Plane& plane, float dn, const imp_shaft& s,
-                      float& t, PlanePoint& p) {
+// The plane coordinates of the centre line's point at t.
+inline PlanePoint plane_point(const ShaftFrame& f, const Plane& plane, float t) {
 #if defined(__SSE2__)
-  const float on =
-      plane.frame[0][0] * f.ocx + plane.frame[1][0] * f.ocy + plane.frame[2][0] * f.ocz;
-  t = -on / dn;
-  if (!(t >= s.t0 && t <= s.t1)) return false;
   const __m128 c0 = _mm_load_ps(plane.frame[0]), c1 = _mm_load_ps(plane.frame[1]),
                c2 = _mm_load_ps(plane.frame[2]);
   const __m128 x = _mm_add_ps(f.oc, _mm_mul_ps(_mm_set1_ps(t), f.d));
-  p = _mm_add_ps(_mm_add_ps(_mm_mul_ps(c0, _mm_shuffle_ps(x, x, _MM_SHUFFLE(0, 0, 0, 0))),
-                            _mm_mul_ps(c1, _mm_shuffle_ps(x, x, _MM_SHUFFLE(1, 1, 1, 1)))),
-                 _mm_mul_ps(c2, _mm_shuffle_ps(x, x, _MM_SHUFFLE(2, 2, 2, 2))));  // (., u, v, 0)
+  return _mm_add_ps(_mm_add_ps(_mm_mul_ps(c0, _mm_shuffle_ps(x, x, _MM_SHUFFLE(0, 0, 0, 0))),
+                               _mm_mul_ps(c1, _mm_shuffle_ps(x, x, _MM_SHUFFLE(1, 1, 1, 1)))),
+                    _mm_mul_ps(c2, _mm_shuffle_ps(x, x, _MM_SHUFFLE(2, 2, 2, 2))));  // (., u, v, 0)
 #else
+  const float x[3] = {f.ocx + t * f.d[0], f.ocy + t * f.d[1], f.ocz + t * f.d[2]};
+  PlanePoint p;
+  p.u = x[0] * plane.frame[0][1] + x[1] * plane.frame[1][1] + x[2] * plane.frame[2][1];
+  p.v = x[0] * plane.frame[0][2] + x[1] * plane.frame[1][2] + x[2] * plane.frame[2][2];
+  return p;
+#endif
+}
+
+inline bool hit_plane(const ShaftFrame& f, const Plane& plane, float dn, const imp_shaft& s,
+                      float& t, PlanePoint& p) {
   const float on =
       plane.frame[0][0] * f.ocx + plane.frame[1][0] * f.ocy + plane.frame[2][0] * f.ocz;
   t = -on / dn;
   if (!(t >= s.t0 && t <= s.t1)) return false;
-  const float x[3] = {f.ocx + t * f.d[0], f.ocy + t * f.d[1], f.ocz + t * f.d[2]};
-  p.u = x[0] * plane.frame[0][1] + x[1] * plane.frame[1][1] + x[2] * plane.frame[2][1];
-  p.v = x[0] * plane.frame[0][2] + x[1] * plane.frame[1][2] + x[2] * plane.frame[2][2];
-#endif
+  p = plane_point(f, plane, t);
   return true;
+}
+
+// The depth channel's mean occluder depth along the normal at p, from levels[l] and, with
+// weight blend > 0, levels[l + 1]: the premultiplied depth d and the coverage c, each blended,
+// give z = h (2 d - c) / c (SPEC.md), the coverage-weighted mean of the texels' depths;
+// below kDepthMinCoverage the divisor stays there, so z falls to 0 (no move) continuously
+// where nothing is covered. Within [-h, h] (quantisation may leave d a little above c).
+constexpr float kDepthMinCoverage = 1.0f / 256.0f;
+
+template <uint32_t Encoding>
+inline float depth_at(const Plane& plane, uint32_t l, float blend, PlanePoint p) {
+  float d = lookup<Encoding>(plane.depth[l], p);
+  float c = lookup<Encoding>(plane.levels[l], p);
+  if (blend > 0.0f) {
+    d += blend * (lookup<Encoding>(plane.depth[l + 1], p) - d);
+    c += blend * (lookup<Encoding>(plane.levels[l + 1], p) - c);
+  }
+  const float h = plane.depth_range;
+  const float z = h * (d + d - c) / (c > kDepthMinCoverage ? c : kDepthMinCoverage);
+  return z > -h ? (z < h ? z : h) : -h;
+}
+
+// The parallax step of a file with depth: from the plane crossing (t, p), move along the
+// centre line to where it meets the occluders at the texel's mean depth z (t + z / dn),
+// twice. The first read is coarse: between the two depth levels whose blur radii bracket the
+// plane's largest parallax (half the node's diagonal times the tangent of the angle between
+// the centre line and the normal), so that it finds an occluder the crossing point misses
+// and moves continuously with the direction; the second at the finest depth level. t stays
+// in [t0, t1].
+template <uint32_t Encoding>
+PCSO_INTERNAL_NOINLINE void depth_step(const Node& n, const imp_shaft& s, const ShaftFrame& f,
+                                       const Plane& plane, float dn, float& t, PlanePoint& p) {
+  const uint32_t top = n.level_end - n.level_begin - 1, first = plane.depth_first;
+  const Level* levels = plane.levels;
+  const float sine2 = 1.0f - dn * dn;
+  const float parallax =
+      0.5f * n.diagonal * (sine2 > 0.0f ? std::sqrt(sine2) : 0.0f) / std::fabs(dn);
+  uint32_t l = first;
+  while (l < top && levels[l + 1].radius <= parallax) ++l;
+  const float r_lo = levels[l].radius;
+  const float blend =
+      l < top && parallax > r_lo ? (parallax - r_lo) / (levels[l + 1].radius - r_lo) : 0.0f;
+  const float t_plane = t;
+  for (int step = 0; step < 2; ++step) {
+    const float z = step == 0 ? depth_at<Encoding>(plane, l, blend, p)
+                              : depth_at<Encoding>(plane, first, 0.0f, p);
+    float moved = t_plane + z / dn;
+    moved = moved > s.t0 ? moved : s.t0;  // (NaN to t0)
+    t = moved < s.t1 ? moved : s.t1;
+    p = plane_point(f, plane, t);
+  }
 }
 
 // A shaft wider than the pyramid. The top level alone would stop the value at a blur of R_top
@@ -192,6 +246,7 @@ PCSO_INTERNAL_ALWAYS_INLINE void plane_coverage(const Node& n, const QueryParams
   PlanePoint p;
   // (A centre line parallel to the plane contributes nothing.)
   if (std::fabs(dn) < 1e-8f || !hit_plane(f, plane, dn, s, t, p)) return sink.value(0.0f);
+  if (plane.depth != nullptr) depth_step<Encoding>(n, s, f, plane, dn, t, p);
   const Level* levels = plane.levels;
   if constexpr (kRay) return sink.one(levels[0], p);
   const float width = selecting_width(q, s, t);
@@ -677,8 +732,12 @@ template <uint32_t Encoding>
 void batch_as(const imp_asset& a, const QueryParams& q, const imp_shaft* shafts, size_t count,
               float* visibility, uint32_t* flags) {
 #if defined(__SSE2__)
+  // The candidate kernels in lanes find each pair's texels at the plane crossing: a file with
+  // depth moves that point first (depth_step), so its candidates go through plane_coverage
+  // below (the shafts' first step still in lanes).
   if constexpr (Encoding != 0) {
-    if (q.simd != IMP_SIMD_SCALAR && pipeline_fits(a, q) && candidate_lanes_fit(a))
+    if (q.simd != IMP_SIMD_SCALAR && pipeline_fits(a, q) && candidate_lanes_fit(a) &&
+        a.depth_levels.empty())
       return batch_lanes<Encoding>(a, q, shafts, count, visibility, flags);
   }
 #endif

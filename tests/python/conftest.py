@@ -47,9 +47,11 @@ def mesh():
 
 @pytest.fixture(scope="session")
 def asset_path(tmp_path_factory, mesh):
-    """A unorm8 bake: levels are decoded copies."""
+    """A unorm8 bake without the depth channel (which the EXR view does not hold): levels
+    are decoded copies."""
     path = tmp_path_factory.mktemp("assets") / "boxes.pcso"
-    pcso.bake_mesh(mesh[0], mesh[1], str(path), source_name="boxes", encoding="unorm8", **SMALL)
+    pcso.bake_mesh(mesh[0], mesh[1], str(path), source_name="boxes", encoding="unorm8",
+                   depth=False, **SMALL)
     return str(path)
 
 

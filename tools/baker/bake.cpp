@@ -199,11 +199,14 @@ BakedImpostor bake_nodes(const LoadedMesh& loaded, const BakeSettings& settings)
         bp.levels[l - node.level_begin] = blur_level(l0, l, settings.sigma_scale);
       });
       if (!settings.depth) return;
+      // Only the levels the file's depth channel holds (the others stay empty).
       bp.depth.resize(count);
-      tbb::parallel_for(node.level_begin, jobs[n].levels, [&](uint32_t l) {
+      const uint32_t first = std::max<uint32_t>(node.level_begin, PCSO_DEPTH_LEVEL_BEGIN);
+      tbb::parallel_for(std::min(first, jobs[n].levels), jobs[n].levels, [&](uint32_t l) {
         bp.depth[l - node.level_begin] = depth_level(
             jobs[n].depth0[p], bp.levels[l - node.level_begin].image, l, settings.sigma_scale);
       });
+      jobs[n].depth0[p] = CoverageImage{};  // done with it
     });
   };
   if (settings.threads > 0) {

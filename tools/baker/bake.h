@@ -26,9 +26,9 @@ struct BakeSettings {
   uint32_t leaf_triangles = 0;
   uint32_t max_depth = 16;
   float cutover_fraction = 0.25f;
-  // Also the mean occluder depth per texel and level (BakedPlane::depth), for bake_nodes'
-  // callers that sample with depth (the evaluation's depth-aware prototype).
-  bool depth = false;
+  // Also the mean occluder depth per texel and level (BakedPlane::depth): the file's depth
+  // channel (format 2.2; `pcso bake --no-depth` leaves it out and writes 2.1).
+  bool depth = true;
   uint32_t format_major = PCSO_VERSION_MAJOR;  // 2: the node tree; 1: for 1.0 readers
   LoadLimits load_limits;  // what bake_file's mesh may make the loader read (mesh_loader.h)
 };

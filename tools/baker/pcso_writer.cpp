@@ -1,6 +1,7 @@
 #include "pcso_writer.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <stdexcept>
 #include <string>
@@ -58,6 +59,55 @@ uint32_t check_nodes(const BakedImpostor& imp) {
   }
   if (level_count > 0xFFFFFFFFu) refuse("level count overflows 32 bits");
   return static_cast<uint32_t>(level_count);
+}
+
+// Does the impostor carry a depth channel (BakedPlane::depth on every plane of every node, one
+// image per level)? Refuses a partial one.
+bool check_depth(const BakedImpostor& imp) {
+  bool any = false, all = true;
+  for (const BakedNode& node : imp.nodes) {
+    for (const BakedPlane& plane : node.planes) {
+      const bool has = !plane.depth.empty();
+      any = any || has;
+      all = all && has;
+      if (has && plane.depth.size() != plane.levels.size()) {
+        refuse("a plane's depth channel has " + std::to_string(plane.depth.size()) +
+               " levels, its coverage " + std::to_string(plane.levels.size()));
+      }
+      for (size_t k = 0; has && k < plane.depth.size(); ++k) {
+        const CoverageImage &d = plane.depth[k], &c = plane.levels[k].image;
+        if (node.level_begin + k < PCSO_DEPTH_LEVEL_BEGIN) continue;  // not written
+        if (d.width != c.width || d.height != c.height || d.texels.size() != c.texels.size()) {
+          refuse("a depth level's grid differs from its coverage's");
+        }
+      }
+    }
+  }
+  if (any && !all) refuse("some planes have a depth channel and others not");
+  return any;
+}
+
+// The depth channel's scale of a plane of a node: half the node box's extent along the normal,
+// so that depths from the node's centre lie in [-h, h]; rounded to the float the file holds.
+float depth_range(const BakedNode& node, const PlaneFrame& frame) {
+  const Vec3 e = node.bbox_max - node.bbox_min;
+  const Vec3 n = frame.normal;
+  return static_cast<float>(0.5 *
+                            (std::fabs(n.x) * e.x + std::fabs(n.y) * e.y + std::fabs(n.z) * e.z));
+}
+
+// The texels of a depth payload (SPEC.md, "Depth"): coverage c and mean depth z (0 where
+// nothing is covered) to c (1 + z / h) / 2, in [0, c].
+std::vector<float> depth_texels(const CoverageImage& coverage, const CoverageImage& depth,
+                                float h) {
+  std::vector<float> out(coverage.texels.size());
+  for (size_t i = 0; i < out.size(); ++i) {
+    const double c = std::clamp(static_cast<double>(coverage.texels[i]), 0.0, 1.0);
+    const double z =
+        h > 0.0f ? std::clamp(depth.texels[i] / static_cast<double>(h), -1.0, 1.0) : 0.0;
+    out[i] = static_cast<float>(c * 0.5 * (1.0 + z));
+  }
+  return out;
 }
 
 // What format 1.0 cannot hold.
@@ -120,6 +170,8 @@ std::vector<uint8_t> serialize_pcso(const BakedImpostor& imp, uint32_t format_ma
   const uint32_t level_count = check_nodes(imp);
   if (format_major == 1) check_fits_version_1(imp);
   const bool v2 = format_major == 2;
+  // 1.0 holds no depth: a depth channel is written in 2.2 only (and dropped for format 1).
+  const bool depth = check_depth(imp) && v2;
   const BakedNode& root = imp.nodes[0];
   const uint32_t node_count = static_cast<uint32_t>(imp.nodes.size());
   const uint32_t plane_count = static_cast<uint32_t>(root.planes.size());
@@ -134,7 +186,9 @@ std::vector<uint8_t> serialize_pcso(const BakedImpostor& imp, uint32_t format_ma
   pcso_file_header header{};
   std::memcpy(header.magic, PCSO_MAGIC, PCSO_MAGIC_SIZE);
   header.version_major = static_cast<uint16_t>(format_major);
-  header.version_minor = v2 ? PCSO_VERSION_2_MINOR : PCSO_VERSION_1_MINOR;
+  header.version_minor = !v2     ? PCSO_VERSION_1_MINOR
+                         : depth ? PCSO_VERSION_2_MINOR
+                                 : PCSO_VERSION_2_MINOR_NO_DEPTH;
   header.header_size = sizeof(pcso_file_header);
   header.plane_count = plane_count;
   header.level_count = level_count;
@@ -156,6 +210,14 @@ std::vector<uint8_t> serialize_pcso(const BakedImpostor& imp, uint32_t format_ma
     header.records_size = header.node_planes_offset +
                           uint64_t(node_count) * plane_count * sizeof(pcso_node_plane_record);
   }
+  if (depth) {
+    header.flags = PCSO_FLAG_DEPTH;
+    header.depth_record_size = sizeof(pcso_depth_record);
+    header.depth_level_begin = std::min<uint32_t>(PCSO_DEPTH_LEVEL_BEGIN, level_count);
+    static_assert(PCSO_DEPTH_LEVEL_BEGIN >= 1, "depth from a blurred level");
+    header.depth_records_offset = header.records_size;
+    header.records_size += level_record_count * sizeof(pcso_depth_record);
+  }
   header.payload_offset = align_up(header.records_size, alignment);
   put_vec(header.bbox_min, root.bbox_min);
   put_vec(header.bbox_max, root.bbox_max);
@@ -175,6 +237,7 @@ std::vector<uint8_t> serialize_pcso(const BakedImpostor& imp, uint32_t format_ma
   std::vector<pcso_level_record> levels(level_record_count);  // 1.0 fields; node by position
   std::vector<pcso_node_record> nodes(node_count);
   std::vector<pcso_node_plane_record> node_planes(size_t(node_count) * plane_count);
+  std::vector<pcso_depth_record> depth_records(depth ? level_record_count : 0);
   std::vector<uint8_t> payload;  // everything from payload_offset on
   uint64_t record = 0;
   for (uint32_t n = 0; n < node_count; ++n) {
@@ -182,17 +245,31 @@ std::vector<uint8_t> serialize_pcso(const BakedImpostor& imp, uint32_t format_ma
     fill_node_record(node, record, nodes[n]);
     for (uint32_t p = 0; p < plane_count; ++p) {
       const BakedPlane& bp = node.planes[p];
-      node_planes[size_t(n) * plane_count + p].covered_area = static_cast<float>(bp.covered_area);
+      pcso_node_plane_record& np = node_planes[size_t(n) * plane_count + p];
+      np.covered_area = static_cast<float>(bp.covered_area);
+      if (depth) np.depth_range = depth_range(node, bp.frame);
+      // Appends one payload on the alignment; its offset, size and checksum.
+      auto put_payload = [&](const std::vector<float>& texels, const CoverageImage& grid,
+                             uint32_t encoding, uint64_t& offset, uint64_t& size,
+                             uint64_t& checksum) {
+        payload.resize(align_up(payload.size(), alignment), 0);
+        const size_t start = payload.size();
+        encode_level(texels, grid.width, grid.height, encoding, &payload);
+        offset = header.payload_offset + start;
+        size = payload.size() - start;
+        checksum = imp_checksum64(payload.data() + start, size, 0);
+      };
       for (uint32_t k = 0; k < bp.levels.size(); ++k, ++record) {
         pcso_level_record& lr = levels[record];
         fill_level_record(bp.levels[k], p, node.level_begin + k, bp.encodings[k], lr);
-        payload.resize(align_up(payload.size(), alignment), 0);
-        const size_t start = payload.size();
         const CoverageImage& image = bp.levels[k].image;
-        encode_level(image.texels, image.width, image.height, lr.encoding, &payload);
-        lr.payload_offset = header.payload_offset + start;
-        lr.payload_size = payload.size() - start;
-        lr.payload_checksum = imp_checksum64(payload.data() + start, lr.payload_size, 0);
+        put_payload(image.texels, image, lr.encoding, lr.payload_offset, lr.payload_size,
+                    lr.payload_checksum);
+        if (depth && node.level_begin + k >= header.depth_level_begin) {
+          pcso_depth_record& d = depth_records[record];
+          put_payload(depth_texels(image, bp.depth[k], np.depth_range), image, lr.encoding,
+                      d.payload_offset, d.payload_size, d.payload_checksum);
+        }
       }
     }
   }
@@ -214,6 +291,7 @@ std::vector<uint8_t> serialize_pcso(const BakedImpostor& imp, uint32_t format_ma
     put_records(file, header.nodes_offset, nodes);
     put_records(file, header.node_planes_offset, node_planes);
   }
+  if (depth) put_records(file, header.depth_records_offset, depth_records);
   std::memcpy(file.data() + header.bake_info_offset, &imp.bake_info, sizeof(pcso_bake_info));
   std::memcpy(file.data() + header.payload_offset, payload.data(), payload.size());
   header.records_checksum = 0;

@@ -16,8 +16,9 @@ struct BakedPlane {
   std::vector<PyramidLevel> levels;  // level 0 first; every plane has the same count
   std::vector<uint32_t> encodings;   // one PCSO_ENCODING_* per level
   // With BakeSettings::depth, per level (as `levels`): the coverage-weighted mean depth of the
-  // occluders along the normal, length units from the node's centre. In memory only: the
-  // file does not hold it (serialize_pcso ignores it).
+  // occluders along the normal, length units from the node's centre (0 where nothing is
+  // covered), computed and written (the file's depth channel, format 2.2) from level
+  // PCSO_DEPTH_LEVEL_BEGIN up; the images of finer levels are empty. Empty: no depth.
   std::vector<CoverageImage> depth;
 };
 
@@ -40,11 +41,12 @@ struct BakedImpostor {
   std::vector<BakedNode> nodes;  // node 0 first; the file header's bbox and centre are its
 };
 
-// The complete file image, checksums included, in format 1.0 or 2.1: `format_major` 2 (the
-// default) writes the node table in 2.1's packing; 1 writes the one-impostor layout and refuses,
-// with std::invalid_argument saying why, what 1.0 cannot hold (several nodes, a root that does not
-// store level 0, an encoding newer than 1.0's). Inconsistent input (planes or level counts that
-// differ between planes, children outside the table) is refused the same way.
+// The complete file image, checksums included, in format 1.0, 2.1 or 2.2: `format_major` 2 (the
+// default) writes the node table in 2.1's packing, as 2.2 with its depth channel when the planes
+// have one (BakedPlane::depth; format 1 leaves depth out); 1 writes the one-impostor layout and
+// refuses, with std::invalid_argument saying why, what 1.0 cannot hold (several nodes, a root that
+// does not store level 0, an encoding newer than 1.0's). Inconsistent input (planes or level counts
+// that differ between planes, children outside the table) is refused the same way.
 std::vector<uint8_t> serialize_pcso(const BakedImpostor& impostor,
                                     uint32_t format_major = PCSO_VERSION_MAJOR);
 

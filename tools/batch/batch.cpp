@@ -127,7 +127,8 @@ AssetResult process_asset(const BatchAsset& asset, const BatchOptions& options) 
     r.reason = why;
     r.triangles = mesh->mesh.triangles.size();
     r.bytes = bytes.size();
-    r.format = version_text(settings.format_major, newest_minor(settings.format_major));
+    r.format =
+        version_text(settings.format_major, newest_minor(settings.format_major, settings.depth));
     r.encoding = encoding_name(settings.encoding);
   } catch (const std::bad_alloc&) {
     r.status = AssetStatus::kFailed;

@@ -31,8 +31,9 @@ void compare(std::string& out, const char* name, T was, T now) {
 
 }  // namespace
 
-uint32_t newest_minor(uint32_t major) {
-  return major == 1 ? PCSO_VERSION_1_MINOR : PCSO_VERSION_2_MINOR;
+uint32_t newest_minor(uint32_t major, bool depth) {
+  if (major == 1) return PCSO_VERSION_1_MINOR;
+  return depth ? PCSO_VERSION_2_MINOR : PCSO_VERSION_2_MINOR_NO_DEPTH;
 }
 
 std::string version_text(uint32_t major, uint32_t minor) {
@@ -79,7 +80,7 @@ bool read_output_record(const std::string& path, bool verify_payloads, OutputRec
 
 std::string stale_reason(const OutputRecord& record, const BakeSettings& settings, bool upgrade) {
   const uint32_t major = settings.format_major;
-  const uint32_t minor = newest_minor(major);
+  const uint32_t minor = newest_minor(major, settings.depth);
   const bool older = record.version_major < major ||
                      (record.version_major == major && record.version_minor < minor);
   if ((record.version_major != major || record.version_minor != minor) && !(older && !upgrade)) {

@@ -11,8 +11,9 @@
 
 namespace pcso::batch {
 
-// The newest minor version of format `major` (the one the baker writes), and "M.m".
-uint32_t newest_minor(uint32_t major);
+// The minor version of format `major` the baker writes (2.2 with depth, 2.1 without), and
+// "M.m".
+uint32_t newest_minor(uint32_t major, bool depth);
 std::string version_text(uint32_t major, uint32_t minor);
 
 // What an existing output says about how it was made.

@@ -7,7 +7,6 @@ add_library(pcso_eval STATIC
   metrics.cpp
   chart.cpp
   evaluation.cpp
-  depth_prototype.cpp
   report.cpp
   config_search.cpp)
 target_include_directories(pcso_eval PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

@@ -197,6 +197,16 @@ ExrExportReport export_exr(const imp_asset* asset, const std::string& exr_path,
   const std::vector<PartSpec> parts = list_parts(asset, info, nodes);
   const uint32_t part_count = static_cast<uint32_t>(parts.size());
   const bool v2 = info.version_major >= 2;
+  // The EXR view holds coverage only: a file with a depth channel (format 2.2) would come back
+  // from import-exr without it, so it is refused rather than exported in part.
+  for (const PartSpec& part : parts) {
+    imp_depth_info depth;
+    if (imp_node_get_depth(asset, part.node, part.plane, part.level, &depth) == IMP_OK) {
+      throw ExrError(exr_path +
+                     ": the asset has a depth channel (format 2.2), which the EXR view does not "
+                     "hold; bake it with --no-depth to export it");
+    }
+  }
 
   // The display window is shared by every part of a multi-part file: the smallest box that
   // holds every level.

@@ -18,7 +18,6 @@
 #include "chart.h"
 #include "commands.h"
 #include "config_search.h"
-#include "depth_prototype.h"
 #include "evaluation.h"
 #include "ground_truth.h"
 #include "impostor/impostor.hpp"
@@ -52,7 +51,7 @@ struct EvalCliOptions {
   double target_error = 0, max_cone_angle = 0;
   std::string write_impostor;
   bool quiet = false;
-  bool depth_prototype = false;
+  bool compare_depth = false;
 };
 
 using clock_type = std::chrono::steady_clock;
@@ -313,65 +312,38 @@ void write_reliability(const EvalCliOptions& o, const LoadedMesh& mesh,
   }
 }
 
-// --depth-prototype: the tested bake again with float texels and depth (BakedImpostor in
-// memory), its queries answered by libimpostor and by the depth-aware sampling prototype's
-// variants; one markdown table per regime and kind, beside the impostor under test.
-void run_depth_prototype(const EvalCliOptions& o, const LoadedMesh& mesh, const GroundTruthSet& set,
-                         const std::vector<Row>& tested_rows, nlohmann::json& summary) {
-  BakeSettings s = o.bake;
-  s.threads = o.threads;
-  s.encoding = PCSO_ENCODING_FLOAT;
-  s.depth = true;
-  const auto t = clock_type::now();
-  const BakedImpostor baked = bake_nodes(mesh, s);
-  const std::vector<uint8_t> bytes = serialize_pcso(baked);
-  progress(o, "depth prototype: baked with depth in " + std::to_string(seconds_since(t)) + " s");
-  const impostor::Asset asset = impostor::Asset::open_memory(bytes.data(), bytes.size());
+// --compare-depth: the tested bake's settings baked twice, without and with the depth channel
+// (format 2.1 and 2.2), both answered by libimpostor on the same queries; one table of RMSE and
+// bias per regime and kind beside the impostor under test, and what the depth costs in bytes.
+void run_depth_comparison(const EvalCliOptions& o, const LoadedMesh& mesh,
+                          const GroundTruthSet& set, const EvalOptions& eo,
+                          const std::vector<Row>& tested_rows, nlohmann::json& summary) {
   std::vector<std::string> names = {"impostor"};
   std::vector<std::vector<Row>> rows = {tested_rows};
   nlohmann::json js;
-  for (const DepthSampling& v : depth_sampling_variants()) {
-    const ImpostorResult r = evaluate_depth_sampling(baked, asset.get(), v, set);
-    if (!v.depth) {
-      // The prototype without depth is libimpostor on the same float bake.
-      double worst = 0;
-      imp_shaft sh;
-      for (size_t i = 0; i < set.queries.size(); ++i) {
-        float vis = 0;
-        make_shaft(set.queries[i].shaft, &sh);
-        imp_asset_query(asset.get(), nullptr, &sh, &vis, nullptr);
-        worst = std::max(worst, std::fabs(double(vis) - r.visibility[i]));
-      }
-      std::printf(
-          "\ndepth prototype without depth against libimpostor (float texels): "
-          "largest difference %.2g\n",
-          worst);
-      js["largest_difference_without_depth"] = worst;
-    }
-    names.push_back(v.name);
+  uint64_t bytes[2] = {0, 0};
+  for (const bool depth : {false, true}) {
+    BakeSettings s = o.bake;
+    s.threads = o.threads;
+    s.depth = depth;
+    const auto t = clock_type::now();
+    const std::vector<uint8_t> file = bake_impostor(mesh, s);
+    const std::string name = depth ? "depth" : "no depth";
+    progress(o, "compare depth: baked " + name + " in " + std::to_string(seconds_since(t)) + " s");
+    const impostor::Asset asset = impostor::Asset::open_memory(file.data(), file.size());
+    const ImpostorResult r = evaluate_impostor(asset.get(), o.query, set, eo);
+    bytes[depth] = file.size();
+    names.push_back(name);
     rows.push_back(summarize(set, r));
-    for (const Row& row : rows.back()) js[v.name].push_back(row_json(row));
+    for (const Row& row : rows.back()) js[name].push_back(row_json(row));
   }
-  // What storing depth would cost: texels of every level, of level 2, and of levels >= 2 (the
-  // variants that read no finer level).
-  uint64_t all = 0, level2 = 0, from2 = 0;
-  for (const BakedPlane& p : baked.nodes[0].planes) {
-    for (size_t l = 0; l < p.levels.size(); ++l) {
-      const uint64_t n = uint64_t{p.levels[l].image.width} * p.levels[l].image.height;
-      all += n;
-      if (l == 2) level2 += n;
-      if (l >= 2) from2 += n;
-    }
-  }
-  std::printf(
-      "\ndepth texels, as a share of the coverage texels: level 2 %.1f %%, levels >= 2 "
-      "%.1f %%\n",
-      100.0 * double(level2) / double(all), 100.0 * double(from2) / double(all));
-  js["texels"] = {{"coverage", all}, {"level2", level2}, {"levels_from_2", from2}};
-  std::printf("\nDepth-aware sampling prototype (%s with float texels; RMSE and bias):\n\n",
-              o.impostor.empty() ? "the same bake" : "the default bake");
+  std::printf("\nfile size without depth %llu B, with depth %llu B (+%.1f %%)\n",
+              (unsigned long long)bytes[0], (unsigned long long)bytes[1],
+              100.0 * (double(bytes[1]) - double(bytes[0])) / double(bytes[0]));
+  js["bytes"] = {{"no_depth", bytes[0]}, {"depth", bytes[1]}};
+  std::printf("\nWithout and with the depth channel (RMSE and bias):\n\n");
   print_variant_table(stdout, names, rows);
-  summary["depth_prototype"] = js;
+  summary["compare_depth"] = js;
 }
 
 // --target-error: the smallest configuration reaching the target, printed, added to the
@@ -476,10 +448,10 @@ int run_eval(EvalCliOptions& o) {
     run_sweep(o, mesh, set, eo, headline, tested, out, summary);
     timing["sweep"] = seconds_since(t);
   }
-  if (o.depth_prototype) {
+  if (o.compare_depth) {
     t = clock_type::now();
-    run_depth_prototype(o, mesh, set, rows, summary);
-    timing["depth_prototype"] = seconds_since(t);
+    run_depth_comparison(o, mesh, set, eo, rows, summary);
+    timing["compare_depth"] = seconds_since(t);
   }
   if (o.target_error > 0) {
     t = clock_type::now();
@@ -517,8 +489,11 @@ void register_eval(CLI::App& app, int* status) {
                   "Rays per query of the stratified reference")
       ->capture_default_str()
       ->check(CLI::Range(4, 1 << 24));
-  cmd->add_flag("--depth-prototype", o->depth_prototype,
-                "Also score depth-aware sampling (a prototype on the in-memory bake with depth)");
+  cmd->add_flag("--compare-depth", o->compare_depth,
+                "Also bake without and with the depth channel and score both (same queries)");
+  cmd->add_flag_callback(
+      "--no-depth", [o] { o->bake.depth = false; },
+      "Bake: leave out the depth channel (format 2.1)");
   cmd->add_flag("--sweep", o->sweep,
                 "Also score a sweep of configurations and draw the RMSE/time chart");
   cmd->add_option("--sweep-set", o->sweep_set,

@@ -44,14 +44,20 @@ double covering_angle(float similarity) {
   return std::acos(std::fmin(1.0, std::fmax(0.0, double(similarity)))) * 180.0 / kPi;
 }
 
-// Payload bytes of every level node n stores.
-uint64_t node_payload_bytes(const imp_asset* asset, uint32_t n, const imp_node_info& node,
-                            uint32_t plane_count) {
-  uint64_t bytes = 0;
+// Payload bytes of every level node n stores: coverage, and depth channel (format 2.2).
+struct PayloadBytes {
+  uint64_t coverage = 0, depth = 0;
+};
+PayloadBytes node_payload_bytes(const imp_asset* asset, uint32_t n, const imp_node_info& node,
+                                uint32_t plane_count) {
+  PayloadBytes bytes;
   for (uint32_t p = 0; p < plane_count; ++p) {
     for (uint32_t l = node.level_begin; l < node.level_end; ++l) {
       imp_level_info level;
-      if (imp_node_get_level(asset, n, p, l, &level) == IMP_OK) bytes += level.payload_size;
+      if (imp_node_get_level(asset, n, p, l, &level) == IMP_OK)
+        bytes.coverage += level.payload_size;
+      imp_depth_info depth;
+      if (imp_node_get_depth(asset, n, p, l, &depth) == IMP_OK) bytes.depth += depth.payload_size;
     }
   }
   return bytes;
@@ -76,6 +82,7 @@ nlohmann::ordered_json describe_nodes(const imp_asset* asset, uint32_t plane_cou
       imp_node_get_plane(asset, n, p, &plane);
       areas.push_back(plane.covered_area);
     }
+    const PayloadBytes bytes = node_payload_bytes(asset, n, node, plane_count);
     nodes.push_back({{"node", n},
                      {"depth", depth[n]},
                      {"first_child", node.first_child},
@@ -86,7 +93,8 @@ nlohmann::ordered_json describe_nodes(const imp_asset* asset, uint32_t plane_cou
                      {"bbox_min", vec(node.bbox_min)},
                      {"bbox_max", vec(node.bbox_max)},
                      {"center", vec(node.center)},
-                     {"payload_bytes", node_payload_bytes(asset, n, node, plane_count)},
+                     {"payload_bytes", bytes.coverage + bytes.depth},
+                     {"depth_payload_bytes", bytes.depth},
                      {"covered_areas", areas}});
   }
   return nodes;
@@ -133,6 +141,8 @@ nlohmann::ordered_json describe(const imp_asset* asset, const std::string& path)
     for (uint32_t l = root.level_begin; l < root.level_end; ++l) {
       imp_level_info level;
       imp_asset_get_level(asset, p, l, &level);
+      imp_depth_info depth{};
+      const bool has_depth = imp_node_get_depth(asset, 0, p, l, &depth) == IMP_OK;
       levels.push_back({{"level", l},
                         {"width", level.width},
                         {"height", level.height},
@@ -142,7 +152,10 @@ nlohmann::ordered_json describe(const imp_asset* asset, const std::string& path)
                         {"blur_radius", level.blur_radius},
                         {"sigma", level.sigma},
                         {"bytes", level.payload_size},
-                        {"checksum", hex64(level.payload_checksum)}});
+                        {"checksum", hex64(level.payload_checksum)},
+                        {"depth_bytes", has_depth ? depth.payload_size : 0},
+                        {"depth_checksum", has_depth ? hex64(depth.payload_checksum) : ""},
+                        {"depth_range", has_depth ? depth.depth_range : 0.0f}});
     }
     planes.push_back({{"plane", p},
                       {"normal", vec(plane.normal)},
@@ -152,9 +165,13 @@ nlohmann::ordered_json describe(const imp_asset* asset, const std::string& path)
                       {"levels", levels}});
   }
   const nlohmann::ordered_json nodes = describe_nodes(asset, info.plane_count);
-  uint64_t payload_bytes = 0;
-  for (const auto& node : nodes) payload_bytes += node["payload_bytes"].get<uint64_t>();
+  uint64_t payload_bytes = 0, depth_bytes = 0;
+  for (const auto& node : nodes) {
+    payload_bytes += node["payload_bytes"].get<uint64_t>();
+    depth_bytes += node["depth_payload_bytes"].get<uint64_t>();
+  }
   j["payload_bytes"] = payload_bytes;
+  j["depth_payload_bytes"] = depth_bytes;
   j["node_count"] = nodes.size();
   j["nodes"] = nodes;
   j["planes"] = planes;
@@ -194,6 +211,13 @@ void print_text(const nlohmann::ordered_json& j) {
   std::printf("  layout     %u planes x %u levels, %zu node%s, %llu payload bytes\n",
               j["plane_count"].get<unsigned>(), j["level_count"].get<unsigned>(), j["nodes"].size(),
               j["nodes"].size() == 1 ? "" : "s", j["payload_bytes"].get<unsigned long long>());
+  const uint64_t depth = j["depth_payload_bytes"].get<uint64_t>();
+  if (depth > 0) {
+    const uint64_t coverage = j["payload_bytes"].get<uint64_t>() - depth;
+    std::printf("  depth      %llu of them the depth channel, %.1f %% of the %llu coverage bytes\n",
+                static_cast<unsigned long long>(depth), 100.0 * double(depth) / double(coverage),
+                static_cast<unsigned long long>(coverage));
+  }
   if (j["nodes"].size() > 1) {
     std::printf("  node tree  (levels stored, cut-over radius, triangles, payload bytes, box)\n");
     for (const auto& node : j["nodes"]) {
@@ -216,15 +240,18 @@ void print_text(const nlohmann::ordered_json& j) {
   for (const auto& plane : j["planes"]) {
     std::printf("plane %02u  normal %s  covered area %.6g\n", plane["plane"].get<unsigned>(),
                 v3(plane["normal"]).c_str(), f(plane["covered_area"]));
-    std::printf("  level  size         encoding  texel size   blur radius  sigma        bytes\n");
+    std::printf(
+        "  level  size         encoding  texel size   blur radius  sigma        bytes   depth "
+        "bytes\n");
     for (const auto& level : plane["levels"]) {
       char size[32];
       std::snprintf(size, sizeof size, "%ux%u", level["width"].get<unsigned>(),
                     level["height"].get<unsigned>());
       std::printf(
-          "  %-5u  %-11s  %-8s  %-11.6g  %-11.6g  %-11.6g  %llu\n", level["level"].get<unsigned>(),
-          size, level["encoding"].get<std::string>().c_str(), f(level["texel_size"]),
-          f(level["blur_radius"]), f(level["sigma"]), level["bytes"].get<unsigned long long>());
+          "  %-5u  %-11s  %-8s  %-11.6g  %-11.6g  %-11.6g  %-6llu  %llu\n",
+          level["level"].get<unsigned>(), size, level["encoding"].get<std::string>().c_str(),
+          f(level["texel_size"]), f(level["blur_radius"]), f(level["sigma"]),
+          level["bytes"].get<unsigned long long>(), level["depth_bytes"].get<unsigned long long>());
     }
   }
 }

@@ -41,6 +41,8 @@ BakeSettings bake_settings(const py::kwargs& kwargs) {
       s.sigma_scale = value.cast<float>();
     } else if (k == "threads") {
       s.threads = value.cast<int>();
+    } else if (k == "depth") {
+      s.depth = value.cast<bool>();
     } else if (k == "max_triangles") {
       s.load_limits.max_triangles = value.cast<uint64_t>();
     } else if (k == "max_mesh_bytes") {

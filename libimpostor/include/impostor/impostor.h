@@ -303,6 +303,28 @@ IMP_API imp_result imp_node_get_level(const imp_asset* asset, uint32_t node, uin
 IMP_API imp_result imp_node_level_decode_row(const imp_asset* asset, uint32_t node, uint32_t plane,
                                              uint32_t level, uint32_t row, float* out);
 
+/* The depth channel of a level (format 2.2 with depth: levels from the header's
+ * depth_level_begin up; format/SPEC.md, "Depth"). Its grid and encoding are the level's
+ * (imp_node_get_level); a texel d is c (1 + z / depth_range) / 2 for the level's coverage c and
+ * the mean occluder depth z along the normal from the node's centre. */
+typedef struct imp_depth_info {
+  float depth_range;       /* h of the node and plane: depths lie in [-h, h] */
+  uint32_t reserved;       /* 0 */
+  uint64_t payload_offset; /* in the file */
+  uint64_t payload_size;   /* by the level's encoding rules */
+  uint64_t payload_checksum;
+  const void* payload; /* the raw texels, as imp_level_info's payload */
+} imp_depth_info;
+
+/* Fills *info for the depth channel of a level of a node; IMP_ERROR_OUT_OF_RANGE for a level
+ * the node does not store or that has no depth (every level of a file without depth). */
+IMP_API imp_result imp_node_get_depth(const imp_asset* asset, uint32_t node, uint32_t plane,
+                                      uint32_t level, imp_depth_info* info);
+
+/* Decodes row `row` of a level's depth channel: its raw texel values d in [0, 1]. */
+IMP_API imp_result imp_node_depth_decode_row(const imp_asset* asset, uint32_t node, uint32_t plane,
+                                             uint32_t level, uint32_t row, float* out);
+
 /* ------------------------------------------------------------------------------------------ */
 /* Shafts                                                                                     */
 /* ------------------------------------------------------------------------------------------ */
