@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Where the bytes of .pcso files go: header, records, block maps, stored blocks, padding.
+"""Where the bytes of .pcso files go: header, records, block maps, stored blocks, depth, padding.
 
     scripts/pcso_bytes.py FILE.pcso... [--markdown]
 
@@ -8,15 +8,17 @@ Reads the files directly (format/SPEC.md's layout, any 1.x or 2.x file), no buil
 import struct
 import sys
 
-HEADER = struct.Struct("<8sHHIQQQIIIIII4Q3f3f3fIffIIQQQII")
+HEADER = struct.Struct("<8sHHIQQQIIIIII4Q3f3f3fIffIIQQQIIQII")
+DEPTH = struct.Struct("<QQQ")  # the 24 B 2.2 depth record: offset, size, checksum
+FLAG_DEPTH = 1
 LEVEL = struct.Struct("<IIIIIfffffQQQ")  # the 64 B 1.0 level record (2.0 appends the node)
 LEVEL_2_1 = struct.Struct("<IIIfffffQQQ")  # the 56 B 2.1 record: no plane, level or node
 BC4_ENCODING = 5
 GROUP_SIZE = 24
 BLOCK_SIZE = 8
 
-COLUMNS = ["file", "header", "planes", "level records", "bake info", "nodes", "records pad",
-           "block maps", "stored blocks", "texels", "payload pad"]
+COLUMNS = ["file", "header", "planes", "level records", "bake info", "nodes", "depth records",
+           "records pad", "block maps", "stored blocks", "texels", "depth payload", "payload pad"]
 
 
 def breakdown(path):
@@ -26,6 +28,8 @@ def breakdown(path):
      plane_rs, level_rs, bake_rs, planes_off, levels_off, bake_off, payload_off) = h[:17]
     node_count, node_rs, nodes_off, node_planes_off, level_record_count, node_plane_rs = (
         h[29], h[30], h[31], h[32], h[33], h[34])
+    depth = (major, minor) >= (2, 2) and (_flags & FLAG_DEPTH) != 0
+    depth_off, depth_rs = h[36], h[37]
     records = level_record_count if major >= 2 else planes * levels
     out = dict.fromkeys(COLUMNS[1:], 0)
     out["header"] = header_size
@@ -34,6 +38,8 @@ def breakdown(path):
     out["bake info"] = bake_rs
     if major >= 2:
         out["nodes"] = node_count * node_rs + node_count * planes * node_plane_rs
+    if depth:
+        out["depth records"] = records * depth_rs
     out["records pad"] = payload_off - records_size
     payload = 0
     for r in range(records):
@@ -52,6 +58,10 @@ def breakdown(path):
             out["stored blocks"] += size - groups * GROUP_SIZE
         else:
             out["texels"] += size
+        if depth:
+            d = DEPTH.unpack_from(data, depth_off + r * depth_rs)
+            out["depth payload"] += d[1]
+            payload += d[1]
     out["payload pad"] = file_size - payload_off - payload
     assert sum(out.values()) == file_size == len(data), path
     out["version"] = f"{major}.{minor}"

@@ -36,7 +36,8 @@ const std::vector<Target>& targets() {
   static const std::vector<Target> all = {
       {"pcso_reader",
        fuzz::pcso_reader,
-       {"tests/golden/pcso-v1.0-half.pcso", "tests/golden/pcso-v1.0-unorm8.pcso"}},
+       {"tests/golden/pcso-v1.0-half.pcso", "tests/golden/pcso-v1.0-unorm8.pcso",
+        "tests/golden/pcso-v2.2-tree-bc4-depth.pcso"}},
       {"mesh_obj", fuzz::mesh_obj, {"tests/golden/golden_source.obj"}},
       {"mesh_ply", fuzz::mesh_ply, {}},
       {"mesh_off", fuzz::mesh_off, {}},
