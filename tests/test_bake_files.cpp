@@ -225,6 +225,51 @@ double json_number(const std::string& json, const std::string& key) {
   return std::strtod(json.c_str() + at + key.size() + 3, nullptr);
 }
 
+// The depth channel on the command line: `pcso bake` writes it (2.2), `--no-depth` leaves it out
+// (2.1); inspect shows its bytes, verify checks its payloads.
+TEST(BakeFiles, BakeWritesDepthByDefaultInspectShowsItAndVerifyChecksIt) {
+  const fs::path dir = test::scratch_dir("depth-cli");
+  std::ofstream(dir / "box.obj") << "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0 0 1\nv 1 0 1\n"
+                                    "v 1 1 1\nv 0 1 1\nf 1 2 3 4\nf 5 8 7 6\nf 1 5 6 2\n"
+                                    "f 2 6 7 3\nf 3 7 8 4\nf 4 8 5 1\n";
+  const std::string mesh = (dir / "box.obj").string();
+  const std::string with = (dir / "with.pcso").string(), without = (dir / "without.pcso").string();
+  std::string out;
+  ASSERT_EQ(test::run_pcso_output(
+                {"bake", mesh, "-o", with, "--planes", "16", "--resolution", "16"}, &out),
+            0)
+      << out;
+  ASSERT_EQ(test::run_pcso_output(
+                {"bake", mesh, "-o", without, "--planes", "16", "--resolution", "16", "--no-depth"},
+                &out),
+            0)
+      << out;
+  EXPECT_GT(fs::file_size(with), fs::file_size(without));
+  EXPECT_EQ(test::run_pcso_output({"inspect", with}, &out), 0) << out;
+  EXPECT_NE(out.find("format 2.2"), std::string::npos) << out;
+  EXPECT_NE(out.find("of them the depth channel"), std::string::npos) << out;
+  EXPECT_EQ(test::run_pcso_output({"inspect", with, "--json"}, &out), 0) << out;
+  EXPECT_NE(out.find("\"depth_payload_bytes\":"), std::string::npos) << out;
+  EXPECT_EQ(out.find("\"depth_payload_bytes\":0,"), std::string::npos) << out;
+  EXPECT_EQ(test::run_pcso_output({"inspect", without}, &out), 0) << out;
+  EXPECT_NE(out.find("format 2.1"), std::string::npos) << out;
+  EXPECT_EQ(out.find("depth channel"), std::string::npos) << out;
+  EXPECT_EQ(test::run_pcso_output({"verify", with, without}, &out), 0) << out;
+  // A flipped byte in the last depth payload's blocks: verify names the depth payload.
+  std::vector<uint8_t> bytes = read_file(with);
+  pcso_file_header h;
+  std::memcpy(&h, bytes.data(), sizeof h);
+  ASSERT_EQ(h.flags, PCSO_FLAG_DEPTH);
+  pcso_depth_record d;
+  std::memcpy(&d, bytes.data() + h.depth_records_offset + (h.level_record_count - 1) * 24,
+              sizeof d);
+  ASSERT_GT(d.payload_size, 0u);
+  bytes[size_t(d.payload_offset + d.payload_size - 1)] ^= 0x10;  // in a stored block
+  write_file_atomic(with, bytes);
+  EXPECT_EQ(test::run_pcso_output({"verify", with}, &out), 1) << out;
+  EXPECT_NE(out.find("depth payload"), std::string::npos) << out;
+}
+
 TEST(BakeFiles, UsageErrorsExitWithTwo) {
   const fs::path dir = test::scratch_dir("usage");
   std::ofstream(dir / "tri.obj") << "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
