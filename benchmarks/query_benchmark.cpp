@@ -2,11 +2,12 @@
 // prints figures.
 //
 //   build-perf/benchmarks/pcso_query_benchmark [--mesh PATH] [--planes P] [--resolution N]
-//                                              [--no-depth] [--asset-cache DIR] [benchmark flags]
+//                                              [--depth] [--asset-cache DIR] [benchmark flags]
 //
-// Assets are baked at start-up with the real baker (the default BakeSettings unless --planes,
-// --resolution or --no-depth, format 2.1 without the depth channel, say otherwise; one bake per
-// encoding, only those the selected benchmarks use), from a generated blob or from --mesh; with
+// Assets are baked at start-up with the real baker (the default BakeSettings, format 2.1
+// without the depth channel, unless --planes, --resolution or --depth, format 2.2, say otherwise;
+// one bake per encoding, only those the selected benchmarks use), from a generated blob or from
+// --mesh; with
 // --asset-cache DIR, a bake is read from DIR when an earlier run left it there (named by mesh,
 // planes, resolution and encoding) and written there otherwise, so that runs under valgrind need
 // not bake. Every query benchmark walks a fixed, seeded set of shafts around the object, so
@@ -117,7 +118,7 @@ std::string cache_path(uint32_t encoding) {
                                     : std::filesystem::path(g_options.mesh_path).stem().string();
   return g_options.asset_cache + "/" + mesh_name + "-" + std::to_string(g_options.planes) + "x" +
          std::to_string(g_options.resolution) + "-encoding" + std::to_string(encoding) +
-         (g_options.depth ? "" : "-nodepth") + ".pcso";
+         (g_options.depth ? "-depth" : "") + ".pcso";
 }
 
 struct BakedAsset {
@@ -582,8 +583,8 @@ int main(int argc, char** argv) {
       g_options.resolution = static_cast<uint32_t>(std::strtoul(argv[++i], nullptr, 10));
     } else if (arg == "--asset-cache" && i + 1 < argc) {
       g_options.asset_cache = argv[++i];
-    } else if (arg == "--no-depth") {
-      g_options.depth = false;
+    } else if (arg == "--depth") {
+      g_options.depth = true;
     } else if (arg == "--profile" && i + 2 < argc) {
       profile = argv[++i];
       passes = std::atoi(argv[++i]);
@@ -591,7 +592,7 @@ int main(int argc, char** argv) {
       profile_out = argv[++i];
     } else {
       std::fprintf(stderr,
-                   "usage: %s [--mesh PATH] [--planes P] [--resolution N] [--no-depth] "
+                   "usage: %s [--mesh PATH] [--planes P] [--resolution N] [--depth] "
                    "[--asset-cache DIR] "
                    "[--benchmark_filter=REGEX ...]\n"
                    "       %s [--mesh PATH] [--planes P] [--resolution N] [--asset-cache DIR] "

@@ -225,9 +225,9 @@ double json_number(const std::string& json, const std::string& key) {
   return std::strtod(json.c_str() + at + key.size() + 3, nullptr);
 }
 
-// The depth channel on the command line: `pcso bake` writes it (2.2), `--no-depth` leaves it out
-// (2.1); inspect shows its bytes, verify checks its payloads.
-TEST(BakeFiles, BakeWritesDepthByDefaultInspectShowsItAndVerifyChecksIt) {
+// The depth channel on the command line: `pcso bake --depth` writes it (2.2), the default leaves
+// it out (2.1); inspect shows its bytes, verify checks its payloads.
+TEST(BakeFiles, BakeWritesDepthWhenAskedInspectShowsItAndVerifyChecksIt) {
   const fs::path dir = test::scratch_dir("depth-cli");
   std::ofstream(dir / "box.obj") << "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0 0 1\nv 1 0 1\n"
                                     "v 1 1 1\nv 0 1 1\nf 1 2 3 4\nf 5 8 7 6\nf 1 5 6 2\n"
@@ -235,13 +235,13 @@ TEST(BakeFiles, BakeWritesDepthByDefaultInspectShowsItAndVerifyChecksIt) {
   const std::string mesh = (dir / "box.obj").string();
   const std::string with = (dir / "with.pcso").string(), without = (dir / "without.pcso").string();
   std::string out;
-  ASSERT_EQ(test::run_pcso_output(
-                {"bake", mesh, "-o", with, "--planes", "16", "--resolution", "16"}, &out),
-            0)
+  ASSERT_EQ(
+      test::run_pcso_output(
+          {"bake", mesh, "-o", with, "--planes", "16", "--resolution", "16", "--depth"}, &out),
+      0)
       << out;
   ASSERT_EQ(test::run_pcso_output(
-                {"bake", mesh, "-o", without, "--planes", "16", "--resolution", "16", "--no-depth"},
-                &out),
+                {"bake", mesh, "-o", without, "--planes", "16", "--resolution", "16"}, &out),
             0)
       << out;
   EXPECT_GT(fs::file_size(with), fs::file_size(without));

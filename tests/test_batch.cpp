@@ -516,25 +516,25 @@ TEST(BatchIncremental, OlderFormatOutputsAreKeptUntilUpgraded) {
   v1.encoding = v2.encoding = PCSO_ENCODING_UNORM8;
   ASSERT_EQ(run_batch(library(in, out, v1), two_jobs()).baked, 2u);
   EXPECT_EQ(major_version_of(out / "m0.pcso"), 1);
-  // 2.2 is asked for: a 1.0 output of the same settings and mesh is still up to date.
+  // 2.1 is asked for: a 1.0 output of the same settings and mesh is still up to date.
   EXPECT_EQ(run_batch(library(in, out, v2), two_jobs()).up_to_date, 2u);
   EXPECT_EQ(major_version_of(out / "m0.pcso"), 1);
   BatchOptions upgrade = two_jobs();
   upgrade.upgrade = true;
   BatchResult r = run_batch(library(in, out, v2), upgrade);
   ASSERT_EQ(r.baked, 2u);
-  EXPECT_EQ(r.assets[0].reason, "format version 1.0 -> 2.2");
+  EXPECT_EQ(r.assets[0].reason, "format version 1.0 -> 2.1");
   EXPECT_EQ(major_version_of(out / "m0.pcso"), 2);
   EXPECT_EQ(run_batch(library(in, out, v2), upgrade).up_to_date, 2u);
-  // Asking for 1.0 again rebuilds the 2.2 outputs (a newer major is never kept).
+  // Asking for 1.0 again rebuilds the 2.1 outputs (a newer major is never kept).
   r = run_batch(library(in, out, v1), two_jobs());
   ASSERT_EQ(r.baked, 2u);
-  EXPECT_EQ(r.assets[0].reason, "format version 2.2 -> 1.0");
+  EXPECT_EQ(r.assets[0].reason, "format version 2.1 -> 1.0");
   EXPECT_EQ(major_version_of(out / "m1.pcso"), 1);
   fs::remove_all(dir);
 }
 
-// A library baked as 1.0 unorm8 (the 1.0 default), batched again with today's defaults (2.2,
+// A library baked as 1.0 unorm8 (the 1.0 default), batched again with today's defaults (2.1,
 // bc4): the version alone would keep the files, the encoding does not, and the reason says
 // both; the results record each output's format and encoding.
 TEST(BatchIncremental, A1_0Unorm8LibraryWithTodaysDefaultsSaysWhyItIsRebaked) {
@@ -552,13 +552,13 @@ TEST(BatchIncremental, A1_0Unorm8LibraryWithTodaysDefaultsSaysWhyItIsRebaked) {
   ASSERT_EQ(r.baked, 2u);
   EXPECT_EQ(r.assets[0].reason,
             "settings changed: encoding unorm8 -> bc4 (bc4 is the default of format 2; this 1.0 "
-            "file is rebaked as 2.2, --encoding unorm8 would keep it)");
-  EXPECT_EQ(r.assets[0].format, "2.2");
+            "file is rebaked as 2.1, --encoding unorm8 would keep it)");
+  EXPECT_EQ(r.assets[0].format, "2.1");
   EXPECT_EQ(r.assets[0].encoding, "bc4");
   EXPECT_EQ(major_version_of(out / "m0.pcso"), 2);
   r = run_batch(library(in, out), two_jobs());
   EXPECT_EQ(r.up_to_date, 2u);
-  EXPECT_EQ(r.assets[1].format, "2.2");
+  EXPECT_EQ(r.assets[1].format, "2.1");
   EXPECT_EQ(r.assets[1].encoding, "bc4");
   // An explicit non-default encoding is a plain settings change.
   BakeSettings half = tiny_settings();
@@ -771,7 +771,7 @@ TEST(BatchCommand, MalformedMeshIsReportedWithItsErrorAndTheRestBaked) {
   EXPECT_TRUE(m["a.obj"]["error"].is_null());
   EXPECT_EQ(m["a.obj"]["triangles"], 12);
   EXPECT_GT(m["a.obj"]["bytes"].get<uint64_t>(), 0u);
-  EXPECT_EQ(m["a.obj"]["format"], "2.2");
+  EXPECT_EQ(m["a.obj"]["format"], "2.1");
   EXPECT_EQ(m["a.obj"]["encoding"], "bc4");
   EXPECT_TRUE(m["broken/bad.obj"]["format"].is_null());
   EXPECT_TRUE(m["broken/bad.obj"]["encoding"].is_null());

@@ -907,13 +907,13 @@ TEST_F(ExrTest, CommandLineVerifyExportImportAndBake) {
   std::ofstream(obj) << "v 0 0 0\nv 1 0 0\nv 1 1 0.2\nv 0 1 0\nf 1 2 3 4\n";
   const std::string baked = (dir_ / "quad.pcso").string();
   EXPECT_EQ(test::run_pcso_output({"bake", obj, "-o", baked, "--planes", "4", "--resolution", "16",
-                                   "--levels", "3", "--encoding", "unorm8", "--exr"},
+                                   "--levels", "3", "--encoding", "unorm8", "--exr", "--depth"},
                                   &out),
             2)
       << out;
   EXPECT_TRUE(contains(out, "--exr: the EXR view does not hold the depth channel")) << out;
   EXPECT_EQ(test::run_pcso_output({"bake", obj, "-o", baked, "--planes", "4", "--resolution", "16",
-                                   "--levels", "3", "--encoding", "unorm8", "--exr", "--no-depth"},
+                                   "--levels", "3", "--encoding", "unorm8", "--exr"},
                                   &out),
             0)
       << out;

@@ -6,7 +6,7 @@
 // [--encoding half]` with pcso 0.1.0 of format 1.0; 2.0: the same command for
 // pcso-v2.0-unorm8.pcso, and `... --leaf-triangles 6 --encoding bc4` for
 // pcso-v2.0-tree-bc4.pcso; 2.1: that last command again for pcso-v2.1-tree-bc4.pcso; 2.2: the
-// same once more, with the depth channel the baker writes by default, for
+// same once more, with `--depth`, for
 // pcso-v2.2-tree-bc4-depth.pcso).
 #include <gtest/gtest.h>
 

@@ -27,8 +27,11 @@ struct BakeSettings {
   uint32_t max_depth = 16;
   float cutover_fraction = 0.25f;
   // Also the mean occluder depth per texel and level (BakedPlane::depth): the file's depth
-  // channel (format 2.2; `pcso bake --no-depth` leaves it out and writes 2.1).
-  bool depth = true;
+  // channel (format 2.2, `pcso bake --depth`; without it the baker writes 2.1). Off by default:
+  // it moves each plane's read to where the shaft meets the occluders (far-field error down by
+  // a quarter to two thirds) but costs about three times the instructions per query, and the
+  // EXR view does not hold it yet.
+  bool depth = false;
   uint32_t format_major = PCSO_VERSION_MAJOR;  // 2: the node tree; 1: for 1.0 readers
   LoadLimits load_limits;  // what bake_file's mesh may make the loader read (mesh_loader.h)
 };

@@ -204,7 +204,7 @@ ExrExportReport export_exr(const imp_asset* asset, const std::string& exr_path,
     if (imp_node_get_depth(asset, part.node, part.plane, part.level, &depth) == IMP_OK) {
       throw ExrError(exr_path +
                      ": the asset has a depth channel (format 2.2), which the EXR view does not "
-                     "hold; bake it with --no-depth to export it");
+                     "hold; bake it without --depth to export it");
     }
   }
 

@@ -111,8 +111,8 @@ int run_bake(BakeOptions& o) {
   if (!resolve_encoding("pcso bake", o.encoding, o.settings)) return 2;
   if (o.exr && o.settings.depth && o.settings.format_major == 2) {
     std::fprintf(stderr,
-                 "pcso bake: error: --exr: the EXR view does not hold the depth channel; add "
-                 "--no-depth\n");
+                 "pcso bake: error: --exr: the EXR view does not hold the depth channel; leave "
+                 "out --depth\n");
     return 2;
   }
   const std::vector<std::string> outputs = output_paths(o);
@@ -212,9 +212,9 @@ void add_encoding_and_format_options(CLI::App* cmd, std::string& encoding, BakeS
       ->capture_default_str()
       ->check(CLI::IsMember({1u, 2u}));
   cmd->add_flag_callback(
-      "--no-depth", [&s] { s.depth = false; },
-      "Leave out the depth channel (format 2.2, written by default; format 1.0 has none) and "
-      "write format 2.1: smaller files, answers without the parallax correction");
+      "--depth", [&s] { s.depth = true; },
+      "Also write the depth channel and format 2.2 (format 1.0 has none): answers with the "
+      "parallax correction, more accurate, about three times slower to query, and no EXR view");
 }
 
 bool resolve_encoding(const char* command, const std::string& encoding, BakeSettings& s) {
@@ -303,7 +303,7 @@ void register_bake(CLI::App& app, int* status) {
       ->check(CLI::PositiveNumber);
   cmd->add_flag("--exr", opts->exr,
                 "Also write each impostor as a multi-part EXR beside it (<stem>.exr, docs/exr.md; "
-                "with --no-depth or --format 1: the EXR view holds no depth channel)");
+                "not with --depth: the EXR view holds no depth channel)");
   cmd->add_flag("--json", opts->json, "Print one JSON object per mesh instead of a summary line");
   cmd->callback([opts, status] { *status = run_bake(*opts); });
 }

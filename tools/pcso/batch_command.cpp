@@ -113,7 +113,7 @@ int run_batch_command(BatchCommandOptions& o) {
     }
     if (o.run.exr && o.settings.depth && o.settings.format_major == 2) {
       throw batch::BatchInputError(
-          "--exr: the EXR view does not hold the depth channel; add --no-depth");
+          "--exr: the EXR view does not hold the depth channel; leave out --depth");
     }
   } catch (const batch::BatchInputError& e) {
     return usage_error(e.what());
@@ -166,7 +166,7 @@ void register_batch(CLI::App& app, int* status) {
                   "Output directory: OUTDIR/<relative dir>/<stem>.pcso for each mesh");
   cmd->add_option("--report", opts->report, "Write a JSON report of every asset to this file");
   cmd->add_flag("--exr", opts->run.exr,
-                "Also write <stem>.exr beside each .pcso (with --no-depth or --format 1)");
+                "Also write <stem>.exr beside each .pcso (not with --depth)");
   cmd->add_option("-j,--jobs", opts->run.jobs,
                   "Meshes in flight (loaded or baking) at once (default: as many as threads)");
   cmd->add_option("--threads", opts->run.threads,

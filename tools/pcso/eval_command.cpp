@@ -492,8 +492,7 @@ void register_eval(CLI::App& app, int* status) {
   cmd->add_flag("--compare-depth", o->compare_depth,
                 "Also bake without and with the depth channel and score both (same queries)");
   cmd->add_flag_callback(
-      "--no-depth", [o] { o->bake.depth = false; },
-      "Bake: leave out the depth channel (format 2.1)");
+      "--depth", [o] { o->bake.depth = true; }, "Bake: also write the depth channel (format 2.2)");
   cmd->add_flag("--sweep", o->sweep,
                 "Also score a sweep of configurations and draw the RMSE/time chart");
   cmd->add_option("--sweep-set", o->sweep_set,
