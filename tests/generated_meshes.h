@@ -35,4 +35,17 @@ inline Mesh uv_sphere(double r, Vec3 c = {0, 0, 0}, uint32_t rings = 24, uint32_
   return m;
 }
 
+// Two uv spheres of radius r around a and b, as one mesh named "two-balls".
+inline LoadedMesh two_balls(double r, Vec3 a, Vec3 b, uint32_t rings, uint32_t segments) {
+  LoadedMesh m;
+  m.mesh = uv_sphere(r, a, rings, segments);
+  const Mesh other = uv_sphere(r, b, rings, segments);
+  const uint32_t base = static_cast<uint32_t>(m.mesh.positions.size());
+  m.mesh.positions.insert(m.mesh.positions.end(), other.positions.begin(), other.positions.end());
+  for (const auto& t : other.triangles)
+    m.mesh.triangles.push_back({t[0] + base, t[1] + base, t[2] + base});
+  m.source_name = "two-balls";
+  return m;
+}
+
 }  // namespace pcso::test

@@ -22,18 +22,6 @@ using pcso::test::read_at;
 using pcso::test::reseal;
 using pcso::test::write_at;
 
-pcso::LoadedMesh two_balls() {
-  pcso::LoadedMesh m;
-  m.mesh = pcso::test::uv_sphere(0.3, {1, 0, 0}, 8, 16);
-  const pcso::Mesh other = pcso::test::uv_sphere(0.3, {-1, 0.5, 0.2}, 8, 16);
-  const uint32_t base = static_cast<uint32_t>(m.mesh.positions.size());
-  m.mesh.positions.insert(m.mesh.positions.end(), other.positions.begin(), other.positions.end());
-  for (const auto& t : other.triangles)
-    m.mesh.triangles.push_back({t[0] + base, t[1] + base, t[2] + base});
-  m.source_name = "two-balls";
-  return m;
-}
-
 std::vector<uint8_t> bake(uint32_t encoding, uint32_t leaf_triangles = 0, bool depth = true) {
   pcso::BakeSettings s;
   s.planes = 8;
@@ -42,7 +30,7 @@ std::vector<uint8_t> bake(uint32_t encoding, uint32_t leaf_triangles = 0, bool d
   s.encoding = encoding;
   s.leaf_triangles = leaf_triangles;
   s.depth = depth;
-  return pcso::bake_impostor(two_balls(), s);
+  return pcso::bake_impostor(pcso::test::two_balls(0.3, {1, 0, 0}, {-1, 0.5, 0.2}, 8, 16), s);
 }
 
 const std::vector<uint8_t>& unorm8() {

@@ -25,18 +25,6 @@ constexpr double kPi = 3.14159265358979323846;
 
 // Two small balls far apart along x (the box centre, where the planes pass, lies between
 // them): a shaft along x meets one of them 2 units from the planes.
-LoadedMesh two_balls() {
-  LoadedMesh m;
-  m.mesh = pcso::test::uv_sphere(0.15, {2, 0, 0}, 12, 24);
-  const pcso::Mesh other = pcso::test::uv_sphere(0.15, {-2, 1, 0}, 12, 24);
-  const uint32_t base = static_cast<uint32_t>(m.mesh.positions.size());
-  m.mesh.positions.insert(m.mesh.positions.end(), other.positions.begin(), other.positions.end());
-  for (const auto& t : other.triangles)
-    m.mesh.triangles.push_back({t[0] + base, t[1] + base, t[2] + base});
-  m.source_name = "two-balls";
-  return m;
-}
-
 struct Baked {
   std::vector<uint8_t> bytes;
   impostor::Asset asset;
@@ -45,7 +33,7 @@ struct Baked {
     s.planes = 64;
     s.resolution = 64;
     s.depth = depth;
-    bytes = pcso::bake_impostor(two_balls(), s);
+    bytes = pcso::bake_impostor(pcso::test::two_balls(0.15, {2, 0, 0}, {-2, 1, 0}, 12, 24), s);
     asset = impostor::Asset::open_memory(bytes.data(), bytes.size());
   }
 };
