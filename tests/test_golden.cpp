@@ -177,6 +177,30 @@ imp_asset* open_golden(const char* name) {
   return asset;
 }
 
+// Calls f(n, p, l, a's level, b's level) for every level of every node of a (4 planes), both
+// read, after checking that the two levels share their grid: size and texel mapping.
+template <class F>
+void for_each_level_pair(imp_asset* a, imp_asset* b, F f) {
+  for (uint32_t n = 0; n < imp_asset_node_count(a); ++n) {
+    imp_node_info node{};
+    node.struct_size = sizeof node;
+    ASSERT_EQ(imp_asset_get_node(a, n, &node), IMP_OK);
+    for (uint32_t p = 0; p < 4; ++p) {
+      for (uint32_t l = node.level_begin; l < node.level_end; ++l) {
+        imp_level_info la, lb;
+        ASSERT_EQ(imp_node_get_level(a, n, p, l, &la), IMP_OK);
+        ASSERT_EQ(imp_node_get_level(b, n, p, l, &lb), IMP_OK);
+        EXPECT_EQ(la.width, lb.width);
+        EXPECT_EQ(la.height, lb.height);
+        EXPECT_EQ(la.origin_u, lb.origin_u);
+        EXPECT_EQ(la.origin_v, lb.origin_v);
+        EXPECT_EQ(la.texel_size, lb.texel_size);
+        f(n, p, l, la, lb);
+      }
+    }
+  }
+}
+
 void check_golden_2(const GoldenFile2& g) {
   imp_asset* asset = open_golden(g.name);
   ASSERT_NE(asset, nullptr);
@@ -288,24 +312,14 @@ TEST(GoldenFiles, Version2_2DepthTreeStaysReadable) {
   ASSERT_NE(v22, nullptr);
   double depth_sum = 0;
   uint32_t depth_levels = 0;
-  for (uint32_t n = 0; n < imp_asset_node_count(v22); ++n) {
-    imp_node_info node{};
-    node.struct_size = sizeof node;
-    ASSERT_EQ(imp_asset_get_node(v22, n, &node), IMP_OK);
-    for (uint32_t p = 0; p < 4; ++p) {
-      for (uint32_t l = node.level_begin; l < node.level_end; ++l) {
-        imp_level_info a, b;
-        ASSERT_EQ(imp_node_get_level(v21, n, p, l, &a), IMP_OK);
-        ASSERT_EQ(imp_node_get_level(v22, n, p, l, &b), IMP_OK);
-        EXPECT_EQ(a.width, b.width);
-        EXPECT_EQ(a.height, b.height);
-        EXPECT_EQ(a.origin_u, b.origin_u);
-        EXPECT_EQ(a.texel_size, b.texel_size);
+  for_each_level_pair(
+      v21, v22,
+      [&](uint32_t n, uint32_t p, uint32_t l, const imp_level_info&, const imp_level_info& b) {
         imp_depth_info d;
         const imp_result r = imp_node_get_depth(v22, n, p, l, &d);
         EXPECT_EQ(r, l >= 3 ? IMP_OK : IMP_ERROR_OUT_OF_RANGE) << n << " " << p << " " << l;
         EXPECT_EQ(imp_node_get_depth(v21, n, p, l, &d), IMP_ERROR_OUT_OF_RANGE);
-        if (l < 3) continue;
+        if (l < 3) return;
         ++depth_levels;
         EXPECT_EQ(d.payload_offset % 8, 0u);
         EXPECT_GE(d.payload_offset, b.payload_offset + b.payload_size);
@@ -314,9 +328,7 @@ TEST(GoldenFiles, Version2_2DepthTreeStaysReadable) {
           ASSERT_EQ(imp_node_depth_decode_row(v22, n, p, l, y, row.data()), IMP_OK);
           for (float v : row) depth_sum += v;
         }
-      }
-    }
-  }
+      });
   EXPECT_EQ(depth_levels, 120u);
   EXPECT_NEAR(depth_sum, 350.674530, 1e-5);
   imp_asset_close(v21);
@@ -333,28 +345,15 @@ TEST(GoldenFiles, Version2_1TreeIsTheVersion2_0TreePackedTighter) {
   ASSERT_NE(v20, nullptr);
   ASSERT_NE(v21, nullptr);
   uint64_t moved = 0;
-  for (uint32_t n = 0; n < imp_asset_node_count(v20); ++n) {
-    imp_node_info node{};
-    node.struct_size = sizeof node;
-    ASSERT_EQ(imp_asset_get_node(v20, n, &node), IMP_OK);
-    for (uint32_t p = 0; p < 4; ++p) {
-      for (uint32_t l = node.level_begin; l < node.level_end; ++l) {
-        imp_level_info a, b;
-        ASSERT_EQ(imp_node_get_level(v20, n, p, l, &a), IMP_OK);
-        ASSERT_EQ(imp_node_get_level(v21, n, p, l, &b), IMP_OK);
+  for_each_level_pair(
+      v20, v21,
+      [&](uint32_t, uint32_t, uint32_t, const imp_level_info& a, const imp_level_info& b) {
         ASSERT_EQ(a.payload_size, b.payload_size);
-        EXPECT_EQ(a.width, b.width);
-        EXPECT_EQ(a.height, b.height);
-        EXPECT_EQ(a.origin_u, b.origin_u);
-        EXPECT_EQ(a.origin_v, b.origin_v);
-        EXPECT_EQ(a.texel_size, b.texel_size);
         EXPECT_EQ(a.blur_radius, b.blur_radius);
         EXPECT_EQ(a.sigma, b.sigma);
         EXPECT_EQ(b.payload_offset % 8, 0u);
         moved += a.payload_offset != b.payload_offset;
-      }
-    }
-  }
+      });
   EXPECT_GT(moved, 0u);
   imp_asset_close(v20);
   imp_asset_close(v21);
