@@ -291,25 +291,24 @@ class InstanceBatch {
         min_visibility_(min_visibility),
         visibility_(shafts, 1.0f),
         flags_(shafts, 0u),
-        met_(shafts, kNone) {
-    local_.reserve(kCapacity);
-    asset_.reserve(kCapacity);
-    owner_.reserve(kCapacity);
-  }
+        met_(shafts, kNone),
+        local_(kCapacity),
+        asset_(kCapacity),
+        owner_(kCapacity),
+        answer_(kCapacity),
+        answer_flags_(kCapacity) {}
 
   // Instance `inst`, met by the world shaft `s` of walk `shaft` of the batch.
   void add(size_t shaft, const Instance& inst, const imp_shaft& s) {
-    local_.push_back(to_object_space(inst, s));
-    asset_.push_back(inst.asset);
-    owner_.push_back(static_cast<uint32_t>(shaft));
-    if (local_.size() == kCapacity) flush();
+    local_[size_] = to_object_space(inst, s);
+    asset_[size_] = inst.asset;
+    owner_[size_] = static_cast<uint32_t>(shaft);
+    if (++size_ == kCapacity) flush();
   }
 
   // Answers the instances gathered so far and multiplies them into their shafts' products.
   void flush() {
-    const size_t n = local_.size();
-    answer_.resize(n);
-    answer_flags_.resize(n);
+    const size_t n = size_;
     for (size_t begin = 0; begin < n;) {
       size_t end = begin + 1;
       while (end < n && asset_[end] == asset_[begin]) ++end;
@@ -327,9 +326,7 @@ class InstanceBatch {
       visibility_[k] *= answer_[i];
       met_[k] = visibility_[k] < min_visibility_ ? kBelowCut : kMet;
     }
-    local_.clear();
-    asset_.clear();
-    owner_.clear();
+    size_ = 0;
   }
 
   // Walk k's answer, once every walk is over and flush() has run.
@@ -346,9 +343,13 @@ class InstanceBatch {
   std::vector<float> visibility_;  // per walk
   std::vector<uint32_t> flags_;
   std::vector<uint8_t> met_;
-  std::vector<imp_shaft> local_;  // per instance gathered: its object-space shaft,
+  // kCapacity places each, the first size_ in use: per instance gathered, its object-space
+  // shaft, its asset, its walk, and its answer once flushed (fixed arrays: an add is three
+  // stores, no capacity test of three vectors).
+  size_t size_ = 0;
+  std::vector<imp_shaft> local_;
   std::vector<const imp_asset*> asset_;
-  std::vector<uint32_t> owner_;  // its walk
+  std::vector<uint32_t> owner_;
   std::vector<float> answer_;
   std::vector<uint32_t> answer_flags_;
 };
@@ -448,6 +449,11 @@ inline void start_walk(const imp_scene& scene, const imp_shaft& s, size_t index,
 // What a query asks of every step of its walks.
 struct WalkParams {
   const imp_scene& scene;
+  // The scene's arrays, read on every step (held here, not reloaded from their vectors after
+  // each store a step makes)
+  const BvhWideNode* nodes;
+  const LeafBlock* leaves;
+  const Instance* instances;
   const QueryParams& q;
   bool prune_masks;       // subtrees whose masks miss the query's are skipped (with every bit
                           // asked, the instances' own test suffices)
@@ -462,7 +468,16 @@ inline WalkParams walk_params(const imp_scene& scene, const QueryParams& q, bool
   const bool every_mask = q.instance_mask == IMP_MASK_ALL;
   const uint64_t skip =
       q.skip_instance < scene.slot.size() ? uint64_t(scene.slot[q.skip_instance]) : kNoRecord;
-  return {scene, q, !every_mask, variance, every_mask && skip == kNoRecord, skip, gather};
+  return {scene,
+          scene.bvh.nodes.data(),
+          scene.leaves.data(),
+          scene.instances.data(),
+          q,
+          !every_mask,
+          variance,
+          every_mask && skip == kNoRecord,
+          skip,
+          gather};
 }
 
 // The walk's top item (precondition: w.top > 0). False when the product fell below the cut
@@ -473,7 +488,7 @@ PCSO_INTERNAL_ALWAYS_INLINE bool walk_item(const WalkParams& p, Walk& w) {
   const uint64_t top = w.item[--w.top];
   const uint32_t index = static_cast<uint32_t>(top >> 6);
   auto visit = [&](uint32_t instance) {
-    const Instance& inst = scene.instances[instance];
+    const Instance& inst = p.instances[instance];
     if (p.gather != nullptr) {
       p.gather->add(w.shaft, inst, *w.s);
       return true;
@@ -483,7 +498,7 @@ PCSO_INTERNAL_ALWAYS_INLINE bool walk_item(const WalkParams& p, Walk& w) {
   };
   switch (kDeferred ? static_cast<WalkItem>(top & 3u) : kNodeItem) {
     case kNodeItem: {
-      const BvhWideNode& n = scene.bvh.nodes[index];
+      const BvhWideNode& n = p.nodes[index];
       uint32_t met = children_met(n, *w.s, w.ns);
       if (p.prune_masks) {
         for (uint32_t i = 0; i < n.children; ++i) {
@@ -495,7 +510,7 @@ PCSO_INTERNAL_ALWAYS_INLINE bool walk_item(const WalkParams& p, Walk& w) {
       const uint32_t leaf_bits = leaf_children(n);
       if (!kDeferred) {
         for (uint32_t leaves = met & leaf_bits; leaves != 0; leaves &= leaves - 1) {
-          const LeafBlock& leaf = scene.leaves[n.first[lowest_bit(leaves)]];
+          const LeafBlock& leaf = p.leaves[n.first[lowest_bit(leaves)]];
           for (uint32_t hit = leaf_met(leaf, p.q, p.plain, p.skip_record, *w.s, w.ns); hit != 0;
                hit &= hit - 1) {
             if (!visit(leaf.first + lowest_bit(hit))) return false;
@@ -505,14 +520,14 @@ PCSO_INTERNAL_ALWAYS_INLINE bool walk_item(const WalkParams& p, Walk& w) {
       for (uint32_t inner = met & ~leaf_bits; inner != 0;) {
         const uint32_t i = highest_bit(inner);
         inner &= ~(1u << i);
-        if (kDeferred) prefetch_two_lines(&scene.bvh.nodes[n.first[i]]);
+        if (kDeferred) prefetch_two_lines(&p.nodes[n.first[i]]);
         w.push(kNodeItem, n.first[i]);
       }
       if (kDeferred) {
         for (uint32_t leaves = met & leaf_bits; leaves != 0;) {
           const uint32_t i = highest_bit(leaves);
           leaves &= ~(1u << i);
-          const LeafBlock& leaf = scene.leaves[n.first[i]];
+          const LeafBlock& leaf = p.leaves[n.first[i]];
           prefetch_two_lines(&leaf);
           w.push(kLeafItem, n.first[i]);
         }
@@ -520,11 +535,11 @@ PCSO_INTERNAL_ALWAYS_INLINE bool walk_item(const WalkParams& p, Walk& w) {
       break;
     }
     case kLeafItem: {  // deferred walks only
-      const LeafBlock& leaf = scene.leaves[index];
+      const LeafBlock& leaf = p.leaves[index];
       const uint32_t hits = leaf_met(leaf, p.q, p.plain, p.skip_record, *w.s, w.ns);
       if (hits == 0) break;
       for (uint32_t hit = hits; hit != 0; hit &= hit - 1)
-        prefetch_line(&scene.instances[leaf.first + lowest_bit(hit)]);
+        prefetch_line(&p.instances[leaf.first + lowest_bit(hit)]);
       w.push(kInstancesItem, leaf.first, hits);
       break;
     }
