@@ -12,6 +12,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
+#include <memory>
 #include <new>
 #include <stdexcept>
 #include <vector>
@@ -292,11 +293,11 @@ class InstanceBatch {
         visibility_(shafts, 1.0f),
         flags_(shafts, 0u),
         met_(shafts, kNone),
-        local_(kCapacity),
-        asset_(kCapacity),
-        owner_(kCapacity),
-        answer_(kCapacity),
-        answer_flags_(kCapacity) {}
+        local_(new imp_shaft[kCapacity]),
+        asset_(new const imp_asset*[kCapacity]),
+        owner_(new uint32_t[kCapacity]),
+        answer_(new float[kCapacity]),
+        answer_flags_(new uint32_t[kCapacity]) {}
 
   // Instance `inst`, met by the world shaft `s` of walk `shaft` of the batch.
   void add(size_t shaft, const Instance& inst, const imp_shaft& s) {
@@ -344,14 +345,14 @@ class InstanceBatch {
   std::vector<uint32_t> flags_;
   std::vector<uint8_t> met_;
   // kCapacity places each, the first size_ in use: per instance gathered, its object-space
-  // shaft, its asset, its walk, and its answer once flushed (fixed arrays: an add is three
-  // stores, no capacity test of three vectors).
+  // shaft, its asset, its walk, and its answer once flushed (fixed arrays, left uninitialised
+  // until written: an add is three stores, no capacity test of three vectors).
   size_t size_ = 0;
-  std::vector<imp_shaft> local_;
-  std::vector<const imp_asset*> asset_;
-  std::vector<uint32_t> owner_;
-  std::vector<float> answer_;
-  std::vector<uint32_t> answer_flags_;
+  std::unique_ptr<imp_shaft[]> local_;
+  std::unique_ptr<const imp_asset*[]> asset_;
+  std::unique_ptr<uint32_t[]> owner_;
+  std::unique_ptr<float[]> answer_;
+  std::unique_ptr<uint32_t[]> answer_flags_;
 };
 
 // Bit k set: the query visits the leaf's instance k (its mask kept, its record not
