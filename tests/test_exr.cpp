@@ -78,7 +78,7 @@ BakeSettings small_settings(uint32_t encoding, uint32_t format_major = 1) {
   s.resolution = 24;
   s.levels = 5;
   s.encoding = encoding;
-  s.depth = false;  // the EXR view holds coverage only
+  s.depth = false;  // the depth channel (format 2.2) has tests of its own
   s.supersample = 4;
   return s;
 }
@@ -133,6 +133,7 @@ struct Part {
   Imf::Header header;
   int width = 0, height = 0;
   std::vector<float> pixels;
+  std::vector<float> z;  // channel Z of a depth part; empty: none
 };
 
 std::vector<Part> read_parts(const std::string& path) {
@@ -149,6 +150,11 @@ std::vector<Part> read_parts(const std::string& path) {
     Imf::FrameBuffer frame;
     frame.insert("Y", Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(part.pixels.data()),
                                  sizeof(float), sizeof(float) * part.width));
+    if (part.header.channels().findChannel("Z") != nullptr) {
+      part.z.assign(part.pixels.size(), 0.0f);
+      frame.insert("Z", Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(part.z.data()),
+                                   sizeof(float), sizeof(float) * part.width));
+    }
     in.setFrameBuffer(frame);
     in.readPixels(w.min.y, w.max.y);
     parts.push_back(std::move(part));
@@ -163,6 +169,7 @@ void write_parts(const std::string& path, std::vector<Part> parts) {
     p.header.dataWindow() = Imath::Box2i(Imath::V2i(0, 0), Imath::V2i(p.width - 1, p.height - 1));
     p.header.channels() = Imf::ChannelList();
     p.header.channels().insert("Y", Imf::Channel(Imf::FLOAT));  // every value kept exactly
+    if (!p.z.empty()) p.header.channels().insert("Z", Imf::Channel(Imf::FLOAT));
     headers.push_back(p.header);
   }
   Imf::MultiPartOutputFile file(path.c_str(), headers.data(), static_cast<int>(headers.size()));
@@ -171,6 +178,10 @@ void write_parts(const std::string& path, std::vector<Part> parts) {
     Imf::FrameBuffer frame;
     frame.insert("Y", Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(parts[i].pixels.data()),
                                  sizeof(float), sizeof(float) * parts[i].width));
+    if (!parts[i].z.empty()) {
+      frame.insert("Z", Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(parts[i].z.data()),
+                                   sizeof(float), sizeof(float) * parts[i].width));
+    }
     out.setFrameBuffer(frame);
     out.writePixels(parts[i].height);
   }
@@ -279,25 +290,6 @@ INSTANTIATE_TEST_SUITE_P(Encodings, ExrRoundTrip,
 
 // A 2.0 tree: parts nodeNNN.planePP.levelL for the levels each node stores, the node's record
 // as typed attributes on each of its parts, and the same bytes back.
-
-// The EXR view holds coverage only: an asset with a depth channel (format 2.2) is refused by
-// name, not exported without its depth.
-TEST(Exr, ExportRefusesAnAssetWithDepth) {
-  const fs::path dir = test::scratch_dir("exr-depth");
-  const std::string path = (dir / "depth.pcso").string();
-  BakeSettings s = small_settings(PCSO_ENCODING_UNORM8, 2);
-  s.depth = true;
-  write_file_atomic(path, bake_impostor(test_mesh(), s));
-  const std::string exr = (dir / "depth.exr").string();
-  try {
-    export_exr_file(path, exr);
-    ADD_FAILURE() << "exported an asset with depth";
-  } catch (const ExrError& e) {
-    EXPECT_TRUE(contains(e.what(), exr + ": the asset has a depth channel")) << e.what();
-  }
-  EXPECT_FALSE(fs::exists(exr));
-}
-
 TEST(ExrTree, NodesTravelAsPartsAndAttributes) {
   const fs::path dir = test::scratch_dir("exr-tree");
   const std::string asset = (dir / "tree.pcso").string(), exr = (dir / "tree.exr").string();
@@ -872,6 +864,438 @@ TEST_F(ExrTest, ContactSheetTilesEveryPlaneAndLevel) {
   EXPECT_EQ(png_size(ticks), (std::array<uint32_t, 2>{t.width, t.height}));
 }
 
+// ---- the depth channel (format 2.2) -------------------------------------------------------
+
+// A bake of the test mesh with the depth channel: levels 3 and 4 have one. `leaf_triangles`
+// splits it into a tree.
+std::string write_depth_asset(const fs::path& dir, const std::string& name, uint32_t encoding,
+                              uint32_t leaf_triangles = 0) {
+  BakeSettings s = small_settings(encoding, 2);
+  s.depth = true;
+  s.leaf_triangles = leaf_triangles;
+  const std::string path = (dir / name).string();
+  write_file_atomic(path, bake_impostor(test_mesh(), s));
+  return path;
+}
+
+// Calls f(node, plane, level, coverage info, depth info) for every level with depth.
+void for_each_depth_level(
+    const imp_asset* a,
+    const std::function<void(uint32_t, uint32_t, uint32_t, const imp_level_info&,
+                             const imp_depth_info&)>& f) {
+  for (uint32_t n = 0; n < imp_asset_node_count(a); ++n) {
+    imp_node_info node{};
+    node.struct_size = sizeof node;
+    ASSERT_EQ(imp_asset_get_node(a, n, &node), IMP_OK);
+    for (uint32_t p = 0; p < kPlanes; ++p) {
+      for (uint32_t l = node.level_begin; l < node.level_end; ++l) {
+        imp_level_info level;
+        imp_depth_info depth;
+        ASSERT_EQ(imp_node_get_level(a, n, p, l, &level), IMP_OK);
+        if (imp_node_get_depth(a, n, p, l, &depth) == IMP_OK) f(n, p, l, level, depth);
+      }
+    }
+  }
+}
+
+std::vector<float> decode_rows(const imp_asset* a, uint32_t n, uint32_t p, uint32_t l,
+                               const imp_level_info& level, bool depth) {
+  std::vector<float> texels(size_t(level.width) * level.height);
+  for (uint32_t y = 0; y < level.height; ++y) {
+    float* row = texels.data() + size_t(y) * level.width;
+    EXPECT_EQ(depth ? imp_node_depth_decode_row(a, n, p, l, y, row)
+                    : imp_node_level_decode_row(a, n, p, l, y, row),
+              IMP_OK);
+  }
+  return texels;
+}
+
+// Every coverage and depth texel and every depth range of `a` and `b` are the same, and they
+// have depth on the same levels (BC4 levels come back texel for texel, not byte for byte).
+void expect_same_texels(const imp_asset* a, const imp_asset* b) {
+  uint32_t levels = 0;
+  for_each_depth_level(a, [&](uint32_t n, uint32_t p, uint32_t l, const imp_level_info& la,
+                              const imp_depth_info& da) {
+    ++levels;
+    imp_level_info lb;
+    imp_depth_info db;
+    ASSERT_EQ(imp_node_get_level(b, n, p, l, &lb), IMP_OK);
+    ASSERT_EQ(imp_node_get_depth(b, n, p, l, &db), IMP_OK) << n << " " << p << " " << l;
+    EXPECT_EQ(da.depth_range, db.depth_range);
+    ASSERT_EQ(la.width, lb.width);
+    ASSERT_EQ(la.height, lb.height);
+    for (const bool depth : {false, true}) {
+      EXPECT_TRUE(decode_rows(a, n, p, l, la, depth) == decode_rows(b, n, p, l, lb, depth))
+          << "node " << n << " plane " << p << " level " << l << (depth ? " depth" : "");
+    }
+  });
+  uint32_t levels_b = 0;
+  for_each_depth_level(b, [&](uint32_t, uint32_t, uint32_t, const imp_level_info&,
+                              const imp_depth_info&) { ++levels_b; });
+  EXPECT_GT(levels, 0u);
+  EXPECT_EQ(levels, levels_b);
+}
+
+struct DepthCase {
+  uint32_t encoding;
+  uint32_t leaf_triangles;
+  bool all_float;
+  friend void PrintTo(const DepthCase& c, std::ostream* os) {
+    *os << encoding_name(c.encoding) << " leaf-triangles " << c.leaf_triangles
+        << (c.all_float ? " --float" : "");
+  }
+};
+
+class ExrDepthRoundTrip : public ::testing::TestWithParam<DepthCase> {};
+
+// Each level with depth gets a part NAME.depth right after its coverage part NAME, and the
+// import gives back the file byte for byte (BC4: texel for texel, see expect_same_texels).
+TEST_P(ExrDepthRoundTrip, ReproducesTheAssetWithItsDepthChannel) {
+  const DepthCase c = GetParam();
+  const fs::path dir =
+      test::scratch_dir(std::string("exr-depth-") + encoding_name(c.encoding) + "-" +
+                        std::to_string(c.leaf_triangles) + (c.all_float ? "-float" : ""));
+  const std::string asset = write_depth_asset(dir, "a.pcso", c.encoding, c.leaf_triangles);
+  const std::string exr = (dir / "a.exr").string(), back = (dir / "b.pcso").string();
+  ExrExportOptions options;
+  options.all_float = c.all_float;
+  const ExrExportReport report = export_exr_file(asset, exr, options);
+  const AssetPtr a = open_asset(asset);
+  if (c.leaf_triangles != 0) {
+    ASSERT_GT(imp_asset_node_count(a.get()), 1u);
+  }
+
+  // The parts in file order: each coverage part, then its depth part where it has one.
+  const std::vector<Part> parts = read_parts(exr);
+  ASSERT_EQ(parts.size(), report.parts);
+  size_t i = 0, depth_parts = 0;
+  for (uint32_t n = 0; n < imp_asset_node_count(a.get()); ++n) {
+    imp_node_info node{};
+    node.struct_size = sizeof node;
+    ASSERT_EQ(imp_asset_get_node(a.get(), n, &node), IMP_OK);
+    for (uint32_t p = 0; p < kPlanes; ++p) {
+      for (uint32_t l = node.level_begin; l < node.level_end; ++l) {
+        ASSERT_LT(i, parts.size());
+        EXPECT_EQ(parts[i++].header.name(), exr_part_name(n, p, l));
+        if (l < 3) continue;
+        ASSERT_LT(i, parts.size());
+        EXPECT_EQ(parts[i++].header.name(), exr_part_name(n, p, l) + ".depth");
+        ++depth_parts;
+      }
+    }
+  }
+  EXPECT_EQ(i, parts.size());
+  EXPECT_GT(depth_parts, 0u);
+  EXPECT_EQ(parts[0].header.typedAttribute<Imf::IntAttribute>("pcso/depthLevelBegin").value(), 3);
+  EXPECT_EQ(parts[0].header.typedAttribute<Imf::V2iAttribute>("pcso/formatVersion").value(),
+            Imath::V2i(2, 2));
+
+  import_exr_file(exr, back);
+  const AssetPtr b = open_asset(back);
+  expect_same_texels(a.get(), b.get());
+  if (c.encoding != PCSO_ENCODING_BC4) {
+    EXPECT_TRUE(read_file(asset) == read_file(back)) << "the re-imported asset differs";
+  }
+  fs::remove_all(dir);
+}
+
+INSTANTIATE_TEST_SUITE_P(Encodings, ExrDepthRoundTrip,
+                         ::testing::Values(DepthCase{PCSO_ENCODING_UNORM8, 0, false},
+                                           DepthCase{PCSO_ENCODING_UNORM8, 8, false},
+                                           DepthCase{PCSO_ENCODING_UNORM8, 8, true},
+                                           DepthCase{PCSO_ENCODING_UNORM16, 0, false},
+                                           DepthCase{PCSO_ENCODING_HALF, 8, false},
+                                           DepthCase{PCSO_ENCODING_FLOAT, 0, false},
+                                           DepthCase{PCSO_ENCODING_BC4, 0, false},
+                                           DepthCase{PCSO_ENCODING_BC4, 8, false}),
+                         [](const ::testing::TestParamInfo<DepthCase>& param_info) {
+                           return std::string(encoding_name(param_info.param.encoding)) + "_" +
+                                  std::to_string(param_info.param.leaf_triangles) +
+                                  (param_info.param.all_float ? "_float" : "");
+                         });
+
+// A depth part holds the stored texels d as libimpostor decodes them (Y), the depth z they
+// give as the query reads it (Z), and the depth record's fields as attributes.
+TEST(ExrDepth, DepthPartsHoldTheDecodedTexelsTheirDepthAndTheRecord) {
+  const fs::path dir = test::scratch_dir("exr-depth-values");
+  const std::string asset = write_depth_asset(dir, "a.pcso", PCSO_ENCODING_UNORM8, 8);
+  const std::string exr = (dir / "a.exr").string();
+  export_exr_file(asset, exr);
+  std::vector<Part> parts = read_parts(exr);
+  const AssetPtr a = open_asset(asset);
+  size_t moved = 0;
+  for_each_depth_level(a.get(), [&](uint32_t n, uint32_t p, uint32_t l, const imp_level_info& level,
+                                    const imp_depth_info& depth) {
+    const Part& part = find_part(parts, exr_part_name(n, p, l) + ".depth");
+    const Imf::Header& h = part.header;
+    EXPECT_EQ(h.channels().findChannel("Y")->type, Imf::HALF);  // unorm8, as the coverage
+    EXPECT_EQ(h.channels().findChannel("Z")->type, Imf::FLOAT);
+    EXPECT_EQ(h.typedAttribute<Imf::IntAttribute>("pcso/node").value(), int(n));
+    EXPECT_EQ(h.typedAttribute<Imf::IntAttribute>("pcso/plane").value(), int(p));
+    EXPECT_EQ(h.typedAttribute<Imf::IntAttribute>("pcso/level").value(), int(l));
+    EXPECT_EQ(h.typedAttribute<Imf::FloatAttribute>("pcso/depthRange").value(), depth.depth_range);
+    char checksum[17];
+    std::snprintf(checksum, sizeof checksum, "%016llx",
+                  static_cast<unsigned long long>(depth.payload_checksum));
+    EXPECT_EQ(h.typedAttribute<Imf::StringAttribute>("pcso/payloadChecksum").value(), checksum);
+    ASSERT_EQ(part.width, int(level.width));
+    ASSERT_EQ(part.height, int(level.height));
+    const std::vector<float> d = decode_rows(a.get(), n, p, l, level, true);
+    const std::vector<float> c = decode_rows(a.get(), n, p, l, level, false);
+    const float hr = depth.depth_range;
+    for (size_t i = 0; i < d.size(); ++i) {
+      ASSERT_NEAR(part.pixels[i], d[i], 1e-3f * d[i]) << "texel " << i;  // d as half
+      // z = h (2 d / c - 1) where covered (SPEC.md), within [-h, h]; 0 where not.
+      const float want = c[i] > 0 ? std::clamp(hr * (2 * d[i] / c[i] - 1), -hr, hr) : 0.0f;
+      ASSERT_NEAR(part.z[i], want, 1e-5f * hr) << "texel " << i << " d " << d[i] << " c " << c[i];
+      ASSERT_LE(std::fabs(part.z[i]), hr);
+      if (c[i] > 0.5f && std::fabs(part.z[i]) > 0.05f * hr) ++moved;
+    }
+  });
+  EXPECT_GT(moved, 0u) << "no covered texel away from the node's centre";
+  fs::remove_all(dir);
+}
+
+// The golden 2.2 file (a BC4 tree with depth) through export and import: every texel of the
+// coverage and of the depth channel, every depth range and the levels' mapping come back.
+TEST(ExrDepth, TheGolden22FileTravelsThroughEXR) {
+  const fs::path dir = test::scratch_dir("exr-depth-golden");
+  const std::string golden =
+      std::string(PCSO_SOURCE_DIR) + "/tests/golden/pcso-v2.2-tree-bc4-depth.pcso";
+  const std::string exr = (dir / "golden.exr").string(), back = (dir / "back.pcso").string();
+  export_exr_file(golden, exr);
+  import_exr_file(exr, back);
+  const AssetPtr a = open_asset(golden), b = open_asset(back);
+  imp_asset_info ia, ib;
+  ASSERT_EQ(imp_asset_get_info(a.get(), &ia), IMP_OK);
+  ASSERT_EQ(imp_asset_get_info(b.get(), &ib), IMP_OK);
+  EXPECT_EQ(ib.version_major, 2u);
+  EXPECT_EQ(ib.version_minor, 2u);
+  ASSERT_EQ(imp_asset_node_count(a.get()), imp_asset_node_count(b.get()));
+  EXPECT_GT(imp_asset_node_count(a.get()), 1u);
+  expect_same_texels(a.get(), b.get());
+  for_each_depth_level(a.get(), [&](uint32_t n, uint32_t p, uint32_t l, const imp_level_info& la,
+                                    const imp_depth_info&) {
+    imp_level_info lb;
+    ASSERT_EQ(imp_node_get_level(b.get(), n, p, l, &lb), IMP_OK);
+    EXPECT_EQ(la.encoding, lb.encoding);
+    EXPECT_EQ(la.origin_u, lb.origin_u);
+    EXPECT_EQ(la.texel_size, lb.texel_size);
+    EXPECT_EQ(la.blur_radius, lb.blur_radius);
+  });
+  char err[256];
+  EXPECT_EQ(imp_asset_verify_payloads(b.get(), err, sizeof err), IMP_OK) << err;
+  fs::remove_all(dir);
+}
+
+// Edited or damaged depth parts and attributes: each refused with a message naming the file
+// and the part, the target never written.
+class ExrDepthTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = test::scratch_dir(::testing::UnitTest::GetInstance()->current_test_info()->name());
+    asset_ = write_depth_asset(dir_, "depth.pcso", PCSO_ENCODING_UNORM8);
+    exr_ = (dir_ / "depth.exr").string();
+    export_exr_file(asset_, exr_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  std::string craft(const std::string& name, const std::function<void(std::vector<Part>&)>& edit) {
+    std::vector<Part> parts = read_parts(exr_);
+    edit(parts);
+    const std::string path = (dir_ / name).string();
+    write_parts(path, std::move(parts));
+    return path;
+  }
+
+  // The import of `path` fails with an error containing `message`, and writes nothing.
+  void expect_refused(const std::string& path, const std::string& message) {
+    const std::string target = (dir_ / "never.pcso").string();
+    try {
+      import_exr_file(path, target);
+      ADD_FAILURE() << path << " was imported";
+    } catch (const ExrError& e) {
+      EXPECT_TRUE(contains(e.what(), path + ": " + message)) << e.what();
+    }
+    EXPECT_FALSE(fs::exists(target));
+  }
+
+  fs::path dir_;
+  std::string asset_, exr_;
+};
+
+constexpr const char* kDepth3 = "node000.plane01.level3.depth";
+
+TEST_F(ExrDepthTest, AResavedExportStillImportsExactly) {
+  // write_parts keeps Y and Z as FLOAT and drops chunkCount, as another tool may.
+  EXPECT_TRUE(pcso_from_exr(craft("resaved.exr", [](std::vector<Part>&) {})) == read_file(asset_));
+}
+
+TEST_F(ExrDepthTest, RefusesMissingAndUnexpectedDepthParts) {
+  expect_refused(craft("missing.exr",
+                       [](std::vector<Part>& parts) {
+                         parts.erase(std::find_if(parts.begin(), parts.end(), [](const Part& p) {
+                           return p.header.name() == kDepth3;
+                         }));
+                       }),
+                 std::string("part ") + kDepth3 +
+                     " is missing (node000.plane00.level0 declares a depth channel from level 3");
+  // Depth parts in a file that declares no depth channel.
+  expect_refused(craft("undeclared.exr",
+                       [](std::vector<Part>& parts) {
+                         erase_attribute(parts[0].header, "pcso/depthLevelBegin");
+                       }),
+                 "unexpected part node000.plane00.level3.depth (node000.plane00.level0 declares "
+                 "no depth channel (no attribute pcso/depthLevelBegin))");
+  // A depth part for a level below the first with depth.
+  expect_refused(craft("below.exr",
+                       [](std::vector<Part>& parts) {
+                         Part extra = find_part(parts, "node000.plane00.level2");
+                         extra.header.setName("node000.plane00.level2.depth");
+                         parts.push_back(extra);
+                       }),
+                 "unexpected part node000.plane00.level2.depth (a depth part belongs to a level "
+                 "from 3 up that the file holds");
+  expect_refused(craft("begin.exr",
+                       [](std::vector<Part>& parts) {
+                         parts[0].header.insert("pcso/depthLevelBegin", Imf::IntAttribute(2));
+                       }),
+                 "part node000.plane00.level0: attribute pcso/depthLevelBegin = 2, but this tool "
+                 "writes the depth channel from level 3 of 5");
+}
+
+TEST_F(ExrDepthTest, RefusesADepthPartOfTheWrongSizeOrLayout) {
+  expect_refused(craft("size.exr",
+                       [](std::vector<Part>& parts) {
+                         Part& p = find_part(parts, kDepth3);
+                         p.width -= 1;
+                         p.pixels.resize(size_t(p.width) * p.height);
+                         p.z.resize(p.pixels.size());
+                       }),
+                 std::string("part ") + kDepth3 + ": data window is ");
+  EXPECT_TRUE(
+      contains(exr_error((dir_ / "size.exr").string()), "texels, but the level's coverage is"));
+  const std::string no_y = (dir_ / "no-y.exr").string();
+  {  // a depth part whose channel is D, not Y
+    std::vector<Part> parts = read_parts(exr_);
+    std::vector<Imf::Header> headers;
+    for (Part& p : parts) {
+      erase_attribute(p.header, "chunkCount");
+      p.header.channels() = Imf::ChannelList();
+      p.header.channels().insert(p.header.name() == kDepth3 ? "D" : "Y", Imf::Channel(Imf::FLOAT));
+      headers.push_back(p.header);
+    }
+    Imf::MultiPartOutputFile file(no_y.c_str(), headers.data(), int(headers.size()));
+    for (size_t i = 0; i < parts.size(); ++i) {
+      Imf::OutputPart out(file, int(i));
+      Imf::FrameBuffer frame;
+      frame.insert(headers[i].channels().begin().name(),
+                   Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(parts[i].pixels.data()),
+                              sizeof(float), sizeof(float) * parts[i].width));
+      out.setFrameBuffer(frame);
+      out.writePixels(parts[i].height);
+    }
+  }
+  expect_refused(no_y, std::string("part ") + kDepth3 + ": has no channel Y");
+}
+
+TEST_F(ExrDepthTest, RefusesBadDepthAttributes) {
+  auto with = [&](const std::string& name, const std::function<void(Imf::Header&)>& edit) {
+    return craft(name, [&](std::vector<Part>& parts) { edit(find_part(parts, kDepth3).header); });
+  };
+  const std::string part = std::string("part ") + kDepth3 + ": ";
+  expect_refused(with("type.exr",
+                      [](Imf::Header& h) {
+                        erase_attribute(h, "pcso/depthRange");
+                        h.insert("pcso/depthRange", Imf::StringAttribute("1.5"));
+                      }),
+                 part + "attribute pcso/depthRange has type string, expected float");
+  expect_refused(
+      with("no-range.exr", [](Imf::Header& h) { erase_attribute(h, "pcso/depthRange"); }),
+      part + "attribute pcso/depthRange is missing");
+  expect_refused(
+      with("negative.exr",
+           [](Imf::Header& h) { h.insert("pcso/depthRange", Imf::FloatAttribute(-1.0f)); }),
+      part + "attribute pcso/depthRange must be >= 0");
+  expect_refused(with("nan.exr",
+                      [](Imf::Header& h) {
+                        h.insert("pcso/depthRange",
+                                 Imf::FloatAttribute(std::numeric_limits<float>::quiet_NaN()));
+                      }),
+                 part + "attribute pcso/depthRange is not finite");
+  expect_refused(
+      with("level.exr", [](Imf::Header& h) { h.insert("pcso/level", Imf::IntAttribute(4)); }),
+      part +
+          "attributes pcso/node, pcso/plane and pcso/level say node 0 plane 1 "
+          "level 4, but the part's name says node 0 plane 1 level 3");
+  // The depth range of a plane is the same on all its levels.
+  expect_refused(craft("ranges.exr",
+                       [](std::vector<Part>& parts) {
+                         Part& p = find_part(parts, "node000.plane01.level4.depth");
+                         p.header.insert("pcso/depthRange", Imf::FloatAttribute(0.25f));
+                         p.z.clear();  // so that only the attribute disagrees
+                       }),
+                 "part node000.plane01.level4.depth: attribute pcso/depthRange differs from "
+                 "node000.plane01.level3.depth's");
+  expect_refused(craft("v1.exr",
+                       [](std::vector<Part>& parts) {
+                         parts[0].header.insert("pcso/formatVersion",
+                                                Imf::V2iAttribute(Imath::V2i(1, 0)));
+                       }),
+                 "part node000.plane00.level0: attribute pcso/depthLevelBegin declares a depth "
+                 "channel, which format 1 does not have");
+}
+
+TEST_F(ExrDepthTest, RefusesDepthTexelsOutOfRangeAndAZThatDisagreesWithY) {
+  expect_refused(craft("range.exr",
+                       [](std::vector<Part>& parts) {
+                         Part& p = find_part(parts, kDepth3);
+                         p.pixels[1] = 1.5f;
+                         p.z.clear();
+                       }),
+                 std::string("part ") + kDepth3 + ": texel (1, 0) = 1.500000 is outside [0, 1]");
+  // Z shows the depth; an edit there alone would be lost, so it is refused.
+  size_t covered = 0;
+  expect_refused(craft("z.exr",
+                       [&](std::vector<Part>& parts) {
+                         Part& p = find_part(parts, kDepth3);
+                         const Part& c = find_part(parts, "node000.plane01.level3");
+                         while (c.pixels[covered] < 0.5f) ++covered;
+                         p.z[covered] += 0.1f;
+                       }),
+                 std::string("part ") + kDepth3 + ": channel Z at texel (");
+  EXPECT_TRUE(contains(exr_error((dir_ / "z.exr").string()),
+                       "import reads Y (edit Y, then recompute Z or delete it)"));
+  // An edit of Y with Z deleted imports, quantized with the level's encoding.
+  const std::string edited = craft("edited.exr", [&](std::vector<Part>& parts) {
+    Part& p = find_part(parts, kDepth3);
+    p.pixels[covered] = 0.3f;
+    p.z.clear();
+  });
+  const std::string out = (dir_ / "edited.pcso").string();
+  import_exr_file(edited, out);
+  const AssetPtr a = open_asset(out);
+  imp_level_info level;
+  ASSERT_EQ(imp_node_get_level(a.get(), 0, 1, 3, &level), IMP_OK);
+  const std::vector<float> d = decode_rows(a.get(), 0, 1, 3, level, true);
+  EXPECT_FLOAT_EQ(d[covered], 77.0f / 255.0f);
+}
+
+TEST_F(ExrDepthTest, CommandLineExportsImportsAndRefuses) {
+  std::string out;
+  const std::string exr = (dir_ / "cli.exr").string(), back = (dir_ / "cli.pcso").string();
+  EXPECT_EQ(test::run_pcso_output({"export-exr", asset_, "-o", exr}, &out), 0) << out;
+  EXPECT_EQ(test::run_pcso_output({"import-exr", exr, "-o", back}, &out), 0) << out;
+  EXPECT_TRUE(read_file(back) == read_file(asset_));
+  fs::remove(back);
+  const std::string missing = craft("cli-missing.exr", [](std::vector<Part>& parts) {
+    parts.pop_back();  // node000.plane03.level4.depth
+  });
+  EXPECT_EQ(test::run_pcso_output({"import-exr", missing, "-o", back}, &out), 1) << out;
+  EXPECT_TRUE(contains(out, "part node000.plane03.level4.depth is missing")) << out;
+  EXPECT_FALSE(fs::exists(back));
+}
+
 // ---- the real binary --------------------------------------------------------------------
 
 TEST_F(ExrTest, CommandLineVerifyExportImportAndBake) {
@@ -902,23 +1326,23 @@ TEST_F(ExrTest, CommandLineVerifyExportImportAndBake) {
   EXPECT_EQ(test::run_pcso_output({"inspect", good, "--json"}, &out), 0) << out;
   EXPECT_TRUE(contains(out, "\"plane_count\":4")) << out;
 
-  // bake --exr writes the EXR beside the .pcso, and it converts back to the same bytes.
+  // bake --exr writes the EXR beside the .pcso, and it converts back to the same bytes, with
+  // the depth channel too.
   const std::string obj = (dir_ / "quad.obj").string();
   std::ofstream(obj) << "v 0 0 0\nv 1 0 0\nv 1 1 0.2\nv 0 1 0\nf 1 2 3 4\n";
   const std::string baked = (dir_ / "quad.pcso").string();
-  EXPECT_EQ(test::run_pcso_output({"bake", obj, "-o", baked, "--planes", "4", "--resolution", "16",
-                                   "--levels", "3", "--encoding", "unorm8", "--exr", "--depth"},
-                                  &out),
-            2)
-      << out;
-  EXPECT_TRUE(contains(out, "--exr: the EXR view does not hold the depth channel")) << out;
-  EXPECT_EQ(test::run_pcso_output({"bake", obj, "-o", baked, "--planes", "4", "--resolution", "16",
-                                   "--levels", "3", "--encoding", "unorm8", "--exr"},
-                                  &out),
-            0)
-      << out;
-  ASSERT_TRUE(fs::exists(dir_ / "quad.exr")) << out;
-  EXPECT_TRUE(pcso_from_exr((dir_ / "quad.exr").string()) == read_file(baked));
+  for (const bool depth : {false, true}) {
+    std::vector<std::string> bake = {
+        "bake", obj,        "-o", baked,        "--planes", "4",    "--resolution",
+        "16",   "--levels", "5",  "--encoding", "unorm8",   "--exr"};
+    if (depth) bake.push_back("--depth");
+    fs::remove(dir_ / "quad.exr");
+    EXPECT_EQ(test::run_pcso_output(bake, &out), 0) << out;
+    ASSERT_TRUE(fs::exists(dir_ / "quad.exr")) << out;
+    EXPECT_EQ(Imf::MultiPartInputFile((dir_ / "quad.exr").string().c_str()).parts(),
+              depth ? 4 * (5 + 2) : 4 * 5);  // depth parts for levels 3 and 4
+    EXPECT_TRUE(pcso_from_exr((dir_ / "quad.exr").string()) == read_file(baked)) << depth;
+  }
 }
 
 // The command line on format 2.0: inspect shows the node tree, verify checks it, bake

@@ -247,7 +247,7 @@ std::vector<uint8_t> serialize_pcso(const BakedImpostor& imp, uint32_t format_ma
       const BakedPlane& bp = node.planes[p];
       pcso_node_plane_record& np = node_planes[size_t(n) * plane_count + p];
       np.covered_area = static_cast<float>(bp.covered_area);
-      if (depth) np.depth_range = depth_range(node, bp.frame);
+      if (depth) np.depth_range = bp.depth_as_texels ? bp.depth_range : depth_range(node, bp.frame);
       // Appends one payload on the alignment; its offset, size and checksum.
       auto put_payload = [&](const std::vector<float>& texels, const CoverageImage& grid,
                              uint32_t encoding, uint64_t& offset, uint64_t& size,
@@ -267,8 +267,9 @@ std::vector<uint8_t> serialize_pcso(const BakedImpostor& imp, uint32_t format_ma
                     lr.payload_checksum);
         if (depth && node.level_begin + k >= header.depth_level_begin) {
           pcso_depth_record& d = depth_records[record];
-          put_payload(depth_texels(image, bp.depth[k], np.depth_range), image, lr.encoding,
-                      d.payload_offset, d.payload_size, d.payload_checksum);
+          put_payload(bp.depth_as_texels ? bp.depth[k].texels
+                                         : depth_texels(image, bp.depth[k], np.depth_range),
+                      image, lr.encoding, d.payload_offset, d.payload_size, d.payload_checksum);
         }
       }
     }

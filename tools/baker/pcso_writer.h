@@ -20,6 +20,12 @@ struct BakedPlane {
   // covered), computed and written (the file's depth channel, format 2.2) from level
   // PCSO_DEPTH_LEVEL_BEGIN up; the images of finer levels are empty. Empty: no depth.
   std::vector<CoverageImage> depth;
+  // Set (an imported EXR view): `depth` holds the depth payload's texels d themselves, written
+  // as they are with this depth range h, so that an exported file comes back byte for byte.
+  // Unset (the baker): `depth` holds mean depths z, written as d = c (1 + z / h) / 2 with h
+  // half the node box's extent along the normal.
+  bool depth_as_texels = false;
+  float depth_range = 0;
 };
 
 // One node of the impostor's tree: node 0 is the whole mesh, children come after their

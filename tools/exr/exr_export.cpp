@@ -1,5 +1,5 @@
-// .pcso -> multi-part EXR: one scanline part per plane and level, typed `pcso/...`
-// attributes (exr_schema.h), written in memory and then atomically to disk.
+// .pcso -> multi-part EXR: one scanline part per plane and level (and per depth channel), typed
+// `pcso/...` attributes (exr_schema.h), written in memory and then atomically to disk.
 #include <ImfChannelList.h>
 #include <ImfCompression.h>
 #include <ImfFloatAttribute.h>
@@ -13,6 +13,7 @@
 #include <ImfStringAttribute.h>
 #include <ImfVecAttribute.h>
 
+#include <algorithm>
 #include <cinttypes>
 #include <cstdio>
 #include <cstring>
@@ -140,13 +141,14 @@ void check(imp_result r, const std::string& what) {
   if (r != IMP_OK) throw ExrError(what + ": " + imp_result_string(r));
 }
 
-// One part to write: a level of a plane of a node.
+// One part to write: a level of a plane of a node, its coverage or (`depth`) its depth channel.
 struct PartSpec {
   uint32_t node, plane, level;
+  bool depth;
 };
 
 // Every part, in file order: node-major, then plane-major, then level (the order of the
-// .pcso's level records).
+// .pcso's level records), each level's depth part (if it has one) right after its coverage.
 std::vector<PartSpec> list_parts(const imp_asset* asset, const imp_asset_info& info,
                                  std::vector<imp_node_info>& nodes) {
   std::vector<PartSpec> parts;
@@ -156,11 +158,59 @@ std::vector<PartSpec> list_parts(const imp_asset* asset, const imp_asset_info& i
     check(imp_asset_get_node(asset, n, &nodes[n]), "imp_asset_get_node");
     for (uint32_t p = 0; p < info.plane_count; ++p) {
       for (uint32_t l = nodes[n].level_begin; l < nodes[n].level_end; ++l) {
-        parts.push_back({n, p, l});
+        parts.push_back({n, p, l, false});
+        imp_depth_info depth;
+        if (imp_node_get_depth(asset, n, p, l, &depth) == IMP_OK) parts.push_back({n, p, l, true});
       }
     }
   }
   return parts;
+}
+
+// The first level with a depth channel, as the file header's depth_level_begin: the lowest
+// level of any depth part (the writer gives every level from there up one), else level_count.
+uint32_t depth_level_begin(const std::vector<PartSpec>& parts, uint32_t level_count) {
+  uint32_t begin = level_count;
+  for (const PartSpec& part : parts) {
+    if (part.depth) begin = std::min(begin, part.level);
+  }
+  return begin;
+}
+
+// A part's pixels: channel Y, and Z for a depth part.
+struct PartPixels {
+  std::vector<float> y, z;
+};
+
+// Row by row, the decoded texels of a level (`depth`: of its depth channel).
+std::vector<float> decode_level(const imp_asset* asset, const PartSpec& part,
+                                const imp_level_info& level, const std::string& exr_path) {
+  std::vector<float> texels(size_t(level.width) * level.height);
+  for (uint32_t y = 0; y < level.height; ++y) {
+    float* row = texels.data() + size_t(y) * level.width;
+    if (part.depth) {
+      check(imp_node_depth_decode_row(asset, part.node, part.plane, part.level, y, row),
+            exr_path + ": imp_node_depth_decode_row");
+    } else {
+      check(imp_node_level_decode_row(asset, part.node, part.plane, part.level, y, row),
+            exr_path + ": imp_node_level_decode_row");
+    }
+  }
+  return texels;
+}
+
+// Writes `values` of channel `name` (HALF or FLOAT in `header`) into `frame`; HALF channels
+// get a half copy in `halves` (OpenEXR converts pixel types when reading, not when writing).
+void insert_slice(const Imf::Header& header, const char* name, std::vector<float>& values,
+                  size_t width, std::vector<Imath::half>& halves, Imf::FrameBuffer& frame) {
+  if (header.channels().findChannel(name)->type == Imf::HALF) {
+    halves.assign(values.begin(), values.end());  // rounded to nearest even
+    frame.insert(name, Imf::Slice(Imf::HALF, reinterpret_cast<char*>(halves.data()),
+                                  sizeof(Imath::half), sizeof(Imath::half) * width));
+  } else {
+    frame.insert(name, Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(values.data()), sizeof(float),
+                                  sizeof(float) * width));
+  }
 }
 
 }  // namespace
@@ -189,6 +239,10 @@ std::string exr_part_name(uint32_t node, uint32_t plane, uint32_t level) {
   return buffer;
 }
 
+std::string exr_depth_part_name(const std::string& coverage_part) {
+  return coverage_part + s::kDepthSuffix;
+}
+
 ExrExportReport export_exr(const imp_asset* asset, const std::string& exr_path,
                            const ExrExportOptions& options) {
   imp_asset_info info;
@@ -197,17 +251,6 @@ ExrExportReport export_exr(const imp_asset* asset, const std::string& exr_path,
   const std::vector<PartSpec> parts = list_parts(asset, info, nodes);
   const uint32_t part_count = static_cast<uint32_t>(parts.size());
   const bool v2 = info.version_major >= 2;
-  // The EXR view holds coverage only: a file with a depth channel (format 2.2) would come back
-  // from import-exr without it, so it is refused rather than exported in part.
-  for (const PartSpec& part : parts) {
-    imp_depth_info depth;
-    if (imp_node_get_depth(asset, part.node, part.plane, part.level, &depth) == IMP_OK) {
-      throw ExrError(exr_path +
-                     ": the asset has a depth channel (format 2.2), which the EXR view does not "
-                     "hold; bake it without --depth to export it");
-    }
-  }
-
   // The display window is shared by every part of a multi-part file: the smallest box that
   // holds every level.
   Imath::Box2i display(Imath::V2i(0, 0), Imath::V2i(0, 0));
@@ -219,7 +262,7 @@ ExrExportReport export_exr(const imp_asset* asset, const std::string& exr_path,
   }
 
   std::vector<Imf::Header> headers;
-  std::vector<std::vector<float>> pixels;  // decoded coverage, one buffer per part
+  std::vector<PartPixels> pixels;
   headers.reserve(part_count);
   pixels.reserve(part_count);
   for (const PartSpec& part : parts) {
@@ -232,23 +275,44 @@ ExrExportReport export_exr(const imp_asset* asset, const std::string& exr_path,
     // The data window is the level's grid: pixel (x, y) is texel (x, y).
     Imf::Header header(display, Imath::Box2i(Imath::V2i(0, 0), Imath::V2i(w - 1, h - 1)), 1.0f,
                        Imath::V2f(0, 0), 1.0f, Imf::INCREASING_Y, to_imf(options.compression));
-    header.setName(v2 ? exr_part_name(n, p, l) : exr_part_name(p, l));
+    const std::string name = v2 ? exr_part_name(n, p, l) : exr_part_name(p, l);
     header.setType(Imf::SCANLINEIMAGE);
     header.channels().insert(s::kChannel,
                              Imf::Channel(channel_type(level.encoding, options.all_float)));
-    add_level_attributes(header, plane, level);
-    if (v2) add_node_attributes(header, n, nodes[n]);
+    PartPixels texels;
+    texels.y = decode_level(asset, part, level, exr_path);
+    if (part.depth) {
+      // The depth part: which level it belongs to, the scale of its texels, its payload.
+      imp_depth_info depth;
+      check(imp_node_get_depth(asset, n, p, l, &depth), exr_path + ": imp_node_get_depth");
+      header.setName(exr_depth_part_name(name));
+      header.channels().insert(s::kDepthChannel, Imf::Channel(Imf::FLOAT));
+      header.insert(s::kNode, Imf::IntAttribute(int(n)));
+      header.insert(s::kPlane, Imf::IntAttribute(int(p)));
+      header.insert(s::kLevel, Imf::IntAttribute(int(l)));
+      header.insert(s::kDepthRange, Imf::FloatAttribute(depth.depth_range));
+      header.insert(s::kPayloadChecksum, Imf::StringAttribute(hex64(depth.payload_checksum)));
+      // The coverage part, just before, holds the level's coverage decoded.
+      const std::vector<float>& coverage = pixels.back().y;
+      texels.z.resize(texels.y.size());
+      for (size_t i = 0; i < texels.z.size(); ++i) {
+        texels.z[i] = exr_texel_depth(texels.y[i], coverage[i], depth.depth_range);
+      }
+    } else {
+      header.setName(name);
+      add_level_attributes(header, plane, level);
+      if (v2) add_node_attributes(header, n, nodes[n]);
+    }
     if (headers.empty()) {
       add_file_attributes(header, info);
       if (v2) header.insert(s::kNodeCount, Imf::IntAttribute(int(nodes.size())));
+      // Format 2.2 is written with depth only; its levels may all lie below the first with it.
+      const uint32_t begin = depth_level_begin(parts, info.level_count);
+      if (begin < info.level_count || (v2 && info.version_minor >= 2)) {
+        header.insert(s::kDepthLevelBegin, Imf::IntAttribute(int(begin)));
+      }
     }
     headers.push_back(header);
-
-    std::vector<float> texels(size_t(level.width) * level.height);
-    for (uint32_t y = 0; y < level.height; ++y) {
-      check(imp_node_level_decode_row(asset, n, p, l, y, texels.data() + size_t(y) * level.width),
-            exr_path + ": imp_node_level_decode_row");
-    }
     pixels.push_back(std::move(texels));
   }
 
@@ -259,17 +323,12 @@ ExrExportReport export_exr(const imp_asset* asset, const std::string& exr_path,
       Imf::OutputPart part(file, static_cast<int>(i));
       const Imath::Box2i window = headers[i].dataWindow();
       const size_t width = size_t(window.max.x) + 1;
-      // OpenEXR converts pixel types when reading, not when writing: HALF channels get a
-      // half buffer (rounded to nearest even).
       std::vector<Imath::half> halves;
       Imf::FrameBuffer frame;
-      if (headers[i].channels().findChannel(s::kChannel)->type == Imf::HALF) {
-        halves.assign(pixels[i].begin(), pixels[i].end());
-        frame.insert(s::kChannel, Imf::Slice(Imf::HALF, reinterpret_cast<char*>(halves.data()),
-                                             sizeof(Imath::half), sizeof(Imath::half) * width));
-      } else {
-        frame.insert(s::kChannel, Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(pixels[i].data()),
-                                             sizeof(float), sizeof(float) * width));
+      insert_slice(headers[i], s::kChannel, pixels[i].y, width, halves, frame);
+      if (!pixels[i].z.empty()) {
+        std::vector<Imath::half> unused;  // Z is FLOAT
+        insert_slice(headers[i], s::kDepthChannel, pixels[i].z, width, unused, frame);
       }
       part.setFrameBuffer(frame);
       part.writePixels(window.max.y + 1);

@@ -20,6 +20,7 @@
 #include <cstring>
 #include <exception>
 #include <filesystem>
+#include <functional>
 #include <map>
 #include <memory>
 #include <set>
@@ -208,6 +209,8 @@ class PartReader {
     throw ExrError(file_ + ": part " + part_ + ": " + message);
   }
 
+  bool has(const char* name) const { return header_.find(name) != header_.end(); }
+
   // The value of attribute `name`, which must exist with type T.
   template <class T>
   const T& get(const char* name) const {
@@ -298,6 +301,8 @@ std::string size_text(uint32_t w, uint32_t h) {
 struct FileShape {
   uint32_t major = 1;  // the format version to write back
   uint32_t plane_count = 0, level_count = 0;
+  bool depth = false;              // 2.2 with depth: the first part has pcso/depthLevelBegin
+  uint32_t depth_level_begin = 0;  // then the first level with a depth channel
 };
 
 // The file-wide header and bake record, from the first part.
@@ -311,6 +316,22 @@ void read_file_attributes(const PartReader& r, BakedImpostor& imp, FileShape* sh
   shape->major = static_cast<uint32_t>(version.x);
   shape->plane_count = r.count(s::kPlaneCount, 1, kMaxPlanes);
   shape->level_count = r.count(s::kLevelCount, 1, kMaxLevels);
+  if (r.has(s::kDepthLevelBegin)) {
+    if (shape->major < 2) {
+      r.fail("attribute " + std::string(s::kDepthLevelBegin) + " declares a depth channel, " +
+             "which format 1 does not have");
+    }
+    // The one writer puts the channel on every level from PCSO_DEPTH_LEVEL_BEGIN up.
+    const uint32_t begin = r.count(s::kDepthLevelBegin, 0, int(shape->level_count));
+    const uint32_t want = std::min<uint32_t>(PCSO_DEPTH_LEVEL_BEGIN, shape->level_count);
+    if (begin != want) {
+      r.fail("attribute " + std::string(s::kDepthLevelBegin) + " = " + std::to_string(begin) +
+             ", but this tool writes the depth channel from level " + std::to_string(want) +
+             " of " + std::to_string(shape->level_count));
+    }
+    shape->depth = true;
+    shape->depth_level_begin = begin;
+  }
   imp.nodes.resize(shape->major >= 2 ? r.count(s::kNodeCount, 1, kMaxNodes) : 1);
   BakedNode& root = imp.nodes.at(0);
   root.bbox_min = r.finite_v3(s::kBboxMin);
@@ -505,9 +526,15 @@ struct Layout {
   uint32_t plane_count = 0, level_count = 0;  // level_count: the full pyramid's
   std::vector<uint32_t> level_begin, level_end;
   std::vector<std::string> node_part;
+  bool depth = false;  // 2.2 with depth: levels from depth_begin up have a depth part
+  uint32_t depth_begin = 0;
 
   std::string name(uint32_t n, uint32_t p, uint32_t l) const {
     return v2 ? exr_part_name(n, p, l) : exr_part_name(p, l);
+  }
+  bool has_depth(uint32_t l) const { return depth && l >= depth_begin; }
+  std::string depth_name(uint32_t n, uint32_t p, uint32_t l) const {
+    return exr_depth_part_name(name(n, p, l));
   }
   template <class F>
   void for_each(F&& f) const {
@@ -519,6 +546,12 @@ struct Layout {
   }
 };
 
+bool is_depth_part(const std::string& name) {
+  const std::string suffix = s::kDepthSuffix;
+  return name.size() > suffix.size() &&
+         name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0;
+}
+
 // The layout the first part declares, with every 2.0 node's record read from its first part.
 Layout read_layout(const std::string& path, const Imf::MultiPartInputFile& file,
                    const PartIndex& index, const FileShape& shape, BakedImpostor& imp) {
@@ -526,13 +559,20 @@ Layout read_layout(const std::string& path, const Imf::MultiPartInputFile& file,
   layout.v2 = shape.major >= 2;
   layout.plane_count = shape.plane_count;
   layout.level_count = shape.level_count;
+  layout.depth = shape.depth;
+  layout.depth_begin = shape.depth_level_begin;
   const uint32_t N = static_cast<uint32_t>(imp.nodes.size());
   for (uint32_t n = 0; n < N; ++n) {
     uint32_t begin = 0, end = shape.level_count;
     if (layout.v2) {
-      // Any part of the node carries its record; the first in name order will do.
+      // Any coverage part of the node carries its record; the first in name order will do
+      // (depth parts carry none).
       const std::string prefix = exr_part_name(n, 0, 0).substr(0, 8);  // "nodeNNN."
-      const auto it = index.lower_bound(prefix);
+      auto it = index.lower_bound(prefix);
+      while (it != index.end() && it->first.compare(0, prefix.size(), prefix) == 0 &&
+             is_depth_part(it->first)) {
+        ++it;
+      }
       if (it == index.end() || it->first.compare(0, prefix.size(), prefix) != 0) {
         throw ExrError(path + ": node " + std::to_string(n) + " has no part (the first part " +
                        "declares " + std::to_string(N) + " nodes)");
@@ -554,6 +594,7 @@ void check_part_names(const std::string& path, const PartIndex& index, const Lay
   const std::string shape = std::to_string(layout.plane_count) + " planes x " +
                             (layout.v2 ? std::to_string(layout.level_begin.size()) + " nodes"
                                        : std::to_string(layout.level_end[0]) + " levels");
+  const std::string depth_begin = std::to_string(layout.depth_begin);
   std::set<std::string> expected;
   layout.for_each([&](uint32_t n, uint32_t p, uint32_t l) {
     const std::string name = layout.name(n, p, l);
@@ -562,13 +603,26 @@ void check_part_names(const std::string& path, const PartIndex& index, const Lay
                      ")");
     }
     expected.insert(name);
+    if (!layout.has_depth(l)) return;
+    const std::string depth = layout.depth_name(n, p, l);
+    if (index.count(depth) == 0) {
+      throw ExrError(path + ": part " + depth + " is missing (" + first + " declares a depth " +
+                     "channel from level " + depth_begin + ": each level from there up has a " +
+                     "depth part)");
+    }
+    expected.insert(depth);
   });
   if (index.size() != expected.size()) {
     for (const auto& entry : index) {
-      if (expected.count(entry.first) == 0) {
-        throw ExrError(path + ": unexpected part " + entry.first + " (" + first + " declares " +
-                       shape + ")");
+      if (expected.count(entry.first) != 0) continue;
+      std::string why = first + " declares " + shape;
+      if (is_depth_part(entry.first)) {
+        why = !layout.depth
+                  ? first + " declares no depth channel (no attribute " + s::kDepthLevelBegin + ")"
+                  : "a depth part belongs to a level from " + depth_begin +
+                        " up that the file holds; " + first + " declares " + shape;
       }
+      throw ExrError(path + ": unexpected part " + entry.first + " (" + why + ")");
     }
   }
 }
@@ -622,6 +676,37 @@ void check_node_attributes(const PartReader& r, uint32_t n, uint32_t level_count
   }
 }
 
+// A depth part's attributes and layout: node n's level l of plane p, on the grid of its
+// coverage `coverage`. Returns the depth range.
+float read_depth_part(const PartReader& r, const Imf::Header& h, uint32_t n, uint32_t p, uint32_t l,
+                      const CoverageImage& coverage, CoverageImage& depth) {
+  read_part_layout(r, h, &depth.width, &depth.height);
+  if (depth.width != coverage.width || depth.height != coverage.height) {
+    r.fail("data window is " + size_text(depth.width, depth.height) + " texels, but the " +
+           "level's coverage is " + size_text(coverage.width, coverage.height) + " (a depth " +
+           "channel lies on its level's grid)");
+  }
+  if (r.count(s::kNode, 0, kMaxNodes) != n || r.count(s::kPlane, 0, kMaxPlanes) != p ||
+      r.count(s::kLevel, 0, kMaxLevels) != l) {
+    r.fail("attributes " + std::string(s::kNode) + ", " + s::kPlane + " and " + s::kLevel +
+           " say node " + std::to_string(r.get<int>(s::kNode)) + " plane " +
+           std::to_string(r.get<int>(s::kPlane)) + " level " +
+           std::to_string(r.get<int>(s::kLevel)) + ", but the part's name says node " +
+           std::to_string(n) + " plane " + std::to_string(p) + " level " + std::to_string(l));
+  }
+  const float range = r.finite_float(s::kDepthRange);
+  if (!(range >= 0)) r.fail("attribute " + std::string(s::kDepthRange) + " must be >= 0");
+  if (const Imf::Channel* z = h.channels().findChannel(s::kDepthChannel)) {
+    if ((z->type != Imf::HALF && z->type != Imf::FLOAT) || z->xSampling != 1 || z->ySampling != 1) {
+      r.fail(std::string("channel ") + s::kDepthChannel + " must be half or float, 1x1 sampled");
+    }
+  }
+  depth.origin_u = coverage.origin_u;
+  depth.origin_v = coverage.origin_v;
+  depth.texel_size = coverage.texel_size;
+  return range;
+}
+
 // Layouts and attributes of every part before any pixel is read: the sizes are bounded.
 void read_part_headers(const std::string& path, const Imf::MultiPartInputFile& file,
                        const PartIndex& index, size_t file_bytes, const Layout& layout,
@@ -631,9 +716,27 @@ void read_part_headers(const std::string& path, const Imf::MultiPartInputFile& f
     for (BakedPlane& plane : imp.nodes[n].planes) {
       plane.levels.resize(layout.level_end[n] - layout.level_begin[n]);
       plane.encodings.resize(plane.levels.size());
+      if (layout.depth) {  // the texels as they are; levels below depth_begin stay empty
+        plane.depth.resize(plane.levels.size());
+        plane.depth_as_texels = true;
+      }
     }
   }
   uint64_t total_texels = 0;
+  auto count_texels = [&](const CoverageImage& img) {
+    total_texels += uint64_t(img.width) * img.height;
+    if (total_texels > kMaxTotalTexels) {
+      throw ExrError(path + ": more than " + std::to_string(kMaxTotalTexels) +
+                     " texels in all; refusing to import");
+    }
+    if (total_texels > kMaxTexelsPerFileByte * file_bytes) {
+      throw ExrError(path + ": the parts declare at least " + std::to_string(total_texels) +
+                     " texels in a file of " + std::to_string(file_bytes) + " bytes, more than " +
+                     std::to_string(kMaxTexelsPerFileByte) +
+                     " per byte (no lossless EXR compression packs that densely); refusing " +
+                     "to import");
+    }
+  };
   layout.for_each([&](uint32_t n, uint32_t p, uint32_t l) {
     const uint32_t begin = layout.level_begin[n], k = l - begin;
     BakedPlane& plane = imp.nodes[n].planes[p];
@@ -649,34 +752,76 @@ void read_part_headers(const std::string& path, const Imf::MultiPartInputFile& f
     read_plane_attributes(r, layout.name(n, p, begin), k == 0, plane);
     read_level_attributes(r, p, l, begin == 0 ? &plane.levels[0].image : nullptr, plane.levels[k],
                           &plane.encodings[k]);
-    total_texels += uint64_t(img.width) * img.height;
-    if (total_texels > kMaxTotalTexels) {
-      throw ExrError(path + ": more than " + std::to_string(kMaxTotalTexels) +
-                     " texels in all; refusing to import");
+    count_texels(img);
+    if (!layout.has_depth(l)) return;
+    const std::string depth = layout.depth_name(n, p, l);
+    const float range = read_depth_part(PartReader(path, depth, file.header(index.at(depth))),
+                                        file.header(index.at(depth)), n, p, l, img, plane.depth[k]);
+    if (k > 0 && layout.has_depth(l - 1) && range != plane.depth_range) {
+      PartReader(path, depth, file.header(index.at(depth)))
+          .fail("attribute " + std::string(s::kDepthRange) + " differs from " +
+                layout.depth_name(n, p, l - 1) + "'s: a plane's depth range is the same on " +
+                "all its levels");
     }
-    if (total_texels > kMaxTexelsPerFileByte * file_bytes) {
-      throw ExrError(path + ": the parts declare at least " + std::to_string(total_texels) +
-                     " texels in a file of " + std::to_string(file_bytes) + " bytes, more than " +
-                     std::to_string(kMaxTexelsPerFileByte) +
-                     " per byte (no lossless EXR compression packs that densely); refusing " +
-                     "to import");
-    }
+    plane.depth_range = range;
+    count_texels(plane.depth[k]);
   });
+}
+
+// A depth part's Z channel, where it has one, must be the depth its Y channel gives with the
+// level's coverage (exr_texel_depth): Z is for viewing, import writes Y. Within h / 256, more
+// than the rounding of Y and the coverage to half gives (at most h / 512).
+void check_depth_channel(const PartReader& r, Imf::MultiPartInputFile& file, int index,
+                         const CoverageImage& coverage, const CoverageImage& depth, float range) {
+  if (file.header(index).channels().findChannel(s::kDepthChannel) == nullptr) return;
+  std::vector<float> z(depth.texels.size());
+  Imf::InputPart part(file, index);
+  Imf::FrameBuffer frame;
+  frame.insert(s::kDepthChannel, Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(z.data()),
+                                            sizeof(float), sizeof(float) * depth.width));
+  part.setFrameBuffer(frame);
+  part.readPixels(0, static_cast<int>(depth.height) - 1);
+  const float tolerance = range / 256.0f;
+  for (uint32_t y = 0; y < depth.height; ++y) {
+    for (uint32_t x = 0; x < depth.width; ++x) {
+      const size_t i = size_t(y) * depth.width + x;
+      const float want = exr_texel_depth(depth.texels[i], coverage.texels[i], range);
+      if (!(std::fabs(z[i] - want) <= tolerance)) {  // NaN fails too
+        r.fail("channel " + std::string(s::kDepthChannel) + " at texel (" + std::to_string(x) +
+               ", " + std::to_string(y) + ") = " + std::to_string(z[i]) + ", but channel " +
+               s::kChannel + " and the coverage give the depth " + std::to_string(want) + ": " +
+               s::kDepthChannel + " shows the depth, import reads " + s::kChannel +
+               " (edit Y, then recompute Z or delete it)");
+      }
+    }
+  }
 }
 
 void read_all_texels(const std::string& path, Imf::MultiPartInputFile& file, const PartIndex& index,
                      const Layout& layout, BakedImpostor& imp) {
-  layout.for_each([&](uint32_t n, uint32_t p, uint32_t l) {
-    const std::string name = layout.name(n, p, l);
+  auto read = [&](const std::string& name, const std::function<void(const PartReader&)>& f) {
     const PartReader r(path, name, file.header(index.at(name)));
     try {
-      read_texels(r, file, index.at(name),
-                  imp.nodes[n].planes[p].levels[l - layout.level_begin[n]].image);
+      f(r);
     } catch (const ExrError&) {
       throw;
     } catch (const std::exception& e) {
       r.fail(std::string("cannot read the pixels: ") + e.what());
     }
+  };
+  layout.for_each([&](uint32_t n, uint32_t p, uint32_t l) {
+    BakedPlane& plane = imp.nodes[n].planes[p];
+    const uint32_t k = l - layout.level_begin[n];
+    const std::string name = layout.name(n, p, l);
+    read(name,
+         [&](const PartReader& r) { read_texels(r, file, index.at(name), plane.levels[k].image); });
+    if (!layout.has_depth(l)) return;
+    const std::string depth = layout.depth_name(n, p, l);
+    read(depth, [&](const PartReader& r) {
+      read_texels(r, file, index.at(depth), plane.depth[k]);
+      check_depth_channel(r, file, index.at(depth), plane.levels[k].image, plane.depth[k],
+                          plane.depth_range);
+    });
   });
 }
 
@@ -687,7 +832,7 @@ std::string first_part(const std::string& path, const Imf::MultiPartInputFile& f
   const std::string v1 = exr_part_name(0, 0);
   if (index.count(v1) != 0) return v1;
   const std::string name = file.parts() > 0 ? file.header(0).name() : "";
-  if (name.rfind("node000.plane00.", 0) != 0) {
+  if (name.rfind("node000.plane00.", 0) != 0 || is_depth_part(name)) {
     throw ExrError(path + ": part " + v1 + " (a 1.x export) or node000.plane00.levelL first (a " +
                    "2.0 export) is missing (is this an EXR written by pcso export-exr?)");
   }

@@ -10,9 +10,13 @@
 // 1/65535 steps of unorm16), or FLOAT for every level with `all_float`. Plane and level metadata
 // are typed `pcso/...` header attributes on every part; file-wide ones (bounding box, bake record,
 // ...) on the first part (plane00.level0, or node 0's first level); in a 2.0 file the node's
-// record on every part of the node.
+// record on every part of the node. A 2.2 file with depth has, right after the coverage part of
+// each level with a depth channel, a part `nodeNNN.planePP.levelL.depth` on the same grid: the
+// stored depth texels d in `Y` (the pixel type of the coverage's, what import reads) and the
+// depth z they give in `Z` (FLOAT, for people and viewers; import checks it against `Y`).
 #pragma once
 
+#include <algorithm>
 #include <cstdint>
 #include <stdexcept>
 #include <string>
@@ -49,6 +53,18 @@ struct ExrExportReport {
 std::string exr_part_name(uint32_t plane, uint32_t level);
 // The same in a 2.0 file, for node `node`: "node007.plane03.level2".
 std::string exr_part_name(uint32_t node, uint32_t plane, uint32_t level);
+
+// The name of the depth part beside coverage part `coverage_part`: "node007.plane03.level4.depth".
+std::string exr_depth_part_name(const std::string& coverage_part);
+
+// The mean occluder depth z along the normal, from the node's centre, that a depth texel d and
+// its coverage texel c give with depth range h (format/SPEC.md, "Depth"), as libimpostor's
+// query recovers it: h (2 d - c) / max(c, 1/256), within [-h, h]; 0 where nothing is covered.
+inline float exr_texel_depth(float d, float c, float h) {
+  constexpr float kMinCoverage = 1.0f / 256.0f;  // the query's floor of the divisor
+  const float z = h * (d + d - c) / std::max(c, kMinCoverage);
+  return std::clamp(z, -h, h);
+}
 
 // Writes the EXR of an open asset to `exr_path`, atomically. Throws ExrError.
 ExrExportReport export_exr(const imp_asset* asset, const std::string& exr_path,

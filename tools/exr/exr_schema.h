@@ -56,6 +56,15 @@ constexpr const char* kNodeLevelEnd = "pcso/nodeLevelEnd";            // int
 constexpr const char* kNodeCutoverRadius = "pcso/nodeCutoverRadius";  // float
 constexpr const char* kNodeTriangleCount = "pcso/nodeTriangleCount";  // string, decimal
 
+// Format 2.2 with depth: a part `nodeNNN.planePP.levelL.depth` beside each coverage part of a
+// level with a depth channel, holding the stored texels d in kChannel and the depth they give
+// in kDepthChannel; on it the node, plane and level it belongs to (kNode, kPlane, kLevel), the
+// depth range and the depth payload's checksum; on the first part, the first level with depth.
+constexpr const char* kDepthSuffix = ".depth";
+constexpr const char* kDepthChannel = "Z";                        // FLOAT: z, length units
+constexpr const char* kDepthRange = "pcso/depthRange";            // float
+constexpr const char* kDepthLevelBegin = "pcso/depthLevelBegin";  // int
+
 constexpr const char* kKernelGaussPow2 = "gauss_pow2";
 
 }  // namespace pcso::exr_schema

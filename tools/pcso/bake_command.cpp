@@ -109,12 +109,6 @@ std::vector<std::string> output_paths(const BakeOptions& o) {
 
 int run_bake(BakeOptions& o) {
   if (!resolve_encoding("pcso bake", o.encoding, o.settings)) return 2;
-  if (o.exr && o.settings.depth && o.settings.format_major == 2) {
-    std::fprintf(stderr,
-                 "pcso bake: error: --exr: the EXR view does not hold the depth channel; leave "
-                 "out --depth\n");
-    return 2;
-  }
   const std::vector<std::string> outputs = output_paths(o);
   if (!o.output.empty() && outputs.size() > 1) fs::create_directories(o.output);
   const bool progress = stderr_is_terminal() && !o.json;
@@ -214,7 +208,7 @@ void add_encoding_and_format_options(CLI::App* cmd, std::string& encoding, BakeS
   cmd->add_flag_callback(
       "--depth", [&s] { s.depth = true; },
       "Also write the depth channel and format 2.2 (format 1.0 has none): answers with the "
-      "parallax correction, more accurate, about three times slower to query, and no EXR view");
+      "parallax correction, more accurate, about three times slower to query");
 }
 
 bool resolve_encoding(const char* command, const std::string& encoding, BakeSettings& s) {
@@ -302,8 +296,8 @@ void register_bake(CLI::App& app, int* status) {
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
   cmd->add_flag("--exr", opts->exr,
-                "Also write each impostor as a multi-part EXR beside it (<stem>.exr, docs/exr.md; "
-                "not with --depth: the EXR view holds no depth channel)");
+                "Also write each impostor as a multi-part EXR beside it (<stem>.exr, "
+                "docs/exr.md; with --depth, its depth channel too)");
   cmd->add_flag("--json", opts->json, "Print one JSON object per mesh instead of a summary line");
   cmd->callback([opts, status] { *status = run_bake(*opts); });
 }

@@ -111,10 +111,6 @@ int run_batch_command(BatchCommandOptions& o) {
     if (o.run.exr && !batch::have_exr_support()) {
       throw batch::BatchInputError("--exr: this pcso was built without EXR support");
     }
-    if (o.run.exr && o.settings.depth && o.settings.format_major == 2) {
-      throw batch::BatchInputError(
-          "--exr: the EXR view does not hold the depth channel; leave out --depth");
-    }
   } catch (const batch::BatchInputError& e) {
     return usage_error(e.what());
   }
@@ -165,8 +161,7 @@ void register_batch(CLI::App& app, int* status) {
   cmd->add_option("-o,--output", opts->output,
                   "Output directory: OUTDIR/<relative dir>/<stem>.pcso for each mesh");
   cmd->add_option("--report", opts->report, "Write a JSON report of every asset to this file");
-  cmd->add_flag("--exr", opts->run.exr,
-                "Also write <stem>.exr beside each .pcso (not with --depth)");
+  cmd->add_flag("--exr", opts->run.exr, "Also write <stem>.exr beside each .pcso");
   cmd->add_option("-j,--jobs", opts->run.jobs,
                   "Meshes in flight (loaded or baking) at once (default: as many as threads)");
   cmd->add_option("--threads", opts->run.threads,
