@@ -198,11 +198,16 @@ class ExrTest : public ::testing::Test {
  protected:
   void SetUp() override {
     dir_ = test::scratch_dir(::testing::UnitTest::GetInstance()->current_test_info()->name());
-    asset_ = write_asset(dir_, "asset.pcso", PCSO_ENCODING_UNORM8);
+    asset_ = write_fixture_asset();
     exr_ = (dir_ / "asset.exr").string();
     export_exr_file(asset_, exr_);
   }
   void TearDown() override { fs::remove_all(dir_); }
+
+  // The asset the tests export: a 1.0 unorm8 bake.
+  virtual std::string write_fixture_asset() {
+    return write_asset(dir_, "asset.pcso", PCSO_ENCODING_UNORM8);
+  }
 
   // Rewrites the export with `edit` applied, returns the new file's path.
   std::string craft(const std::string& name, const std::function<void(std::vector<Part>&)>& edit) {
@@ -536,13 +541,15 @@ TEST_F(ExrTest, ABc4AssetExportsItsDecodedBlocksAndReimportsToTheSameTexels) {
           const float texel = imp_level_texel(asset.get(), p, l, uint32_t(x), uint32_t(y));
           ASSERT_NEAR(part.pixels[size_t(y) * part.width + x], texel, 1e-3f * texel + 1e-7f);
           // The decoded values are BC4 palette values: re-encoding them finds a block of
-          // zero error, so the texels come back exactly (the bytes may differ).
+          // zero error, so the texels would come back even without the kept blocks.
           ASSERT_EQ(imp_level_texel(back.get(), p, l, uint32_t(x), uint32_t(y)), texel)
               << "plane " << p << " level " << l << " texel " << x << "," << y;
         }
       }
     }
   }
+  // The exported blocks (pcso/bc4Payload) are written back: the same bytes.
+  EXPECT_TRUE(read_file(bc4) == read_file((dir_ / "back.pcso").string()));
 }
 
 TEST_F(ExrTest, ChannelTypeFollowsTheEncodingRuleAndCompressionIsSelectable) {
@@ -911,7 +918,7 @@ std::vector<float> decode_rows(const imp_asset* a, uint32_t n, uint32_t p, uint3
 }
 
 // Every coverage and depth texel and every depth range of `a` and `b` are the same, and they
-// have depth on the same levels (BC4 levels come back texel for texel, not byte for byte).
+// have depth on the same levels.
 void expect_same_texels(const imp_asset* a, const imp_asset* b) {
   uint32_t levels = 0;
   for_each_depth_level(a, [&](uint32_t n, uint32_t p, uint32_t l, const imp_level_info& la,
@@ -949,7 +956,7 @@ struct DepthCase {
 class ExrDepthRoundTrip : public ::testing::TestWithParam<DepthCase> {};
 
 // Each level with depth gets a part NAME.depth right after its coverage part NAME, and the
-// import gives back the file byte for byte (BC4: texel for texel, see expect_same_texels).
+// import gives back the file byte for byte (BC4 through the kept blocks, pcso/bc4Payload).
 TEST_P(ExrDepthRoundTrip, ReproducesTheAssetWithItsDepthChannel) {
   const DepthCase c = GetParam();
   const fs::path dir =
@@ -993,9 +1000,7 @@ TEST_P(ExrDepthRoundTrip, ReproducesTheAssetWithItsDepthChannel) {
   import_exr_file(exr, back);
   const AssetPtr b = open_asset(back);
   expect_same_texels(a.get(), b.get());
-  if (c.encoding != PCSO_ENCODING_BC4) {
-    EXPECT_TRUE(read_file(asset) == read_file(back)) << "the re-imported asset differs";
-  }
+  EXPECT_TRUE(read_file(asset) == read_file(back)) << "the re-imported asset differs";
   fs::remove_all(dir);
 }
 
@@ -1056,8 +1061,9 @@ TEST(ExrDepth, DepthPartsHoldTheDecodedTexelsTheirDepthAndTheRecord) {
   fs::remove_all(dir);
 }
 
-// The golden 2.2 file (a BC4 tree with depth) through export and import: every texel of the
-// coverage and of the depth channel, every depth range and the levels' mapping come back.
+// The golden 2.2 file (a BC4 tree with depth) through export and import: the same bytes, so
+// every texel of the coverage and of the depth channel, every depth range and the levels'
+// mapping. The 2.1 golden BC4 tree, from an older encoder, comes back byte for byte too.
 TEST(ExrDepth, TheGolden22FileTravelsThroughEXR) {
   const fs::path dir = test::scratch_dir("exr-depth-golden");
   const std::string golden =
@@ -1065,6 +1071,11 @@ TEST(ExrDepth, TheGolden22FileTravelsThroughEXR) {
   const std::string exr = (dir / "golden.exr").string(), back = (dir / "back.pcso").string();
   export_exr_file(golden, exr);
   import_exr_file(exr, back);
+  EXPECT_TRUE(read_file(golden) == read_file(back)) << "the re-imported golden file differs";
+  const std::string golden21 =
+      std::string(PCSO_SOURCE_DIR) + "/tests/golden/pcso-v2.1-tree-bc4.pcso";
+  export_exr_file(golden21, (dir / "golden21.exr").string());
+  EXPECT_TRUE(pcso_from_exr((dir / "golden21.exr").string()) == read_file(golden21));
   const AssetPtr a = open_asset(golden), b = open_asset(back);
   imp_asset_info ia, ib;
   ASSERT_EQ(imp_asset_get_info(a.get(), &ia), IMP_OK);
@@ -1090,22 +1101,11 @@ TEST(ExrDepth, TheGolden22FileTravelsThroughEXR) {
 
 // Edited or damaged depth parts and attributes: each refused with a message naming the file
 // and the part, the target never written.
-class ExrDepthTest : public ::testing::Test {
+class ExrDepthTest : public ExrTest {
  protected:
-  void SetUp() override {
-    dir_ = test::scratch_dir(::testing::UnitTest::GetInstance()->current_test_info()->name());
-    asset_ = write_depth_asset(dir_, "depth.pcso", PCSO_ENCODING_UNORM8);
-    exr_ = (dir_ / "depth.exr").string();
-    export_exr_file(asset_, exr_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-
-  std::string craft(const std::string& name, const std::function<void(std::vector<Part>&)>& edit) {
-    std::vector<Part> parts = read_parts(exr_);
-    edit(parts);
-    const std::string path = (dir_ / name).string();
-    write_parts(path, std::move(parts));
-    return path;
+  // A 2.2 unorm8 bake with depth, one node.
+  std::string write_fixture_asset() override {
+    return write_depth_asset(dir_, "depth.pcso", PCSO_ENCODING_UNORM8);
   }
 
   // The import of `path` fails with an error containing `message`, and writes nothing.
@@ -1119,9 +1119,6 @@ class ExrDepthTest : public ::testing::Test {
     }
     EXPECT_FALSE(fs::exists(target));
   }
-
-  fs::path dir_;
-  std::string asset_, exr_;
 };
 
 constexpr const char* kDepth3 = "node000.plane01.level3.depth";
@@ -1279,6 +1276,88 @@ TEST_F(ExrDepthTest, RefusesDepthTexelsOutOfRangeAndAZThatDisagreesWithY) {
   ASSERT_EQ(imp_node_get_level(a.get(), 0, 1, 3, &level), IMP_OK);
   const std::vector<float> d = decode_rows(a.get(), 0, 1, 3, level, true);
   EXPECT_FLOAT_EQ(d[covered], 77.0f / 255.0f);
+}
+
+// A bc4 level's exported blocks (pcso/bc4Payload) are written back only where they decode to
+// the part's texels: an edited level is encoded again, a payload that does not decode is
+// dropped, one that is not hexadecimal refused.
+TEST(ExrDepth, KeptBc4BlocksStandOnlyForUneditedLevels) {
+  const fs::path dir = test::scratch_dir("exr-depth-bc4-kept");
+  const std::string asset = write_depth_asset(dir, "a.pcso", PCSO_ENCODING_BC4);
+  const std::string exr = (dir / "a.exr").string();
+  export_exr_file(asset, exr);
+  std::vector<Part> parts = read_parts(exr);
+  const Part& coverage = find_part(parts, "node000.plane01.level3");
+  const Part& depth = find_part(parts, "node000.plane01.level3.depth");
+  for (const Part* part : {&coverage, &depth}) {
+    EXPECT_EQ(
+        part->header.typedAttribute<Imf::StringAttribute>("pcso/bc4Payload").value().size() % 2,
+        0u);
+  }
+  const std::string edited = (dir / "edited.exr").string();
+  {
+    std::vector<Part> e = parts;
+    Part& d = find_part(e, "node000.plane01.level3.depth");
+    size_t i = 0;
+    while (find_part(e, "node000.plane01.level3").pixels[i] < 0.5f) ++i;
+    d.pixels[i] = 0.25f;
+    d.z.clear();
+    // A payload that is no BC4 payload of this level: dropped, the level encoded instead.
+    find_part(e, "node000.plane02.level4")
+        .header.insert("pcso/bc4Payload", Imf::StringAttribute("00ff00ff"));
+    write_parts(edited, e);
+    const std::vector<uint8_t> bytes = pcso_from_exr(edited);
+    EXPECT_FALSE(bytes == read_file(asset));
+    write_file_atomic((dir / "edited.pcso").string(), bytes);
+    const AssetPtr a = open_asset((dir / "edited.pcso").string());
+    imp_level_info level;
+    ASSERT_EQ(imp_node_get_level(a.get(), 0, 1, 3, &level), IMP_OK);
+    // The edit, BC4-encoded: within the block's error of the value asked for.
+    EXPECT_NEAR(decode_rows(a.get(), 0, 1, 3, level, true)[i], 0.25f, 0.05f);
+    const AssetPtr original = open_asset(asset);
+    imp_level_info other;
+    ASSERT_EQ(imp_node_get_level(a.get(), 0, 2, 4, &other), IMP_OK);
+    EXPECT_TRUE(decode_rows(a.get(), 0, 2, 4, other, false) ==
+                decode_rows(original.get(), 0, 2, 4, other, false));
+  }
+  std::vector<Part> e = parts;
+  find_part(e, "node000.plane00.level3")
+      .header.insert("pcso/bc4Payload", Imf::StringAttribute("0g"));
+  write_parts((dir / "hex.exr").string(), e);
+  EXPECT_TRUE(contains(exr_error((dir / "hex.exr").string()),
+                       "part node000.plane00.level3: attribute pcso/bc4Payload has a character "
+                       "other than a hexadecimal digit at 1"))
+      << exr_error((dir / "hex.exr").string());
+  fs::remove_all(dir);
+}
+
+TEST_F(ExrDepthTest, ContactSheetDrawsTheDepthChannel) {
+  const AssetPtr asset = open_asset(asset_);
+  ContactSheetOptions options;
+  options.cell_size = 32;
+  options.depth = true;
+  const std::string png = (dir_ / "depth.png").string();
+  const ContactSheetReport r = write_contact_sheet(asset.get(), png, options);
+  EXPECT_EQ(png_size(png), (std::array<uint32_t, 2>{r.width, r.height}));
+  std::string out;
+  EXPECT_EQ(test::run_pcso_output({"inspect", asset_, "--contact-sheet",
+                                   (dir_ / "cli.png").string(), "--channel", "depth"},
+                                  &out),
+            0)
+      << out;
+  EXPECT_TRUE(fs::exists(dir_ / "cli.png"));
+  // A file without depth has nothing to draw.
+  const std::string flat = write_asset(dir_, "flat.pcso", PCSO_ENCODING_UNORM8, 2);
+  const AssetPtr no_depth = open_asset(flat);
+  const std::string refused = (dir_ / "refused.png").string();
+  try {
+    write_contact_sheet(no_depth.get(), refused, options);
+    ADD_FAILURE() << "drew the depth of a file without one";
+  } catch (const std::runtime_error& e) {
+    EXPECT_TRUE(contains(e.what(), refused + ": the asset (format 2.1) has no depth channel"))
+        << e.what();
+  }
+  EXPECT_FALSE(fs::exists(refused));
 }
 
 TEST_F(ExrDepthTest, CommandLineExportsImportsAndRefuses) {

@@ -249,12 +249,17 @@ std::vector<uint8_t> serialize_pcso(const BakedImpostor& imp, uint32_t format_ma
       np.covered_area = static_cast<float>(bp.covered_area);
       if (depth) np.depth_range = bp.depth_as_texels ? bp.depth_range : depth_range(node, bp.frame);
       // Appends one payload on the alignment; its offset, size and checksum.
+      // `given`: the level's entry of BakedPlane::payloads or depth_payloads, if any.
       auto put_payload = [&](const std::vector<float>& texels, const CoverageImage& grid,
-                             uint32_t encoding, uint64_t& offset, uint64_t& size,
-                             uint64_t& checksum) {
+                             uint32_t encoding, const std::vector<std::vector<uint8_t>>& given,
+                             uint32_t k, uint64_t& offset, uint64_t& size, uint64_t& checksum) {
         payload.resize(align_up(payload.size(), alignment), 0);
         const size_t start = payload.size();
-        encode_level(texels, grid.width, grid.height, encoding, &payload);
+        if (k < given.size() && !given[k].empty()) {
+          payload.insert(payload.end(), given[k].begin(), given[k].end());
+        } else {
+          encode_level(texels, grid.width, grid.height, encoding, &payload);
+        }
         offset = header.payload_offset + start;
         size = payload.size() - start;
         checksum = imp_checksum64(payload.data() + start, size, 0);
@@ -263,13 +268,14 @@ std::vector<uint8_t> serialize_pcso(const BakedImpostor& imp, uint32_t format_ma
         pcso_level_record& lr = levels[record];
         fill_level_record(bp.levels[k], p, node.level_begin + k, bp.encodings[k], lr);
         const CoverageImage& image = bp.levels[k].image;
-        put_payload(image.texels, image, lr.encoding, lr.payload_offset, lr.payload_size,
-                    lr.payload_checksum);
+        put_payload(image.texels, image, lr.encoding, bp.payloads, k, lr.payload_offset,
+                    lr.payload_size, lr.payload_checksum);
         if (depth && node.level_begin + k >= header.depth_level_begin) {
           pcso_depth_record& d = depth_records[record];
           put_payload(bp.depth_as_texels ? bp.depth[k].texels
                                          : depth_texels(image, bp.depth[k], np.depth_range),
-                      image, lr.encoding, d.payload_offset, d.payload_size, d.payload_checksum);
+                      image, lr.encoding, bp.depth_payloads, k, d.payload_offset, d.payload_size,
+                      d.payload_checksum);
         }
       }
     }

@@ -26,6 +26,10 @@ struct BakedPlane {
   // half the node box's extent along the normal.
   bool depth_as_texels = false;
   float depth_range = 0;
+  // Optional, per level (as `levels`, or empty): a payload to write as it is instead of
+  // encoding the level's texels, coverage and depth channel; an empty one is encoded. An
+  // imported EXR view's BC4 blocks, kept byte for byte where they still decode to its texels.
+  std::vector<std::vector<uint8_t>> payloads, depth_payloads;
 };
 
 // One node of the impostor's tree: node 0 is the whole mesh, children come after their

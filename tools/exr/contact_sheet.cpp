@@ -62,24 +62,39 @@ class Canvas {
   std::vector<float> grey_;
 };
 
-// Draws `level` scaled to fit a cell x cell square at (x0, y0), centred.
+// The texels of node 0's `level` (`depth`: of its depth channel), row by row.
+std::vector<float> decode_level(const imp_asset* asset, const imp_level_info& level, bool depth) {
+  const uint32_t w = level.width, h = level.height;
+  std::vector<float> texels(size_t(w) * h);
+  for (uint32_t y = 0; y < h; ++y) {
+    float* row = texels.data() + size_t(y) * w;
+    if ((depth ? imp_node_depth_decode_row(asset, 0, level.plane, level.level, y, row)
+               : imp_level_decode_row(asset, level.plane, level.level, y, row)) != IMP_OK) {
+      throw std::runtime_error("cannot decode a row of plane " + std::to_string(level.plane) +
+                               " level " + std::to_string(level.level));
+    }
+  }
+  return texels;
+}
+
+// Draws `level` scaled to fit a cell x cell square at (x0, y0), centred: its coverage, or
+// (`depth`) its depth channel as d / c, nothing for a level without one.
 void draw_level(Canvas& canvas, const imp_asset* asset, const imp_level_info& level, int x0, int y0,
-                int cell) {
+                int cell, bool depth) {
   canvas.fill(x0, y0, cell, cell, kCellBackground);
+  imp_depth_info depth_info;
+  if (depth && imp_node_get_depth(asset, 0, level.plane, level.level, &depth_info) != IMP_OK) {
+    return;
+  }
   const uint32_t w = level.width, h = level.height;
   const double scale = double(cell) / std::max(w, h);
   const int dw = std::max(1, int(std::lround(w * scale)));
   const int dh = std::max(1, int(std::lround(h * scale)));
   const int ox = x0 + (cell - dw) / 2, oy = y0 + (cell - dh) / 2;
 
-  std::vector<float> texels(size_t(w) * h);
-  for (uint32_t y = 0; y < h; ++y) {
-    if (imp_level_decode_row(asset, level.plane, level.level, y, texels.data() + size_t(y) * w) !=
-        IMP_OK) {
-      throw std::runtime_error("cannot decode a row of plane " + std::to_string(level.plane) +
-                               " level " + std::to_string(level.level));
-    }
-  }
+  const std::vector<float> texels = decode_level(asset, level, false);
+  const std::vector<float> moments =
+      depth ? decode_level(asset, level, true) : std::vector<float>();
   // Source span of destination pixel i along an axis of n texels drawn over d pixels: at least
   // one texel (nearest when enlarged), the average of the covered texels when shrunk.
   auto span = [](int i, uint32_t n, int d, uint32_t* first, uint32_t* last) {
@@ -92,12 +107,16 @@ void draw_level(Canvas& canvas, const imp_asset* asset, const imp_level_info& le
     for (int i = 0; i < dw; ++i) {
       uint32_t x_first, x_last;
       span(i, w, dw, &x_first, &x_last);
-      double sum = 0;
+      double sum = 0, moment = 0;
       for (uint32_t y = y_first; y < y_last; ++y) {
-        for (uint32_t x = x_first; x < x_last; ++x) sum += texels[size_t(y) * w + x];
+        for (uint32_t x = x_first; x < x_last; ++x) {
+          sum += texels[size_t(y) * w + x];
+          if (depth) moment += moments[size_t(y) * w + x];
+        }
       }
       const double n = double(y_last - y_first) * double(x_last - x_first);
-      canvas.set(ox + i, oy + j, std::clamp(float(sum / n), 0.0f, 1.0f));
+      const double value = !depth ? sum / n : sum > 0 ? moment / sum : 0.0;
+      canvas.set(ox + i, oy + j, std::clamp(float(value), 0.0f, 1.0f));
     }
   }
 }
@@ -209,12 +228,19 @@ ContactSheetReport render_contact_sheet(const imp_asset* asset, const std::strin
   if (imp_asset_get_level(asset, 0, root.level_begin, &first) != IMP_OK) {
     throw std::invalid_argument("no level");
   }
+  imp_depth_info top_depth;  // a level with depth has every level above it with depth
+  if (options.depth && imp_node_get_depth(asset, 0, 0, root.level_end - 1, &top_depth) != IMP_OK) {
+    throw std::runtime_error(path + ": the asset (format " + std::to_string(info.version_major) +
+                             "." + std::to_string(info.version_minor) +
+                             ") has no depth channel to draw");
+  }
   const std::string source = info.source_name[0] != '\0' ? info.source_name : "impostor";
   label.text(kMargin, kMargin + 16,
              source + ": " + std::to_string(planes) + " planes x " + std::to_string(levels) +
                  " levels, " + encoding_name(first.encoding) +
                  fmt(", covering similarity %.3f", double(info.covering_similarity)) +
-                 "  (white = covered, row 0 at the top)");
+                 (options.depth ? "  (depth d / c: black = -h or empty, white = +h)"
+                                : "  (white = covered, row 0 at the top)"));
 
   for (int l = 0; l < levels; ++l) {
     const int x = grid_x + l * (cell + kGutter);
@@ -260,7 +286,7 @@ ContactSheetReport render_contact_sheet(const imp_asset* asset, const std::strin
       if (imp_asset_get_level(asset, uint32_t(p), uint32_t(first_level + l), &level) != IMP_OK) {
         throw std::invalid_argument("no level");
       }
-      draw_level(canvas, asset, level, grid_x + l * (cell + kGutter), y, cell);
+      draw_level(canvas, asset, level, grid_x + l * (cell + kGutter), y, cell, options.depth);
     }
   }
 

@@ -16,6 +16,10 @@ struct ContactSheetOptions {
   // DejaVu Sans. When no font loads, labels fall back to tick marks (index + 1 ticks, every
   // fifth one longer) and the sheet is still written.
   std::string font;
+  // Draw the depth channel (format 2.2) instead of the coverage: d / c, the occluders' mean
+  // depth along the normal mapped from [-h, h] to [0, 1] (format/SPEC.md, "Depth"), black where
+  // nothing is covered; levels without depth stay empty cells. Refused for a file without one.
+  bool depth = false;
 };
 
 struct ContactSheetReport {
@@ -25,8 +29,9 @@ struct ContactSheetReport {
 };
 
 // Renders the sheet of an open asset and writes it to `path` atomically. Each level is scaled
-// to fit its cell (area-averaged when shrunk, nearest texel when enlarged), coverage 1 is
-// white, row 0 of each level at the top. Throws std::runtime_error naming the path.
+// to fit its cell (area-averaged when shrunk, nearest texel when enlarged; with `depth`, the
+// sums of d and of c divided), coverage 1 is white, row 0 of each level at the top. Throws
+// std::runtime_error naming the path.
 ContactSheetReport write_contact_sheet(const imp_asset* asset, const std::string& path,
                                        const ContactSheetOptions& options = {});
 

@@ -62,6 +62,19 @@ std::string hex64(uint64_t value) {
   return buffer;
 }
 
+// A bc4 payload's bytes as pcso/bc4Payload: two lower-case hex digits a byte.
+void add_bc4_payload(Imf::Header& h, uint32_t encoding, const void* payload, uint64_t size) {
+  if (encoding != PCSO_ENCODING_BC4) return;
+  static const char kDigits[] = "0123456789abcdef";
+  const auto* bytes = static_cast<const uint8_t*>(payload);
+  std::string text(2 * size, '0');
+  for (uint64_t i = 0; i < size; ++i) {
+    text[2 * i] = kDigits[bytes[i] >> 4];
+    text[2 * i + 1] = kDigits[bytes[i] & 15];
+  }
+  h.insert(s::kBc4Payload, Imf::StringAttribute(text));
+}
+
 Imf::Compression to_imf(ExrCompression c) {
   switch (c) {
     case ExrCompression::kNone: return Imf::NO_COMPRESSION;
@@ -292,6 +305,7 @@ ExrExportReport export_exr(const imp_asset* asset, const std::string& exr_path,
       header.insert(s::kLevel, Imf::IntAttribute(int(l)));
       header.insert(s::kDepthRange, Imf::FloatAttribute(depth.depth_range));
       header.insert(s::kPayloadChecksum, Imf::StringAttribute(hex64(depth.payload_checksum)));
+      add_bc4_payload(header, level.encoding, depth.payload, depth.payload_size);
       // The coverage part, just before, holds the level's coverage decoded.
       const std::vector<float>& coverage = pixels.back().y;
       texels.z.resize(texels.y.size());
@@ -301,6 +315,7 @@ ExrExportReport export_exr(const imp_asset* asset, const std::string& exr_path,
     } else {
       header.setName(name);
       add_level_attributes(header, plane, level);
+      add_bc4_payload(header, level.encoding, level.payload, level.payload_size);
       if (v2) add_node_attributes(header, n, nodes[n]);
     }
     if (headers.empty()) {

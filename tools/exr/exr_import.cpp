@@ -273,6 +273,31 @@ class PartReader {
     return e;
   }
 
+  // A string of two hexadecimal digits a byte, as its bytes.
+  std::vector<uint8_t> hex_bytes(const char* name) const {
+    const std::string& text = get<std::string>(name);
+    if (text.empty() || text.size() % 2 != 0) {
+      fail(std::string("attribute ") + name + " must be a non-empty even number of " +
+           "hexadecimal digits, got " + std::to_string(text.size()));
+    }
+    auto digit = [](char c) {
+      return c >= '0' && c <= '9'   ? c - '0'
+             : c >= 'a' && c <= 'f' ? c - 'a' + 10
+             : c >= 'A' && c <= 'F' ? c - 'A' + 10
+                                    : -1;
+    };
+    std::vector<uint8_t> bytes(text.size() / 2);
+    for (size_t i = 0; i < text.size(); ++i) {
+      const int d = digit(text[i]);
+      if (d < 0) {
+        fail(std::string("attribute ") + name + " has a character other than a hexadecimal " +
+             "digit at " + std::to_string(i));
+      }
+      bytes[i / 2] = static_cast<uint8_t>(i % 2 == 0 ? d << 4 : bytes[i / 2] | d);
+    }
+    return bytes;
+  }
+
   void string_into(const char* name, char* dst, size_t size) const {
     const std::string& text = get<std::string>(name);
     if (text.size() >= size || std::memchr(text.data(), '\0', text.size()) != nullptr) {
@@ -753,15 +778,23 @@ void read_part_headers(const std::string& path, const Imf::MultiPartInputFile& f
     read_level_attributes(r, p, l, begin == 0 ? &plane.levels[0].image : nullptr, plane.levels[k],
                           &plane.encodings[k]);
     count_texels(img);
+    // A bc4 level's exported blocks, kept where they still decode to the texels.
+    auto kept_payload = [&](const PartReader& part, std::vector<std::vector<uint8_t>>& kept) {
+      if (plane.encodings[k] != PCSO_ENCODING_BC4 || !part.has(s::kBc4Payload)) return;
+      kept.resize(plane.levels.size());
+      kept[k] = part.hex_bytes(s::kBc4Payload);
+    };
+    kept_payload(r, plane.payloads);
     if (!layout.has_depth(l)) return;
     const std::string depth = layout.depth_name(n, p, l);
-    const float range = read_depth_part(PartReader(path, depth, file.header(index.at(depth))),
-                                        file.header(index.at(depth)), n, p, l, img, plane.depth[k]);
+    const PartReader depth_reader(path, depth, file.header(index.at(depth)));
+    kept_payload(depth_reader, plane.depth_payloads);
+    const float range =
+        read_depth_part(depth_reader, file.header(index.at(depth)), n, p, l, img, plane.depth[k]);
     if (k > 0 && layout.has_depth(l - 1) && range != plane.depth_range) {
-      PartReader(path, depth, file.header(index.at(depth)))
-          .fail("attribute " + std::string(s::kDepthRange) + " differs from " +
-                layout.depth_name(n, p, l - 1) + "'s: a plane's depth range is the same on " +
-                "all its levels");
+      depth_reader.fail("attribute " + std::string(s::kDepthRange) + " differs from " +
+                        layout.depth_name(n, p, l - 1) +
+                        "'s: a plane's depth range is the same on " + "all its levels");
     }
     plane.depth_range = range;
     count_texels(plane.depth[k]);
@@ -825,6 +858,71 @@ void read_all_texels(const std::string& path, Imf::MultiPartInputFile& file, con
   });
 }
 
+// Does the payload of node n, plane p, level l (`depth`: its depth channel) in `asset` decode
+// to `texels` at the 8-bit steps a BC4 payload decodes to?
+bool decodes_to(const imp_asset* asset, uint32_t n, uint32_t p, uint32_t l, bool depth,
+                const std::vector<float>& texels) {
+  imp_level_info level;
+  if (imp_node_get_level(asset, n, p, l, &level) != IMP_OK) return false;
+  if (uint64_t(level.width) * level.height != texels.size()) return false;
+  std::vector<float> row(level.width);
+  for (uint32_t y = 0; y < level.height; ++y) {
+    const imp_result r = depth ? imp_node_depth_decode_row(asset, n, p, l, y, row.data())
+                               : imp_node_level_decode_row(asset, n, p, l, y, row.data());
+    if (r != IMP_OK) return false;
+    for (uint32_t x = 0; x < level.width; ++x) {
+      if (quantize_unorm8(row[x]) != quantize_unorm8(texels[size_t(y) * level.width + x])) {
+        return false;
+      }
+    }
+  }
+  return true;
+}
+
+// The kept bc4 payloads (BakedPlane::payloads, depth_payloads) of the file `bytes` serialized:
+// each stays only where it decodes to the texels the EXR holds, so that an edited level, or a
+// payload that does not decode, is encoded from its texels instead. True when any was dropped
+// (every one, when the file does not open).
+bool drop_stale_payloads(const std::vector<uint8_t>& bytes, BakedImpostor& imp) {
+  bool any = false;
+  for (const BakedNode& node : imp.nodes) {
+    for (const BakedPlane& plane : node.planes) {
+      any = any || !plane.payloads.empty() || !plane.depth_payloads.empty();
+    }
+  }
+  if (!any) return false;
+  imp_open_options open = imp_open_options_default();
+  open.flags |= IMP_OPEN_VERIFY_PAYLOADS;
+  impostor::Asset asset;
+  try {
+    asset = impostor::Asset::open_memory(bytes.data(), bytes.size(), open);
+  } catch (const impostor::Error&) {
+    // Some kept payload breaks the file: every level is encoded from its texels.
+  }
+  bool dropped = false;
+  for (uint32_t n = 0; n < imp.nodes.size(); ++n) {
+    BakedNode& node = imp.nodes[n];
+    for (uint32_t p = 0; p < node.planes.size(); ++p) {
+      BakedPlane& plane = node.planes[p];
+      auto check = [&](std::vector<std::vector<uint8_t>>& kept, bool depth) {
+        for (uint32_t k = 0; k < kept.size(); ++k) {
+          if (kept[k].empty()) continue;
+          const std::vector<float>& texels =
+              depth ? plane.depth[k].texels : plane.levels[k].image.texels;
+          if (asset && decodes_to(asset.get(), n, p, node.level_begin + k, depth, texels)) {
+            continue;
+          }
+          kept[k].clear();
+          dropped = true;
+        }
+      };
+      check(plane.payloads, false);
+      check(plane.depth_payloads, true);
+    }
+  }
+  return dropped;
+}
+
 // The part with the file-wide attributes: plane00.level0 (1.x), else the file's first part,
 // which must be one of node 0's (2.0).
 std::string first_part(const std::string& path, const Imf::MultiPartInputFile& file,
@@ -868,12 +966,15 @@ std::vector<uint8_t> convert(const std::string& path) {
   read_part_headers(path, *file, index, exr_bytes.size(), layout, imp);
   read_all_texels(path, *file, index, layout, imp);
 
-  std::vector<uint8_t> bytes;
-  try {
-    bytes = serialize_pcso(imp, shape.major);
-  } catch (const std::invalid_argument& e) {
-    throw ExrError(path + ": " + e.what());
-  }
+  auto serialize = [&] {
+    try {
+      return serialize_pcso(imp, shape.major);
+    } catch (const std::invalid_argument& e) {
+      throw ExrError(path + ": " + e.what());
+    }
+  };
+  std::vector<uint8_t> bytes = serialize();
+  if (drop_stale_payloads(bytes, imp)) bytes = serialize();
   // The last word is libimpostor's: the file it will be asked to open must pass.
   imp_open_options open = imp_open_options_default();
   open.flags |= IMP_OPEN_VERIFY_PAYLOADS;

@@ -19,6 +19,10 @@ constexpr const char* kBlurRadius = "pcso/blurRadius";    // float
 constexpr const char* kSigma = "pcso/sigma";              // float
 constexpr const char* kEncoding = "pcso/encoding";        // string: unorm8 unorm16 half float
 constexpr const char* kPayloadChecksum = "pcso/payloadChecksum";  // string, 16 hex digits
+// A bc4 level's payload (block map and blocks) as exported, in hexadecimal: import writes it
+// back as it is where it still decodes to the part's texels (BC4 re-encoding may pick other
+// endpoints for the same values). On coverage and depth parts.
+constexpr const char* kBc4Payload = "pcso/bc4Payload";  // string, 2 hex digits a byte
 
 // The first part (plane00.level0): the file-wide header and bake record.
 constexpr const char* kFormatVersion = "pcso/formatVersion";            // v2i (major, minor)

@@ -1,4 +1,4 @@
-// `pcso inspect ASSET [--json] [--contact-sheet OUT.png]`
+// `pcso inspect ASSET [--json] [--contact-sheet OUT.png [--channel depth]]`
 #include <cinttypes>
 #include <cmath>
 #include <cstdio>
@@ -21,6 +21,7 @@ struct InspectOptions {
   std::string contact_sheet;
   uint32_t cell_size = 128;
   std::string font;
+  std::string channel = "coverage";
 };
 
 constexpr double kPi = 3.14159265358979323846;
@@ -270,6 +271,7 @@ int run_inspect(const InspectOptions& o) {
       ContactSheetOptions sheet;
       sheet.cell_size = o.cell_size;
       sheet.font = o.font;
+      sheet.depth = o.channel == "depth";
       const ContactSheetReport r = write_contact_sheet(asset.get(), o.contact_sheet, sheet);
       j["contact_sheet"] = {{"path", o.contact_sheet},
                             {"width", r.width},
@@ -310,6 +312,11 @@ void register_inspect(CLI::App& app, int* status) {
   cmd->add_option("--cell-size", opts->cell_size, "Contact sheet cell size in pixels")
       ->capture_default_str()
       ->check(CLI::Range(16, 1024));
+  cmd->add_option("--channel", opts->channel,
+                  "What the contact sheet draws: coverage, or depth (format 2.2 with depth: d / c, "
+                  "the mean depth along the normal from -h black to +h white)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"coverage", "depth"}));
   cmd->add_option("--font", opts->font,
                   "Font name or .ttf path for the labels (default: OpenImageIO's, then DejaVu "
                   "Sans; tick marks when none loads)");
