@@ -239,7 +239,7 @@ ContactSheetReport render_contact_sheet(const imp_asset* asset, const std::strin
              source + ": " + std::to_string(planes) + " planes x " + std::to_string(levels) +
                  " levels, " + encoding_name(first.encoding) +
                  fmt(", covering similarity %.3f", double(info.covering_similarity)) +
-                 (options.depth ? "  (depth d / c: black = -h or empty, white = +h)"
+                 (options.depth ? "  (depth: black = -h or empty, white = +h)"
                                 : "  (white = covered, row 0 at the top)"));
 
   for (int l = 0; l < levels; ++l) {
