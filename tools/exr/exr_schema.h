@@ -19,6 +19,10 @@ constexpr const char* kBlurRadius = "pcso/blurRadius";    // float
 constexpr const char* kSigma = "pcso/sigma";              // float
 constexpr const char* kEncoding = "pcso/encoding";        // string: unorm8 unorm16 half float
 constexpr const char* kPayloadChecksum = "pcso/payloadChecksum";  // string, 16 hex digits
+// A bc4 level's payload (block map and blocks) as exported, in hexadecimal: import writes it
+// back as it is where it still decodes to the part's texels (BC4 re-encoding may pick other
+// endpoints for the same values). On coverage and depth parts.
+constexpr const char* kBc4Payload = "pcso/bc4Payload";  // string, 2 hex digits a byte
 
 // The first part (plane00.level0): the file-wide header and bake record.
 constexpr const char* kFormatVersion = "pcso/formatVersion";            // v2i (major, minor)
@@ -55,6 +59,15 @@ constexpr const char* kNodeLevelBegin = "pcso/nodeLevelBegin";        // int
 constexpr const char* kNodeLevelEnd = "pcso/nodeLevelEnd";            // int
 constexpr const char* kNodeCutoverRadius = "pcso/nodeCutoverRadius";  // float
 constexpr const char* kNodeTriangleCount = "pcso/nodeTriangleCount";  // string, decimal
+
+// Format 2.2 with depth: a part `nodeNNN.planePP.levelL.depth` beside each coverage part of a
+// level with a depth channel, holding the stored texels d in kChannel and the depth they give
+// in kDepthChannel; on it the node, plane and level it belongs to (kNode, kPlane, kLevel), the
+// depth range and the depth payload's checksum; on the first part, the first level with depth.
+constexpr const char* kDepthSuffix = ".depth";
+constexpr const char* kDepthChannel = "Z";                        // FLOAT: z, length units
+constexpr const char* kDepthRange = "pcso/depthRange";            // float
+constexpr const char* kDepthLevelBegin = "pcso/depthLevelBegin";  // int
 
 constexpr const char* kKernelGaussPow2 = "gauss_pow2";
 
