@@ -42,7 +42,8 @@ alignas(16) constexpr unsigned char kBc4UniformBlocks[16] = {0,   0,   0, 0, 0, 
 // branch on the kind of block: along a silhouette it is unpredictable. Always inlined: a
 // lookup makes up to four fetches, and a call each costs more than the fetch (inlining is
 // otherwise the compiler's choice per translation unit, and the linker keeps one of them).
-PCSO_INTERNAL_ALWAYS_INLINE uint64_t bc4_block(const unsigned char* map, const unsigned char* blocks, uint64_t block) {
+PCSO_INTERNAL_ALWAYS_INLINE uint64_t bc4_block(const unsigned char* map,
+                                               const unsigned char* blocks, uint64_t block) {
   const unsigned char* group = map + (block / PCSO_BC4_GROUP_BLOCKS) * sizeof(pcso_bc4_group);
   const uint64_t stored = load_u64(group + offsetof(pcso_bc4_group, stored));
   const uint64_t full = load_u64(group + offsetof(pcso_bc4_group, full));

@@ -14,7 +14,6 @@
 
 #include <climits>
 #include <cstdint>
-#include <cstring>
 
 #include "impostor/impostor.h"
 
@@ -114,14 +113,6 @@ struct Sse2Lanes {
     out[3] = _mm_loadu_ps(base + k[3]);
     _MM_TRANSPOSE4_PS(out[0], out[1], out[2], out[3]);
   }
-  // The 32-bit word at base + offset[i] (bytes, unaligned) in lane i.
-  static I gather_words(const unsigned char* base, I offset) {
-    alignas(16) int32_t k[4];
-    store_i(k, offset);
-    int32_t w[4];
-    for (int i = 0; i < 4; ++i) std::memcpy(&w[i], base + k[i], sizeof(int32_t));
-    return _mm_setr_epi32(w[0], w[1], w[2], w[3]);
-  }
 };
 
 PCSO_INTERNAL_AVX2_BEGIN
@@ -194,13 +185,6 @@ struct Avx2Lanes {
     out[1] = _mm256_shuffle_ps(t0, t2, _MM_SHUFFLE(3, 2, 3, 2));
     out[2] = _mm256_shuffle_ps(t1, t3, _MM_SHUFFLE(1, 0, 1, 0));
     out[3] = _mm256_shuffle_ps(t1, t3, _MM_SHUFFLE(3, 2, 3, 2));
-  }
-  static I gather_words(const unsigned char* base, I offset) {
-    alignas(32) int32_t k[8];
-    store_i(k, offset);
-    int32_t w[8];
-    for (int i = 0; i < 8; ++i) std::memcpy(&w[i], base + k[i], sizeof(int32_t));
-    return _mm256_setr_epi32(w[0], w[1], w[2], w[3], w[4], w[5], w[6], w[7]);
   }
 };
 PCSO_INTERNAL_AVX2_END

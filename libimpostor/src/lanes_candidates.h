@@ -31,7 +31,6 @@ inline int32_t corrected_level(const float* radius, int32_t level0, int32_t l, i
   return l;
 }
 
-template <bool kUnorm8Taps>
 inline void candidate_lookups(const imp_asset& a, const float* center, uint32_t top_level,
                               bool by_envelope, const imp_shaft* shafts, CandidateBlock& b,
                               uint32_t n) {
@@ -60,13 +59,6 @@ inline void candidate_lookups(const imp_asset& a, const float* center, uint32_t 
                     offsetof(Level, offset_v) == offsetof(Level, inv_texel) + 2 * sizeof(float) &&
                     offsetof(Level, last_x) == offsetof(Level, inv_texel) + 3 * sizeof(float),
                 "Level: inv_texel, offset_u, offset_v, last_x");
-  static_assert(offsetof(Level, stride) == offsetof(Level, texels) + sizeof(const void*) &&
-                    sizeof(const void*) == 2 * sizeof(float) && sizeof(uint64_t) == 2 * sizeof(float),
-                "Level: texels, stride, each two words (the low one first: x86 is little-endian)");
-  // The low word of the payload's address: a level's texels start at the low word of its
-  // `texels` minus this, exactly (an asset of less than 2 GiB: candidate_lanes_fit).
-  const I payload_low = L::set1_i(
-      static_cast<int32_t>(static_cast<uint32_t>(reinterpret_cast<uintptr_t>(a.bytes))));
   const int32_t top = static_cast<int32_t>(top_level);
   const I top_i = L::set1_i(top), zero_i = L::set1_i(0), one_i = L::set1_i(1);
   const F zero = L::zero(), one = L::set1(1.0f), all = L::as_f(L::set1_i(-1));
@@ -165,9 +157,6 @@ inline void candidate_lookups(const imp_asset& a, const float* center, uint32_t 
     const I lo = L::add_i(level0, l);
     const I hi = L::as_i(L::select(two, L::as_f(L::add_i(lo, one_i)), L::as_f(lo)));
     const int lookups = L::bits(two) != 0 ? 2 : 1;
-    // kUnorm8Taps: the pairs the caller still has to stage, any but kPairOne and kPairTwo and
-    // those with a lookup that is not interior (the others' taps are loaded here).
-    uint32_t special = ~L::bits(met) | L::bits(wide);
     for (int k = 0; k < lookups; ++k) {
       const I word = L::shl_i<kLevelShift>(k == 0 ? lo : hi);
       F mapping[4];  // inv_texel, offset_u, offset_v, last_x
@@ -180,36 +169,14 @@ inline void candidate_lookups(const imp_asset& a, const float* center, uint32_t 
       const I ix = L::trunc_i(fx), iy = L::trunc_i(fy);  // floor where inside
       L::store(b.fx[k] + p, fx);
       L::store(b.fy[k] + p, fy);
+      L::store_i(b.ix[k] + p, ix);
+      L::store_i(b.iy[k] + p, iy);
       // width = last_x + 1 exactly (at most 2^24)
       const I columns = L::trunc_i(L::add(mapping[3], one));
-      const I texel = L::add_i(L::mullo_i(iy, columns), ix);
+      L::store_i(b.texel[k] + p, L::add_i(L::mullo_i(iy, columns), ix));
       L::store(b.ax[k] + p, L::sub(fx, L::to_f(ix)));
       L::store(b.ay[k] + p, L::sub(fy, L::to_f(iy)));
       L::store_i(b.interior[k] + p, L::as_i(L::and_(inside, L::as_f(one_i))));
-      if constexpr (!kUnorm8Taps) {
-        L::store_i(b.ix[k] + p, ix);
-        L::store_i(b.iy[k] + p, iy);
-        L::store_i(b.texel[k] + p, texel);
-      } else {
-        special |= ~L::bits(inside) & (k == 0 ? ~0u : L::bits(two));
-        // unorm8_quad_bytes (sampling.h) of the interior lookups: the high halves of the
-        // words that end at each row's two taps (a level's texels come after the file's
-        // header, so the two bytes before them are the file's); the other lookups read the
-        // file's first word twice, and their taps are left unused.
-        F texels[4];  // texels (low, high word), stride (low, high word)
-        four(levels, offsetof(Level, texels), word, texels);
-        const I at = L::add_i(L::sub_i(L::as_i(texels[0]), payload_low), texel);
-        const I top_row = L::as_i(L::and_(inside, L::as_f(L::sub_i(at, L::set1_i(2)))));
-        const I next_row = L::add_i(top_row, L::as_i(L::and_(inside, texels[2])));
-        const I low = L::shr_i<16>(L::gather_words(a.bytes, top_row));
-        const I high = L::shl_i<16>(L::shr_i<16>(L::gather_words(a.bytes, next_row)));
-        L::store_i(b.taps[k] + p, L::as_i(L::or_(L::as_f(low), L::as_f(high))));
-      }
-    }
-    if constexpr (kUnorm8Taps) {
-      const uint32_t lanes = n - p < L::kWidth ? (1u << (n - p)) - 1u : (1u << L::kWidth) - 1u;
-      if (p % 32 == 0) b.special[p / 32] = 0;
-      b.special[p / 32] |= (special & lanes) << (p % 32);
     }
   }
 }

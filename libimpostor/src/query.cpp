@@ -622,15 +622,17 @@ PCSO_INTERNAL_ALWAYS_INLINE void stage_lookup(const Level& level, CandidateBlock
     b.value[k][p] = sample_border<Encoding>(level, b.fx[k][p], b.fy[k][p]);
     return;
   }
-  if constexpr (Encoding == PCSO_ENCODING_UNORM8) {
-    return;  // candidate_lookups loaded the taps (unorm8_taps)
-  } else if constexpr (Encoding == PCSO_ENCODING_BC4) {
+  if constexpr (Encoding == PCSO_ENCODING_BC4) {
     b.taps[k][p] = static_cast<int32_t>(bc4_quad_bytes(level, static_cast<uint32_t>(b.ix[k][p]),
                                                        static_cast<uint32_t>(b.iy[k][p])));
   } else {
     constexpr uint64_t kBytes = bytes_per_texel<Encoding>();
     const unsigned char* t = level.texels + uint64_t{static_cast<uint32_t>(b.texel[k][p])} * kBytes;
-    _mm_store_ps(b.quad[k][p], load_quad<Encoding>(t, level.stride * kBytes));
+    if constexpr (Encoding == PCSO_ENCODING_UNORM8) {
+      b.taps[k][p] = static_cast<int32_t>(unorm8_quad_bytes(t, level.stride));
+    } else {
+      _mm_store_ps(b.quad[k][p], load_quad<Encoding>(t, level.stride * kBytes));
+    }
   }
 }
 
@@ -696,10 +698,9 @@ void batch_lanes(const imp_asset& a, const QueryParams& q, const imp_shaft* shaf
         b.dn[p] = b.dn[pairs - 1];
         b.weight[p] = b.weight[pairs - 1];
       }
-      constexpr bool kLanesLoad = Encoding == PCSO_ENCODING_UNORM8;
-      candidate_lookups(q.simd, a, root.center, level_count - 1, q.level_by_envelope, kLanesLoad,
+      candidate_lookups(q.simd, a, root.center, level_count - 1, q.level_by_envelope,
                         shafts + begin, b, pairs);
-      auto stage = [&](uint32_t p) {
+      for (uint32_t p = 0; p < pairs; ++p) {
         const int32_t kind = b.kind[p];
         if (kind == kPairOne || kind == kPairTwo) {  // nearly every pair
           const Level* level = &levels[b.lo[p]];
@@ -714,14 +715,6 @@ void batch_lanes(const imp_asset& a, const QueryParams& q, const imp_shaft* shaf
           b.value[0][p] = 0.0f;
           b.interior[0][p] = 0;
         }
-      };
-      if constexpr (kLanesLoad) {  // the lanes loaded the taps of all but b.special's pairs
-        for (uint32_t w = 0; w * 32 < pairs; ++w) {
-          for (uint32_t bits = b.special[w]; bits != 0; bits &= bits - 1)
-            stage(32 * w + lowest_bit(bits));
-        }
-      } else {
-        for (uint32_t p = 0; p < pairs; ++p) stage(p);
       }
       pair_coverages(q.simd, b, pairs, raw_scale<Encoding>(), kByteTaps<Encoding>);
       // Each shaft's sum in plane order (its pairs are consecutive, in plane order).

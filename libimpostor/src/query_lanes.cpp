@@ -12,7 +12,6 @@
 
 #include "lanes.h"
 #include "query.h"
-#include "sampling.h"
 
 namespace impostor::detail {
 
@@ -99,18 +98,13 @@ bool candidate_lanes_fit(const imp_asset& a) {
 }
 
 void candidate_lookups(uint32_t simd, const imp_asset& a, const float* center, uint32_t top,
-                       bool by_envelope, bool unorm8_taps, const imp_shaft* shafts,
-                       CandidateBlock& b, uint32_t n) {
+                       bool by_envelope, const imp_shaft* shafts, CandidateBlock& b, uint32_t n) {
 #if defined(PCSO_INTERNAL_HAVE_LANES)
-  if (simd == IMP_SIMD_AVX2) {
-    return unorm8_taps ? avx2::candidate_lookups<true>(a, center, top, by_envelope, shafts, b, n)
-                       : avx2::candidate_lookups<false>(a, center, top, by_envelope, shafts, b, n);
-  }
-  return unorm8_taps ? sse2::candidate_lookups<true>(a, center, top, by_envelope, shafts, b, n)
-                     : sse2::candidate_lookups<false>(a, center, top, by_envelope, shafts, b, n);
+  if (simd == IMP_SIMD_AVX2)
+    return avx2::candidate_lookups(a, center, top, by_envelope, shafts, b, n);
+  return sse2::candidate_lookups(a, center, top, by_envelope, shafts, b, n);
 #else
-  (void)simd, (void)a, (void)center, (void)top, (void)by_envelope, (void)unorm8_taps,
-      (void)shafts, (void)b, (void)n;
+  (void)simd, (void)a, (void)center, (void)top, (void)by_envelope, (void)shafts, (void)b, (void)n;
 #endif
 }
 

@@ -47,13 +47,8 @@ struct CandidateBlock {
   alignas(32) float ax[2][kPairs + kPad], ay[2][kPairs + kPad];
   alignas(32) int32_t ix[2][kPairs + kPad], iy[2][kPairs + kPad], interior[2][kPairs + kPad];
   // For interior lookups, the texel index iy width + ix of tap (ix, iy) (per-texel encodings:
-  // the row stride is the width). ix, iy and texel are written only without unorm8_taps
-  // (candidate_lookups), which loads the interior lookups' taps instead.
+  // the row stride is the width).
   alignas(32) int32_t texel[2][kPairs + kPad];
-  // With unorm8_taps, bit i % 32 of special[i / 32] set for the pairs [0, n) that the caller
-  // still has to stage: a kind other than kPairOne and kPairTwo, or a lookup (of those the
-  // kind makes) that is not interior.
-  uint32_t special[kPairs / 32];
   // Per pair, filled by the caller after candidate_lookups, for pair_coverages: the weight of
   // the pair's plane in its shaft's mean, and per lookup either the four raw taps of an
   // interior lookup (c00, c10, c01, c11, as load_quad in sampling.h gives them; a word of
@@ -90,13 +85,10 @@ bool candidate_lanes_fit(const imp_asset& a);
 // level is `top`, with `by_envelope` the level selection: the
 // plane hit, the selecting width and the level choice of plane_coverage (query.cpp), and
 // the texel coordinates of its lookups (sampling.h), lane_width(simd) pairs at a time, each lane's
-// arithmetic that of the one-shaft code in the same order (the same bits). With unorm8_taps (a
-// unorm8 asset), also the taps of the interior lookups of kPairOne and kPairTwo pairs, into
-// b.taps; b.special marks the pairs left to the caller. Precondition: simd is IMP_SIMD_SSE2 or
-// IMP_SIMD_AVX2, candidate_lanes_fit(a).
+// arithmetic that of the one-shaft code in the same order (the same bits). Precondition: simd is
+// IMP_SIMD_SSE2 or IMP_SIMD_AVX2, candidate_lanes_fit(a).
 void candidate_lookups(uint32_t simd, const imp_asset& a, const float* center, uint32_t top,
-                       bool by_envelope, bool unorm8_taps, const imp_shaft* shafts,
-                       CandidateBlock& b, uint32_t n);
+                       bool by_envelope, const imp_shaft* shafts, CandidateBlock& b, uint32_t n);
 
 // For pairs [0, n) of `b`, their taps and values filled in: each pair's coverage from its
 // lookups (the bilinear blend of sampling.h's blend_quad, times `raw_scale`, or the value of
