@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstring>
 #include <random>
 #include <vector>
 
@@ -370,6 +371,90 @@ TEST(HierarchicalQuery, AnInstanceAnswersAsTheAssetAndBatchesAsSingleQueries) {
     ASSERT_NEAR(one.value, in_scene.value, 1e-6f) << i;  // the scene's object-space shaft
     ASSERT_EQ(one.flags, in_scene.flags) << i;
   }
+}
+
+// A deeper tree (scattered triangles, 8 a leaf) and shafts through it from outside and from
+// inside its box, rays and cones of every width across the cut-over bands.
+struct ScatteredTree {
+  Opened tree;
+  std::vector<imp_shaft> shafts;
+  ScatteredTree() {
+    const pcso::BakedImpostor imp = pcso::bake_nodes(scattered(300, 7), small_hierarchy());
+    EXPECT_GT(imp.nodes.size(), 15u);
+    tree = open(imp);
+    std::mt19937 rng(17);
+    std::uniform_real_distribution<float> u(0.0f, 1.0f);
+    for (int i = 0; i < 1500; ++i) {
+      const bool inside = i % 3 == 0;
+      const impostor::Vec3 a = inside ? impostor::Vec3{4 * u(rng), 2 * u(rng), u(rng)}
+                                      : impostor::Vec3{-3 + 10 * u(rng), -3 + 8 * u(rng), -4};
+      const impostor::Vec3 b{-3 + 10 * u(rng), -3 + 8 * u(rng), 5};
+      const float radius = i % 4 == 0 ? 0.0f : 1.5f * u(rng) * u(rng);
+      shafts.push_back(radius > 0.0f ? impostor::Shaft::point_to_sphere(a, b, radius)
+                                     : impostor::Shaft::point_to_point(a, b));
+    }
+  }
+};
+
+imp_query_config with_cut(float cut) {
+  imp_query_config c = imp_query_config_default();
+  c.min_visibility = cut;
+  return c;
+}
+
+uint32_t bits(float x) {
+  uint32_t b;
+  std::memcpy(&b, &x, sizeof b);
+  return b;
+}
+
+TEST(HierarchicalQuery, AnOpacityCutStopsTheDescentOnlyBelowIt) {
+  static const ScatteredTree t;
+  const impostor::Asset& asset = t.tree.asset;
+  ASSERT_GT(asset.node_count(), 15u);
+  impostor::Scene scene;
+  scene.add(asset, {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0});
+  scene.commit();
+  int partial = 0, full_kept = 0;
+  for (size_t i = 0; i < t.shafts.size(); ++i) {
+    const imp_shaft& s = t.shafts[i];
+    const impostor::Visibility full = asset.query(s);
+    const impostor::Visibility full_scene = scene.query(s);
+    // Fixed cuts, the answer itself (kept) and the next float above it (below the cut).
+    const float cuts[] = {
+        0.02f, 0.1f, 0.3f, 0.6f, 0.95f, full.value, std::nextafter(full.value, 2.0f)};
+    for (const float cut : cuts) {
+      if (!(cut > 0.0f && cut <= 1.0f)) continue;
+      const imp_query_config c = with_cut(cut);
+      const impostor::Visibility v = asset.query(s, &c);
+      if (full.value >= cut) {
+        ASSERT_EQ(bits(v.value), bits(full.value)) << "shaft " << i << " cut " << cut;
+        ASSERT_EQ(v.flags, full.flags) << "shaft " << i << " cut " << cut;
+        ++full_kept;
+      } else {
+        ASSERT_LT(v.value, cut) << "shaft " << i;
+        // A partial answer leaves factors out: never below the full answer (up to rounding).
+        ASSERT_GE(v.value, full.value - 1e-5f) << "shaft " << i;
+        partial += v.value != full.value;
+      }
+      // Deterministic, and the batch and the scene (one instance) answer as the query.
+      ASSERT_EQ(bits(asset.query(s, &c).value), bits(v.value)) << "shaft " << i;
+      float batch = -1.0f;
+      uint32_t batch_flags = 0;
+      ASSERT_EQ(imp_asset_query_batch(asset.get(), &c, &s, 1, &batch, &batch_flags), IMP_OK);
+      ASSERT_EQ(bits(batch), bits(v.value)) << "shaft " << i;
+      ASSERT_EQ(batch_flags, v.flags) << "shaft " << i;
+      const impostor::Visibility in_scene = scene.query(s, &c);
+      if (full_scene.value >= cut) {
+        ASSERT_EQ(bits(in_scene.value), bits(full_scene.value)) << "shaft " << i;
+      } else {
+        ASSERT_LT(in_scene.value, cut) << "shaft " << i;
+      }
+    }
+  }
+  // The cut did stop descents (answers that differ from the full ones), and kept the rest.
+  EXPECT_GT(partial, 100) << partial;
+  EXPECT_GT(full_kept, 1000) << full_kept;
 }
 
 }  // namespace

@@ -400,39 +400,93 @@ inline float footprint_at(const QueryParams& q, const imp_shaft& s, const Box4& 
   return selecting_width(q, s, t);
 }
 
+// What the descent of one shaft through a hierarchical asset shares between its nodes: the
+// candidate planes, computed once (they depend on the shaft's direction alone, and every node
+// has the file's plane directions), the flags of the nodes visited, and whether an opacity cut
+// stopped it (then its answer is partial).
+struct Descent {
+  const imp_asset& a;
+  const QueryParams& q;
+  const imp_shaft& s;
+  PlaneSet planes;
+  uint32_t flags;
+  bool stopped;
+};
+
+// Visits node `index`'s children that the shaft meets, nearer first when the opacity cut may
+// stop the product early (a pair: the order of two factors is the same bits either way).
+// visit(c) returns the child's visibility and false to stop.
+template <class Visit>
+PCSO_INTERNAL_ALWAYS_INLINE void for_each_met_child(const Descent& d, const Node& n,
+                                                    bool near_first, Visit&& visit) {
+  uint32_t first = n.first_child, second = first + 1;
+  if (near_first && n.child_count == 2) {
+    const float* o = d.s.origin;
+    const float* dir = d.s.dir;
+    const Box4& b0 = d.a.nodes[first].box;
+    const Box4& b1 = d.a.nodes[second].box;
+    const float t0 = (b0.center[0] - o[0]) * dir[0] + (b0.center[1] - o[1]) * dir[1] +
+                     (b0.center[2] - o[2]) * dir[2];
+    const float t1 = (b1.center[0] - o[0]) * dir[0] + (b1.center[1] - o[1]) * dir[1] +
+                     (b1.center[2] - o[2]) * dir[2];
+    if (t1 < t0) {
+      first = second;
+      second = n.first_child;
+    }
+  }
+  for (uint32_t i = 0; i < n.child_count; ++i) {
+    const uint32_t c = n.child_count == 2 ? (i == 0 ? first : second) : n.first_child + i;
+    if (cull_box(d.a.nodes[c].box, d.s) == kCulled) continue;
+    if (!visit(c, i + 1 == n.child_count)) return;
+  }
+}
+
 // Occlusion by the subtree of node `index` of a hierarchical asset, for a shaft that meets
 // its box: the node's own answer, its children's (1 - product of their visibilities), or
 // the blend of both across the cut-over band. A child the shaft misses sees visibility 1.
-// Recursion is bounded by the tree's depth (validated at open).
+// cut > 0: the descent may stop once the subtree's visibility falls below it (d.stopped; the
+// answer is then the partial one). Recursion is bounded by the tree's depth (validated at
+// open).
 template <uint32_t Encoding>
-PCSO_INTERNAL_NOINLINE float subtree_occlusion(const imp_asset& a, const QueryParams& q,
-                                               const imp_shaft& s, uint32_t index,
-                                               uint32_t& flags) {
-  const Node& n = a.nodes[index];
-  const bool end_inside = endpoint_inside(n.box, s, n.contact_margin);
+PCSO_INTERNAL_NOINLINE float subtree_occlusion(Descent& d, uint32_t index, float cut) {
+  const Node& n = d.a.nodes[index];
+  const bool end_inside = endpoint_inside(n.box, d.s, n.contact_margin);
   float own_weight = 0.0f;
   if (n.child_count == 0) {
-    if (end_inside) flags |= IMP_FLAG_ENDPOINT_INSIDE;
+    if (end_inside) d.flags |= IMP_FLAG_ENDPOINT_INSIDE;
     own_weight = 1.0f;
   } else if (!end_inside) {
-    own_weight = cutover_weight(footprint_at(q, s, n.box), n.cutover_radius);
+    own_weight = cutover_weight(footprint_at(d.q, d.s, n.box), n.cutover_radius);
   }
   float own = 0.0f;
   if (own_weight > 0.0f) {
-    if (s.t1 - s.t0 < n.diagonal) flags |= IMP_FLAG_SHORT_SHAFT;
-    own = occlusion_met<Encoding>(a, n, q, s, candidate_planes(a, q, s), flags);
+    if (d.s.t1 - d.s.t0 < n.diagonal) d.flags |= IMP_FLAG_SHORT_SHAFT;
+    own = occlusion_met<Encoding>(d.a, n, d.q, d.s, d.planes, d.flags);
     if (own_weight == 1.0f) return own;
   }
+  // The visibility below which the children's product takes the node's below the cut: the
+  // node's is about (1 - w) product + w (1 - own) across the band.
+  const float children_cut =
+      own_weight > 0.0f ? (cut - own_weight * (1.0f - own)) / (1.0f - own_weight) : cut;
   float visible = 1.0f;
-  for (uint32_t c = n.first_child; c < n.first_child + n.child_count; ++c) {
-    if (cull_box(a.nodes[c].box, s) == kCulled) continue;
-    visible *= 1.0f - subtree_occlusion<Encoding>(a, q, s, c, flags);
-  }
+  for_each_met_child(d, n, children_cut > 0.0f, [&](uint32_t c, bool last) {
+    visible *= 1.0f - subtree_occlusion<Encoding>(
+                          d, c, children_cut > 0.0f ? children_cut / visible : 0.0f);
+    if (d.stopped) return false;  // its answer is partial, so is this one
+    if (!last && visible < children_cut) d.stopped = true;
+    return !d.stopped;
+  });
   const float below = 1.0f - visible;
   return below + own_weight * (own - below);
 }
 
-// A hierarchical asset's query: the root's cull (as a single impostor's), then the descent.
+// How far below the cut a stopped descent's answer must be to stand: more than the rounding
+// of the products and blends it left out could move it (answers at or above the cut are the
+// full descent's, bit for bit).
+constexpr float kStopMargin = 1.0f / 65536.0f;
+
+// A hierarchical asset's query: the root's cull (as a single impostor's), then the descent,
+// with q.min_visibility as its opacity cut.
 template <uint32_t Encoding>
 float tree_occlusion(const imp_asset& a, const QueryParams& q, const imp_shaft& s,
                      uint32_t& flags) {
@@ -440,7 +494,16 @@ float tree_occlusion(const imp_asset& a, const QueryParams& q, const imp_shaft& 
     flags |= IMP_FLAG_CULLED;
     return 0.0f;
   }
-  return subtree_occlusion<Encoding>(a, q, s, 0, flags);
+  Descent d{a, q, s, candidate_planes(a, q, s), 0u, false};
+  float occ = subtree_occlusion<Encoding>(d, 0, q.min_visibility);
+  if (d.stopped && !(clamp01(1.0f - occ) + kStopMargin < q.min_visibility)) {
+    // Too near the cut to be sure the full answer is below it: the full descent.
+    d.flags = 0;
+    d.stopped = false;
+    occ = subtree_occlusion<Encoding>(d, 0, 0.0f);
+  }
+  flags |= d.flags;
+  return occ;
 }
 
 #if defined(__SSE2__)

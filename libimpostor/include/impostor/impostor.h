@@ -432,9 +432,10 @@ typedef enum imp_simd {
 /* Every mask bit: the mask of a new instance and the default imp_query_config.instance_mask. */
 #define IMP_MASK_ALL 0xFFFFFFFFu
 
-/* Query settings. NULL in a query means imp_query_config_default(). instance_mask,
- * skip_instance and min_visibility are read by scene queries only (asset queries ignore
- * them). A caller compiled against an
+/* Query settings. NULL in a query means imp_query_config_default(). instance_mask and
+ * skip_instance are read by scene queries only (asset queries ignore them); min_visibility by
+ * scene queries and by the descent of a hierarchical asset (a one-node asset ignores it).
+ * A caller compiled against an
  * older, shorter struct passes its own struct_size: the fields it does not know take their
  * defaults. */
 typedef struct imp_query_config {
@@ -451,10 +452,12 @@ typedef struct imp_query_config {
   uint32_t skip_instance;        /* scenes: this instance id is ignored (a shading point lying
                                     on it asks the scene without it); default
                                     IMP_INSTANCE_NONE */
-  float min_visibility;          /* scenes: opacity cut in [0, 1]; the traversal may stop as
-                                    soon as the product of the visibilities met falls below
-                                    it (the answer is then that partial product, < the cut);
-                                    default 0: off, answers are the full product */
+  float min_visibility;          /* opacity cut in [0, 1]; a scene's traversal (and a
+                                    hierarchical asset's descent) may stop as soon as the
+                                    product of the visibilities met falls below it (the answer
+                                    is then that partial product, < the cut); answers at or
+                                    above the cut are the full answer, bit for bit; default 0:
+                                    off */
   uint32_t simd;                 /* imp_simd, default IMP_SIMD_AUTO */
 } imp_query_config;
 
