@@ -390,11 +390,16 @@ PCSO_INTERNAL_NOINLINE float occlusion_met_one(const imp_asset& a, const Node& n
   return occlusion_met<Encoding>(a, n, q, s, candidate_planes(a, q, s), flags);
 }
 
+// Where the centre line of `s` passes nearest the centre of `box` (unclamped).
+inline float t_nearest_center(const imp_shaft& s, const Box4& box) {
+  return (box.center[0] - s.origin[0]) * s.dir[0] + (box.center[1] - s.origin[1]) * s.dir[1] +
+         (box.center[2] - s.origin[2]) * s.dir[2];
+}
+
 // The footprint radius of `s` at a node: its selecting width where the centre line passes
 // nearest the centre of the node's box (t* of the cull, clamped to [t0, t1]).
 inline float footprint_at(const QueryParams& q, const imp_shaft& s, const Box4& box) {
-  float t = (box.center[0] - s.origin[0]) * s.dir[0] + (box.center[1] - s.origin[1]) * s.dir[1] +
-            (box.center[2] - s.origin[2]) * s.dir[2];
+  float t = t_nearest_center(s, box);
   t = t > s.t0 ? t : s.t0;
   t = t < s.t1 ? t : s.t1;
   return selecting_width(q, s, t);
@@ -415,24 +420,15 @@ struct Descent {
 
 // Visits node `index`'s children that the shaft meets, nearer first when the opacity cut may
 // stop the product early (a pair: the order of two factors is the same bits either way).
-// visit(c) returns the child's visibility and false to stop.
+// visit(c, last) returns false to stop; last: c is the last child in the order.
 template <class Visit>
 PCSO_INTERNAL_ALWAYS_INLINE void for_each_met_child(const Descent& d, const Node& n,
                                                     bool near_first, Visit&& visit) {
   uint32_t first = n.first_child, second = first + 1;
-  if (near_first && n.child_count == 2) {
-    const float* o = d.s.origin;
-    const float* dir = d.s.dir;
-    const Box4& b0 = d.a.nodes[first].box;
-    const Box4& b1 = d.a.nodes[second].box;
-    const float t0 = (b0.center[0] - o[0]) * dir[0] + (b0.center[1] - o[1]) * dir[1] +
-                     (b0.center[2] - o[2]) * dir[2];
-    const float t1 = (b1.center[0] - o[0]) * dir[0] + (b1.center[1] - o[1]) * dir[1] +
-                     (b1.center[2] - o[2]) * dir[2];
-    if (t1 < t0) {
-      first = second;
-      second = n.first_child;
-    }
+  if (near_first && n.child_count == 2 &&
+      t_nearest_center(d.s, d.a.nodes[second].box) < t_nearest_center(d.s, d.a.nodes[first].box)) {
+    first = second;
+    second = n.first_child;
   }
   for (uint32_t i = 0; i < n.child_count; ++i) {
     const uint32_t c = n.child_count == 2 ? (i == 0 ? first : second) : n.first_child + i;
