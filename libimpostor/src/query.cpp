@@ -418,7 +418,7 @@ struct Descent {
   bool stopped;
 };
 
-// Visits node `index`'s children that the shaft meets, nearer first when the opacity cut may
+// Visits node n's children that the shaft meets, nearer first when the opacity cut may
 // stop the product early (a pair: the order of two factors is the same bits either way).
 // visit(c, last) returns false to stop; last: c is the last child in the order.
 template <class Visit>
