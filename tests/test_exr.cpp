@@ -1339,13 +1339,6 @@ TEST_F(ExrDepthTest, ContactSheetDrawsTheDepthChannel) {
   const std::string png = (dir_ / "depth.png").string();
   const ContactSheetReport r = write_contact_sheet(asset.get(), png, options);
   EXPECT_EQ(png_size(png), (std::array<uint32_t, 2>{r.width, r.height}));
-  std::string out;
-  EXPECT_EQ(test::run_pcso_output({"inspect", asset_, "--contact-sheet",
-                                   (dir_ / "cli.png").string(), "--channel", "depth"},
-                                  &out),
-            0)
-      << out;
-  EXPECT_TRUE(fs::exists(dir_ / "cli.png"));
   // A file without depth has nothing to draw.
   const std::string flat = write_asset(dir_, "flat.pcso", PCSO_ENCODING_UNORM8, 2);
   const AssetPtr no_depth = open_asset(flat);
@@ -1367,6 +1360,15 @@ TEST_F(ExrDepthTest, CommandLineExportsImportsAndRefuses) {
   EXPECT_EQ(test::run_pcso_output({"import-exr", exr, "-o", back}, &out), 0) << out;
   EXPECT_TRUE(read_file(back) == read_file(asset_));
   fs::remove(back);
+  // The command line's depth contact sheet. (Run here, in a process that has not drawn a
+  // contact sheet itself: under LeakSanitizer a tool spawned after the in-process drawing of
+  // the test above crashes in the sanitizer's exit-time leak check.)
+  EXPECT_EQ(test::run_pcso_output({"inspect", asset_, "--contact-sheet",
+                                   (dir_ / "cli.png").string(), "--channel", "depth"},
+                                  &out),
+            0)
+      << out;
+  EXPECT_TRUE(fs::exists(dir_ / "cli.png"));
   const std::string missing = craft("cli-missing.exr", [](std::vector<Part>& parts) {
     parts.pop_back();  // node000.plane03.level4.depth
   });
