@@ -231,26 +231,25 @@ PCSO_INTERNAL_NOINLINE float wide_coverage(const Plane& plane, uint32_t count, P
   return q2 * q2 * top + (1.0f - q2) * limit;
 }
 
-// Step 3: one candidate plane's coverage c_j (dn = dot(d, n_j)), handed to `sink` as the
-// lookups that make it: sink.value(c) for a coverage known without a lookup, sink.one(L, p)
-// for the bilinear value of level L at p, sink.two(L, L + 1, p, b) for the blend
-// (1 - b) L + b (L + 1). DirectSink evaluates at once; the batch's DeferredSink records the
-// lookups to load their texels later. kRay: the shaft's selecting width is 0 everywhere,
-// so level 0 answers.
-template <uint32_t Encoding, bool kRay, class Sink>
-PCSO_INTERNAL_ALWAYS_INLINE void plane_coverage(const Node& n, const QueryParams& q,
-                                                const imp_shaft& s, const ShaftFrame& f,
-                                                const Plane& plane, float dn, uint32_t& flags,
-                                                Sink& sink) {
-  float t;
-  PlanePoint p;
-  // (A centre line parallel to the plane contributes nothing.)
-  if (std::fabs(dn) < 1e-8f || !hit_plane(f, plane, dn, s, t, p)) return sink.value(0.0f);
-  if (plane.depth != nullptr) depth_step<Encoding>(n, s, f, plane, dn, t, p);
+template <uint32_t Encoding>
+struct DirectSink {
+  float c;
+  void value(float v) { c = v; }
+  void one(const Level& level, PlanePoint p) { c = lookup<Encoding>(level, p); }
+  void two(const Level& lo, const Level& hi, PlanePoint p, float blend) {
+    const float c_lo = lookup<Encoding>(lo, p);
+    const float c_hi = lookup<Encoding>(hi, p);
+    c = c_lo + blend * (c_hi - c_lo);
+  }
+};
+
+// Step 3's level choice: the coverage of a footprint of radius `width` > 0 at p, as the
+// lookups that make it (the sink's, below).
+template <uint32_t Encoding, class Sink>
+PCSO_INTERNAL_ALWAYS_INLINE void footprint_coverage(const Node& n, const QueryParams& q,
+                                                    const Plane& plane, PlanePoint p, float width,
+                                                    uint32_t& flags, Sink& sink) {
   const Level* levels = plane.levels;
-  if constexpr (kRay) return sink.one(levels[0], p);
-  const float width = selecting_width(q, s, t);
-  if (!(width > 0.0f)) return sink.one(levels[0], p);
   const uint32_t count = n.level_end - n.level_begin;
   if (width > plane.wide_radius)
     return sink.value(wide_coverage<Encoding>(plane, count, p, width, q, flags));
@@ -272,17 +271,123 @@ PCSO_INTERNAL_ALWAYS_INLINE void plane_coverage(const Node& n, const QueryParams
   sink.two(levels[l], levels[l + 1], p, blend);
 }
 
+inline PlanePoint point_plus(PlanePoint p, float du, float dv) {
+#if defined(__SSE2__)
+  return _mm_add_ps(p, _mm_setr_ps(0.0f, du, dv, 0.0f));
+#else
+  return {p.u + du, p.v + dv};
+#endif
+}
+
+// The anisotropic footprint of a file with depth. Locally the occluders at p are the
+// surface w = z(u, v) of the depth channel (w along the normal), of gradient g; a point q of
+// the plane (relative to p) lies on the surface at X = (g . q, q) and the shaft's disc of
+// radius r perpendicular to d reaches it when |X|^2 - (d . X)^2 <= r^2: the ellipse
+// q^T M q <= r^2 with M = I + g g^T - w w^T, w = (dn g + (du, dv)) (d = (dn, du, dv) in the
+// plane's frame). Its semi-axes are r / sqrt(eigenvalues of M); coverage over it is the
+// disc's (an affine map carries one onto the other). Sampled as anisotropic filtering
+// does: the level from the minor axis, pairs of taps along the major axis, their spread
+// matched to the ellipse's Gaussian (the kernel's sigma is half the blur radius).
+constexpr float kMaxAnisotropy = 8.0f;
+constexpr float kMaxDepthSlope = 16.0f;
+constexpr float kAnisoMinCoverage = 1.0f / 64.0f;
+
 template <uint32_t Encoding>
-struct DirectSink {
-  float c;
-  void value(float v) { c = v; }
-  void one(const Level& level, PlanePoint p) { c = lookup<Encoding>(level, p); }
-  void two(const Level& lo, const Level& hi, PlanePoint p, float blend) {
-    const float c_lo = lookup<Encoding>(lo, p);
-    const float c_hi = lookup<Encoding>(hi, p);
-    c = c_lo + blend * (c_hi - c_lo);
+PCSO_INTERNAL_NOINLINE float anisotropic_coverage(const Node& n, const QueryParams& q,
+                                                  const imp_shaft& s, const Plane& plane,
+                                                  float dn, PlanePoint p, float width,
+                                                  uint32_t& flags) {
+  DirectSink<Encoding> sink;
+  const uint32_t first = plane.depth_first;
+  const float c = lookup<Encoding>(plane.levels[first], p);
+  if (!(c > kAnisoMinCoverage)) {
+    footprint_coverage<Encoding>(n, q, plane, p, width, flags, sink);
+    return sink.c;
   }
-};
+  const float h = plane.depth[first].texel_size;
+  const float gu = (depth_at<Encoding>(plane, first, 0.0f, point_plus(p, h, 0.0f)) -
+                    depth_at<Encoding>(plane, first, 0.0f, point_plus(p, -h, 0.0f))) /
+                   (h + h);
+  const float gv = (depth_at<Encoding>(plane, first, 0.0f, point_plus(p, 0.0f, h)) -
+                    depth_at<Encoding>(plane, first, 0.0f, point_plus(p, 0.0f, -h))) /
+                   (h + h);
+  const float su = gu > -kMaxDepthSlope ? (gu < kMaxDepthSlope ? gu : kMaxDepthSlope)
+                                        : -kMaxDepthSlope;
+  const float sv = gv > -kMaxDepthSlope ? (gv < kMaxDepthSlope ? gv : kMaxDepthSlope)
+                                        : -kMaxDepthSlope;
+  const float du = plane.frame[0][1] * s.dir[0] + plane.frame[1][1] * s.dir[1] +
+                   plane.frame[2][1] * s.dir[2];
+  const float dv = plane.frame[0][2] * s.dir[0] + plane.frame[1][2] * s.dir[1] +
+                   plane.frame[2][2] * s.dir[2];
+  const float wu = dn * su + du, wv = dn * sv + dv;
+  const float m00 = 1.0f + su * su - wu * wu, m11 = 1.0f + sv * sv - wv * wv;
+  const float m01 = su * sv - wu * wv;
+  const float half_trace = 0.5f * (m00 + m11);
+  const float diff = 0.5f * (m00 - m11);
+  const float root = std::sqrt(diff * diff + m01 * m01);
+  const float floor_l = 1.0f / (kMaxAnisotropy * kMaxAnisotropy);
+  float l_small = half_trace - root, l_large = half_trace + root;
+  l_small = l_small > floor_l ? l_small : floor_l;
+  l_large = l_large > floor_l ? l_large : floor_l;
+  float major = width / std::sqrt(l_small), minor = width / std::sqrt(l_large);
+  if (major > kMaxAnisotropy * width) major = kMaxAnisotropy * width;
+  if (minor > major) minor = major;
+  if (minor * kMaxAnisotropy < major) minor = major / kMaxAnisotropy;
+  // The major axis: the eigenvector of l_small, (m01, l_small - m00) or (l_small - m11, m01).
+  float ax = m01, ay = l_small - m00;
+  if (diff < 0.0f) {
+    ax = l_small - m11;
+    ay = m01;
+  }
+  float norm = std::sqrt(ax * ax + ay * ay);
+  if (!(norm > 1e-12f)) {
+    ax = 1.0f;
+    ay = 0.0f;
+    norm = 1.0f;
+  }
+  ax /= norm;
+  ay /= norm;
+  const float ratio = major / minor;
+  uint32_t pairs = static_cast<uint32_t>(std::ceil(ratio - 1.0f));
+  pairs = pairs < 1 ? 1 : (pairs > 8 ? 8 : pairs);
+  // Taps at +-spacing (j + 1/2): variance spacing^2 (4 P^2 - 1) / 12 = (major^2 - minor^2) / 4.
+  const float spacing = std::sqrt(3.0f * (major * major - minor * minor) /
+                                  static_cast<float>(4 * pairs * pairs - 1));
+  float sum = 0.0f;
+  for (uint32_t j = 0; j < pairs; ++j) {
+    const float o = spacing * (static_cast<float>(j) + 0.5f);
+    footprint_coverage<Encoding>(n, q, plane, point_plus(p, o * ax, o * ay), minor, flags, sink);
+    const float plus = sink.c;
+    footprint_coverage<Encoding>(n, q, plane, point_plus(p, -o * ax, -o * ay), minor, flags,
+                                 sink);
+    sum += plus + sink.c;
+  }
+  return sum / static_cast<float>(2 * pairs);
+}
+
+// Step 3: one candidate plane's coverage c_j (dn = dot(d, n_j)), handed to `sink` as the
+// lookups that make it: sink.value(c) for a coverage known without a lookup, sink.one(L, p)
+// for the bilinear value of level L at p, sink.two(L, L + 1, p, b) for the blend
+// (1 - b) L + b (L + 1). DirectSink evaluates at once; the batch's DeferredSink records the
+// lookups to load their texels later. kRay: the shaft's selecting width is 0 everywhere,
+// so level 0 answers.
+template <uint32_t Encoding, bool kRay, class Sink>
+PCSO_INTERNAL_ALWAYS_INLINE void plane_coverage(const Node& n, const QueryParams& q,
+                                                const imp_shaft& s, const ShaftFrame& f,
+                                                const Plane& plane, float dn, uint32_t& flags,
+                                                Sink& sink) {
+  float t;
+  PlanePoint p;
+  // (A centre line parallel to the plane contributes nothing.)
+  if (std::fabs(dn) < 1e-8f || !hit_plane(f, plane, dn, s, t, p)) return sink.value(0.0f);
+  if (plane.depth != nullptr) depth_step<Encoding>(n, s, f, plane, dn, t, p);
+  if constexpr (kRay) return sink.one(plane.levels[0], p);
+  const float width = selecting_width(q, s, t);
+  if (!(width > 0.0f)) return sink.one(plane.levels[0], p);
+  if (plane.depth != nullptr)
+    return sink.value(anisotropic_coverage<Encoding>(n, q, s, plane, dn, p, width, flags));
+  footprint_coverage<Encoding>(n, q, plane, p, width, flags, sink);
+}
 
 template <uint32_t Encoding, bool kRay>
 PCSO_INTERNAL_ALWAYS_INLINE float plane_coverage(const Node& n, const QueryParams& q,
