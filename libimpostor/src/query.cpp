@@ -166,16 +166,19 @@ inline bool hit_plane(const ShaftFrame& f, const Plane& plane, float dn, const i
 // give z = h (2 d - c) / c (SPEC.md), the coverage-weighted mean of the texels' depths;
 // below kDepthMinCoverage the divisor stays there, so z falls to 0 (no move) continuously
 // where nothing is covered. Within [-h, h] (quantisation may leave d a little above c).
+// `coverage`, when given, receives c.
 constexpr float kDepthMinCoverage = 1.0f / 256.0f;
 
 template <uint32_t Encoding>
-inline float depth_at(const Plane& plane, uint32_t l, float blend, PlanePoint p) {
+inline float depth_at(const Plane& plane, uint32_t l, float blend, PlanePoint p,
+                      float* coverage = nullptr) {
   float d = lookup<Encoding>(plane.depth[l], p);
   float c = lookup<Encoding>(plane.levels[l], p);
   if (blend > 0.0f) {
     d += blend * (lookup<Encoding>(plane.depth[l + 1], p) - d);
     c += blend * (lookup<Encoding>(plane.levels[l + 1], p) - c);
   }
+  if (coverage != nullptr) *coverage = c;
   const float h = plane.depth_range;
   const float z = h * (d + d - c) / (c > kDepthMinCoverage ? c : kDepthMinCoverage);
   return z > -h ? (z < h ? z : h) : -h;
@@ -281,85 +284,86 @@ inline PlanePoint point_plus(PlanePoint p, float du, float dv) {
 
 // The anisotropic footprint of a file with depth. Locally the occluders at p are the
 // surface w = z(u, v) of the depth channel (w along the normal), of gradient g; a point q of
-// the plane (relative to p) lies on the surface at X = (g . q, q) and the shaft's disc of
+// the plane (relative to p) lies on the surface at X = (g . q, q), and the shaft's disc of
 // radius r perpendicular to d reaches it when |X|^2 - (d . X)^2 <= r^2: the ellipse
-// q^T M q <= r^2 with M = I + g g^T - w w^T, w = (dn g + (du, dv)) (d = (dn, du, dv) in the
-// plane's frame). Its semi-axes are r / sqrt(eigenvalues of M); coverage over it is the
-// disc's (an affine map carries one onto the other). Sampled as anisotropic filtering
-// does: the level from the minor axis, pairs of taps along the major axis, their spread
-// matched to the ellipse's Gaussian (the kernel's sigma is half the blur radius).
+// q^T M q <= r^2 with M = I + g g^T - w w^T, w = dn g + (du, dv) (d = (dn, du, dv) in the
+// plane's frame). Coverage over that ellipse is the disc's (an affine map carries one onto
+// the other): a card seen edge-on by the shaft but not by the plane is a wide strip in the
+// plane, and the footprint stretched across it covers as little of it as the disc does of
+// the card. Its semi-axes are r / sqrt(eigenvalues of M), their ratio clamped to
+// kMaxAnisotropy, the slope to kMaxDepthSlope. Sampled as anisotropic texture filtering
+// does: the level from the minor axis, pairs of taps along the major axis whose spread
+// matches the ellipse's Gaussian (the kernel's sigma is half the blur radius), summed pair
+// by pair so that d and -d give the same bits. g is the central difference of the depth at
+// the first depth level, one texel each way; where one of those four reads is less than
+// kGradientMinCoverage covered (a silhouette: the depth there is mostly the fall to 0 of
+// z at no coverage) or almost nothing is covered at p, the footprint stays the disc.
 constexpr float kMaxAnisotropy = 8.0f;
 constexpr float kMaxDepthSlope = 16.0f;
-constexpr float kAnisoMinCoverage = 1.0f / 64.0f;
+constexpr float kFootprintMinCoverage = 1.0f / 64.0f;
+constexpr float kGradientMinCoverage = 0.3f;
+constexpr uint32_t kMaxTapPairs = 8;
 
 template <uint32_t Encoding>
 PCSO_INTERNAL_NOINLINE float anisotropic_coverage(const Node& n, const QueryParams& q,
-                                                  const imp_shaft& s, const Plane& plane,
-                                                  float dn, PlanePoint p, float width,
-                                                  uint32_t& flags) {
+                                                  const imp_shaft& s, const Plane& plane, float dn,
+                                                  PlanePoint p, float width, uint32_t& flags) {
   DirectSink<Encoding> sink;
   const uint32_t first = plane.depth_first;
-  const float c = lookup<Encoding>(plane.levels[first], p);
-  if (!(c > kAnisoMinCoverage)) {
+  const float h = plane.depth[first].texel_size;
+  float z[4] = {0.0f, 0.0f, 0.0f, 0.0f};
+  bool reliable = lookup<Encoding>(plane.levels[first], p) > kFootprintMinCoverage;
+  for (int k = 0; k < 4 && reliable; ++k) {
+    const float step = k % 2 == 0 ? h : -h;
+    float c = 0.0f;
+    z[k] = depth_at<Encoding>(plane, first, 0.0f,
+                              k < 2 ? point_plus(p, step, 0.0f) : point_plus(p, 0.0f, step), &c);
+    reliable = c > kGradientMinCoverage;
+  }
+  if (!reliable) {
     footprint_coverage<Encoding>(n, q, plane, p, width, flags, sink);
     return sink.c;
   }
-  const float h = plane.depth[first].texel_size;
-  const float gu = (depth_at<Encoding>(plane, first, 0.0f, point_plus(p, h, 0.0f)) -
-                    depth_at<Encoding>(plane, first, 0.0f, point_plus(p, -h, 0.0f))) /
-                   (h + h);
-  const float gv = (depth_at<Encoding>(plane, first, 0.0f, point_plus(p, 0.0f, h)) -
-                    depth_at<Encoding>(plane, first, 0.0f, point_plus(p, 0.0f, -h))) /
-                   (h + h);
-  const float su = gu > -kMaxDepthSlope ? (gu < kMaxDepthSlope ? gu : kMaxDepthSlope)
-                                        : -kMaxDepthSlope;
-  const float sv = gv > -kMaxDepthSlope ? (gv < kMaxDepthSlope ? gv : kMaxDepthSlope)
-                                        : -kMaxDepthSlope;
-  const float du = plane.frame[0][1] * s.dir[0] + plane.frame[1][1] * s.dir[1] +
-                   plane.frame[2][1] * s.dir[2];
-  const float dv = plane.frame[0][2] * s.dir[0] + plane.frame[1][2] * s.dir[1] +
-                   plane.frame[2][2] * s.dir[2];
-  const float wu = dn * su + du, wv = dn * sv + dv;
-  const float m00 = 1.0f + su * su - wu * wu, m11 = 1.0f + sv * sv - wv * wv;
-  const float m01 = su * sv - wu * wv;
-  const float half_trace = 0.5f * (m00 + m11);
-  const float diff = 0.5f * (m00 - m11);
+  const auto slope = [](float g) {
+    return g > -kMaxDepthSlope ? (g < kMaxDepthSlope ? g : kMaxDepthSlope) : -kMaxDepthSlope;
+  };
+  const float gu = slope((z[0] - z[1]) / (h + h)), gv = slope((z[2] - z[3]) / (h + h));
+  const float du =
+      plane.frame[0][1] * s.dir[0] + plane.frame[1][1] * s.dir[1] + plane.frame[2][1] * s.dir[2];
+  const float dv =
+      plane.frame[0][2] * s.dir[0] + plane.frame[1][2] * s.dir[1] + plane.frame[2][2] * s.dir[2];
+  const float wu = dn * gu + du, wv = dn * gv + dv;
+  const float m00 = 1.0f + gu * gu - wu * wu, m11 = 1.0f + gv * gv - wv * wv;
+  const float m01 = gu * gv - wu * wv;
+  const float half_trace = 0.5f * (m00 + m11), diff = 0.5f * (m00 - m11);
   const float root = std::sqrt(diff * diff + m01 * m01);
   const float floor_l = 1.0f / (kMaxAnisotropy * kMaxAnisotropy);
-  float l_small = half_trace - root, l_large = half_trace + root;
-  l_small = l_small > floor_l ? l_small : floor_l;
-  l_large = l_large > floor_l ? l_large : floor_l;
-  float major = width / std::sqrt(l_small), minor = width / std::sqrt(l_large);
-  if (major > kMaxAnisotropy * width) major = kMaxAnisotropy * width;
-  if (minor > major) minor = major;
-  if (minor * kMaxAnisotropy < major) minor = major / kMaxAnisotropy;
-  // The major axis: the eigenvector of l_small, (m01, l_small - m00) or (l_small - m11, m01).
-  float ax = m01, ay = l_small - m00;
-  if (diff < 0.0f) {
-    ax = l_small - m11;
-    ay = m01;
-  }
-  float norm = std::sqrt(ax * ax + ay * ay);
-  if (!(norm > 1e-12f)) {
-    ax = 1.0f;
-    ay = 0.0f;
-    norm = 1.0f;
-  }
-  ax /= norm;
-  ay /= norm;
-  const float ratio = major / minor;
-  uint32_t pairs = static_cast<uint32_t>(std::ceil(ratio - 1.0f));
-  pairs = pairs < 1 ? 1 : (pairs > 8 ? 8 : pairs);
-  // Taps at +-spacing (j + 1/2): variance spacing^2 (4 P^2 - 1) / 12 = (major^2 - minor^2) / 4.
-  const float spacing = std::sqrt(3.0f * (major * major - minor * minor) /
-                                  static_cast<float>(4 * pairs * pairs - 1));
+  const float l_small = std::fmax(half_trace - root, floor_l);
+  const float l_large = std::fmax(half_trace + root, floor_l);
+  const float major = std::fmin(width / std::sqrt(l_small), kMaxAnisotropy * width);
+  const float minor =
+      std::fmax(std::fmin(width / std::sqrt(l_large), major), major / kMaxAnisotropy);
+  // The major axis, the eigenvector of l_small: from the row of M - l_small I that is the
+  // longer, (m01, l_small - m00) or (l_small - m11, m01).
+  float ax = diff < 0.0f ? l_small - m11 : m01, ay = diff < 0.0f ? m01 : l_small - m00;
+  const float norm = std::sqrt(ax * ax + ay * ay);
+  ax = norm > 1e-12f ? ax / norm : 1.0f;
+  ay = norm > 1e-12f ? ay / norm : 0.0f;
+  const float excess = std::ceil(major / minor - 1.0f);
+  const uint32_t pairs =
+      excess < 1.0f ? 1u
+                    : (excess > static_cast<float>(kMaxTapPairs) ? kMaxTapPairs
+                                                                 : static_cast<uint32_t>(excess));
+  // Taps at +-spacing (j + 1/2), j < P: variance spacing^2 (4 P^2 - 1) / 12, which the
+  // kernel's (minor / 2)^2 completes to (major / 2)^2.
+  const float spacing =
+      std::sqrt(3.0f * (major * major - minor * minor) / static_cast<float>(4 * pairs * pairs - 1));
   float sum = 0.0f;
   for (uint32_t j = 0; j < pairs; ++j) {
     const float o = spacing * (static_cast<float>(j) + 0.5f);
     footprint_coverage<Encoding>(n, q, plane, point_plus(p, o * ax, o * ay), minor, flags, sink);
     const float plus = sink.c;
-    footprint_coverage<Encoding>(n, q, plane, point_plus(p, -o * ax, -o * ay), minor, flags,
-                                 sink);
+    footprint_coverage<Encoding>(n, q, plane, point_plus(p, -o * ax, -o * ay), minor, flags, sink);
     sum += plus + sink.c;
   }
   return sum / static_cast<float>(2 * pairs);
