@@ -194,4 +194,40 @@ TEST(DepthSampling, BatchAndSigmaEntryPointsAnswerAsSingleQueries) {
   }
 }
 
+// The leaf card: a unit quad in z = 0, and cones nearly along it (within 1 to 9 degrees of
+// edge-on), through its middle and off it. Candidate planes up to ~10 degrees from the shaft
+// see the card as a strip much wider than the shaft does; the footprint stretched across it
+// by the depth channel's slope answers near the ray-traced truth (without the stretch these
+// cones answer 0.38 RMSE against the truth).
+TEST(DepthSampling, AnEdgeOnCardIsAnsweredNearTheTruth) {
+  LoadedMesh card;
+  card.mesh.positions = {{-0.5, 0, 0}, {0.5, 0, 0}, {0.5, 1, 0}, {-0.5, 1, 0}};
+  card.mesh.triangles = {{0, 1, 2}, {0, 2, 3}};
+  card.source_name = "card";
+  BakeSettings settings;
+  settings.depth = true;
+  const std::vector<uint8_t> bytes = pcso::bake_impostor(card, settings);
+  const impostor::Asset asset = impostor::Asset::open_memory(bytes.data(), bytes.size());
+  const GroundTruth truth(card.mesh, 1);
+  double squared = 0;
+  int count = 0;
+  for (int angle = 1; angle <= 9; angle += 2) {
+    for (int turn = 0; turn < 3; ++turn) {
+      const double tilt = angle * kPi / 180, yaw = (20.0 + 35.0 * turn) * kPi / 180;
+      const Vec3 d{std::cos(tilt) * std::cos(yaw), std::cos(tilt) * std::sin(yaw), std::sin(tilt)};
+      const Vec3 centre{0.1 * turn - 0.1, 0.5, 0};
+      const ShaftQuery q{Kind::p2c, centre - 2.5 * d, 0, centre + 2.5 * d, 0.1 + 0.05 * turn};
+      imp_shaft s;
+      ASSERT_EQ(make_shaft(q, &s), IMP_OK);
+      float v = -1;
+      ASSERT_EQ(imp_asset_query(asset.get(), nullptr, &s, &v, nullptr), IMP_OK);
+      const double exact = truth.reference(q, 4096, 7).value;
+      EXPECT_NEAR(v, exact, 0.3) << angle << " degrees, turn " << turn;
+      squared += (v - exact) * (v - exact);
+      ++count;
+    }
+  }
+  EXPECT_LT(std::sqrt(squared / count), 0.12);  // 0.076 measured; 0.38 without the stretch
+}
+
 }  // namespace
