@@ -166,16 +166,19 @@ inline bool hit_plane(const ShaftFrame& f, const Plane& plane, float dn, const i
 // give z = h (2 d - c) / c (SPEC.md), the coverage-weighted mean of the texels' depths;
 // below kDepthMinCoverage the divisor stays there, so z falls to 0 (no move) continuously
 // where nothing is covered. Within [-h, h] (quantisation may leave d a little above c).
+// `coverage`, when given, receives c.
 constexpr float kDepthMinCoverage = 1.0f / 256.0f;
 
 template <uint32_t Encoding>
-inline float depth_at(const Plane& plane, uint32_t l, float blend, PlanePoint p) {
+inline float depth_at(const Plane& plane, uint32_t l, float blend, PlanePoint p,
+                      float* coverage = nullptr) {
   float d = lookup<Encoding>(plane.depth[l], p);
   float c = lookup<Encoding>(plane.levels[l], p);
   if (blend > 0.0f) {
     d += blend * (lookup<Encoding>(plane.depth[l + 1], p) - d);
     c += blend * (lookup<Encoding>(plane.levels[l + 1], p) - c);
   }
+  if (coverage != nullptr) *coverage = c;
   const float h = plane.depth_range;
   const float z = h * (d + d - c) / (c > kDepthMinCoverage ? c : kDepthMinCoverage);
   return z > -h ? (z < h ? z : h) : -h;
@@ -231,26 +234,25 @@ PCSO_INTERNAL_NOINLINE float wide_coverage(const Plane& plane, uint32_t count, P
   return q2 * q2 * top + (1.0f - q2) * limit;
 }
 
-// Step 3: one candidate plane's coverage c_j (dn = dot(d, n_j)), handed to `sink` as the
-// lookups that make it: sink.value(c) for a coverage known without a lookup, sink.one(L, p)
-// for the bilinear value of level L at p, sink.two(L, L + 1, p, b) for the blend
-// (1 - b) L + b (L + 1). DirectSink evaluates at once; the batch's DeferredSink records the
-// lookups to load their texels later. kRay: the shaft's selecting width is 0 everywhere,
-// so level 0 answers.
-template <uint32_t Encoding, bool kRay, class Sink>
-PCSO_INTERNAL_ALWAYS_INLINE void plane_coverage(const Node& n, const QueryParams& q,
-                                                const imp_shaft& s, const ShaftFrame& f,
-                                                const Plane& plane, float dn, uint32_t& flags,
-                                                Sink& sink) {
-  float t;
-  PlanePoint p;
-  // (A centre line parallel to the plane contributes nothing.)
-  if (std::fabs(dn) < 1e-8f || !hit_plane(f, plane, dn, s, t, p)) return sink.value(0.0f);
-  if (plane.depth != nullptr) depth_step<Encoding>(n, s, f, plane, dn, t, p);
+template <uint32_t Encoding>
+struct DirectSink {
+  float c;
+  void value(float v) { c = v; }
+  void one(const Level& level, PlanePoint p) { c = lookup<Encoding>(level, p); }
+  void two(const Level& lo, const Level& hi, PlanePoint p, float blend) {
+    const float c_lo = lookup<Encoding>(lo, p);
+    const float c_hi = lookup<Encoding>(hi, p);
+    c = c_lo + blend * (c_hi - c_lo);
+  }
+};
+
+// Step 3's level choice: the coverage of a footprint of radius `width` > 0 at p, as the
+// lookups that make it (the sink's, below).
+template <uint32_t Encoding, class Sink>
+PCSO_INTERNAL_ALWAYS_INLINE void footprint_coverage(const Node& n, const QueryParams& q,
+                                                    const Plane& plane, PlanePoint p, float width,
+                                                    uint32_t& flags, Sink& sink) {
   const Level* levels = plane.levels;
-  if constexpr (kRay) return sink.one(levels[0], p);
-  const float width = selecting_width(q, s, t);
-  if (!(width > 0.0f)) return sink.one(levels[0], p);
   const uint32_t count = n.level_end - n.level_begin;
   if (width > plane.wide_radius)
     return sink.value(wide_coverage<Encoding>(plane, count, p, width, q, flags));
@@ -272,17 +274,124 @@ PCSO_INTERNAL_ALWAYS_INLINE void plane_coverage(const Node& n, const QueryParams
   sink.two(levels[l], levels[l + 1], p, blend);
 }
 
+inline PlanePoint point_plus(PlanePoint p, float du, float dv) {
+#if defined(__SSE2__)
+  return _mm_add_ps(p, _mm_setr_ps(0.0f, du, dv, 0.0f));
+#else
+  return {p.u + du, p.v + dv};
+#endif
+}
+
+// The anisotropic footprint of a file with depth. Locally the occluders at p are the
+// surface w = z(u, v) of the depth channel (w along the normal), of gradient g; a point q of
+// the plane (relative to p) lies on the surface at X = (g . q, q), and the shaft's disc of
+// radius r perpendicular to d reaches it when |X|^2 - (d . X)^2 <= r^2: the ellipse
+// q^T M q <= r^2 with M = I + g g^T - w w^T, w = dn g + (du, dv) (d = (dn, du, dv) in the
+// plane's frame). Coverage over that ellipse is the disc's (an affine map carries one onto
+// the other): a card seen edge-on by the shaft but not by the plane is a wide strip in the
+// plane, and the footprint stretched across it covers as little of it as the disc does of
+// the card. Its semi-axes are r / sqrt(eigenvalues of M), their ratio clamped to
+// kMaxAnisotropy, the slope to kMaxDepthSlope. Sampled as anisotropic texture filtering
+// does: the level from the minor axis, pairs of taps along the major axis whose spread
+// matches the ellipse's Gaussian (the kernel's sigma is half the blur radius), summed pair
+// by pair so that d and -d give the same bits. g is the central difference of the depth at
+// the first depth level, one texel each way; where one of those four reads is less than
+// kGradientMinCoverage covered (a silhouette: the depth there is mostly the fall to 0 of
+// z at no coverage) or almost nothing is covered at p, the footprint stays the disc.
+constexpr float kMaxAnisotropy = 8.0f;
+constexpr float kMaxDepthSlope = 16.0f;
+constexpr float kFootprintMinCoverage = 1.0f / 64.0f;
+constexpr float kGradientMinCoverage = 0.3f;
+constexpr uint32_t kMaxTapPairs = 8;
+
 template <uint32_t Encoding>
-struct DirectSink {
-  float c;
-  void value(float v) { c = v; }
-  void one(const Level& level, PlanePoint p) { c = lookup<Encoding>(level, p); }
-  void two(const Level& lo, const Level& hi, PlanePoint p, float blend) {
-    const float c_lo = lookup<Encoding>(lo, p);
-    const float c_hi = lookup<Encoding>(hi, p);
-    c = c_lo + blend * (c_hi - c_lo);
+PCSO_INTERNAL_NOINLINE float anisotropic_coverage(const Node& n, const QueryParams& q,
+                                                  const imp_shaft& s, const Plane& plane, float dn,
+                                                  PlanePoint p, float width, uint32_t& flags) {
+  DirectSink<Encoding> sink;
+  const uint32_t first = plane.depth_first;
+  const float h = plane.depth[first].texel_size;
+  float z[4] = {0.0f, 0.0f, 0.0f, 0.0f};
+  bool reliable = lookup<Encoding>(plane.levels[first], p) > kFootprintMinCoverage;
+  for (int k = 0; k < 4 && reliable; ++k) {
+    const float step = k % 2 == 0 ? h : -h;
+    float c = 0.0f;
+    z[k] = depth_at<Encoding>(plane, first, 0.0f,
+                              k < 2 ? point_plus(p, step, 0.0f) : point_plus(p, 0.0f, step), &c);
+    reliable = c > kGradientMinCoverage;
   }
-};
+  if (!reliable) {
+    footprint_coverage<Encoding>(n, q, plane, p, width, flags, sink);
+    return sink.c;
+  }
+  const auto slope = [](float g) {
+    return g > -kMaxDepthSlope ? (g < kMaxDepthSlope ? g : kMaxDepthSlope) : -kMaxDepthSlope;
+  };
+  const float gu = slope((z[0] - z[1]) / (h + h)), gv = slope((z[2] - z[3]) / (h + h));
+  const float du =
+      plane.frame[0][1] * s.dir[0] + plane.frame[1][1] * s.dir[1] + plane.frame[2][1] * s.dir[2];
+  const float dv =
+      plane.frame[0][2] * s.dir[0] + plane.frame[1][2] * s.dir[1] + plane.frame[2][2] * s.dir[2];
+  const float wu = dn * gu + du, wv = dn * gv + dv;
+  const float m00 = 1.0f + gu * gu - wu * wu, m11 = 1.0f + gv * gv - wv * wv;
+  const float m01 = gu * gv - wu * wv;
+  const float half_trace = 0.5f * (m00 + m11), diff = 0.5f * (m00 - m11);
+  const float root = std::sqrt(diff * diff + m01 * m01);
+  const float floor_l = 1.0f / (kMaxAnisotropy * kMaxAnisotropy);
+  const float l_small = std::fmax(half_trace - root, floor_l);
+  const float l_large = std::fmax(half_trace + root, floor_l);
+  const float major = std::fmin(width / std::sqrt(l_small), kMaxAnisotropy * width);
+  const float minor =
+      std::fmax(std::fmin(width / std::sqrt(l_large), major), major / kMaxAnisotropy);
+  // The major axis, the eigenvector of l_small: from the row of M - l_small I that is the
+  // longer, (m01, l_small - m00) or (l_small - m11, m01).
+  float ax = diff < 0.0f ? l_small - m11 : m01, ay = diff < 0.0f ? m01 : l_small - m00;
+  const float norm = std::sqrt(ax * ax + ay * ay);
+  ax = norm > 1e-12f ? ax / norm : 1.0f;
+  ay = norm > 1e-12f ? ay / norm : 0.0f;
+  const float excess = std::ceil(major / minor - 1.0f);
+  const uint32_t pairs =
+      excess < 1.0f ? 1u
+                    : (excess > static_cast<float>(kMaxTapPairs) ? kMaxTapPairs
+                                                                 : static_cast<uint32_t>(excess));
+  // Taps at +-spacing (j + 1/2), j < P: variance spacing^2 (4 P^2 - 1) / 12, which the
+  // kernel's (minor / 2)^2 completes to (major / 2)^2.
+  const float spacing =
+      std::sqrt(3.0f * (major * major - minor * minor) / static_cast<float>(4 * pairs * pairs - 1));
+  float sum = 0.0f;
+  for (uint32_t j = 0; j < pairs; ++j) {
+    const float o = spacing * (static_cast<float>(j) + 0.5f);
+    footprint_coverage<Encoding>(n, q, plane, point_plus(p, o * ax, o * ay), minor, flags, sink);
+    const float plus = sink.c;
+    footprint_coverage<Encoding>(n, q, plane, point_plus(p, -o * ax, -o * ay), minor, flags, sink);
+    sum += plus + sink.c;
+  }
+  return sum / static_cast<float>(2 * pairs);
+}
+
+// Step 3: one candidate plane's coverage c_j (dn = dot(d, n_j)), handed to `sink` as the
+// lookups that make it: sink.value(c) for a coverage known without a lookup, sink.one(L, p)
+// for the bilinear value of level L at p, sink.two(L, L + 1, p, b) for the blend
+// (1 - b) L + b (L + 1). DirectSink evaluates at once; the batch's DeferredSink records the
+// lookups to load their texels later. kRay: the shaft's selecting width is 0 everywhere,
+// so level 0 answers.
+template <uint32_t Encoding, bool kRay, class Sink>
+PCSO_INTERNAL_ALWAYS_INLINE void plane_coverage(const Node& n, const QueryParams& q,
+                                                const imp_shaft& s, const ShaftFrame& f,
+                                                const Plane& plane, float dn, uint32_t& flags,
+                                                Sink& sink) {
+  float t;
+  PlanePoint p;
+  // (A centre line parallel to the plane contributes nothing.)
+  if (std::fabs(dn) < 1e-8f || !hit_plane(f, plane, dn, s, t, p)) return sink.value(0.0f);
+  if (plane.depth != nullptr) depth_step<Encoding>(n, s, f, plane, dn, t, p);
+  if constexpr (kRay) return sink.one(plane.levels[0], p);
+  const float width = selecting_width(q, s, t);
+  if (!(width > 0.0f)) return sink.one(plane.levels[0], p);
+  if (plane.depth != nullptr)
+    return sink.value(anisotropic_coverage<Encoding>(n, q, s, plane, dn, p, width, flags));
+  footprint_coverage<Encoding>(n, q, plane, p, width, flags, sink);
+}
 
 template <uint32_t Encoding, bool kRay>
 PCSO_INTERNAL_ALWAYS_INLINE float plane_coverage(const Node& n, const QueryParams& q,
