@@ -298,11 +298,11 @@ inline PlanePoint point_plus(PlanePoint p, float du, float dv) {
 // the first depth level, one texel each way; where one of those four reads is less than
 // kGradientMinCoverage covered (a silhouette: the depth there is mostly the fall to 0 of
 // z at no coverage) or almost nothing is covered at p, the footprint stays the disc.
-constexpr float kMaxAnisotropy = 8.0f;
+constexpr float kMaxAnisotropy = 16.0f;
 constexpr float kMaxDepthSlope = 16.0f;
 constexpr float kFootprintMinCoverage = 1.0f / 64.0f;
-constexpr float kGradientMinCoverage = 0.3f;
-constexpr uint32_t kMaxTapPairs = 8;
+constexpr float kGradientMinCoverage = 0.15f;
+constexpr uint32_t kMaxTapPairs = 16;
 
 template <uint32_t Encoding>
 PCSO_INTERNAL_NOINLINE float anisotropic_coverage(const Node& n, const QueryParams& q,
