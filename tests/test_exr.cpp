@@ -1360,14 +1360,20 @@ TEST_F(ExrDepthTest, CommandLineExportsImportsAndRefuses) {
   EXPECT_EQ(test::run_pcso_output({"import-exr", exr, "-o", back}, &out), 0) << out;
   EXPECT_TRUE(read_file(back) == read_file(asset_));
   fs::remove(back);
-  // The command line's depth contact sheet. (Run here, in a process that has not drawn a
-  // contact sheet itself: under LeakSanitizer a tool spawned after the in-process drawing of
-  // the test above crashes in the sanitizer's exit-time leak check.)
-  EXPECT_EQ(test::run_pcso_output({"inspect", asset_, "--contact-sheet",
-                                   (dir_ / "cli.png").string(), "--channel", "depth"},
-                                  &out),
+  // The command line's depth contact sheet. The tool runs without LeakSanitizer's exit-time
+  // check: the contact sheet loads OpenImageIO and its plug-ins (FFmpeg, GStreamer, ...),
+  // whose threads are still alive when the process exits, and the sanitizer's stop-the-world
+  // tracer crashes on them in a spawned tool. The drawing itself is leak-checked in this test
+  // process (the test above draws the same sheet in-process).
+  const std::vector<std::string> no_leak_check =
+      test::environment_without({"ASAN_OPTIONS="}, {"ASAN_OPTIONS=detect_leaks=0"});
+  const fs::path sheet_log = dir_ / "cli-sheet.txt";
+  EXPECT_EQ(test::run_pcso({"inspect", asset_, "--contact-sheet", (dir_ / "cli.png").string(),
+                            "--channel", "depth"},
+                           test::ToolIo{sheet_log, {}, {}}, &no_leak_check)
+                .code,
             0)
-      << out;
+      << test::file_text(sheet_log);
   EXPECT_TRUE(fs::exists(dir_ / "cli.png"));
   const std::string missing = craft("cli-missing.exr", [](std::vector<Part>& parts) {
     parts.pop_back();  // node000.plane03.level4.depth
