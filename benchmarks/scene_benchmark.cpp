@@ -9,6 +9,9 @@
 //   ray ns       rtcOccluded1 on a two-level Embree scene (one bottom-level scene of the
 //                tree's triangles, N instances), one ray to the light's centre
 //   MC16 ns      16 such rays to uniform points of the light's ball (a Monte Carlo estimate)
+//   shaft/ray    the median over the repetitions of shaft time / ray time, the two timed
+//                back to back in each repetition (so both see the same state of a machine
+//                whose clock or load changes between repetitions)
 //   flagged      share of shafts with a bit of IMP_FLAG_UNRELIABLE_MASK
 //   RMSE         of the shaft answers and of 16-ray Monte Carlo against a 1024-ray Monte Carlo
 //                reference, over the first --accuracy shafts
@@ -169,6 +172,29 @@ double min_seconds(const Options& o, Body&& body) {
   return best;
 }
 
+// `first` and `second` in turn, o.repetitions times: the least time of each, in seconds, and
+// the median of their ratios (first / second) per repetition.
+struct Paired {
+  double first = INFINITY, second = INFINITY, ratio = 0;
+};
+template <class First, class Second>
+Paired paired_seconds(const Options& o, First&& first, Second&& second) {
+  Paired p;
+  std::vector<double> ratios;
+  Options once = o;
+  once.repetitions = 1;
+  for (uint32_t r = 0; r < o.repetitions; ++r) {
+    const double a = min_seconds(once, first), b = min_seconds(once, second);
+    p.first = std::min(p.first, a);
+    p.second = std::min(p.second, b);
+    ratios.push_back(a / b);
+  }
+  std::sort(ratios.begin(), ratios.end());
+  const size_t m = ratios.size() / 2;
+  p.ratio = ratios.size() % 2 == 1 ? ratios[m] : 0.5 * (ratios[m - 1] + ratios[m]);
+  return p;
+}
+
 double seconds_since(Clock::time_point start) {
   return std::chrono::duration<double>(Clock::now() - start).count();
 }
@@ -225,8 +251,18 @@ void run_row(const Options& o, const Tree& tree, uint64_t n) {
 
   std::vector<float> visibility(count);
   std::vector<uint32_t> flags(count);
-  const double shaft_s =
-      min_seconds(o, [&] { scene.query_batch(shafts, visibility.data(), flags.data()); });
+  size_t blocked = 0;
+  const Paired shaft_ray = paired_seconds(
+      o, [&] { scene.query_batch(shafts, visibility.data(), flags.data()); },
+      [&] {
+        blocked = 0;
+        for (const Query& q : queries) {
+          const Vec3 to = q.b - q.a;
+          const double d = pcso::length(to);
+          blocked += rays.occluded(q.a, to * (1 / d), 0.0, d) ? 1 : 0;
+        }
+      });
+  const double shaft_s = shaft_ray.first, ray_s = shaft_ray.second;
   std::vector<float> one_by_one(count);
   const double single_s = min_seconds(o, [&] {
     for (size_t i = 0; i < count; ++i)
@@ -242,15 +278,6 @@ void run_row(const Options& o, const Tree& tree, uint64_t n) {
   std::vector<float> cut_visibility(count);
   const double cut_s =
       min_seconds(o, [&] { scene.query_batch(shafts, cut_visibility.data(), nullptr, &cut); });
-  size_t blocked = 0;
-  const double ray_s = min_seconds(o, [&] {
-    blocked = 0;
-    for (const Query& q : queries) {
-      const Vec3 to = q.b - q.a;
-      const double d = pcso::length(to);
-      blocked += rays.occluded(q.a, to * (1 / d), 0.0, d) ? 1 : 0;
-    }
-  });
   double mc_sum = 0;
   const double mc_s = min_seconds(o, [&] {
     mc_sum = 0;
@@ -277,7 +304,7 @@ void run_row(const Options& o, const Tree& tree, uint64_t n) {
       "| %7llu | %8.0f | %6.0f | %6.0f | %6.0f | %7.0f | %5.2f | %5.1f %% | %6.3f | %6.3f | %7.3f "
       "| %6.2f |\n",
       static_cast<unsigned long long>(n), shaft_s * ns, single_s * ns, cut_s * ns, ray_s * ns,
-      mc_s * ns, shaft_s / ray_s, 100.0 * double(flagged) / double(count),
+      mc_s * ns, shaft_ray.ratio, 100.0 * double(flagged) / double(count),
       std::sqrt(shaft_se / double(subset)), std::sqrt(mc_se / double(subset)), commit_s, embree_s);
   std::fflush(stdout);
   (void)blocked;
@@ -375,8 +402,9 @@ int main(int argc, char** argv) {
       return status;
     }
     std::printf(
-        "# %u shafts per row (one thread; times: min of %u runs, %s), accuracy over the first "
-        "%u against 1024-ray Monte Carlo\n",
+        "# %u shafts per row (one thread; times: min of %u runs, %s; shaft/ray: the median of the "
+        "runs' ratios, shafts and rays timed in turn), accuracy over the first %u against "
+        "1024-ray Monte Carlo\n",
         o.shafts, o.repetitions, o.cpu_time ? "thread CPU time" : "wall clock",
         std::min(o.accuracy, o.shafts));
     std::printf(
