@@ -20,6 +20,7 @@ add_library(impostor ${impostor_library_type}
   src/bvh.cpp
   src/checksum.cpp
   src/coherent_order.cpp
+  src/object_bound.cpp
   src/platform_posix.cpp
   src/query.cpp
   src/query_lanes.cpp

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "impostor/impostor.h"
+#include "object_bound.h"
 #include "pcso_format.h"
 #include "platform.h"
 
@@ -141,6 +142,9 @@ struct imp_asset {
   // The planes near each direction for the automatic threshold (side 0 when it would not
   // pay: few planes, or lists that would not fit its memory budget).
   impostor::detail::CandidateTable candidates;
+  // The vertices of the polytope that bounds the mesh tighter than its box (object_bound.h),
+  // for the world boxes of turned instances; empty when it is degenerate (the box serves).
+  std::vector<impostor::detail::Point3d> bound_vertices;
   // The tree (node 0 = the whole mesh; a 1.x file is that one node), each node's P planes
   // (node n's at nodes[n].first_plane = n * P) and every node's levels, in the order of the
   // level records (node-major, then plane-major).

@@ -18,6 +18,7 @@
 #include "asset_validate.h"
 #include "bc4.h"
 #include "checksum.h"
+#include "object_bound.h"
 #include "query.h"
 #include "texel_decode.h"
 
@@ -1109,6 +1110,22 @@ imp_result unpack_nodes(const OpenLimits& lim, imp_asset& a, ErrorSink& err) {
   return IMP_OK;
 }
 
+// The vertices of node 0's polytope (object_bound.h), from the first level it stores of each
+// plane (of the first kBoundPlanes planes: fewer slabs bound the mesh as surely, and the
+// cut's cost grows with the slabs times the vertices); empty when it is degenerate.
+constexpr uint32_t kBoundPlanes = 256;
+void build_object_bound(imp_asset& a) {
+  std::vector<Slab> slabs;
+  const Node& root = a.nodes[0];
+  for (uint32_t p = 0; p < std::min(a.plane_count, kBoundPlanes); ++p) {
+    const pcso_plane_record& pr = a.plane_records[p];
+    const Level& l = a.planes[root.first_plane + p].levels[0];
+    grid_slabs(root.center, pr.axis_u, pr.axis_v, l.origin_u, l.origin_v, l.texel_size,
+               uint32_t(l.width), uint32_t(l.height), l.radius, root.diagonal, slabs);
+  }
+  a.bound_vertices = clip_box(root.box.lo, root.box.hi, slabs);
+}
+
 }  // namespace
 
 imp_result resolve_open_options(const imp_open_options* options, OpenLimits& limits,
@@ -1194,6 +1211,7 @@ imp_result validate_and_unpack(imp_asset& a, const OpenLimits& lim, ErrorSink& e
   if (imp_result r = unpack_nodes(lim, a, err); r != IMP_OK) return r;
 
   build_candidate_table(a);
+  build_object_bound(a);
 
   if (lim.flags & IMP_OPEN_VERIFY_PAYLOADS) return verify_payloads(a, err);
   return IMP_OK;

@@ -84,6 +84,23 @@ double largest_symmetric_eigenvalue(const double m[3][3]) {
   return q + 2.0 * p * std::cos(phi);
 }
 
+// The box of the points p[0, count) under x -> A x + t, in doubles (an empty box for no
+// points).
+void transformed_bounds(const double a[3][3], const double t[3], const Point3d* p, size_t count,
+                        double lo[3], double hi[3]) {
+  for (int i = 0; i < 3; ++i) {
+    lo[i] = INFINITY;
+    hi[i] = -INFINITY;
+  }
+  for (size_t k = 0; k < count; ++k) {
+    for (int i = 0; i < 3; ++i) {
+      const double w = a[i][0] * p[k][0] + a[i][1] * p[k][1] + a[i][2] * p[k][2] + t[i];
+      lo[i] = w < lo[i] ? w : lo[i];
+      hi[i] = w > hi[i] ? w : hi[i];
+    }
+  }
+}
+
 // The world shaft `s` in the object space of `inst`.
 inline imp_shaft to_object_space(const Instance& inst, const imp_shaft& s) {
   const float* m = inst.inv;
@@ -718,23 +735,30 @@ extern "C" imp_result imp_scene_add_instance(imp_scene* scene, const imp_asset* 
   inst.envelope_scale = static_cast<float>(sigma_max * (1.0 + 1e-5));
   inst.footprint_area_scale = static_cast<float>(1.0 / std::fabs(det));
 
-  // World box: the 8 transformed corners of the object box.
-  for (int i = 0; i < 3; ++i) {
-    place.world.lo[i] = INFINITY;
-    place.world.hi[i] = -INFINITY;
-  }
+  // World box: the box of the transformed polytope that bounds the mesh (object_bound.h),
+  // inside the box of the 8 transformed corners of the object box (the whole box when the
+  // polytope is degenerate). The polytope touches every face of the object box, so under an
+  // axis-aligned A both are the same box.
+  impostor::detail::Point3d corners[8];
   for (int corner = 0; corner < 8; ++corner) {
-    const double p[3] = {(corner & 1) ? asset->bbox_max[0] : asset->bbox_min[0],
-                         (corner & 2) ? asset->bbox_max[1] : asset->bbox_min[1],
-                         (corner & 4) ? asset->bbox_max[2] : asset->bbox_min[2]};
+    for (int i = 0; i < 3; ++i)
+      corners[corner][i] = (corner >> i) & 1 ? asset->bbox_max[i] : asset->bbox_min[i];
+  }
+  double lo[3], hi[3];
+  impostor::detail::transformed_bounds(a, t, corners, 8, lo, hi);
+  if (!asset->bound_vertices.empty()) {
+    double bound_lo[3], bound_hi[3];
+    impostor::detail::transformed_bounds(a, t, asset->bound_vertices.data(),
+                                         asset->bound_vertices.size(), bound_lo, bound_hi);
     for (int i = 0; i < 3; ++i) {
-      const double w = a[i][0] * p[0] + a[i][1] * p[1] + a[i][2] * p[2] + t[i];
-      // Round outwards so the float box contains the exact one.
-      const float w_lo = std::nextafter(static_cast<float>(w), -INFINITY);
-      const float w_hi = std::nextafter(static_cast<float>(w), INFINITY);
-      place.world.lo[i] = std::fmin(place.world.lo[i], w_lo);
-      place.world.hi[i] = std::fmax(place.world.hi[i], w_hi);
+      lo[i] = std::fmax(lo[i], bound_lo[i]);
+      hi[i] = std::fmin(hi[i], bound_hi[i]);
     }
+  }
+  for (int i = 0; i < 3; ++i) {
+    // Round outwards so the float box contains the exact one.
+    place.world.lo[i] = std::nextafter(static_cast<float>(lo[i]), -INFINITY);
+    place.world.hi[i] = std::nextafter(static_cast<float>(hi[i]), INFINITY);
   }
   for (int i = 0; i < 3; ++i) {
     if (!std::isfinite(place.world.lo[i]) || !std::isfinite(place.world.hi[i]) ||
