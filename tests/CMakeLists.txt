@@ -40,6 +40,12 @@ if(PCSO_BUILD_TOOLS)
   pcso_add_test(test_baker SOURCES test_baker.cpp LIBS pcso_baker)
   pcso_add_test(test_bake_files SOURCES test_bake_files.cpp LIBS pcso_baker pcso_test_tools)
   pcso_add_test(test_hier SOURCES test_hier.cpp LIBS pcso_baker impostor::impostor)
+  # The object-space bound behind turned instances' world boxes: the runtime's private
+  # object_bound.cpp (no imp_ entry point exposes it) on baked meshes.
+  pcso_add_test(test_object_bound
+                SOURCES test_object_bound.cpp ${PROJECT_SOURCE_DIR}/libimpostor/src/object_bound.cpp
+                LIBS pcso_baker pcso_format impostor::impostor)
+  target_include_directories(test_object_bound PRIVATE ${PROJECT_SOURCE_DIR}/libimpostor/src)
 endif()
 
 if(PCSO_BUILD_TOOLS)

@@ -1,0 +1,291 @@
+// The object-space bound of libimpostor/src/object_bound.h (the polytope of each plane's grid
+// slabs and the box, behind the world boxes of turned scene instances) on baked meshes: every
+// mesh vertex lies inside every slab and the box, the hull of the polytope's vertices holds
+// every vertex in every direction, the bound is tighter than the box, degenerate inputs give
+// no bound (the box serves), and a scene of one turned instance culls only shafts that miss
+// the mesh.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "bake.h"
+#include "generated_meshes.h"
+#include "impostor/impostor.h"
+#include "impostor/impostor.hpp"
+#include "mesh_loader.h"
+#include "object_bound.h"
+#include "pcso_bytes.h"
+#include "testdata.h"
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+using impostor::detail::Point3d;
+using impostor::detail::Slab;
+
+// The slabs of node 0's first stored level of every plane, read through the C API, and the
+// polytope's vertices: what the reader builds at open.
+struct Bound {
+  imp_asset_info info{};
+  std::vector<Slab> slabs;
+  std::vector<Point3d> vertices;
+  bool coarse_levels = false;  // some plane's first stored level is above 0 (a tree's root)
+};
+
+Bound bound_of(const impostor::Asset& asset) {
+  Bound b;
+  b.info = asset.info();
+  double d2 = 0;
+  for (int k = 0; k < 3; ++k) {
+    const double side = double(b.info.bbox_max[k]) - b.info.bbox_min[k];
+    d2 += side * side;
+  }
+  for (uint32_t p = 0; p < b.info.plane_count; ++p) {
+    imp_plane_info plane{};
+    EXPECT_EQ(imp_asset_get_plane(asset.get(), p, &plane), IMP_OK);
+    imp_level_info level{};
+    uint32_t l = 0;
+    while (imp_asset_get_level(asset.get(), p, l, &level) != IMP_OK) ++l;
+    b.coarse_levels = b.coarse_levels || l > 0;
+    impostor::detail::grid_slabs(b.info.center, plane.axis_u, plane.axis_v, level.origin_u,
+                                 level.origin_v, level.texel_size, level.width, level.height,
+                                 level.blur_radius, std::sqrt(d2), b.slabs);
+  }
+  b.vertices = impostor::detail::clip_box(b.info.bbox_min, b.info.bbox_max, b.slabs);
+  return b;
+}
+
+double dot(const double a[3], const Point3d& b) {
+  return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
+
+// The vertices that triangles use.
+std::vector<Point3d> used_vertices(const pcso::Mesh& mesh) {
+  std::vector<char> used(mesh.positions.size(), 0);
+  for (const auto& t : mesh.triangles) used[t[0]] = used[t[1]] = used[t[2]] = 1;
+  std::vector<Point3d> out;
+  for (size_t i = 0; i < used.size(); ++i) {
+    if (used[i]) out.push_back({mesh.positions[i].x, mesh.positions[i].y, mesh.positions[i].z});
+  }
+  return out;
+}
+
+// The checks of the header on one baked mesh.
+void expect_bound_holds(const pcso::LoadedMesh& mesh, const pcso::BakeSettings& settings,
+                        const std::string& name) {
+  const std::vector<uint8_t> bytes = pcso::bake_impostor(mesh, settings);
+  const impostor::Asset asset = impostor::Asset::open_memory(bytes.data(), bytes.size());
+  const Bound b = bound_of(asset);
+  bool flat = false;
+  for (int k = 0; k < 3; ++k) flat = flat || b.info.bbox_max[k] == b.info.bbox_min[k];
+  if (flat) {  // a flat box: no bound, the box of the corners serves
+    EXPECT_TRUE(b.vertices.empty()) << name;
+    std::printf("%s: flat box, no bound\n", name.c_str());
+    return;
+  }
+  ASSERT_GE(b.vertices.size(), 4u) << name;
+  const std::vector<Point3d> points = used_vertices(mesh.mesh);
+  double magnitude = 0;
+  for (int k = 0; k < 3; ++k) {
+    magnitude = std::max(
+        {magnitude, std::fabs(double(b.info.bbox_min[k])), std::fabs(double(b.info.bbox_max[k]))});
+  }
+  // The file's box is the mesh's rounded to float: a vertex may be out by half an ulp.
+  const double box_slack = 1e-7 * magnitude;
+  for (const Point3d& x : points) {
+    for (int k = 0; k < 3; ++k) {
+      ASSERT_GE(x[k], b.info.bbox_min[k] - box_slack) << name;
+      ASSERT_LE(x[k], b.info.bbox_max[k] + box_slack) << name;
+    }
+    for (size_t s = 0; s < b.slabs.size(); ++s) {
+      const double along = dot(b.slabs[s].axis.data(), x);
+      ASSERT_GE(along, b.slabs[s].lo) << name << ": slab " << s;
+      ASSERT_LE(along, b.slabs[s].hi) << name << ": slab " << s;
+    }
+  }
+  // The hull of the bound's vertices reaches as far as the mesh in every direction (what the
+  // world box of a turned instance relies on), and not much less far than the box in the
+  // box's diagonal directions (the bound is worth having).
+  std::mt19937 rng(5);
+  std::normal_distribution<double> gauss;
+  for (int i = 0; i < 2000; ++i) {
+    double d[3] = {gauss(rng), gauss(rng), gauss(rng)};
+    const double n = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+    for (double& x : d) x /= n;
+    double mesh_reach = -INFINITY, bound_reach = -INFINITY;
+    for (const Point3d& x : points) mesh_reach = std::max(mesh_reach, dot(d, x));
+    for (const Point3d& v : b.vertices) bound_reach = std::max(bound_reach, dot(d, v));
+    ASSERT_GE(bound_reach, mesh_reach - box_slack) << name << ": direction " << i;
+  }
+  double corner_reach = 0, bound_reach = -INFINITY;
+  const double diagonal[3] = {1 / std::sqrt(3.0), 1 / std::sqrt(3.0), 1 / std::sqrt(3.0)};
+  for (int k = 0; k < 3; ++k) corner_reach += diagonal[k] * b.info.bbox_max[k];
+  for (const Point3d& v : b.vertices) bound_reach = std::max(bound_reach, dot(diagonal, v));
+  EXPECT_LE(bound_reach, corner_reach) << name;
+  std::printf("%s: %zu slabs, %zu vertices%s\n", name.c_str(), b.slabs.size(), b.vertices.size(),
+              b.coarse_levels ? ", coarse levels at the root" : "");
+}
+
+pcso::LoadedMesh loaded(pcso::Mesh mesh) {
+  pcso::LoadedMesh m;
+  m.mesh = std::move(mesh);
+  m.stats.triangles_read = m.mesh.triangles.size();
+  m.source_name = "generated";
+  return m;
+}
+
+TEST(ObjectBound, HoldsEveryVertexOfGeneratedMeshes) {
+  // A ball: its bound reaches about its radius along the box's diagonal, not sqrt(3) of it.
+  const pcso::LoadedMesh ball = loaded(pcso::test::uv_sphere(1.0, {0.3, -0.2, 0.1}));
+  expect_bound_holds(ball, pcso::BakeSettings{}, "ball");
+  {
+    const std::vector<uint8_t> bytes = pcso::bake_impostor(ball, pcso::BakeSettings{});
+    const Bound b = bound_of(impostor::Asset::open_memory(bytes.data(), bytes.size()));
+    const double diagonal[3] = {1 / std::sqrt(3.0), 1 / std::sqrt(3.0), 1 / std::sqrt(3.0)};
+    double reach = -INFINITY;
+    for (const Point3d& v : b.vertices)
+      reach = std::max(reach, dot(diagonal, v) - dot(diagonal, {0.3, -0.2, 0.1}));
+    // The box's corner: 1.73; the fine polytope's 1.00; the coarse one's within 1/cos of
+    // half the spacing of its 16 axes.
+    EXPECT_LT(reach, 1.2);
+  }
+  // Two balls as a tree of nodes, whose root stores coarse levels only: their grids are
+  // padded by the blur radius, which the slabs take off.
+  pcso::BakeSettings tree;
+  tree.leaf_triangles = 256;
+  tree.planes = 64;
+  expect_bound_holds(pcso::test::two_balls(0.5, {-1, 0, 0}, {1.2, 0.3, 0}, 12, 24), tree,
+                     "two balls, a tree of nodes");
+  pcso::BakeSettings few;
+  few.planes = 16;
+  few.resolution = 16;
+  expect_bound_holds(ball, few, "ball, 16 planes at 16 texels");
+}
+
+TEST(ObjectBound, HoldsEveryVertexOfTheTestMeshes) {
+  PCSO_REQUIRE_TESTDATA();
+  pcso::BakeSettings s;
+  s.resolution = 32;  // the grid's extent does not depend on it
+  for (const char* file : {"meshes/lsys_tree.obj", "meshes/stanford-bunny.obj", "meshes/teapot.obj",
+                           "meshes/suzanne.ply", "meshes/spot.obj", "gltf/Duck.glb"}) {
+    expect_bound_holds(pcso::load_mesh(pcso::test::testdata(file).string()), s, file);
+  }
+}
+
+TEST(ObjectBound, DegeneratePolytopesGiveNoBound) {
+  const float lo[3] = {0, 0, 0}, hi[3] = {1, 2, 3};
+  std::vector<Slab> slabs = {{{1, 0, 0}, 0.2, 0.8}};
+  EXPECT_GE(impostor::detail::clip_box(lo, hi, slabs).size(), 8u);
+  // Slabs outside the box, pinching it flat, or empty: nothing left, the box serves.
+  slabs.push_back({{0, 1, 0}, 5, 6});
+  EXPECT_TRUE(impostor::detail::clip_box(lo, hi, slabs).empty());
+  slabs.back() = {{0, 0.6, 0.8}, 1.0, 0.5};
+  EXPECT_TRUE(impostor::detail::clip_box(lo, hi, slabs).empty());
+  const float flat_hi[3] = {1, 2, 0};
+  EXPECT_TRUE(impostor::detail::clip_box(lo, flat_hi, {}).empty());
+}
+
+// The shaft `s` (unit direction) comes within its envelope of the point x.
+bool envelope_reaches(const imp_shaft& s, const Point3d& x) {
+  double t = 0, d2 = 0;
+  for (int k = 0; k < 3; ++k) t += (x[k] - s.origin[k]) * s.dir[k];
+  t = std::clamp(t, double(s.t0), double(s.t1));
+  for (int k = 0; k < 3; ++k) {
+    const double e = x[k] - (s.origin[k] + t * s.dir[k]);
+    d2 += e * e;
+  }
+  const double r = s.r0 + s.k * t;
+  return d2 <= r * r * 1.0001 + 1e-9;
+}
+
+TEST(ObjectBound, ATurnedInstanceCullsOnlyShaftsThatMissTheMesh) {
+  // One instance turned 45 degrees about y and 30 about x. A shaft that meets its world box
+  // gets the asset's own answer for the shaft in object space; a shaft that misses the box
+  // but meets the box of the turned corners (the scene's instance box before the bound)
+  // misses the mesh, so its true factor is 1: the scene answers 1, culled, where the asset's
+  // query, which culls with its object box, may read a plane's texels and answer less.
+  const pcso::LoadedMesh ball = loaded(pcso::test::uv_sphere(1.0, {0, 0, 0}, 12, 24));
+  const std::vector<uint8_t> bytes = pcso::bake_impostor(ball, pcso::BakeSettings{});
+  const impostor::Asset asset = impostor::Asset::open_memory(bytes.data(), bytes.size());
+  const double cy = std::cos(0.25 * kPi), sy = std::sin(0.25 * kPi);
+  const double cx = std::cos(kPi / 6), sx = std::sin(kPi / 6);
+  const double r[3][3] = {{cy, sy * sx, sy * cx}, {0, cx, -sx}, {-sy, cy * sx, cy * cx}};  // Ry Rx
+  const double t[3] = {5, -2, 1};
+  std::array<float, 12> xform{};
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) xform[size_t(4 * i + j)] = float(r[i][j]);
+    xform[size_t(4 * i + 3)] = float(t[i]);
+  }
+  impostor::Scene scene;
+  scene.add(asset, xform);
+  scene.commit();
+  auto to_object = [&](const std::array<float, 3>& w) {  // R^T (w - t)
+    std::array<float, 3> o{};
+    for (int j = 0; j < 3; ++j) {
+      double x = 0;
+      for (int i = 0; i < 3; ++i) x += r[i][j] * (w[size_t(i)] - t[i]);
+      o[size_t(j)] = float(x);
+    }
+    return o;
+  };
+  const std::vector<Point3d> points = used_vertices(ball.mesh);
+  std::mt19937 rng(41);
+  std::uniform_real_distribution<float> pos(-1.8f, 1.8f), radius(0.0f, 0.1f);
+  int culled_by_the_bound = 0, met = 0;
+  for (int i = 0; i < 3000; ++i) {
+    // World shafts along z, through the box of the turned corners and around it.
+    const float x = 5 + pos(rng), y = -2 + pos(rng);
+    const std::array<float, 3> a = {x, y, -3.0f}, b = {x + 0.1f * pos(rng), y, 5.0f};
+    const float rb = i % 2 ? radius(rng) : 0.0f;
+    const imp_shaft object = impostor::Shaft::point_to_sphere(to_object(a), to_object(b), rb);
+    const impostor::Visibility expected = asset.query(object);
+    const impostor::Visibility got = scene.query(impostor::Shaft::point_to_sphere(a, b, rb));
+    if (got.flags & IMP_FLAG_CULLED) {
+      EXPECT_EQ(got.value, 1.0f);
+      for (const Point3d& p : points) ASSERT_FALSE(envelope_reaches(object, p)) << i;
+      culled_by_the_bound += (expected.flags & IMP_FLAG_CULLED) == 0;
+      continue;
+    }
+    ++met;
+    ASSERT_NEAR(got.value, expected.value, 2e-4f) << i;
+    ASSERT_EQ(got.flags, expected.flags) << i;
+  }
+  EXPECT_GT(met, 1000);
+  EXPECT_GT(culled_by_the_bound, 50);  // the bound culls what the box of the corners did not
+  std::printf("%d shafts met, %d culled by the bound alone\n", met, culled_by_the_bound);
+}
+
+TEST(ObjectBound, GridsThatMissTheBoxFallBackToTheBox) {
+  // A file whose level-0 grids lie far outside its box (its answers are wrong, but it opens):
+  // the polytope is empty, and the instance's world box is the box of its turned corners,
+  // finite, met by a shaft through its centre.
+  const pcso::LoadedMesh ball = loaded(pcso::test::uv_sphere(1.0, {0, 0, 0}, 12, 24));
+  pcso::BakeSettings s;
+  s.planes = 16;
+  s.resolution = 16;
+  std::vector<uint8_t> bytes = pcso::bake_impostor(ball, s);
+  const pcso_file_header h = pcso::test::read_at<pcso_file_header>(bytes, 0);
+  for (uint64_t i = 0; i < h.level_count * uint64_t(h.plane_count); ++i) {
+    pcso_level_record2 r = pcso::test::level_record_at(bytes, i);
+    r.base.origin_u = -3e38f;
+    pcso::test::set_level_record_at(bytes, i, r);
+  }
+  pcso::test::reseal(bytes);
+  const impostor::Asset asset = impostor::Asset::open_memory(bytes.data(), bytes.size());
+  EXPECT_TRUE(bound_of(asset).vertices.empty());
+  impostor::Scene scene;
+  const float c = std::cos(0.5f), sn = std::sin(0.5f);
+  scene.add(asset, {c, 0, sn, 0, 0, 1, 0, 0, -sn, 0, c, 0});
+  scene.commit();
+  const impostor::Visibility v =
+      scene.query(impostor::Shaft::point_to_point({0, 0, -3}, {0, 0, 3}));
+  EXPECT_EQ(v.flags & IMP_FLAG_CULLED, 0u);
+  EXPECT_TRUE(std::isfinite(v.value));
+}
+
+}  // namespace
