@@ -67,49 +67,56 @@ void order_around(std::vector<Point3d>& points, const Point3d& n) {
 }
 
 // Cuts the polytope `faces` by dot(n, x) <= d: points within eps of the plane count as on
-// it; the new points are clamped into the box (they are in it up to rounding).
+// it; the new points are clamped into the box (they are in it up to rounding). `distance`:
+// scratch space.
 void cut(std::vector<Face>& faces, const Point3d& n, double d, double eps, const float lo[3],
-         const float hi[3]) {
+         const float hi[3], std::vector<double>& distance) {
   bool outside = false;
-  for (const Face& f : faces) {
-    for (const Point3d& p : f) outside = outside || dot(n, p) - d > eps;
+  for (size_t i = 0; i < faces.size() && !outside; ++i) {
+    for (const Point3d& p : faces[i]) outside = outside || dot(n, p) - d > eps;
   }
   if (!outside) return;
-  std::vector<Face> out;
-  Face cap;
-  for (Face& f : faces) {
-    bool inside = true;  // strictly: the face stays as it is
-    for (const Point3d& p : f) inside = inside && dot(n, p) - d < -eps;
-    if (inside) {
-      out.push_back(std::move(f));
-      continue;
-    }
-    Face kept;
-    for (size_t i = 0; i < f.size(); ++i) {
-      const Point3d& a = f[i];
-      const Point3d& b = f[(i + 1) % f.size()];
-      const double sa = dot(n, a) - d, sb = dot(n, b) - d;
-      if (sa <= eps) {
-        kept.push_back(a);
-        if (sa >= -eps) cap.push_back(a);
-      }
-      if ((sa < -eps && sb > eps) || (sa > eps && sb < -eps)) {
-        const double t = sa / (sa - sb);
-        Point3d p;
-        for (int k = 0; k < 3; ++k)
-          p[k] = std::clamp(a[k] + t * (b[k] - a[k]), double(lo[k]), double(hi[k]));
-        kept.push_back(p);
-        cap.push_back(p);
-      }
-    }
-    if (kept.size() >= 3) out.push_back(std::move(kept));
+  distance.clear();
+  for (const Face& f : faces) {
+    for (const Point3d& p : f) distance.push_back(dot(n, p) - d);
   }
+  Face cap, kept;
+  const double* s = distance.data();  // the distances of the face being cut
+  size_t faces_left = 0;
+  for (Face& f : faces) {
+    const size_t m = f.size();
+    bool inside = true;  // strictly: the face stays as it is
+    for (size_t i = 0; i < m; ++i) inside = inside && s[i] < -eps;
+    if (!inside) {
+      kept.clear();
+      for (size_t i = 0; i < m; ++i) {
+        const Point3d& a = f[i];
+        const Point3d& b = f[(i + 1) % m];
+        const double sa = s[i], sb = s[(i + 1) % m];
+        if (sa <= eps) {
+          kept.push_back(a);
+          if (sa >= -eps) cap.push_back(a);
+        }
+        if ((sa < -eps && sb > eps) || (sa > eps && sb < -eps)) {
+          const double t = sa / (sa - sb);
+          Point3d p;
+          for (int k = 0; k < 3; ++k)
+            p[k] = std::clamp(a[k] + t * (b[k] - a[k]), double(lo[k]), double(hi[k]));
+          kept.push_back(p);
+          cap.push_back(p);
+        }
+      }
+      f.swap(kept);
+    }
+    s += m;
+    if (f.size() >= 3) faces[faces_left++].swap(f);
+  }
+  faces.resize(faces_left);
   drop_near_duplicates(cap, eps * eps);
   if (cap.size() >= 3) {
     order_around(cap, n);
-    out.push_back(std::move(cap));
+    faces.push_back(std::move(cap));
   }
-  faces = std::move(out);
 }
 
 // The box cut by every slab: its vertices, or none when degenerate (clip_box).
@@ -142,10 +149,11 @@ std::vector<Point3d> cut_box(const float lo[3], const float hi[3], const std::ve
       faces.push_back(std::move(f));
     }
   }
+  std::vector<double> distance;
   for (const Slab& s : slabs) {
-    cut(faces, s.axis, s.hi, eps, lo, hi);
+    cut(faces, s.axis, s.hi, eps, lo, hi, distance);
     const Point3d minus = {-s.axis[0], -s.axis[1], -s.axis[2]};
-    cut(faces, minus, -s.lo, eps, lo, hi);
+    cut(faces, minus, -s.lo, eps, lo, hi, distance);
     if (faces.empty()) return {};
   }
   std::vector<Point3d> vertices;
