@@ -1351,7 +1351,11 @@ TEST(RuntimeScene, TwoInstancesOneBehindTheOtherMultiply) {
 
 TEST(RuntimeScene, TransformsShaftsIntoObjectSpace) {
   impostor::Asset asset = open_reference();
-  // Object to world: scale 2, rotate 90 degrees about z (x -> y, y -> -x), translate.
+  // Object to world: scale 2, rotate 90 degrees about z (x -> y, y -> -x), translate. A
+  // quarter turn keeps the instance's world box the box of the turned corners bit for bit
+  // (the bound of the mesh touches every face of the object box), so the scene meets every
+  // shaft the asset's own box cull meets; under other turns a shaft between the two boxes is
+  // answered 1 by the scene (tests/test_object_bound.cpp).
   const float s = 2.0f;
   const std::array<float, 12> xform = {0, -s, 0, 10, s, 0, 0, -3, 0, 0, s, 1};
   impostor::Scene scene;

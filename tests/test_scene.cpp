@@ -125,7 +125,10 @@ std::vector<imp_shaft> random_shafts(float side, size_t count, uint32_t seed) {
 }
 
 // The reference: every instance on its own (a one-instance scene each), the product of the
-// visibilities of those the shaft meets and the OR of their flags.
+// visibilities of those the shaft meets and the OR of their flags. A one-instance scene has
+// the same world box as the instance in the big scene (the turned bound of its mesh,
+// docs/architecture.md), so the two cull the same shafts; an asset query of the shaft in
+// object space would not (it culls with the object box only).
 struct Reference {
   std::vector<impostor::Scene> singles;
   explicit Reference(const RandomScene& r) {
