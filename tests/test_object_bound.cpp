@@ -75,9 +75,9 @@ std::vector<Point3d> used_vertices(const pcso::Mesh& mesh) {
   return out;
 }
 
-// The checks of the header on one baked mesh.
-void expect_bound_holds(const pcso::LoadedMesh& mesh, const pcso::BakeSettings& settings,
-                        const std::string& name) {
+// The checks of the header on one baked mesh; returns the bound.
+Bound expect_bound_holds(const pcso::LoadedMesh& mesh, const pcso::BakeSettings& settings,
+                         const std::string& name) {
   const std::vector<uint8_t> bytes = pcso::bake_impostor(mesh, settings);
   const impostor::Asset asset = impostor::Asset::open_memory(bytes.data(), bytes.size());
   const Bound b = bound_of(asset);
@@ -86,9 +86,9 @@ void expect_bound_holds(const pcso::LoadedMesh& mesh, const pcso::BakeSettings& 
   if (flat) {  // a flat box: no bound, the box of the corners serves
     EXPECT_TRUE(b.vertices.empty()) << name;
     std::printf("%s: flat box, no bound\n", name.c_str());
-    return;
+    return b;
   }
-  ASSERT_GE(b.vertices.size(), 4u) << name;
+  EXPECT_GE(b.vertices.size(), 4u) << name;
   const std::vector<Point3d> points = used_vertices(mesh.mesh);
   double magnitude = 0;
   for (int k = 0; k < 3; ++k) {
@@ -97,20 +97,20 @@ void expect_bound_holds(const pcso::LoadedMesh& mesh, const pcso::BakeSettings& 
   }
   // The file's box is the mesh's rounded to float: a vertex may be out by half an ulp.
   const double box_slack = 1e-7 * magnitude;
+  size_t outside_box = 0, outside_slab = 0, short_directions = 0;
   for (const Point3d& x : points) {
     for (int k = 0; k < 3; ++k) {
-      ASSERT_GE(x[k], b.info.bbox_min[k] - box_slack) << name;
-      ASSERT_LE(x[k], b.info.bbox_max[k] + box_slack) << name;
+      outside_box += x[k] < b.info.bbox_min[k] - box_slack || x[k] > b.info.bbox_max[k] + box_slack;
     }
-    for (size_t s = 0; s < b.slabs.size(); ++s) {
-      const double along = dot(b.slabs[s].axis.data(), x);
-      ASSERT_GE(along, b.slabs[s].lo) << name << ": slab " << s;
-      ASSERT_LE(along, b.slabs[s].hi) << name << ": slab " << s;
+    for (const Slab& slab : b.slabs) {
+      const double along = dot(slab.axis.data(), x);
+      outside_slab += along < slab.lo || along > slab.hi;
     }
   }
+  EXPECT_EQ(outside_box, 0u) << name;
+  EXPECT_EQ(outside_slab, 0u) << name << ": vertex-slab pairs with the vertex outside";
   // The hull of the bound's vertices reaches as far as the mesh in every direction (what the
-  // world box of a turned instance relies on), and not much less far than the box in the
-  // box's diagonal directions (the bound is worth having).
+  // world box of a turned instance relies on).
   std::mt19937 rng(5);
   std::normal_distribution<double> gauss;
   for (int i = 0; i < 2000; ++i) {
@@ -120,8 +120,9 @@ void expect_bound_holds(const pcso::LoadedMesh& mesh, const pcso::BakeSettings& 
     double mesh_reach = -INFINITY, bound_reach = -INFINITY;
     for (const Point3d& x : points) mesh_reach = std::max(mesh_reach, dot(d, x));
     for (const Point3d& v : b.vertices) bound_reach = std::max(bound_reach, dot(d, v));
-    ASSERT_GE(bound_reach, mesh_reach - box_slack) << name << ": direction " << i;
+    short_directions += bound_reach < mesh_reach - box_slack;
   }
+  EXPECT_EQ(short_directions, 0u) << name << ": of 2000 directions";
   double corner_reach = 0, bound_reach = -INFINITY;
   const double diagonal[3] = {1 / std::sqrt(3.0), 1 / std::sqrt(3.0), 1 / std::sqrt(3.0)};
   for (int k = 0; k < 3; ++k) corner_reach += diagonal[k] * b.info.bbox_max[k];
@@ -129,6 +130,7 @@ void expect_bound_holds(const pcso::LoadedMesh& mesh, const pcso::BakeSettings& 
   EXPECT_LE(bound_reach, corner_reach) << name;
   std::printf("%s: %zu slabs, %zu vertices%s\n", name.c_str(), b.slabs.size(), b.vertices.size(),
               b.coarse_levels ? ", coarse levels at the root" : "");
+  return b;
 }
 
 pcso::LoadedMesh loaded(pcso::Mesh mesh) {
@@ -142,18 +144,14 @@ pcso::LoadedMesh loaded(pcso::Mesh mesh) {
 TEST(ObjectBound, HoldsEveryVertexOfGeneratedMeshes) {
   // A ball: its bound reaches about its radius along the box's diagonal, not sqrt(3) of it.
   const pcso::LoadedMesh ball = loaded(pcso::test::uv_sphere(1.0, {0.3, -0.2, 0.1}));
-  expect_bound_holds(ball, pcso::BakeSettings{}, "ball");
-  {
-    const std::vector<uint8_t> bytes = pcso::bake_impostor(ball, pcso::BakeSettings{});
-    const Bound b = bound_of(impostor::Asset::open_memory(bytes.data(), bytes.size()));
-    const double diagonal[3] = {1 / std::sqrt(3.0), 1 / std::sqrt(3.0), 1 / std::sqrt(3.0)};
-    double reach = -INFINITY;
-    for (const Point3d& v : b.vertices)
-      reach = std::max(reach, dot(diagonal, v) - dot(diagonal, {0.3, -0.2, 0.1}));
-    // The box's corner: 1.73; the fine polytope's 1.00; the coarse one's within 1/cos of
-    // half the spacing of its 16 axes.
-    EXPECT_LT(reach, 1.2);
-  }
+  const Bound b = expect_bound_holds(ball, pcso::BakeSettings{}, "ball");
+  const double diagonal[3] = {1 / std::sqrt(3.0), 1 / std::sqrt(3.0), 1 / std::sqrt(3.0)};
+  double reach = -INFINITY;
+  for (const Point3d& v : b.vertices)
+    reach = std::max(reach, dot(diagonal, v) - dot(diagonal, {0.3, -0.2, 0.1}));
+  // The box's corner: 1.73; the fine polytope's 1.00; the coarse one's within 1/cos of half
+  // the spacing of its 16 axes.
+  EXPECT_LT(reach, 1.2);
   // Two balls as a tree of nodes, whose root stores coarse levels only: their grids are
   // padded by the blur radius, which the slabs take off.
   pcso::BakeSettings tree;
@@ -169,8 +167,9 @@ TEST(ObjectBound, HoldsEveryVertexOfGeneratedMeshes) {
 
 TEST(ObjectBound, HoldsEveryVertexOfTheTestMeshes) {
   PCSO_REQUIRE_TESTDATA();
-  pcso::BakeSettings s;
-  s.resolution = 32;  // the grid's extent does not depend on it
+  pcso::BakeSettings s;  // 144 planes, as by default
+  s.resolution = 16;     // the grid's extent does not depend on the texels
+  s.supersample = 2;
   for (const char* file : {"meshes/lsys_tree.obj", "meshes/stanford-bunny.obj", "meshes/teapot.obj",
                            "meshes/suzanne.ply", "meshes/spot.obj", "gltf/Duck.glb"}) {
     expect_bound_holds(pcso::load_mesh(pcso::test::testdata(file).string()), s, file);
