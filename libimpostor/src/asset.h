@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -144,7 +145,10 @@ struct imp_asset {
   impostor::detail::CandidateTable candidates;
   // The vertices of the polytope that bounds the mesh tighter than its box (object_bound.h),
   // for the world boxes of turned instances; empty when it is degenerate (the box serves).
-  std::vector<impostor::detail::Point3d> bound_vertices;
+  // Computed at the asset's first scene instance, not at open (object_bound_vertices,
+  // asset_validate.h): a reader that never builds a scene does not pay for it.
+  mutable std::once_flag bound_once;
+  mutable std::vector<impostor::detail::Point3d> bound_vertices;
   // The tree (node 0 = the whole mesh; a 1.x file is that one node), each node's P planes
   // (node n's at nodes[n].first_plane = n * P) and every node's levels, in the order of the
   // level records (node-major, then plane-major).

@@ -1114,7 +1114,7 @@ imp_result unpack_nodes(const OpenLimits& lim, imp_asset& a, ErrorSink& err) {
 // plane (of the first kBoundPlanes planes: fewer slabs bound the mesh as surely, and the
 // cut's cost grows with the slabs times the vertices); empty when it is degenerate.
 constexpr uint32_t kBoundPlanes = 256;
-void build_object_bound(imp_asset& a) {
+void build_object_bound(const imp_asset& a) {
   std::vector<Slab> slabs;
   const Node& root = a.nodes[0];
   for (uint32_t p = 0; p < std::min(a.plane_count, kBoundPlanes); ++p) {
@@ -1127,6 +1127,11 @@ void build_object_bound(imp_asset& a) {
 }
 
 }  // namespace
+
+const std::vector<Point3d>& object_bound_vertices(const imp_asset& a) {
+  std::call_once(a.bound_once, [&a] { build_object_bound(a); });
+  return a.bound_vertices;
+}
 
 imp_result resolve_open_options(const imp_open_options* options, OpenLimits& limits,
                                 ErrorSink& err) {
@@ -1211,7 +1216,6 @@ imp_result validate_and_unpack(imp_asset& a, const OpenLimits& lim, ErrorSink& e
   if (imp_result r = unpack_nodes(lim, a, err); r != IMP_OK) return r;
 
   build_candidate_table(a);
-  build_object_bound(a);
 
   if (lim.flags & IMP_OPEN_VERIFY_PAYLOADS) return verify_payloads(a, err);
   return IMP_OK;

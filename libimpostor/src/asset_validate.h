@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <vector>
 
 #include "asset.h"
 #include "error.h"
@@ -27,6 +28,11 @@ imp_result resolve_open_options(const imp_open_options* options, OpenLimits& lim
 // Validates asset.bytes[0, asset.size) completely and fills the rest of `asset`. Never reads
 // outside the image, whatever it contains.
 imp_result validate_and_unpack(imp_asset& asset, const OpenLimits& limits, ErrorSink& err);
+
+// The vertices of the polytope that bounds the asset's mesh (imp_asset::bound_vertices),
+// computed on the first call (thread-safe; a call that throws, for memory, leaves it to the
+// next).
+const std::vector<Point3d>& object_bound_vertices(const imp_asset& asset);
 
 // Payload checksums, texel ranges and zero padding (IMP_OPEN_VERIFY_PAYLOADS,
 // imp_asset_verify_payloads).

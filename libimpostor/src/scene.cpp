@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "asset.h"
+#include "asset_validate.h"
 #include "bvh.h"
 #include "coherent_order.h"
 #include "error.h"
@@ -746,10 +747,14 @@ extern "C" imp_result imp_scene_add_instance(imp_scene* scene, const imp_asset* 
   }
   double lo[3], hi[3];
   impostor::detail::transformed_bounds(a, t, corners, 8, lo, hi);
-  if (!asset->bound_vertices.empty()) {
+  const std::vector<impostor::detail::Point3d>* bound = nullptr;
+  try {
+    bound = &impostor::detail::object_bound_vertices(*asset);
+  } catch (const std::bad_alloc&) {  // out of memory: the corner box, as for no polytope
+  }
+  if (bound != nullptr && !bound->empty()) {
     double bound_lo[3], bound_hi[3];
-    impostor::detail::transformed_bounds(a, t, asset->bound_vertices.data(),
-                                         asset->bound_vertices.size(), bound_lo, bound_hi);
+    impostor::detail::transformed_bounds(a, t, bound->data(), bound->size(), bound_lo, bound_hi);
     for (int i = 0; i < 3; ++i) {
       lo[i] = std::fmax(lo[i], bound_lo[i]);
       hi[i] = std::fmin(hi[i], bound_hi[i]);
