@@ -166,8 +166,14 @@ inline bool hit_plane(const ShaftFrame& f, const Plane& plane, float dn, const i
 // give z = h (2 d - c) / c (SPEC.md), the coverage-weighted mean of the texels' depths;
 // below kDepthMinCoverage the divisor stays there, so z falls to 0 (no move) continuously
 // where nothing is covered. Within [-h, h] (quantisation may leave d a little above c).
-// `coverage`, when given, receives c.
+// `coverage`, when given, receives c. depth_of: z from the blended d and c.
 constexpr float kDepthMinCoverage = 1.0f / 256.0f;
+
+inline float depth_of(const Plane& plane, float d, float c) {
+  const float h = plane.depth_range;
+  const float z = h * (d + d - c) / (c > kDepthMinCoverage ? c : kDepthMinCoverage);
+  return z > -h ? (z < h ? z : h) : -h;
+}
 
 template <uint32_t Encoding>
 inline float depth_at(const Plane& plane, uint32_t l, float blend, PlanePoint p,
@@ -179,9 +185,7 @@ inline float depth_at(const Plane& plane, uint32_t l, float blend, PlanePoint p,
     c += blend * (lookup<Encoding>(plane.levels[l + 1], p) - c);
   }
   if (coverage != nullptr) *coverage = c;
-  const float h = plane.depth_range;
-  const float z = h * (d + d - c) / (c > kDepthMinCoverage ? c : kDepthMinCoverage);
-  return z > -h ? (z < h ? z : h) : -h;
+  return depth_of(plane, d, c);
 }
 
 // The parallax step of a file with depth: from the plane crossing (t, p), move along the
@@ -190,10 +194,14 @@ inline float depth_at(const Plane& plane, uint32_t l, float blend, PlanePoint p,
 // plane's largest parallax (half the node's diagonal times the tangent of the angle between
 // the centre line and the normal), so that it finds an occluder the crossing point misses
 // and moves continuously with the direction; the second at the finest depth level. t stays
-// in [t0, t1].
+// in [t0, t1]. Where the first read finds no coverage at all there is no occluder to move
+// to: the read stays at the crossing, and the second read is skipped. `coverage` receives
+// the second read's coverage (0 when skipped), the footprint's test of whether anything is
+// covered near the point (anisotropic_coverage).
 template <uint32_t Encoding>
 PCSO_INTERNAL_NOINLINE void depth_step(const Node& n, const imp_shaft& s, const ShaftFrame& f,
-                                       const Plane& plane, float dn, float& t, PlanePoint& p) {
+                                       const Plane& plane, float dn, float& t, PlanePoint& p,
+                                       float& coverage) {
   const uint32_t top = n.level_end - n.level_begin - 1, first = plane.depth_first;
   const Level* levels = plane.levels;
   const float sine2 = 1.0f - dn * dn;
@@ -206,8 +214,12 @@ PCSO_INTERNAL_NOINLINE void depth_step(const Node& n, const imp_shaft& s, const 
       l < top && parallax > r_lo ? (parallax - r_lo) / (levels[l + 1].radius - r_lo) : 0.0f;
   const float t_plane = t;
   for (int step = 0; step < 2; ++step) {
-    const float z = step == 0 ? depth_at<Encoding>(plane, l, blend, p)
-                              : depth_at<Encoding>(plane, first, 0.0f, p);
+    const float z = step == 0 ? depth_at<Encoding>(plane, l, blend, p, &coverage)
+                              : depth_at<Encoding>(plane, first, 0.0f, p, &coverage);
+    if (step == 0 && !(coverage > 0.0f)) {
+      coverage = 0.0f;
+      return;
+    }
     float moved = t_plane + z / dn;
     moved = moved > s.t0 ? moved : s.t0;  // (NaN to t0)
     t = moved < s.t1 ? moved : s.t1;
@@ -274,14 +286,6 @@ PCSO_INTERNAL_ALWAYS_INLINE void footprint_coverage(const Node& n, const QueryPa
   sink.two(levels[l], levels[l + 1], p, blend);
 }
 
-inline PlanePoint point_plus(PlanePoint p, float du, float dv) {
-#if defined(__SSE2__)
-  return _mm_add_ps(p, _mm_setr_ps(0.0f, du, dv, 0.0f));
-#else
-  return {p.u + du, p.v + dv};
-#endif
-}
-
 // The anisotropic footprint of a file with depth. Locally the occluders at p are the
 // surface w = z(u, v) of the depth channel (w along the normal), of gradient g; a point q of
 // the plane (relative to p) lies on the surface at X = (g . q, q), and the shaft's disc of
@@ -295,30 +299,38 @@ inline PlanePoint point_plus(PlanePoint p, float du, float dv) {
 // does: the level from the minor axis, pairs of taps along the major axis whose spread
 // matches the ellipse's Gaussian (the kernel's sigma is half the blur radius), summed pair
 // by pair so that d and -d give the same bits. g is the central difference of the depth at
-// the first depth level, one texel each way; where one of those four reads is less than
+// the first depth level, one texel each way (lookup_cross: the four reads of each channel
+// share their texel blocks); where one of those four reads is less than
 // kGradientMinCoverage covered (a silhouette: the depth there is mostly the fall to 0 of
-// z at no coverage) or almost nothing is covered at p, the footprint stays the disc.
+// z at no coverage) or almost nothing is covered near p (`covered`: the depth step's last
+// coverage read, at the first depth level one move before p; then the depth is not read),
+// the footprint stays the disc, and so it does where the axes' ratio is under kIsotropic
+// (one read instead of a pair of taps less than a third of the minor axis either side).
 constexpr float kMaxAnisotropy = 16.0f;
 constexpr float kMaxDepthSlope = 16.0f;
 constexpr float kFootprintMinCoverage = 1.0f / 64.0f;
 constexpr float kGradientMinCoverage = 0.15f;
 constexpr uint32_t kMaxTapPairs = 16;
+constexpr float kIsotropic = 1.1f;
 
 template <uint32_t Encoding>
 PCSO_INTERNAL_NOINLINE float anisotropic_coverage(const Node& n, const QueryParams& q,
                                                   const imp_shaft& s, const Plane& plane, float dn,
-                                                  PlanePoint p, float width, uint32_t& flags) {
+                                                  PlanePoint p, float width, float covered,
+                                                  uint32_t& flags) {
   DirectSink<Encoding> sink;
   const uint32_t first = plane.depth_first;
   const float h = plane.depth[first].texel_size;
-  float z[4] = {0.0f, 0.0f, 0.0f, 0.0f};
-  bool reliable = lookup<Encoding>(plane.levels[first], p) > kFootprintMinCoverage;
-  for (int k = 0; k < 4 && reliable; ++k) {
-    const float step = k % 2 == 0 ? h : -h;
-    float c = 0.0f;
-    z[k] = depth_at<Encoding>(plane, first, 0.0f,
-                              k < 2 ? point_plus(p, step, 0.0f) : point_plus(p, 0.0f, step), &c);
-    reliable = c > kGradientMinCoverage;
+  float z[4], c[4];
+  bool reliable = covered > kFootprintMinCoverage;
+  if (reliable) {
+    lookup_cross<Encoding>(plane.levels[first], p, h, c);
+    reliable = c[0] > kGradientMinCoverage && c[1] > kGradientMinCoverage &&
+               c[2] > kGradientMinCoverage && c[3] > kGradientMinCoverage;
+  }
+  if (reliable) {
+    lookup_cross<Encoding>(plane.depth[first], p, h, z);
+    for (int k = 0; k < 4; ++k) z[k] = depth_of(plane, z[k], c[k]);
   }
   if (!reliable) {
     footprint_coverage<Encoding>(n, q, plane, p, width, flags, sink);
@@ -338,11 +350,18 @@ PCSO_INTERNAL_NOINLINE float anisotropic_coverage(const Node& n, const QueryPara
   const float half_trace = 0.5f * (m00 + m11), diff = 0.5f * (m00 - m11);
   const float root = std::sqrt(diff * diff + m01 * m01);
   const float floor_l = 1.0f / (kMaxAnisotropy * kMaxAnisotropy);
-  const float l_small = std::fmax(half_trace - root, floor_l);
-  const float l_large = std::fmax(half_trace + root, floor_l);
-  const float major = std::fmin(width / std::sqrt(l_small), kMaxAnisotropy * width);
-  const float minor =
-      std::fmax(std::fmin(width / std::sqrt(l_large), major), major / kMaxAnisotropy);
+  // (Selects, not std::fmax and std::fmin: the same values here, without a call each.)
+  const float l_small = half_trace - root > floor_l ? half_trace - root : floor_l;
+  const float l_large = half_trace + root > floor_l ? half_trace + root : floor_l;
+  const float major_axis = width / std::sqrt(l_small);
+  const float major = major_axis < kMaxAnisotropy * width ? major_axis : kMaxAnisotropy * width;
+  const float minor_axis = width / std::sqrt(l_large);
+  const float minor_capped = minor_axis < major ? minor_axis : major;
+  const float minor = minor_capped > major / kMaxAnisotropy ? minor_capped : major / kMaxAnisotropy;
+  if (major < kIsotropic * minor) {  // near a disc: its one read, not a pair of taps
+    footprint_coverage<Encoding>(n, q, plane, p, width, flags, sink);
+    return sink.c;
+  }
   // The major axis, the eigenvector of l_small: from the row of M - l_small I that is the
   // longer, (m01, l_small - m00) or (l_small - m11, m01).
   float ax = diff < 0.0f ? l_small - m11 : m01, ay = diff < 0.0f ? m01 : l_small - m00;
@@ -384,12 +403,13 @@ PCSO_INTERNAL_ALWAYS_INLINE void plane_coverage(const Node& n, const QueryParams
   PlanePoint p;
   // (A centre line parallel to the plane contributes nothing.)
   if (std::fabs(dn) < 1e-8f || !hit_plane(f, plane, dn, s, t, p)) return sink.value(0.0f);
-  if (plane.depth != nullptr) depth_step<Encoding>(n, s, f, plane, dn, t, p);
+  float covered = 0.0f;  // with depth: the coverage near p (depth_step)
+  if (plane.depth != nullptr) depth_step<Encoding>(n, s, f, plane, dn, t, p, covered);
   if constexpr (kRay) return sink.one(plane.levels[0], p);
   const float width = selecting_width(q, s, t);
   if (!(width > 0.0f)) return sink.one(plane.levels[0], p);
   if (plane.depth != nullptr)
-    return sink.value(anisotropic_coverage<Encoding>(n, q, s, plane, dn, p, width, flags));
+    return sink.value(anisotropic_coverage<Encoding>(n, q, s, plane, dn, p, width, covered, flags));
   footprint_coverage<Encoding>(n, q, plane, p, width, flags, sink);
 }
 

@@ -309,6 +309,86 @@ PCSO_INTERNAL_ALWAYS_INLINE float lookup(const Level& level, PlanePoint p) {
 #endif
 }
 
+// p moved by (du, dv) in the plane.
+inline PlanePoint point_plus(PlanePoint p, float du, float dv) {
+#if defined(__SSE2__)
+  return _mm_add_ps(p, _mm_setr_ps(0.0f, du, dv, 0.0f));
+#else
+  return {p.u + du, p.v + dv};
+#endif
+}
+
+#if defined(__SSE2__)
+// lookup_cross's BC4 reads when the four points' taps are the usual cross of a 4 x 4 texel
+// window, one texel apart: each block of the window (at most 2 x 2) fetched and its palette
+// made once, where four lookups would make up to 16 of each. False (nothing written) when
+// the taps are not that cross (a tap outside the grid, or rounding moving a point's texel).
+inline bool bc4_cross(const Level& level, const __m128 f[4], float out[4]) {
+  int32_t ix[4], iy[4];
+  __m128 frac[4];
+  for (int k = 0; k < 4; ++k) {
+    const __m128i i = _mm_cvttps_epi32(f[k]);  // floor: f >= 0 in the lanes that count
+    frac[k] = _mm_sub_ps(f[k], _mm_cvtepi32_ps(i));
+    ix[k] = _mm_cvtsi128_si32(_mm_shuffle_epi32(i, 1));
+    iy[k] = _mm_cvtsi128_si32(_mm_shuffle_epi32(i, 2));
+  }
+  // Points +u, -u, +v, -v: taps at x0 + 2, x0, x0 + 1, x0 + 1 and y0 + 1, y0 + 1, y0 + 2, y0.
+  const int32_t x0 = ix[1], y0 = iy[3];
+  if (ix[0] != x0 + 2 || ix[2] != x0 + 1 || ix[3] != x0 + 1 || iy[0] != y0 + 1 || iy[1] != y0 + 1 ||
+      iy[2] != y0 + 2)
+    return false;
+  const uint32_t gx = static_cast<uint32_t>(x0), gy = static_cast<uint32_t>(y0);
+  const uint64_t bx = level.stride;
+  const uint64_t b = uint64_t{gy / 4} * bx + gx / 4;
+  const bool right = gx % 4 != 0, down = gy % 4 != 0;  // the window reaches the next block
+  uint64_t w[2][2];
+  w[0][0] = bc4_block(level.texels, level.blocks, b);
+  w[0][1] = right ? bc4_block(level.texels, level.blocks, b + 1) : w[0][0];
+  w[1][0] = down ? bc4_block(level.texels, level.blocks, b + bx) : w[0][0];
+  w[1][1] = right && down ? bc4_block(level.texels, level.blocks, b + bx + 1)
+                          : (right ? w[0][1] : w[1][0]);
+  const Bc4Palette palette[2][2] = {{Bc4Palette(w[0][0]), Bc4Palette(w[0][1])},
+                                    {Bc4Palette(w[1][0]), Bc4Palette(w[1][1])}};
+  // Window texel (x, y), x, y in [0, 4).
+  const auto at = [&](uint32_t x, uint32_t y) {
+    const uint32_t tx = gx % 4 + x, ty = gy % 4 + y;
+    const uint32_t i = tx / 4, j = ty / 4;
+    return palette[j][i].at(w[j][i], (ty % 4) * 4 + tx % 4);
+  };
+  const uint32_t cx[4] = {2, 0, 1, 1}, cy[4] = {1, 1, 2, 0};  // each point's first tap
+  for (int k = 0; k < 4; ++k) {
+    const uint32_t x = cx[k], y = cy[k];
+    const uint32_t taps =
+        at(x, y) | at(x + 1, y) << 8 | at(x, y + 1) << 16 | at(x + 1, y + 1) << 24;
+    out[k] = blend_quad<PCSO_ENCODING_BC4>(quad_from_bytes(taps), frac[k]);
+  }
+  return true;
+}
+#endif
+
+// lookup() at the four points p + (h, 0), p - (h, 0), p + (0, h), p - (0, h), into out[0..3]:
+// the same values, bit for bit. BC4 levels read a cross one texel wide (h the level's texel
+// size) from each block once (bc4_cross).
+template <uint32_t Encoding>
+PCSO_INTERNAL_ALWAYS_INLINE void lookup_cross(const Level& level, PlanePoint p, float h,
+                                              float out[4]) {
+  const PlanePoint q[4] = {point_plus(p, h, 0.0f), point_plus(p, -h, 0.0f), point_plus(p, 0.0f, h),
+                           point_plus(p, 0.0f, -h)};
+#if defined(__SSE2__)
+  if constexpr (Encoding == PCSO_ENCODING_BC4) {
+    __m128 f[4];
+    bool all_interior = true;
+    for (int k = 0; k < 4; ++k) {
+      bool interior;
+      f[k] = texel_coordinates(level, q[k], interior);
+      all_interior = all_interior && interior;
+    }
+    if (all_interior && bc4_cross(level, f, out)) return;
+  }
+#endif
+  for (int k = 0; k < 4; ++k) out[k] = lookup<Encoding>(level, q[k]);
+}
+
 #if defined(__SSE2__)
 // lookup() split in two, for the batch query's software pipeline (query.cpp): the first
 // half works out the texel address and prefetches its two rows (a border lookup, rare, is
