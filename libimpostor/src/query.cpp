@@ -305,13 +305,14 @@ PCSO_INTERNAL_ALWAYS_INLINE void footprint_coverage(const Node& n, const QueryPa
 // z at no coverage) or almost nothing is covered near p (`covered`: the depth step's last
 // coverage read, at the first depth level one move before p; then the depth is not read),
 // the footprint stays the disc, and so it does where the axes' ratio is under kIsotropic
-// (one read instead of a pair of taps less than a third of the minor axis either side).
+// (one read instead of a pair of taps an eighth of the minor axis either side; at 1.1, a
+// quarter, wide cones lost 3-4 % of their accuracy).
 constexpr float kMaxAnisotropy = 16.0f;
 constexpr float kMaxDepthSlope = 16.0f;
 constexpr float kFootprintMinCoverage = 1.0f / 64.0f;
 constexpr float kGradientMinCoverage = 0.15f;
 constexpr uint32_t kMaxTapPairs = 16;
-constexpr float kIsotropic = 1.1f;
+constexpr float kIsotropic = 1.03f;
 
 template <uint32_t Encoding>
 PCSO_INTERNAL_NOINLINE float anisotropic_coverage(const Node& n, const QueryParams& q,
