@@ -440,6 +440,54 @@ TEST(Bc4Asset, TheQueryLookupEqualsTheScalarSamplerBitForBit) {
   }
 }
 
+// The depth footprint's gradient reads a cross of four points one texel apart: on BC4 levels
+// each block of its 4 x 4 texel window once (bc4_cross), with the four lookups' values.
+TEST(Bc4Asset, TheCrossOfFourLookupsEqualsTheLookupsBitForBit) {
+  const std::vector<uint8_t> bytes = bake(PCSO_ENCODING_BC4, 45);  // odd sizes: edge blocks
+  const impostor::Asset asset = impostor::Asset::open_memory(bytes.data(), bytes.size());
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> unit(-0.1f, 1.1f);
+  size_t crosses = 0, points = 0;
+  for (const rt::Level& level : asset.get()->levels) {
+    const float w = level.width_f * level.texel_size, h = level.height_f * level.texel_size;
+    for (int i = 0; i < 200; ++i) {
+      const float u = level.origin_u + unit(rng) * w, v = level.origin_v + unit(rng) * h;
+#if defined(__SSE2__)
+      const rt::PlanePoint pt = _mm_setr_ps(0.0f, u, v, 0.0f);
+#else
+      const rt::PlanePoint pt{u, v};
+#endif
+      const float s = level.texel_size;
+      const rt::PlanePoint q[4] = {rt::point_plus(pt, s, 0.0f), rt::point_plus(pt, -s, 0.0f),
+                                   rt::point_plus(pt, 0.0f, s), rt::point_plus(pt, 0.0f, -s)};
+      float cross[4];
+      rt::lookup_cross<PCSO_ENCODING_BC4>(level, pt, s, cross);
+      for (int k = 0; k < 4; ++k)
+        ASSERT_EQ(cross[k], rt::lookup<PCSO_ENCODING_BC4>(level, q[k])) << k;
+#if defined(__SSE2__)
+      // The shared-block path itself answers nearly every interior cross.
+      __m128 f[4];
+      bool interior = true;
+      for (int k = 0; k < 4; ++k) {
+        bool inside;
+        f[k] = rt::texel_coordinates(level, q[k], inside);
+        interior = interior && inside;
+      }
+      if (!interior) continue;
+      ++points;
+      float shared[4];
+      if (!rt::bc4_cross(level, f, shared)) continue;
+      ++crosses;
+      for (int k = 0; k < 4; ++k) ASSERT_EQ(shared[k], cross[k]) << k;
+#endif
+    }
+  }
+#if defined(__SSE2__)
+  EXPECT_GT(points, 1000u);
+  EXPECT_GT(crosses, points * 9 / 10);
+#endif
+}
+
 // ---- corrupt block maps -----------------------------------------------------------------
 
 const std::vector<uint8_t>& corruptible_bake() {
