@@ -328,6 +328,35 @@ TEST(Scene, SameBitsAcrossCommitsAndEightThreads) {
   }
 }
 
+// An asset's instance bound is computed at its first instance in any scene: eight threads
+// that each build a scene of one freshly opened asset at once (their first adds race) get the
+// scenes that one thread builds after them, bit for bit.
+TEST(Scene, ScenesBuiltAtOnceFromAFreshAssetAnswerAlike) {
+  const impostor::Asset fresh = impostor::Asset::open_file(std::string(PCSO_SOURCE_DIR) +
+                                                           "/tests/golden/pcso-v1.0-unorm8.pcso");
+  const RandomScene r = random_scene(300, 21);
+  const std::vector<imp_shaft> shafts = random_shafts(r.side, 3000, 22);
+  auto build_and_ask = [&](std::vector<float>& out) {
+    impostor::Scene scene;
+    for (const Mat34& x : r.xforms) scene.add(fresh, x);
+    scene.commit();
+    out.resize(shafts.size());
+    scene.query_batch(shafts, out.data(), nullptr);
+  };
+  const int thread_count = 8;
+  std::vector<std::vector<float>> values(thread_count);
+  std::vector<std::thread> threads;
+  for (int t = 0; t < thread_count; ++t)
+    threads.emplace_back([&, t] { build_and_ask(values[size_t(t)]); });
+  for (std::thread& th : threads) th.join();
+  std::vector<float> after;
+  build_and_ask(after);
+  for (int t = 0; t < thread_count; ++t) {
+    ASSERT_EQ(std::memcmp(values[size_t(t)].data(), after.data(), after.size() * sizeof(float)), 0)
+        << t;
+  }
+}
+
 TEST(Scene, LargeBatchesAnswerEachShaftAsItsOwnQuery) {
   // A batch large enough (and a scene large enough) to be taken in the Morton order of the
   // shafts' origins, longer than one chunk of that order, with a short tail, and walked
