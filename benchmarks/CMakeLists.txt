@@ -28,3 +28,8 @@ target_compile_definitions(pcso_scene_benchmark PRIVATE
 add_executable(pcso_bc4_encode_stats bc4_encode_stats.cpp)
 target_link_libraries(pcso_bc4_encode_stats PRIVATE
   impostor::impostor pcso_baker pcso_mesh_io pcso_warnings)
+
+# The default bake's depth choice per mesh and its stability in the truth's rays and seed
+# (docs/results.md, "Depth where the asset needs it").
+add_executable(pcso_depth_choice_table depth_choice_table.cpp)
+target_link_libraries(pcso_depth_choice_table PRIVATE pcso_eval pcso_baker pcso_mesh_io pcso_warnings)

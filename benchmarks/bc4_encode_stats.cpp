@@ -44,6 +44,7 @@ int main(int argc, char** argv) {
     for (int i = 1; i < argc; ++i) {
       pcso::BakeSettings settings;
       settings.encoding = PCSO_ENCODING_FLOAT;  // the coverage the encoder starts from
+      settings.depth = false;                   // the coverage's statistics only
       const std::vector<uint8_t> bytes = pcso::bake_impostor(pcso::load_mesh(argv[i]), settings);
       const impostor::Asset asset = impostor::Asset::open_memory(bytes.data(), bytes.size());
       const imp_asset_info info = asset.info();

@@ -60,7 +60,7 @@ struct Options {
   std::string mesh_path;  // empty: the generated blob
   uint32_t planes = pcso::BakeSettings{}.planes;
   uint32_t resolution = pcso::BakeSettings{}.resolution;
-  bool depth = pcso::BakeSettings{}.depth;
+  bool depth = false;  // the depth channel with --depth (stated, not the tools' measured default)
   std::string asset_cache;  // empty: bake every run
 };
 Options g_options;
@@ -362,6 +362,7 @@ const OpenAsset& open_asset(uint32_t planes, uint32_t resolution) {
     pcso::BakeSettings settings;
     settings.planes = planes;
     settings.resolution = resolution;
+    settings.depth = false;  // format 2.1: the query without the depth channel
     slot.bytes = pcso::bake_impostor(mesh(), settings);
     char name[] = "/tmp/pcso_bench_XXXXXX";
     const int fd = mkstemp(name);

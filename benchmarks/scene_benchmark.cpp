@@ -186,7 +186,9 @@ Tree load_tree(const Options& o) {
   t.mesh = pcso::load_mesh((dir / "tree.obj").string());
   const auto start = Clock::now();
   if (o.pcso.empty()) {
-    t.bytes = pcso::bake_impostor(t.mesh, pcso::BakeSettings{});
+    pcso::BakeSettings settings;
+    settings.depth = false;  // the forest's trees as 2.1 (their measured choice, `pcso bake`)
+    t.bytes = pcso::bake_impostor(t.mesh, settings);
     t.asset = impostor::Asset::open_memory(t.bytes.data(), t.bytes.size());
   } else {
     t.asset = impostor::Asset::open_file(o.pcso);

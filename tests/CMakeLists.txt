@@ -50,6 +50,8 @@ if(PCSO_BUILD_TOOLS)
   # instantiated here.
   target_compile_options(test_mesh_loading_openmesh PRIVATE -Wno-maybe-uninitialized)
   pcso_add_test(test_batch SOURCES test_batch.cpp LIBS pcso_batch pcso_test_tools)
+  pcso_add_test(test_depth_choice SOURCES test_depth_choice.cpp
+                LIBS pcso_eval pcso_batch pcso_test_tools)
   pcso_add_test(test_stability SOURCES test_stability.cpp LIBS pcso_eval)
   pcso_add_test(test_exr SOURCES test_exr.cpp LIBS pcso_exr pcso_baker pcso_test_tools)
   if(PCSO_BUILD_SAMPLES)  # the renderer libraries live in samples/softshadows, samples/lightcuts

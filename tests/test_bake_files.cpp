@@ -225,7 +225,7 @@ double json_number(const std::string& json, const std::string& key) {
   return std::strtod(json.c_str() + at + key.size() + 3, nullptr);
 }
 
-// The depth channel on the command line: `pcso bake --depth` writes it (2.2), the default leaves
+// The depth channel on the command line: `pcso bake --depth` writes it (2.2), --no-depth leaves
 // it out (2.1); inspect shows its bytes, verify checks its payloads.
 TEST(BakeFiles, BakeWritesDepthWhenAskedInspectShowsItAndVerifyChecksIt) {
   const fs::path dir = test::scratch_dir("depth-cli");
@@ -241,7 +241,8 @@ TEST(BakeFiles, BakeWritesDepthWhenAskedInspectShowsItAndVerifyChecksIt) {
       0)
       << out;
   ASSERT_EQ(test::run_pcso_output(
-                {"bake", mesh, "-o", without, "--planes", "16", "--resolution", "16"}, &out),
+                {"bake", mesh, "-o", without, "--planes", "16", "--resolution", "16", "--no-depth"},
+                &out),
             0)
       << out;
   EXPECT_GT(fs::file_size(with), fs::file_size(without));

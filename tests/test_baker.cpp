@@ -304,9 +304,29 @@ TEST(Bake, DepthIsBakedPerLevelUnlessTurnedOffAndAddsOnlyTheDepthChannel) {
   const std::vector<uint8_t> a = serialize_pcso(plain), b = serialize_pcso(with_depth);
   EXPECT_NE(a, b);
   BakedImpostor dropped = with_depth;
-  for (BakedPlane& plane : dropped.nodes[0].planes) plane.depth.clear();
+  drop_depth(dropped);
   EXPECT_EQ(serialize_pcso(dropped), a);
+  // And adding it to the bake without depth gives the bake with depth, value for value.
+  BakedImpostor added = plain;
+  add_depth(sphere, s, added);
+  EXPECT_EQ(serialize_pcso(added), b);
   EXPECT_EQ(serialize_pcso(with_depth, 1), serialize_pcso(plain, 1));
+}
+
+TEST(Bake, AddingDepthToAHierarchicalBakeGivesTheBakeWithDepth) {
+  const LoadedMesh sphere = as_loaded(uv_sphere(1.0, 12, 24));
+  BakeSettings s;
+  s.planes = 8;
+  s.resolution = 32;
+  s.leaf_triangles = 64;
+  s.depth = false;
+  BakedImpostor added = bake_nodes(sphere, s);
+  ASSERT_GT(added.nodes.size(), 1u);
+  s.depth = true;
+  add_depth(sphere, s, added);
+  EXPECT_EQ(serialize_pcso(added), serialize_pcso(bake_nodes(sphere, s)));
+  s.leaf_triangles = 0;  // another tree
+  EXPECT_THROW(add_depth(sphere, s, added), std::invalid_argument);
 }
 
 TEST(Bake, TwoBakesWithDifferentThreadCountsAreByteIdentical) {

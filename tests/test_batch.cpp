@@ -514,12 +514,14 @@ TEST(BatchIncremental, OlderFormatOutputsAreKeptUntilUpgraded) {
   BakeSettings v1 = tiny_settings(), v2 = tiny_settings();
   v1.format_major = 1;
   v1.encoding = v2.encoding = PCSO_ENCODING_UNORM8;
-  ASSERT_EQ(run_batch(library(in, out, v1), two_jobs()).baked, 2u);
+  BatchOptions plain = two_jobs();
+  plain.depth = eval::DepthMode::off;  // 2.1 (the depth choice has a test of its own)
+  ASSERT_EQ(run_batch(library(in, out, v1), plain).baked, 2u);
   EXPECT_EQ(major_version_of(out / "m0.pcso"), 1);
   // 2.1 is asked for: a 1.0 output of the same settings and mesh is still up to date.
-  EXPECT_EQ(run_batch(library(in, out, v2), two_jobs()).up_to_date, 2u);
+  EXPECT_EQ(run_batch(library(in, out, v2), plain).up_to_date, 2u);
   EXPECT_EQ(major_version_of(out / "m0.pcso"), 1);
-  BatchOptions upgrade = two_jobs();
+  BatchOptions upgrade = plain;
   upgrade.upgrade = true;
   BatchResult r = run_batch(library(in, out, v2), upgrade);
   ASSERT_EQ(r.baked, 2u);
@@ -527,7 +529,7 @@ TEST(BatchIncremental, OlderFormatOutputsAreKeptUntilUpgraded) {
   EXPECT_EQ(major_version_of(out / "m0.pcso"), 2);
   EXPECT_EQ(run_batch(library(in, out, v2), upgrade).up_to_date, 2u);
   // Asking for 1.0 again rebuilds the 2.1 outputs (a newer major is never kept).
-  r = run_batch(library(in, out, v1), two_jobs());
+  r = run_batch(library(in, out, v1), plain);
   ASSERT_EQ(r.baked, 2u);
   EXPECT_EQ(r.assets[0].reason, "format version 2.1 -> 1.0");
   EXPECT_EQ(major_version_of(out / "m1.pcso"), 1);
@@ -552,13 +554,15 @@ TEST(BatchIncremental, A1_0Unorm8LibraryWithTodaysDefaultsSaysWhyItIsRebaked) {
   ASSERT_EQ(r.baked, 2u);
   EXPECT_EQ(r.assets[0].reason,
             "settings changed: encoding unorm8 -> bc4 (bc4 is the default of format 2; this 1.0 "
-            "file is rebaked as 2.1, --encoding unorm8 would keep it)");
-  EXPECT_EQ(r.assets[0].format, "2.1");
+            "file is rebaked as 2.1 or 2.2, --encoding unorm8 would keep it)");
+  // The depth was measured (tools/eval/depth_choice.h): the format says what was chosen.
+  ASSERT_TRUE(r.assets[0].depth.measured);
+  EXPECT_EQ(r.assets[0].format, r.assets[0].depth.depth ? "2.2" : "2.1");
   EXPECT_EQ(r.assets[0].encoding, "bc4");
   EXPECT_EQ(major_version_of(out / "m0.pcso"), 2);
   r = run_batch(library(in, out), two_jobs());
   EXPECT_EQ(r.up_to_date, 2u);
-  EXPECT_EQ(r.assets[1].format, "2.1");
+  EXPECT_EQ(r.assets[1].format, r.assets[0].format) << "the same box, moved";
   EXPECT_EQ(r.assets[1].encoding, "bc4");
   // An explicit non-default encoding is a plain settings change.
   BakeSettings half = tiny_settings();
@@ -754,7 +758,7 @@ TEST(BatchCommand, MalformedMeshIsReportedWithItsErrorAndTheRestBaked) {
   write_text(in / "empty.stl", "");
   const int status = run_pcso(
       {"batch", in.string(), "-o", out.string(), "--report", (dir / "report.json").string(),
-       "--resolution", "32", "--planes", "8", "--jobs", "2"},
+       "--resolution", "32", "--planes", "8", "--jobs", "2", "--no-depth"},
       dir / "log.txt");
   EXPECT_EQ(status, 1) << file_text(dir / "log.txt");
   const nlohmann::json report = read_json(dir / "report.json");

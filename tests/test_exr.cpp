@@ -1422,7 +1422,7 @@ TEST_F(ExrTest, CommandLineVerifyExportImportAndBake) {
     std::vector<std::string> bake = {
         "bake", obj,        "-o", baked,        "--planes", "4",    "--resolution",
         "16",   "--levels", "5",  "--encoding", "unorm8",   "--exr"};
-    if (depth) bake.push_back("--depth");
+    bake.push_back(depth ? "--depth" : "--no-depth");
     fs::remove(dir_ / "quad.exr");
     EXPECT_EQ(test::run_pcso_output(bake, &out), 0) << out;
     ASSERT_TRUE(fs::exists(dir_ / "quad.exr")) << out;

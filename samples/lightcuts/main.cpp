@@ -315,6 +315,9 @@ int run(Options& o) {
 
 int main(int argc, char** argv) {
   Options o;
+  // Stated: the scene's objects are baked without the depth channel (format 2.1); the tools'
+  // default measures per asset instead (pcso bake, tools/eval/depth_choice.h).
+  o.bake.depth = false;
   CLI::App app{
       "pcso-lightcuts: lightcuts with impostor shafts for smooth clusters and tighter "
       "visibility bounds"};

@@ -391,6 +391,9 @@ int run(Options& o) {
 int main(int argc, char** argv) {
   std::setvbuf(stdout, nullptr, _IOLBF, 0);  // progress lines show up when piped to tee
   Options o;
+  // Stated: the assets are baked without the depth channel (format 2.1); the tools' default
+  // measures per asset instead (pcso bake, tools/eval/depth_choice.h).
+  o.bake.depth = false;
   CLI::App app{
       "pcso-softshadows: soft shadows of a mesh on a plane under a spherical light, by "
       "distributed ray tracing and by impostor shafts (libimpostor)"};

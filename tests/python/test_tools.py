@@ -17,7 +17,8 @@ def write_obj(path, vertices, triangles):
 
 
 REPORT_KEYS = {"input", "output", "triangles", "degenerate", "skipped_primitives", "planes",
-               "levels", "resolution", "encoding", "covering_similarity", "bytes", "seconds"}
+               "levels", "resolution", "encoding", "covering_similarity", "bytes", "seconds",
+               "depth"}
 
 
 def test_baking_arrays_equals_baking_the_same_mesh_from_a_file(tmp_path, mesh):

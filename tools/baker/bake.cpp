@@ -100,8 +100,22 @@ struct NodeJob {
   Mesh own;  // its triangles (unused by node 0, which reads the whole mesh)
   uint32_t resolution = 0, levels = 0;
   std::vector<CoverageImage> level0;  // per plane
-  std::vector<CoverageImage> depth0;  // per plane, the depth moments (settings.depth)
 };
+
+// The node's rasterizer sub-rows per texel (see kInteriorSupersample).
+uint32_t node_supersample(const BakeSettings& s, const TriangleNode& n) {
+  return n.child_count == 0 ? s.supersample : std::min(s.supersample, kInteriorSupersample);
+}
+
+template <class F>
+void in_arena(int threads, F&& f) {
+  if (threads > 0) {
+    tbb::task_arena arena(threads);
+    arena.execute(f);
+  } else {
+    f();
+  }
+}
 
 }  // namespace
 
@@ -144,7 +158,6 @@ BakedImpostor bake_nodes(const LoadedMesh& loaded, const BakeSettings& settings)
     jobs[n].resolution = node_resolution(settings, tree, tn, root_diagonal);
     jobs[n].levels = settings.levels ? settings.levels : default_level_count(jobs[n].resolution);
     jobs[n].level0.resize(P);
-    if (settings.depth) jobs[n].depth0.resize(P);
   }
 
   // Every (node, plane) and then every (node, plane, level) is computed by one task in a
@@ -158,15 +171,9 @@ BakedImpostor bake_nodes(const LoadedMesh& loaded, const BakeSettings& settings)
       BakedPlane& bp = imp.nodes[n].planes[p];
       bp.frame = frames[p];
       CoverageImage& l0 = jobs[n].level0[p];
-      const uint32_t supersample = imp.nodes[n].child_count == 0
-                                       ? settings.supersample
-                                       : std::min(settings.supersample, kInteriorSupersample);
       const Mesh& own = n == 0 ? mesh : jobs[n].own;
-      l0 = rasterize_coverage(own, imp.nodes[n].center, bp.frame, jobs[n].resolution, supersample);
-      if (settings.depth) {
-        jobs[n].depth0[p] =
-            rasterize_depth_moment(own, imp.nodes[n].center, bp.frame, l0, supersample);
-      }
+      l0 = rasterize_coverage(own, imp.nodes[n].center, bp.frame, jobs[n].resolution,
+                              node_supersample(settings, tree.nodes[n]));
       double sum = 0;
       for (float c : l0.texels) sum += c;
       bp.covered_area = sum * l0.texel_size * l0.texel_size;
@@ -198,23 +205,9 @@ BakedImpostor bake_nodes(const LoadedMesh& loaded, const BakeSettings& settings)
       tbb::parallel_for(std::max(node.level_begin, 1u), jobs[n].levels, [&](uint32_t l) {
         bp.levels[l - node.level_begin] = blur_level(l0, l, settings.sigma_scale);
       });
-      if (!settings.depth) return;
-      // Only the levels the file's depth channel holds (the others stay empty).
-      bp.depth.resize(count);
-      const uint32_t first = std::max<uint32_t>(node.level_begin, PCSO_DEPTH_LEVEL_BEGIN);
-      tbb::parallel_for(std::min(first, jobs[n].levels), jobs[n].levels, [&](uint32_t l) {
-        bp.depth[l - node.level_begin] = depth_level(
-            jobs[n].depth0[p], bp.levels[l - node.level_begin].image, l, settings.sigma_scale);
-      });
-      jobs[n].depth0[p] = CoverageImage{};  // done with it
     });
   };
-  if (settings.threads > 0) {
-    tbb::task_arena arena(settings.threads);
-    arena.execute(work);
-  } else {
-    work();
-  }
+  in_arena(settings.threads, work);
 
   pcso_bake_info& info = imp.bake_info;
   copy_string(info.source_name, sizeof info.source_name, loaded.source_name);
@@ -229,7 +222,54 @@ BakedImpostor bake_nodes(const LoadedMesh& loaded, const BakeSettings& settings)
   info.setting_supersample = settings.supersample;
   copy_string(info.tool_version, sizeof info.tool_version,
               std::string("pcso ") + PCSO_VERSION_STRING);
+  if (settings.depth) add_depth(loaded, settings, imp);
   return imp;
+}
+
+void add_depth(const LoadedMesh& loaded, const BakeSettings& settings, BakedImpostor& imp) {
+  check_settings(settings);
+  const Mesh& mesh = loaded.mesh;
+  const TriangleTree tree = split_triangles(mesh, settings.leaf_triangles, settings.max_depth);
+  const size_t N = tree.nodes.size(), P = imp.nodes.empty() ? 0 : imp.nodes[0].planes.size();
+  if (imp.nodes.size() != N) {
+    throw std::invalid_argument("add_depth: the impostor is not a bake of this mesh and settings");
+  }
+  const double root_diagonal = length(tree.nodes[0].bbox_max - tree.nodes[0].bbox_min);
+  std::vector<Mesh> own(N);  // each node's triangles (node 0 reads the whole mesh)
+  in_arena(settings.threads, [&] {
+    tbb::parallel_for(size_t(1), N, [&](size_t n) {
+      own[n] = sub_mesh(mesh, tree.order, tree.nodes[n].begin, tree.nodes[n].end);
+    });
+    tbb::parallel_for(size_t(0), N * P, [&](size_t i) {
+      const size_t n = i / P, p = i % P;
+      const TriangleNode& tn = tree.nodes[n];
+      BakedNode& node = imp.nodes[n];
+      BakedPlane& bp = node.planes[p];
+      const uint32_t count = static_cast<uint32_t>(bp.levels.size());
+      const uint32_t levels = node.level_begin + count;
+      const uint32_t first = std::max<uint32_t>(node.level_begin, PCSO_DEPTH_LEVEL_BEGIN);
+      const Mesh& triangles = n == 0 ? mesh : own[n];
+      const uint32_t supersample = node_supersample(settings, tn);
+      // The depth moments are weighted by the level-0 coverage, which a node that stores no
+      // level 0 (an interior node of a tree) rasterizes again, exactly as its bake did.
+      const CoverageImage l0 =
+          node.level_begin == 0
+              ? CoverageImage{}
+              : rasterize_coverage(triangles, node.center, bp.frame,
+                                   node_resolution(settings, tree, tn, root_diagonal), supersample);
+      const CoverageImage& coverage0 = node.level_begin == 0 ? bp.levels[0].image : l0;
+      const CoverageImage moment0 =
+          rasterize_depth_moment(triangles, node.center, bp.frame, coverage0, supersample);
+      // Only the levels the file's depth channel holds (the others stay empty).
+      bp.depth.assign(count, CoverageImage{});
+      bp.depth_payloads.clear();
+      bp.depth_as_texels = false;
+      tbb::parallel_for(std::min(first, levels), levels, [&](uint32_t l) {
+        bp.depth[l - node.level_begin] =
+            depth_level(moment0, bp.levels[l - node.level_begin].image, l, settings.sigma_scale);
+      });
+    });
+  });
 }
 
 std::vector<uint8_t> bake_impostor(const LoadedMesh& loaded, const BakeSettings& settings) {
@@ -237,22 +277,23 @@ std::vector<uint8_t> bake_impostor(const LoadedMesh& loaded, const BakeSettings&
 }
 
 BakeReport bake_file(const std::string& mesh_path, const std::string& out_path,
-                     const BakeSettings& settings) {
+                     const BakeSettings& settings, const ImpostorBaker& baker) {
   const auto start = std::chrono::steady_clock::now();
   const LoadedMesh loaded = load_mesh(mesh_path, settings.load_limits);
   const double load_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  BakeReport report = bake_mesh_file(loaded, mesh_path, out_path, settings);
+  BakeReport report = bake_mesh_file(loaded, mesh_path, out_path, settings, baker);
   report.seconds += load_seconds;
   return report;
 }
 
 BakeReport bake_mesh_file(const LoadedMesh& mesh, const std::string& input_name,
-                          const std::string& out_path, const BakeSettings& settings) {
+                          const std::string& out_path, const BakeSettings& settings,
+                          const ImpostorBaker& baker) {
   const auto start = std::chrono::steady_clock::now();
   std::vector<uint8_t> bytes;
   try {
-    bytes = bake_impostor(mesh, settings);
+    bytes = baker ? baker(mesh, settings) : bake_impostor(mesh, settings);
   } catch (const std::invalid_argument& e) {  // settings, or what the chosen format cannot hold
     throw std::invalid_argument(input_name + ": " + e.what());
   }

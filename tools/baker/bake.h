@@ -2,6 +2,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -27,10 +28,12 @@ struct BakeSettings {
   uint32_t max_depth = 16;
   float cutover_fraction = 0.25f;
   // Also the mean occluder depth per texel and level (BakedPlane::depth): the file's depth
-  // channel (format 2.2, `pcso bake --depth`; without it the baker writes 2.1). Off by default:
-  // it moves each plane's read to where the shaft meets the occluders (far-field error down by
-  // a quarter to two thirds) but costs about three times the instructions per query, and the
-  // EXR view does not hold it yet.
+  // channel (format 2.2; without it the baker writes 2.1), which the EXR view holds too. It
+  // moves each plane's read to where the shaft meets the occluders (far-field error down by a
+  // quarter to two thirds) but costs about three times the instructions per query and a fifth
+  // to a third more bytes. The baker does what this says; the tools' default (`pcso bake`,
+  // `pcso batch`, the Python module) measures per asset whether the file without depth meets
+  // the accuracy budget and keeps the depth only where it does not (tools/eval/depth_choice.h).
   bool depth = false;
   uint32_t format_major = PCSO_VERSION_MAJOR;  // 2: the node tree; 1: for 1.0 readers
   LoadLimits load_limits;  // what bake_file's mesh may make the loader read (mesh_loader.h)
@@ -48,6 +51,13 @@ uint32_t default_level_count(uint32_t resolution);
 // Bakes `mesh` (already validated) into its node tree, in memory (the planes of every node
 // and their pyramids). Deterministic whatever `settings.threads` is.
 BakedImpostor bake_nodes(const LoadedMesh& mesh, const BakeSettings& settings);
+
+// Adds the depth channel (BakedPlane::depth) to `impostor`, a bake_nodes of `mesh` with
+// `settings` without depth: the result is bake_nodes with settings.depth set, value for value,
+// without rasterizing the coverage again (except for the nodes that store no level 0). For
+// deciding after the bake whether the depth is worth its cost. Throws std::invalid_argument
+// when `impostor` has another node count than the bake of these settings.
+void add_depth(const LoadedMesh& mesh, const BakeSettings& settings, BakedImpostor& impostor);
 
 // Bakes `mesh` (already validated) into a complete .pcso file image. Deterministic: the
 // same mesh and settings give the same bytes whatever `settings.threads` is.
@@ -69,15 +79,22 @@ BakeReport bake_report(const std::string& mesh_path, const std::string& out_path
                        const LoadedMesh& mesh, const BakeSettings& settings,
                        const std::vector<uint8_t>& bytes, double seconds);
 
-// Bakes `mesh` (already validated: validate_mesh) and writes `out_path` atomically; the
-// report's input is `input_name`. For meshes that come from memory (the Python module's
-// numpy arrays) rather than a file. Throws as bake_file.
-BakeReport bake_mesh_file(const LoadedMesh& mesh, const std::string& input_name,
-                          const std::string& out_path, const BakeSettings& settings);
+// What makes a file image of a mesh and settings: bake_impostor, or a step that decides more
+// (tools/eval/depth_choice.h chooses the depth channel by measurement).
+using ImpostorBaker =
+    std::function<std::vector<uint8_t>(const LoadedMesh& mesh, const BakeSettings& settings)>;
 
-// Loads, validates and bakes `mesh_path`, then writes `out_path` atomically. Throws
-// InputError (bad mesh) or std::runtime_error (I/O); on any error no output file is left.
+// Bakes `mesh` (already validated: validate_mesh) with `baker` (bake_impostor when empty) and
+// writes `out_path` atomically; the report's input is `input_name`. For meshes that come from
+// memory (the Python module's numpy arrays) rather than a file. Throws as bake_file.
+BakeReport bake_mesh_file(const LoadedMesh& mesh, const std::string& input_name,
+                          const std::string& out_path, const BakeSettings& settings,
+                          const ImpostorBaker& baker = {});
+
+// Loads, validates and bakes `mesh_path` (with `baker`, bake_impostor when empty), then writes
+// `out_path` atomically. Throws InputError (bad mesh) or std::runtime_error (I/O); on any error
+// no output file is left.
 BakeReport bake_file(const std::string& mesh_path, const std::string& out_path,
-                     const BakeSettings& settings);
+                     const BakeSettings& settings, const ImpostorBaker& baker = {});
 
 }  // namespace pcso

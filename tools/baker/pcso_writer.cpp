@@ -163,6 +163,17 @@ void put_records(std::vector<uint8_t>& file, uint64_t at, const std::vector<Reco
 
 }  // namespace
 
+void drop_depth(BakedImpostor& impostor) {
+  for (BakedNode& node : impostor.nodes) {
+    for (BakedPlane& plane : node.planes) {
+      plane.depth.clear();
+      plane.depth_payloads.clear();
+      plane.depth_as_texels = false;
+      plane.depth_range = 0;
+    }
+  }
+}
+
 std::vector<uint8_t> serialize_pcso(const BakedImpostor& imp, uint32_t format_major) {
   if (format_major != 1 && format_major != 2) {
     refuse("format " + std::to_string(format_major) + " is not one this baker writes (1 or 2)");

@@ -51,6 +51,10 @@ struct BakedImpostor {
   std::vector<BakedNode> nodes;  // node 0 first; the file header's bbox and centre are its
 };
 
+// Removes the depth channel of every plane of every node (BakedPlane::depth, its payloads and
+// range): serialize_pcso then writes exactly the bytes of a bake without depth.
+void drop_depth(BakedImpostor& impostor);
+
 // The complete file image, checksums included, in format 1.0, 2.1 or 2.2: `format_major` 2 (the
 // default) writes the node table in 2.1's packing, as 2.2 with its depth channel when the planes
 // have one (BakedPlane::depth; format 1 leaves depth out); 1 writes the one-impostor layout and

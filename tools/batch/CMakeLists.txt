@@ -8,7 +8,7 @@ add_library(pcso_batch STATIC
   batch_report.cpp)
 target_include_directories(pcso_batch PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(pcso_batch
-  PUBLIC pcso_baker impostor::impostor nlohmann_json::nlohmann_json
+  PUBLIC pcso_baker pcso_eval impostor::impostor nlohmann_json::nlohmann_json
   PRIVATE pcso_mesh_io pcso_warnings TBB::tbb)
 
 # EXR output (--exr) comes from tools/exr when that library is part of the build; without it

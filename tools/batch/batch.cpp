@@ -70,7 +70,7 @@ std::string stale_because(const BatchAsset& asset, const BakeSettings& settings,
                           std::optional<LoadedMesh>* mesh) {
   std::string why;
   if (!read_output_record(asset.output, options.verify_existing, record, &why)) return why;
-  why = stale_reason(*record, settings, options.upgrade);
+  why = stale_reason(*record, settings, options.depth, options.upgrade);
   if (!why.empty()) return why;
   std::optional<uint64_t> hash =
       single_file_source_hash(asset.mesh, settings.load_limits.max_file_bytes);
@@ -113,7 +113,8 @@ AssetResult process_asset(const BatchAsset& asset, const BatchOptions& options) 
       return r;
     }
     if (!mesh) mesh = load_mesh(asset.mesh, settings.load_limits);
-    const std::vector<uint8_t> bytes = bake_impostor(*mesh, settings);
+    eval::ChosenBake baked = eval::bake_choosing_depth(*mesh, settings, options.depth);
+    const std::vector<uint8_t>& bytes = baked.bytes;
     make_parent_directory(asset.output);
     if (options.exr) {
       // Remove the old EXR first: a crash between the two writes then leaves no EXR, which the
@@ -127,8 +128,9 @@ AssetResult process_asset(const BatchAsset& asset, const BatchOptions& options) 
     r.reason = why;
     r.triangles = mesh->mesh.triangles.size();
     r.bytes = bytes.size();
-    r.format =
-        version_text(settings.format_major, newest_minor(settings.format_major, settings.depth));
+    r.format = version_text(settings.format_major,
+                            newest_minor(settings.format_major, baked.choice.depth));
+    r.depth = baked.choice;
     r.encoding = encoding_name(settings.encoding);
   } catch (const std::bad_alloc&) {
     r.status = AssetStatus::kFailed;

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "asset_list.h"
+#include "depth_choice.h"
 
 namespace pcso::batch {
 
@@ -26,9 +27,10 @@ struct AssetResult {
   std::string reason;  // why it was baked ("new", "mesh changed", "settings changed: ...")
   std::string error;   // why it failed
   uint64_t triangles = 0;
-  uint64_t bytes = 0;    // size of the .pcso (baked or up to date)
-  std::string format;    // its format version, "2.1" (baked or up to date)
-  std::string encoding;  // its levels' encoding, "bc4"
+  uint64_t bytes = 0;       // size of the .pcso (baked or up to date)
+  std::string format;       // its format version, "2.1" (baked or up to date)
+  std::string encoding;     // its levels' encoding, "bc4"
+  eval::DepthChoice depth;  // baked: what was chosen and why (depth.measured: the figures)
   double seconds = 0;
 };
 
@@ -39,6 +41,8 @@ struct BatchOptions {
   bool upgrade = false;  // rebake outputs of an older format version (1.0, 2.0 -> 2.1)
   bool verify_existing = false;  // also check payload checksums of outputs before trusting them
   bool exr = false;              // write <stem>.exr beside every .pcso
+  // The depth channel of every bake: measured per asset by default (eval::bake_choosing_depth).
+  eval::DepthMode depth = eval::DepthMode::automatic;
 };
 
 struct BatchResult {

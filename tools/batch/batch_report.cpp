@@ -54,6 +54,9 @@ nlohmann::ordered_json report_json(const BatchResult& result, const Shard& shard
     a["bytes"] = r.bytes;
     a["format"] = r.format.empty() ? nullptr : nlohmann::ordered_json(r.format);
     a["encoding"] = r.encoding.empty() ? nullptr : nlohmann::ordered_json(r.encoding);
+    if (r.status == AssetStatus::kBaked) {
+      a["depth"] = eval::depth_choice_json<nlohmann::ordered_json>(r.depth);
+    }
     a["seconds"] = r.seconds;
     assets.push_back(std::move(a));
   }

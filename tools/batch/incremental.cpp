@@ -78,14 +78,22 @@ bool read_output_record(const std::string& path, bool verify_payloads, OutputRec
   return true;
 }
 
-std::string stale_reason(const OutputRecord& record, const BakeSettings& settings, bool upgrade) {
+std::string stale_reason(const OutputRecord& record, const BakeSettings& settings,
+                         eval::DepthMode depth, bool upgrade) {
   const uint32_t major = settings.format_major;
-  const uint32_t minor = newest_minor(major, settings.depth);
+  // The minors asked for, [lowest, minor]: automatic in format 2 writes 2.1 or 2.2.
+  const bool either = depth == eval::DepthMode::automatic && major >= 2;
+  const uint32_t minor = newest_minor(major, depth == eval::DepthMode::on || either);
+  const uint32_t lowest = either ? newest_minor(major, false) : minor;
   const bool older = record.version_major < major ||
-                     (record.version_major == major && record.version_minor < minor);
-  if ((record.version_major != major || record.version_minor != minor) && !(older && !upgrade)) {
+                     (record.version_major == major && record.version_minor < lowest);
+  const bool current = record.version_major == major && record.version_minor >= lowest &&
+                       record.version_minor <= minor;
+  const std::string asked =
+      version_text(major, lowest) + (either ? " or " + version_text(major, minor) : "");
+  if (!current && !(older && !upgrade)) {
     return "format version " + version_text(record.version_major, record.version_minor) + " -> " +
-           version_text(major, minor);
+           asked;
   }
   const uint32_t levels =
       settings.levels ? settings.levels : default_level_count(settings.resolution);
@@ -102,8 +110,7 @@ std::string stale_reason(const OutputRecord& record, const BakeSettings& setting
       out += std::string(" (") + encoding_name(settings.encoding) + " is the default of format " +
              std::to_string(major) + "; this " +
              version_text(record.version_major, record.version_minor) + " file is rebaked as " +
-             version_text(major, minor) + ", --encoding " + encoding_name(record.encoding) +
-             " would keep it)";
+             asked + ", --encoding " + encoding_name(record.encoding) + " would keep it)";
     }
   }
   compare(out, "supersample", record.supersample, settings.supersample);

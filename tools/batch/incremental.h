@@ -8,6 +8,7 @@
 #include <string>
 
 #include "bake.h"
+#include "depth_choice.h"
 
 namespace pcso::batch {
 
@@ -32,14 +33,18 @@ struct OutputRecord {
 bool read_output_record(const std::string& path, bool verify_payloads, OutputRecord* record,
                         std::string* why);
 
-// Why `record` was not made with the format version and `settings` asked for (levels resolved
-// as the baker resolves 0), e.g. "settings changed: planes 16 -> 32"; empty when they match.
-// A file of an older version than settings.format_major's newest minor (a 1.0 or 2.0 file when
-// 2.1 is asked for) is still up to date unless `upgrade` is set; any other version difference
-// (a newer minor, or a newer major than asked for) is stale. The
-// source hash is compared separately, since computing it needs the mesh file.
+// Why `record` was not made with the format version, `settings` and depth mode asked for
+// (levels resolved as the baker resolves 0), e.g. "settings changed: planes 16 -> 32"; empty when
+// they match. The depth mode asks for a minor: off 2.1, on 2.2, automatic either (the choice
+// is a deterministic function of the mesh and the settings compared here, so a file baked
+// with them is the file a rebake would write; a file says nothing of the mode it was baked
+// with, so a 2.1 or 2.2 file baked with --no-depth or --depth counts as current too). A file of
+// an older version than the oldest minor asked for (a 1.0 or 2.0 file when 2.1 is asked for, a
+// 2.1 file for --depth) is still up to date unless `upgrade` is set; any other version
+// difference (a newer minor, or a newer major than asked for) is stale. The source hash is
+// compared separately, since computing it needs the mesh file.
 std::string stale_reason(const OutputRecord& record, const BakeSettings& settings,
-                         bool upgrade = false);
+                         eval::DepthMode depth, bool upgrade = false);
 
 // load_mesh()'s source_hash of `mesh_path` without parsing it, for formats whose hash covers
 // the one file alone (OBJ, PLY, OFF, STL): hashing bytes is far cheaper than parsing them.

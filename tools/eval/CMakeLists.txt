@@ -8,7 +8,8 @@ add_library(pcso_eval STATIC
   chart.cpp
   evaluation.cpp
   report.cpp
-  config_search.cpp)
+  config_search.cpp
+  depth_choice.cpp)
 target_include_directories(pcso_eval PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(pcso_eval
   PUBLIC pcso_baker impostor::impostor nlohmann_json::nlohmann_json

@@ -168,6 +168,18 @@ ImpostorRun run_impostor(const imp_asset* asset, const imp_query_config& config,
   return r;
 }
 
+std::vector<double> impostor_visibility(const imp_asset* asset, const imp_query_config& config,
+                                        const std::vector<ShaftQuery>& queries) {
+  const size_t n = queries.size();
+  std::vector<imp_shaft> shafts(n);
+  for (size_t i = 0; i < n; ++i) make_shaft(queries[i], &shafts[i]);
+  std::vector<float> vis(n);
+  const imp_result r = imp_asset_query_batch(asset, &config, shafts.data(), n, vis.data(), nullptr);
+  if (r != IMP_OK)
+    throw std::runtime_error(std::string("imp_asset_query_batch: ") + imp_result_string(r));
+  return std::vector<double>(vis.begin(), vis.end());
+}
+
 std::vector<double> predicted_errors(const imp_asset* asset, const imp_query_config& config,
                                      const std::vector<ShaftQuery>& queries,
                                      std::vector<imp_sigma_terms>* terms) {

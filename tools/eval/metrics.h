@@ -99,6 +99,10 @@ struct ImpostorRun {
 ImpostorRun run_impostor(const imp_asset* asset, const imp_query_config& config,
                          const std::vector<ShaftQuery>& queries, const TimingOptions& timing);
 
+// The impostor's answers to `queries`, untimed (imp_asset_query_batch).
+std::vector<double> impostor_visibility(const imp_asset* asset, const imp_query_config& config,
+                                        const std::vector<ShaftQuery>& queries);
+
 // The predicted error (imp_asset_query_batch_sigma) of the impostor's answer to each query,
 // and with `terms` non-null what it was computed from (imp_asset_sigma_terms), for refitting.
 std::vector<double> predicted_errors(const imp_asset* asset, const imp_query_config& config,

@@ -27,6 +27,7 @@ struct BakeOptions {
   std::string output;
   std::string encoding;  // "": the format's default
   BakeSettings settings;
+  eval::DepthMode depth = eval::DepthMode::automatic;
   bool json = false;
   bool exr = false;  // also write <stem>.exr beside each .pcso
   // --target-error: planes, resolution and levels measured per mesh (tools/eval).
@@ -47,7 +48,8 @@ struct TargetChoice {
 // truth stays under the target for the declared shafts. Throws InputError when no candidate
 // reaches it (nothing is written).
 BakeReport bake_to_target(const BakeOptions& o, const std::string& mesh_path,
-                          const std::string& out_path, TargetChoice* chosen) {
+                          const std::string& out_path, TargetChoice* chosen,
+                          eval::DepthChoice* depth) {
   const auto start = std::chrono::steady_clock::now();
   const LoadedMesh mesh = load_mesh(mesh_path, o.settings.load_limits);
   const int threads = o.settings.threads > 0 ? o.settings.threads : 2;
@@ -58,8 +60,10 @@ BakeReport bake_to_target(const BakeOptions& o, const std::string& mesh_path,
   so.target_rmse = o.target_error;
   so.max_cone_angle_deg = o.max_cone_angle;
   so.encodings = {o.settings.encoding};
+  BakeSettings base = o.settings;
+  base.depth = o.depth == eval::DepthMode::on;
   const eval::SearchResult s =
-      eval::search_for_target(mesh, gt, eo, so, o.settings, imp_query_config_default());
+      eval::search_for_target(mesh, gt, eo, so, base, imp_query_config_default());
   if (s.chosen < 0) {
     const eval::ConfigResult* best = nullptr;
     for (const eval::ConfigResult& r : s.tried) {
@@ -74,7 +78,19 @@ BakeReport bake_to_target(const BakeOptions& o, const std::string& mesh_path,
     throw InputError(mesh_path + ": " + buf);
   }
   const eval::ConfigResult& c = s.tried[size_t(s.chosen)];
-  write_file_atomic(out_path, s.chosen_bytes);
+  // The depth as asked, on the chosen settings (automatic: measured on them).
+  std::vector<uint8_t> bytes = s.chosen_bytes;
+  if (o.depth == eval::DepthMode::automatic) {
+    BakeSettings chosen_settings = c.config.bake;
+    chosen_settings.threads = threads;
+    eval::ChosenBake b = eval::bake_choosing_depth(mesh, chosen_settings, o.depth);
+    bytes = std::move(b.bytes);
+    *depth = b.choice;
+  } else {
+    depth->mode = o.depth;
+    depth->depth = base.depth && base.format_major >= 2;
+  }
+  write_file_atomic(out_path, bytes);
   chosen->label = c.config.label();
   chosen->resolution = c.config.bake.resolution;
   chosen->rmse = c.far.error.rmse;
@@ -82,7 +98,7 @@ BakeReport bake_to_target(const BakeOptions& o, const std::string& mesh_path,
   chosen->default_rmse = s.baseline.far.error.rmse;
   chosen->default_bytes = s.baseline.bytes;
   return bake_report(
-      mesh_path, out_path, mesh, c.config.bake, s.chosen_bytes,
+      mesh_path, out_path, mesh, c.config.bake, bytes,
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
 }
 
@@ -108,7 +124,7 @@ std::vector<std::string> output_paths(const BakeOptions& o) {
 }
 
 int run_bake(BakeOptions& o) {
-  if (!resolve_encoding("pcso bake", o.encoding, o.settings)) return 2;
+  if (!resolve_encoding("pcso bake", o.encoding, o.settings, o.depth)) return 2;
   const std::vector<std::string> outputs = output_paths(o);
   if (!o.output.empty() && outputs.size() > 1) fs::create_directories(o.output);
   const bool progress = stderr_is_terminal() && !o.json;
@@ -123,8 +139,11 @@ int run_bake(BakeOptions& o) {
     }
     try {
       TargetChoice chosen;
-      const BakeReport r = o.target_error > 0 ? bake_to_target(o, o.meshes[i], outputs[i], &chosen)
-                                              : bake_file(o.meshes[i], outputs[i], o.settings);
+      eval::DepthChoice depth;
+      const BakeReport r = o.target_error > 0
+                               ? bake_to_target(o, o.meshes[i], outputs[i], &chosen, &depth)
+                               : eval::bake_file_choosing_depth(o.meshes[i], outputs[i], o.settings,
+                                                                o.depth, &depth);
       std::string exr;
       if (o.exr) {
         exr = fs::path(outputs[i]).replace_extension(".exr").string();
@@ -147,7 +166,8 @@ int run_bake(BakeOptions& o) {
                             {"encoding", encoding_name(o.settings.encoding)},
                             {"covering_similarity", r.covering_similarity},
                             {"bytes", r.bytes},
-                            {"seconds", r.seconds}};
+                            {"seconds", r.seconds},
+                            {"depth", eval::depth_choice_json<nlohmann::json>(depth)}};
         if (o.exr) j["exr"] = exr;
         if (o.target_error > 0) {
           j["resolution"] = chosen.resolution;
@@ -166,6 +186,7 @@ int run_bake(BakeOptions& o) {
             r.input.c_str(), r.output.c_str(), (unsigned long long)r.triangles,
             (unsigned long long)r.degenerate, r.skipped_primitives, r.planes, r.levels,
             (unsigned long long)r.bytes, r.seconds);
+        std::printf("  %s\n", depth.text().c_str());
         if (o.target_error > 0) {
           std::printf(
               "  chosen for --target-error %.4g: %s, far-field RMSE %.4f on %zu queries (the "
@@ -196,7 +217,8 @@ int run_bake(BakeOptions& o) {
 
 }  // namespace
 
-void add_encoding_and_format_options(CLI::App* cmd, std::string& encoding, BakeSettings& s) {
+void add_encoding_and_format_options(CLI::App* cmd, std::string& encoding, BakeSettings& s,
+                                     eval::DepthMode& depth) {
   cmd->add_option("--encoding", encoding,
                   "Texel encoding: unorm8, unorm16, half, float, bc4 (default: bc4 in format 2, "
                   "unorm8 with --format 1)");
@@ -205,13 +227,23 @@ void add_encoding_and_format_options(CLI::App* cmd, std::string& encoding, BakeS
                   "refuses what 1.0 cannot hold)")
       ->capture_default_str()
       ->check(CLI::IsMember({1u, 2u}));
+  CLI::Option* on = cmd->add_flag_callback(
+      "--depth", [&depth] { depth = eval::DepthMode::on; },
+      "Always write the depth channel and format 2.2 (default: where the asset needs it, "
+      "measured: its far-field error without depth exceeds 16-ray Monte Carlo's)");
   cmd->add_flag_callback(
-      "--depth", [&s] { s.depth = true; },
-      "Also write the depth channel and format 2.2 (format 1.0 has none): answers with the "
-      "parallax correction, more accurate, about three times slower to query");
+         "--no-depth", [&depth] { depth = eval::DepthMode::off; },
+         "Never write the depth channel: format 2.1, the fastest queries")
+      ->excludes(on);
 }
 
-bool resolve_encoding(const char* command, const std::string& encoding, BakeSettings& s) {
+bool resolve_encoding(const char* command, const std::string& encoding, BakeSettings& s,
+                      eval::DepthMode depth) {
+  if (depth == eval::DepthMode::on && s.format_major == 1) {
+    std::fprintf(stderr, "%s: error: --depth needs format 2 (format 1.0 has no depth channel)\n",
+                 command);
+    return false;
+  }
   s.encoding = encoding.empty() ? default_encoding(s.format_major) : encoding_from_name(encoding);
   if (s.encoding == 0) {
     std::fprintf(stderr, "%s: error: unknown encoding '%s' (unorm8, unorm16, half, float, bc4)\n",
@@ -283,7 +315,7 @@ void register_bake(CLI::App& app, int* status) {
       ->capture_default_str()
       ->check(CLI::Range(0.01, 4.0));
   add_hierarchy_options(cmd, opts->settings);
-  add_encoding_and_format_options(cmd, opts->encoding, opts->settings);
+  add_encoding_and_format_options(cmd, opts->encoding, opts->settings, opts->depth);
   cmd->add_option("--threads", opts->settings.threads, "Worker threads (0: all cores)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);

@@ -93,7 +93,7 @@ int run_batch_command(BatchCommandOptions& o) {
     return usage_error("give directories or mesh files to bake, or --manifest FILE");
   }
   if (o.output.empty()) return usage_error("give the output directory, -o OUTDIR");
-  if (!resolve_encoding("pcso batch", o.encoding, o.settings)) return 2;
+  if (!resolve_encoding("pcso batch", o.encoding, o.settings, o.run.depth)) return 2;
   std::vector<batch::BatchAsset> all;
   batch::Shard shard;
   try {
@@ -199,7 +199,7 @@ void register_batch(CLI::App& app, int* status) {
                   "Gaussian sigma as a fraction of the level's blur radius")
       ->capture_default_str()
       ->check(CLI::Range(0.01, 4.0));
-  add_encoding_and_format_options(cmd, opts->encoding, s);
+  add_encoding_and_format_options(cmd, opts->encoding, s, opts->run.depth);
   cmd->callback([opts, status] { *status = run_batch_command(*opts); });
 }
 

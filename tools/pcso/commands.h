@@ -5,6 +5,7 @@
 #include <CLI/CLI.hpp>
 
 #include "bake.h"
+#include "depth_choice.h"
 
 namespace pcso::cli {
 
@@ -21,13 +22,16 @@ void register_query(CLI::App& app, int* status);
 // for every command that bakes.
 void add_hierarchy_options(CLI::App* cmd, BakeSettings& settings);
 
-// --encoding NAME (into `encoding`, "" until given) and --format 1|2 (into settings), for the
-// commands that write files.
-void add_encoding_and_format_options(CLI::App* cmd, std::string& encoding, BakeSettings& settings);
+// --encoding NAME (into `encoding`, "" until given), --format 1|2 (into settings) and --depth /
+// --no-depth (into `depth`, automatic until given), for the commands that write files.
+void add_encoding_and_format_options(CLI::App* cmd, std::string& encoding, BakeSettings& settings,
+                                     eval::DepthMode& depth);
 
 // Sets settings.encoding from `encoding` ("": the default of settings.format_major, see
-// default_encoding). False, after printing "COMMAND: error: ..." to stderr, for an unknown name.
-bool resolve_encoding(const char* command, const std::string& encoding, BakeSettings& settings);
+// default_encoding). False, after printing "COMMAND: error: ..." to stderr, for an unknown name
+// or for `depth` on with format 1 (which has no depth channel).
+bool resolve_encoding(const char* command, const std::string& encoding, BakeSettings& settings,
+                      eval::DepthMode depth = eval::DepthMode::automatic);
 
 // True when standard error is a terminal (progress lines are drawn only there).
 bool stderr_is_terminal();

@@ -10,6 +10,7 @@
 #include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -52,6 +53,7 @@ struct EvalCliOptions {
   std::string write_impostor;
   bool quiet = false;
   bool compare_depth = false;
+  eval::DepthMode depth = eval::DepthMode::automatic;  // of the bake under test
 };
 
 using clock_type = std::chrono::steady_clock;
@@ -117,7 +119,7 @@ bool parse_query_enums(EvalCliOptions& o) {
       return false;
     }
   }
-  return resolve_encoding("pcso eval", o.encoding, o.bake);
+  return resolve_encoding("pcso eval", o.encoding, o.bake, o.depth);
 }
 
 void write_text(const fs::path& path, const std::string& text) {
@@ -184,6 +186,7 @@ struct ImpostorUnderTest {
   std::vector<uint8_t> bytes;
   std::string source = "baked";
   double bake_seconds = 0;
+  std::optional<DepthChoice> depth;  // baked: the depth as chosen (DepthMode)
 };
 
 ImpostorUnderTest impostor_under_test(const EvalCliOptions& o, const LoadedMesh& mesh) {
@@ -195,8 +198,11 @@ ImpostorUnderTest impostor_under_test(const EvalCliOptions& o, const LoadedMesh&
   } else {
     BakeSettings s = o.bake;
     s.threads = o.threads;
-    u.bytes = bake_impostor(mesh, s);
+    ChosenBake b = bake_choosing_depth(mesh, s, o.depth);
+    u.bytes = std::move(b.bytes);
+    u.depth = b.choice;
     u.bake_seconds = seconds_since(t);
+    progress(o, "baked, " + b.choice.text());
   }
   return u;
 }
@@ -234,6 +240,7 @@ nlohmann::json evaluation_summary(const EvalCliOptions& o, const LoadedMesh& mes
                          {"bbox_min", {info.bbox_min[0], info.bbox_min[1], info.bbox_min[2]}},
                          {"bbox_max", {info.bbox_max[0], info.bbox_max[1], info.bbox_max[2]}},
                          {"bake_seconds", u.bake_seconds}};
+  if (u.depth) summary["impostor"]["depth"] = depth_choice_json<nlohmann::json>(*u.depth);
   summary["query_config"] = query_config_json(o.query);
   summary["options"] = {{"queries_per_group", o.queries},
                         {"reference_rays", o.reference_rays},
@@ -491,8 +498,14 @@ void register_eval(CLI::App& app, int* status) {
       ->check(CLI::Range(4, 1 << 24));
   cmd->add_flag("--compare-depth", o->compare_depth,
                 "Also bake without and with the depth channel and score both (same queries)");
+  CLI::Option* depth_on = cmd->add_flag_callback(
+      "--depth", [o] { o->depth = DepthMode::on; },
+      "Bake: always write the depth channel, format 2.2 (default: where the bake's measurement "
+      "says the asset needs it, as pcso bake)");
   cmd->add_flag_callback(
-      "--depth", [o] { o->bake.depth = true; }, "Bake: also write the depth channel (format 2.2)");
+         "--no-depth", [o] { o->depth = DepthMode::off; },
+         "Bake: never write the depth channel (format 2.1)")
+      ->excludes(depth_on);
   cmd->add_flag("--sweep", o->sweep,
                 "Also score a sweep of configurations and draw the RMSE/time chart");
   cmd->add_option("--sweep-set", o->sweep_set,

@@ -16,7 +16,7 @@ pybind11_add_module(pcso_python MODULE
   scene_binding.cpp
   tools_binding.cpp)
 target_link_libraries(pcso_python PRIVATE
-  impostor::impostor pcso_baker pcso_exr TBB::tbb Python3::NumPy pcso_warnings)
+  impostor::impostor pcso_baker pcso_eval pcso_exr TBB::tbb Python3::NumPy pcso_warnings)
 set_target_properties(pcso_python PROPERTIES
   OUTPUT_NAME _pcso
   LIBRARY_OUTPUT_DIRECTORY ${pcso_python_dir})

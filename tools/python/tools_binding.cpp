@@ -8,6 +8,7 @@
 #include "asset_verify.h"
 #include "bake.h"
 #include "bindings.h"
+#include "depth_choice.h"
 #include "exr_layers.h"
 #include "mesh_validation.h"
 #include "texel_encoding.h"
@@ -16,10 +17,12 @@ namespace pcso::python {
 
 namespace {
 
-// BakeSettings from the keyword arguments of bake() and bake_mesh(); TypeError for an unknown
-// keyword, ValueError for an unknown encoding. The values themselves are checked by the baker.
-BakeSettings bake_settings(const py::kwargs& kwargs) {
+// BakeSettings and the depth mode from the keyword arguments of bake() and bake_mesh(); TypeError
+// for an unknown keyword, ValueError for an unknown encoding or depth. The values themselves are
+// checked by the baker.
+BakeSettings bake_settings(const py::kwargs& kwargs, eval::DepthMode* depth) {
   BakeSettings s;
+  *depth = eval::DepthMode::automatic;
   for (const auto& [key, value] : kwargs) {
     const std::string k = py::str(key);
     if (k == "planes") {
@@ -41,8 +44,15 @@ BakeSettings bake_settings(const py::kwargs& kwargs) {
       s.sigma_scale = value.cast<float>();
     } else if (k == "threads") {
       s.threads = value.cast<int>();
-    } else if (k == "depth") {
-      s.depth = value.cast<bool>();
+    } else if (k == "depth") {  // True (on), False (off) or "auto" (the default)
+      if (py::isinstance<py::bool_>(value)) {
+        *depth = value.cast<bool>() ? eval::DepthMode::on : eval::DepthMode::off;
+      } else if (py::isinstance<py::str>(value) && value.cast<std::string>() == "auto") {
+        *depth = eval::DepthMode::automatic;
+      } else {
+        throw py::value_error("depth: expected True, False or 'auto', got " +
+                              std::string(py::repr(value)));
+      }
     } else if (k == "max_triangles") {
       s.load_limits.max_triangles = value.cast<uint64_t>();
     } else if (k == "max_mesh_bytes") {
@@ -55,7 +65,7 @@ BakeSettings bake_settings(const py::kwargs& kwargs) {
 }
 
 // The keys of `pcso bake --json`.
-py::dict report_dict(const BakeReport& r, const BakeSettings& s) {
+py::dict report_dict(const BakeReport& r, const BakeSettings& s, const eval::DepthChoice& c) {
   py::dict d;
   d["input"] = r.input;
   d["output"] = r.output;
@@ -69,16 +79,29 @@ py::dict report_dict(const BakeReport& r, const BakeSettings& s) {
   d["covering_similarity"] = r.covering_similarity;
   d["bytes"] = r.bytes;
   d["seconds"] = r.seconds;
+  py::dict depth;
+  depth["mode"] = eval::depth_mode_name(c.mode);
+  depth["written"] = c.depth;
+  if (c.measured) {
+    depth["rmse_without_depth"] = c.rmse_without;
+    depth["budget"] = c.budget;
+    depth["shafts"] = c.shafts;
+    depth["truth_rays"] = c.truth_rays;
+    depth["seconds"] = c.seconds;
+  }
+  d["depth"] = depth;
   return d;
 }
 
 py::dict bake(const std::string& mesh_path, const std::string& out_path, const py::kwargs& kwargs) {
-  const BakeSettings s = bake_settings(kwargs);
+  eval::DepthMode mode;
+  const BakeSettings s = bake_settings(kwargs, &mode);
+  eval::DepthChoice choice;
   const BakeReport r = translate_tool_errors([&] {
     py::gil_scoped_release release;
-    return bake_file(mesh_path, out_path, s);
+    return eval::bake_file_choosing_depth(mesh_path, out_path, s, mode, &choice);
   });
-  return report_dict(r, s);
+  return report_dict(r, s, choice);
 }
 
 // The baker's mesh from numpy arrays: vertices (V, 3) of any real dtype (kept as double, as the
@@ -134,7 +157,8 @@ Mesh mesh_from_arrays(const py::object& vertices, const py::object& triangles) {
 py::dict bake_mesh(const py::object& vertices, const py::object& triangles,
                    const std::string& out_path, const std::string& source_name,
                    uint64_t source_hash, const py::kwargs& kwargs) {
-  const BakeSettings s = bake_settings(kwargs);
+  eval::DepthMode mode;
+  const BakeSettings s = bake_settings(kwargs, &mode);
   LoadedMesh loaded;
   loaded.mesh = mesh_from_arrays(vertices, triangles);
   loaded.source_name = source_name;
@@ -144,11 +168,12 @@ py::dict bake_mesh(const py::object& vertices, const py::object& triangles,
   } catch (const InputError& e) {  // the arrays are arguments, not a file
     throw py::value_error(e.what());
   }
+  eval::DepthChoice choice;
   const BakeReport r = translate_tool_errors([&] {
     py::gil_scoped_release release;
-    return bake_mesh_file(loaded, "<arrays>", out_path, s);
+    return eval::bake_mesh_file_choosing_depth(loaded, "<arrays>", out_path, s, mode, &choice);
   });
-  return report_dict(r, s);
+  return report_dict(r, s, choice);
 }
 
 py::dict export_exr(const std::string& pcso_path, const std::string& exr_path,

@@ -1,6 +1,6 @@
 """Type stubs of the pcso extension module (pcso._pcso); the package pcso re-exports it all."""
 
-from typing import Any, Dict, List, Optional, Tuple, Union
+from typing import Any, Dict, List, Literal, Optional, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -237,6 +237,7 @@ def bake(
     supersample: int = 16,
     sigma_scale: float = 0.5,
     threads: int = 0,
+    depth: Union[bool, Literal["auto"]] = "auto",
     max_triangles: int = ...,
     max_mesh_bytes: int = ...,
 ) -> BakeReport:
@@ -256,6 +257,7 @@ def bake_mesh(
     supersample: int = 16,
     sigma_scale: float = 0.5,
     threads: int = 0,
+    depth: Union[bool, Literal["auto"]] = "auto",
     max_triangles: int = ...,
     max_mesh_bytes: int = ...,
 ) -> BakeReport:
