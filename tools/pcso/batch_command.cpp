@@ -174,8 +174,9 @@ void register_batch(CLI::App& app, int* status) {
                   "else SLURM_ARRAY_TASK_COUNT)");
   cmd->add_flag("--force", opts->run.force, "Rebake every asset, even those up to date");
   cmd->add_flag("--upgrade", opts->run.upgrade,
-                "Rebake outputs of an older format (1.0, 2.0) into the format asked for (2.1 "
-                "by default); without it they count as up to date");
+                "Rebake outputs of an older format (1.0, 2.0; 2.1 with --depth) into the format "
+                "asked for (2.1 or 2.2 by default, as measured); without it they count as up to "
+                "date");
   cmd->add_flag("--verify-existing", opts->run.verify_existing,
                 "Check every payload checksum of existing outputs before trusting them");
   cmd->add_flag("-q,--quiet", opts->quiet, "Print only failures and the summary");
