@@ -111,3 +111,22 @@ def test_checksum64_is_the_format_checksum(asset_path):
     assert pcso.checksum64(data) == pcso.checksum64(memoryview(data))
     assert pcso.checksum64(data, seed=1) != pcso.checksum64(data)
     assert isinstance(info.records_checksum, int)
+
+
+def test_bake_chooses_the_depth_by_default_and_takes_true_false_or_auto(tmp_path, mesh):
+    vertices, triangles = mesh
+    reports = {}
+    for depth in ("auto", True, False):
+        reports[depth] = pcso.bake_mesh(vertices, triangles, str(tmp_path / ("%s.pcso" % depth)),
+                                        depth=depth, **SMALL)
+    default = pcso.bake_mesh(vertices, triangles, str(tmp_path / "default.pcso"), **SMALL)
+    assert default["depth"] == reports["auto"]["depth"] | {"seconds": default["depth"]["seconds"]}
+    auto = reports["auto"]["depth"]
+    assert auto["mode"] == "auto" and auto["shafts"] > 0 and auto["budget"] > 0
+    assert auto["written"] == (auto["rmse_without_depth"] > auto["budget"])
+    same = tmp_path / ("%s.pcso" % auto["written"])
+    assert (tmp_path / "auto.pcso").read_bytes() == same.read_bytes()
+    assert reports[True]["depth"] == {"mode": "on", "written": True}
+    assert reports[False]["depth"] == {"mode": "off", "written": False}
+    with pytest.raises(ValueError, match="depth"):
+        pcso.bake_mesh(vertices, triangles, str(tmp_path / "x.pcso"), depth="yes", **SMALL)
