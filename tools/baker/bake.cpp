@@ -107,6 +107,25 @@ uint32_t node_supersample(const BakeSettings& s, const TriangleNode& n) {
   return n.child_count == 0 ? s.supersample : std::min(s.supersample, kInteriorSupersample);
 }
 
+// The depth channel of one plane of a node (BakedPlane::depth) from its triangles and its
+// level-0 coverage, which weighs the depth moments: only the levels the file's depth channel
+// holds (the others stay empty).
+void bake_plane_depth(const Mesh& triangles, const BakedNode& node, const CoverageImage& coverage0,
+                      uint32_t supersample, float sigma_scale, BakedPlane& bp) {
+  const uint32_t count = static_cast<uint32_t>(bp.levels.size());
+  const uint32_t levels = node.level_begin + count;
+  const uint32_t first = std::max<uint32_t>(node.level_begin, PCSO_DEPTH_LEVEL_BEGIN);
+  const CoverageImage moment0 =
+      rasterize_depth_moment(triangles, node.center, bp.frame, coverage0, supersample);
+  bp.depth.assign(count, CoverageImage{});
+  bp.depth_payloads.clear();
+  bp.depth_as_texels = false;
+  tbb::parallel_for(std::min(first, levels), levels, [&](uint32_t l) {
+    bp.depth[l - node.level_begin] =
+        depth_level(moment0, bp.levels[l - node.level_begin].image, l, sigma_scale);
+  });
+}
+
 template <class F>
 void in_arena(int threads, F&& f) {
   if (threads > 0) {
@@ -205,6 +224,10 @@ BakedImpostor bake_nodes(const LoadedMesh& loaded, const BakeSettings& settings)
       tbb::parallel_for(std::max(node.level_begin, 1u), jobs[n].levels, [&](uint32_t l) {
         bp.levels[l - node.level_begin] = blur_level(l0, l, settings.sigma_scale);
       });
+      if (settings.depth) {
+        bake_plane_depth(n == 0 ? mesh : jobs[n].own, node, l0,
+                         node_supersample(settings, tree.nodes[n]), settings.sigma_scale, bp);
+      }
     });
   };
   in_arena(settings.threads, work);
@@ -222,7 +245,6 @@ BakedImpostor bake_nodes(const LoadedMesh& loaded, const BakeSettings& settings)
   info.setting_supersample = settings.supersample;
   copy_string(info.tool_version, sizeof info.tool_version,
               std::string("pcso ") + PCSO_VERSION_STRING);
-  if (settings.depth) add_depth(loaded, settings, imp);
   return imp;
 }
 
@@ -245,9 +267,6 @@ void add_depth(const LoadedMesh& loaded, const BakeSettings& settings, BakedImpo
       const TriangleNode& tn = tree.nodes[n];
       BakedNode& node = imp.nodes[n];
       BakedPlane& bp = node.planes[p];
-      const uint32_t count = static_cast<uint32_t>(bp.levels.size());
-      const uint32_t levels = node.level_begin + count;
-      const uint32_t first = std::max<uint32_t>(node.level_begin, PCSO_DEPTH_LEVEL_BEGIN);
       const Mesh& triangles = n == 0 ? mesh : own[n];
       const uint32_t supersample = node_supersample(settings, tn);
       // The depth moments are weighted by the level-0 coverage, which a node that stores no
@@ -257,17 +276,8 @@ void add_depth(const LoadedMesh& loaded, const BakeSettings& settings, BakedImpo
               ? CoverageImage{}
               : rasterize_coverage(triangles, node.center, bp.frame,
                                    node_resolution(settings, tree, tn, root_diagonal), supersample);
-      const CoverageImage& coverage0 = node.level_begin == 0 ? bp.levels[0].image : l0;
-      const CoverageImage moment0 =
-          rasterize_depth_moment(triangles, node.center, bp.frame, coverage0, supersample);
-      // Only the levels the file's depth channel holds (the others stay empty).
-      bp.depth.assign(count, CoverageImage{});
-      bp.depth_payloads.clear();
-      bp.depth_as_texels = false;
-      tbb::parallel_for(std::min(first, levels), levels, [&](uint32_t l) {
-        bp.depth[l - node.level_begin] =
-            depth_level(moment0, bp.levels[l - node.level_begin].image, l, settings.sigma_scale);
-      });
+      bake_plane_depth(triangles, node, node.level_begin == 0 ? bp.levels[0].image : l0,
+                       supersample, settings.sigma_scale, bp);
     });
   });
 }
