@@ -49,7 +49,8 @@ struct DepthChoice {
   size_t shafts = 0;
   uint32_t truth_rays = 0;
   double seconds = 0;  // the measurement alone: the shafts, their truth and the queries
-  // "auto: kept (far-field RMSE without depth 0.1645 > budget 0.0666, 300 shafts)", "on", ...
+  // "depth auto: kept, format 2.2 (far-field RMSE without depth 0.1834 > budget 0.0686, ...)",
+  // "depth on: written (format 2.2)", "depth off: none"
   std::string text() const;
 };
 
