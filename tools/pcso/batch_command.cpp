@@ -93,7 +93,7 @@ int run_batch_command(BatchCommandOptions& o) {
     return usage_error("give directories or mesh files to bake, or --manifest FILE");
   }
   if (o.output.empty()) return usage_error("give the output directory, -o OUTDIR");
-  if (!resolve_encoding("pcso batch", o.encoding, o.settings)) return 2;
+  if (!resolve_encoding("pcso batch", o.encoding, o.settings, o.run.depth)) return 2;
   std::vector<batch::BatchAsset> all;
   batch::Shard shard;
   try {
@@ -174,8 +174,9 @@ void register_batch(CLI::App& app, int* status) {
                   "else SLURM_ARRAY_TASK_COUNT)");
   cmd->add_flag("--force", opts->run.force, "Rebake every asset, even those up to date");
   cmd->add_flag("--upgrade", opts->run.upgrade,
-                "Rebake outputs of an older format (1.0, 2.0) into the format asked for (2.1 "
-                "by default); without it they count as up to date");
+                "Rebake outputs of an older format (1.0, 2.0; 2.1 with --depth) into the format "
+                "asked for (2.1 or 2.2 by default, as measured); without it they count as up to "
+                "date");
   cmd->add_flag("--verify-existing", opts->run.verify_existing,
                 "Check every payload checksum of existing outputs before trusting them");
   cmd->add_flag("-q,--quiet", opts->quiet, "Print only failures and the summary");
@@ -199,7 +200,7 @@ void register_batch(CLI::App& app, int* status) {
                   "Gaussian sigma as a fraction of the level's blur radius")
       ->capture_default_str()
       ->check(CLI::Range(0.01, 4.0));
-  add_encoding_and_format_options(cmd, opts->encoding, s);
+  add_encoding_and_format_options(cmd, opts->encoding, s, opts->run.depth);
   cmd->callback([opts, status] { *status = run_batch_command(*opts); });
 }
 
