@@ -2,7 +2,6 @@
 
 #include <tbb/global_control.h>
 #include <tbb/parallel_for.h>
-#include <tbb/task_arena.h>
 
 #include <algorithm>
 #include <chrono>
@@ -13,6 +12,7 @@
 
 #include "atomic_file.h"
 #include "coverage_rasterizer.h"
+#include "in_arena.h"
 #include "mesh_loader.h"
 #include "pcso_writer.h"
 #include "planes.h"
@@ -124,16 +124,6 @@ void bake_plane_depth(const Mesh& triangles, const BakedNode& node, const Covera
     bp.depth[l - node.level_begin] =
         depth_level(moment0, bp.levels[l - node.level_begin].image, l, sigma_scale);
   });
-}
-
-template <class F>
-void in_arena(int threads, F&& f) {
-  if (threads > 0) {
-    tbb::task_arena arena(threads);
-    arena.execute(f);
-  } else {
-    f();
-  }
 }
 
 }  // namespace

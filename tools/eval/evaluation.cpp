@@ -1,7 +1,6 @@
 #include "evaluation.h"
 
 #include <tbb/parallel_for.h>
-#include <tbb/task_arena.h>
 
 #include <algorithm>
 #include <chrono>
@@ -10,6 +9,7 @@
 #include <stdexcept>
 
 #include "impostor/impostor.hpp"
+#include "in_arena.h"
 #include "texel_encoding.h"
 
 namespace pcso::eval {
@@ -23,16 +23,6 @@ double seconds_since(clock_type::time_point t) {
 
 void say(const EvalOptions& o, const std::string& line) {
   if (o.progress) o.progress(line);
-}
-
-template <class F>
-void in_arena(int threads, F&& f) {
-  if (threads > 0) {
-    tbb::task_arena arena(threads);
-    arena.execute(f);
-  } else {
-    f();
-  }
 }
 
 }  // namespace

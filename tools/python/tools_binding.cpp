@@ -79,17 +79,7 @@ py::dict report_dict(const BakeReport& r, const BakeSettings& s, const eval::Dep
   d["covering_similarity"] = r.covering_similarity;
   d["bytes"] = r.bytes;
   d["seconds"] = r.seconds;
-  py::dict depth;
-  depth["mode"] = eval::depth_mode_name(c.mode);
-  depth["written"] = c.depth;
-  if (c.measured) {
-    depth["rmse_without_depth"] = c.rmse_without;
-    depth["budget"] = c.budget;
-    depth["shafts"] = c.shafts;
-    depth["truth_rays"] = c.truth_rays;
-    depth["seconds"] = c.seconds;
-  }
-  d["depth"] = depth;
+  d["depth"] = eval::depth_choice_json<py::dict>(c);
   return d;
 }
 
