@@ -12,7 +12,8 @@
 //     cluster);
 //   - bound mode with ray estimates is accurate mode plus shafts: without shafts it is
 //     accurate mode bit for bit, the shafts it predicts flagged and skips change nothing, and
-//     its image matches the brute-force sum as accurate mode's does.
+//     its image matches the brute-force sum as accurate mode's does; its shaft gate (per
+//     image row) keeps the images independent of the thread count.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -229,6 +230,44 @@ void expect_same_images(const Image& a, const Image& b, const char* what) {
   }
   EXPECT_EQ(differing, 0u) << what;
   EXPECT_EQ(a.rays, b.rays) << what;
+}
+
+// Bound mode's shaft gate (a node whose last shaft in the image row failed to stop its
+// refinement skips its next ones in the row) keeps its state per row, so its images do not
+// depend on the thread count either; it asks fewer shafts than no gate, and its image still
+// matches the brute-force sum.
+TEST_F(LightcutsTest, ShaftGateImagesDoNotDependOnTheThreadCount) {
+  RenderOptions gate = options(Mode::bound), none = options(Mode::bound);
+  ASSERT_TRUE(gate.shaft_gate);
+  none.shaft_gate = false;
+  std::vector<Image> images;
+  for (int threads : {1, 2, 3}) {
+    gate.threads = threads;
+    images.push_back(render(*scene_, *lights_, kWidth, kHeight, gate));
+  }
+  for (size_t k = 1; k < images.size(); ++k) {
+    expect_same_images(images[0], images[k], "gate, 1 thread against more");
+    EXPECT_EQ(images[0].shafts, images[k].shafts);
+    EXPECT_EQ(images[0].skipped_gate, images[k].skipped_gate);
+  }
+  const Image& with = images[0];
+  const Image without = render(*scene_, *lights_, kWidth, kHeight, none);
+  const Image brute = render(*scene_, *lights_, kWidth, kHeight, options(Mode::brute_force));
+  const ErrorStats e = compare(with, brute, kError);
+  std::printf(
+      "shaft gate: %llu shafts (%llu stopped their refinement, %llu skipped by the gate), "
+      "without %llu (%llu); mean relative %.5f, max %.5f\n",
+      static_cast<unsigned long long>(with.shafts), static_cast<unsigned long long>(with.decisive),
+      static_cast<unsigned long long>(with.skipped_gate),
+      static_cast<unsigned long long>(without.shafts),
+      static_cast<unsigned long long>(without.decisive), e.mean_relative, e.max_relative);
+  EXPECT_EQ(without.skipped_gate, 0u);
+  EXPECT_GT(with.skipped_gate, 0u);
+  EXPECT_LT(with.shafts, without.shafts);
+  EXPECT_GT(with.decisive, 0u);
+  EXPECT_LE(e.mean_relative, kError);
+  EXPECT_LE(e.over_threshold, 0.05);
+  EXPECT_LE(e.max_relative, 5 * kError);
 }
 
 // Lazy bounds (a cluster whose representative adds no light asks its shaft only when it

@@ -347,11 +347,50 @@ class FlagPredictor {
   std::vector<std::array<uint32_t, 2>> vpl_inside_;
 };
 
+// Bound mode with ray estimates (RenderOptions::shaft_gate): per light-tree node, what its
+// last shaft in the current image row did. Nodes whose last shaft failed to stop the
+// refinement it was asked for (or was predicted flagged) skip their shafts, but for every
+// `reprobe`-th. One per render worker, reset at the start of every row.
+class ShaftGate {
+ public:
+  ShaftGate(const LightHierarchy& h, uint32_t reprobe)
+      : reprobe_(std::clamp<uint32_t>(reprobe, 1, 255 - kFailed)),
+        directional_(h.directional.nodes.size(), kUnknown),
+        points_(h.points.nodes.size(), kUnknown) {}
+
+  void reset() {
+    std::fill(directional_.begin(), directional_.end(), kUnknown);
+    std::fill(points_.begin(), points_.end(), kUnknown);
+  }
+  // Should node `index` ask its shaft? Counts a skip.
+  bool ask(TreeKind kind, int32_t index) {
+    uint8_t& s = state(kind, index);
+    if (s < kFailed) return true;
+    if (static_cast<uint32_t>(s - kFailed) + 1 >= reprobe_) return true;
+    ++s;
+    return false;
+  }
+  // The node's shaft stopped its refinement (or not: failed, or predicted flagged).
+  void record(TreeKind kind, int32_t index, bool stopped) {
+    state(kind, index) = stopped ? kStopped : kFailed;
+  }
+
+ private:
+  // kFailed + n: failed, then n refinements skipped since.
+  static constexpr uint8_t kUnknown = 0, kStopped = 1, kFailed = 2;
+  uint8_t& state(TreeKind kind, int32_t index) {
+    return (kind == TreeKind::directional ? directional_ : points_)[static_cast<size_t>(index)];
+  }
+  uint32_t reprobe_;
+  std::vector<uint8_t> directional_, points_;
+};
+
 class PixelCut {
  public:
   PixelCut(const LightcutsScene& scene, const LightHierarchy& h, const FlagPredictor& flags,
-           const ShadingPoint& p, const RenderOptions& o, PixelStats& stats)
-      : scene_(scene), h_(h), flags_(flags), p_(p), o_(o), stats_(stats) {
+           const ShadingPoint& p, const RenderOptions& o, PixelStats& stats,
+           ShaftGate* gate = nullptr)
+      : scene_(scene), h_(h), flags_(flags), p_(p), o_(o), stats_(stats), gate_(gate) {
     origin_ = p.position + p.normal * (4 * scene.ray_epsilon());
     ray_estimates_ = o.mode == Mode::bound && o.bound_estimate == BoundEstimate::ray;
     predict_ = predicts_flags(o) && p.impostors != nullptr;
@@ -404,14 +443,19 @@ class PixelCut {
           ++stats_.skipped_estimate;
         } else if (top.bound < o_.min_shaft_ratio * limit) {
           ++stats_.skipped_ratio;
+        } else if (gate_ && !gate_->ask(top.kind, top.node)) {
+          ++stats_.skipped_gate;
         } else if (predicted_flagged(top.kind == TreeKind::directional, top.node,
                                      top.eval.shaft_end, top.eval.shaft_radius)) {
           ++stats_.predicted_flagged;
+          if (gate_) gate_->record(top.kind, top.node, false);
         } else {
           const double stop = o_.opacity_cut && top.eval.base > 0 ? limit / top.eval.base : 0.0;
           with_shaft(top.eval, visibility_bound(top.eval.shaft_end, top.eval.shaft_radius, stop));
           top.bound = top.eval.bound;
-          if (!(top.bound > limit)) ++stats_.decisive;
+          const bool stopped = !(top.bound > limit);
+          if (stopped) ++stats_.decisive;
+          if (gate_) gate_->record(top.kind, top.node, stopped);
           if (top.bound > 0) {
             heap.push_back(top);
             std::push_heap(heap.begin(), heap.end(), less);
@@ -644,6 +688,7 @@ class PixelCut {
   const ShadingPoint& p_;
   const RenderOptions& o_;
   PixelStats& stats_;
+  ShaftGate* gate_;  // null: every shaft the rules allow is asked
   Vec3 origin_;
   bool ray_estimates_ = false;  // bound mode with ray estimates
   // With predict_flags (predict_), at the first shaft the point may ask (origin_known_):
@@ -724,16 +769,23 @@ Image render(const LightcutsScene& scene, const LightHierarchy& lights, int widt
   img.surface.assign(count, 0);
   struct Counters {
     uint64_t rays = 0, shafts = 0, fallbacks = 0, skipped = 0, predicted = 0, decisive = 0,
-             ratio = 0, shaded = 0, rays_only = 0;
+             ratio = 0, gated = 0, shaded = 0, rays_only = 0;
     std::array<uint64_t, 5> flagged{};
   };
   std::vector<Counters> counters(samples::worker_count(options.threads));
   const FlagPredictor flags(scene, lights, options);
+  // One gate per worker, reset at every row (a chunk is one row).
+  const bool gated = options.shaft_gate && options.mode == Mode::bound &&
+                     options.bound_estimate == BoundEstimate::ray && options.lazy_bounds;
+  std::vector<ShaftGate> gates;
+  if (gated) gates.assign(counters.size(), ShaftGate(lights, options.gate_reprobe));
   const auto start = std::chrono::steady_clock::now();
   img.cpu_seconds = samples::parallel_chunks(
       count, static_cast<size_t>(width), options.threads,
       [&](size_t begin, size_t end, unsigned worker) {
         Counters& acc = counters[worker];
+        ShaftGate* gate = gated ? &gates[worker] : nullptr;
+        if (gate) gate->reset();
         for (size_t i = begin; i < end; ++i) {
           const double px = static_cast<double>(i % static_cast<size_t>(width)) + 0.5;
           const double py = static_cast<double>(i / static_cast<size_t>(width)) + 0.5;
@@ -761,7 +813,7 @@ Image render(const LightcutsScene& scene, const LightHierarchy& lights, int widt
             ++acc.rays_only;
           }
           PixelStats s;
-          PixelCut cut(scene, lights, flags, p, options, s);
+          PixelCut cut(scene, lights, flags, p, options, s, gate);
           img.radiance[i] = options.mode == Mode::brute_force ? cut.brute_force() : cut.run();
           img.cut_size[i] = s.cut_size;
           img.surface[i] = 1;
@@ -773,6 +825,7 @@ Image render(const LightcutsScene& scene, const LightHierarchy& lights, int widt
           acc.predicted += s.predicted_flagged;
           acc.decisive += s.decisive;
           acc.ratio += s.skipped_ratio;
+          acc.gated += s.skipped_gate;
           for (size_t k = 0; k < acc.flagged.size(); ++k) acc.flagged[k] += s.flagged[k];
         }
       });
@@ -785,6 +838,7 @@ Image render(const LightcutsScene& scene, const LightHierarchy& lights, int widt
     img.predicted_flagged += c.predicted;
     img.decisive += c.decisive;
     img.skipped_ratio += c.ratio;
+    img.skipped_gate += c.gated;
     img.shaded += c.shaded;
     img.rays_only += c.rays_only;
     for (size_t k = 0; k < img.flagged.size(); ++k) img.flagged[k] += c.flagged[k];

@@ -29,7 +29,8 @@
 // a shaft needed for the bound alone only when its cluster would be refined (lazy_bounds);
 // with ray estimates every shaft is such, and it is asked only where it can stop the
 // refinement and costs less than the refinement (RenderOptions: min_shaft_lights,
-// min_shaft_ratio, predict_flags, opacity_cut).
+// min_shaft_ratio, predict_flags, opacity_cut), and in render() not where the node's last shaft
+// in the image row failed to stop its refinement (shaft_gate).
 #pragma once
 
 #include <array>
@@ -103,6 +104,13 @@ struct RenderOptions {
   // Bound mode with ray estimates: a cluster asks its shaft only where its bound is at least
   // this many times the limit (below, its refinement costs less than the shaft).
   double min_shaft_ratio = 2;
+  // Bound mode with ray estimates, in render(): neighbouring pixels of an image row see
+  // nearly the same occluders, so a node whose last shaft in the row did not stop its
+  // refinement (or was predicted flagged) asks none at its next refinements in the row, but
+  // for every gate_reprobe-th (a shadow edge entering the row is found). The state is reset
+  // at every row, so images do not depend on the thread count. shade_point has no gate.
+  bool shaft_gate = true;
+  uint32_t gate_reprobe = 8;  // 1: every time (no gate)
   // Points on a hierarchical object (Object::leaf_triangles > 0) ask shafts through every
   // instance, their own included, and fall back where its leaves flag them (an end inside a
   // leaf box); false: they are shaded with rays, as on any non-convex object.
@@ -140,6 +148,7 @@ struct PixelStats {
   uint32_t skipped_estimate = 0;
   uint32_t skipped_ratio = 0;      // ... because the bound was below min_shaft_ratio x the limit
   uint32_t predicted_flagged = 0;  // shafts not asked: predicted flagged
+  uint32_t skipped_gate = 0;       // shafts not asked: the node's last shaft in the row failed
   uint32_t decisive = 0;           // shafts whose bound stopped the refinement they were asked for
   // Shafts whose libimpostor flags held bit i (IMP_FLAG_* order: culled, no candidate, wider
   // than the pyramid, endpoint inside, short shaft), whether or not they fell back.
@@ -159,6 +168,7 @@ struct Image {
   uint64_t skipped_estimate = 0;        // summed PixelStats::skipped_estimate
   uint64_t skipped_ratio = 0;           // summed PixelStats::skipped_ratio
   uint64_t predicted_flagged = 0;       // summed PixelStats::predicted_flagged
+  uint64_t skipped_gate = 0;            // summed PixelStats::skipped_gate
   uint64_t decisive = 0;                // summed PixelStats::decisive
   std::array<uint64_t, 5> flagged{};    // summed PixelStats::flagged
   uint64_t shaded = 0;                  // pixels with a surface

@@ -49,6 +49,8 @@ struct Options {
   bool opacity_cut = RenderOptions{}.opacity_cut;
   bool predict_flags = RenderOptions{}.predict_flags;
   double min_shaft_ratio = RenderOptions{}.min_shaft_ratio;
+  bool shaft_gate = RenderOptions{}.shaft_gate;
+  uint32_t gate_reprobe = RenderOptions{}.gate_reprobe;
   bool shafts_on_hierarchical = false;
 };
 
@@ -208,8 +210,8 @@ void report_runs(const Options& o, const RunContext& c,
     std::printf(
         "%s: shafts flagged culled %llu, no candidate %llu, wider than pyramid %llu, endpoint "
         "inside %llu, short %llu; refinements that asked no shaft (the estimate passed the "
-        "limit) %llu, (the bound below the ratio) %llu, (predicted flagged) %llu; shafts that "
-        "stopped their refinement %llu\n",
+        "limit) %llu, (the bound below the ratio) %llu, (the node's last shaft in the row "
+        "failed) %llu, (predicted flagged) %llu; shafts that stopped their refinement %llu\n",
         mode_name(mode), static_cast<unsigned long long>(img.flagged[0]),
         static_cast<unsigned long long>(img.flagged[1]),
         static_cast<unsigned long long>(img.flagged[2]),
@@ -217,6 +219,7 @@ void report_runs(const Options& o, const RunContext& c,
         static_cast<unsigned long long>(img.flagged[4]),
         static_cast<unsigned long long>(img.skipped_estimate),
         static_cast<unsigned long long>(img.skipped_ratio),
+        static_cast<unsigned long long>(img.skipped_gate),
         static_cast<unsigned long long>(img.predicted_flagged),
         static_cast<unsigned long long>(img.decisive));
   }
@@ -277,6 +280,8 @@ int run(Options& o) {
   ro.opacity_cut = o.opacity_cut;
   ro.predict_flags = o.predict_flags;
   ro.min_shaft_ratio = o.min_shaft_ratio;
+  ro.shaft_gate = o.shaft_gate;
+  ro.gate_reprobe = o.gate_reprobe;
   ro.shafts_on_hierarchical = o.shafts_on_hierarchical;
   ro.threads = o.threads;
   ro.query.similarity_threshold = o.threshold;
@@ -377,6 +382,15 @@ int main(int argc, char** argv) {
   app.add_flag("!--no-predict-flags", o.predict_flags,
                "Bound mode with ray estimates: ask shafts that libimpostor will flag too "
                "(default: predicted from the instances' boxes and skipped)");
+  app.add_flag("!--no-shaft-gate", o.shaft_gate,
+               "Bound mode with ray estimates: ask every shaft the other rules allow (default: "
+               "a node whose last shaft in the image row did not stop its refinement asks "
+               "none, but for every --gate-reprobe-th)");
+  app.add_option("--gate-reprobe", o.gate_reprobe,
+                 "Bound mode's shaft gate: a node whose last shaft in the row failed asks again "
+                 "at every this-th refinement (1: always)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 253));
   app.add_flag("--shafts-on-hierarchical", o.shafts_on_hierarchical,
                "Points on a hierarchical object (the colonnade's building) ask shafts through "
                "every instance, their own included, falling back where its leaves flag them "
