@@ -110,7 +110,7 @@ struct RenderOptions {
   // for every gate_reprobe-th (a shadow edge entering the row is found). The state is reset
   // at every row, so images do not depend on the thread count. shade_point has no gate.
   bool shaft_gate = true;
-  uint32_t gate_reprobe = 8;  // 1: every time (no gate)
+  uint32_t gate_reprobe = 32;  // 1: every time (no gate)
   // Points on a hierarchical object (Object::leaf_triangles > 0) ask shafts through every
   // instance, their own included, and fall back where its leaves flag them (an end inside a
   // leaf box); false: they are shaded with rays, as on any non-convex object.
