@@ -1,8 +1,9 @@
 // A tighter object-space bound of an asset's mesh than its box, from what the file already
 // holds: each plane's grid at the first level node 0 stores spans the silhouette along the
 // plane's two in-plane axes (format/SPEC.md, "Levels"), so the mesh lies inside two slabs per
-// plane and inside the box, a convex polytope (a k-DOP). Its vertices, computed once per asset (at its first scene instance),
-// give a turned instance a world box nearer its mesh than the box of the 8 turned corners.
+// plane and inside the box, a convex polytope (a k-DOP). Its vertices, computed once per asset (at
+// its first scene instance), give a turned instance a world box nearer its mesh than the box of the
+// 8 turned corners.
 #pragma once
 
 #include <array>
