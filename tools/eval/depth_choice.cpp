@@ -144,26 +144,30 @@ ChosenBake bake_choosing_depth(const LoadedMesh& mesh, const BakeSettings& setti
   return out;
 }
 
+namespace {
+
+// The baker of bake_file and bake_mesh_file that chooses the depth channel by `mode`, its
+// choice to `choice` (may be null).
+ImpostorBaker choosing_baker(DepthMode mode, DepthChoice* choice) {
+  return [mode, choice](const LoadedMesh& mesh, const BakeSettings& s) {
+    ChosenBake b = bake_choosing_depth(mesh, s, mode);
+    if (choice) *choice = b.choice;
+    return std::move(b.bytes);
+  };
+}
+
+}  // namespace
+
 BakeReport bake_file_choosing_depth(const std::string& mesh_path, const std::string& out_path,
                                     const BakeSettings& settings, DepthMode mode,
                                     DepthChoice* choice) {
-  return bake_file(mesh_path, out_path, settings,
-                   [&](const LoadedMesh& mesh, const BakeSettings& s) {
-                     ChosenBake b = bake_choosing_depth(mesh, s, mode);
-                     if (choice) *choice = b.choice;
-                     return std::move(b.bytes);
-                   });
+  return bake_file(mesh_path, out_path, settings, choosing_baker(mode, choice));
 }
 
 BakeReport bake_mesh_file_choosing_depth(const LoadedMesh& mesh, const std::string& input_name,
                                          const std::string& out_path, const BakeSettings& settings,
                                          DepthMode mode, DepthChoice* choice) {
-  return bake_mesh_file(mesh, input_name, out_path, settings,
-                        [&](const LoadedMesh& m, const BakeSettings& s) {
-                          ChosenBake b = bake_choosing_depth(m, s, mode);
-                          if (choice) *choice = b.choice;
-                          return std::move(b.bytes);
-                        });
+  return bake_mesh_file(mesh, input_name, out_path, settings, choosing_baker(mode, choice));
 }
 
 }  // namespace pcso::eval
