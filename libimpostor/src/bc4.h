@@ -37,11 +37,37 @@ inline uint32_t popcount64(uint64_t x) {
 alignas(16) constexpr unsigned char kBc4UniformBlocks[16] = {0,   0,   0, 0, 0, 0, 0, 0,
                                                              255, 255, 0, 0, 0, 0, 0, 0};
 
+// popcount64 by the POPCNT instruction where the caller is compiled for it (kHardware: the
+// AVX2 lanes, which run only on CPUs that have it; the function must then be inlined into
+// such code), else by halves.
+template <bool kHardware>
+PCSO_INTERNAL_ALWAYS_INLINE uint32_t popcount64_as(uint64_t x) {
+#if defined(__GNUC__)
+  if constexpr (kHardware) return static_cast<uint32_t>(__builtin_popcountll(x));
+#endif
+  return popcount64(x);
+}
+
+// The address of a block of a group, as bc4_block reads it: `stored_at` (the stored block
+// the group's counts give) where bit k of `stored` is set, else the uniform stand-in bit k of
+// `full` names. A select by mask: written as a conditional, compilers emit a branch (along a
+// silhouette the kind of block is unpredictable). An elided block's `stored_at` may be one
+// past the last stored block: only the selected address is ever read.
+PCSO_INTERNAL_ALWAYS_INLINE uint64_t bc4_select_block(uint64_t stored, uint64_t full, uint32_t k,
+                                                      const unsigned char* stored_at) {
+  const unsigned char* uniform_at = kBc4UniformBlocks + ((full >> k) & 1u) * PCSO_BC4_BLOCK_SIZE;
+  const uintptr_t take_stored = uintptr_t{0} - static_cast<uintptr_t>((stored >> k) & 1u);
+  const uintptr_t address = (reinterpret_cast<uintptr_t>(stored_at) & take_stored) |
+                            (reinterpret_cast<uintptr_t>(uniform_at) & ~take_stored);
+  return load_u64(reinterpret_cast<const unsigned char*>(address));
+}
+
 // Block `block`'s 8 bytes as a little-endian word (a uniform block's stand-in when elided).
 // `map` is the level's pcso_bc4_group array, `blocks` the stored blocks after it. Without a
-// branch on the kind of block: along a silhouette it is unpredictable. Always inlined: a
-// lookup makes up to four fetches, and a call each costs more than the fetch (inlining is
-// otherwise the compiler's choice per translation unit, and the linker keeps one of them).
+// branch on the kind of block. Always inlined: a lookup makes up to four fetches, and a call
+// each costs more than the fetch (inlining is otherwise the compiler's choice per translation
+// unit, and the linker keeps one of them).
+template <bool kHardware = false>
 PCSO_INTERNAL_ALWAYS_INLINE uint64_t bc4_block(const unsigned char* map,
                                                const unsigned char* blocks, uint64_t block) {
   const unsigned char* group = map + (block / PCSO_BC4_GROUP_BLOCKS) * sizeof(pcso_bc4_group);
@@ -51,16 +77,38 @@ PCSO_INTERNAL_ALWAYS_INLINE uint64_t bc4_block(const unsigned char* map,
   std::memcpy(&before, group + offsetof(pcso_bc4_group, stored_before), 4);
   const uint32_t k = static_cast<uint32_t>(block % PCSO_BC4_GROUP_BLOCKS);
   const uint64_t below = stored & ((uint64_t{1} << k) - 1);
-  // An elided block's index may be one past the last stored block: only the selected
-  // address is ever read.
-  const unsigned char* stored_at =
-      blocks + (uint64_t{before} + popcount64(below)) * PCSO_BC4_BLOCK_SIZE;
-  const unsigned char* uniform_at = kBc4UniformBlocks + ((full >> k) & 1u) * PCSO_BC4_BLOCK_SIZE;
-  // A select by mask: written as a conditional, compilers emit a branch.
-  const uintptr_t take_stored = uintptr_t{0} - static_cast<uintptr_t>((stored >> k) & 1u);
-  const uintptr_t address = (reinterpret_cast<uintptr_t>(stored_at) & take_stored) |
-                            (reinterpret_cast<uintptr_t>(uniform_at) & ~take_stored);
-  return load_u64(reinterpret_cast<const unsigned char*>(address));
+  return bc4_select_block(
+      stored, full, k,
+      blocks + (uint64_t{before} + popcount64_as<kHardware>(below)) * PCSO_BC4_BLOCK_SIZE);
+}
+
+// A tap as the lanes decode it: its block's endpoint bytes and its code,
+// e0 | e1 << 8 | code << 16 (bc4_value's inputs).
+inline uint32_t bc4_tap_word(uint64_t block, uint32_t texel) {
+  return (static_cast<uint32_t>(block) & 0xffffu) |
+         (static_cast<uint32_t>(block >> (16 + 3 * texel)) & 7u) << 16;
+}
+
+// The four taps c00, c10, c01, c11 of an interior bilinear lookup whose first tap is texel
+// (ix, iy) (so that (ix + 1, iy + 1) is inside the grid too) of a level of `blocks_x` blocks a
+// row, as bc4_tap_word gives them. Taps that share a block (all four in 9 of 16 positions)
+// share its fetch: a branch per direction in which the taps leave the block is cheaper than
+// fetching the blocks that they might reach (measured: more instructions, and no faster).
+template <bool kHardware>
+PCSO_INTERNAL_ALWAYS_INLINE void bc4_tap_words(const unsigned char* map,
+                                               const unsigned char* blocks, uint64_t blocks_x,
+                                               uint32_t ix, uint32_t iy, uint32_t out[4]) {
+  const uint32_t tx = ix % 4, ty = iy % 4, tx1 = (tx + 1) % 4, ty1 = (ty + 1) % 4;
+  const uint64_t b = uint64_t{iy / 4} * blocks_x + ix / 4;
+  const uint64_t w00 = bc4_block<kHardware>(map, blocks, b);
+  const uint64_t w10 = tx == 3 ? bc4_block<kHardware>(map, blocks, b + 1) : w00;
+  const uint64_t w01 = ty == 3 ? bc4_block<kHardware>(map, blocks, b + blocks_x) : w00;
+  const uint64_t w11 =
+      tx == 3 ? (ty == 3 ? bc4_block<kHardware>(map, blocks, b + blocks_x + 1) : w10) : w01;
+  out[0] = bc4_tap_word(w00, ty * 4 + tx);
+  out[1] = bc4_tap_word(w10, ty * 4 + tx1);
+  out[2] = bc4_tap_word(w01, ty1 * 4 + tx);
+  out[3] = bc4_tap_word(w11, ty1 * 4 + tx1);
 }
 
 // The palette value q (0..255) of texel `texel` (0..15, row-major in the block) of a block:

@@ -20,14 +20,14 @@
 #if defined(__SSE2__) && defined(__GNUC__)
 #define PCSO_INTERNAL_HAVE_LANES 1
 #include <immintrin.h>
-// A region of code compiled for AVX2 whatever the build's flags: only code that runs after
-// the cpuid check may live in it.
+// A region of code compiled for AVX2 (and POPCNT, which every AVX2 CPU has) whatever the
+// build's flags: only code that runs after the cpuid check may live in it.
 #if defined(__clang__)
 #define PCSO_INTERNAL_AVX2_BEGIN \
-  _Pragma("clang attribute push(__attribute__((target(\"avx2\"))), apply_to = function)")
+  _Pragma("clang attribute push(__attribute__((target(\"avx2,popcnt,bmi,bmi2\"))), apply_to = function)")
 #define PCSO_INTERNAL_AVX2_END _Pragma("clang attribute pop")
 #else
-#define PCSO_INTERNAL_AVX2_BEGIN _Pragma("GCC push_options") _Pragma("GCC target(\"avx2\")")
+#define PCSO_INTERNAL_AVX2_BEGIN _Pragma("GCC push_options") _Pragma("GCC target(\"avx2,popcnt,bmi,bmi2\")")
 #define PCSO_INTERNAL_AVX2_END _Pragma("GCC pop_options")
 #endif
 #endif
@@ -42,6 +42,7 @@ uint32_t resolve_simd(uint32_t requested);
 #if defined(PCSO_INTERNAL_HAVE_LANES)
 struct Sse2Lanes {
   static constexpr uint32_t kWidth = 4;
+  static constexpr bool kPopcount = false;  // code of this path may use POPCNT
   using F = __m128;
   static F set1(float x) { return _mm_set1_ps(x); }
   static F zero() { return _mm_setzero_ps(); }
@@ -118,6 +119,7 @@ struct Sse2Lanes {
 PCSO_INTERNAL_AVX2_BEGIN
 struct Avx2Lanes {
   static constexpr uint32_t kWidth = 8;
+  static constexpr bool kPopcount = true;
   using F = __m256;
   static F set1(float x) { return _mm256_set1_ps(x); }
   static F zero() { return _mm256_setzero_ps(); }

@@ -181,14 +181,63 @@ inline void candidate_lookups(const imp_asset& a, const float* center, uint32_t 
   }
 }
 
+// bc4_value (bc4.h) of taps given as bc4_tap_word gives them (e0 | e1 << 8 | code << 16),
+// lane by lane, with its arithmetic: the weight j of e1 out of the mode's steps, then
+// ((steps - j) e0 + j e1) x reciprocal >> 16, and the first mode's codes 6 and 7 for 0 and 255.
+PCSO_INTERNAL_ALWAYS_INLINE L::I bc4_values(L::I word) {
+  using I = L::I;
+  const F byte = L::as_f(L::set1_i(0xff));
+  const I e0 = L::as_i(L::and_(L::as_f(word), byte));
+  const I e1 = L::as_i(L::and_(L::as_f(L::shr_i<8>(word)), byte));
+  const I code = L::shr_i<16>(word);
+  const F seven = L::lt_i(e1, e0);  // e0 > e1: six interpolants
+  const I steps = L::add_i(L::set1_i(5), L::as_i(L::and_(seven, L::as_f(L::set1_i(2)))));
+  // Weight of e1: code 0 -> 0, 1 -> steps, c >= 2 -> c - 1, clamped to steps (a true
+  // comparison is -1).
+  const I weight = L::add_i(
+      L::sub_i(L::sub_i(code, L::set1_i(1)), L::as_i(L::eq_i(code, L::set1_i(0)))),
+      L::as_i(L::and_(L::eq_i(code, L::set1_i(1)), L::as_f(steps))));
+  const I j = L::add_i(weight, L::as_i(L::lt_i(steps, weight)));
+  const I numerator = L::add_i(L::mullo_i(L::sub_i(steps, j), e0), L::mullo_i(j, e1));
+  const I reciprocal =
+      L::as_i(L::select(seven, L::as_f(L::set1_i(9363)), L::as_f(L::set1_i(13108))));
+  const I interpolated = L::shr_i<16>(L::mullo_i(numerator, reciprocal));
+  const F extreme = L::select(seven, L::zero(), L::lt_i(L::set1_i(5), code));  // code >= 6
+  const I extreme_value = L::as_i(L::and_(L::eq_i(code, L::set1_i(7)), byte));
+  return L::as_i(L::select(extreme, L::as_f(extreme_value), L::as_f(interpolated)));
+}
+
+inline void bc4_tap_values(const int32_t* words, int32_t* values, uint32_t n) {
+  for (uint32_t i = 0; i < n; i += L::kWidth) L::store_i(values + i, bc4_values(L::load_i(words + i)));
+}
+
+// stage_bc4_taps (query_lanes.h): lookup 0 of every pair that has one, then lookup 1.
+inline void stage_bc4_taps(const imp_asset& a, CandidateBlock& b, uint32_t n) {
+  const Level* levels = a.levels.data();
+  for (int k = 0; k < 2; ++k) {
+    for (uint32_t p = 0; p < n; ++p) {
+      const int32_t kind = b.kind[p];
+      if (!(kind == kPairTwo || (k == 0 && kind == kPairOne)) || b.interior[k][p] == 0) continue;
+      const Level& level = levels[b.lo[p] + k];
+      bc4_tap_words<L::kPopcount>(level.texels, level.blocks, level.stride,
+                                  static_cast<uint32_t>(b.ix[k][p]),
+                                  static_cast<uint32_t>(b.iy[k][p]),
+                                  reinterpret_cast<uint32_t*>(b.bc4_taps[k][p]));
+    }
+  }
+}
+
 // pair_coverages (query_lanes.h): lookup k of the pairs [p, p + kWidth) from their taps
-// (kByteTaps: one byte each in b.taps, else floats in b.quad), as blend_quad (sampling.h)
-// blends them, or their value where they are not interior.
-template <bool kBytes>
+// (as kForm holds them), as blend_quad (sampling.h) blends them, or their value where they
+// are not interior.
+template <TapForm kForm>
 PCSO_INTERNAL_ALWAYS_INLINE F pair_lookups(const CandidateBlock& b, int k, uint32_t p, L::I rows,
                                            F scale) {
   F c[4];  // c00, c10, c01, c11
-  if constexpr (kBytes) {
+  if constexpr (kForm == kTapBc4) {
+    L::gather4(reinterpret_cast<const float*>(b.bc4_taps[k][p]), rows, c);
+    for (F& tap : c) tap = L::to_f(bc4_values(L::as_i(tap)));
+  } else if constexpr (kForm == kTapBytes) {
     const L::I taps = L::load_i(b.taps[k] + p);
     const F byte = L::as_f(L::set1_i(0xff));
     c[0] = L::to_f(L::as_i(L::and_(L::as_f(taps), byte)));
@@ -206,7 +255,7 @@ PCSO_INTERNAL_ALWAYS_INLINE F pair_lookups(const CandidateBlock& b, int k, uint3
   return L::select(interior, value, L::load(b.value[k] + p));
 }
 
-template <bool kBytes>
+template <TapForm kForm>
 inline void pair_coverages(CandidateBlock& b, uint32_t n, float raw_scale) {
   alignas(32) int32_t quads[L::kWidth];  // lane i reads the quad of pair p + i
   for (uint32_t i = 0; i < L::kWidth; ++i) quads[i] = static_cast<int32_t>(4 * i);
@@ -214,10 +263,10 @@ inline void pair_coverages(CandidateBlock& b, uint32_t n, float raw_scale) {
   const F scale = L::set1(raw_scale);
   const L::I two_i = L::set1_i(kPairTwo);
   for (uint32_t p = 0; p < n; p += L::kWidth) {
-    F c = pair_lookups<kBytes>(b, 0, p, rows, scale);
+    F c = pair_lookups<kForm>(b, 0, p, rows, scale);
     // Lookup 1 was made only for the lane groups where some pair blends two levels.
     if (const F two = L::eq_i(L::load_i(b.kind + p), two_i); L::bits(two) != 0) {
-      const F hi = pair_lookups<kBytes>(b, 1, p, rows, scale);
+      const F hi = pair_lookups<kForm>(b, 1, p, rows, scale);
       c = L::select(two, L::add(c, L::mul(L::load(b.blend + p), L::sub(hi, c))), c);
     }
     L::store(b.weighted + p, L::mul(L::load(b.weight + p), c));

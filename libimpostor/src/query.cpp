@@ -803,7 +803,8 @@ class ShaftClassifier {
 #if defined(__SSE2__)
 // lookup() (sampling.h) of level `level` from the texel coordinates that the lanes found for
 // lookup k of pair p of the block, up to its blend: the four raw taps of an interior lookup
-// (the same loads), or the whole lookup of a border one, for pair_coverages to finish.
+// (the same loads; BC4's are the lanes' stage_bc4_taps), or the whole lookup of a border one,
+// for pair_coverages to finish.
 template <uint32_t Encoding>
 PCSO_INTERNAL_ALWAYS_INLINE void stage_lookup(const Level& level, CandidateBlock& b, int k,
                                               uint32_t p) {
@@ -811,10 +812,7 @@ PCSO_INTERNAL_ALWAYS_INLINE void stage_lookup(const Level& level, CandidateBlock
     b.value[k][p] = sample_border<Encoding>(level, b.fx[k][p], b.fy[k][p]);
     return;
   }
-  if constexpr (Encoding == PCSO_ENCODING_BC4) {
-    b.taps[k][p] = static_cast<int32_t>(bc4_quad_bytes(level, static_cast<uint32_t>(b.ix[k][p]),
-                                                       static_cast<uint32_t>(b.iy[k][p])));
-  } else {
+  if constexpr (Encoding != PCSO_ENCODING_BC4) {
     constexpr uint64_t kBytes = bytes_per_texel<Encoding>();
     const unsigned char* t = level.texels + uint64_t{static_cast<uint32_t>(b.texel[k][p])} * kBytes;
     if constexpr (Encoding == PCSO_ENCODING_UNORM8) {
@@ -889,6 +887,7 @@ void batch_lanes(const imp_asset& a, const QueryParams& q, const imp_shaft* shaf
       }
       candidate_lookups(q.simd, a, root.center, level_count - 1, q.level_by_envelope,
                         shafts + begin, b, pairs);
+      if constexpr (Encoding == PCSO_ENCODING_BC4) stage_bc4_taps(q.simd, a, b, pairs);
       for (uint32_t p = 0; p < pairs; ++p) {
         const int32_t kind = b.kind[p];
         if (kind == kPairOne || kind == kPairTwo) {  // nearly every pair
@@ -905,7 +904,10 @@ void batch_lanes(const imp_asset& a, const QueryParams& q, const imp_shaft* shaf
           b.interior[0][p] = 0;
         }
       }
-      pair_coverages(q.simd, b, pairs, raw_scale<Encoding>(), kByteTaps<Encoding>);
+      pair_coverages(q.simd, b, pairs, raw_scale<Encoding>(),
+                     Encoding == PCSO_ENCODING_BC4 ? kTapBc4
+                     : kByteTaps<Encoding>         ? kTapBytes
+                                                   : kTapFloats);
       // Each shaft's sum in plane order (its pairs are consecutive, in plane order).
       for (uint32_t p = 0; p < pairs; ++p) b.weighted_sum[b.shaft[p]] += b.weighted[p];
     }

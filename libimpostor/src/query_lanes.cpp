@@ -10,6 +10,7 @@
 #include <cstdlib>
 #include <cstring>
 
+#include "bc4.h"
 #include "lanes.h"
 #include "query.h"
 
@@ -39,7 +40,8 @@ namespace {
 uint32_t cpu_simd() {
 #if defined(PCSO_INTERNAL_HAVE_LANES)
   __builtin_cpu_init();
-  return __builtin_cpu_supports("avx2") ? IMP_SIMD_AVX2 : IMP_SIMD_SSE2;
+  return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("popcnt") ? IMP_SIMD_AVX2
+                                                                            : IMP_SIMD_SSE2;
 #else
   return IMP_SIMD_SCALAR;
 #endif
@@ -108,16 +110,40 @@ void candidate_lookups(uint32_t simd, const imp_asset& a, const float* center, u
 #endif
 }
 
-void pair_coverages(uint32_t simd, CandidateBlock& b, uint32_t n, float raw_scale, bool byte_taps) {
+void stage_bc4_taps(uint32_t simd, const imp_asset& a, CandidateBlock& b, uint32_t n) {
+#if defined(PCSO_INTERNAL_HAVE_LANES)
+  if (simd == IMP_SIMD_AVX2) return avx2::stage_bc4_taps(a, b, n);
+  return sse2::stage_bc4_taps(a, b, n);
+#else
+  (void)simd, (void)a, (void)b, (void)n;
+#endif
+}
+
+void pair_coverages(uint32_t simd, CandidateBlock& b, uint32_t n, float raw_scale, TapForm form) {
 #if defined(PCSO_INTERNAL_HAVE_LANES)
   if (simd == IMP_SIMD_AVX2) {
-    return byte_taps ? avx2::pair_coverages<true>(b, n, raw_scale)
-                     : avx2::pair_coverages<false>(b, n, raw_scale);
+    switch (form) {
+      case kTapBytes: return avx2::pair_coverages<kTapBytes>(b, n, raw_scale);
+      case kTapFloats: return avx2::pair_coverages<kTapFloats>(b, n, raw_scale);
+      default: return avx2::pair_coverages<kTapBc4>(b, n, raw_scale);
+    }
   }
-  return byte_taps ? sse2::pair_coverages<true>(b, n, raw_scale)
-                   : sse2::pair_coverages<false>(b, n, raw_scale);
+  switch (form) {
+    case kTapBytes: return sse2::pair_coverages<kTapBytes>(b, n, raw_scale);
+    case kTapFloats: return sse2::pair_coverages<kTapFloats>(b, n, raw_scale);
+    default: return sse2::pair_coverages<kTapBc4>(b, n, raw_scale);
+  }
 #else
-  (void)simd, (void)b, (void)n, (void)raw_scale, (void)byte_taps;
+  (void)simd, (void)b, (void)n, (void)raw_scale, (void)form;
+#endif
+}
+
+void bc4_tap_values(uint32_t simd, const int32_t* words, int32_t* values, uint32_t n) {
+#if defined(PCSO_INTERNAL_HAVE_LANES)
+  if (simd == IMP_SIMD_AVX2) return avx2::bc4_tap_values(words, values, n);
+  return sse2::bc4_tap_values(words, values, n);
+#else
+  (void)simd, (void)words, (void)values, (void)n;
 #endif
 }
 

@@ -50,14 +50,14 @@ struct CandidateBlock {
   // the row stride is the width).
   alignas(32) int32_t texel[2][kPairs + kPad];
   // Per pair, filled by the caller after candidate_lookups, for pair_coverages: the weight of
-  // the pair's plane in its shaft's mean, and per lookup either the four raw taps of an
-  // interior lookup (c00, c10, c01, c11, as load_quad in sampling.h gives them; a word of
-  // bytes in `taps` for the encodings of kByteTaps, floats in `quad` for the others) or,
-  // where interior is 0, the lookup's value (a border lookup's; for lookup 0 of a kPairMiss
-  // or kPairWide pair, the pair's coverage, with interior set to 0).
+  // the pair's plane in its shaft's mean, and per lookup either the four taps of an interior
+  // lookup (c00, c10, c01, c11, as a TapForm) or, where interior is 0, the lookup's value (a
+  // border lookup's; for lookup 0 of a kPairMiss or kPairWide pair, the pair's coverage,
+  // with interior set to 0).
   alignas(32) float weight[kPairs + kPad];
   alignas(32) int32_t taps[2][kPairs + kPad];
   alignas(32) float quad[2][kPairs + kPad][4];
+  alignas(32) int32_t bc4_taps[2][kPairs + kPad][4];
   alignas(32) float value[2][kPairs + kPad];
   // Per pair, filled by pair_coverages: weight times the pair's coverage.
   alignas(32) float weighted[kPairs + kPad];
@@ -67,6 +67,11 @@ struct CandidateBlock {
   alignas(32) float weight_sum[kShafts + kPad], weighted_sum[kShafts + kPad];
   alignas(32) float occ[kShafts + kPad], visibility[kShafts + kPad];
 };
+
+// How a block holds the taps of its interior lookups (load_quad, sampling.h): raw values
+// packed one byte each in `taps` (the encodings of kByteTaps but BC4), raw values as floats in
+// `quad` (the others), or BC4 taps in `bc4_taps`, each as bc4_tap_word (bc4.h) gives it.
+enum TapForm : int32_t { kTapBytes, kTapFloats, kTapBc4 };
 
 enum PairKind : int32_t {
   kPairMiss = 0,  // coverage 0: the centre line is parallel to the plane or meets it off [t0, t1]
@@ -90,14 +95,24 @@ bool candidate_lanes_fit(const imp_asset& a);
 void candidate_lookups(uint32_t simd, const imp_asset& a, const float* center, uint32_t top,
                        bool by_envelope, const imp_shaft* shafts, CandidateBlock& b, uint32_t n);
 
-// For pairs [0, n) of `b`, their taps and values filled in: each pair's coverage from its
-// lookups (the bilinear blend of sampling.h's blend_quad, times `raw_scale`, or the value of
-// a lookup that is not interior; for kPairTwo, (1 - blend) lo + blend (lo + 1) as
+// For pairs [0, n) of `b` after candidate_lookups, whose levels are BC4: the taps of their
+// interior lookups (kinds kPairOne and kPairTwo, interior 1) into b.bc4_taps (bc4_tap_words,
+// bc4.h), one lookup at a time. The caller fills the other lookups' values.
+void stage_bc4_taps(uint32_t simd, const imp_asset& a, CandidateBlock& b, uint32_t n);
+
+// For pairs [0, n) of `b`, their taps (as `form`) and values filled in: each pair's coverage
+// from its lookups (the bilinear blend of sampling.h's blend_quad, times `raw_scale`, or the
+// value of a lookup that is not interior; for kPairTwo, (1 - blend) lo + blend (lo + 1) as
 // plane_coverage blends), times its weight, into b.weighted, lane_width(simd) pairs at a
-// time with the one-shaft code's arithmetic in the same order (the same bits). byte_taps:
-// the taps are in b.taps, else in b.quad. Precondition: simd is IMP_SIMD_SSE2 or
+// time with the one-shaft code's arithmetic in the same order (the same bits). BC4 taps are
+// decoded in lanes to the values bc4_value gives. Precondition: simd is IMP_SIMD_SSE2 or
 // IMP_SIMD_AVX2.
-void pair_coverages(uint32_t simd, CandidateBlock& b, uint32_t n, float raw_scale, bool byte_taps);
+void pair_coverages(uint32_t simd, CandidateBlock& b, uint32_t n, float raw_scale, TapForm form);
+
+// bc4_value (bc4.h) of words[i], each as bc4_tap_word gives it, into values[i], i < n, by
+// the lanes' decoder of path `simd` (for the tests). Precondition: simd is IMP_SIMD_SSE2 or
+// IMP_SIMD_AVX2, n a multiple of lane_width(simd).
+void bc4_tap_values(uint32_t simd, const int32_t* words, int32_t* values, uint32_t n);
 
 // For shafts [0, n) of `b`: visibility = clamp01(1 - occlusion) (query.h), the occlusion
 // clamp01(weighted_sum / weight_sum) where weight_sum > 0, else occ; lane_width(simd) shafts
