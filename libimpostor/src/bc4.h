@@ -82,33 +82,26 @@ PCSO_INTERNAL_ALWAYS_INLINE uint64_t bc4_block(const unsigned char* map,
       blocks + (uint64_t{before} + popcount64_as<kHardware>(below)) * PCSO_BC4_BLOCK_SIZE);
 }
 
-// A tap as the lanes decode it: its block's endpoint bytes and its code,
-// e0 | e1 << 8 | code << 16 (bc4_value's inputs).
-inline uint32_t bc4_tap_word(uint64_t block, uint32_t texel) {
-  return (static_cast<uint32_t>(block) & 0xffffu) |
-         (static_cast<uint32_t>(block >> (16 + 3 * texel)) & 7u) << 16;
-}
-
-// The four taps c00, c10, c01, c11 of an interior bilinear lookup whose first tap is texel
-// (ix, iy) (so that (ix + 1, iy + 1) is inside the grid too) of a level of `blocks_x` blocks a
-// row, as bc4_tap_word gives them. Taps that share a block (all four in 9 of 16 positions)
-// share its fetch: a branch per direction in which the taps leave the block is cheaper than
-// fetching the blocks that they might reach (measured: more instructions, and no faster).
+// The blocks of the four taps c00, c10, c01, c11 of an interior bilinear lookup whose first
+// tap is texel (ix, iy) (so that (ix + 1, iy + 1) is inside the grid too) of a level of
+// `blocks_x` blocks a row, as bc4_block gives them, into out[0], out[stride], out[2 stride]
+// and out[3 stride]. Taps that share a block (all four in 9 of 16 positions) share its fetch:
+// a branch per direction in which the taps leave the block costs fewer instructions than
+// fetching every block that they might reach, and measured no slower.
 template <bool kHardware>
-PCSO_INTERNAL_ALWAYS_INLINE void bc4_tap_words(const unsigned char* map,
-                                               const unsigned char* blocks, uint64_t blocks_x,
-                                               uint32_t ix, uint32_t iy, uint32_t out[4]) {
-  const uint32_t tx = ix % 4, ty = iy % 4, tx1 = (tx + 1) % 4, ty1 = (ty + 1) % 4;
+PCSO_INTERNAL_ALWAYS_INLINE void bc4_tap_blocks(const unsigned char* map,
+                                                const unsigned char* blocks, uint64_t blocks_x,
+                                                uint32_t ix, uint32_t iy, uint64_t* out,
+                                                size_t stride) {
+  const bool right = ix % 4 == 3, down = iy % 4 == 3;
   const uint64_t b = uint64_t{iy / 4} * blocks_x + ix / 4;
   const uint64_t w00 = bc4_block<kHardware>(map, blocks, b);
-  const uint64_t w10 = tx == 3 ? bc4_block<kHardware>(map, blocks, b + 1) : w00;
-  const uint64_t w01 = ty == 3 ? bc4_block<kHardware>(map, blocks, b + blocks_x) : w00;
-  const uint64_t w11 =
-      tx == 3 ? (ty == 3 ? bc4_block<kHardware>(map, blocks, b + blocks_x + 1) : w10) : w01;
-  out[0] = bc4_tap_word(w00, ty * 4 + tx);
-  out[1] = bc4_tap_word(w10, ty * 4 + tx1);
-  out[2] = bc4_tap_word(w01, ty1 * 4 + tx);
-  out[3] = bc4_tap_word(w11, ty1 * 4 + tx1);
+  const uint64_t w10 = right ? bc4_block<kHardware>(map, blocks, b + 1) : w00;
+  const uint64_t w01 = down ? bc4_block<kHardware>(map, blocks, b + blocks_x) : w00;
+  out[0] = w00;
+  out[stride] = w10;
+  out[2 * stride] = w01;
+  out[3 * stride] = right ? (down ? bc4_block<kHardware>(map, blocks, b + blocks_x + 1) : w10) : w01;
 }
 
 // The palette value q (0..255) of texel `texel` (0..15, row-major in the block) of a block:

@@ -103,6 +103,19 @@ struct Sse2Lanes {
     store_i(k, index);
     return _mm_setr_ps(base[k[0]], base[k[1]], base[k[2]], base[k[3]]);
   }
+  // The low 32 bits of w[i] in lane i; of w[i] >> shift[i] (shift[i] < 64) in the second
+  // form (SSE2 has no per-lane shift: one shift per lane).
+  static I low_words(const uint64_t* w) {
+    return _mm_castps_si128(_mm_shuffle_ps(_mm_castsi128_ps(_mm_loadu_si128(reinterpret_cast<const I*>(w))),
+                                           _mm_castsi128_ps(_mm_loadu_si128(reinterpret_cast<const I*>(w + 2))),
+                                           _MM_SHUFFLE(2, 0, 2, 0)));
+  }
+  static I low_words(const uint64_t* w, I shift) {
+    alignas(16) int32_t k[4];
+    store_i(k, shift);
+    auto word = [&](int i) { return static_cast<int32_t>(static_cast<uint32_t>(w[i] >> (k[i] & 63))); };
+    return _mm_setr_epi32(word(0), word(1), word(2), word(3));
+  }
   // base[index[i] + j] in lane i of out[j], j < 4: four neighbouring fields of each lane's
   // record, one load per lane and a transpose.
   static void gather4(const float* base, I index, F (&out)[4]) {
@@ -171,6 +184,22 @@ struct Avx2Lanes {
     store_i(k, index);
     return _mm256_setr_ps(base[k[0]], base[k[1]], base[k[2]], base[k[3]], base[k[4]], base[k[5]],
                           base[k[6]], base[k[7]]);
+  }
+  // The low 32 bits of the eight words a (w[0..4)) and b (w[4..8)) in order.
+  static I low_halves(I a, I b) {
+    const I pairs = _mm256_castps_si256(
+        _mm256_shuffle_ps(_mm256_castsi256_ps(a), _mm256_castsi256_ps(b), _MM_SHUFFLE(2, 0, 2, 0)));
+    return _mm256_permute4x64_epi64(pairs, _MM_SHUFFLE(3, 1, 2, 0));  // w0 w1 w4 w5 w2 w3 w6 w7
+  }
+  static I low_words(const uint64_t* w) {
+    return low_halves(_mm256_loadu_si256(reinterpret_cast<const I*>(w)),
+                      _mm256_loadu_si256(reinterpret_cast<const I*>(w + 4)));
+  }
+  static I low_words(const uint64_t* w, I shift) {
+    const I lo = _mm256_cvtepu32_epi64(_mm256_castsi256_si128(shift));
+    const I hi = _mm256_cvtepu32_epi64(_mm256_extracti128_si256(shift, 1));
+    return low_halves(_mm256_srlv_epi64(_mm256_loadu_si256(reinterpret_cast<const I*>(w)), lo),
+                      _mm256_srlv_epi64(_mm256_loadu_si256(reinterpret_cast<const I*>(w + 4)), hi));
   }
   static void gather4(const float* base, I index, F (&out)[4]) {
     alignas(32) int32_t k[8];

@@ -181,48 +181,20 @@ inline void candidate_lookups(const imp_asset& a, const float* center, uint32_t 
   }
 }
 
-// bc4_value (bc4.h) of taps given as bc4_tap_word gives them (e0 | e1 << 8 | code << 16),
-// lane by lane, with its arithmetic: the weight j of e1 out of the mode's steps, then
-// ((steps - j) e0 + j e1) x reciprocal >> 16, and the first mode's codes 6 and 7 for 0 and 255.
-PCSO_INTERNAL_ALWAYS_INLINE L::I bc4_values(L::I word) {
-  using I = L::I;
-  const F byte = L::as_f(L::set1_i(0xff));
-  const I e0 = L::as_i(L::and_(L::as_f(word), byte));
-  const I e1 = L::as_i(L::and_(L::as_f(L::shr_i<8>(word)), byte));
-  const I code = L::shr_i<16>(word);
-  const F seven = L::lt_i(e1, e0);  // e0 > e1: six interpolants
-  const I steps = L::add_i(L::set1_i(5), L::as_i(L::and_(seven, L::as_f(L::set1_i(2)))));
-  // Weight of e1: code 0 -> 0, 1 -> steps, c >= 2 -> c - 1, clamped to steps (a true
-  // comparison is -1).
-  const I weight = L::add_i(
-      L::sub_i(L::sub_i(code, L::set1_i(1)), L::as_i(L::eq_i(code, L::set1_i(0)))),
-      L::as_i(L::and_(L::eq_i(code, L::set1_i(1)), L::as_f(steps))));
-  const I j = L::add_i(weight, L::as_i(L::lt_i(steps, weight)));
-  const I numerator = L::add_i(L::mullo_i(L::sub_i(steps, j), e0), L::mullo_i(j, e1));
-  const I reciprocal =
-      L::as_i(L::select(seven, L::as_f(L::set1_i(9363)), L::as_f(L::set1_i(13108))));
-  const I interpolated = L::shr_i<16>(L::mullo_i(numerator, reciprocal));
-  const F extreme = L::select(seven, L::zero(), L::lt_i(L::set1_i(5), code));  // code >= 6
-  const I extreme_value = L::as_i(L::and_(L::eq_i(code, L::set1_i(7)), byte));
-  return L::as_i(L::select(extreme, L::as_f(extreme_value), L::as_f(interpolated)));
-}
-
-inline void bc4_tap_values(const int32_t* words, int32_t* values, uint32_t n) {
-  for (uint32_t i = 0; i < n; i += L::kWidth) L::store_i(values + i, bc4_values(L::load_i(words + i)));
-}
-
-// stage_bc4_taps (query_lanes.h): lookup 0 of every pair that has one, then lookup 1.
+// stage_bc4_taps (query_lanes.h).
 inline void stage_bc4_taps(const imp_asset& a, CandidateBlock& b, uint32_t n) {
   const Level* levels = a.levels.data();
-  for (int k = 0; k < 2; ++k) {
-    for (uint32_t p = 0; p < n; ++p) {
-      const int32_t kind = b.kind[p];
-      if (!(kind == kPairTwo || (k == 0 && kind == kPairOne)) || b.interior[k][p] == 0) continue;
-      const Level& level = levels[b.lo[p] + k];
-      bc4_tap_words<L::kPopcount>(level.texels, level.blocks, level.stride,
-                                  static_cast<uint32_t>(b.ix[k][p]),
-                                  static_cast<uint32_t>(b.iy[k][p]),
-                                  reinterpret_cast<uint32_t*>(b.bc4_taps[k][p]));
+  for (uint32_t p = 0; p < n; ++p) {
+    const int32_t kind = b.kind[p];
+    if (kind != kPairOne && kind != kPairTwo) continue;
+    const Level* level = &levels[b.lo[p]];
+    const int lookups = kind == kPairTwo ? 2 : 1;
+    for (int k = 0; k < lookups; ++k) {
+      if (b.interior[k][p] == 0) continue;
+      bc4_tap_blocks<L::kPopcount>(level[k].texels, level[k].blocks, level[k].stride,
+                                   static_cast<uint32_t>(b.ix[k][p]),
+                                   static_cast<uint32_t>(b.iy[k][p]), &b.bc4_blocks[k][0][p],
+                                   CandidateBlock::kPairs + CandidateBlock::kPad);
     }
   }
 }
@@ -235,8 +207,7 @@ PCSO_INTERNAL_ALWAYS_INLINE F pair_lookups(const CandidateBlock& b, int k, uint3
                                            F scale) {
   F c[4];  // c00, c10, c01, c11
   if constexpr (kForm == kTapBc4) {
-    L::gather4(reinterpret_cast<const float*>(b.bc4_taps[k][p]), rows, c);
-    for (F& tap : c) tap = L::to_f(bc4_values(L::as_i(tap)));
+    bc4_taps(b.bc4_blocks[k], p, L::load_i(b.ix[k] + p), L::load_i(b.iy[k] + p), c);
   } else if constexpr (kForm == kTapBytes) {
     const L::I taps = L::load_i(b.taps[k] + p);
     const F byte = L::as_f(L::set1_i(0xff));

@@ -20,7 +20,8 @@ namespace impostor::detail {
 namespace sse2 {
 using L = Sse2Lanes;
 #include "lanes_kernels.h"
-// (after the kernels: it uses their F)
+// (after the kernels: they use their F)
+#include "lanes_bc4.h"
 #include "lanes_candidates.h"
 }  // namespace sse2
 
@@ -28,7 +29,8 @@ PCSO_INTERNAL_AVX2_BEGIN
 namespace avx2 {
 using L = Avx2Lanes;
 #include "lanes_kernels.h"
-// (after the kernels: it uses their F)
+// (after the kernels: they use their F)
+#include "lanes_bc4.h"
 #include "lanes_candidates.h"
 }  // namespace avx2
 PCSO_INTERNAL_AVX2_END
@@ -135,15 +137,6 @@ void pair_coverages(uint32_t simd, CandidateBlock& b, uint32_t n, float raw_scal
   }
 #else
   (void)simd, (void)b, (void)n, (void)raw_scale, (void)form;
-#endif
-}
-
-void bc4_tap_values(uint32_t simd, const int32_t* words, int32_t* values, uint32_t n) {
-#if defined(PCSO_INTERNAL_HAVE_LANES)
-  if (simd == IMP_SIMD_AVX2) return avx2::bc4_tap_values(words, values, n);
-  return sse2::bc4_tap_values(words, values, n);
-#else
-  (void)simd, (void)words, (void)values, (void)n;
 #endif
 }
 

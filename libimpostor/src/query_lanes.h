@@ -57,7 +57,7 @@ struct CandidateBlock {
   alignas(32) float weight[kPairs + kPad];
   alignas(32) int32_t taps[2][kPairs + kPad];
   alignas(32) float quad[2][kPairs + kPad][4];
-  alignas(32) int32_t bc4_taps[2][kPairs + kPad][4];
+  alignas(32) uint64_t bc4_blocks[2][4][kPairs + kPad];  // [lookup][tap][pair]
   alignas(32) float value[2][kPairs + kPad];
   // Per pair, filled by pair_coverages: weight times the pair's coverage.
   alignas(32) float weighted[kPairs + kPad];
@@ -70,7 +70,8 @@ struct CandidateBlock {
 
 // How a block holds the taps of its interior lookups (load_quad, sampling.h): raw values
 // packed one byte each in `taps` (the encodings of kByteTaps but BC4), raw values as floats in
-// `quad` (the others), or BC4 taps in `bc4_taps`, each as bc4_tap_word (bc4.h) gives it.
+// `quad` (the others), or, for BC4, each tap's block in `bc4_blocks` (its texel within the
+// block follows from ix and iy).
 enum TapForm : int32_t { kTapBytes, kTapFloats, kTapBc4 };
 
 enum PairKind : int32_t {
@@ -95,9 +96,9 @@ bool candidate_lanes_fit(const imp_asset& a);
 void candidate_lookups(uint32_t simd, const imp_asset& a, const float* center, uint32_t top,
                        bool by_envelope, const imp_shaft* shafts, CandidateBlock& b, uint32_t n);
 
-// For pairs [0, n) of `b` after candidate_lookups, whose levels are BC4: the taps of their
-// interior lookups (kinds kPairOne and kPairTwo, interior 1) into b.bc4_taps (bc4_tap_words,
-// bc4.h), one lookup at a time. The caller fills the other lookups' values.
+// For pairs [0, n) of `b` after candidate_lookups, whose levels are BC4: the blocks of the
+// taps of their interior lookups (kinds kPairOne and kPairTwo, interior 1) into b.bc4_blocks
+// (bc4_tap_blocks, bc4.h), one lookup at a time. The caller fills the other lookups' values.
 void stage_bc4_taps(uint32_t simd, const imp_asset& a, CandidateBlock& b, uint32_t n);
 
 // For pairs [0, n) of `b`, their taps (as `form`) and values filled in: each pair's coverage
@@ -108,11 +109,6 @@ void stage_bc4_taps(uint32_t simd, const imp_asset& a, CandidateBlock& b, uint32
 // decoded in lanes to the values bc4_value gives. Precondition: simd is IMP_SIMD_SSE2 or
 // IMP_SIMD_AVX2.
 void pair_coverages(uint32_t simd, CandidateBlock& b, uint32_t n, float raw_scale, TapForm form);
-
-// bc4_value (bc4.h) of words[i], each as bc4_tap_word gives it, into values[i], i < n, by
-// the lanes' decoder of path `simd` (for the tests). Precondition: simd is IMP_SIMD_SSE2 or
-// IMP_SIMD_AVX2, n a multiple of lane_width(simd).
-void bc4_tap_values(uint32_t simd, const int32_t* words, int32_t* values, uint32_t n);
 
 // For shafts [0, n) of `b`: visibility = clamp01(1 - occlusion) (query.h), the occlusion
 // clamp01(weighted_sum / weight_sum) where weight_sum > 0, else occ; lane_width(simd) shafts
