@@ -103,6 +103,16 @@ struct Sse2Lanes {
     store_i(k, index);
     return _mm_setr_ps(base[k[0]], base[k[1]], base[k[2]], base[k[3]]);
   }
+  // 16-bit halves: lane i the sum of the products of the signed halves of a and b; each
+  // unsigned half of a b >> 16.
+  static I madd16(I a, I b) { return _mm_madd_epi16(a, b); }
+  static I mulhi16(I a, I b) { return _mm_mulhi_epu16(a, b); }
+  // table[index[i]] in lane i, index[i] < 8 (SSE2 has no permute: a load per lane).
+  static I lookup8(const int32_t* table, I index) {
+    alignas(16) int32_t k[4];
+    store_i(k, index);
+    return _mm_setr_epi32(table[k[0] & 7], table[k[1] & 7], table[k[2] & 7], table[k[3] & 7]);
+  }
   // The low 32 bits of w[i] in lane i; of w[i] >> shift[i] (shift[i] < 64) in the second
   // form (SSE2 has no per-lane shift: one shift per lane).
   static I low_words(const uint64_t* w) {
@@ -184,6 +194,11 @@ struct Avx2Lanes {
     store_i(k, index);
     return _mm256_setr_ps(base[k[0]], base[k[1]], base[k[2]], base[k[3]], base[k[4]], base[k[5]],
                           base[k[6]], base[k[7]]);
+  }
+  static I madd16(I a, I b) { return _mm256_madd_epi16(a, b); }
+  static I mulhi16(I a, I b) { return _mm256_mulhi_epu16(a, b); }
+  static I lookup8(const int32_t* table, I index) {
+    return _mm256_permutevar8x32_epi32(load_i(table), index);
   }
   // The low 32 bits of the eight words a (w[0..4)) and b (w[4..8)) in order.
   static I low_halves(I a, I b) {
