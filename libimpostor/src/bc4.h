@@ -55,10 +55,11 @@ PCSO_INTERNAL_ALWAYS_INLINE uint32_t popcount64_as(uint64_t x) {
 // past the last stored block: only the selected address is ever read.
 PCSO_INTERNAL_ALWAYS_INLINE uint64_t bc4_select_block(uint64_t stored, uint64_t full, uint32_t k,
                                                       const unsigned char* stored_at) {
-  const unsigned char* uniform_at = kBc4UniformBlocks + ((full >> k) & 1u) * PCSO_BC4_BLOCK_SIZE;
+  const uintptr_t uniform_at = reinterpret_cast<uintptr_t>(kBc4UniformBlocks) +
+                               ((full >> k) & 1u) * PCSO_BC4_BLOCK_SIZE;
   const uintptr_t take_stored = uintptr_t{0} - static_cast<uintptr_t>((stored >> k) & 1u);
-  const uintptr_t address = (reinterpret_cast<uintptr_t>(stored_at) & take_stored) |
-                            (reinterpret_cast<uintptr_t>(uniform_at) & ~take_stored);
+  const uintptr_t address =
+      uniform_at + ((reinterpret_cast<uintptr_t>(stored_at) - uniform_at) & take_stored);
   return load_u64(reinterpret_cast<const unsigned char*>(address));
 }
 

@@ -184,18 +184,18 @@ inline void candidate_lookups(const imp_asset& a, const float* center, uint32_t 
 // stage_bc4_taps (query_lanes.h).
 inline void stage_bc4_taps(const imp_asset& a, CandidateBlock& b, uint32_t n) {
   const Level* levels = a.levels.data();
+  const auto stage = [&](const Level& level, int k, uint32_t p) {
+    bc4_tap_blocks<L::kPopcount>(level.texels, level.blocks, level.stride,
+                                 static_cast<uint32_t>(b.ix[k][p]),
+                                 static_cast<uint32_t>(b.iy[k][p]), &b.bc4_blocks[k][0][p],
+                                 CandidateBlock::kPairs + CandidateBlock::kPad);
+  };
   for (uint32_t p = 0; p < n; ++p) {
     const int32_t kind = b.kind[p];
     if (kind != kPairOne && kind != kPairTwo) continue;
     const Level* level = &levels[b.lo[p]];
-    const int lookups = kind == kPairTwo ? 2 : 1;
-    for (int k = 0; k < lookups; ++k) {
-      if (b.interior[k][p] == 0) continue;
-      bc4_tap_blocks<L::kPopcount>(level[k].texels, level[k].blocks, level[k].stride,
-                                   static_cast<uint32_t>(b.ix[k][p]),
-                                   static_cast<uint32_t>(b.iy[k][p]), &b.bc4_blocks[k][0][p],
-                                   CandidateBlock::kPairs + CandidateBlock::kPad);
-    }
+    if (b.interior[0][p] != 0) stage(level[0], 0, p);
+    if (kind == kPairTwo && b.interior[1][p] != 0) stage(level[1], 1, p);
   }
 }
 
