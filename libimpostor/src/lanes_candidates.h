@@ -181,22 +181,31 @@ inline void candidate_lookups(const imp_asset& a, const float* center, uint32_t 
   }
 }
 
-// stage_bc4_taps (query_lanes.h).
-inline void stage_bc4_taps(const imp_asset& a, CandidateBlock& b, uint32_t n) {
+// stage_bc4_lookups (query_lanes.h).
+inline bool stage_bc4_lookups(const imp_asset& a, CandidateBlock& b, uint32_t n) {
   const Level* levels = a.levels.data();
   const auto stage = [&](const Level& level, int k, uint32_t p) {
+    if (b.interior[k][p] == 0) {
+      b.value[k][p] = sample_border<PCSO_ENCODING_BC4>(level, b.fx[k][p], b.fy[k][p]);
+      return;
+    }
     bc4_tap_blocks<L::kPopcount>(level.texels, level.blocks, level.stride,
                                  static_cast<uint32_t>(b.ix[k][p]),
                                  static_cast<uint32_t>(b.iy[k][p]), &b.bc4_blocks[k][0][p],
                                  CandidateBlock::kPairs + CandidateBlock::kPad);
   };
+  bool others = false;
   for (uint32_t p = 0; p < n; ++p) {
     const int32_t kind = b.kind[p];
-    if (kind != kPairOne && kind != kPairTwo) continue;
+    if (kind != kPairOne && kind != kPairTwo) {
+      others = true;
+      continue;
+    }
     const Level* level = &levels[b.lo[p]];
-    if (b.interior[0][p] != 0) stage(level[0], 0, p);
-    if (kind == kPairTwo && b.interior[1][p] != 0) stage(level[1], 1, p);
+    stage(level[0], 0, p);
+    if (kind == kPairTwo) stage(level[1], 1, p);
   }
+  return others;
 }
 
 // pair_coverages (query_lanes.h): lookup k of the pairs [p, p + kWidth) from their taps

@@ -803,8 +803,8 @@ class ShaftClassifier {
 #if defined(__SSE2__)
 // lookup() (sampling.h) of level `level` from the texel coordinates that the lanes found for
 // lookup k of pair p of the block, up to its blend: the four raw taps of an interior lookup
-// (the same loads; BC4's are the lanes' stage_bc4_taps), or the whole lookup of a border one,
-// for pair_coverages to finish.
+// (the same loads), or the whole lookup of a border one, for pair_coverages to finish. (BC4:
+// the lanes' stage_bc4_lookups.)
 template <uint32_t Encoding>
 PCSO_INTERNAL_ALWAYS_INLINE void stage_lookup(const Level& level, CandidateBlock& b, int k,
                                               uint32_t p) {
@@ -812,14 +812,12 @@ PCSO_INTERNAL_ALWAYS_INLINE void stage_lookup(const Level& level, CandidateBlock
     b.value[k][p] = sample_border<Encoding>(level, b.fx[k][p], b.fy[k][p]);
     return;
   }
-  if constexpr (Encoding != PCSO_ENCODING_BC4) {
-    constexpr uint64_t kBytes = bytes_per_texel<Encoding>();
-    const unsigned char* t = level.texels + uint64_t{static_cast<uint32_t>(b.texel[k][p])} * kBytes;
-    if constexpr (Encoding == PCSO_ENCODING_UNORM8) {
-      b.taps[k][p] = static_cast<int32_t>(unorm8_quad_bytes(t, level.stride));
-    } else {
-      _mm_store_ps(b.quad[k][p], load_quad<Encoding>(t, level.stride * kBytes));
-    }
+  constexpr uint64_t kBytes = bytes_per_texel<Encoding>();
+  const unsigned char* t = level.texels + uint64_t{static_cast<uint32_t>(b.texel[k][p])} * kBytes;
+  if constexpr (Encoding == PCSO_ENCODING_UNORM8) {
+    b.taps[k][p] = static_cast<int32_t>(unorm8_quad_bytes(t, level.stride));
+  } else {
+    _mm_store_ps(b.quad[k][p], load_quad<Encoding>(t, level.stride * kBytes));
   }
 }
 
@@ -887,13 +885,18 @@ void batch_lanes(const imp_asset& a, const QueryParams& q, const imp_shaft* shaf
       }
       candidate_lookups(q.simd, a, root.center, level_count - 1, q.level_by_envelope,
                         shafts + begin, b, pairs);
-      if constexpr (Encoding == PCSO_ENCODING_BC4) stage_bc4_taps(q.simd, a, b, pairs);
-      for (uint32_t p = 0; p < pairs; ++p) {
+      // BC4: the lanes' code stages the lookups of kinds kPairOne and kPairTwo (nearly every
+      // pair), and tells whether a pair of another kind is left.
+      bool others = true;
+      if constexpr (Encoding == PCSO_ENCODING_BC4) others = stage_bc4_lookups(q.simd, a, b, pairs);
+      for (uint32_t p = 0; others && p < pairs; ++p) {
         const int32_t kind = b.kind[p];
         if (kind == kPairOne || kind == kPairTwo) {  // nearly every pair
-          const Level* level = &levels[b.lo[p]];
-          stage_lookup<Encoding>(level[0], b, 0, p);
-          if (kind == kPairTwo) stage_lookup<Encoding>(level[1], b, 1, p);
+          if constexpr (Encoding != PCSO_ENCODING_BC4) {
+            const Level* level = &levels[b.lo[p]];
+            stage_lookup<Encoding>(level[0], b, 0, p);
+            if (kind == kPairTwo) stage_lookup<Encoding>(level[1], b, 1, p);
+          }
         } else if (kind == kPairWide) {
           b.value[0][p] = wide_coverage<Encoding>(planes[b.plane[p]], level_count,
                                                   _mm_setr_ps(0.0f, b.u[p], b.v[p], 0.0f),

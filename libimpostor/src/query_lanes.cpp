@@ -13,6 +13,7 @@
 #include "bc4.h"
 #include "lanes.h"
 #include "query.h"
+#include "sampling.h"
 
 namespace impostor::detail {
 
@@ -112,12 +113,13 @@ void candidate_lookups(uint32_t simd, const imp_asset& a, const float* center, u
 #endif
 }
 
-void stage_bc4_taps(uint32_t simd, const imp_asset& a, CandidateBlock& b, uint32_t n) {
+bool stage_bc4_lookups(uint32_t simd, const imp_asset& a, CandidateBlock& b, uint32_t n) {
 #if defined(PCSO_INTERNAL_HAVE_LANES)
-  if (simd == IMP_SIMD_AVX2) return avx2::stage_bc4_taps(a, b, n);
-  return sse2::stage_bc4_taps(a, b, n);
+  if (simd == IMP_SIMD_AVX2) return avx2::stage_bc4_lookups(a, b, n);
+  return sse2::stage_bc4_lookups(a, b, n);
 #else
   (void)simd, (void)a, (void)b, (void)n;
+  return true;
 #endif
 }
 
