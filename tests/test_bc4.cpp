@@ -22,11 +22,31 @@
 #include "generated_meshes.h"
 #include "impostor/impostor.h"
 #include "impostor/impostor.hpp"
+#include "lanes.h"        // libimpostor/src: the batch's lane wrappers
+#include "query_lanes.h"  // libimpostor/src: the batch's block of pairs
 #include "pcso_bytes.h"
 #include "pcso_format.h"
 #include "run_tool.h"
 #include "sampling.h"
 #include "testdata.h"
+
+// The batch's BC4 decoder in lanes (lanes_bc4.h), compiled here once per instruction set as
+// query_lanes.cpp compiles it, with the tests' entry points to each copy.
+#if defined(PCSO_INTERNAL_HAVE_LANES)
+namespace impostor::detail::sse2_test {
+using L = Sse2Lanes;
+using F = L::F;
+#include "lanes_bc4.h"
+}  // namespace impostor::detail::sse2_test
+
+PCSO_INTERNAL_AVX2_BEGIN
+namespace impostor::detail::avx2_test {
+using L = Avx2Lanes;
+using F = L::F;
+#include "lanes_bc4.h"
+}  // namespace impostor::detail::avx2_test
+PCSO_INTERNAL_AVX2_END
+#endif
 
 namespace {
 
@@ -90,6 +110,57 @@ TEST(Bc4Decoder, ThePaletteOfABlockIsItsTexelsOneByOne) {
     }
   }
 }
+
+#if defined(PCSO_INTERNAL_HAVE_LANES)
+// The lane paths of this CPU: SSE2 always, AVX2 where the library would take it.
+bool cpu_has_avx2_path() {
+  return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("popcnt") &&
+         __builtin_cpu_supports("bmi") && __builtin_cpu_supports("bmi2");
+}
+
+// bc4_values of lanes [0, n) of low and code (n a multiple of 8) on each path.
+void lanes_values_sse2(const int32_t* low, const int32_t* code, int32_t* out, size_t n) {
+  namespace t = impostor::detail::sse2_test;
+  for (size_t i = 0; i < n; i += t::L::kWidth)
+    t::L::store_i(out + i, t::bc4_values(t::L::load_i(low + i), t::L::load_i(code + i)));
+}
+PCSO_INTERNAL_AVX2_BEGIN
+void lanes_values_avx2(const int32_t* low, const int32_t* code, int32_t* out, size_t n) {
+  namespace t = impostor::detail::avx2_test;
+  for (size_t i = 0; i < n; i += t::L::kWidth)
+    t::L::store_i(out + i, t::bc4_values(t::L::load_i(low + i), t::L::load_i(code + i)));
+}
+PCSO_INTERNAL_AVX2_END
+
+// The batch's decoder in lanes gives bc4_value's entry for every endpoint pair and code, both
+// modes, whatever the block word's bits above the endpoints are (its codes).
+TEST(Bc4Decoder, TheLanesDecodeEveryEntryOfEveryEndpointPairAsBc4Value) {
+  std::mt19937 rng(9);
+  std::vector<int32_t> low, code, expected;
+  for (uint32_t e0 = 0; e0 < 256; ++e0) {
+    for (uint32_t e1 = 0; e1 < 256; ++e1) {
+      for (uint32_t c = 0; c < 8; ++c) {
+        low.push_back(int32_t(e0 | e1 << 8 | (rng() & 0xffffu) << 16));
+        code.push_back(int32_t(c));
+        expected.push_back(int32_t(rt::bc4_value(e0 | e1 << 8 | uint64_t{c} << 16, 0)));
+      }
+    }
+  }
+  std::vector<int32_t> got(low.size());
+  auto check = [&](const char* path) {
+    for (size_t i = 0; i < got.size(); ++i) {
+      ASSERT_EQ(got[i], expected[i]) << path << ": e0 " << (low[i] & 0xff) << ", e1 "
+                                     << (low[i] >> 8 & 0xff) << ", code " << code[i];
+    }
+  };
+  lanes_values_sse2(low.data(), code.data(), got.data(), got.size());
+  check("sse2");
+  if (!cpu_has_avx2_path()) GTEST_SKIP() << "no AVX2 path on this CPU (SSE2 checked)";
+  std::fill(got.begin(), got.end(), -1);
+  lanes_values_avx2(low.data(), code.data(), got.data(), got.size());
+  check("avx2");
+}
+#endif
 
 // ---- the encoder ------------------------------------------------------------------------
 
@@ -439,6 +510,80 @@ TEST(Bc4Asset, TheQueryLookupEqualsTheScalarSamplerBitForBit) {
     }
   }
 }
+
+#if defined(PCSO_INTERNAL_HAVE_LANES)
+// The batch's BC4 taps (bc4_tap_blocks, then lanes_bc4.h's bc4_taps): for every interior
+// lookup of every level, on each lane path, the four taps' texels as the scalar sampler reads
+// them (bc4_texel), with the block fetches of both popcounts.
+using TapBlocks = uint64_t[4][rt::CandidateBlock::kPairs + rt::CandidateBlock::kPad];
+
+// bc4_taps of lanes [0, width) into taps[tap][lane], on each path.
+void lane_taps_sse2(const TapBlocks& blocks, const int32_t* ix, const int32_t* iy,
+                    float (*taps)[8]) {
+  namespace t = impostor::detail::sse2_test;
+  t::F c[4];
+  t::bc4_taps(blocks, 0, t::L::load_i(ix), t::L::load_i(iy), c);
+  for (int k = 0; k < 4; ++k) t::L::store(taps[k], c[k]);
+}
+PCSO_INTERNAL_AVX2_BEGIN
+void lane_taps_avx2(const TapBlocks& blocks, const int32_t* ix, const int32_t* iy,
+                    float (*taps)[8]) {
+  namespace t = impostor::detail::avx2_test;
+  t::F c[4];
+  t::bc4_taps(blocks, 0, t::L::load_i(ix), t::L::load_i(iy), c);
+  for (int k = 0; k < 4; ++k) t::L::store(taps[k], c[k]);
+}
+PCSO_INTERNAL_AVX2_END
+
+template <bool kHardware>
+void expect_lane_taps_are_texels(const rt::Level& level, uint32_t width,
+                                 void (*lane_taps)(const TapBlocks&, const int32_t*,
+                                                   const int32_t*, float (*)[8]),
+                                 const char* path) {
+  alignas(32) TapBlocks blocks = {};
+  alignas(32) int32_t ix[8] = {}, iy[8] = {};
+  float taps[4][8];
+  uint32_t lane = 0;
+  const auto check = [&](uint32_t lanes) {
+    lane_taps(blocks, ix, iy, taps);
+    for (uint32_t i = 0; i < lanes; ++i) {
+      for (uint32_t t = 0; t < 4; ++t) {
+        const uint32_t x = uint32_t(ix[i]) + t % 2, y = uint32_t(iy[i]) + t / 2;
+        ASSERT_EQ(taps[t][i], float(rt::bc4_texel(rt::bc4_grid(level), x, y)))
+            << path << ": tap " << t << " of the lookup at " << ix[i] << "," << iy[i];
+      }
+    }
+  };
+  for (uint32_t y = 0; y + 1 < uint32_t(level.height); ++y) {
+    for (uint32_t x = 0; x + 1 < uint32_t(level.width); ++x) {
+      rt::bc4_tap_blocks<kHardware>(level.texels, level.blocks, level.stride, x, y,
+                                    &blocks[0][lane], rt::CandidateBlock::kPairs +
+                                                          rt::CandidateBlock::kPad);
+      ix[lane] = int32_t(x);
+      iy[lane] = int32_t(y);
+      if (++lane == width) {
+        check(width);
+        if (::testing::Test::HasFatalFailure()) return;
+        lane = 0;
+      }
+    }
+  }
+  if (lane > 0) check(lane);  // (lanes past `lane` hold an earlier lookup's)
+}
+
+TEST(Bc4Asset, TheBatchsLaneTapsAreTheTexelsOfEveryInteriorLookup) {
+  const std::vector<uint8_t> bytes = bake(PCSO_ENCODING_BC4, 45);  // odd sizes: edge blocks
+  const impostor::Asset asset = impostor::Asset::open_memory(bytes.data(), bytes.size());
+  const bool avx2 = cpu_has_avx2_path();
+  for (const rt::Level& level : asset.get()->levels) {
+    expect_lane_taps_are_texels<false>(level, 4, lane_taps_sse2, "sse2");
+    if (HasFatalFailure()) return;
+    // (The hardware popcount is a library call in this baseline code: the same counts.)
+    if (avx2) expect_lane_taps_are_texels<true>(level, 8, lane_taps_avx2, "avx2");
+    if (HasFatalFailure()) return;
+  }
+}
+#endif
 
 // The depth footprint's gradient reads a cross of four points one texel apart: on BC4 levels
 // each block of its 4 x 4 texel window once (bc4_cross), with the four lookups' values.

@@ -144,27 +144,17 @@ alignas(16) constexpr uint16_t kBc4PaletteTerms[2][4][8] = {
      {0, 0, 0, 0, 0, 0, 0, 0},
      {9363, 9363, 9363, 9363, 9363, 9363, 9363, 9363}}};
 
-// kBc4PaletteTerms per mode and code for the lanes' decoder (lanes_bc4.h): the weights as one
-// word w0 | w1 << 16 (a multiply-add of 16-bit pairs), and the constant's part of the value,
-// constant x reciprocal >> 16 (the constant is not 0 only where both weights are, so the
-// value is the weights' part plus this one).
-struct Bc4LaneTerms {
-  int32_t weights[2][8];
-  int32_t constant[2][8];
-};
-constexpr Bc4LaneTerms bc4_lane_terms() {
-  Bc4LaneTerms t{};
-  for (int mode = 0; mode < 2; ++mode) {
-    for (int code = 0; code < 8; ++code) {
-      t.weights[mode][code] = kBc4PaletteTerms[mode][0][code] |
-                              static_cast<int32_t>(kBc4PaletteTerms[mode][1][code]) << 16;
-      t.constant[mode][code] = static_cast<int32_t>(
-          (uint32_t{kBc4PaletteTerms[mode][2][code]} * kBc4PaletteTerms[mode][3][code]) >> 16);
-    }
-  }
-  return t;
+// kBc4PaletteTerms' weights of e0 and e1 per mode and code as one word w0 | w1 << 16, for
+// the lanes' decoder (lanes_bc4.h: a multiply-add of 16-bit pairs).
+constexpr int32_t bc4_lane_weight(int mode, int code) {
+  return kBc4PaletteTerms[mode][0][code] | static_cast<int32_t>(kBc4PaletteTerms[mode][1][code])
+                                               << 16;
 }
-alignas(32) constexpr Bc4LaneTerms kBc4LaneTerms = bc4_lane_terms();
+alignas(32) constexpr int32_t kBc4LaneWeights[2][8] = {
+    {bc4_lane_weight(0, 0), bc4_lane_weight(0, 1), bc4_lane_weight(0, 2), bc4_lane_weight(0, 3),
+     bc4_lane_weight(0, 4), bc4_lane_weight(0, 5), bc4_lane_weight(0, 6), bc4_lane_weight(0, 7)},
+    {bc4_lane_weight(1, 0), bc4_lane_weight(1, 1), bc4_lane_weight(1, 2), bc4_lane_weight(1, 3),
+     bc4_lane_weight(1, 4), bc4_lane_weight(1, 5), bc4_lane_weight(1, 6), bc4_lane_weight(1, 7)}};
 
 // The 8 palette values of a block at once (entry c in 16-bit lane c), the values of
 // bc4_value: for lookups that read several texels of one block. The mode picks its terms by

@@ -20,8 +20,8 @@
 #if defined(__SSE2__) && defined(__GNUC__)
 #define PCSO_INTERNAL_HAVE_LANES 1
 #include <immintrin.h>
-// A region of code compiled for AVX2 (and POPCNT, which every AVX2 CPU has) whatever the
-// build's flags: only code that runs after the cpuid check may live in it.
+// A region of code compiled for AVX2, POPCNT, BMI1 and BMI2 whatever the build's flags:
+// only code that runs after the cpuid check (for all four) may live in it.
 #if defined(__clang__)
 #define PCSO_INTERNAL_AVX2_BEGIN \
   _Pragma("clang attribute push(__attribute__((target(\"avx2,popcnt,bmi,bmi2\"))), apply_to = function)")
@@ -107,11 +107,14 @@ struct Sse2Lanes {
   // unsigned half of a b >> 16.
   static I madd16(I a, I b) { return _mm_madd_epi16(a, b); }
   static I mulhi16(I a, I b) { return _mm_mulhi_epu16(a, b); }
-  // table[index[i]] in lane i, index[i] < 8 (SSE2 has no permute: a load per lane).
-  static I lookup8(const int32_t* table, I index) {
+  // table[row][index[i]] in lane i, row 1 where lane i of `row_one` is true, else 0, and
+  // index[i] < 8 (SSE2 has no permute: a load per lane).
+  static I lookup8x2(const int32_t (*table)[8], F row_one, I index) {
     alignas(16) int32_t k[4];
     store_i(k, index);
-    return _mm_setr_epi32(table[k[0] & 7], table[k[1] & 7], table[k[2] & 7], table[k[3] & 7]);
+    const uint32_t r = bits(row_one);
+    auto at = [&](int i) { return table[(r >> i) & 1][k[i] & 7]; };
+    return _mm_setr_epi32(at(0), at(1), at(2), at(3));
   }
   // The low 32 bits of w[i] in lane i; of w[i] >> shift[i] (shift[i] < 64) in the second
   // form (SSE2 has no per-lane shift: one shift per lane).
@@ -197,8 +200,9 @@ struct Avx2Lanes {
   }
   static I madd16(I a, I b) { return _mm256_madd_epi16(a, b); }
   static I mulhi16(I a, I b) { return _mm256_mulhi_epu16(a, b); }
-  static I lookup8(const int32_t* table, I index) {
-    return _mm256_permutevar8x32_epi32(load_i(table), index);
+  static I lookup8x2(const int32_t (*table)[8], F row_one, I index) {
+    return as_i(select(row_one, as_f(_mm256_permutevar8x32_epi32(load_i(table[1]), index)),
+                       as_f(_mm256_permutevar8x32_epi32(load_i(table[0]), index))));
   }
   // The low 32 bits of the eight words a (w[0..4)) and b (w[4..8)) in order.
   static I low_halves(I a, I b) {

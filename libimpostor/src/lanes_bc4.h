@@ -6,23 +6,22 @@
 
 // bc4_value of the taps whose block words have low halves `low` (e0 in bits 0-7, e1 in
 // 8-15) and whose codes are `code` (0-7), as bc4_palette computes a palette entry: the
-// mode's weights of e0 and e1 for the code, (w0 e0 + w1 e1) x reciprocal >> 16, plus the
-// constant's part (kBc4LaneTerms).
+// mode's weights of e0 and e1 for the code (kBc4LaneWeights), (w0 e0 + w1 e1) x reciprocal
+// >> 16, and the first mode's code 7, of weights 0, for 255 (its constant's part: 1275 x
+// 13108 >> 16).
 PCSO_INTERNAL_ALWAYS_INLINE L::I bc4_values(L::I low, L::I code) {
   using I = L::I;
   const F byte = L::as_f(L::set1_i(0xff));
   const I e0 = L::as_i(L::and_(L::as_f(low), byte));
   const I e1 = L::as_i(L::and_(L::as_f(L::shr_i<8>(low)), byte));
   const F seven = L::lt_i(e1, e0);  // e0 > e1: six interpolants, mode 1
-  const F weights = L::select(seven, L::as_f(L::lookup8(kBc4LaneTerms.weights[1], code)),
-                              L::as_f(L::lookup8(kBc4LaneTerms.weights[0], code)));
-  const I numerator = L::madd16(L::as_i(weights), L::add_i(e0, L::shl_i<16>(e1)));  // < 2^11
+  const I weights = L::lookup8x2(kBc4LaneWeights, seven, code);
+  const I numerator = L::madd16(weights, L::add_i(e0, L::shl_i<16>(e1)));  // < 2^11
   const I reciprocal =
       L::as_i(L::select(seven, L::as_f(L::set1_i(kBc4PaletteTerms[1][3][0])),
                         L::as_f(L::set1_i(kBc4PaletteTerms[0][3][0]))));
-  const F constant = L::select(seven, L::zero(),  // mode 1 has none
-                               L::as_f(L::lookup8(kBc4LaneTerms.constant[0], code)));
-  return L::as_i(L::or_(L::as_f(L::mulhi16(numerator, reciprocal)), constant));
+  const F white = L::select(seven, L::zero(), L::and_(L::eq_i(code, L::set1_i(7)), byte));
+  return L::as_i(L::or_(L::as_f(L::mulhi16(numerator, reciprocal)), white));
 }
 
 // The four taps c00, c10, c01, c11 of the bilinear lookups of lanes [p, p + kWidth), raw

@@ -43,8 +43,10 @@ namespace {
 uint32_t cpu_simd() {
 #if defined(PCSO_INTERNAL_HAVE_LANES)
   __builtin_cpu_init();
-  return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("popcnt") ? IMP_SIMD_AVX2
-                                                                            : IMP_SIMD_SSE2;
+  // (The AVX2 region's other instruction sets: every AVX2 CPU we know of has them.)
+  const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("popcnt") &&
+                    __builtin_cpu_supports("bmi") && __builtin_cpu_supports("bmi2");
+  return avx2 ? IMP_SIMD_AVX2 : IMP_SIMD_SSE2;
 #else
   return IMP_SIMD_SCALAR;
 #endif
