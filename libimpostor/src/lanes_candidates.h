@@ -181,18 +181,25 @@ inline void candidate_lookups(const imp_asset& a, const float* center, uint32_t 
   }
 }
 
-// stage_bc4_lookups (query_lanes.h).
-inline bool stage_bc4_lookups(const imp_asset& a, CandidateBlock& b, uint32_t n) {
+// stage_lookups (query_lanes.h).
+template <uint32_t Encoding>
+inline bool stage_lookups(const imp_asset& a, CandidateBlock& b, uint32_t n) {
   const Level* levels = a.levels.data();
   const auto stage = [&](const Level& level, int k, uint32_t p) {
     if (b.interior[k][p] == 0) {
-      b.value[k][p] = sample_border<PCSO_ENCODING_BC4>(level, b.fx[k][p], b.fy[k][p]);
+      b.value[k][p] = sample_border<Encoding>(level, b.fx[k][p], b.fy[k][p]);
       return;
     }
-    bc4_tap_blocks<L::kPopcount>(level.texels, level.blocks, level.stride,
-                                 static_cast<uint32_t>(b.ix[k][p]),
-                                 static_cast<uint32_t>(b.iy[k][p]), &b.bc4_blocks[k][0][p],
-                                 CandidateBlock::kPairs + CandidateBlock::kPad);
+    if constexpr (Encoding == PCSO_ENCODING_BC4) {
+      bc4_tap_blocks<L::kPopcount>(level.texels, level.blocks, level.stride,
+                                   static_cast<uint32_t>(b.ix[k][p]),
+                                   static_cast<uint32_t>(b.iy[k][p]), &b.bc4_blocks[k][0][p],
+                                   CandidateBlock::kPairs + CandidateBlock::kPad);
+    } else {
+      static_assert(Encoding == PCSO_ENCODING_UNORM8, "staged in lanes: unorm8 and bc4");
+      b.taps[k][p] = static_cast<int32_t>(unorm8_quad_bytes(
+          level.texels + static_cast<uint32_t>(b.texel[k][p]), level.stride));
+    }
   };
   bool others = false;
   for (uint32_t p = 0; p < n; ++p) {

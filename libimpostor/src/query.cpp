@@ -885,14 +885,16 @@ void batch_lanes(const imp_asset& a, const QueryParams& q, const imp_shaft* shaf
       }
       candidate_lookups(q.simd, a, root.center, level_count - 1, q.level_by_envelope,
                         shafts + begin, b, pairs);
-      // BC4: the lanes' code stages the lookups of kinds kPairOne and kPairTwo (nearly every
-      // pair), and tells whether a pair of another kind is left.
+      // UNORM8 and BC4: the lanes' code stages the lookups of kinds kPairOne and kPairTwo
+      // (nearly every pair), and tells whether a pair of another kind is left.
+      constexpr bool kStagedInLanes =
+          Encoding == PCSO_ENCODING_UNORM8 || Encoding == PCSO_ENCODING_BC4;
       bool others = true;
-      if constexpr (Encoding == PCSO_ENCODING_BC4) others = stage_bc4_lookups(q.simd, a, b, pairs);
+      if constexpr (kStagedInLanes) others = stage_lookups(q.simd, a, b, pairs, Encoding);
       for (uint32_t p = 0; others && p < pairs; ++p) {
         const int32_t kind = b.kind[p];
         if (kind == kPairOne || kind == kPairTwo) {  // nearly every pair
-          if constexpr (Encoding != PCSO_ENCODING_BC4) {
+          if constexpr (!kStagedInLanes) {
             const Level* level = &levels[b.lo[p]];
             stage_lookup<Encoding>(level[0], b, 0, p);
             if (kind == kPairTwo) stage_lookup<Encoding>(level[1], b, 1, p);

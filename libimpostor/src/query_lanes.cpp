@@ -115,12 +115,17 @@ void candidate_lookups(uint32_t simd, const imp_asset& a, const float* center, u
 #endif
 }
 
-bool stage_bc4_lookups(uint32_t simd, const imp_asset& a, CandidateBlock& b, uint32_t n) {
+bool stage_lookups(uint32_t simd, const imp_asset& a, CandidateBlock& b, uint32_t n,
+                   uint32_t encoding) {
 #if defined(PCSO_INTERNAL_HAVE_LANES)
-  if (simd == IMP_SIMD_AVX2) return avx2::stage_bc4_lookups(a, b, n);
-  return sse2::stage_bc4_lookups(a, b, n);
+  if (encoding == PCSO_ENCODING_BC4) {
+    return simd == IMP_SIMD_AVX2 ? avx2::stage_lookups<PCSO_ENCODING_BC4>(a, b, n)
+                                 : sse2::stage_lookups<PCSO_ENCODING_BC4>(a, b, n);
+  }
+  return simd == IMP_SIMD_AVX2 ? avx2::stage_lookups<PCSO_ENCODING_UNORM8>(a, b, n)
+                               : sse2::stage_lookups<PCSO_ENCODING_UNORM8>(a, b, n);
 #else
-  (void)simd, (void)a, (void)b, (void)n;
+  (void)simd, (void)a, (void)b, (void)n, (void)encoding;
   return true;
 #endif
 }

@@ -96,12 +96,13 @@ bool candidate_lanes_fit(const imp_asset& a);
 void candidate_lookups(uint32_t simd, const imp_asset& a, const float* center, uint32_t top,
                        bool by_envelope, const imp_shaft* shafts, CandidateBlock& b, uint32_t n);
 
-// For pairs [0, n) of `b` after candidate_lookups, whose levels are BC4: the lookups of the
-// pairs of kinds kPairOne and kPairTwo, staged as the caller stages the others' (the blocks
-// of the taps of an interior lookup into b.bc4_blocks, bc4_tap_blocks in bc4.h; a border
-// lookup's value into b.value), one lookup at a time. True when a pair of another kind is
-// left to the caller.
-bool stage_bc4_lookups(uint32_t simd, const imp_asset& a, CandidateBlock& b, uint32_t n);
+// For pairs [0, n) of `b` after candidate_lookups, whose levels are of `encoding`
+// (PCSO_ENCODING_UNORM8 or PCSO_ENCODING_BC4): the lookups of the pairs of kinds kPairOne
+// and kPairTwo, staged for pair_coverages (an interior lookup's taps into b.taps, or for BC4
+// their blocks into b.bc4_blocks, bc4_tap_blocks in bc4.h; a border lookup's value into
+// b.value), one lookup at a time. True when a pair of another kind is left to the caller.
+bool stage_lookups(uint32_t simd, const imp_asset& a, CandidateBlock& b, uint32_t n,
+                   uint32_t encoding);
 
 // For pairs [0, n) of `b`, their taps (as `form`) and values filled in: each pair's coverage
 // from its lookups (the bilinear blend of sampling.h's blend_quad, times `raw_scale`, or the
