@@ -181,7 +181,8 @@ inline void candidate_lookups(const imp_asset& a, const float* center, uint32_t 
   }
 }
 
-// stage_lookups (query_lanes.h).
+// stage_lookups (query_lanes.h): the loads of lookup() (sampling.h) at the texel coordinates
+// that candidate_lookups found, up to the blend.
 template <uint32_t Encoding>
 inline bool stage_lookups(const imp_asset& a, CandidateBlock& b, uint32_t n) {
   const Level* levels = a.levels.data();
@@ -196,9 +197,14 @@ inline bool stage_lookups(const imp_asset& a, CandidateBlock& b, uint32_t n) {
                                    static_cast<uint32_t>(b.iy[k][p]), &b.bc4_blocks[k][0][p],
                                    CandidateBlock::kPairs + CandidateBlock::kPad);
     } else {
-      static_assert(Encoding == PCSO_ENCODING_UNORM8, "staged in lanes: unorm8 and bc4");
-      b.taps[k][p] = static_cast<int32_t>(unorm8_quad_bytes(
-          level.texels + static_cast<uint32_t>(b.texel[k][p]), level.stride));
+      constexpr uint64_t kBytes = bytes_per_texel<Encoding>();
+      const unsigned char* t =
+          level.texels + uint64_t{static_cast<uint32_t>(b.texel[k][p])} * kBytes;
+      if constexpr (Encoding == PCSO_ENCODING_UNORM8) {
+        b.taps[k][p] = static_cast<int32_t>(unorm8_quad_bytes(t, level.stride));
+      } else {
+        _mm_store_ps(b.quad[k][p], load_quad<Encoding>(t, level.stride * kBytes));
+      }
     }
   };
   bool others = false;

@@ -801,26 +801,6 @@ class ShaftClassifier {
 };
 
 #if defined(__SSE2__)
-// lookup() (sampling.h) of level `level` from the texel coordinates that the lanes found for
-// lookup k of pair p of the block, up to its blend: the four raw taps of an interior lookup
-// (the same loads), or the whole lookup of a border one, for pair_coverages to finish. (BC4:
-// the lanes' stage_bc4_lookups.)
-template <uint32_t Encoding>
-PCSO_INTERNAL_ALWAYS_INLINE void stage_lookup(const Level& level, CandidateBlock& b, int k,
-                                              uint32_t p) {
-  if (!b.interior[k][p]) {
-    b.value[k][p] = sample_border<Encoding>(level, b.fx[k][p], b.fy[k][p]);
-    return;
-  }
-  constexpr uint64_t kBytes = bytes_per_texel<Encoding>();
-  const unsigned char* t = level.texels + uint64_t{static_cast<uint32_t>(b.texel[k][p])} * kBytes;
-  if constexpr (Encoding == PCSO_ENCODING_UNORM8) {
-    b.taps[k][p] = static_cast<int32_t>(unorm8_quad_bytes(t, level.stride));
-  } else {
-    _mm_store_ps(b.quad[k][p], load_quad<Encoding>(t, level.stride * kBytes));
-  }
-}
-
 // The batch on the lane paths (SSE2, AVX2), a block of shafts at a time: the first step in
 // lanes (ShaftClassifier), each shaft's candidates flattened into one list of (shaft, plane)
 // pairs, the pairs' plane hits, widths and levels in lanes (candidate_lookups), the texel
@@ -835,7 +815,6 @@ void batch_lanes(const imp_asset& a, const QueryParams& q, const imp_shaft* shaf
   ShaftClassifier classifier(a, q, shafts, count);
   const Node& root = a.nodes[0];
   const Plane* planes = a.planes.data();
-  const Level* levels = a.levels.data();
   const uint32_t level_count = root.level_end - root.level_begin;
   const float threshold = similarity_threshold(a, q);
   const float offset = weight_offset(q, threshold);
@@ -885,26 +864,17 @@ void batch_lanes(const imp_asset& a, const QueryParams& q, const imp_shaft* shaf
       }
       candidate_lookups(q.simd, a, root.center, level_count - 1, q.level_by_envelope,
                         shafts + begin, b, pairs);
-      // UNORM8 and BC4: the lanes' code stages the lookups of kinds kPairOne and kPairTwo
-      // (nearly every pair), and tells whether a pair of another kind is left.
-      constexpr bool kStagedInLanes =
-          Encoding == PCSO_ENCODING_UNORM8 || Encoding == PCSO_ENCODING_BC4;
-      bool others = true;
-      if constexpr (kStagedInLanes) others = stage_lookups(q.simd, a, b, pairs, Encoding);
+      // The lookups of kinds kPairOne and kPairTwo (nearly every pair) in the lanes' code,
+      // the others here.
+      const bool others = stage_lookups(q.simd, a, b, pairs, Encoding);
       for (uint32_t p = 0; others && p < pairs; ++p) {
         const int32_t kind = b.kind[p];
-        if (kind == kPairOne || kind == kPairTwo) {  // nearly every pair
-          if constexpr (!kStagedInLanes) {
-            const Level* level = &levels[b.lo[p]];
-            stage_lookup<Encoding>(level[0], b, 0, p);
-            if (kind == kPairTwo) stage_lookup<Encoding>(level[1], b, 1, p);
-          }
-        } else if (kind == kPairWide) {
+        if (kind == kPairWide) {
           b.value[0][p] = wide_coverage<Encoding>(planes[b.plane[p]], level_count,
                                                   _mm_setr_ps(0.0f, b.u[p], b.v[p], 0.0f),
                                                   b.width[p], q, shaft_flags[b.shaft[p]]);
           b.interior[0][p] = 0;
-        } else {  // kPairMiss
+        } else if (kind == kPairMiss) {
           b.value[0][p] = 0.0f;
           b.interior[0][p] = 0;
         }

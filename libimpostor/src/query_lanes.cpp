@@ -118,12 +118,24 @@ void candidate_lookups(uint32_t simd, const imp_asset& a, const float* center, u
 bool stage_lookups(uint32_t simd, const imp_asset& a, CandidateBlock& b, uint32_t n,
                    uint32_t encoding) {
 #if defined(PCSO_INTERNAL_HAVE_LANES)
-  if (encoding == PCSO_ENCODING_BC4) {
-    return simd == IMP_SIMD_AVX2 ? avx2::stage_lookups<PCSO_ENCODING_BC4>(a, b, n)
-                                 : sse2::stage_lookups<PCSO_ENCODING_BC4>(a, b, n);
+  const bool avx2 = simd == IMP_SIMD_AVX2;
+  switch (encoding) {
+    case PCSO_ENCODING_UNORM8:
+      return avx2 ? avx2::stage_lookups<PCSO_ENCODING_UNORM8>(a, b, n)
+                  : sse2::stage_lookups<PCSO_ENCODING_UNORM8>(a, b, n);
+    case PCSO_ENCODING_UNORM16:
+      return avx2 ? avx2::stage_lookups<PCSO_ENCODING_UNORM16>(a, b, n)
+                  : sse2::stage_lookups<PCSO_ENCODING_UNORM16>(a, b, n);
+    case PCSO_ENCODING_HALF:
+      return avx2 ? avx2::stage_lookups<PCSO_ENCODING_HALF>(a, b, n)
+                  : sse2::stage_lookups<PCSO_ENCODING_HALF>(a, b, n);
+    case PCSO_ENCODING_BC4:
+      return avx2 ? avx2::stage_lookups<PCSO_ENCODING_BC4>(a, b, n)
+                  : sse2::stage_lookups<PCSO_ENCODING_BC4>(a, b, n);
+    default:
+      return avx2 ? avx2::stage_lookups<PCSO_ENCODING_FLOAT>(a, b, n)
+                  : sse2::stage_lookups<PCSO_ENCODING_FLOAT>(a, b, n);
   }
-  return simd == IMP_SIMD_AVX2 ? avx2::stage_lookups<PCSO_ENCODING_UNORM8>(a, b, n)
-                               : sse2::stage_lookups<PCSO_ENCODING_UNORM8>(a, b, n);
 #else
   (void)simd, (void)a, (void)b, (void)n, (void)encoding;
   return true;

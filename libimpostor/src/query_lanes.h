@@ -96,11 +96,12 @@ bool candidate_lanes_fit(const imp_asset& a);
 void candidate_lookups(uint32_t simd, const imp_asset& a, const float* center, uint32_t top,
                        bool by_envelope, const imp_shaft* shafts, CandidateBlock& b, uint32_t n);
 
-// For pairs [0, n) of `b` after candidate_lookups, whose levels are of `encoding`
-// (PCSO_ENCODING_UNORM8 or PCSO_ENCODING_BC4): the lookups of the pairs of kinds kPairOne
-// and kPairTwo, staged for pair_coverages (an interior lookup's taps into b.taps, or for BC4
-// their blocks into b.bc4_blocks, bc4_tap_blocks in bc4.h; a border lookup's value into
-// b.value), one lookup at a time. True when a pair of another kind is left to the caller.
+// For pairs [0, n) of `b` after candidate_lookups, whose levels are of `encoding` (one
+// pcso_encoding for the asset): the lookups of the pairs of kinds kPairOne and kPairTwo,
+// staged for pair_coverages as a TapForm (an interior lookup's taps, as lookup() in
+// sampling.h loads them, or for BC4 their blocks, bc4_tap_blocks in bc4.h) or, for a border
+// lookup, as its value in b.value, one lookup at a time. True when a pair of another kind
+// (kPairWide, kPairMiss) is left to the caller.
 bool stage_lookups(uint32_t simd, const imp_asset& a, CandidateBlock& b, uint32_t n,
                    uint32_t encoding);
 
