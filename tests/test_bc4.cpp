@@ -22,10 +22,10 @@
 #include "generated_meshes.h"
 #include "impostor/impostor.h"
 #include "impostor/impostor.hpp"
-#include "lanes.h"        // libimpostor/src: the batch's lane wrappers
-#include "query_lanes.h"  // libimpostor/src: the batch's block of pairs
+#include "lanes.h"  // libimpostor/src: the batch's lane wrappers
 #include "pcso_bytes.h"
 #include "pcso_format.h"
+#include "query_lanes.h"  // libimpostor/src: the batch's block of pairs
 #include "run_tool.h"
 #include "sampling.h"
 #include "testdata.h"
@@ -537,8 +537,8 @@ PCSO_INTERNAL_AVX2_END
 
 template <bool kHardware>
 void expect_lane_taps_are_texels(const rt::Level& level, uint32_t width,
-                                 void (*lane_taps)(const TapBlocks&, const int32_t*,
-                                                   const int32_t*, float (*)[8]),
+                                 void (*lane_taps)(const TapBlocks&, const int32_t*, const int32_t*,
+                                                   float (*)[8]),
                                  const char* path) {
   alignas(32) TapBlocks blocks = {};
   alignas(32) int32_t ix[8] = {}, iy[8] = {};
@@ -557,8 +557,8 @@ void expect_lane_taps_are_texels(const rt::Level& level, uint32_t width,
   for (uint32_t y = 0; y + 1 < uint32_t(level.height); ++y) {
     for (uint32_t x = 0; x + 1 < uint32_t(level.width); ++x) {
       rt::bc4_tap_blocks<kHardware>(level.texels, level.blocks, level.stride, x, y,
-                                    &blocks[0][lane], rt::CandidateBlock::kPairs +
-                                                          rt::CandidateBlock::kPad);
+                                    &blocks[0][lane],
+                                    rt::CandidateBlock::kPairs + rt::CandidateBlock::kPad);
       ix[lane] = int32_t(x);
       iy[lane] = int32_t(y);
       if (++lane == width) {

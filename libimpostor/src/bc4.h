@@ -55,8 +55,8 @@ PCSO_INTERNAL_ALWAYS_INLINE uint32_t popcount64_as(uint64_t x) {
 // past the last stored block: only the selected address is ever read.
 PCSO_INTERNAL_ALWAYS_INLINE uint64_t bc4_select_block(uint64_t stored, uint64_t full, uint32_t k,
                                                       const unsigned char* stored_at) {
-  const uintptr_t uniform_at = reinterpret_cast<uintptr_t>(kBc4UniformBlocks) +
-                               ((full >> k) & 1u) * PCSO_BC4_BLOCK_SIZE;
+  const uintptr_t uniform_at =
+      reinterpret_cast<uintptr_t>(kBc4UniformBlocks) + ((full >> k) & 1u) * PCSO_BC4_BLOCK_SIZE;
   const uintptr_t take_stored = uintptr_t{0} - static_cast<uintptr_t>((stored >> k) & 1u);
   const uintptr_t address =
       uniform_at + ((reinterpret_cast<uintptr_t>(stored_at) - uniform_at) & take_stored);
@@ -102,7 +102,8 @@ PCSO_INTERNAL_ALWAYS_INLINE void bc4_tap_blocks(const unsigned char* map,
   out[0] = w00;
   out[stride] = w10;
   out[2 * stride] = w01;
-  out[3 * stride] = right ? (down ? bc4_block<kHardware>(map, blocks, b + blocks_x + 1) : w10) : w01;
+  out[3 * stride] =
+      right ? (down ? bc4_block<kHardware>(map, blocks, b + blocks_x + 1) : w10) : w01;
 }
 
 // The palette value q (0..255) of texel `texel` (0..15, row-major in the block) of a block:

@@ -23,11 +23,15 @@
 // A region of code compiled for AVX2, POPCNT, BMI1 and BMI2 whatever the build's flags:
 // only code that runs after the cpuid check (for all four) may live in it.
 #if defined(__clang__)
+// (_Pragma takes one string literal: a line of its own.)
+// clang-format off
 #define PCSO_INTERNAL_AVX2_BEGIN \
   _Pragma("clang attribute push(__attribute__((target(\"avx2,popcnt,bmi,bmi2\"))), apply_to = function)")
+// clang-format on
 #define PCSO_INTERNAL_AVX2_END _Pragma("clang attribute pop")
 #else
-#define PCSO_INTERNAL_AVX2_BEGIN _Pragma("GCC push_options") _Pragma("GCC target(\"avx2,popcnt,bmi,bmi2\")")
+#define PCSO_INTERNAL_AVX2_BEGIN \
+  _Pragma("GCC push_options") _Pragma("GCC target(\"avx2,popcnt,bmi,bmi2\")")
 #define PCSO_INTERNAL_AVX2_END _Pragma("GCC pop_options")
 #endif
 #endif
@@ -119,14 +123,17 @@ struct Sse2Lanes {
   // The low 32 bits of w[i] in lane i; of w[i] >> shift[i] (shift[i] < 64) in the second
   // form (SSE2 has no per-lane shift: one shift per lane).
   static I low_words(const uint64_t* w) {
-    return _mm_castps_si128(_mm_shuffle_ps(_mm_castsi128_ps(_mm_loadu_si128(reinterpret_cast<const I*>(w))),
-                                           _mm_castsi128_ps(_mm_loadu_si128(reinterpret_cast<const I*>(w + 2))),
-                                           _MM_SHUFFLE(2, 0, 2, 0)));
+    return _mm_castps_si128(
+        _mm_shuffle_ps(_mm_castsi128_ps(_mm_loadu_si128(reinterpret_cast<const I*>(w))),
+                       _mm_castsi128_ps(_mm_loadu_si128(reinterpret_cast<const I*>(w + 2))),
+                       _MM_SHUFFLE(2, 0, 2, 0)));
   }
   static I low_words(const uint64_t* w, I shift) {
     alignas(16) int32_t k[4];
     store_i(k, shift);
-    auto word = [&](int i) { return static_cast<int32_t>(static_cast<uint32_t>(w[i] >> (k[i] & 63))); };
+    auto word = [&](int i) {
+      return static_cast<int32_t>(static_cast<uint32_t>(w[i] >> (k[i] & 63)));
+    };
     return _mm_setr_epi32(word(0), word(1), word(2), word(3));
   }
   // base[index[i] + j] in lane i of out[j], j < 4: four neighbouring fields of each lane's

@@ -17,9 +17,8 @@ PCSO_INTERNAL_ALWAYS_INLINE L::I bc4_values(L::I low, L::I code) {
   const F seven = L::lt_i(e1, e0);  // e0 > e1: six interpolants, mode 1
   const I weights = L::lookup8x2(kBc4LaneWeights, seven, code);
   const I numerator = L::madd16(weights, L::add_i(e0, L::shl_i<16>(e1)));  // < 2^11
-  const I reciprocal =
-      L::as_i(L::select(seven, L::as_f(L::set1_i(kBc4PaletteTerms[1][3][0])),
-                        L::as_f(L::set1_i(kBc4PaletteTerms[0][3][0]))));
+  const I reciprocal = L::as_i(L::select(seven, L::as_f(L::set1_i(kBc4PaletteTerms[1][3][0])),
+                                         L::as_f(L::set1_i(kBc4PaletteTerms[0][3][0]))));
   const F white = L::select(seven, L::zero(), L::and_(L::eq_i(code, L::set1_i(7)), byte));
   return L::as_i(L::or_(L::as_f(L::mulhi16(numerator, reciprocal)), white));
 }
@@ -28,9 +27,9 @@ PCSO_INTERNAL_ALWAYS_INLINE L::I bc4_values(L::I low, L::I code) {
 // (0-255, as floats), from their blocks (blocks[tap][p + i], bc4_tap_blocks in bc4.h) and
 // their first tap (ix, iy): tap (x, y) is texel (y % 4) 4 + x % 4 of its block, whose code
 // is at bit 16 + 3 texel.
-PCSO_INTERNAL_ALWAYS_INLINE void bc4_taps(const uint64_t (*blocks)[CandidateBlock::kPairs +
-                                                                   CandidateBlock::kPad],
-                                          uint32_t p, L::I ix, L::I iy, F (&c)[4]) {
+PCSO_INTERNAL_ALWAYS_INLINE void bc4_taps(
+    const uint64_t (*blocks)[CandidateBlock::kPairs + CandidateBlock::kPad], uint32_t p, L::I ix,
+    L::I iy, F (&c)[4]) {
   using I = L::I;
   const I three = L::set1_i(3);
   const I tx = L::as_i(L::and_(L::as_f(ix), L::as_f(three)));
