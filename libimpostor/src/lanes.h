@@ -47,6 +47,7 @@ uint32_t resolve_simd(uint32_t requested);
 struct Sse2Lanes {
   static constexpr uint32_t kWidth = 4;
   static constexpr bool kPopcount = false;  // code of this path may use POPCNT
+  static constexpr bool kPermute = false;   // lookup8x2 is a permute (not a load per lane)
   using F = __m128;
   static F set1(float x) { return _mm_set1_ps(x); }
   static F zero() { return _mm_setzero_ps(); }
@@ -129,12 +130,19 @@ struct Sse2Lanes {
                        _MM_SHUFFLE(2, 0, 2, 0)));
   }
   static I low_words(const uint64_t* w, I shift) {
-    alignas(16) int32_t k[4];
-    store_i(k, shift);
-    auto word = [&](int i) {
-      return static_cast<int32_t>(static_cast<uint32_t>(w[i] >> (k[i] & 63)));
-    };
-    return _mm_setr_epi32(word(0), word(1), word(2), word(3));
+    // Each shift of both words of a register by one lane's count (the count's low 64 bits),
+    // the lane's own word kept.
+    const I low = _mm_set_epi32(0, 0, 0, -1);
+    const I a = _mm_loadu_si128(reinterpret_cast<const I*>(w));
+    const I b = _mm_loadu_si128(reinterpret_cast<const I*>(w + 2));
+    const I high = _mm_srli_si128(shift, 8);
+    const __m128 ab0 = _mm_shuffle_ps(_mm_castsi128_ps(_mm_srl_epi64(a, _mm_and_si128(shift, low))),
+                                      _mm_castsi128_ps(_mm_srl_epi64(a, _mm_srli_epi64(shift, 32))),
+                                      _MM_SHUFFLE(2, 0, 2, 0));  // w0 . . w1
+    const __m128 ab1 = _mm_shuffle_ps(_mm_castsi128_ps(_mm_srl_epi64(b, _mm_and_si128(high, low))),
+                                      _mm_castsi128_ps(_mm_srl_epi64(b, _mm_srli_epi64(high, 32))),
+                                      _MM_SHUFFLE(2, 0, 2, 0));  // w2 . . w3
+    return _mm_castps_si128(_mm_shuffle_ps(ab0, ab1, _MM_SHUFFLE(3, 0, 3, 0)));
   }
   // base[index[i] + j] in lane i of out[j], j < 4: four neighbouring fields of each lane's
   // record, one load per lane and a transpose.
@@ -153,6 +161,7 @@ PCSO_INTERNAL_AVX2_BEGIN
 struct Avx2Lanes {
   static constexpr uint32_t kWidth = 8;
   static constexpr bool kPopcount = true;
+  static constexpr bool kPermute = true;
   using F = __m256;
   static F set1(float x) { return _mm256_set1_ps(x); }
   static F zero() { return _mm256_setzero_ps(); }

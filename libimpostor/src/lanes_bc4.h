@@ -6,16 +6,29 @@
 
 // bc4_value of the taps whose block words have low halves `low` (e0 in bits 0-7, e1 in
 // 8-15) and whose codes are `code` (0-7), as bc4_palette computes a palette entry: the
-// mode's weights of e0 and e1 for the code (kBc4LaneWeights), (w0 e0 + w1 e1) x reciprocal
-// >> 16, and the first mode's code 7, of weights 0, for 255 (its constant's part: 1275 x
-// 13108 >> 16).
+// mode's weights of e0 and e1 for the code (kBc4LaneWeights; the first mode's codes 6 and 7
+// have weights 0), (w0 e0 + w1 e1) x reciprocal >> 16, and code 7 of the first mode for 255
+// (its constant's part: 1275 x 13108 >> 16).
 PCSO_INTERNAL_ALWAYS_INLINE L::I bc4_values(L::I low, L::I code) {
   using I = L::I;
   const F byte = L::as_f(L::set1_i(0xff));
   const I e0 = L::as_i(L::and_(L::as_f(low), byte));
   const I e1 = L::as_i(L::and_(L::as_f(L::shr_i<8>(low)), byte));
   const F seven = L::lt_i(e1, e0);  // e0 > e1: six interpolants, mode 1
-  const I weights = L::lookup8x2(kBc4LaneWeights, seven, code);
+  I weights;
+  if constexpr (L::kPermute) {
+    weights = L::lookup8x2(kBc4LaneWeights, seven, code);
+  } else {  // (a load per lane costs more) bc4_value's weight j of e1 out of the mode's steps
+    const I steps = L::add_i(L::set1_i(5), L::as_i(L::and_(seven, L::as_f(L::set1_i(2)))));
+    // code 0 -> 0, 1 -> steps, c >= 2 -> c - 1, clamped to steps (a true comparison is -1)
+    const I weight =
+        L::add_i(L::sub_i(L::sub_i(code, L::set1_i(1)), L::as_i(L::eq_i(code, L::set1_i(0)))),
+                 L::as_i(L::and_(L::eq_i(code, L::set1_i(1)), L::as_f(steps))));
+    const I j = L::add_i(weight, L::as_i(L::lt_i(steps, weight)));
+    const F extreme = L::select(seven, L::zero(), L::lt_i(L::set1_i(5), code));  // weights 0
+    weights = L::as_i(L::select(extreme, L::zero(),  // (steps - j) | j << 16
+                                L::as_f(L::add_i(L::sub_i(steps, j), L::shl_i<16>(j)))));
+  }
   const I numerator = L::madd16(weights, L::add_i(e0, L::shl_i<16>(e1)));  // < 2^11
   const I reciprocal = L::as_i(L::select(seven, L::as_f(L::set1_i(kBc4PaletteTerms[1][3][0])),
                                          L::as_f(L::set1_i(kBc4PaletteTerms[0][3][0]))));
