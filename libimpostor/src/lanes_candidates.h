@@ -2,9 +2,11 @@
 // wrapper `L` (lanes.h), each lane one (shaft, plane) pair: plane_coverage's steps before its
 // texel loads (query.cpp, sampling.h), that is the centre line's hit on the plane, the shaft's
 // selecting width there, the level choice and the lookups' texel coordinates, with the plane
-// frames, level radii and shaft data gathered per lane. Included once per instruction set inside a
-// namespace of its own that defines `L` (query_lanes.cpp), after lanes_kernels.h; hence no include
-// guard and no includes, and every function inline.
+// frames, level radii and shaft data gathered per lane; then the lookups' texel loads
+// (stage_lookups, a lookup at a time), their blends (pair_coverages) and the shafts' answers
+// (shaft_answers). Included once per instruction set inside a namespace of its own that
+// defines `L` (query_lanes.cpp), after lanes_kernels.h and lanes_bc4.h; hence no include guard
+// and no includes, and every function inline.
 //
 // Every lane's arithmetic is that of the one-shaft code in the same order (hit_plane,
 // selecting_width, plane_coverage), so each pair gets the same bits and the same choices.
