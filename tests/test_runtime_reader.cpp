@@ -1119,9 +1119,10 @@ TEST(RuntimeQuery, FallsBackWhenNoPlaneIsSimilarEnough) {
   const float v = query(asset.get(), s, &flags);
   EXPECT_NE(flags & IMP_FLAG_NO_CANDIDATE, 0u);
   EXPECT_NE(flags & IMP_FLAG_UNRELIABLE_MASK, 0u);
-  // Both planes, equal weights: plane 0 met at (x, 0.1, 0), plane 1 at (0, 0.1, -x).
-  const float c0 = oracle_bilinear(reference().planes[0].levels[0], x, 0.1f);
-  const float c1 = oracle_bilinear(reference().planes[1].levels[0], 0.1f, -x);
+  // Both planes, equal weights, each read where it sees the line's point nearest the centre,
+  // (x / 2, 0.1, -x / 2): plane 0 at (x / 2, 0.1), plane 1 at (0.1, -x / 2).
+  const float c0 = oracle_bilinear(reference().planes[0].levels[0], 0.5f * x, 0.1f);
+  const float c1 = oracle_bilinear(reference().planes[1].levels[0], 0.1f, -0.5f * x);
   EXPECT_NEAR(v, 1.0f - 0.5f * (c0 + c1), 1e-5f);
 
   imp_query_config config = imp_query_config_default();

@@ -33,8 +33,8 @@ Baked bake_mesh(pcso::Mesh mesh, uint32_t leaf_triangles) {
   settings.planes = 16;
   settings.resolution = 32;
   settings.leaf_triangles = leaf_triangles;
-  // The spread by hand below reads each candidate at its plane crossing: no depth channel
-  // (which would move the read).
+  // The spread by hand below reads each candidate where it sees the centre line's point
+  // nearest the centre: no depth channel (which would move the read).
   settings.depth = false;
   Baked b;
   b.bytes = pcso::bake_impostor(m, settings);
@@ -79,7 +79,7 @@ std::vector<imp_shaft> shafts_of_every_kind() {
   }
   for (int i = 0; i < 30; ++i) {  // across the silhouette's edge: fractional answers
     const float x = 0.9f + 0.1f * unit(rng);
-    out.push_back(impostor::Shaft::point_to_sphere({x, 0, -4}, {x, 0, 4}, 0.1f));
+    out.push_back(impostor::Shaft::point_to_sphere({x, 0, -4}, {x, 0, 4}, 0.4f));
   }
   return out;
 }
@@ -136,13 +136,13 @@ TEST(Sigma, GrowsWithTheUncertaintyOfTheAnswer) {
   // middle (a full one): the straddling answer is the less sure.
   const Baked b = bake_sphere(0);
   const impostor::Visibility middle =
-      b.asset.query_with_sigma(impostor::Shaft::point_to_sphere({0, 0, -4}, {0, 0, 4}, 0.05f));
+      b.asset.query_with_sigma(impostor::Shaft::point_to_sphere({0, 0, -4}, {0, 0, 4}, 0.4f));
   const impostor::Visibility edge = b.asset.query_with_sigma(
-      impostor::Shaft::point_to_sphere({0.99f, 0, -4}, {0.99f, 0, 4}, 0.05f));
+      impostor::Shaft::point_to_sphere({0.95f, 0, -4}, {0.95f, 0, 4}, 0.4f));
   EXPECT_LT(middle.value, 0.05f);
   EXPECT_GT(edge.value, 0.1f);
   EXPECT_LT(edge.value, 0.9f);
-  EXPECT_GT(edge.sigma, middle.sigma);
+  EXPECT_GT(edge.sigma, middle.sigma) << edge.value;
 }
 
 TEST(Sigma, SceneOfOneIdentityInstanceGivesTheAssetsSigma) {
@@ -220,7 +220,8 @@ double spread_by_hand(const impostor::Asset& asset, const std::array<float, 3>& 
     EXPECT_EQ(imp_asset_get_plane(asset.get(), j, &p), IMP_OK);
     const double dn = d[0] * p.normal[0] + d[1] * p.normal[1] + d[2] * p.normal[2];
     if (std::fabs(dn) < threshold) continue;
-    const double t = -(oc[0] * p.normal[0] + oc[1] * p.normal[1] + oc[2] * p.normal[2]) / dn;
+    // Read where the plane sees the centre line's point nearest the box centre.
+    const double t = -(oc[0] * d[0] + oc[1] * d[1] + oc[2] * d[2]);
     double x[3], u = 0, v = 0;
     for (int k = 0; k < 3; ++k) x[k] = oc[k] + t * d[k];
     for (int k = 0; k < 3; ++k) {

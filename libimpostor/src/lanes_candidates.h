@@ -82,8 +82,11 @@ inline void candidate_lookups(const imp_asset& a, const float* center, uint32_t 
     const F t = L::div(L::neg(on), dn);
     const F met =
         L::and_(L::ge(L::abs(dn), L::set1(1e-8f)), L::and_(L::ge(t, row1[2]), L::le(t, row1[3])));
+    // The read point (hit_plane): the centre line's point nearest the centre, t_near.
+    const F t_near =
+        L::neg(L::add(L::add(L::mul(oc[0], d[0]), L::mul(oc[1], d[1])), L::mul(oc[2], d[2])));
     F x[3];
-    for (int k = 0; k < 3; ++k) x[k] = L::add(oc[k], L::mul(t, d[k]));
+    for (int k = 0; k < 3; ++k) x[k] = L::add(oc[k], L::mul(t_near, d[k]));
     const F u = L::add(L::add(L::mul(frame[0][1], x[0]), L::mul(frame[1][1], x[1])),
                        L::mul(frame[2][1], x[2]));
     const F v = L::add(L::add(L::mul(frame[0][2], x[0]), L::mul(frame[1][2], x[1])),

@@ -25,9 +25,10 @@ namespace {
 constexpr float kPi = 3.14159265358979f;
 
 // What every plane of one node's query needs from the shaft: oc = origin - centre (the
-// node's, where its planes pass) and the direction d, once per node.
+// node's, where its planes pass), the direction d, and t_near = -dot(oc, d), where the
+// centre line passes nearest the centre (hit_plane), once per node.
 struct ShaftFrame {
-  float ocx, ocy, ocz;
+  float ocx, ocy, ocz, t_near;
 #if defined(__SSE2__)
   __m128 oc, d;  // (x, y, z, 0)
 #else
@@ -36,7 +37,8 @@ struct ShaftFrame {
   ShaftFrame(const Node& n, const imp_shaft& s)
       : ocx(s.origin[0] - n.center[0]),
         ocy(s.origin[1] - n.center[1]),
-        ocz(s.origin[2] - n.center[2]) {
+        ocz(s.origin[2] - n.center[2]),
+        t_near(-(ocx * s.dir[0] + ocy * s.dir[1] + ocz * s.dir[2])) {
 #if defined(__SSE2__)
     oc = _mm_setr_ps(ocx, ocy, ocz, 0.0f);
     d = _mm_setr_ps(s.dir[0], s.dir[1], s.dir[2], 0.0f);
@@ -127,12 +129,20 @@ PCSO_INTERNAL_ALWAYS_INLINE void for_each_candidate(const Plane* planes, const P
   }
 }
 
-// Where the centre line meets plane j (dn = dot(d, n_j) != 0): at t = -dot(oc, n) / dn, at
-// x = oc + t d, whose plane coordinates are u = dot(x, axis_u) and v = dot(x, axis_v); the
-// plane's frame (columns of the rows n, axis_u, axis_v) times a vector gives the three dot
-// products at once. False when t is outside [t0, t1] (the plane contributes nothing).
-// Both paths evaluate the formulas in the same order (that of the scalar code before the SSE
-// one), so they give the same bits.
+// Whether the centre line meets plane j (dn = dot(d, n_j) != 0) inside the shaft: at
+// t = -dot(oc, n) / dn, the crossing, in [t0, t1] (else the plane contributes nothing); and
+// where the plane is read: the plane coordinates u = dot(x, axis_u), v = dot(x, axis_v) of
+// x = oc + t_near d, the centre line's point nearest the node's centre. A plane holds the
+// occluders projected along its normal, so every candidate reads the same point of the line,
+// each along its own normal, and the read is exact for occluders in the plane through the
+// centre across the shaft. Read at its crossing instead, a candidate would see an occluder at
+// distance z off it z tan(angle) away from where the shaft meets it, in a direction that
+// differs from candidate to candidate; a solid's silhouette read there shrinks by the cosine
+// of the angle (a bright bias; docs/results.md, "Where a plane is read"). A file with depth
+// starts its parallax step (depth_step) from the crossing and moves to the occluders' depth.
+// The plane's frame (columns of the rows n, axis_u, axis_v) times a vector gives the three dot
+// products at once. Both paths evaluate the formulas in the same order (that of the scalar
+// code before the SSE one), so they give the same bits.
 // The plane coordinates of the centre line's point at t.
 inline PlanePoint plane_point(const ShaftFrame& f, const Plane& plane, float t) {
 #if defined(__SSE2__)
@@ -157,7 +167,7 @@ inline bool hit_plane(const ShaftFrame& f, const Plane& plane, float dn, const i
       plane.frame[0][0] * f.ocx + plane.frame[1][0] * f.ocy + plane.frame[2][0] * f.ocz;
   t = -on / dn;
   if (!(t >= s.t0 && t <= s.t1)) return false;
-  p = plane_point(f, plane, t);
+  p = plane_point(f, plane, plane.depth != nullptr ? t : f.t_near);
   return true;
 }
 
