@@ -166,9 +166,9 @@ float half_area(const BvhNode& n) {
 // Appends the wide node for binary inner node `index` (and, depth first, those below it);
 // returns its index.
 uint32_t widen(const Bvh& bvh, uint32_t index, BvhWide& wide) {
-  uint32_t kids[4] = {bvh.nodes[index].first, bvh.nodes[index].first + 1, 0, 0};
+  uint32_t kids[kBvhWidth] = {bvh.nodes[index].first, bvh.nodes[index].first + 1};
   uint32_t n = 2;
-  while (n < 4) {  // open the inner child of largest area (the first on ties)
+  while (n < kBvhWidth) {  // open the inner child of largest area (the first on ties)
     int best = -1;
     float best_area = -1.0f;
     for (uint32_t i = 0; i < n; ++i) {

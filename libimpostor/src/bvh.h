@@ -38,27 +38,32 @@ struct Bvh {
 // the same boxes in the same order give the same tree. Throws std::bad_alloc.
 Bvh build_bvh(const BvhBox* boxes, uint32_t count);
 
-// The same tree with four children per node (a binary node's grandchildren pulled up, the
-// largest first), their boxes side by side so that one SSE register holds one coordinate of
-// all four: one test answers for four children, and the tree is half as deep. A node is two
-// cache lines, on a line boundary: a visit reads two lines, not three.
+// Children per node of the wide tree (a multiple of 4: one SSE register holds one coordinate
+// of four children).
+constexpr uint32_t kBvhWidth = 8;
+
+// The same tree with up to kBvhWidth children per node (a binary node's grandchildren pulled
+// up, the largest first), their boxes side by side so that one SSE register holds one
+// coordinate of four of them: a few tests answer for every child, and the tree is a third as
+// deep as the binary one. A node is four cache lines, on a line boundary.
 struct alignas(64) BvhWideNode {
-  float lo[3][4];     // lo[axis][child]; unused children: 0
-  float hi[3][4];     // the same for hi
-  uint32_t first[4];  // inner child: index of its wide node; leaf: index into Bvh::order
-  uint8_t count[4];   // 0: inner child; leaf: its number of boxes
-  uint32_t children;  // 1 .. 4 (1 only for a root that is a leaf)
-  uint32_t reserved[2];
+  float lo[3][kBvhWidth];     // lo[axis][child]; unused children: 0
+  float hi[3][kBvhWidth];     // the same for hi
+  uint32_t first[kBvhWidth];  // inner child: index of its wide node; leaf: index into Bvh::order
+  uint8_t count[kBvhWidth];   // 0: inner child; leaf: its number of boxes
+  uint32_t children;          // 1 .. kBvhWidth (1 only for a root that is a leaf)
+  uint32_t reserved[5];
 };
-static_assert(sizeof(BvhWideNode) == 128, "two cache lines");
+static_assert(kBvhWidth == 8 && sizeof(BvhWideNode) == 256, "four cache lines");
 
 struct BvhWide {
   std::vector<BvhWideNode> nodes;  // nodes[0] is the root; empty for no boxes
   std::vector<uint32_t> order;     // as Bvh::order
 };
 
-// `bvh` collapsed to four children per node. No deeper than `bvh`, so a traversal that keeps
-// up to three siblings per level needs a stack of 3 kBvhMaxDepth + 1 entries.
+// `bvh` collapsed to up to kBvhWidth children per node. No deeper than `bvh`, so a traversal
+// that keeps up to kBvhWidth - 1 siblings per level needs a stack of
+// (kBvhWidth - 1) kBvhMaxDepth + 1 entries.
 BvhWide widen_bvh(Bvh bvh);
 
 }  // namespace impostor::detail

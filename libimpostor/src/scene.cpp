@@ -63,7 +63,8 @@ static_assert(kBvhMaxLeafSize <= 4, "a leaf's instances fit one LeafBlock");
 static_assert(sizeof(LeafBlock) == 128, "a leaf in two lines");
 // No instance to skip (WalkParams::skip_record).
 constexpr uint64_t kNoRecord = UINT64_MAX;
-static_assert(sizeof(BvhWideNode) == 128 && alignof(BvhWideNode) == 64, "a node in two lines");
+static_assert(sizeof(BvhWideNode) % 64 == 0 && alignof(BvhWideNode) == 64, "nodes on lines");
+static_assert(kBvhWidth % 4 == 0 && kBvhWidth <= 8, "children in SSE registers, 8 bits");
 
 // Largest eigenvalue of a symmetric 3x3 matrix (the closed form of Smith, 1961).
 double largest_symmetric_eigenvalue(const double m[3][3]) {
@@ -143,8 +144,9 @@ struct imp_scene {
   impostor::detail::BvhWide bvh;                        // over the instances' world boxes; a leaf
                                                         // child's `first` indexes `leaves`
   std::vector<impostor::detail::LeafBlock> leaves;
-  std::vector<std::array<uint32_t, 4>> masks;  // per node and child: OR of the masks
-                                               // of the instances below
+  std::vector<std::array<uint32_t, impostor::detail::kBvhWidth>> masks;  // per node and
+                                                                         // child: OR of the
+                                                                         // masks below
 };
 
 namespace impostor::detail {
@@ -217,27 +219,31 @@ struct NodeShaft {
   }
 };
 
-// box_met_portable for the four children at once, with the same answers: boxes_reached_at
+// box_met_portable for the children, four at once, with the same answers: boxes_reached_at
 // computes only the one of its two projections that it keeps. Unused children have zero
 // boxes; their bits are cleared.
 PCSO_INTERNAL_ALWAYS_INLINE uint32_t children_met(const BvhWideNode& n, const imp_shaft& s,
                                                   const NodeShaft& ns) {
   if (ns.axis_parallel) return children_met_portable(n, s);
-  __m128 lo[3], hi[3], wide[3];
-  for (int i = 0; i < 3; ++i) {
-    lo[i] = _mm_load_ps(n.lo[i]);
-    hi[i] = _mm_load_ps(n.hi[i]);
-    wide[i] = ns.wide_hi[i] ? hi[i] : lo[i];
+  uint32_t met = 0;
+  for (uint32_t c = 0; c < kBvhWidth; c += 4) {
+    __m128 lo[3], hi[3], wide[3];
+    for (int i = 0; i < 3; ++i) {
+      lo[i] = _mm_load_ps(n.lo[i] + c);
+      hi[i] = _mm_load_ps(n.hi[i] + c);
+      wide[i] = ns.wide_hi[i] ? hi[i] : lo[i];
+    }
+    met |= sse2::boxes_reached_at(lo, hi, wide, ns.lanes) << c;
   }
-  return sse2::boxes_reached_at(lo, hi, wide, ns.lanes) & ((1u << n.children) - 1u);
+  return met & ((1u << n.children) - 1u);
 }
 
 // Bit i set: child i of `n` is a leaf.
 inline uint32_t leaf_children(const BvhWideNode& n) {
-  int32_t counts;
-  std::memcpy(&counts, n.count, sizeof counts);
-  const __m128i inner = _mm_cmpeq_epi8(_mm_cvtsi32_si128(counts), _mm_setzero_si128());
-  return ~static_cast<uint32_t>(_mm_movemask_epi8(inner)) & 15u;
+  static_assert(kBvhWidth == 8, "the counts in one 64-bit load");
+  const __m128i inner = _mm_cmpeq_epi8(
+      _mm_loadl_epi64(reinterpret_cast<const __m128i*>(n.count)), _mm_setzero_si128());
+  return ~static_cast<uint32_t>(_mm_movemask_epi8(inner)) & 0xffu;
 }
 
 // Bit k set: the leaf's instance k has a mask that meets the query's.
@@ -264,7 +270,7 @@ inline uint32_t children_met(const BvhWideNode& n, const imp_shaft& s, const Nod
 }
 inline uint32_t leaf_children(const BvhWideNode& n) {
   uint32_t leaves = 0;
-  for (uint32_t i = 0; i < 4; ++i) leaves |= static_cast<uint32_t>(n.count[i] != 0) << i;
+  for (uint32_t i = 0; i < kBvhWidth; ++i) leaves |= static_cast<uint32_t>(n.count[i] != 0) << i;
   return leaves;
 }
 inline uint32_t leaf_masks_kept(const LeafBlock& leaf, uint32_t instance_mask) {
@@ -315,19 +321,26 @@ class InstanceBatch {
         asset_(new const imp_asset*[kCapacity]),
         owner_(new uint32_t[kCapacity]),
         answer_(new float[kCapacity]),
-        answer_flags_(new uint32_t[kCapacity]) {}
+        answer_flags_(new uint32_t[kCapacity]),
+        record_(new const Instance*[kCapacity]),
+        world_(new const imp_shaft*[kCapacity]) {}
 
   // Instance `inst`, met by the world shaft `s` of walk `shaft` of the batch.
   void add(size_t shaft, const Instance& inst, const imp_shaft& s) {
-    local_[size_] = to_object_space(inst, s);
-    asset_[size_] = inst.asset;
+    record_[size_] = &inst;
+    world_[size_] = &s;
     owner_[size_] = static_cast<uint32_t>(shaft);
+    __builtin_prefetch(&inst);
     if (++size_ == kCapacity) flush();
   }
 
   // Answers the instances gathered so far and multiplies them into their shafts' products.
   void flush() {
     const size_t n = size_;
+    for (size_t i = 0; i < n; ++i) {
+      local_[i] = to_object_space(*record_[i], *world_[i]);
+      asset_[i] = record_[i]->asset;
+    }
     for (size_t begin = 0; begin < n;) {
       size_t end = begin + 1;
       while (end < n && asset_[end] == asset_[begin]) ++end;
@@ -371,6 +384,8 @@ class InstanceBatch {
   std::unique_ptr<uint32_t[]> owner_;
   std::unique_ptr<float[]> answer_;
   std::unique_ptr<uint32_t[]> answer_flags_;
+  std::unique_ptr<const Instance*[]> record_;
+  std::unique_ptr<const imp_shaft*[]> world_;
 };
 
 // Bit k set: the query visits the leaf's instance k (its mask kept, its record not
@@ -431,9 +446,9 @@ inline void prefetch_two_lines(const void* record) {
 // for memory. The items are pushed so that they pop in the same order.
 enum WalkItem : uint32_t { kNodeItem, kLeafItem, kInstancesItem };
 
-// A node pops one item and pushes at most 4 (its children), a leaf at most 1: at most 3
-// pending siblings per level of the path, and 4 on top.
-constexpr uint32_t kWalkStack = 3 * kBvhMaxDepth + 4;
+// A node pops one item and pushes at most kBvhWidth (its children), a leaf at most 1: at most
+// kBvhWidth - 1 pending siblings per level of the path, and kBvhWidth on top.
+constexpr uint32_t kWalkStack = (kBvhWidth - 1) * kBvhMaxDepth + kBvhWidth;
 
 struct Walk {
   const imp_shaft* s = nullptr;
@@ -557,6 +572,11 @@ PCSO_INTERNAL_ALWAYS_INLINE bool walk_item(const WalkParams& p, Walk& w) {
       const LeafBlock& leaf = p.leaves[index];
       const uint32_t hits = leaf_met(leaf, p.q, p.plain, p.skip_record, *w.s, w.ns);
       if (hits == 0) break;
+      if (p.gather != nullptr) {
+        for (uint32_t hit = hits; hit != 0; hit &= hit - 1)
+          p.gather->add(w.shaft, p.instances[leaf.first + lowest_bit(hit)], *w.s);
+        break;
+      }
       for (uint32_t hit = hits; hit != 0; hit &= hit - 1)
         prefetch_line(&p.instances[leaf.first + lowest_bit(hit)]);
       w.push(kInstancesItem, leaf.first, hits);
@@ -828,7 +848,7 @@ extern "C" imp_result imp_scene_commit(imp_scene* scene) {
     }
     bvh.order = std::vector<uint32_t>();  // the leaves index `instances` directly now
     // Children come after their parent: one backward pass ORs the masks up.
-    std::vector<std::array<uint32_t, 4>> masks(bvh.nodes.size(), {0u, 0u, 0u, 0u});
+    std::vector<std::array<uint32_t, impostor::detail::kBvhWidth>> masks(bvh.nodes.size());
     for (size_t i = bvh.nodes.size(); i-- > 0;) {
       const impostor::detail::BvhWideNode& n = bvh.nodes[i];
       for (uint32_t c = 0; c < n.children; ++c) {
