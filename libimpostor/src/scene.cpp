@@ -423,14 +423,20 @@ inline void prefetch_line(const void* p) {
 #endif
 }
 
-// Both cache lines of a record of two lines on a line boundary (a node, the part of a leaf
-// that a plain query reads), or of an imp_shaft (64 bytes, anywhere).
+// Both cache lines of a record of two lines on a line boundary (the part of a leaf that a
+// plain query reads), or of an imp_shaft (64 bytes, anywhere).
 inline void prefetch_two_lines(const void* first, const void* second) {
   prefetch_line(first);
   prefetch_line(second);
 }
 inline void prefetch_two_lines(const void* record) {
   prefetch_two_lines(record, static_cast<const char*>(record) + 64);
+}
+
+// Every cache line of a node (on a line boundary).
+inline void prefetch_lines(const BvhWideNode* node) {
+  for (size_t line = 0; line < sizeof(BvhWideNode); line += 64)
+    prefetch_line(reinterpret_cast<const char*>(node) + line);
 }
 
 // One shaft's walk through the tree: depth first; in each node the leaves met in child order
@@ -554,7 +560,7 @@ PCSO_INTERNAL_ALWAYS_INLINE bool walk_item(const WalkParams& p, Walk& w) {
       for (uint32_t inner = met & ~leaf_bits; inner != 0;) {
         const uint32_t i = highest_bit(inner);
         inner &= ~(1u << i);
-        if (kDeferred) prefetch_two_lines(&p.nodes[n.first[i]]);
+        if (kDeferred) prefetch_lines(&p.nodes[n.first[i]]);
         w.push(kNodeItem, n.first[i]);
       }
       if (kDeferred) {
