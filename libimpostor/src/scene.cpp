@@ -211,11 +211,17 @@ using L = Sse2Lanes;
 struct NodeShaft {
   sse2::LaneShafts lanes;
   bool axis_parallel;  // d has a zero component: the portable tests
-  bool wide_hi[3];     // boxes_reached_at's side per axis: hi, or lo
+  // boxes_reached_at's side per axis, hi or lo, as the offset in bytes of a node's hi[i] or
+  // lo[i] (one load, not a branch per axis and node)
+  uint32_t wide_at[3];
   NodeShaft() = default;
   explicit NodeShaft(const imp_shaft& s)
       : lanes(sse2::broadcast(s)), axis_parallel(sse2::axis_parallel_lanes(lanes) != 0) {
-    for (int i = 0; i < 3; ++i) wide_hi[i] = (s.dir[i] > 0.0f) == (s.k >= 0.0f);
+    for (int i = 0; i < 3; ++i) {
+      const bool hi = (s.dir[i] > 0.0f) == (s.k >= 0.0f);
+      wide_at[i] = static_cast<uint32_t>((hi ? offsetof(BvhWideNode, hi) : offsetof(BvhWideNode, lo)) +
+                                         sizeof(float[kBvhWidth]) * size_t(i));
+    }
   }
 };
 
@@ -231,7 +237,8 @@ PCSO_INTERNAL_ALWAYS_INLINE uint32_t children_met(const BvhWideNode& n, const im
     for (int i = 0; i < 3; ++i) {
       lo[i] = _mm_load_ps(n.lo[i] + c);
       hi[i] = _mm_load_ps(n.hi[i] + c);
-      wide[i] = ns.wide_hi[i] ? hi[i] : lo[i];
+      wide[i] = _mm_load_ps(
+          reinterpret_cast<const float*>(reinterpret_cast<const char*>(&n) + ns.wide_at[i]) + c);
     }
     met |= sse2::boxes_reached_at(lo, hi, wide, ns.lanes) << c;
   }
