@@ -219,8 +219,9 @@ struct NodeShaft {
       : lanes(sse2::broadcast(s)), axis_parallel(sse2::axis_parallel_lanes(lanes) != 0) {
     for (int i = 0; i < 3; ++i) {
       const bool hi = (s.dir[i] > 0.0f) == (s.k >= 0.0f);
-      wide_at[i] = static_cast<uint32_t>((hi ? offsetof(BvhWideNode, hi) : offsetof(BvhWideNode, lo)) +
-                                         sizeof(float[kBvhWidth]) * size_t(i));
+      wide_at[i] =
+          static_cast<uint32_t>((hi ? offsetof(BvhWideNode, hi) : offsetof(BvhWideNode, lo)) +
+                                sizeof(float[kBvhWidth]) * size_t(i));
     }
   }
 };
@@ -248,8 +249,8 @@ PCSO_INTERNAL_ALWAYS_INLINE uint32_t children_met(const BvhWideNode& n, const im
 // Bit i set: child i of `n` is a leaf.
 inline uint32_t leaf_children(const BvhWideNode& n) {
   static_assert(kBvhWidth == 8, "the counts in one 64-bit load");
-  const __m128i inner = _mm_cmpeq_epi8(
-      _mm_loadl_epi64(reinterpret_cast<const __m128i*>(n.count)), _mm_setzero_si128());
+  const __m128i inner = _mm_cmpeq_epi8(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(n.count)),
+                                       _mm_setzero_si128());
   return ~static_cast<uint32_t>(_mm_movemask_epi8(inner)) & 0xffu;
 }
 
