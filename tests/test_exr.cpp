@@ -492,7 +492,7 @@ TEST_F(ExrTest, PartsAreNamedPerPlaneAndLevelWithTypedAttributes) {
   EXPECT_EQ(first.typedAttribute<Imf::V3fAttribute>("pcso/center").value(),
             Imath::V3f(info.center[0], info.center[1], info.center[2]));
   EXPECT_EQ(first.typedAttribute<Imf::StringAttribute>("pcso/kernelRule").value(), "gauss_pow2");
-  EXPECT_EQ(first.typedAttribute<Imf::FloatAttribute>("pcso/sigmaScale").value(), 0.5f);
+  EXPECT_EQ(first.typedAttribute<Imf::FloatAttribute>("pcso/sigmaScale").value(), info.sigma_scale);
   EXPECT_EQ(first.typedAttribute<Imf::FloatAttribute>("pcso/coveringSimilarity").value(),
             info.covering_similarity);
   EXPECT_EQ(first.typedAttribute<Imf::StringAttribute>("pcso/sourceName").value(), "two-boxes.obj");
