@@ -188,11 +188,13 @@ inline float depth_of(const Plane& plane, float d, float c) {
 template <uint32_t Encoding>
 inline float depth_at(const Plane& plane, uint32_t l, float blend, PlanePoint p,
                       float* coverage = nullptr) {
-  float d = lookup<Encoding>(plane.depth[l], p);
-  float c = lookup<Encoding>(plane.levels[l], p);
+  float d, c;
+  lookup_two<Encoding>(plane.depth[l], plane.levels[l], p, d, c);
   if (blend > 0.0f) {
-    d += blend * (lookup<Encoding>(plane.depth[l + 1], p) - d);
-    c += blend * (lookup<Encoding>(plane.levels[l + 1], p) - c);
+    float d1, c1;
+    lookup_two<Encoding>(plane.depth[l + 1], plane.levels[l + 1], p, d1, c1);
+    d += blend * (d1 - d);
+    c += blend * (c1 - c);
   }
   if (coverage != nullptr) *coverage = c;
   return depth_of(plane, d, c);

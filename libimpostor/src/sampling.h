@@ -199,26 +199,39 @@ inline __m128 load_quad(const unsigned char* t, uint64_t stride) {
 
 // The four taps c00, c10, c01, c11 of an interior BC4 lookup whose tap is (ix, iy), raw, as
 // a word of bytes (kByteTaps). Taps that share a block (all four in 9 of 16 positions) share
-// its fetch.
+// its fetch and its palette: a palette per block the taps reach (one, two, or four at a
+// corner), made once each.
 inline uint32_t bc4_quad_bytes(const Level& level, uint32_t ix, uint32_t iy) {
   const uint64_t bx = level.stride;
   const uint64_t b = uint64_t{iy / 4} * bx + ix / 4;
   const uint32_t tx = ix % 4, ty = iy % 4, tx1 = (tx + 1) % 4, ty1 = (ty + 1) % 4;
   const unsigned char* map = level.texels;
   const unsigned char* blocks = level.blocks;
+  const bool right = tx == 3, down = ty == 3;
   const uint64_t w00 = bc4_block(map, blocks, b);
-  const uint64_t w10 = tx == 3 ? bc4_block(map, blocks, b + 1) : w00;
-  const uint64_t w01 = ty == 3 ? bc4_block(map, blocks, b + bx) : w00;
-  const uint64_t w11 = tx == 3 ? (ty == 3 ? bc4_block(map, blocks, b + bx + 1) : w10) : w01;
-  uint32_t c00, c10, c01, c11;
-  if (w10 == w00 && w01 == w00 && w11 == w00) {  // one block (or equal ones): one palette
-    const Bc4Palette palette(w00);
-    c00 = palette.at(w00, ty * 4 + tx);
-    c10 = palette.at(w00, ty * 4 + tx1);
-    c01 = palette.at(w00, ty1 * 4 + tx);
-    c11 = palette.at(w00, ty1 * 4 + tx1);
-  } else {  // a palette per tap: four SSE palettes cost fewer instructions than bc4_value
-    c00 = Bc4Palette(w00).at(w00, ty * 4 + tx);
+  const Bc4Palette p00(w00);
+  const uint32_t c00 = p00.at(w00, ty * 4 + tx);
+  uint32_t c10, c01, c11;
+  if (!right && !down) {  // one block
+    c10 = p00.at(w00, ty * 4 + tx1);
+    c01 = p00.at(w00, ty1 * 4 + tx);
+    c11 = p00.at(w00, ty1 * 4 + tx1);
+  } else if (!down) {  // two side by side
+    const uint64_t w10 = bc4_block(map, blocks, b + 1);
+    const Bc4Palette p10(w10);
+    c10 = p10.at(w10, ty * 4 + tx1);
+    c01 = p00.at(w00, ty1 * 4 + tx);
+    c11 = p10.at(w10, ty1 * 4 + tx1);
+  } else if (!right) {  // two one above the other
+    const uint64_t w01 = bc4_block(map, blocks, b + bx);
+    const Bc4Palette p01(w01);
+    c10 = p00.at(w00, ty * 4 + tx1);
+    c01 = p01.at(w01, ty1 * 4 + tx);
+    c11 = p01.at(w01, ty1 * 4 + tx1);
+  } else {  // a corner: four blocks
+    const uint64_t w10 = bc4_block(map, blocks, b + 1);
+    const uint64_t w01 = bc4_block(map, blocks, b + bx);
+    const uint64_t w11 = bc4_block(map, blocks, b + bx + 1);
     c10 = Bc4Palette(w10).at(w10, ty * 4 + tx1);
     c01 = Bc4Palette(w01).at(w01, ty1 * 4 + tx);
     c11 = Bc4Palette(w11).at(w11, ty1 * 4 + tx1);
@@ -307,6 +320,42 @@ PCSO_INTERNAL_ALWAYS_INLINE float lookup(const Level& level, PlanePoint p) {
 #else
   return sample_bilinear_as<Encoding>(level, p.u, p.v);
 #endif
+}
+
+// lookup() of two levels of one grid (a plane's coverage level and its depth level beside
+// it) at the same p, into va and vb: the same values, bit for bit, with the texel
+// coordinates, the interior test and the taps' position worked out once for both.
+template <uint32_t Encoding>
+PCSO_INTERNAL_ALWAYS_INLINE void lookup_two(const Level& a, const Level& b, PlanePoint p, float& va,
+                                            float& vb) {
+#if defined(__SSE2__)
+  if constexpr (Encoding != 0) {
+    bool interior;
+    const __m128 f = texel_coordinates(a, p, interior);
+    if (interior) {
+      __m128 frac;
+      if constexpr (Encoding == PCSO_ENCODING_BC4) {
+        const __m128i i = _mm_cvttps_epi32(f);  // floor: f >= 0 in the lanes that count
+        frac = _mm_sub_ps(f, _mm_cvtepi32_ps(i));
+        const uint32_t ix = static_cast<uint32_t>(_mm_cvtsi128_si32(_mm_shuffle_epi32(i, 1)));
+        const uint32_t iy = static_cast<uint32_t>(_mm_cvtsi128_si32(_mm_shuffle_epi32(i, 2)));
+        va = blend_quad<Encoding>(quad_from_bytes(bc4_quad_bytes(a, ix, iy)), frac);
+        vb = blend_quad<Encoding>(quad_from_bytes(bc4_quad_bytes(b, ix, iy)), frac);
+      } else {
+        const unsigned char* t = tap_address<Encoding>(a, f, frac);
+        const uint64_t stride = a.stride * bytes_per_texel<Encoding>();
+        va = blend_quad<Encoding>(load_quad<Encoding>(t, stride), frac);
+        vb = blend_quad<Encoding>(load_quad<Encoding>(b.texels + (t - a.texels), stride), frac);
+      }
+      return;
+    }
+    va = border_lookup<Encoding>(a, f);
+    vb = border_lookup<Encoding>(b, f);
+    return;
+  }
+#endif
+  va = lookup<Encoding>(a, p);
+  vb = lookup<Encoding>(b, p);
 }
 
 // p moved by (du, dv) in the plane.
