@@ -176,7 +176,9 @@ struct Bc4Palette {
   explicit Bc4Palette(uint64_t block) {
     _mm_store_si128(reinterpret_cast<__m128i*>(q), bc4_palette(block));
   }
-  uint32_t at(uint64_t block, uint32_t texel) const { return q[(block >> (16 + 3 * texel)) & 7u]; }
+  uint32_t at(uint64_t block, uint32_t texel) const { return of(block >> (16 + 3 * texel)); }
+  // The entry of the code in the low 3 bits of `codes`.
+  uint32_t of(uint64_t codes) const { return q[codes & 7u]; }
 };
 #endif
 

@@ -171,6 +171,23 @@ inline bool hit_plane(const ShaftFrame& f, const Plane& plane, float dn, const i
   return true;
 }
 
+// The highest level in [lowest, top] whose blur radius is at most `width` (lowest when none
+// is): radii are non-decreasing, so it is where a walk up from `lowest` stops. Under the
+// kernel rule R_l = 2^(l-1) R_1, so the exponent of width / R_1 gives l without a loop or a
+// branch (a select); the loops only correct it for radii that are not exact powers of two,
+// and normally run zero times. NaN gives lowest.
+PCSO_INTERNAL_ALWAYS_INLINE uint32_t level_at(const Plane& plane, uint32_t lowest, uint32_t top,
+                                              float width) {
+  const Level* levels = plane.levels;
+  const float ratio = width * plane.inv_radius1;
+  const uint32_t guess = (float_to_bits(ratio) >> 23) - 126u;  // exponent + 1 when ratio >= 1
+  uint32_t l = ratio >= 1.0f ? (guess < top ? guess : top) : 0u;
+  l = l > lowest ? l : lowest;
+  while (l > lowest && levels[l].radius > width) --l;
+  while (l < top && levels[l + 1].radius <= width) ++l;
+  return l;
+}
+
 // The depth channel's mean occluder depth along the normal at p, from levels[l] and, with
 // weight blend > 0, levels[l + 1]: the premultiplied depth d and the coverage c, each blended,
 // give z = h (2 d - c) / c (SPEC.md), the coverage-weighted mean of the texels' depths;
@@ -219,8 +236,7 @@ PCSO_INTERNAL_NOINLINE void depth_step(const Node& n, const imp_shaft& s, const 
   const float sine2 = 1.0f - dn * dn;
   const float parallax =
       0.5f * n.diagonal * (sine2 > 0.0f ? std::sqrt(sine2) : 0.0f) / std::fabs(dn);
-  uint32_t l = first;
-  while (l < top && levels[l + 1].radius <= parallax) ++l;
+  const uint32_t l = level_at(plane, first, top, parallax);
   const float r_lo = levels[l].radius;
   const float blend =
       l < top && parallax > r_lo ? (parallax - r_lo) / (levels[l + 1].radius - r_lo) : 0.0f;
@@ -280,17 +296,10 @@ PCSO_INTERNAL_ALWAYS_INLINE void footprint_coverage(const Node& n, const QueryPa
   const uint32_t count = n.level_end - n.level_begin;
   if (width > plane.wide_radius)
     return sink.value(wide_coverage<Encoding>(plane, count, p, width, q, flags));
-  // The two levels whose blur radii bracket the width: radii are non-decreasing (equal
-  // neighbours are stepped over, so the division below is by a positive number). Under the
-  // kernel rule R_l = 2^(l-1) R_1, so the exponent of width / R_1 gives l without a loop or
-  // a branch (a select); the loops only correct it for radii that are not exact powers of
-  // two, and normally run zero times.
-  const float ratio = width * plane.inv_radius1;
-  const uint32_t guess = (float_to_bits(ratio) >> 23) - 126u;  // exponent + 1 when ratio >= 1
+  // The two levels whose blur radii bracket the width (level_at: equal neighbours are
+  // stepped over, so the division below is by a positive number).
   const uint32_t top = count - 1;
-  uint32_t l = ratio >= 1.0f ? (guess < top ? guess : top) : 0u;
-  while (l > 0 && levels[l].radius > width) --l;
-  while (l < top && levels[l + 1].radius <= width) ++l;
+  const uint32_t l = level_at(plane, 0, top, width);
   if (l >= top) return sink.one(levels[top], p);
   const float r_lo = levels[l].radius, r_hi = levels[l + 1].radius;
   const float blend = (width - r_lo) / (r_hi - r_lo);

@@ -200,41 +200,44 @@ inline __m128 load_quad(const unsigned char* t, uint64_t stride) {
 // The four taps c00, c10, c01, c11 of an interior BC4 lookup whose tap is (ix, iy), raw, as
 // a word of bytes (kByteTaps). Taps that share a block (all four in 9 of 16 positions) share
 // its fetch and its palette: a palette per block the taps reach (one, two, or four at a
-// corner), made once each.
+// corner), made once each. Texel (x, y)'s code is at bit 16 + 3 (4 y + x) of its block, so
+// one shift of a block brings the codes of its taps 0, 3, 12 and 15 bits above the first.
 inline uint32_t bc4_quad_bytes(const Level& level, uint32_t ix, uint32_t iy) {
   const uint64_t bx = level.stride;
   const uint64_t b = uint64_t{iy / 4} * bx + ix / 4;
-  const uint32_t tx = ix % 4, ty = iy % 4, tx1 = (tx + 1) % 4, ty1 = (ty + 1) % 4;
+  const uint32_t tx = ix % 4, ty = iy % 4;
   const unsigned char* map = level.texels;
   const unsigned char* blocks = level.blocks;
-  const bool right = tx == 3, down = ty == 3;
   const uint64_t w00 = bc4_block(map, blocks, b);
   const Bc4Palette p00(w00);
-  const uint32_t c00 = p00.at(w00, ty * 4 + tx);
+  const uint64_t k00 = w00 >> (16 + 3 * (ty * 4 + tx));
+  const uint32_t c00 = p00.of(k00);
   uint32_t c10, c01, c11;
-  if (!right && !down) {  // one block
-    c10 = p00.at(w00, ty * 4 + tx1);
-    c01 = p00.at(w00, ty1 * 4 + tx);
-    c11 = p00.at(w00, ty1 * 4 + tx1);
-  } else if (!down) {  // two side by side
+  if (tx != 3 && ty != 3) {  // one block
+    c10 = p00.of(k00 >> 3);
+    c01 = p00.of(k00 >> 12);
+    c11 = p00.of(k00 >> 15);
+  } else if (ty != 3) {  // two side by side: c10 and c11 in the right one's column 0
     const uint64_t w10 = bc4_block(map, blocks, b + 1);
     const Bc4Palette p10(w10);
-    c10 = p10.at(w10, ty * 4 + tx1);
-    c01 = p00.at(w00, ty1 * 4 + tx);
-    c11 = p10.at(w10, ty1 * 4 + tx1);
-  } else if (!right) {  // two one above the other
+    const uint64_t k10 = w10 >> (16 + 3 * (ty * 4));
+    c10 = p10.of(k10);
+    c01 = p00.of(k00 >> 12);
+    c11 = p10.of(k10 >> 12);
+  } else if (tx != 3) {  // two one above the other: c01 and c11 in the lower one's row 0
     const uint64_t w01 = bc4_block(map, blocks, b + bx);
     const Bc4Palette p01(w01);
-    c10 = p00.at(w00, ty * 4 + tx1);
-    c01 = p01.at(w01, ty1 * 4 + tx);
-    c11 = p01.at(w01, ty1 * 4 + tx1);
-  } else {  // a corner: four blocks
+    const uint64_t k01 = w01 >> (16 + 3 * tx);
+    c10 = p00.of(k00 >> 3);
+    c01 = p01.of(k01);
+    c11 = p01.of(k01 >> 3);
+  } else {  // a corner: four blocks, each tap at the corner of its block nearest the others
     const uint64_t w10 = bc4_block(map, blocks, b + 1);
     const uint64_t w01 = bc4_block(map, blocks, b + bx);
     const uint64_t w11 = bc4_block(map, blocks, b + bx + 1);
-    c10 = Bc4Palette(w10).at(w10, ty * 4 + tx1);
-    c01 = Bc4Palette(w01).at(w01, ty1 * 4 + tx);
-    c11 = Bc4Palette(w11).at(w11, ty1 * 4 + tx1);
+    c10 = Bc4Palette(w10).at(w10, 12);
+    c01 = Bc4Palette(w01).at(w01, 3);
+    c11 = Bc4Palette(w11).at(w11, 0);
   }
   return c00 | c10 << 8 | c01 << 16 | c11 << 24;
 }
