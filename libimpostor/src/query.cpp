@@ -345,13 +345,15 @@ PCSO_INTERNAL_NOINLINE float anisotropic_coverage(const Node& n, const QueryPara
   const float h = plane.depth[first].texel_size;
   float z[4], c[4];
   bool reliable = covered > kFootprintMinCoverage;
+  CrossPoints cross;  // the same points in both channels (one grid)
   if (reliable) {
-    lookup_cross<Encoding>(plane.levels[first], p, h, c);
+    cross = cross_points<Encoding>(plane.levels[first], p, h);
+    lookup_cross<Encoding>(plane.levels[first], cross, c);
     reliable = c[0] > kGradientMinCoverage && c[1] > kGradientMinCoverage &&
                c[2] > kGradientMinCoverage && c[3] > kGradientMinCoverage;
   }
   if (reliable) {
-    lookup_cross<Encoding>(plane.depth[first], p, h, z);
+    lookup_cross<Encoding>(plane.depth[first], cross, z);
     for (int k = 0; k < 4; ++k) z[k] = depth_of(plane, z[k], c[k]);
   }
   if (!reliable) {

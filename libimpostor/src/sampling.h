@@ -371,16 +371,21 @@ inline PlanePoint point_plus(PlanePoint p, float du, float dv) {
 }
 
 #if defined(__SSE2__)
-// lookup_cross's BC4 reads when the four points' taps are the usual cross of a 4 x 4 texel
-// window, one texel apart: each block of the window (at most 2 x 2) fetched and its palette
-// made once, where four lookups would make up to 16 of each. False (nothing written) when
-// the taps are not that cross (a tap outside the grid, or rounding moving a point's texel).
-inline bool bc4_cross(const Level& level, const __m128 f[4], float out[4]) {
-  int32_t ix[4], iy[4];
+// Where the four points of a BC4 cross read (bc4_cross_window): the fractions of each point's
+// first tap, and the first texel (gx, gy) of the 4 x 4 texel window their taps cover.
+struct Bc4CrossWindow {
   __m128 frac[4];
+  uint32_t gx, gy;
+};
+
+// Whether the four points' taps (texel coordinates f, all interior) are the usual cross of a
+// 4 x 4 texel window, one texel apart; if so, where (nothing is written otherwise: a tap
+// outside the grid, or rounding moving a point's texel).
+inline bool bc4_cross_window(const __m128 f[4], Bc4CrossWindow& w) {
+  int32_t ix[4], iy[4];
   for (int k = 0; k < 4; ++k) {
     const __m128i i = _mm_cvttps_epi32(f[k]);  // floor: f >= 0 in the lanes that count
-    frac[k] = _mm_sub_ps(f[k], _mm_cvtepi32_ps(i));
+    w.frac[k] = _mm_sub_ps(f[k], _mm_cvtepi32_ps(i));
     ix[k] = _mm_cvtsi128_si32(_mm_shuffle_epi32(i, 1));
     iy[k] = _mm_cvtsi128_si32(_mm_shuffle_epi32(i, 2));
   }
@@ -389,7 +394,15 @@ inline bool bc4_cross(const Level& level, const __m128 f[4], float out[4]) {
   if (ix[0] != x0 + 2 || ix[2] != x0 + 1 || ix[3] != x0 + 1 || iy[0] != y0 + 1 || iy[1] != y0 + 1 ||
       iy[2] != y0 + 2)
     return false;
-  const uint32_t gx = static_cast<uint32_t>(x0), gy = static_cast<uint32_t>(y0);
+  w.gx = static_cast<uint32_t>(x0);
+  w.gy = static_cast<uint32_t>(y0);
+  return true;
+}
+
+// The four lookups of a cross at `w` in `level`: each block of the window (at most 2 x 2)
+// fetched and its palette made once, where four lookups would make up to 16 of each.
+inline void bc4_cross_values(const Level& level, const Bc4CrossWindow& cross, float out[4]) {
+  const uint32_t gx = cross.gx, gy = cross.gy;
   const uint64_t bx = level.stride;
   const uint64_t b = uint64_t{gy / 4} * bx + gx / 4;
   const bool right = gx % 4 != 0, down = gy % 4 != 0;  // the window reaches the next block
@@ -412,33 +425,73 @@ inline bool bc4_cross(const Level& level, const __m128 f[4], float out[4]) {
     const uint32_t x = cx[k], y = cy[k];
     const uint32_t taps =
         at(x, y) | at(x + 1, y) << 8 | at(x, y + 1) << 16 | at(x + 1, y + 1) << 24;
-    out[k] = blend_quad<PCSO_ENCODING_BC4>(quad_from_bytes(taps), frac[k]);
+    out[k] = blend_quad<PCSO_ENCODING_BC4>(quad_from_bytes(taps), cross.frac[k]);
   }
+}
+
+// lookup_cross's BC4 reads when the four points' taps are the usual cross (bc4_cross_window);
+// false (nothing written) when they are not.
+inline bool bc4_cross(const Level& level, const __m128 f[4], float out[4]) {
+  Bc4CrossWindow w;
+  if (!bc4_cross_window(f, w)) return false;
+  bc4_cross_values(level, w, out);
   return true;
 }
 #endif
 
-// lookup() at the four points p + (h, 0), p - (h, 0), p + (0, h), p - (0, h), into out[0..3]:
-// the same values, bit for bit. BC4 levels read a cross one texel wide (h the level's texel
-// size) from each block once (bc4_cross).
-template <uint32_t Encoding>
-PCSO_INTERNAL_ALWAYS_INLINE void lookup_cross(const Level& level, PlanePoint p, float h,
-                                              float out[4]) {
-  const PlanePoint q[4] = {point_plus(p, h, 0.0f), point_plus(p, -h, 0.0f), point_plus(p, 0.0f, h),
-                           point_plus(p, 0.0f, -h)};
+// The four points p + (h, 0), p - (h, 0), p + (0, h), p - (0, h) of a cross, as lookup_cross
+// reads them in the levels of one grid: worked out once for a plane's coverage and depth.
+struct CrossPoints {
+  PlanePoint q[4];
 #if defined(__SSE2__)
+  bool window;  // BC4: the taps are a window's cross (bc4_cross_window), at `w`
+  Bc4CrossWindow w;
+#endif
+};
+
+template <uint32_t Encoding>
+PCSO_INTERNAL_ALWAYS_INLINE CrossPoints cross_points(const Level& level, PlanePoint p, float h) {
+  CrossPoints c;
+  c.q[0] = point_plus(p, h, 0.0f);
+  c.q[1] = point_plus(p, -h, 0.0f);
+  c.q[2] = point_plus(p, 0.0f, h);
+  c.q[3] = point_plus(p, 0.0f, -h);
+#if defined(__SSE2__)
+  c.window = false;
   if constexpr (Encoding == PCSO_ENCODING_BC4) {
     __m128 f[4];
     bool all_interior = true;
     for (int k = 0; k < 4; ++k) {
       bool interior;
-      f[k] = texel_coordinates(level, q[k], interior);
+      f[k] = texel_coordinates(level, c.q[k], interior);
       all_interior = all_interior && interior;
     }
-    if (all_interior && bc4_cross(level, f, out)) return;
+    c.window = all_interior && bc4_cross_window(f, c.w);
+  }
+#else
+  (void)level;
+#endif
+  return c;
+}
+
+// lookup() at the four points of `at` (cross_points of a level of this one's grid), into
+// out[0..3]: the same values, bit for bit. BC4 levels read a cross one texel wide (h the
+// level's texel size) from each block once (bc4_cross_values).
+template <uint32_t Encoding>
+PCSO_INTERNAL_ALWAYS_INLINE void lookup_cross(const Level& level, const CrossPoints& at,
+                                              float out[4]) {
+#if defined(__SSE2__)
+  if constexpr (Encoding == PCSO_ENCODING_BC4) {
+    if (at.window) return bc4_cross_values(level, at.w, out);
   }
 #endif
-  for (int k = 0; k < 4; ++k) out[k] = lookup<Encoding>(level, q[k]);
+  for (int k = 0; k < 4; ++k) out[k] = lookup<Encoding>(level, at.q[k]);
+}
+
+template <uint32_t Encoding>
+PCSO_INTERNAL_ALWAYS_INLINE void lookup_cross(const Level& level, PlanePoint p, float h,
+                                              float out[4]) {
+  lookup_cross<Encoding>(level, cross_points<Encoding>(level, p, h), out);
 }
 
 #if defined(__SSE2__)
