@@ -20,7 +20,7 @@ inline uint64_t load_u64(const unsigned char* p) {
   return v;
 }
 
-inline uint32_t popcount64(uint64_t x) {
+PCSO_INTERNAL_ALWAYS_INLINE uint32_t popcount64(uint64_t x) {
 #if defined(__GNUC__) && defined(__POPCNT__)
   return static_cast<uint32_t>(__builtin_popcountll(x));
 #else
@@ -160,7 +160,7 @@ alignas(32) constexpr int32_t kBc4LaneWeights[2][8] = {
 // The 8 palette values of a block at once (entry c in 16-bit lane c), the values of
 // bc4_value: for lookups that read several texels of one block. The mode picks its terms by
 // a load, without a branch.
-inline __m128i bc4_palette(uint64_t block) {
+PCSO_INTERNAL_ALWAYS_INLINE __m128i bc4_palette(uint64_t block) {
   const int e0 = static_cast<int>(block & 0xff), e1 = static_cast<int>((block >> 8) & 0xff);
   const __m128i* terms = reinterpret_cast<const __m128i*>(kBc4PaletteTerms[e0 > e1]);
   const __m128i numerator = _mm_add_epi16(  // <= 7 x 255
@@ -173,7 +173,7 @@ inline __m128i bc4_palette(uint64_t block) {
 // Palette entries as a table to index by code.
 struct Bc4Palette {
   alignas(16) uint16_t q[8];
-  explicit Bc4Palette(uint64_t block) {
+  PCSO_INTERNAL_ALWAYS_INLINE explicit Bc4Palette(uint64_t block) {
     _mm_store_si128(reinterpret_cast<__m128i*>(q), bc4_palette(block));
   }
   uint32_t at(uint64_t block, uint32_t texel) const { return of(block >> (16 + 3 * texel)); }

@@ -34,6 +34,10 @@
   _Pragma("GCC push_options") _Pragma("GCC target(\"avx2,popcnt,bmi,bmi2\")")
 #define PCSO_INTERNAL_AVX2_END _Pragma("GCC pop_options")
 #endif
+// One function compiled for POPCNT (the AVX2 region's CPUs have it): what it inlines counts
+// bits with the instruction (compilers turn popcount64's arithmetic into it), what it calls
+// out of line keeps its baseline code.
+#define PCSO_INTERNAL_POPCNT_FUNCTION __attribute__((target("popcnt")))
 #endif
 
 namespace impostor::detail {

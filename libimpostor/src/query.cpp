@@ -203,8 +203,8 @@ inline float depth_of(const Plane& plane, float d, float c) {
 }
 
 template <uint32_t Encoding>
-inline float depth_at(const Plane& plane, uint32_t l, float blend, PlanePoint p,
-                      float* coverage = nullptr) {
+PCSO_INTERNAL_ALWAYS_INLINE float depth_at(const Plane& plane, uint32_t l, float blend,
+                                           PlanePoint p, float* coverage = nullptr) {
   float d, c;
   lookup_two<Encoding>(plane.depth[l], plane.levels[l], p, d, c);
   if (blend > 0.0f) {
@@ -228,9 +228,9 @@ inline float depth_at(const Plane& plane, uint32_t l, float blend, PlanePoint p,
 // the second read's coverage (0 when skipped), the footprint's test of whether anything is
 // covered near the point (anisotropic_coverage).
 template <uint32_t Encoding>
-PCSO_INTERNAL_NOINLINE void depth_step(const Node& n, const imp_shaft& s, const ShaftFrame& f,
-                                       const Plane& plane, float dn, float& t, PlanePoint& p,
-                                       float& coverage) {
+PCSO_INTERNAL_ALWAYS_INLINE void depth_step_in(const Node& n, const imp_shaft& s,
+                                               const ShaftFrame& f, const Plane& plane, float dn,
+                                               float& t, PlanePoint& p, float& coverage) {
   const uint32_t top = n.level_end - n.level_begin - 1, first = plane.depth_first;
   const Level* levels = plane.levels;
   const float sine2 = 1.0f - dn * dn;
@@ -278,8 +278,11 @@ template <uint32_t Encoding>
 struct DirectSink {
   float c;
   void value(float v) { c = v; }
-  void one(const Level& level, PlanePoint p) { c = lookup<Encoding>(level, p); }
-  void two(const Level& lo, const Level& hi, PlanePoint p, float blend) {
+  PCSO_INTERNAL_ALWAYS_INLINE void one(const Level& level, PlanePoint p) {
+    c = lookup<Encoding>(level, p);
+  }
+  PCSO_INTERNAL_ALWAYS_INLINE void two(const Level& lo, const Level& hi, PlanePoint p,
+                                       float blend) {
     const float c_lo = lookup<Encoding>(lo, p);
     const float c_hi = lookup<Encoding>(hi, p);
     c = c_lo + blend * (c_hi - c_lo);
@@ -336,10 +339,10 @@ constexpr uint32_t kMaxTapPairs = 16;
 constexpr float kIsotropic = 1.03f;
 
 template <uint32_t Encoding>
-PCSO_INTERNAL_NOINLINE float anisotropic_coverage(const Node& n, const QueryParams& q,
-                                                  const imp_shaft& s, const Plane& plane, float dn,
-                                                  PlanePoint p, float width, float covered,
-                                                  uint32_t& flags) {
+PCSO_INTERNAL_ALWAYS_INLINE float anisotropic_coverage_in(const Node& n, const QueryParams& q,
+                                                          const imp_shaft& s, const Plane& plane,
+                                                          float dn, PlanePoint p, float width,
+                                                          float covered, uint32_t& flags) {
   DirectSink<Encoding> sink;
   const uint32_t first = plane.depth_first;
   const float h = plane.depth[first].texel_size;
@@ -412,6 +415,49 @@ PCSO_INTERNAL_NOINLINE float anisotropic_coverage(const Node& n, const QueryPara
   return sum / static_cast<float>(2 * pairs);
 }
 
+// A file with depth's two steps out of line, each in two copies: the baseline code, and for
+// BC4 on CPUs of the AVX2 path a copy compiled for POPCNT (its block fetches count a block's
+// stored predecessors with the instruction: the same counts, so the same answers).
+template <uint32_t Encoding>
+PCSO_INTERNAL_NOINLINE void depth_step(const Node& n, const imp_shaft& s, const ShaftFrame& f,
+                                       const Plane& plane, float dn, float& t, PlanePoint& p,
+                                       float& coverage) {
+  depth_step_in<Encoding>(n, s, f, plane, dn, t, p, coverage);
+}
+
+template <uint32_t Encoding>
+PCSO_INTERNAL_NOINLINE float anisotropic_coverage(const Node& n, const QueryParams& q,
+                                                  const imp_shaft& s, const Plane& plane, float dn,
+                                                  PlanePoint p, float width, float covered,
+                                                  uint32_t& flags) {
+  return anisotropic_coverage_in<Encoding>(n, q, s, plane, dn, p, width, covered, flags);
+}
+
+#if defined(PCSO_INTERNAL_HAVE_LANES)
+PCSO_INTERNAL_NOINLINE PCSO_INTERNAL_POPCNT_FUNCTION void depth_step_popcnt(
+    const Node& n, const imp_shaft& s, const ShaftFrame& f, const Plane& plane, float dn, float& t,
+    PlanePoint& p, float& coverage) {
+  depth_step_in<PCSO_ENCODING_BC4>(n, s, f, plane, dn, t, p, coverage);
+}
+
+PCSO_INTERNAL_NOINLINE PCSO_INTERNAL_POPCNT_FUNCTION float anisotropic_coverage_popcnt(
+    const Node& n, const QueryParams& q, const imp_shaft& s, const Plane& plane, float dn,
+    PlanePoint p, float width, float covered, uint32_t& flags) {
+  return anisotropic_coverage_in<PCSO_ENCODING_BC4>(n, q, s, plane, dn, p, width, covered, flags);
+}
+#endif
+
+// Whether the depth steps take their POPCNT copies.
+template <uint32_t Encoding>
+PCSO_INTERNAL_ALWAYS_INLINE bool depth_by_popcnt(const QueryParams& q) {
+#if defined(PCSO_INTERNAL_HAVE_LANES)
+  return Encoding == PCSO_ENCODING_BC4 && q.simd == IMP_SIMD_AVX2;
+#else
+  (void)q;
+  return false;
+#endif
+}
+
 // Step 3: one candidate plane's coverage c_j (dn = dot(d, n_j)), handed to `sink` as the
 // lookups that make it: sink.value(c) for a coverage known without a lookup, sink.one(L, p)
 // for the bilinear value of level L at p, sink.two(L, L + 1, p, b) for the blend
@@ -428,12 +474,24 @@ PCSO_INTERNAL_ALWAYS_INLINE void plane_coverage(const Node& n, const QueryParams
   // (A centre line parallel to the plane contributes nothing.)
   if (std::fabs(dn) < 1e-8f || !hit_plane(f, plane, dn, s, t, p)) return sink.value(0.0f);
   float covered = 0.0f;  // with depth: the coverage near p (depth_step)
-  if (plane.depth != nullptr) depth_step<Encoding>(n, s, f, plane, dn, t, p, covered);
+  if (plane.depth != nullptr) {
+#if defined(PCSO_INTERNAL_HAVE_LANES)
+    if (depth_by_popcnt<Encoding>(q))
+      depth_step_popcnt(n, s, f, plane, dn, t, p, covered);
+    else
+#endif
+      depth_step<Encoding>(n, s, f, plane, dn, t, p, covered);
+  }
   if constexpr (kRay) return sink.one(plane.levels[0], p);
   const float width = selecting_width(q, s, t);
   if (!(width > 0.0f)) return sink.one(plane.levels[0], p);
-  if (plane.depth != nullptr)
+  if (plane.depth != nullptr) {
+#if defined(PCSO_INTERNAL_HAVE_LANES)
+    if (depth_by_popcnt<Encoding>(q))
+      return sink.value(anisotropic_coverage_popcnt(n, q, s, plane, dn, p, width, covered, flags));
+#endif
     return sink.value(anisotropic_coverage<Encoding>(n, q, s, plane, dn, p, width, covered, flags));
+  }
   footprint_coverage<Encoding>(n, q, plane, p, width, flags, sink);
 }
 

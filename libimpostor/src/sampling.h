@@ -202,7 +202,7 @@ inline __m128 load_quad(const unsigned char* t, uint64_t stride) {
 // its fetch and its palette: a palette per block the taps reach (one, two, or four at a
 // corner), made once each. Texel (x, y)'s code is at bit 16 + 3 (4 y + x) of its block, so
 // one shift of a block brings the codes of its taps 0, 3, 12 and 15 bits above the first.
-inline uint32_t bc4_quad_bytes(const Level& level, uint32_t ix, uint32_t iy) {
+PCSO_INTERNAL_ALWAYS_INLINE uint32_t bc4_quad_bytes(const Level& level, uint32_t ix, uint32_t iy) {
   const uint64_t bx = level.stride;
   const uint64_t b = uint64_t{iy / 4} * bx + ix / 4;
   const uint32_t tx = ix % 4, ty = iy % 4;
@@ -243,7 +243,7 @@ inline uint32_t bc4_quad_bytes(const Level& level, uint32_t ix, uint32_t iy) {
 }
 
 // The same at f (as tap_address reads it), with (ax, ay) in lanes 1 and 2 of frac.
-inline __m128 load_quad_bc4(const Level& level, __m128 f, __m128& frac) {
+PCSO_INTERNAL_ALWAYS_INLINE __m128 load_quad_bc4(const Level& level, __m128 f, __m128& frac) {
   const __m128i i = _mm_cvttps_epi32(f);  // floor: f >= 0 in the lanes that count
   frac = _mm_sub_ps(f, _mm_cvtepi32_ps(i));
   const uint32_t ix = static_cast<uint32_t>(_mm_cvtsi128_si32(_mm_shuffle_epi32(i, 1)));
@@ -401,7 +401,8 @@ inline bool bc4_cross_window(const __m128 f[4], Bc4CrossWindow& w) {
 
 // The four lookups of a cross at `w` in `level`: each block of the window (at most 2 x 2)
 // fetched and its palette made once, where four lookups would make up to 16 of each.
-inline void bc4_cross_values(const Level& level, const Bc4CrossWindow& cross, float out[4]) {
+PCSO_INTERNAL_ALWAYS_INLINE void bc4_cross_values(const Level& level, const Bc4CrossWindow& cross,
+                                                  float out[4]) {
   const uint32_t gx = cross.gx, gy = cross.gy;
   const uint64_t bx = level.stride;
   const uint64_t b = uint64_t{gy / 4} * bx + gx / 4;
