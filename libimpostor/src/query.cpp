@@ -275,17 +275,33 @@ PCSO_INTERNAL_NOINLINE float wide_coverage(const Plane& plane, uint32_t count, P
 }
 
 template <uint32_t Encoding>
+PCSO_INTERNAL_ALWAYS_INLINE float lookup_blend(const Level& lo, const Level& hi, PlanePoint p,
+                                               float blend) {
+  const float c_lo = lookup<Encoding>(lo, p);
+  const float c_hi = lookup<Encoding>(hi, p);
+  return c_lo + blend * (c_hi - c_lo);
+}
+
+template <uint32_t Encoding>
 struct DirectSink {
   float c;
   void value(float v) { c = v; }
+  void one(const Level& level, PlanePoint p) { c = lookup<Encoding>(level, p); }
+  void two(const Level& lo, const Level& hi, PlanePoint p, float blend) {
+    c = lookup_blend<Encoding>(lo, hi, p, blend);
+  }
+};
+
+// DirectSink with its lookups always inlined: for the depth steps' POPCNT copies (below),
+// whose BC4 block fetches count by the instruction only in code compiled into them.
+template <uint32_t Encoding>
+struct InlineSink : DirectSink<Encoding> {
   PCSO_INTERNAL_ALWAYS_INLINE void one(const Level& level, PlanePoint p) {
-    c = lookup<Encoding>(level, p);
+    this->c = lookup<Encoding>(level, p);
   }
   PCSO_INTERNAL_ALWAYS_INLINE void two(const Level& lo, const Level& hi, PlanePoint p,
                                        float blend) {
-    const float c_lo = lookup<Encoding>(lo, p);
-    const float c_hi = lookup<Encoding>(hi, p);
-    c = c_lo + blend * (c_hi - c_lo);
+    this->c = lookup_blend<Encoding>(lo, hi, p, blend);
   }
 };
 
@@ -338,12 +354,12 @@ constexpr float kGradientMinCoverage = 0.15f;
 constexpr uint32_t kMaxTapPairs = 16;
 constexpr float kIsotropic = 1.03f;
 
-template <uint32_t Encoding>
+template <uint32_t Encoding, class Sink>
 PCSO_INTERNAL_ALWAYS_INLINE float anisotropic_coverage_in(const Node& n, const QueryParams& q,
                                                           const imp_shaft& s, const Plane& plane,
                                                           float dn, PlanePoint p, float width,
                                                           float covered, uint32_t& flags) {
-  DirectSink<Encoding> sink;
+  Sink sink;
   const uint32_t first = plane.depth_first;
   const float h = plane.depth[first].texel_size;
   float z[4], c[4];
@@ -430,7 +446,8 @@ PCSO_INTERNAL_NOINLINE float anisotropic_coverage(const Node& n, const QueryPara
                                                   const imp_shaft& s, const Plane& plane, float dn,
                                                   PlanePoint p, float width, float covered,
                                                   uint32_t& flags) {
-  return anisotropic_coverage_in<Encoding>(n, q, s, plane, dn, p, width, covered, flags);
+  return anisotropic_coverage_in<Encoding, DirectSink<Encoding>>(n, q, s, plane, dn, p, width,
+                                                                 covered, flags);
 }
 
 #if defined(PCSO_INTERNAL_HAVE_LANES)
@@ -443,7 +460,8 @@ PCSO_INTERNAL_NOINLINE PCSO_INTERNAL_POPCNT_FUNCTION void depth_step_popcnt(
 PCSO_INTERNAL_NOINLINE PCSO_INTERNAL_POPCNT_FUNCTION float anisotropic_coverage_popcnt(
     const Node& n, const QueryParams& q, const imp_shaft& s, const Plane& plane, float dn,
     PlanePoint p, float width, float covered, uint32_t& flags) {
-  return anisotropic_coverage_in<PCSO_ENCODING_BC4>(n, q, s, plane, dn, p, width, covered, flags);
+  return anisotropic_coverage_in<PCSO_ENCODING_BC4, InlineSink<PCSO_ENCODING_BC4>>(
+      n, q, s, plane, dn, p, width, covered, flags);
 }
 #endif
 

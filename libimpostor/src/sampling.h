@@ -153,7 +153,7 @@ inline uint32_t unorm8_quad_bytes(const unsigned char* t, uint64_t stride) {
 }
 
 // Four taps of a word in the lanes of one register, as floats.
-inline __m128 quad_from_bytes(uint32_t taps) {
+PCSO_INTERNAL_ALWAYS_INLINE __m128 quad_from_bytes(uint32_t taps) {
   const __m128i zero = _mm_setzero_si128();
   const __m128i bytes = _mm_cvtsi32_si128(static_cast<int>(taps));
   return _mm_cvtepi32_ps(_mm_unpacklo_epi16(_mm_unpacklo_epi8(bytes, zero), zero));
@@ -253,7 +253,7 @@ PCSO_INTERNAL_ALWAYS_INLINE __m128 load_quad_bc4(const Level& level, __m128 f, _
 
 // blend() on a quad, with ax and ay in lanes 1 and 2 of `frac`: the same operations.
 template <uint32_t Encoding>
-inline float blend_quad(__m128 quad, __m128 frac) {
+PCSO_INTERNAL_ALWAYS_INLINE float blend_quad(__m128 quad, __m128 frac) {
   const __m128 right = _mm_shuffle_ps(quad, quad, _MM_SHUFFLE(3, 3, 1, 1));  // c10 . c11 .
   const __m128 ax = _mm_shuffle_ps(frac, frac, _MM_SHUFFLE(1, 1, 1, 1));
   const __m128 rows = _mm_add_ps(quad, _mm_mul_ps(ax, _mm_sub_ps(right, quad)));  // top . bottom
@@ -277,7 +277,8 @@ inline float lookup<0>(const Level& level, PlanePoint p) {
 // The pieces of lookup(). Continuous texel coordinates f = p * scale4 + offset4 (fx, fy in
 // lanes 1 and 2, computed as in sample_bilinear_as; lanes 0 and 3 are ignored), and whether
 // all four taps are inside the grid.
-inline __m128 texel_coordinates(const Level& level, PlanePoint p, bool& interior) {
+PCSO_INTERNAL_ALWAYS_INLINE __m128 texel_coordinates(const Level& level, PlanePoint p,
+                                                     bool& interior) {
   const __m128 f = _mm_add_ps(_mm_mul_ps(p, _mm_load_ps(level.scale4)), _mm_load_ps(level.offset4));
   const __m128 inside =
       _mm_and_ps(_mm_cmpge_ps(f, _mm_setzero_ps()), _mm_cmplt_ps(f, _mm_load_ps(level.last4)));
@@ -416,7 +417,7 @@ PCSO_INTERNAL_ALWAYS_INLINE void bc4_cross_values(const Level& level, const Bc4C
   const Bc4Palette palette[2][2] = {{Bc4Palette(w[0][0]), Bc4Palette(w[0][1])},
                                     {Bc4Palette(w[1][0]), Bc4Palette(w[1][1])}};
   // Window texel (x, y), x, y in [0, 4).
-  const auto at = [&](uint32_t x, uint32_t y) {
+  const auto at = [&](uint32_t x, uint32_t y) PCSO_INTERNAL_LAMBDA_ALWAYS_INLINE {
     const uint32_t tx = gx % 4 + x, ty = gy % 4 + y;
     const uint32_t i = tx / 4, j = ty / 4;
     return palette[j][i].at(w[j][i], (ty % 4) * 4 + tx % 4);
