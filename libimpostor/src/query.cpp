@@ -364,16 +364,16 @@ PCSO_INTERNAL_ALWAYS_INLINE float anisotropic_coverage_in(const Node& n, const Q
   const float h = plane.depth[first].texel_size;
   float z[4], c[4];
   bool reliable = covered > kFootprintMinCoverage;
-  CrossPoints cross;  // the same points in both channels (one grid)
   if (reliable) {
-    cross = cross_points<Encoding>(plane.levels[first], p, h);
+    // The same points in both channels (one grid).
+    const CrossPoints cross = cross_points<Encoding>(plane.levels[first], p, h);
     lookup_cross<Encoding>(plane.levels[first], cross, c);
     reliable = c[0] > kGradientMinCoverage && c[1] > kGradientMinCoverage &&
                c[2] > kGradientMinCoverage && c[3] > kGradientMinCoverage;
-  }
-  if (reliable) {
-    lookup_cross<Encoding>(plane.depth[first], cross, z);
-    for (int k = 0; k < 4; ++k) z[k] = depth_of(plane, z[k], c[k]);
+    if (reliable) {
+      lookup_cross<Encoding>(plane.depth[first], cross, z);
+      for (int k = 0; k < 4; ++k) z[k] = depth_of(plane, z[k], c[k]);
+    }
   }
   if (!reliable) {
     footprint_coverage<Encoding>(n, q, plane, p, width, flags, sink);
