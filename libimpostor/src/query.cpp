@@ -171,6 +171,23 @@ inline bool hit_plane(const ShaftFrame& f, const Plane& plane, float dn, const i
   return true;
 }
 
+// The highest level in [lowest, top] whose blur radius is at most `width` (lowest when none
+// is): radii are non-decreasing, so it is where a walk up from `lowest` stops. Under the
+// kernel rule R_l = 2^(l-1) R_1, so the exponent of width / R_1 gives l without a loop or a
+// branch (a select); the loops only correct it for radii that are not exact powers of two,
+// and normally run zero times. NaN gives lowest.
+PCSO_INTERNAL_ALWAYS_INLINE uint32_t level_at(const Plane& plane, uint32_t lowest, uint32_t top,
+                                              float width) {
+  const Level* levels = plane.levels;
+  const float ratio = width * plane.inv_radius1;
+  const uint32_t guess = (float_to_bits(ratio) >> 23) - 126u;  // exponent + 1 when ratio >= 1
+  uint32_t l = ratio >= 1.0f ? (guess < top ? guess : top) : 0u;
+  l = l > lowest ? l : lowest;
+  while (l > lowest && levels[l].radius > width) --l;
+  while (l < top && levels[l + 1].radius <= width) ++l;
+  return l;
+}
+
 // The depth channel's mean occluder depth along the normal at p, from levels[l] and, with
 // weight blend > 0, levels[l + 1]: the premultiplied depth d and the coverage c, each blended,
 // give z = h (2 d - c) / c (SPEC.md), the coverage-weighted mean of the texels' depths;
@@ -186,13 +203,15 @@ inline float depth_of(const Plane& plane, float d, float c) {
 }
 
 template <uint32_t Encoding>
-inline float depth_at(const Plane& plane, uint32_t l, float blend, PlanePoint p,
-                      float* coverage = nullptr) {
-  float d = lookup<Encoding>(plane.depth[l], p);
-  float c = lookup<Encoding>(plane.levels[l], p);
+PCSO_INTERNAL_ALWAYS_INLINE float depth_at(const Plane& plane, uint32_t l, float blend,
+                                           PlanePoint p, float* coverage = nullptr) {
+  float d, c;
+  lookup_two<Encoding>(plane.depth[l], plane.levels[l], p, d, c);
   if (blend > 0.0f) {
-    d += blend * (lookup<Encoding>(plane.depth[l + 1], p) - d);
-    c += blend * (lookup<Encoding>(plane.levels[l + 1], p) - c);
+    float d1, c1;
+    lookup_two<Encoding>(plane.depth[l + 1], plane.levels[l + 1], p, d1, c1);
+    d += blend * (d1 - d);
+    c += blend * (c1 - c);
   }
   if (coverage != nullptr) *coverage = c;
   return depth_of(plane, d, c);
@@ -209,16 +228,15 @@ inline float depth_at(const Plane& plane, uint32_t l, float blend, PlanePoint p,
 // the second read's coverage (0 when skipped), the footprint's test of whether anything is
 // covered near the point (anisotropic_coverage).
 template <uint32_t Encoding>
-PCSO_INTERNAL_NOINLINE void depth_step(const Node& n, const imp_shaft& s, const ShaftFrame& f,
-                                       const Plane& plane, float dn, float& t, PlanePoint& p,
-                                       float& coverage) {
+PCSO_INTERNAL_ALWAYS_INLINE void depth_step_in(const Node& n, const imp_shaft& s,
+                                               const ShaftFrame& f, const Plane& plane, float dn,
+                                               float& t, PlanePoint& p, float& coverage) {
   const uint32_t top = n.level_end - n.level_begin - 1, first = plane.depth_first;
   const Level* levels = plane.levels;
   const float sine2 = 1.0f - dn * dn;
   const float parallax =
       0.5f * n.diagonal * (sine2 > 0.0f ? std::sqrt(sine2) : 0.0f) / std::fabs(dn);
-  uint32_t l = first;
-  while (l < top && levels[l + 1].radius <= parallax) ++l;
+  const uint32_t l = level_at(plane, first, top, parallax);
   const float r_lo = levels[l].radius;
   const float blend =
       l < top && parallax > r_lo ? (parallax - r_lo) / (levels[l + 1].radius - r_lo) : 0.0f;
@@ -257,14 +275,33 @@ PCSO_INTERNAL_NOINLINE float wide_coverage(const Plane& plane, uint32_t count, P
 }
 
 template <uint32_t Encoding>
+PCSO_INTERNAL_ALWAYS_INLINE float lookup_blend(const Level& lo, const Level& hi, PlanePoint p,
+                                               float blend) {
+  const float c_lo = lookup<Encoding>(lo, p);
+  const float c_hi = lookup<Encoding>(hi, p);
+  return c_lo + blend * (c_hi - c_lo);
+}
+
+template <uint32_t Encoding>
 struct DirectSink {
   float c;
   void value(float v) { c = v; }
   void one(const Level& level, PlanePoint p) { c = lookup<Encoding>(level, p); }
   void two(const Level& lo, const Level& hi, PlanePoint p, float blend) {
-    const float c_lo = lookup<Encoding>(lo, p);
-    const float c_hi = lookup<Encoding>(hi, p);
-    c = c_lo + blend * (c_hi - c_lo);
+    c = lookup_blend<Encoding>(lo, hi, p, blend);
+  }
+};
+
+// DirectSink with its lookups always inlined: for the depth steps' POPCNT copies (below),
+// whose BC4 block fetches count by the instruction only in code compiled into them.
+template <uint32_t Encoding>
+struct InlineSink : DirectSink<Encoding> {
+  PCSO_INTERNAL_ALWAYS_INLINE void one(const Level& level, PlanePoint p) {
+    this->c = lookup<Encoding>(level, p);
+  }
+  PCSO_INTERNAL_ALWAYS_INLINE void two(const Level& lo, const Level& hi, PlanePoint p,
+                                       float blend) {
+    this->c = lookup_blend<Encoding>(lo, hi, p, blend);
   }
 };
 
@@ -278,17 +315,10 @@ PCSO_INTERNAL_ALWAYS_INLINE void footprint_coverage(const Node& n, const QueryPa
   const uint32_t count = n.level_end - n.level_begin;
   if (width > plane.wide_radius)
     return sink.value(wide_coverage<Encoding>(plane, count, p, width, q, flags));
-  // The two levels whose blur radii bracket the width: radii are non-decreasing (equal
-  // neighbours are stepped over, so the division below is by a positive number). Under the
-  // kernel rule R_l = 2^(l-1) R_1, so the exponent of width / R_1 gives l without a loop or
-  // a branch (a select); the loops only correct it for radii that are not exact powers of
-  // two, and normally run zero times.
-  const float ratio = width * plane.inv_radius1;
-  const uint32_t guess = (float_to_bits(ratio) >> 23) - 126u;  // exponent + 1 when ratio >= 1
+  // The two levels whose blur radii bracket the width (level_at: equal neighbours are
+  // stepped over, so the division below is by a positive number).
   const uint32_t top = count - 1;
-  uint32_t l = ratio >= 1.0f ? (guess < top ? guess : top) : 0u;
-  while (l > 0 && levels[l].radius > width) --l;
-  while (l < top && levels[l + 1].radius <= width) ++l;
+  const uint32_t l = level_at(plane, 0, top, width);
   if (l >= top) return sink.one(levels[top], p);
   const float r_lo = levels[l].radius, r_hi = levels[l + 1].radius;
   const float blend = (width - r_lo) / (r_hi - r_lo);
@@ -324,24 +354,26 @@ constexpr float kGradientMinCoverage = 0.15f;
 constexpr uint32_t kMaxTapPairs = 16;
 constexpr float kIsotropic = 1.03f;
 
-template <uint32_t Encoding>
-PCSO_INTERNAL_NOINLINE float anisotropic_coverage(const Node& n, const QueryParams& q,
-                                                  const imp_shaft& s, const Plane& plane, float dn,
-                                                  PlanePoint p, float width, float covered,
-                                                  uint32_t& flags) {
-  DirectSink<Encoding> sink;
+template <uint32_t Encoding, class Sink>
+PCSO_INTERNAL_ALWAYS_INLINE float anisotropic_coverage_in(const Node& n, const QueryParams& q,
+                                                          const imp_shaft& s, const Plane& plane,
+                                                          float dn, PlanePoint p, float width,
+                                                          float covered, uint32_t& flags) {
+  Sink sink;
   const uint32_t first = plane.depth_first;
   const float h = plane.depth[first].texel_size;
   float z[4], c[4];
   bool reliable = covered > kFootprintMinCoverage;
   if (reliable) {
-    lookup_cross<Encoding>(plane.levels[first], p, h, c);
+    // The same points in both channels (one grid).
+    const CrossPoints cross = cross_points<Encoding>(plane.levels[first], p, h);
+    lookup_cross<Encoding>(plane.levels[first], cross, c);
     reliable = c[0] > kGradientMinCoverage && c[1] > kGradientMinCoverage &&
                c[2] > kGradientMinCoverage && c[3] > kGradientMinCoverage;
-  }
-  if (reliable) {
-    lookup_cross<Encoding>(plane.depth[first], p, h, z);
-    for (int k = 0; k < 4; ++k) z[k] = depth_of(plane, z[k], c[k]);
+    if (reliable) {
+      lookup_cross<Encoding>(plane.depth[first], cross, z);
+      for (int k = 0; k < 4; ++k) z[k] = depth_of(plane, z[k], c[k]);
+    }
   }
   if (!reliable) {
     footprint_coverage<Encoding>(n, q, plane, p, width, flags, sink);
@@ -399,6 +431,51 @@ PCSO_INTERNAL_NOINLINE float anisotropic_coverage(const Node& n, const QueryPara
   return sum / static_cast<float>(2 * pairs);
 }
 
+// A file with depth's two steps out of line, each in two copies: the baseline code, and for
+// BC4 on CPUs of the AVX2 path a copy compiled for POPCNT (its block fetches count a block's
+// stored predecessors with the instruction: the same counts, so the same answers).
+template <uint32_t Encoding>
+PCSO_INTERNAL_NOINLINE void depth_step(const Node& n, const imp_shaft& s, const ShaftFrame& f,
+                                       const Plane& plane, float dn, float& t, PlanePoint& p,
+                                       float& coverage) {
+  depth_step_in<Encoding>(n, s, f, plane, dn, t, p, coverage);
+}
+
+template <uint32_t Encoding>
+PCSO_INTERNAL_NOINLINE float anisotropic_coverage(const Node& n, const QueryParams& q,
+                                                  const imp_shaft& s, const Plane& plane, float dn,
+                                                  PlanePoint p, float width, float covered,
+                                                  uint32_t& flags) {
+  return anisotropic_coverage_in<Encoding, DirectSink<Encoding>>(n, q, s, plane, dn, p, width,
+                                                                 covered, flags);
+}
+
+#if defined(PCSO_INTERNAL_HAVE_LANES)
+PCSO_INTERNAL_NOINLINE PCSO_INTERNAL_POPCNT_FUNCTION void depth_step_popcnt(
+    const Node& n, const imp_shaft& s, const ShaftFrame& f, const Plane& plane, float dn, float& t,
+    PlanePoint& p, float& coverage) {
+  depth_step_in<PCSO_ENCODING_BC4>(n, s, f, plane, dn, t, p, coverage);
+}
+
+PCSO_INTERNAL_NOINLINE PCSO_INTERNAL_POPCNT_FUNCTION float anisotropic_coverage_popcnt(
+    const Node& n, const QueryParams& q, const imp_shaft& s, const Plane& plane, float dn,
+    PlanePoint p, float width, float covered, uint32_t& flags) {
+  return anisotropic_coverage_in<PCSO_ENCODING_BC4, InlineSink<PCSO_ENCODING_BC4>>(
+      n, q, s, plane, dn, p, width, covered, flags);
+}
+#endif
+
+// Whether the depth steps take their POPCNT copies.
+template <uint32_t Encoding>
+PCSO_INTERNAL_ALWAYS_INLINE bool depth_by_popcnt(const QueryParams& q) {
+#if defined(PCSO_INTERNAL_HAVE_LANES)
+  return Encoding == PCSO_ENCODING_BC4 && q.simd == IMP_SIMD_AVX2;
+#else
+  (void)q;
+  return false;
+#endif
+}
+
 // Step 3: one candidate plane's coverage c_j (dn = dot(d, n_j)), handed to `sink` as the
 // lookups that make it: sink.value(c) for a coverage known without a lookup, sink.one(L, p)
 // for the bilinear value of level L at p, sink.two(L, L + 1, p, b) for the blend
@@ -415,12 +492,24 @@ PCSO_INTERNAL_ALWAYS_INLINE void plane_coverage(const Node& n, const QueryParams
   // (A centre line parallel to the plane contributes nothing.)
   if (std::fabs(dn) < 1e-8f || !hit_plane(f, plane, dn, s, t, p)) return sink.value(0.0f);
   float covered = 0.0f;  // with depth: the coverage near p (depth_step)
-  if (plane.depth != nullptr) depth_step<Encoding>(n, s, f, plane, dn, t, p, covered);
+  if (plane.depth != nullptr) {
+#if defined(PCSO_INTERNAL_HAVE_LANES)
+    if (depth_by_popcnt<Encoding>(q))
+      depth_step_popcnt(n, s, f, plane, dn, t, p, covered);
+    else
+#endif
+      depth_step<Encoding>(n, s, f, plane, dn, t, p, covered);
+  }
   if constexpr (kRay) return sink.one(plane.levels[0], p);
   const float width = selecting_width(q, s, t);
   if (!(width > 0.0f)) return sink.one(plane.levels[0], p);
-  if (plane.depth != nullptr)
+  if (plane.depth != nullptr) {
+#if defined(PCSO_INTERNAL_HAVE_LANES)
+    if (depth_by_popcnt<Encoding>(q))
+      return sink.value(anisotropic_coverage_popcnt(n, q, s, plane, dn, p, width, covered, flags));
+#endif
     return sink.value(anisotropic_coverage<Encoding>(n, q, s, plane, dn, p, width, covered, flags));
+  }
   footprint_coverage<Encoding>(n, q, plane, p, width, flags, sink);
 }
 

@@ -153,7 +153,7 @@ inline uint32_t unorm8_quad_bytes(const unsigned char* t, uint64_t stride) {
 }
 
 // Four taps of a word in the lanes of one register, as floats.
-inline __m128 quad_from_bytes(uint32_t taps) {
+PCSO_INTERNAL_ALWAYS_INLINE __m128 quad_from_bytes(uint32_t taps) {
   const __m128i zero = _mm_setzero_si128();
   const __m128i bytes = _mm_cvtsi32_si128(static_cast<int>(taps));
   return _mm_cvtepi32_ps(_mm_unpacklo_epi16(_mm_unpacklo_epi8(bytes, zero), zero));
@@ -199,35 +199,51 @@ inline __m128 load_quad(const unsigned char* t, uint64_t stride) {
 
 // The four taps c00, c10, c01, c11 of an interior BC4 lookup whose tap is (ix, iy), raw, as
 // a word of bytes (kByteTaps). Taps that share a block (all four in 9 of 16 positions) share
-// its fetch.
-inline uint32_t bc4_quad_bytes(const Level& level, uint32_t ix, uint32_t iy) {
+// its fetch and its palette: a palette per block the taps reach (one, two, or four at a
+// corner), made once each. Texel (x, y)'s code is at bit 16 + 3 (4 y + x) of its block, so
+// one shift of a block brings the codes of its taps 0, 3, 12 and 15 bits above the first.
+PCSO_INTERNAL_ALWAYS_INLINE uint32_t bc4_quad_bytes(const Level& level, uint32_t ix, uint32_t iy) {
   const uint64_t bx = level.stride;
   const uint64_t b = uint64_t{iy / 4} * bx + ix / 4;
-  const uint32_t tx = ix % 4, ty = iy % 4, tx1 = (tx + 1) % 4, ty1 = (ty + 1) % 4;
+  const uint32_t tx = ix % 4, ty = iy % 4;
   const unsigned char* map = level.texels;
   const unsigned char* blocks = level.blocks;
   const uint64_t w00 = bc4_block(map, blocks, b);
-  const uint64_t w10 = tx == 3 ? bc4_block(map, blocks, b + 1) : w00;
-  const uint64_t w01 = ty == 3 ? bc4_block(map, blocks, b + bx) : w00;
-  const uint64_t w11 = tx == 3 ? (ty == 3 ? bc4_block(map, blocks, b + bx + 1) : w10) : w01;
-  uint32_t c00, c10, c01, c11;
-  if (w10 == w00 && w01 == w00 && w11 == w00) {  // one block (or equal ones): one palette
-    const Bc4Palette palette(w00);
-    c00 = palette.at(w00, ty * 4 + tx);
-    c10 = palette.at(w00, ty * 4 + tx1);
-    c01 = palette.at(w00, ty1 * 4 + tx);
-    c11 = palette.at(w00, ty1 * 4 + tx1);
-  } else {  // a palette per tap: four SSE palettes cost fewer instructions than bc4_value
-    c00 = Bc4Palette(w00).at(w00, ty * 4 + tx);
-    c10 = Bc4Palette(w10).at(w10, ty * 4 + tx1);
-    c01 = Bc4Palette(w01).at(w01, ty1 * 4 + tx);
-    c11 = Bc4Palette(w11).at(w11, ty1 * 4 + tx1);
+  const Bc4Palette p00(w00);
+  const uint64_t k00 = w00 >> (16 + 3 * (ty * 4 + tx));
+  const uint32_t c00 = p00.of(k00);
+  uint32_t c10, c01, c11;
+  if (tx != 3 && ty != 3) {  // one block
+    c10 = p00.of(k00 >> 3);
+    c01 = p00.of(k00 >> 12);
+    c11 = p00.of(k00 >> 15);
+  } else if (ty != 3) {  // two side by side: c10 and c11 in the right one's column 0
+    const uint64_t w10 = bc4_block(map, blocks, b + 1);
+    const Bc4Palette p10(w10);
+    const uint64_t k10 = w10 >> (16 + 3 * (ty * 4));
+    c10 = p10.of(k10);
+    c01 = p00.of(k00 >> 12);
+    c11 = p10.of(k10 >> 12);
+  } else if (tx != 3) {  // two one above the other: c01 and c11 in the lower one's row 0
+    const uint64_t w01 = bc4_block(map, blocks, b + bx);
+    const Bc4Palette p01(w01);
+    const uint64_t k01 = w01 >> (16 + 3 * tx);
+    c10 = p00.of(k00 >> 3);
+    c01 = p01.of(k01);
+    c11 = p01.of(k01 >> 3);
+  } else {  // a corner: four blocks, each tap at the corner of its block nearest the others
+    const uint64_t w10 = bc4_block(map, blocks, b + 1);
+    const uint64_t w01 = bc4_block(map, blocks, b + bx);
+    const uint64_t w11 = bc4_block(map, blocks, b + bx + 1);
+    c10 = Bc4Palette(w10).at(w10, 12);
+    c01 = Bc4Palette(w01).at(w01, 3);
+    c11 = Bc4Palette(w11).at(w11, 0);
   }
   return c00 | c10 << 8 | c01 << 16 | c11 << 24;
 }
 
 // The same at f (as tap_address reads it), with (ax, ay) in lanes 1 and 2 of frac.
-inline __m128 load_quad_bc4(const Level& level, __m128 f, __m128& frac) {
+PCSO_INTERNAL_ALWAYS_INLINE __m128 load_quad_bc4(const Level& level, __m128 f, __m128& frac) {
   const __m128i i = _mm_cvttps_epi32(f);  // floor: f >= 0 in the lanes that count
   frac = _mm_sub_ps(f, _mm_cvtepi32_ps(i));
   const uint32_t ix = static_cast<uint32_t>(_mm_cvtsi128_si32(_mm_shuffle_epi32(i, 1)));
@@ -237,7 +253,7 @@ inline __m128 load_quad_bc4(const Level& level, __m128 f, __m128& frac) {
 
 // blend() on a quad, with ax and ay in lanes 1 and 2 of `frac`: the same operations.
 template <uint32_t Encoding>
-inline float blend_quad(__m128 quad, __m128 frac) {
+PCSO_INTERNAL_ALWAYS_INLINE float blend_quad(__m128 quad, __m128 frac) {
   const __m128 right = _mm_shuffle_ps(quad, quad, _MM_SHUFFLE(3, 3, 1, 1));  // c10 . c11 .
   const __m128 ax = _mm_shuffle_ps(frac, frac, _MM_SHUFFLE(1, 1, 1, 1));
   const __m128 rows = _mm_add_ps(quad, _mm_mul_ps(ax, _mm_sub_ps(right, quad)));  // top . bottom
@@ -261,7 +277,8 @@ inline float lookup<0>(const Level& level, PlanePoint p) {
 // The pieces of lookup(). Continuous texel coordinates f = p * scale4 + offset4 (fx, fy in
 // lanes 1 and 2, computed as in sample_bilinear_as; lanes 0 and 3 are ignored), and whether
 // all four taps are inside the grid.
-inline __m128 texel_coordinates(const Level& level, PlanePoint p, bool& interior) {
+PCSO_INTERNAL_ALWAYS_INLINE __m128 texel_coordinates(const Level& level, PlanePoint p,
+                                                     bool& interior) {
   const __m128 f = _mm_add_ps(_mm_mul_ps(p, _mm_load_ps(level.scale4)), _mm_load_ps(level.offset4));
   const __m128 inside =
       _mm_and_ps(_mm_cmpge_ps(f, _mm_setzero_ps()), _mm_cmplt_ps(f, _mm_load_ps(level.last4)));
@@ -309,6 +326,42 @@ PCSO_INTERNAL_ALWAYS_INLINE float lookup(const Level& level, PlanePoint p) {
 #endif
 }
 
+// lookup() of two levels of one grid (a plane's coverage level and its depth level beside
+// it) at the same p, into va and vb: the same values, bit for bit, with the texel
+// coordinates, the interior test and the taps' position worked out once for both.
+template <uint32_t Encoding>
+PCSO_INTERNAL_ALWAYS_INLINE void lookup_two(const Level& a, const Level& b, PlanePoint p, float& va,
+                                            float& vb) {
+#if defined(__SSE2__)
+  if constexpr (Encoding != 0) {
+    bool interior;
+    const __m128 f = texel_coordinates(a, p, interior);
+    if (interior) {
+      __m128 frac;
+      if constexpr (Encoding == PCSO_ENCODING_BC4) {
+        const __m128i i = _mm_cvttps_epi32(f);  // floor: f >= 0 in the lanes that count
+        frac = _mm_sub_ps(f, _mm_cvtepi32_ps(i));
+        const uint32_t ix = static_cast<uint32_t>(_mm_cvtsi128_si32(_mm_shuffle_epi32(i, 1)));
+        const uint32_t iy = static_cast<uint32_t>(_mm_cvtsi128_si32(_mm_shuffle_epi32(i, 2)));
+        va = blend_quad<Encoding>(quad_from_bytes(bc4_quad_bytes(a, ix, iy)), frac);
+        vb = blend_quad<Encoding>(quad_from_bytes(bc4_quad_bytes(b, ix, iy)), frac);
+      } else {
+        const unsigned char* t = tap_address<Encoding>(a, f, frac);
+        const uint64_t stride = a.stride * bytes_per_texel<Encoding>();
+        va = blend_quad<Encoding>(load_quad<Encoding>(t, stride), frac);
+        vb = blend_quad<Encoding>(load_quad<Encoding>(b.texels + (t - a.texels), stride), frac);
+      }
+      return;
+    }
+    va = border_lookup<Encoding>(a, f);
+    vb = border_lookup<Encoding>(b, f);
+    return;
+  }
+#endif
+  va = lookup<Encoding>(a, p);
+  vb = lookup<Encoding>(b, p);
+}
+
 // p moved by (du, dv) in the plane.
 inline PlanePoint point_plus(PlanePoint p, float du, float dv) {
 #if defined(__SSE2__)
@@ -319,16 +372,21 @@ inline PlanePoint point_plus(PlanePoint p, float du, float dv) {
 }
 
 #if defined(__SSE2__)
-// lookup_cross's BC4 reads when the four points' taps are the usual cross of a 4 x 4 texel
-// window, one texel apart: each block of the window (at most 2 x 2) fetched and its palette
-// made once, where four lookups would make up to 16 of each. False (nothing written) when
-// the taps are not that cross (a tap outside the grid, or rounding moving a point's texel).
-inline bool bc4_cross(const Level& level, const __m128 f[4], float out[4]) {
-  int32_t ix[4], iy[4];
+// Where the four points of a BC4 cross read (bc4_cross_window): the fractions of each point's
+// first tap, and the first texel (gx, gy) of the 4 x 4 texel window their taps cover.
+struct Bc4CrossWindow {
   __m128 frac[4];
+  uint32_t gx, gy;
+};
+
+// Whether the four points' taps (texel coordinates f, all interior) are the usual cross of a
+// 4 x 4 texel window, one texel apart; if so, where (nothing is written otherwise: a tap
+// outside the grid, or rounding moving a point's texel).
+inline bool bc4_cross_window(const __m128 f[4], Bc4CrossWindow& w) {
+  int32_t ix[4], iy[4];
   for (int k = 0; k < 4; ++k) {
     const __m128i i = _mm_cvttps_epi32(f[k]);  // floor: f >= 0 in the lanes that count
-    frac[k] = _mm_sub_ps(f[k], _mm_cvtepi32_ps(i));
+    w.frac[k] = _mm_sub_ps(f[k], _mm_cvtepi32_ps(i));
     ix[k] = _mm_cvtsi128_si32(_mm_shuffle_epi32(i, 1));
     iy[k] = _mm_cvtsi128_si32(_mm_shuffle_epi32(i, 2));
   }
@@ -337,7 +395,16 @@ inline bool bc4_cross(const Level& level, const __m128 f[4], float out[4]) {
   if (ix[0] != x0 + 2 || ix[2] != x0 + 1 || ix[3] != x0 + 1 || iy[0] != y0 + 1 || iy[1] != y0 + 1 ||
       iy[2] != y0 + 2)
     return false;
-  const uint32_t gx = static_cast<uint32_t>(x0), gy = static_cast<uint32_t>(y0);
+  w.gx = static_cast<uint32_t>(x0);
+  w.gy = static_cast<uint32_t>(y0);
+  return true;
+}
+
+// The four lookups of a cross at `w` in `level`: each block of the window (at most 2 x 2)
+// fetched and its palette made once, where four lookups would make up to 16 of each.
+PCSO_INTERNAL_ALWAYS_INLINE void bc4_cross_values(const Level& level, const Bc4CrossWindow& cross,
+                                                  float out[4]) {
+  const uint32_t gx = cross.gx, gy = cross.gy;
   const uint64_t bx = level.stride;
   const uint64_t b = uint64_t{gy / 4} * bx + gx / 4;
   const bool right = gx % 4 != 0, down = gy % 4 != 0;  // the window reaches the next block
@@ -350,7 +417,7 @@ inline bool bc4_cross(const Level& level, const __m128 f[4], float out[4]) {
   const Bc4Palette palette[2][2] = {{Bc4Palette(w[0][0]), Bc4Palette(w[0][1])},
                                     {Bc4Palette(w[1][0]), Bc4Palette(w[1][1])}};
   // Window texel (x, y), x, y in [0, 4).
-  const auto at = [&](uint32_t x, uint32_t y) {
+  const auto at = [&](uint32_t x, uint32_t y) PCSO_INTERNAL_LAMBDA_ALWAYS_INLINE {
     const uint32_t tx = gx % 4 + x, ty = gy % 4 + y;
     const uint32_t i = tx / 4, j = ty / 4;
     return palette[j][i].at(w[j][i], (ty % 4) * 4 + tx % 4);
@@ -360,33 +427,73 @@ inline bool bc4_cross(const Level& level, const __m128 f[4], float out[4]) {
     const uint32_t x = cx[k], y = cy[k];
     const uint32_t taps =
         at(x, y) | at(x + 1, y) << 8 | at(x, y + 1) << 16 | at(x + 1, y + 1) << 24;
-    out[k] = blend_quad<PCSO_ENCODING_BC4>(quad_from_bytes(taps), frac[k]);
+    out[k] = blend_quad<PCSO_ENCODING_BC4>(quad_from_bytes(taps), cross.frac[k]);
   }
+}
+
+// lookup_cross's BC4 reads when the four points' taps are the usual cross (bc4_cross_window);
+// false (nothing written) when they are not.
+inline bool bc4_cross(const Level& level, const __m128 f[4], float out[4]) {
+  Bc4CrossWindow w;
+  if (!bc4_cross_window(f, w)) return false;
+  bc4_cross_values(level, w, out);
   return true;
 }
 #endif
 
-// lookup() at the four points p + (h, 0), p - (h, 0), p + (0, h), p - (0, h), into out[0..3]:
-// the same values, bit for bit. BC4 levels read a cross one texel wide (h the level's texel
-// size) from each block once (bc4_cross).
-template <uint32_t Encoding>
-PCSO_INTERNAL_ALWAYS_INLINE void lookup_cross(const Level& level, PlanePoint p, float h,
-                                              float out[4]) {
-  const PlanePoint q[4] = {point_plus(p, h, 0.0f), point_plus(p, -h, 0.0f), point_plus(p, 0.0f, h),
-                           point_plus(p, 0.0f, -h)};
+// The four points p + (h, 0), p - (h, 0), p + (0, h), p - (0, h) of a cross, as lookup_cross
+// reads them in the levels of one grid: worked out once for a plane's coverage and depth.
+struct CrossPoints {
+  PlanePoint q[4];
 #if defined(__SSE2__)
+  bool window;  // BC4: the taps are a window's cross (bc4_cross_window), at `w`
+  Bc4CrossWindow w;
+#endif
+};
+
+template <uint32_t Encoding>
+PCSO_INTERNAL_ALWAYS_INLINE CrossPoints cross_points(const Level& level, PlanePoint p, float h) {
+  CrossPoints c;
+  c.q[0] = point_plus(p, h, 0.0f);
+  c.q[1] = point_plus(p, -h, 0.0f);
+  c.q[2] = point_plus(p, 0.0f, h);
+  c.q[3] = point_plus(p, 0.0f, -h);
+#if defined(__SSE2__)
+  c.window = false;
   if constexpr (Encoding == PCSO_ENCODING_BC4) {
     __m128 f[4];
     bool all_interior = true;
     for (int k = 0; k < 4; ++k) {
       bool interior;
-      f[k] = texel_coordinates(level, q[k], interior);
+      f[k] = texel_coordinates(level, c.q[k], interior);
       all_interior = all_interior && interior;
     }
-    if (all_interior && bc4_cross(level, f, out)) return;
+    c.window = all_interior && bc4_cross_window(f, c.w);
+  }
+#else
+  (void)level;
+#endif
+  return c;
+}
+
+// lookup() at the four points of `at` (cross_points of a level of this one's grid), into
+// out[0..3]: the same values, bit for bit. BC4 levels read a cross one texel wide (h the
+// level's texel size) from each block once (bc4_cross_values).
+template <uint32_t Encoding>
+PCSO_INTERNAL_ALWAYS_INLINE void lookup_cross(const Level& level, const CrossPoints& at,
+                                              float out[4]) {
+#if defined(__SSE2__)
+  if constexpr (Encoding == PCSO_ENCODING_BC4) {
+    if (at.window) return bc4_cross_values(level, at.w, out);
   }
 #endif
-  for (int k = 0; k < 4; ++k) out[k] = lookup<Encoding>(level, q[k]);
+  for (int k = 0; k < 4; ++k) out[k] = lookup<Encoding>(level, at.q[k]);
+}
+
+template <uint32_t Encoding>
+PCSO_INTERNAL_ALWAYS_INLINE void lookup_cross(const Level& level, PlanePoint p, float h,
+                                              float out[4]) {
+  lookup_cross<Encoding>(level, cross_points<Encoding>(level, p, h), out);
 }
 
 #if defined(__SSE2__)
