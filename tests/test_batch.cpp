@@ -465,7 +465,7 @@ TEST(BatchIncremental, ChangedSettingsRebakeEveryAsset) {
   changes.push_back({"supersample 16 -> 4", s});
   s = tiny_settings();
   s.sigma_scale = 0.75f;
-  changes.push_back({"sigma_scale 0.45 -> 0.75", s});
+  changes.push_back({"sigma_scale 0.5 -> 0.75", s});
   for (const auto& [what, settings] : changes) {
     // Bake with the old settings again first, so each change is compared with the defaults.
     run_batch(library(in, out), two_jobs());

@@ -19,9 +19,8 @@ struct BakeSettings {
   uint32_t levels = 0;       // levels per plane; 0 = enough for shafts as wide as the object
   uint32_t encoding = PCSO_ENCODING_BC4;  // default_encoding(format_major)
   uint32_t supersample = 16;  // rasterizer sub-rows per texel (coverage is exact along rows)
-  // sigma_i = sigma_scale * R_i (docs/results.md, "Where a plane is read": why 0.45)
-  float sigma_scale = 0.45f;
-  int threads = 0;  // worker threads, 0 = all cores; output does not depend on it
+  float sigma_scale = 0.5f;   // sigma_i = sigma_scale * R_i
+  int threads = 0;            // worker threads, 0 = all cores; output does not depend on it
   // A hierarchical impostor: the triangles split top-down until a node holds at most
   // `leaf_triangles` (0: one node, the whole mesh) or is `max_depth` deep; an interior node
   // answers shafts whose footprint radius reaches cutover_fraction x its diagonal.
