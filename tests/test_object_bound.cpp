@@ -109,6 +109,19 @@ Bound expect_bound_holds(const pcso::LoadedMesh& mesh, const pcso::BakeSettings&
   }
   EXPECT_EQ(outside_box, 0u) << name;
   EXPECT_EQ(outside_slab, 0u) << name << ": vertex-slab pairs with the vertex outside";
+  // The sides that bound the cut (what an end of a shaft in the box is tested against) hold
+  // every vertex too, and are fewer than the slabs' sides.
+  const impostor::detail::MeshBound mb =
+      impostor::detail::bound_mesh(b.info.bbox_min, b.info.bbox_max, b.slabs);
+  EXPECT_FALSE(mb.sides.empty()) << name;
+  EXPECT_EQ(mb.sides.size() % 4, 0u) << name;
+  EXPECT_LE(mb.sides.size(), 2 * b.slabs.size() + 3) << name;
+  size_t outside_sides = 0;
+  for (const Point3d& x : points) {
+    const float p[3] = {float(x[0]), float(x[1]), float(x[2])};
+    outside_sides += !impostor::detail::ball_in_sides(mb.sides, p, float(box_slack));
+  }
+  EXPECT_EQ(outside_sides, 0u) << name << ": vertices outside the bound's sides";
   // The hull of the bound's vertices reaches as far as the mesh in every direction (what the
   // world box of a turned instance relies on).
   std::mt19937 rng(5);
@@ -257,6 +270,101 @@ TEST(ObjectBound, ATurnedInstanceCullsOnlyShaftsThatMissTheMesh) {
   EXPECT_GT(met, 1000);
   EXPECT_GT(culled_by_the_bound, 50);  // the bound culls what the box of the corners did not
   std::printf("%d shafts met, %d culled by the bound alone\n", met, culled_by_the_bound);
+}
+
+TEST(ObjectBound, EndsInTheBoxButOffTheMeshAreNotFlagged) {
+  // A ball of radius 1 in its box [-1, 1]^3: the box's corners are far outside the ball
+  // (sqrt 3), so a shaft from one is answered like a shaft from outside the box; a shaft
+  // from the ball's surface is still in contact.
+  const pcso::LoadedMesh ball = loaded(pcso::test::uv_sphere(1.0, {0, 0, 0}, 24, 48));
+  const std::vector<uint8_t> bytes = pcso::bake_impostor(ball, pcso::BakeSettings{});
+  const impostor::Asset asset = impostor::Asset::open_memory(bytes.data(), bytes.size());
+  const std::array<float, 3> corner = {0.8f, 0.8f, 0.8f}, out = {8.0f, 8.0f, 8.0f};
+  const std::array<float, 3> across = {-8.0f, -8.0f, -8.0f}, beside = {-8.0f, 0.8f, 0.8f};
+  // Away from the ball: nothing in the way.
+  impostor::Visibility v = asset.query(impostor::Shaft::point_to_sphere(corner, out, 0.2f));
+  EXPECT_EQ(v.flags & IMP_FLAG_UNRELIABLE_MASK, 0u);
+  EXPECT_EQ(v.value, 1.0f);
+  // Through the ball: blocked.
+  v = asset.query(impostor::Shaft::point_to_sphere(corner, across, 0.2f));
+  EXPECT_EQ(v.flags & IMP_FLAG_UNRELIABLE_MASK, 0u);
+  EXPECT_LT(v.value, 0.05f);
+  // Past it (the line from (0.8, 0.8, 0.8) along -x stays 1.13 from the centre).
+  v = asset.query(impostor::Shaft::point_to_point(corner, beside));
+  EXPECT_EQ(v.flags & IMP_FLAG_UNRELIABLE_MASK, 0u);
+  EXPECT_GT(v.value, 0.95f);
+  // On the surface, looking out: in contact.
+  const float s = 1.0f / std::sqrt(3.0f);
+  v = asset.query(impostor::Shaft::point_to_sphere({s, s, s}, out, 0.2f));
+  EXPECT_NE(v.flags & IMP_FLAG_ENDPOINT_INSIDE, 0u);
+  // Just off the surface, nearer than the polytope's pad: in contact too.
+  v = asset.query(impostor::Shaft::point_to_sphere({1.01f * s, 1.01f * s, 1.01f * s}, out, 0.2f));
+  EXPECT_NE(v.flags & IMP_FLAG_ENDPOINT_INSIDE, 0u);
+
+  // Random shafts with ends anywhere in the box: every path (one by one, scalar, SSE2 and
+  // AVX2 batches, with and without sigma) flags and answers the same, and an end that the
+  // polytope lets go is at least the contact margin off every vertex of the mesh.
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> in_box(-1.0f, 1.0f), far(-9.0f, 9.0f), radius(0.0f, 0.3f);
+  std::vector<imp_shaft> shafts;
+  for (int i = 0; i < 4000; ++i) {
+    const std::array<float, 3> a = {in_box(rng), in_box(rng), in_box(rng)};
+    const std::array<float, 3> b = {far(rng), far(rng), far(rng)};
+    shafts.push_back(i % 3 == 0   ? impostor::Shaft::point_to_point(a, b)
+                     : i % 3 == 1 ? impostor::Shaft::point_to_sphere(a, b, radius(rng))
+                                  : impostor::Shaft::sphere_to_sphere(a, 0.01f, b, radius(rng)));
+  }
+  const size_t n = shafts.size();
+  std::vector<float> one(n), batch(n), sigma(n);
+  std::vector<uint32_t> one_flags(n), batch_flags(n);
+  for (size_t i = 0; i < n; ++i) {
+    ASSERT_EQ(imp_asset_query(asset.get(), nullptr, &shafts[i], &one[i], &one_flags[i]), IMP_OK);
+  }
+  const std::vector<Point3d> points = used_vertices(ball.mesh);
+  const imp_asset_info info = asset.info();
+  double d2 = 0;
+  for (int k = 0; k < 3; ++k)
+    d2 += double(info.bbox_max[k] - info.bbox_min[k]) * (info.bbox_max[k] - info.bbox_min[k]);
+  const double margin = 1e-3 * std::sqrt(d2);
+  size_t let_go = 0, in_contact = 0;
+  for (size_t i = 0; i < n; ++i) {
+    const imp_shaft& sh = shafts[i];
+    const bool flagged = (one_flags[i] & IMP_FLAG_ENDPOINT_INSIDE) != 0;
+    in_contact += flagged;
+    if (flagged) continue;
+    ++let_go;
+    // Neither end's ball comes within the margin of a vertex.
+    for (const float t : {sh.t0, sh.t1}) {
+      const double r = std::max(0.0f, sh.r0 + sh.k * t);
+      for (const Point3d& x : points) {
+        double e2 = 0;
+        for (int k = 0; k < 3; ++k) {
+          const double e = x[k] - (sh.origin[k] + double(t) * sh.dir[k]);
+          e2 += e * e;
+        }
+        ASSERT_GT(std::sqrt(e2), r + margin) << i;
+      }
+    }
+  }
+  EXPECT_GT(let_go, n / 4);      // most of the box is off the ball
+  EXPECT_GT(in_contact, n / 4);  // about half of it is in the ball
+  for (uint32_t simd : {IMP_SIMD_SCALAR, IMP_SIMD_SSE2, IMP_SIMD_AVX2, IMP_SIMD_AUTO}) {
+    imp_query_config c = imp_query_config_default();
+    c.simd = simd;
+    ASSERT_EQ(
+        imp_asset_query_batch(asset.get(), &c, shafts.data(), n, batch.data(), batch_flags.data()),
+        IMP_OK);
+    for (size_t i = 0; i < n; ++i) {
+      ASSERT_EQ(batch_flags[i], one_flags[i]) << "simd " << simd << ", " << i;
+      ASSERT_EQ(batch[i], one[i]) << "simd " << simd << ", " << i;
+    }
+    ASSERT_EQ(imp_asset_query_batch_sigma(asset.get(), &c, shafts.data(), n, batch.data(),
+                                          batch_flags.data(), sigma.data()),
+              IMP_OK);
+    for (size_t i = 0; i < n; ++i) ASSERT_EQ(batch_flags[i], one_flags[i]) << "sigma, " << i;
+  }
+  std::printf("%zu of %zu shafts with an end in the box let go, %zu in contact\n", let_go, n,
+              in_contact);
 }
 
 TEST(ObjectBound, GridsThatMissTheBoxFallBackToTheBox) {

@@ -567,7 +567,7 @@ TEST(RuntimeBaked, AutomaticThresholdAnswersExactlyLikeTheFullScanForLargePlaneS
 // diagonal. Checked against that rule in double precision on shafts whose ends fall in and
 // around the box, both ends on either side, for rays, cones and frusta; shafts within
 // rounding of the boundary are skipped, and culled ones carry no other flag.
-TEST(RuntimeBaked, EndpointInsideFlagFollowsTheGrownBoxAtBothEnds) {
+TEST(RuntimeBaked, EndpointInsideFlagFollowsTheGrownBoxAndTheMeshAtBothEnds) {
   const Baked b = bake(boxes(), 16, 32);
   const imp_asset_info info = b.asset.info();
   double lo[3], hi[3], diagonal2 = 0;
@@ -590,7 +590,7 @@ TEST(RuntimeBaked, EndpointInsideFlagFollowsTheGrownBoxAtBothEnds) {
   };
   std::mt19937 rng(11);
   std::uniform_real_distribution<float> near(-1.4f, 1.4f), far(-5.0f, 5.0f), radius(0.0f, 0.3f);
-  int inside = 0, outside = 0;
+  int inside = 0, outside = 0, in_box_off_mesh = 0;
   for (int i = 0; i < 3000; ++i) {
     const std::array<float, 3> a = {near(rng), near(rng), 0.6f * near(rng)};
     const std::array<float, 3> e = i % 2 ? std::array<float, 3>{far(rng), far(rng), far(rng)}
@@ -603,13 +603,35 @@ TEST(RuntimeBaked, EndpointInsideFlagFollowsTheGrownBoxAtBothEnds) {
     if (std::fabs(x0) < 1e-4 || std::fabs(x1) < 1e-4) continue;
     const impostor::Visibility v = b.asset.query(s);
     if (v.flags & IMP_FLAG_CULLED) continue;
-    const bool expected = x0 < 0 || x1 < 0;
-    ASSERT_EQ((v.flags & IMP_FLAG_ENDPOINT_INSIDE) != 0, expected)
-        << "shaft " << i << ": ends " << x0 << ", " << x1 << " outside the grown box";
-    (expected ? inside : outside) += 1;
+    const bool flagged = (v.flags & IMP_FLAG_ENDPOINT_INSIDE) != 0;
+    // Both ends out of the grown box: never flagged. An end in the solid first box of the
+    // mesh: always. An end in the box but off the mesh may go unflagged (the polytope that
+    // bounds the mesh decides, tests/test_object_bound.cpp).
+    if (x0 > 0 && x1 > 0) {
+      ASSERT_FALSE(flagged) << "shaft " << i << ": ends " << x0 << ", " << x1
+                            << " outside the grown box";
+      ++outside;
+      continue;
+    }
+    bool in_solid = false;
+    for (const float t : {s.t0, s.t1}) {
+      bool in = true;
+      for (int k = 0; k < 3; ++k) {
+        const double x = double(s.origin[k]) + double(t) * double(s.dir[k]);
+        in = in && std::fabs(x) < (k == 0 ? 1.0 : k == 1 ? 0.5 : 0.25);
+      }
+      in_solid = in_solid || in;
+    }
+    if (in_solid) {
+      ASSERT_TRUE(flagged) << "shaft " << i << ": an end in the mesh";
+    }
+    (flagged ? inside : in_box_off_mesh) += 1;
   }
   EXPECT_GT(inside, 300);
   EXPECT_GT(outside, 300);
+  EXPECT_GT(in_box_off_mesh, 20);  // the mesh fills most of its box
+  std::printf("%d flagged, %d outside the box, %d in the box and let go\n", inside, outside,
+              in_box_off_mesh);
 }
 
 }  // namespace

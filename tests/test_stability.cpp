@@ -241,14 +241,18 @@ TEST(Stability, ShaftsEndingInsideOrOnTheBoxAreFlaggedAndBounded) {
   const Vec3 lo{info.bbox_min[0], info.bbox_min[1], info.bbox_min[2]};
   const Vec3 hi{info.bbox_max[0], info.bbox_max[1], info.bbox_max[2]};
   const Vec3 far{3, 2, 5};
-  // Ends inside the box, on each of its faces, at its corners, and both ends inside.
-  std::vector<Vec3> ends = {{0, 0, 0}, {0.7, 0.7, 0}, {-1.5, -0.4, 0.1}, lo, hi};
+  // Ends inside the mesh, on its faces (which are the box's on five sides), at its corners,
+  // and both ends inside.
+  std::vector<Vec3> ends = {{0, 0, 0}, {0.7, 0.7, 0}, {-1.5, -0.4, 0.1}, hi};
+  // And two ends in the box but off the mesh, on the face x = lo.x, which only the thin bar
+  // reaches: the box's corner and the face's point (lo.x, 0.05, 0).
+  const std::vector<Vec3> off_mesh = {lo, {lo.x, 0.05, 0.0}};
   for (int axis = 0; axis < 3; ++axis) {
     for (int s = 0; s < 2; ++s) {
       Vec3 p{0.1, 0.05, 0.0};
       double* c = axis == 0 ? &p.x : axis == 1 ? &p.y : &p.z;
       *c = axis == 0 ? (s ? hi.x : lo.x) : axis == 1 ? (s ? hi.y : lo.y) : (s ? hi.z : lo.z);
-      ends.push_back(p);
+      if (!(axis == 0 && s == 0)) ends.push_back(p);
     }
   }
   for (const Vec3& e : ends) {
@@ -258,6 +262,18 @@ TEST(Stability, ShaftsEndingInsideOrOnTheBoxAreFlaggedAndBounded) {
       EXPECT_TRUE(a.flags & IMP_FLAG_ENDPOINT_INSIDE)
           << "end (" << e.x << ", " << e.y << ", " << e.z << ") flags " << a.flags;
     }
+  }
+  // Off the mesh the cross-sections answer as for an end outside the box (the mesh is on
+  // the far side of a plane through the end), unless the other end is in the mesh.
+  for (const Vec3& e : off_mesh) {
+    for (const ShaftQuery& q : {p2p(e, far), p2c(e, far, 0.5), c2c(e, 0.05, far, 0.5)}) {
+      const Answer a = ask(b, q);
+      EXPECT_FALSE(a.flags & IMP_FLAG_UNRELIABLE_MASK)
+          << "end (" << e.x << ", " << e.y << ", " << e.z << ") flags " << a.flags;
+      EXPECT_GE(a.visibility, 0.0f);
+      EXPECT_LE(a.visibility, 1.0f);
+    }
+    EXPECT_TRUE(ask(b, p2p(e, Vec3{0.3, 0.2, 0.1})).flags & IMP_FLAG_ENDPOINT_INSIDE);
   }
   // An end moving out through a face: the answer stays bounded and moves by a bounded amount
   // per step (the flag drops once the end leaves the grown box).

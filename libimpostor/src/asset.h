@@ -3,6 +3,7 @@
 // query never touches a record or re-checks a field.
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <mutex>
 #include <string>
@@ -143,12 +144,14 @@ struct imp_asset {
   // The planes near each direction for the automatic threshold (side 0 when it would not
   // pay: few planes, or lists that would not fit its memory budget).
   impostor::detail::CandidateTable candidates;
-  // The vertices of the polytope that bounds the mesh tighter than its box (object_bound.h),
-  // for the world boxes of turned instances; empty when it is degenerate (the box serves).
-  // Computed at the asset's first scene instance, not at open (object_bound_vertices,
-  // asset_validate.h): a reader that never builds a scene does not pay for it.
+  // The polytope that bounds the mesh tighter than its box (object_bound.h): its vertices
+  // for the world boxes of turned instances, its sides for the ends of shafts that reach into
+  // the box; empty when it is degenerate (the box serves). Computed at the asset's first
+  // scene instance or first end in its box, not at open (object_bound, asset_validate.h): a
+  // reader that never needs it does not pay for it.
   mutable std::once_flag bound_once;
-  mutable std::vector<impostor::detail::Point3d> bound_vertices;
+  mutable std::atomic<bool> bound_ready{false};  // set once `bound` is: the fast path
+  mutable impostor::detail::MeshBound bound;
   // The tree (node 0 = the whole mesh; a 1.x file is that one node), each node's P planes
   // (node n's at nodes[n].first_plane = n * P) and every node's levels, in the order of the
   // level records (node-major, then plane-major).

@@ -1110,7 +1110,7 @@ imp_result unpack_nodes(const OpenLimits& lim, imp_asset& a, ErrorSink& err) {
   return IMP_OK;
 }
 
-// The vertices of node 0's polytope (object_bound.h), from the first level it stores of each
+// Node 0's polytope (object_bound.h), from the first level it stores of each
 // plane (of the first kBoundPlanes planes: fewer slabs bound the mesh as surely, and the
 // cut's cost grows with the slabs times the vertices); empty when it is degenerate.
 constexpr uint32_t kBoundPlanes = 256;
@@ -1123,14 +1123,16 @@ void build_object_bound(const imp_asset& a) {
     grid_slabs(root.center, pr.axis_u, pr.axis_v, l.origin_u, l.origin_v, l.texel_size,
                uint32_t(l.width), uint32_t(l.height), l.radius, root.diagonal, slabs);
   }
-  a.bound_vertices = clip_box(root.box.lo, root.box.hi, slabs);
+  a.bound = bound_mesh(root.box.lo, root.box.hi, slabs);
 }
 
 }  // namespace
 
-const std::vector<Point3d>& object_bound_vertices(const imp_asset& a) {
+const MeshBound& object_bound(const imp_asset& a) {
+  if (a.bound_ready.load(std::memory_order_acquire)) return a.bound;
   std::call_once(a.bound_once, [&a] { build_object_bound(a); });
-  return a.bound_vertices;
+  a.bound_ready.store(true, std::memory_order_release);
+  return a.bound;
 }
 
 imp_result resolve_open_options(const imp_open_options* options, OpenLimits& limits,

@@ -4,7 +4,12 @@
 #include "object_bound.h"
 
 #include <algorithm>
+#include <cfloat>
 #include <cmath>
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 namespace impostor::detail {
 namespace {
@@ -224,9 +229,91 @@ void grid_slabs(const float center[3], const float axis_u[3], const float axis_v
   slab(axis_v, origin_v, height);
 }
 
+MeshBound bound_mesh(const float lo[3], const float hi[3], const std::vector<Slab>& slabs) {
+  const std::vector<Point3d> cut = cut_box(lo, hi, slabs);
+  MeshBound b;
+  if (cut.empty()) return b;
+  double magnitude = 0.0, diagonal2 = 0.0;
+  for (int k = 0; k < 3; ++k) {
+    magnitude = std::fmax(magnitude, std::fmax(std::fabs(double(lo[k])), std::fabs(double(hi[k]))));
+    diagonal2 += (double(hi[k]) - lo[k]) * (double(hi[k]) - lo[k]);
+  }
+  // Far above the cut's rounding (1e-12): a side that a vertex lies on is kept.
+  const double on = 1e-9 * (std::sqrt(diagonal2) + magnitude);
+  struct Side {
+    float n[3], offset;
+    double depth;  // how far it cuts into the box
+  };
+  std::vector<Side> sides;
+  auto keep = [&](const Point3d& n, double offset) {
+    bool touched = false;
+    for (const Point3d& p : cut) touched = touched || dot(n, p) >= offset - on;
+    if (!touched) return;
+    // Rounded outwards, so the float half-space holds the double one.
+    Side h{{float(n[0]), float(n[1]), float(n[2])}, 0.0f, 0.0};
+    double shift = 0.0, reach = 0.0;  // what rounding the normal moved the side by in the box
+    for (int k = 0; k < 3; ++k) {
+      shift += std::fabs(double(h.n[k]) - n[k]) *
+               std::fmax(std::fabs(double(lo[k])), std::fabs(double(hi[k])));
+      reach += n[k] * double(n[k] > 0.0 ? hi[k] : lo[k]);
+    }
+    h.offset = std::nextafter(float(offset + shift), INFINITY);
+    h.depth = reach - offset;
+    sides.push_back(h);
+  };
+  for (const Slab& s : slabs) {
+    keep(s.axis, s.hi);
+    keep({-s.axis[0], -s.axis[1], -s.axis[2]}, -s.lo);
+  }
+  b.vertices = coarsen(lo, hi, cut);
+  if (b.vertices.empty()) return b;
+  // Deepest cut first: the side that cuts the most off the box is the likeliest to leave a
+  // point of the box outside, and ball_in_sides stops at the first four that do.
+  std::stable_sort(sides.begin(), sides.end(),
+                   [](const Side& x, const Side& y) { return x.depth > y.depth; });
+  while (sides.size() % 4 != 0) sides.push_back({{0.0f, 0.0f, 0.0f}, FLT_MAX, 0.0});
+  for (const Side& h : sides) {
+    b.sides.x.push_back(h.n[0]);
+    b.sides.y.push_back(h.n[1]);
+    b.sides.z.push_back(h.n[2]);
+    b.sides.offset.push_back(h.offset);
+  }
+  return b;
+}
+
+bool ball_in_sides(const HalfSpaces& sides, const float p[3], float grow) {
+  const size_t n = sides.size();
+#if defined(__SSE2__)
+  const __m128 px = _mm_set1_ps(p[0]), py = _mm_set1_ps(p[1]), pz = _mm_set1_ps(p[2]);
+  const __m128 g = _mm_set1_ps(grow);
+  for (size_t i = 0; i < n; i += 4) {
+    const __m128 d = _mm_sub_ps(_mm_add_ps(_mm_add_ps(_mm_mul_ps(_mm_loadu_ps(&sides.x[i]), px),
+                                                      _mm_mul_ps(_mm_loadu_ps(&sides.y[i]), py)),
+                                           _mm_mul_ps(_mm_loadu_ps(&sides.z[i]), pz)),
+                                _mm_loadu_ps(&sides.offset[i]));
+    if (_mm_movemask_ps(_mm_cmpgt_ps(d, g)) != 0) return false;
+  }
+#else
+  for (size_t i = 0; i < n; ++i) {
+    const float d = sides.x[i] * p[0] + sides.y[i] * p[1] + sides.z[i] * p[2] - sides.offset[i];
+    if (d > grow) return false;
+  }
+#endif
+  return true;
+}
+
+float sides_distance(const HalfSpaces& sides, const float p[3]) {
+  float most = -INFINITY;
+  for (size_t i = 0; i < sides.size(); ++i) {
+    const float d = sides.x[i] * p[0] + sides.y[i] * p[1] + sides.z[i] * p[2] - sides.offset[i];
+    most = d > most ? d : most;
+  }
+  return most;
+}
+
 std::vector<Point3d> clip_box(const float lo[3], const float hi[3],
                               const std::vector<Slab>& slabs) {
-  return coarsen(lo, hi, cut_box(lo, hi, slabs));
+  return bound_mesh(lo, hi, slabs).vertices;
 }
 
 }  // namespace impostor::detail

@@ -7,6 +7,7 @@
 #pragma once
 
 #include <array>
+#include <cstddef>
 #include <cstdint>
 #include <vector>
 
@@ -30,11 +31,40 @@ void grid_slabs(const float center[3], const float axis_u[3], const float axis_v
                 float origin_v, float texel_size, uint32_t width, uint32_t height,
                 float blur_radius, double reach, std::vector<Slab>& out);
 
-// The vertices of the box [lo, hi] cut by `slabs` (each vertex inside the box), or an empty
-// list when that polytope is degenerate: empty, flat, or with a side of the box under
-// 1e-9 of its diagonal. Rounding errors of the cut are many orders below the slabs' pad, so
-// the hull of the vertices contains every point of the box that is inside every slab before
-// its pad.
+// Half-spaces dot(n, x) <= offset (n of unit length, up to the file's rounding),
+// structure-of-arrays and padded to a multiple of 4 with sides that hold every point, so that
+// ball_in_sides tests four at a time with no tail.
+struct HalfSpaces {
+  std::vector<float> x, y, z, offset;
+  size_t size() const { return x.size(); }
+  bool empty() const { return x.empty(); }
+};
+
+// The box [lo, hi] cut by `slabs`, two ways:
+// - vertices: a few points (each inside the box) whose hull contains every point of the box
+//   that is inside every slab before its pad (the cut widened to a few fixed axes, so that
+//   an instance has few points to carry into the world); rounding errors of the cut are many
+//   orders below the slabs' pad;
+// - sides: the slabs' sides that bound the cut itself (a side no vertex of the cut lies on
+//   cuts nothing and is left out), deepest cut into the box first; with the box they are the
+//   cut.
+// Both are empty when the cut is degenerate: empty, flat, or with a side of the box under
+// 1e-9 of its diagonal.
+struct MeshBound {
+  std::vector<Point3d> vertices;
+  HalfSpaces sides;
+};
+MeshBound bound_mesh(const float lo[3], const float hi[3], const std::vector<Slab>& slabs);
+
+// bound_mesh's vertices.
 std::vector<Point3d> clip_box(const float lo[3], const float hi[3], const std::vector<Slab>& slabs);
+
+// Does the ball of radius `grow` about p reach into every one of `sides` (p within `grow`
+// of each half-space)? True for no sides.
+bool ball_in_sides(const HalfSpaces& sides, const float p[3], float grow);
+
+// The largest dot(n, p) - offset of `sides`: when positive, p is at least that far outside
+// the polytope they bound (-infinity for no sides).
+float sides_distance(const HalfSpaces& sides, const float p[3]);
 
 }  // namespace impostor::detail

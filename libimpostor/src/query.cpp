@@ -12,6 +12,7 @@
 #include <emmintrin.h>
 #endif
 
+#include "asset_validate.h"
 #include "error.h"
 #include "lanes.h"
 #include "query.h"
@@ -1045,6 +1046,44 @@ void batch_as(const imp_asset& a, const QueryParams& q, const imp_shaft* shafts,
 }
 
 }  // namespace
+
+namespace {
+
+// The polytope of a one-node asset, or null (a tree of impostors, out of memory).
+const MeshBound* one_node_bound(const imp_asset& a) {
+  if (a.nodes.size() != 1) return nullptr;
+  try {
+    return &object_bound(a);
+  } catch (const std::bad_alloc&) {  // out of memory: the box, as for no polytope
+    return nullptr;
+  }
+}
+
+}  // namespace
+
+float distance_off_mesh_bound(const imp_asset& a, const float p[3]) {
+  const MeshBound* bound = one_node_bound(a);
+  if (bound == nullptr || bound->sides.empty()) return 0.0f;
+  const float d = sides_distance(bound->sides, p);
+  return d > 0.0f ? d : 0.0f;
+}
+
+PCSO_INTERNAL_NOINLINE bool end_in_mesh_bound(const imp_asset& a, const imp_shaft& s) {
+  const MeshBound* bound = one_node_bound(a);
+  if (bound == nullptr || bound->sides.empty()) return true;
+  for (const float t : {s.t0, s.t1}) {
+    const float r = s.r0 + s.k * t;
+    const float grow = (r > 0.0f ? r : 0.0f) + a.contact_margin;
+    float p[3];
+    bool in_box = true;
+    for (int i = 0; i < 3; ++i) {
+      p[i] = s.origin[i] + t * s.dir[i];
+      in_box = in_box && p[i] >= a.box.lo[i] - grow && p[i] <= a.box.hi[i] + grow;
+    }
+    if (in_box && ball_in_sides(bound->sides, p, grow)) return true;
+  }
+  return false;
+}
 
 CandidateSpread candidate_spread(const imp_asset& a, const QueryParams& q, const imp_shaft& s) {
   const Node& n = a.nodes[0];

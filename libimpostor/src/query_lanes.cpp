@@ -79,8 +79,16 @@ uint32_t lane_width(uint32_t simd) {
 uint32_t classify_shafts(uint32_t simd, const imp_asset& a, const QueryParams& q,
                          const imp_shaft* shafts, uint32_t n, uint32_t* flags, uint32_t* cells) {
 #if defined(PCSO_INTERNAL_HAVE_LANES)
-  if (simd == IMP_SIMD_AVX2) return avx2::classify_shafts(a, q, shafts, n, flags, cells);
-  return sse2::classify_shafts(a, q, shafts, n, flags, cells);
+  const uint32_t met = simd == IMP_SIMD_AVX2 ? avx2::classify_shafts(a, q, shafts, n, flags, cells)
+                                             : sse2::classify_shafts(a, q, shafts, n, flags, cells);
+  // The lanes test the box; an end in it is refined by the mesh's polytope as in
+  // cull_and_classify.
+  for (uint32_t i = 0; i < n; ++i) {
+    if ((met >> i & 1u) != 0 && (flags[i] & IMP_FLAG_ENDPOINT_INSIDE) != 0 &&
+        !end_in_mesh_bound(a, shafts[i]))
+      flags[i] &= ~IMP_FLAG_ENDPOINT_INSIDE;
+  }
+  return met;
 #else
   (void)simd;
   uint32_t met = 0;

@@ -18,7 +18,9 @@
 // - w / D: the footprint radius at the box's centre over the box diagonal (cones only): wide
 //   footprints average over more of the silhouette and err less;
 // - e / D: the nearer end's distance (its ball's surface) to the box over the diagonal: near
-//   ends see the orthographic cross-sections' missing perspective;
+//   ends see the orthographic cross-sections' missing perspective; for an end inside the box
+//   of a one-node asset, its distance to the polytope that bounds the mesh (object_bound.h)
+//   instead, which the box cannot tell (0 on or in the mesh's bound);
 // - s_best: the largest similarity |dot(d, n)| of a candidate, T the threshold: the angle of
 //   the shaft to its nearest plane, 0 on a plane and 1 at the threshold;
 // - contact: IMP_FLAG_ENDPOINT_INSIDE; flagged: any other bit of IMP_FLAG_UNRELIABLE_MASK.
@@ -66,6 +68,11 @@ inline float distance_to_box(const Box4& box, const float p[3]) {
   return std::sqrt(d2);
 }
 
+// For p inside the box of `a`: how far p is outside the polytope that bounds the mesh, at
+// least (0 where p is in it, or no polytope is known: a tree of impostors, a degenerate
+// bound). Defined in query.cpp.
+float distance_off_mesh_bound(const imp_asset& a, const float p[3]);
+
 // What sigma is computed from besides the answer (imp_sigma_terms, impostor.h, is its public
 // view).
 struct SigmaTerms {
@@ -95,7 +102,9 @@ inline SigmaTerms sigma_terms(const imp_asset& a, const QueryParams& q, const im
     const float p[3] = {s.origin[0] + u * s.dir[0], s.origin[1] + u * s.dir[1],
                         s.origin[2] + u * s.dir[2]};
     const float r = s.r0 + s.k * u;
-    const float e = distance_to_box(box, p) - (r > 0.0f ? r : 0.0f);
+    float to_box = distance_to_box(box, p);
+    if (to_box == 0.0f) to_box = distance_off_mesh_bound(a, p);
+    const float e = to_box - (r > 0.0f ? r : 0.0f);
     nearest = e < nearest ? e : nearest;
   }
   t.end_distance = nearest > 0.0f ? nearest / diagonal : 0.0f;

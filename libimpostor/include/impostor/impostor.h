@@ -488,11 +488,15 @@ static inline imp_query_config imp_query_config_default(void) {
 #define IMP_FLAG_WIDER_THAN_PYRAMID                        \
   0x4u /* the width at a plane hit exceeds the top level's \
           blur radius; the wide rule answered */
-#define IMP_FLAG_ENDPOINT_INSIDE                               \
-  0x8u /* an end of the shaft (its ball of radius r(t0) or     \
-          r(t1)) reaches into an impostor's box, grown by 1e-3 \
-          of its diagonal: self or contact shadow, where       \
-          cross-sections are a poor model */
+#define IMP_FLAG_ENDPOINT_INSIDE                                 \
+  0x8u /* an end of the shaft (its ball of radius r(t0) or       \
+          r(t1)) reaches into an impostor's box, grown by 1e-3   \
+          of its diagonal, and (one-node assets) into the        \
+          polytope that bounds the mesh there (the box cut by    \
+          the extents of the planes' silhouettes): self or       \
+          contact shadow, where cross-sections are a poor model. \
+          An end in the box but off that polytope (a ground      \
+          point under a crown) is answered as from outside */
 #define IMP_FLAG_SHORT_SHAFT                                \
   0x10u /* the shaft is shorter than the box diagonal of an \
            impostor it meets: perspective effects that the  \
