@@ -121,6 +121,7 @@ class Generator {
       case Regime::medium:
       case Regime::wide: return aimed(kind, theta, {0.25, 2.0}, {0.25, 2.0}, {0.2, 0.8}, rng, out);
       case Regime::contact: return contact(kind, theta, rng, out);
+      case Regime::in_box: return in_box(kind, theta, rng, out);
       case Regime::grazing: return grazing(kind, theta, rng, out);
     }
     return false;
@@ -204,6 +205,29 @@ class Generator {
       d = normalize(to);
     }
     if (dot(n, d) < 0) n = n * -1.0;
+    return from_inside(kind, theta, s, d, n, 1e-3 * h_, rng, out);
+  }
+
+  // A shading point (or a small cluster) anywhere in the box: under a canopy, between parts,
+  // or inside a solid (which the impostor should flag). Half the time towards an aim point,
+  // half the time in a uniform direction.
+  bool in_box(Kind kind, double theta, Rng& rng, Query* out) const {
+    const Vec3 s = {rng.uniform(box_.lo.x, box_.hi.x), rng.uniform(box_.lo.y, box_.hi.y),
+                    rng.uniform(box_.lo.z, box_.hi.z)};
+    Vec3 d = uniform_on_sphere(rng);
+    if (rng.uniform() < 0.5) {
+      const Vec3 to = aim_point(rng) - s;
+      if (!(length(to) > 1e-3 * h_)) return false;
+      d = normalize(to);
+    }
+    return from_inside(kind, theta, s, d, d, 0.0, rng, out);
+  }
+
+  // Ends for a shaft from s (in the box) along d: A at s, lifted by `lift` + 1.5 ra along n
+  // (c2c: ra 2-10 % of the total radius), B 1-3 h beyond the box, pushed on until its ball
+  // clears the box by h.
+  bool from_inside(Kind kind, double theta, Vec3 s, Vec3 d, Vec3 n, double lift, Rng& rng,
+                   Query* out) const {
     double t_in, t_out;
     if (!box_.clip(s, d, &t_in, &t_out)) t_out = 0;
     const double sb = std::max(0.0, t_out) + rng.uniform(1.0, 3.0) * h_;
@@ -211,7 +235,7 @@ class Generator {
     const double total = sb * tan_theta;
     const double ra = kind == Kind::c2c ? rng.uniform(0.02, 0.1) * total : 0.0;
     const double rb = kind == Kind::p2p ? 0.0 : total - ra;
-    Vec3 a = s + n * (1e-3 * h_ + 1.5 * ra);
+    Vec3 a = s + n * (lift + 1.5 * ra);
     Vec3 b = a + d * sb;
     // Keep the far ball clear of the box.
     for (int iter = 0; iter < 200 && box_.distance(b) < rb + h_; ++iter) b = b + d * (0.05 * h_);
@@ -271,6 +295,7 @@ const char* regime_name(Regime r) {
     case Regime::medium: return "medium";
     case Regime::wide: return "wide";
     case Regime::grazing: return "grazing";
+    case Regime::in_box: return "in-box";
   }
   return "?";
 }
@@ -284,6 +309,7 @@ const char* regime_description(Regime r) {
     case Regime::medium: return "ends 0.25-2 h from the box, 2-10 deg";
     case Regime::wide: return "ends 0.25-2 h from the box, 10-30 deg";
     case Regime::grazing: return "centre line at a silhouette, 0.25-5 deg";
+    case Regime::in_box: return "one end anywhere in the box, 0.5-10 deg";
   }
   return "?";
 }

@@ -19,11 +19,15 @@
 // | wide    | both in [0.25, 2] h                 | uniform 10-30       | p2c, c2c      |
 // | grazing | both in [1, 3] h, centre line within | log-uniform 0.25-5 | p2p, p2c, c2c |
 // |         | 1e-3 h of a silhouette point         |                     |               |
+// | in-box  | a uniform in the box (under a canopy, | log-uniform 0.5-10 | p2p, p2c, c2c |
+// |         | between parts, or in a solid), b in  |                     |               |
+// |         | [1, 3] h; half aimed, half uniform   |                     |               |
 //
 // The split of c2c's total radius between the balls is uniform in [0.2, 0.8] (near: A takes
-// 5-30 %, contact: 2-10 %). Balls never reach into the box except in `contact`, where A is a
-// cluster of surface points centred 1.5 ra above the surface. Inside/outside the reliable
-// domain is not generated but read from libimpostor's flags over all of these.
+// 5-30 %, contact and in-box: 2-10 %). Balls never reach into the box except in `contact`,
+// where A is a cluster of surface points centred 1.5 ra above the surface, and `in-box`.
+// Inside/outside the reliable domain is not generated but read from libimpostor's flags over all of
+// these.
 #pragma once
 
 #include <cstdint>
@@ -35,8 +39,9 @@
 
 namespace pcso::eval {
 
-enum class Regime : uint8_t { far, near, contact, narrow, medium, wide, grazing };
-constexpr int kRegimeCount = 7;
+// (in_box last: each regime's queries come from a stream of its own, seeded by its value.)
+enum class Regime : uint8_t { far, near, contact, narrow, medium, wide, grazing, in_box };
+constexpr int kRegimeCount = 8;
 
 const char* regime_name(Regime r);
 // A short description for tables ("both ends > h from the box, 0.5-10 deg").
@@ -57,7 +62,7 @@ struct QuerySetOptions {
   uint32_t per_group = 200;  // queries per regime and kind
   uint64_t seed = 1;
   std::vector<Regime> regimes = {Regime::far,    Regime::near, Regime::contact, Regime::narrow,
-                                 Regime::medium, Regime::wide, Regime::grazing};
+                                 Regime::medium, Regime::wide, Regime::grazing, Regime::in_box};
   // Overrides of the half-angle range (degrees) of every regime when > 0 (used to declare
   // the shaft sizes a scene needs, `--max-cone-angle`).
   double min_half_angle_deg = 0, max_half_angle_deg = 0;
