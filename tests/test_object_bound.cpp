@@ -367,6 +367,52 @@ TEST(ObjectBound, EndsInTheBoxButOffTheMeshAreNotFlagged) {
               in_contact);
 }
 
+TEST(ObjectBound, ATreeOfNodesFlagsOnlyEndsInALeafsBound) {
+  // Two balls baked as a tree of nodes: an end flagged ENDPOINT_INSIDE reaches some leaf's
+  // box, an end inside a ball is always flagged, and the corners of a ball's box, off the
+  // ball, are answered (each leaf's polytope lets them go).
+  pcso::BakeSettings tree;
+  tree.leaf_triangles = 256;
+  tree.planes = 64;
+  const pcso::Vec3 ca = {-1, 0, 0}, cb = {1.2, 0.3, 0};
+  const pcso::LoadedMesh balls = pcso::test::two_balls(0.5, ca, cb, 12, 24);
+  const std::vector<uint8_t> bytes = pcso::bake_impostor(balls, tree);
+  const impostor::Asset asset = impostor::Asset::open_memory(bytes.data(), bytes.size());
+  ASSERT_GT(imp_asset_node_count(asset.get()), 2u);
+  const impostor::Visibility away = asset.query(
+      impostor::Shaft::point_to_sphere({-1.45f, -0.45f, -0.45f}, {-9.0f, -9.0f, -9.0f}, 0.5f));
+  EXPECT_EQ(away.flags & IMP_FLAG_UNRELIABLE_MASK, 0u);
+  EXPECT_EQ(away.value, 1.0f);
+  EXPECT_TRUE(asset.query(impostor::Shaft::point_to_sphere({-1, 0, 0}, {-9, -9, -9}, 0.5f)).flags &
+              IMP_FLAG_ENDPOINT_INSIDE);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> x(-1.5f, 1.7f), y(-0.5f, 0.8f), z(-0.5f, 0.5f);
+  std::uniform_real_distribution<float> far(-9.0f, 9.0f);
+  int flagged = 0, let_go = 0;
+  for (int i = 0; i < 3000; ++i) {
+    const std::array<float, 3> a = {x(rng), y(rng), z(rng)}, b = {far(rng), far(rng), far(rng)};
+    const impostor::Visibility v = asset.query(impostor::Shaft::point_to_point(a, b));
+    const bool in_ball = std::hypot(a[0] - ca.x, a[1] - ca.y, a[2] - ca.z) < 0.49 ||
+                         std::hypot(a[0] - cb.x, a[1] - cb.y, a[2] - cb.z) < 0.49;
+    const bool is_flagged = (v.flags & IMP_FLAG_ENDPOINT_INSIDE) != 0;
+    if (in_ball) {
+      ASSERT_TRUE(is_flagged) << i;
+    }
+    // Off the balls by more than the polytopes' slack (a texel and the pad): answered.
+    const bool clear = std::hypot(a[0] - ca.x, a[1] - ca.y, a[2] - ca.z) > 0.75 &&
+                       std::hypot(a[0] - cb.x, a[1] - cb.y, a[2] - cb.z) > 0.75;
+    if (clear) {
+      ASSERT_FALSE(is_flagged) << i;
+    }
+    ASSERT_GE(v.value, 0.0f);
+    ASSERT_LE(v.value, 1.0f);
+    flagged += is_flagged;
+    let_go += clear;
+  }
+  EXPECT_GT(flagged, 300);
+  EXPECT_GT(let_go, 300);
+}
+
 TEST(ObjectBound, GridsThatMissTheBoxFallBackToTheBox) {
   // A file whose level-0 grids lie far outside its box (its answers are wrong, but it opens):
   // the polytope is empty, and the instance's world box is the box of its turned corners,

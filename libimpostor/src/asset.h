@@ -5,6 +5,7 @@
 
 #include <atomic>
 #include <cstdint>
+#include <memory>
 #include <mutex>
 #include <string>
 #include <vector>
@@ -144,14 +145,17 @@ struct imp_asset {
   // The planes near each direction for the automatic threshold (side 0 when it would not
   // pay: few planes, or lists that would not fit its memory budget).
   impostor::detail::CandidateTable candidates;
-  // The polytope that bounds the mesh tighter than its box (object_bound.h): its vertices
-  // for the world boxes of turned instances, its sides for the ends of shafts that reach into
-  // the box; empty when it is degenerate (the box serves). Computed at the asset's first
-  // scene instance or first end in its box, not at open (object_bound, asset_validate.h): a
-  // reader that never needs it does not pay for it.
-  mutable std::once_flag bound_once;
-  mutable std::atomic<bool> bound_ready{false};  // set once `bound` is: the fast path
-  mutable impostor::detail::MeshBound bound;
+  // Per node, the polytope that bounds its mesh tighter than its box (object_bound.h): node
+  // 0's vertices for the world boxes of turned instances, every node's sides for the ends of
+  // shafts that reach into its box; empty when it is degenerate (the box serves). Computed
+  // at the asset's first scene instance or first end in a node's box, not at open
+  // (object_bound, asset_validate.h): a reader that never needs it does not pay for it.
+  struct NodeBound {
+    std::once_flag once;
+    std::atomic<bool> ready{false};  // set once `bound` is: the fast path
+    impostor::detail::MeshBound bound;
+  };
+  mutable std::unique_ptr<NodeBound[]> node_bounds;  // nodes.size() of them
   // The tree (node 0 = the whole mesh; a 1.x file is that one node), each node's P planes
   // (node n's at nodes[n].first_plane = n * P) and every node's levels, in the order of the
   // level records (node-major, then plane-major).

@@ -1091,6 +1091,7 @@ imp_result unpack_nodes(const OpenLimits& lim, imp_asset& a, ErrorSink& err) {
   const uint32_t P = a.plane_count;
   const uint32_t N = static_cast<uint32_t>(a.node_records.size());
   a.nodes.resize(N);
+  a.node_bounds.reset(new imp_asset::NodeBound[N]);
   a.planes.resize(size_t(N) * P);
   LevelTotals totals;
   for (uint32_t n = 0; n < N; ++n) {
@@ -1110,29 +1111,30 @@ imp_result unpack_nodes(const OpenLimits& lim, imp_asset& a, ErrorSink& err) {
   return IMP_OK;
 }
 
-// Node 0's polytope (object_bound.h), from the first level it stores of each
-// plane (of the first kBoundPlanes planes: fewer slabs bound the mesh as surely, and the
-// cut's cost grows with the slabs times the vertices); empty when it is degenerate.
+// Node n's polytope (object_bound.h), from the first level it stores of each plane (of the
+// first kBoundPlanes planes: fewer slabs bound the mesh as surely, and the cut's cost grows
+// with the slabs times the vertices); empty when it is degenerate.
 constexpr uint32_t kBoundPlanes = 256;
-void build_object_bound(const imp_asset& a) {
+MeshBound build_object_bound(const imp_asset& a, uint32_t node) {
   std::vector<Slab> slabs;
-  const Node& root = a.nodes[0];
+  const Node& n = a.nodes[node];
   for (uint32_t p = 0; p < std::min(a.plane_count, kBoundPlanes); ++p) {
     const pcso_plane_record& pr = a.plane_records[p];
-    const Level& l = a.planes[root.first_plane + p].levels[0];
-    grid_slabs(root.center, pr.axis_u, pr.axis_v, l.origin_u, l.origin_v, l.texel_size,
-               uint32_t(l.width), uint32_t(l.height), l.radius, root.diagonal, slabs);
+    const Level& l = a.planes[n.first_plane + p].levels[0];
+    grid_slabs(n.center, pr.axis_u, pr.axis_v, l.origin_u, l.origin_v, l.texel_size,
+               uint32_t(l.width), uint32_t(l.height), l.radius, n.diagonal, slabs);
   }
-  a.bound = bound_mesh(root.box.lo, root.box.hi, slabs);
+  return bound_mesh(n.box.lo, n.box.hi, slabs);
 }
 
 }  // namespace
 
-const MeshBound& object_bound(const imp_asset& a) {
-  if (a.bound_ready.load(std::memory_order_acquire)) return a.bound;
-  std::call_once(a.bound_once, [&a] { build_object_bound(a); });
-  a.bound_ready.store(true, std::memory_order_release);
-  return a.bound;
+const MeshBound& object_bound(const imp_asset& a, uint32_t node) {
+  imp_asset::NodeBound& b = a.node_bounds[node];
+  if (b.ready.load(std::memory_order_acquire)) return b.bound;
+  std::call_once(b.once, [&a, &b, node] { b.bound = build_object_bound(a, node); });
+  b.ready.store(true, std::memory_order_release);
+  return b.bound;
 }
 
 imp_result resolve_open_options(const imp_open_options* options, OpenLimits& limits,

@@ -29,9 +29,10 @@ imp_result resolve_open_options(const imp_open_options* options, OpenLimits& lim
 // outside the image, whatever it contains.
 imp_result validate_and_unpack(imp_asset& asset, const OpenLimits& limits, ErrorSink& err);
 
-// The polytope that bounds the asset's mesh (imp_asset::bound), computed on the first call
-// (thread-safe; a call that throws, for memory, leaves it to the next).
-const MeshBound& object_bound(const imp_asset& asset);
+// The polytope that bounds the mesh of node `node` (< nodes.size()) of the asset
+// (imp_asset::node_bounds), computed on the first call (thread-safe; a call that throws, for
+// memory, leaves it to the next).
+const MeshBound& object_bound(const imp_asset& asset, uint32_t node);
 
 // Payload checksums, texel ranges and zero padding (IMP_OPEN_VERIFY_PAYLOADS,
 // imp_asset_verify_payloads).

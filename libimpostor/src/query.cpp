@@ -676,7 +676,8 @@ PCSO_INTERNAL_ALWAYS_INLINE void for_each_met_child(const Descent& d, const Node
 template <uint32_t Encoding>
 PCSO_INTERNAL_NOINLINE float subtree_occlusion(Descent& d, uint32_t index, float cut) {
   const Node& n = d.a.nodes[index];
-  const bool end_inside = endpoint_inside(n.box, d.s, n.contact_margin);
+  const bool end_inside =
+      endpoint_inside(n.box, d.s, n.contact_margin) && end_in_mesh_bound(d.a, index, d.s);
   float own_weight = 0.0f;
   if (n.child_count == 0) {
     if (end_inside) d.flags |= IMP_FLAG_ENDPOINT_INSIDE;
@@ -1049,11 +1050,10 @@ void batch_as(const imp_asset& a, const QueryParams& q, const imp_shaft* shafts,
 
 namespace {
 
-// The polytope of a one-node asset, or null (a tree of impostors, out of memory).
-const MeshBound* one_node_bound(const imp_asset& a) {
-  if (a.nodes.size() != 1) return nullptr;
+// The polytope of node `node`, or null (out of memory).
+const MeshBound* node_bound(const imp_asset& a, uint32_t node) {
   try {
-    return &object_bound(a);
+    return &object_bound(a, node);
   } catch (const std::bad_alloc&) {  // out of memory: the box, as for no polytope
     return nullptr;
   }
@@ -1062,23 +1062,25 @@ const MeshBound* one_node_bound(const imp_asset& a) {
 }  // namespace
 
 float distance_off_mesh_bound(const imp_asset& a, const float p[3]) {
-  const MeshBound* bound = one_node_bound(a);
+  const MeshBound* bound = a.nodes.size() == 1 ? node_bound(a, 0) : nullptr;
   if (bound == nullptr || bound->sides.empty()) return 0.0f;
   const float d = sides_distance(bound->sides, p);
   return d > 0.0f ? d : 0.0f;
 }
 
-PCSO_INTERNAL_NOINLINE bool end_in_mesh_bound(const imp_asset& a, const imp_shaft& s) {
-  const MeshBound* bound = one_node_bound(a);
+PCSO_INTERNAL_NOINLINE bool end_in_mesh_bound(const imp_asset& a, uint32_t node,
+                                              const imp_shaft& s) {
+  const MeshBound* bound = node_bound(a, node);
   if (bound == nullptr || bound->sides.empty()) return true;
+  const Node& n = a.nodes[node];
   for (const float t : {s.t0, s.t1}) {
     const float r = s.r0 + s.k * t;
-    const float grow = (r > 0.0f ? r : 0.0f) + a.contact_margin;
+    const float grow = (r > 0.0f ? r : 0.0f) + n.contact_margin;
     float p[3];
     bool in_box = true;
     for (int i = 0; i < 3; ++i) {
       p[i] = s.origin[i] + t * s.dir[i];
-      in_box = in_box && p[i] >= a.box.lo[i] - grow && p[i] <= a.box.hi[i] + grow;
+      in_box = in_box && p[i] >= n.box.lo[i] - grow && p[i] <= n.box.hi[i] + grow;
     }
     if (in_box && ball_in_sides(bound->sides, p, grow)) return true;
   }

@@ -198,21 +198,21 @@ inline bool endpoint_inside(const Box4& box, const imp_shaft& s, float margin) {
 #endif
 }
 
-// For a shaft with an end in the box of a one-node asset (endpoint_inside): does an end
-// (its ball, grown by the contact margin) also reach into the polytope that bounds the mesh
-// (object_bound.h)? An end outside it has the whole mesh on the far side of a plane through
-// it, so the centre line meets the mesh only on one side of the end, as an end outside the
-// box does: the cross-sections answer it. True where no polytope is known (degenerate, out of
-// memory, a tree of impostors). The same out-of-line code for every path, so that scalar and
+// For a shaft with an end in the box of node `node` (endpoint_inside): does an end (its ball,
+// grown by the node's contact margin) also reach into the polytope that bounds the node's
+// mesh (object_bound.h)? An end outside it has the whole mesh on the far side of a plane
+// through it, so the centre line meets the mesh only on one side of the end, as an end
+// outside the box does: the cross-sections answer it. True where no polytope is known
+// (degenerate, out of memory). The same out-of-line code for every path, so that scalar and
 // SIMD batches flag the same shafts.
-bool end_in_mesh_bound(const imp_asset& a, const imp_shaft& s);
+bool end_in_mesh_bound(const imp_asset& a, uint32_t node, const imp_shaft& s);
 
 // Step 1: the Minkowski cull, plus the regime flags that depend on the box. Returns false
 // when the centre line misses the grown box within [t0, t1].
 PCSO_INTERNAL_ALWAYS_INLINE bool cull_and_classify(const imp_asset& a, const imp_shaft& s,
                                                    uint32_t& flags) {
   if (cull_box(a.box, s) == kCulled) return false;
-  if (endpoint_inside(a.box, s, a.contact_margin) && end_in_mesh_bound(a, s))
+  if (endpoint_inside(a.box, s, a.contact_margin) && end_in_mesh_bound(a, 0, s))
     flags |= IMP_FLAG_ENDPOINT_INSIDE;
   if (s.t1 - s.t0 < a.diagonal) flags |= IMP_FLAG_SHORT_SHAFT;
   return true;

@@ -85,7 +85,7 @@ uint32_t classify_shafts(uint32_t simd, const imp_asset& a, const QueryParams& q
   // cull_and_classify.
   for (uint32_t i = 0; i < n; ++i) {
     if ((met >> i & 1u) != 0 && (flags[i] & IMP_FLAG_ENDPOINT_INSIDE) != 0 &&
-        !end_in_mesh_bound(a, shafts[i]))
+        !end_in_mesh_bound(a, 0, shafts[i]))
       flags[i] &= ~IMP_FLAG_ENDPOINT_INSIDE;
   }
   return met;

@@ -783,7 +783,7 @@ extern "C" imp_result imp_scene_add_instance(imp_scene* scene, const imp_asset* 
   impostor::detail::transformed_bounds(a, t, corners, 8, lo, hi);
   const std::vector<impostor::detail::Point3d>* bound = nullptr;
   try {
-    bound = &impostor::detail::object_bound(*asset).vertices;
+    bound = &impostor::detail::object_bound(*asset, 0).vertices;
   } catch (const std::bad_alloc&) {  // out of memory: the corner box, as for no polytope
   }
   if (bound != nullptr && !bound->empty()) {

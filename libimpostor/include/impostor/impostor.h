@@ -491,8 +491,8 @@ static inline imp_query_config imp_query_config_default(void) {
 #define IMP_FLAG_ENDPOINT_INSIDE                                 \
   0x8u /* an end of the shaft (its ball of radius r(t0) or       \
           r(t1)) reaches into an impostor's box, grown by 1e-3   \
-          of its diagonal, and (one-node assets) into the        \
-          polytope that bounds the mesh there (the box cut by    \
+          of its diagonal, and into the polytope that bounds     \
+          the mesh there (the box cut by                         \
           the extents of the planes' silhouettes): self or       \
           contact shadow, where cross-sections are a poor model. \
           An end in the box but off that polytope (a ground      \
