@@ -330,6 +330,16 @@ TEST(ObjectBound, EndsInTheBoxButOffTheMeshAreNotFlagged) {
   for (size_t i = 0; i < n; ++i) {
     const imp_shaft& sh = shafts[i];
     const bool flagged = (one_flags[i] & IMP_FLAG_ENDPOINT_INSIDE) != 0;
+    // imp_asset_end_inside predicts the flag from the ends alone.
+    bool predicted = false;
+    for (const float t : {sh.t0, sh.t1}) {
+      const float r = sh.r0 + sh.k * t;
+      predicted =
+          predicted || asset.end_inside({sh.origin[0] + t * sh.dir[0], sh.origin[1] + t * sh.dir[1],
+                                         sh.origin[2] + t * sh.dir[2]},
+                                        r > 0.0f ? r : 0.0f);
+    }
+    ASSERT_EQ(predicted, flagged) << i;
     in_contact += flagged;
     if (flagged) continue;
     ++let_go;
@@ -395,6 +405,7 @@ TEST(ObjectBound, ATreeOfNodesFlagsOnlyEndsInALeafsBound) {
     const bool in_ball = std::hypot(a[0] - ca.x, a[1] - ca.y, a[2] - ca.z) < 0.49 ||
                          std::hypot(a[0] - cb.x, a[1] - cb.y, a[2] - cb.z) < 0.49;
     const bool is_flagged = (v.flags & IMP_FLAG_ENDPOINT_INSIDE) != 0;
+    ASSERT_EQ(asset.end_inside(a), is_flagged) << i;  // the far end is out of every box
     if (in_ball) {
       ASSERT_TRUE(is_flagged) << i;
     }
@@ -411,6 +422,13 @@ TEST(ObjectBound, ATreeOfNodesFlagsOnlyEndsInALeafsBound) {
   }
   EXPECT_GT(flagged, 300);
   EXPECT_GT(let_go, 300);
+  int inside = -1;
+  const float center[3] = {0, 0, 0};
+  EXPECT_EQ(imp_asset_end_inside(asset.get(), center, -1.0f, &inside), IMP_ERROR_INVALID_ARGUMENT);
+  EXPECT_EQ(imp_asset_end_inside(asset.get(), center, NAN, &inside), IMP_ERROR_INVALID_ARGUMENT);
+  EXPECT_EQ(imp_asset_end_inside(asset.get(), nullptr, 0.0f, &inside), IMP_ERROR_INVALID_ARGUMENT);
+  EXPECT_EQ(imp_asset_end_inside(nullptr, center, 0.0f, &inside), IMP_ERROR_INVALID_ARGUMENT);
+  EXPECT_EQ(imp_asset_end_inside(asset.get(), center, 0.0f, nullptr), IMP_ERROR_INVALID_ARGUMENT);
 }
 
 TEST(ObjectBound, GridsThatMissTheBoxFallBackToTheBox) {

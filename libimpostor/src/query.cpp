@@ -1068,21 +1068,29 @@ float distance_off_mesh_bound(const imp_asset& a, const float p[3]) {
   return d > 0.0f ? d : 0.0f;
 }
 
+namespace {
+
+// Does the ball of radius r >= 0 about p reach into node n's box, grown by its contact margin,
+// and into its mesh's polytope (when one is known)?
+bool ball_in_node_bound(const imp_asset& a, uint32_t node, const float p[3], float r) {
+  const Node& n = a.nodes[node];
+  const float grow = r + n.contact_margin;
+  for (int i = 0; i < 3; ++i) {
+    if (!(p[i] >= n.box.lo[i] - grow && p[i] <= n.box.hi[i] + grow)) return false;
+  }
+  const MeshBound* bound = node_bound(a, node);
+  return bound == nullptr || bound->sides.empty() || ball_in_sides(bound->sides, p, grow);
+}
+
+}  // namespace
+
 PCSO_INTERNAL_NOINLINE bool end_in_mesh_bound(const imp_asset& a, uint32_t node,
                                               const imp_shaft& s) {
-  const MeshBound* bound = node_bound(a, node);
-  if (bound == nullptr || bound->sides.empty()) return true;
-  const Node& n = a.nodes[node];
   for (const float t : {s.t0, s.t1}) {
     const float r = s.r0 + s.k * t;
-    const float grow = (r > 0.0f ? r : 0.0f) + n.contact_margin;
-    float p[3];
-    bool in_box = true;
-    for (int i = 0; i < 3; ++i) {
-      p[i] = s.origin[i] + t * s.dir[i];
-      in_box = in_box && p[i] >= n.box.lo[i] - grow && p[i] <= n.box.hi[i] + grow;
-    }
-    if (in_box && ball_in_sides(bound->sides, p, grow)) return true;
+    const float p[3] = {s.origin[0] + t * s.dir[0], s.origin[1] + t * s.dir[1],
+                        s.origin[2] + t * s.dir[2]};
+    if (ball_in_node_bound(a, node, p, r > 0.0f ? r : 0.0f)) return true;
   }
   return false;
 }
@@ -1271,6 +1279,23 @@ extern "C" imp_result imp_asset_sigma_terms(const imp_asset* asset, const imp_qu
     out.footprint = t.footprint;
     out.end_distance = t.end_distance;
     std::memcpy(terms, &out, out.struct_size);
+    return IMP_OK;
+  });
+}
+
+extern "C" imp_result imp_asset_end_inside(const imp_asset* asset, const float center[3],
+                                           float radius, int* inside) {
+  if (asset == nullptr || center == nullptr || inside == nullptr || !std::isfinite(radius) ||
+      radius < 0.0f || !std::isfinite(center[0]) || !std::isfinite(center[1]) ||
+      !std::isfinite(center[2]))
+    return IMP_ERROR_INVALID_ARGUMENT;
+  return impostor::detail::guarded([&] {
+    *inside = 0;
+    for (uint32_t n = 0; n < asset->nodes.size() && *inside == 0; ++n) {
+      if (asset->nodes[n].child_count == 0 &&
+          impostor::detail::ball_in_node_bound(*asset, n, center, radius))
+        *inside = 1;
+    }
     return IMP_OK;
   });
 }

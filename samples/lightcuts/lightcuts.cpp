@@ -154,10 +154,11 @@ bool predicts_flags(const RenderOptions& o) {
 // so skipping it gives the same bound without its cost). Predicted from the instances' boxes
 // in their object space (the query's own tests, up to rounding):
 //   ENDPOINT_INSIDE: an end's ball reaches into a box grown by its contact margin (1e-3 of
-//     its diagonal): the asset's box, or for a hierarchical asset its leaves' boxes (inner
-//     nodes hand such shafts to their children). The origin's (a ball of radius 0 for the
-//     cones from the shading point) per point; a VPL cluster's ball per tree node; a
-//     directional cluster's far ball per shaft.
+//     its diagonal) and the polytope that bounds the mesh there: the asset's, or for a
+//     hierarchical asset its leaves' (inner nodes hand such shafts to their children). The
+//     boxes reject most balls here; libimpostor's imp_asset_end_inside decides the rest. The
+//     origin's (a ball of radius 0 for the cones from the shading point) per point; a VPL
+//     cluster's ball per tree node; a directional cluster's far ball per shaft.
 //   WIDER_THAN_PYRAMID: a cone of slope k (footprint k t at distance t) is wider than the
 //     pyramid at every plane of an instance when k dist > R, dist the distance from the origin
 //     to the instance's box and R the largest top-level radius of its planes (world units;
@@ -179,6 +180,7 @@ class FlagPredictor {
       Shape shape;
       shape.placement = inst.placement;
       const impostor::Asset& asset = scene.asset(inst.object);
+      shape.asset = &asset;
       const bool tree = asset.node_count() > 1;
       for (uint32_t n = 0; n < asset.node_count(); ++n) {
         const imp_node_info node = asset.node(n);
@@ -284,6 +286,7 @@ class FlagPredictor {
   };
   struct Shape {
     Placement placement;
+    const impostor::Asset* asset = nullptr;
     Box bounds;                   // object space: node 0's box
     std::vector<Box> flag_boxes;  // object space, grown by their contact margins
     double wide_radius = 0;       // world units
@@ -337,7 +340,7 @@ class FlagPredictor {
     for (const Box& b : s.flag_boxes) {
       if (c.x >= b.lo.x - r && c.x <= b.hi.x + r && c.y >= b.lo.y - r && c.y <= b.hi.y + r &&
           c.z >= b.lo.z - r && c.z <= b.hi.z + r)
-        return true;
+        return s.asset->end_inside({float(c.x), float(c.y), float(c.z)}, float(r));
     }
     return false;
   }

@@ -185,6 +185,15 @@ class Asset {
     return t;
   }
 
+  // Would an end of a shaft with this ball (object space) be flagged IMP_FLAG_ENDPOINT_INSIDE
+  // (imp_asset_end_inside)?
+  bool end_inside(const Vec3& center, float radius = 0.0f) const {
+    int inside = 0;
+    detail::check(imp_asset_end_inside(handle_, center.data(), radius, &inside),
+                  "imp_asset_end_inside");
+    return inside != 0;
+  }
+
   Visibility query(const imp_shaft& shaft, const imp_query_config* config = nullptr) const {
     Visibility v;
     detail::check(imp_asset_query(handle_, config, &shaft, &v.value, &v.flags), "imp_asset_query");
