@@ -13,7 +13,8 @@ model, as sigma.h computes it:
             * exp(c_kind + c_width ln(w / D + 0.01) + c_near / (1 + 4 e / D)
                   + c_angle (1 - s_best) / (1 - T) + c_contact [contact] + c_unreliable [flagged])
 
-contact: IMP_FLAG_ENDPOINT_INSIDE; flagged: another bit of the unreliable mask. Culled
+contact: an end in the box of a one-node asset (queries.csv's `contact`) or
+IMP_FLAG_ENDPOINT_INSIDE; flagged: another bit of the unreliable mask. Culled
 answers (sigma 0) are left out. For each (floor, spread_floor) of a small grid, least squares
 of log(|error| + 0.003) on the terms (log sigma is linear in the other coefficients; a
 Gaussian likelihood, tried first, let the heavy tails drown the candidates' spread); then one
@@ -49,7 +50,10 @@ def features(row):
     angle = (1.0 - best) / (1.0 - threshold) if int(row["candidates"]) > 0 and threshold < 1 else 0.0
     x = [1.0 if kind == k else 0.0 for k in range(3)]
     x += [width, near, 1.0 if flags & OTHER_UNRELIABLE else 0.0]
-    return x, [angle, 1.0 if flags & CONTACT else 0.0]
+    # The library's contact term: an end in the box of a one-node asset (the `contact` column,
+    # absent in older runs) or IMP_FLAG_ENDPOINT_INSIDE.
+    contact = flags & CONTACT or int(row.get("contact") or 0)
+    return x, [angle, 1.0 if contact else 0.0]
 
 
 def load(run_dirs):

@@ -356,6 +356,19 @@ TEST(ObjectBound, EndsInTheBoxButOffTheMeshAreNotFlagged) {
       }
     }
   }
+  // Sigma's contact term still covers every end in the box, answered or not (the terms say
+  // so), and no shaft with both ends out of it.
+  for (size_t i = 0; i < n; i += 7) {
+    imp_sigma_terms terms{};
+    terms.struct_size = sizeof terms;
+    ASSERT_EQ(imp_asset_sigma_terms(asset.get(), nullptr, &shafts[i], &terms), IMP_OK);
+    ASSERT_EQ(terms.contact, 1u) << i;
+  }
+  imp_sigma_terms outside{};
+  outside.struct_size = sizeof outside;
+  const imp_shaft from_afar = impostor::Shaft::point_to_sphere({-5, -5, -5}, out, 0.2f);
+  ASSERT_EQ(imp_asset_sigma_terms(asset.get(), nullptr, &from_afar, &outside), IMP_OK);
+  EXPECT_EQ(outside.contact, 0u);
   EXPECT_GT(let_go, n / 4);      // most of the box is off the ball
   EXPECT_GT(in_contact, n / 4);  // about half of it is in the ball
   for (uint32_t simd : {IMP_SIMD_SCALAR, IMP_SIMD_SSE2, IMP_SIMD_AVX2, IMP_SIMD_AUTO}) {

@@ -302,15 +302,6 @@ bool ball_in_sides(const HalfSpaces& sides, const float p[3], float grow) {
   return true;
 }
 
-float sides_distance(const HalfSpaces& sides, const float p[3]) {
-  float most = -INFINITY;
-  for (size_t i = 0; i < sides.size(); ++i) {
-    const float d = sides.x[i] * p[0] + sides.y[i] * p[1] + sides.z[i] * p[2] - sides.offset[i];
-    most = d > most ? d : most;
-  }
-  return most;
-}
-
 std::vector<Point3d> clip_box(const float lo[3], const float hi[3],
                               const std::vector<Slab>& slabs) {
   return bound_mesh(lo, hi, slabs).vertices;

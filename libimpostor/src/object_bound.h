@@ -63,8 +63,4 @@ std::vector<Point3d> clip_box(const float lo[3], const float hi[3], const std::v
 // of each half-space)? True for no sides.
 bool ball_in_sides(const HalfSpaces& sides, const float p[3], float grow);
 
-// The largest dot(n, p) - offset of `sides`: when positive, p is at least that far outside
-// the polytope they bound (-infinity for no sides).
-float sides_distance(const HalfSpaces& sides, const float p[3]);
-
 }  // namespace impostor::detail

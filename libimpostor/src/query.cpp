@@ -1061,13 +1061,6 @@ const MeshBound* node_bound(const imp_asset& a, uint32_t node) {
 
 }  // namespace
 
-float distance_off_mesh_bound(const imp_asset& a, const float p[3]) {
-  const MeshBound* bound = a.nodes.size() == 1 ? node_bound(a, 0) : nullptr;
-  if (bound == nullptr || bound->sides.empty()) return 0.0f;
-  const float d = sides_distance(bound->sides, p);
-  return d > 0.0f ? d : 0.0f;
-}
-
 namespace {
 
 // Does the ball of radius r >= 0 about p reach into node n's box, grown by its contact margin,
@@ -1278,6 +1271,7 @@ extern "C" imp_result imp_asset_sigma_terms(const imp_asset* asset, const imp_qu
     out.threshold = t.threshold;
     out.footprint = t.footprint;
     out.end_distance = t.end_distance;
+    out.contact = t.end_in_box ? 1u : 0u;
     std::memcpy(terms, &out, out.struct_size);
     return IMP_OK;
   });

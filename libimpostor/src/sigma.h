@@ -18,12 +18,14 @@
 // - w / D: the footprint radius at the box's centre over the box diagonal (cones only): wide
 //   footprints average over more of the silhouette and err less;
 // - e / D: the nearer end's distance (its ball's surface) to the box over the diagonal: near
-//   ends see the orthographic cross-sections' missing perspective; for an end inside the box
-//   of a one-node asset, its distance to the polytope that bounds the mesh (object_bound.h)
-//   instead, which the box cannot tell (0 on or in the mesh's bound);
+//   ends see the orthographic cross-sections' missing perspective;
 // - s_best: the largest similarity |dot(d, n)| of a candidate, T the threshold: the angle of
 //   the shaft to its nearest plane, 0 on a plane and 1 at the threshold;
-// - contact: IMP_FLAG_ENDPOINT_INSIDE; flagged: any other bit of IMP_FLAG_UNRELIABLE_MASK.
+// - contact: an end's ball reaches into the box of a one-node asset (grown by its contact
+//   margin), answered or not: an end in the box but off the mesh's polytope is answered
+//   (IMP_FLAG_ENDPOINT_INSIDE is not set) but near the mesh, and the coefficients were fitted
+//   with this term on every such end; for a tree of impostors, IMP_FLAG_ENDPOINT_INSIDE;
+//   flagged: any other bit of IMP_FLAG_UNRELIABLE_MASK.
 // A culled shaft (visibility exactly 1, the shaft misses the box) has sigma 0; sigma is at
 // most 1.
 #pragma once
@@ -68,17 +70,13 @@ inline float distance_to_box(const Box4& box, const float p[3]) {
   return std::sqrt(d2);
 }
 
-// For p inside the box of `a`: how far p is outside the polytope that bounds the mesh, at
-// least (0 where p is in it, or no polytope is known: a tree of impostors, a degenerate
-// bound). Defined in query.cpp.
-float distance_off_mesh_bound(const imp_asset& a, const float p[3]);
-
 // What sigma is computed from besides the answer (imp_sigma_terms, impostor.h, is its public
 // view).
 struct SigmaTerms {
   uint32_t kind;       // 0: ray, 1: cone from a point, 2: frustum between two balls
   float footprint;     // w / D (0 for rays)
   float end_distance;  // e / D, >= 0
+  bool end_in_box;     // a one-node asset's contact term (above)
   float threshold;     // T, the similarity threshold the query used
   CandidateSpread candidates;
 };
@@ -102,12 +100,11 @@ inline SigmaTerms sigma_terms(const imp_asset& a, const QueryParams& q, const im
     const float p[3] = {s.origin[0] + u * s.dir[0], s.origin[1] + u * s.dir[1],
                         s.origin[2] + u * s.dir[2]};
     const float r = s.r0 + s.k * u;
-    float to_box = distance_to_box(box, p);
-    if (to_box == 0.0f) to_box = distance_off_mesh_bound(a, p);
-    const float e = to_box - (r > 0.0f ? r : 0.0f);
+    const float e = distance_to_box(box, p) - (r > 0.0f ? r : 0.0f);
     nearest = e < nearest ? e : nearest;
   }
   t.end_distance = nearest > 0.0f ? nearest / diagonal : 0.0f;
+  t.end_in_box = a.nodes.size() == 1 && endpoint_inside(box, s, a.contact_margin);
   t.threshold = similarity_threshold(a, q);
   t.candidates = candidate_spread(a, q, s);
   return t;
@@ -124,7 +121,7 @@ inline float sigma_from_terms(const SigmaTerms& t, float visibility, uint32_t fl
   if (t.candidates.count > 0 && t.threshold < 1.0f) {
     exponent += m.angle * (1.0f - t.candidates.best_similarity) / (1.0f - t.threshold);
   }
-  if ((flags & IMP_FLAG_ENDPOINT_INSIDE) != 0) exponent += m.contact;
+  if (t.end_in_box || (flags & IMP_FLAG_ENDPOINT_INSIDE) != 0) exponent += m.contact;
   if ((flags & IMP_FLAG_UNRELIABLE_MASK & ~IMP_FLAG_ENDPOINT_INSIDE) != 0) exponent += m.unreliable;
   const float v = visibility > 0.0f ? (visibility < 1.0f ? visibility : 1.0f) : 0.0f;
   const float power = ray ? m.power_ray : m.power_cones;

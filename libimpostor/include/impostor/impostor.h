@@ -612,6 +612,9 @@ typedef struct imp_sigma_terms {
   float threshold;       /* the similarity threshold the query used */
   float footprint;       /* footprint radius at node 0's box centre / its diagonal (0: rays) */
   float end_distance;    /* the nearer end's ball's distance to node 0's box / its diagonal */
+  uint32_t contact;      /* 1 when an end's ball reaches the box of a one-node asset (grown
+                            by its contact margin), flagged or not: the contact term; for a
+                            tree of impostors it is IMP_FLAG_ENDPOINT_INSIDE's instead (0) */
 } imp_sigma_terms;
 
 /* The terms of one shaft. Preconditions: asset, shaft, terms non-NULL, terms->struct_size at
