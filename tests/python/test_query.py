@@ -190,3 +190,23 @@ def test_concurrent_queries_from_python_threads(asset_path):
     asset.close()
     for g in got:
         assert np.array_equal(bits(g), bits(want))
+
+
+def test_end_inside_predicts_the_endpoint_flag(asset_path):
+    # Ends anywhere in and around the box cluster's box, shafts to far points: the flag of
+    # each p2p shaft that meets the box is what end_inside says of its near end (the far end
+    # is out of the box).
+    rng = np.random.default_rng(5)
+    a = rng.uniform([-1.0, -0.2, -0.5], [2.3, 2.8, 0.9], size=(400, 3)).astype(np.float32)
+    b = np.tile(np.array([[9.0, 9.5, 8.0]], dtype=np.float32), (400, 1))
+    with pcso.Asset.open(asset_path) as asset:
+        _, flags = asset.query(a, 0.0, b, 0.0)
+        predicted = np.array([asset.end_inside(p) for p in a])
+        # in a box of the cluster; beside the boxes inside the cluster's box
+        assert asset.end_inside((0.5, 1.0, 0.2)) and not asset.end_inside((2.0, 2.5, -0.4))
+        with pytest.raises(pcso.Error):
+            asset.end_inside((0.0, 0.0, 0.0), -1.0)
+    inside = (flags & pcso.FLAG_ENDPOINT_INSIDE) != 0
+    met = (flags & pcso.FLAG_CULLED) == 0  # a culled shaft is never flagged
+    assert np.array_equal(predicted[met], inside[met])
+    assert inside.any() and not inside.all()

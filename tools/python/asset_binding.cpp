@@ -273,6 +273,16 @@ void register_asset(py::module_& m) {
           },
           "The similarity threshold queries with these config keywords use (what the "
           "automatic threshold resolves to for this asset).")
+      .def(
+          "end_inside",
+          [](const AssetObject& a, const Float3& center, float radius) {
+            return a.get().end_inside(center, radius);
+          },
+          py::arg("center"), py::arg("radius") = 0.0f,
+          "Would a shaft with an end here (a ball of `radius` about `center`, object space) be "
+          "flagged FLAG_ENDPOINT_INSIDE, if it meets the asset? The query's own test "
+          "(imp_asset_end_inside): the ball reaches into a leaf's box and the polytope that "
+          "bounds its mesh.")
       .def("close", &AssetObject::close,
            "Releases this handle; arrays and scenes that use the asset keep it open until "
            "they go. Using a closed Asset raises pcso.Error.")

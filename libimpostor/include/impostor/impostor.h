@@ -529,10 +529,11 @@ static inline imp_query_config imp_query_config_default(void) {
 IMP_API imp_result imp_asset_query(const imp_asset* asset, const imp_query_config* config,
                                    const imp_shaft* shaft, float* visibility, uint32_t* flags);
 
-/* Would a shaft with an end here be flagged IMP_FLAG_ENDPOINT_INSIDE by `asset`: does the
- * ball of `radius` about `center` (object space) reach into the box of a leaf node (node 0
- * of a one-node asset), grown by its contact margin, and into the polytope that bounds that
- * node's mesh? *inside receives 1 or 0. The query's own test, for renderers that predict
+/* Would a shaft with an end here, if it meets the asset (a culled shaft is never flagged),
+ * be flagged IMP_FLAG_ENDPOINT_INSIDE by `asset`: does the ball of `radius` about `center`
+ * (object space) reach into the box of a leaf node (node 0 of a one-node asset), grown by its
+ * contact margin, and into the polytope that bounds that node's mesh? *inside receives 1 or
+ * 0. The query's own test, for renderers that predict
  * flags before they ask (to skip shafts that would fall back anyway). The first call for a
  * node builds its polytope (a few milliseconds for 144 planes; once per node, thread-safe).
  * Preconditions: asset, center, inside non-NULL, radius finite and >= 0 (else

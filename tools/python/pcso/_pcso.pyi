@@ -187,6 +187,9 @@ class Asset:
     ) -> QueryResult:
         """Visibility and flags of N shafts (a, b: (N, 3); ra, rb: (N,) or scalars); with
         sigma=True also the predicted RMS error of each answer."""
+    def end_inside(self, center: Vec3, radius: float = 0.0) -> bool:
+        """Would a shaft with an end in this ball (object space) be flagged
+        FLAG_ENDPOINT_INSIDE? The query's own test."""
     def close(self) -> None: ...
     def __enter__(self) -> "Asset": ...
     def __exit__(self, *args: Any) -> None: ...
