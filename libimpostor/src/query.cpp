@@ -1059,10 +1059,6 @@ const MeshBound* node_bound(const imp_asset& a, uint32_t node) {
   }
 }
 
-}  // namespace
-
-namespace {
-
 // Does the ball of radius r >= 0 about p reach into node n's box, grown by its contact margin,
 // and into its mesh's polytope (when one is known)?
 bool ball_in_node_bound(const imp_asset& a, uint32_t node, const float p[3], float r) {
