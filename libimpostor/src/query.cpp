@@ -413,10 +413,12 @@ PCSO_INTERNAL_ALWAYS_INLINE float anisotropic_coverage_in(const Node& n, const Q
   ax = norm > 1e-12f ? ax / norm : 1.0f;
   ay = norm > 1e-12f ? ay / norm : 0.0f;
   const float excess = std::ceil(major / minor - 1.0f);
-  const uint32_t pairs =
-      excess < 1.0f ? 1u
-                    : (excess > static_cast<float>(kMaxTapPairs) ? kMaxTapPairs
-                                                                 : static_cast<uint32_t>(excess));
+  // (A NaN excess, from a degenerate footprint, takes one pair: no float-to-integer
+  // conversion of a NaN.)
+  const uint32_t pairs = !(excess >= 1.0f) ? 1u
+                                           : (excess > static_cast<float>(kMaxTapPairs)
+                                                  ? kMaxTapPairs
+                                                  : static_cast<uint32_t>(excess));
   // Taps at +-spacing (j + 1/2), j < P: variance spacing^2 (4 P^2 - 1) / 12, which the
   // kernel's (minor / 2)^2 completes to (major / 2)^2.
   const float spacing =
