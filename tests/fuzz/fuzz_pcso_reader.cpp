@@ -217,6 +217,34 @@ void exercise_queries(const imp_asset* asset, const std::vector<imp_shaft>& shaf
       check(batch[i] == vis[i] && batch_flags[i] == flags[i], "batch equals single queries");
     }
   }
+  // imp_asset_end_inside is the query's own test: on a one-node asset, a shaft that meets it
+  // is flagged ENDPOINT_INSIDE exactly when an end's ball passes it.
+  const bool one_node = imp_asset_node_count(asset) == 1;
+  for (size_t i = 0; i < shafts.size(); ++i) {
+    const imp_shaft& s = shafts[i];
+    bool any = false;
+    for (const float t : {s.t0, s.t1}) {
+      const float r = s.r0 + s.k * t;
+      const float p[3] = {s.origin[0] + t * s.dir[0], s.origin[1] + t * s.dir[1],
+                          s.origin[2] + t * s.dir[2]};
+      int inside = -1;
+      const imp_result res = imp_asset_end_inside(asset, p, r > 0.0f ? r : 0.0f, &inside);
+      if (!std::isfinite(p[0]) || !std::isfinite(p[1]) || !std::isfinite(p[2]) ||
+          !std::isfinite(r)) {
+        check(res == IMP_ERROR_INVALID_ARGUMENT, "end_inside refuses a non-finite ball");
+        continue;
+      }
+      check(res == IMP_OK && (inside == 0 || inside == 1), "end_inside answers 0 or 1");
+      any = any || inside == 1;
+    }
+    if (one_node) {
+      float v;
+      uint32_t f = 0;
+      check(imp_asset_query(asset, nullptr, &s, &v, &f) == IMP_OK, "query");
+      check(((f & IMP_FLAG_ENDPOINT_INSIDE) != 0) == any || (f & IMP_FLAG_CULLED) != 0,
+            "end_inside predicts ENDPOINT_INSIDE");
+    }
+  }
 }
 
 void exercise_scene(const imp_asset* asset, const std::vector<imp_shaft>& shafts) {
