@@ -29,12 +29,13 @@ using impostor::detail::Point3d;
 using impostor::detail::Slab;
 
 // The slabs of node 0's first stored level of every plane, read through the C API, and the
-// polytope's vertices: what the reader builds at open.
+// polytope: what the reader builds on first use.
 struct Bound {
   imp_asset_info info{};
   std::vector<Slab> slabs;
-  std::vector<Point3d> vertices;
-  bool coarse_levels = false;  // some plane's first stored level is above 0 (a tree's root)
+  impostor::detail::MeshBound mesh;  // its vertices (world boxes) and sides (ends of shafts)
+  std::vector<Point3d> vertices;     // mesh.vertices
+  bool coarse_levels = false;        // some plane's first stored level is above 0 (a tree's root)
 };
 
 Bound bound_of(const impostor::Asset& asset) {
@@ -56,7 +57,8 @@ Bound bound_of(const impostor::Asset& asset) {
                                  level.origin_v, level.texel_size, level.width, level.height,
                                  level.blur_radius, std::sqrt(d2), b.slabs);
   }
-  b.vertices = impostor::detail::clip_box(b.info.bbox_min, b.info.bbox_max, b.slabs);
+  b.mesh = impostor::detail::bound_mesh(b.info.bbox_min, b.info.bbox_max, b.slabs);
+  b.vertices = b.mesh.vertices;
   return b;
 }
 
@@ -111,8 +113,7 @@ Bound expect_bound_holds(const pcso::LoadedMesh& mesh, const pcso::BakeSettings&
   EXPECT_EQ(outside_slab, 0u) << name << ": vertex-slab pairs with the vertex outside";
   // The sides that bound the cut (what an end of a shaft in the box is tested against) hold
   // every vertex too, and are fewer than the slabs' sides.
-  const impostor::detail::MeshBound mb =
-      impostor::detail::bound_mesh(b.info.bbox_min, b.info.bbox_max, b.slabs);
+  const impostor::detail::MeshBound& mb = b.mesh;
   EXPECT_FALSE(mb.sides.empty()) << name;
   EXPECT_EQ(mb.sides.size() % 4, 0u) << name;
   EXPECT_LE(mb.sides.size(), 2 * b.slabs.size() + 3) << name;
@@ -192,14 +193,14 @@ TEST(ObjectBound, HoldsEveryVertexOfTheTestMeshes) {
 TEST(ObjectBound, DegeneratePolytopesGiveNoBound) {
   const float lo[3] = {0, 0, 0}, hi[3] = {1, 2, 3};
   std::vector<Slab> slabs = {{{1, 0, 0}, 0.2, 0.8}};
-  EXPECT_GE(impostor::detail::clip_box(lo, hi, slabs).size(), 8u);
+  EXPECT_GE(impostor::detail::bound_mesh(lo, hi, slabs).vertices.size(), 8u);
   // Slabs outside the box, pinching it flat, or empty: nothing left, the box serves.
   slabs.push_back({{0, 1, 0}, 5, 6});
-  EXPECT_TRUE(impostor::detail::clip_box(lo, hi, slabs).empty());
+  EXPECT_TRUE(impostor::detail::bound_mesh(lo, hi, slabs).vertices.empty());
   slabs.back() = {{0, 0.6, 0.8}, 1.0, 0.5};
-  EXPECT_TRUE(impostor::detail::clip_box(lo, hi, slabs).empty());
+  EXPECT_TRUE(impostor::detail::bound_mesh(lo, hi, slabs).vertices.empty());
   const float flat_hi[3] = {1, 2, 0};
-  EXPECT_TRUE(impostor::detail::clip_box(lo, flat_hi, {}).empty());
+  EXPECT_TRUE(impostor::detail::bound_mesh(lo, flat_hi, {}).vertices.empty());
 }
 
 // The shaft `s` (unit direction) comes within its envelope of the point x.

@@ -124,7 +124,7 @@ void cut(std::vector<Face>& faces, const Point3d& n, double d, double eps, const
   }
 }
 
-// The box cut by every slab: its vertices, or none when degenerate (clip_box).
+// The box cut by every slab: its vertices, or none when degenerate (bound_mesh).
 std::vector<Point3d> cut_box(const float lo[3], const float hi[3], const std::vector<Slab>& slabs) {
   double diagonal2 = 0.0, magnitude = 0.0;
   for (int k = 0; k < 3; ++k) {
@@ -300,11 +300,6 @@ bool ball_in_sides(const HalfSpaces& sides, const float p[3], float grow) {
   }
 #endif
   return true;
-}
-
-std::vector<Point3d> clip_box(const float lo[3], const float hi[3],
-                              const std::vector<Slab>& slabs) {
-  return bound_mesh(lo, hi, slabs).vertices;
 }
 
 }  // namespace impostor::detail

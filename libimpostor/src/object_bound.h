@@ -56,9 +56,6 @@ struct MeshBound {
 };
 MeshBound bound_mesh(const float lo[3], const float hi[3], const std::vector<Slab>& slabs);
 
-// bound_mesh's vertices.
-std::vector<Point3d> clip_box(const float lo[3], const float hi[3], const std::vector<Slab>& slabs);
-
 // Does the ball of radius `grow` about p reach into every one of `sides` (p within `grow`
 // of each half-space)? True for no sides.
 bool ball_in_sides(const HalfSpaces& sides, const float p[3], float grow);
