@@ -22,6 +22,9 @@
 //                          samples' RayScene without its ground)
 //   shaft/KIND             building the shafts (imp_shaft_*), which `pcso query` also pays
 //   open/SIZE              imp_asset_open_file + imp_asset_close of a baked file
+//   open_decode/SIZE       the same with IMP_OPEN_DECODE_BLOCKS (every BC4 level decoded)
+// ENC is an encoding (unorm8, unorm16, half, float, bc4) or bc4-decoded: the bc4 bake opened
+// with IMP_OPEN_DECODE_BLOCKS.
 // KIND is p2p, p2c or c2c with shafts that meet the object (never culled), or `culled` for
 // p2p shafts that pass beside its box. The `per_query` counter is CPU time per query.
 // Pin it to one core (taskset -c 1) on a shared machine; see docs/results.md.
@@ -110,6 +113,10 @@ const pcso::LoadedMesh& mesh() {
   return m;
 }
 
+// The benchmarks' encoding keys: a pcso_encoding, or it with this bit, opened with
+// IMP_OPEN_DECODE_BLOCKS.
+constexpr uint32_t kDecodedAtOpen = 0x100;
+
 // Where --asset-cache keeps the bake of `encoding` ("" without the option).
 std::string cache_path(uint32_t encoding) {
   if (g_options.asset_cache.empty()) return "";
@@ -135,10 +142,10 @@ const BakedAsset& baked(uint32_t encoding) {
     pcso::BakeSettings settings;
     settings.planes = g_options.planes;
     settings.resolution = g_options.resolution;
-    settings.encoding = encoding;
+    settings.encoding = encoding & ~kDecodedAtOpen;
     settings.depth = g_options.depth;
     slot = std::make_unique<BakedAsset>();
-    const std::string cached = cache_path(encoding);
+    const std::string cached = cache_path(settings.encoding);
     if (!cached.empty() && std::filesystem::exists(cached)) {
       std::ifstream in(cached, std::ios::binary);
       slot->bytes.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
@@ -146,16 +153,19 @@ const BakedAsset& baked(uint32_t encoding) {
       slot->bytes = pcso::bake_impostor(mesh(), settings);
       if (!cached.empty()) pcso::write_file_atomic(cached, slot->bytes);
     }
-    slot->asset = impostor::Asset::open_memory(slot->bytes.data(), slot->bytes.size());
+    imp_open_options open = imp_open_options_default();
+    if (encoding & kDecodedAtOpen) open.flags |= IMP_OPEN_DECODE_BLOCKS;
+    slot->asset = impostor::Asset::open_memory(slot->bytes.data(), slot->bytes.size(), open);
     // What is timed, on stderr (the benchmark table goes to stdout).
     const imp_asset_info info = slot->asset.info();
     std::fprintf(stderr,
-                 "baked %s (%llu triangles, box %.3g x %.3g x %.3g), encoding %u: %u planes x %u "
-                 "levels, %.2f MB\n",
+                 "baked %s (%llu triangles, box %.3g x %.3g x %.3g), encoding %u%s: %u planes x "
+                 "%u levels, %.2f MB\n",
                  info.source_name, static_cast<unsigned long long>(info.triangle_count),
                  double(info.bbox_max[0] - info.bbox_min[0]),
                  double(info.bbox_max[1] - info.bbox_min[1]),
-                 double(info.bbox_max[2] - info.bbox_min[2]), encoding, info.plane_count,
+                 double(info.bbox_max[2] - info.bbox_min[2]), settings.encoding,
+                 encoding & kDecodedAtOpen ? " (decoded at open)" : "", info.plane_count,
                  info.level_count, double(info.file_size) / 1e6);
     // A rotated, uniformly scaled and moved instance: the scene path carries every shaft
     // into object space, which is what is timed. The shafts are generated in world space.
@@ -376,15 +386,17 @@ const OpenAsset& open_asset(uint32_t planes, uint32_t resolution) {
   return slot;
 }
 
-enum class OpenMode { file, memory, verify };
+enum class OpenMode { file, memory, verify, decode };
 
 // file: imp_asset_open_file + imp_asset_close (mmap, validation of the header and records,
 // munmap); memory: imp_asset_open_memory (the validation alone); verify: open_file with
-// IMP_OPEN_VERIFY_PAYLOADS (every payload checksum: reads the whole file).
+// IMP_OPEN_VERIFY_PAYLOADS (every payload checksum: reads the whole file); decode: open_file
+// with IMP_OPEN_DECODE_BLOCKS (every BC4 level decoded into memory).
 void bm_open(benchmark::State& state, uint32_t planes, uint32_t resolution, OpenMode mode) {
   const OpenAsset& file = open_asset(planes, resolution);
   imp_open_options options = imp_open_options_default();
   if (mode == OpenMode::verify) options.flags |= IMP_OPEN_VERIFY_PAYLOADS;
+  if (mode == OpenMode::decode) options.flags |= IMP_OPEN_DECODE_BLOCKS;
   for (auto _ : state) {
     imp_asset* asset = nullptr;
     const imp_result r = mode == OpenMode::memory
@@ -400,11 +412,10 @@ void bm_open(benchmark::State& state, uint32_t planes, uint32_t resolution, Open
   state.counters["file_bytes"] = static_cast<double>(file.bytes.size());
 }
 
-const std::pair<uint32_t, const char*> kEncodings[] = {{PCSO_ENCODING_UNORM8, "unorm8"},
-                                                       {PCSO_ENCODING_UNORM16, "unorm16"},
-                                                       {PCSO_ENCODING_HALF, "half"},
-                                                       {PCSO_ENCODING_FLOAT, "float"},
-                                                       {PCSO_ENCODING_BC4, "bc4"}};
+const std::pair<uint32_t, const char*> kEncodings[] = {
+    {PCSO_ENCODING_UNORM8, "unorm8"}, {PCSO_ENCODING_UNORM16, "unorm16"},
+    {PCSO_ENCODING_HALF, "half"},     {PCSO_ENCODING_FLOAT, "float"},
+    {PCSO_ENCODING_BC4, "bc4"},       {PCSO_ENCODING_BC4 | kDecodedAtOpen, "bc4-decoded"}};
 
 // With --benchmark_repetitions=N, also report the fastest repetition: on a shared machine
 // the minimum is the figure least disturbed by other work.
@@ -431,12 +442,14 @@ void register_all() {
     with_min(benchmark::RegisterBenchmark((std::string("shaft/") + kind_name(kind)).c_str(),
                                           bm_shaft, kind));
   }
-  // A small and a large bake: 16 planes at 64 texels, 64 planes at 512.
+  // A small, the default and a large bake: 16 and 144 planes at 64 texels, 64 planes at 512.
   const std::pair<OpenMode, const char*> modes[] = {{OpenMode::file, "open"},
                                                     {OpenMode::memory, "open_memory"},
-                                                    {OpenMode::verify, "open_verify"}};
+                                                    {OpenMode::verify, "open_verify"},
+                                                    {OpenMode::decode, "open_decode"}};
   for (const auto& [mode, name] : modes) {
-    for (const auto& [planes, resolution] : {std::pair{16u, 64u}, std::pair{64u, 512u}}) {
+    for (const auto& [planes, resolution] :
+         {std::pair{16u, 64u}, std::pair{144u, 64u}, std::pair{64u, 512u}}) {
       const std::string label =
           std::string(name) + "/" + std::to_string(planes) + "x" + std::to_string(resolution);
       with_min(benchmark::RegisterBenchmark(label.c_str(), bm_open, planes, resolution, mode))

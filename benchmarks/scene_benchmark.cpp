@@ -25,10 +25,11 @@
 // sky cluster, a ball of radius 20 at 200 units towards a fixed sun direction.
 //
 //   pcso_scene_benchmark [--min N] [--max N] [--shafts S] [--accuracy A] [--repetitions R]
-//                        [--cpu-time] [--assets DIR] [--pcso TREE.pcso]
+//                        [--cpu-time] [--assets DIR] [--pcso TREE.pcso] [--decode]
 //   pcso_scene_benchmark --profile forest/N PASSES   (shafts only, for callgrind_per_query.sh)
 // --pcso opens an impostor of the tree baked before (e.g. `pcso bake tree.obj -o tree.pcso`,
-// the default settings) instead of baking it at start-up.
+// the default settings) instead of baking it at start-up; --decode opens it with
+// IMP_OPEN_DECODE_BLOCKS (BC4 levels decoded into memory at open).
 #include <time.h>
 #include <algorithm>
 #include <array>
@@ -65,6 +66,7 @@ struct Options {
   bool cpu_time = false;  // CLOCK_THREAD_CPUTIME_ID instead of the steady clock
   std::string assets = "scene-benchmark-assets";
   std::string pcso;     // an impostor of the tree baked before, instead of baking it
+  bool decode = false;  // IMP_OPEN_DECODE_BLOCKS
   std::string profile;  // forest/N
   int passes = 1;
 };
@@ -211,23 +213,26 @@ Tree load_tree(const Options& o) {
   const fs::path dir = pcso::samples::ensure_sample_assets(o.assets);
   t.mesh = pcso::load_mesh((dir / "tree.obj").string());
   const auto start = Clock::now();
+  imp_open_options open = imp_open_options_default();
+  if (o.decode) open.flags |= IMP_OPEN_DECODE_BLOCKS;
   if (o.pcso.empty()) {
     pcso::BakeSettings settings;
     settings.depth = false;  // the forest's trees as 2.1 (their measured choice, `pcso bake`)
     t.bytes = pcso::bake_impostor(t.mesh, settings);
-    t.asset = impostor::Asset::open_memory(t.bytes.data(), t.bytes.size());
+    t.asset = impostor::Asset::open_memory(t.bytes.data(), t.bytes.size(), open);
   } else {
-    t.asset = impostor::Asset::open_file(o.pcso);
+    t.asset = impostor::Asset::open_file(o.pcso, open);
   }
   const imp_asset_info info = t.asset.info();
   t.crown = std::max(info.bbox_max[0] - info.bbox_min[0], info.bbox_max[2] - info.bbox_min[2]);
   std::printf(
       "# tree: %s, %llu triangles, box %.2f x %.2f x %.2f; %s: %u planes x %u "
-      "levels, %.2f MB, %.1f s\n",
+      "levels, %.2f MB%s, %.1f s\n",
       (dir / "tree.obj").string().c_str(), static_cast<unsigned long long>(info.triangle_count),
       double(info.bbox_max[0] - info.bbox_min[0]), double(info.bbox_max[1] - info.bbox_min[1]),
       double(info.bbox_max[2] - info.bbox_min[2]), o.pcso.empty() ? "default bake" : o.pcso.c_str(),
-      info.plane_count, info.level_count, double(info.file_size) / 1e6, seconds_since(start));
+      info.plane_count, info.level_count, double(info.file_size) / 1e6,
+      o.decode ? " (decoded at open)" : "", seconds_since(start));
   return t;
 }
 
@@ -368,6 +373,8 @@ bool parse(int argc, char** argv, Options& o) {
       o.assets = argv[++i];
     } else if (arg == "--pcso" && has_value) {
       o.pcso = argv[++i];
+    } else if (arg == "--decode") {
+      o.decode = true;
     } else if (arg == "--profile" && i + 2 < argc) {
       o.profile = argv[++i];
       o.passes = std::atoi(argv[++i]);
@@ -385,8 +392,9 @@ int main(int argc, char** argv) {
   if (!parse(argc, argv, o)) {
     std::fprintf(stderr,
                  "usage: %s [--min N] [--max N] [--shafts S] [--accuracy A] [--repetitions R] "
-                 "[--cpu-time] [--assets DIR] [--pcso TREE.pcso]\n"
-                 "       %s [--assets DIR] [--pcso TREE.pcso] [--shafts S] --profile forest/N "
+                 "[--cpu-time] [--assets DIR] [--pcso TREE.pcso] [--decode]\n"
+                 "       %s [--assets DIR] [--pcso TREE.pcso] [--decode] [--shafts S] --profile "
+                 "forest/N "
                  "PASSES\n",
                  argv[0], argv[0]);
     return 2;

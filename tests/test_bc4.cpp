@@ -763,6 +763,222 @@ TEST(Bc4Refusals, NonZeroReservedField) {
 
 // ---- the command line -------------------------------------------------------------------
 
+// ---- BC4 decoded at open (IMP_OPEN_DECODE_BLOCKS) --------------------------------------
+
+// Shafts of every kind that a renderer asks: far and near, ends inside the box and beside it,
+// axis-parallel, short, and wider than the pyramid.
+std::vector<imp_shaft> mixed_shafts(uint32_t count) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> unit(-1.0f, 1.0f), radius(0.0f, 0.6f);
+  std::vector<imp_shaft> out;
+  for (uint32_t i = 0; i < count; ++i) {
+    const float spread = i % 4 == 0 ? 1.2f : 4.0f;  // some ends inside the box
+    std::array<float, 3> a = {spread * unit(rng), spread * unit(rng), spread * unit(rng)};
+    std::array<float, 3> b = {-a[0] + unit(rng), -a[1] + unit(rng), -a[2] + unit(rng)};
+    if (i % 7 == 0) b[i % 3] = a[i % 3];             // an axis-parallel direction
+    if (i % 11 == 0) b = {a[0] + 0.3f, a[1], a[2]};  // short
+    switch (i % 3) {
+      case 0: out.push_back(impostor::Shaft::point_to_point(a, b)); break;
+      case 1: out.push_back(impostor::Shaft::point_to_sphere(a, b, radius(rng))); break;
+      default: {
+        const bool wide = i % 23 == 2;
+        out.push_back(impostor::Shaft::sphere_to_sphere(a, wide ? 2.5f : radius(rng), b,
+                                                        wide ? 2.5f : radius(rng)));
+      }
+    }
+  }
+  return out;
+}
+
+uint32_t float_bits(float f) {
+  uint32_t b;
+  std::memcpy(&b, &f, sizeof b);
+  return b;
+}
+
+struct Answers {
+  std::vector<float> visibility, sigma;
+  std::vector<uint32_t> flags;
+};
+
+// Every answer a renderer can get for `shafts`: single and batch queries with sigma on every
+// SIMD path, and a scene of three instances (one turned), batch and single.
+std::vector<Answers> every_answer(const imp_asset* asset, const std::vector<imp_shaft>& shafts) {
+  std::vector<Answers> out;
+  const size_t n = shafts.size();
+  for (const uint32_t simd : {IMP_SIMD_SCALAR, IMP_SIMD_SSE2, IMP_SIMD_AVX2}) {
+    imp_query_config config = imp_query_config_default();
+    config.simd = simd;
+    Answers batch{std::vector<float>(n), std::vector<float>(n), std::vector<uint32_t>(n)};
+    EXPECT_EQ(imp_asset_query_batch_sigma(asset, &config, shafts.data(), n, batch.visibility.data(),
+                                          batch.flags.data(), batch.sigma.data()),
+              IMP_OK);
+    out.push_back(std::move(batch));
+  }
+  Answers single{std::vector<float>(n), std::vector<float>(n), std::vector<uint32_t>(n)};
+  for (size_t i = 0; i < n; ++i) {
+    EXPECT_EQ(imp_asset_query_sigma(asset, nullptr, &shafts[i], &single.visibility[i],
+                                    &single.flags[i], &single.sigma[i]),
+              IMP_OK);
+  }
+  out.push_back(std::move(single));
+  imp_scene* scene = nullptr;
+  EXPECT_EQ(imp_scene_create(&scene), IMP_OK);
+  const float transforms[3][12] = {{1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0},
+                                   {0, -1, 0, 2.5f, 1, 0, 0, 0, 0, 0, 1, 0},
+                                   {1, 0, 0, 0, 0, 1, 0, -2.5f, 0, 0, 1, 0.5f}};
+  for (const auto& xform : transforms) {
+    EXPECT_EQ(imp_scene_add_instance(scene, asset, xform, nullptr), IMP_OK);
+  }
+  EXPECT_EQ(imp_scene_commit(scene), IMP_OK);
+  Answers scene_batch{std::vector<float>(n), std::vector<float>(n), std::vector<uint32_t>(n)};
+  EXPECT_EQ(
+      imp_scene_query_batch_sigma(scene, nullptr, shafts.data(), n, scene_batch.visibility.data(),
+                                  scene_batch.flags.data(), scene_batch.sigma.data()),
+      IMP_OK);
+  out.push_back(std::move(scene_batch));
+  Answers scene_single{std::vector<float>(n), std::vector<float>(n), std::vector<uint32_t>(n)};
+  for (size_t i = 0; i < n; ++i) {
+    EXPECT_EQ(imp_scene_query_sigma(scene, nullptr, &shafts[i], &scene_single.visibility[i],
+                                    &scene_single.flags[i], &scene_single.sigma[i]),
+              IMP_OK);
+  }
+  out.push_back(std::move(scene_single));
+  imp_scene_destroy(scene);
+  return out;
+}
+
+imp_open_options decode_options() {
+  imp_open_options o = imp_open_options_default();
+  o.flags |= IMP_OPEN_DECODE_BLOCKS;
+  return o;
+}
+
+// Opens `bytes` as mapped and decoded and checks that every answer is the same, bit for bit.
+void expect_decoded_answers_equal(const std::vector<uint8_t>& bytes) {
+  const impostor::Asset mapped = impostor::Asset::open_memory(bytes.data(), bytes.size());
+  const impostor::Asset decoded =
+      impostor::Asset::open_memory(bytes.data(), bytes.size(), decode_options());
+  const std::vector<imp_shaft> shafts = mixed_shafts(1500);
+  const std::vector<Answers> want = every_answer(mapped.get(), shafts);
+  const std::vector<Answers> got = every_answer(decoded.get(), shafts);
+  ASSERT_EQ(want.size(), got.size());
+  size_t occluded = 0, flagged = 0;
+  for (size_t k = 0; k < want.size(); ++k) {
+    for (size_t i = 0; i < shafts.size(); ++i) {
+      ASSERT_EQ(float_bits(got[k].visibility[i]), float_bits(want[k].visibility[i]))
+          << "answer set " << k << ", shaft " << i;
+      ASSERT_EQ(got[k].flags[i], want[k].flags[i]) << "answer set " << k << ", shaft " << i;
+      ASSERT_EQ(float_bits(got[k].sigma[i]), float_bits(want[k].sigma[i]))
+          << "answer set " << k << ", shaft " << i;
+      occluded += want[k].visibility[i] < 0.99f;
+      flagged += (want[k].flags[i] & IMP_FLAG_UNRELIABLE_MASK) != 0;
+    }
+  }
+  // The shafts meet the object, and some are refused: both sides of the answers are covered.
+  EXPECT_GT(occluded, want.size() * shafts.size() / 10);
+  EXPECT_GT(flagged, 0u);
+}
+
+TEST(Bc4Decoded, AnswersEqualTheMappedFileBitForBit) {
+  expect_decoded_answers_equal(bake(PCSO_ENCODING_BC4));
+}
+
+TEST(Bc4Decoded, AnswersEqualTheMappedFileWithDepth) {
+  pcso::BakeSettings s;
+  s.planes = 24;
+  s.resolution = 32;
+  s.supersample = 4;
+  s.threads = 2;
+  s.depth = true;
+  expect_decoded_answers_equal(pcso::bake_impostor(sphere_and_box(), s));
+}
+
+TEST(Bc4Decoded, AnswersEqualTheMappedFileOfATreeOfImpostors) {
+  pcso::BakeSettings s;
+  s.planes = 16;
+  s.resolution = 32;
+  s.supersample = 2;
+  s.threads = 2;
+  s.leaf_triangles = 64;
+  const std::vector<uint8_t> bytes = pcso::bake_impostor(sphere_and_box(), s);
+  const impostor::Asset tree = impostor::Asset::open_memory(bytes.data(), bytes.size());
+  ASSERT_GT(imp_asset_node_count(tree.get()), 3u);
+  expect_decoded_answers_equal(bytes);
+}
+
+// Introspection still describes the file (BC4, its payload bytes), and every texel reads
+// the same through either asset; verification checks the file's bytes.
+TEST(Bc4Decoded, IntrospectionAndVerificationDescribeTheFile) {
+  pcso::BakeSettings s;
+  s.planes = 8;
+  s.resolution = 30;  // not a multiple of 4: partial blocks at the right and bottom
+  s.supersample = 2;
+  s.threads = 2;
+  s.depth = true;
+  const std::vector<uint8_t> bytes = pcso::bake_impostor(sphere_and_box(), s);
+  imp_open_options both = decode_options();
+  both.flags |= IMP_OPEN_VERIFY_PAYLOADS;
+  const impostor::Asset mapped = impostor::Asset::open_memory(bytes.data(), bytes.size());
+  const impostor::Asset decoded = impostor::Asset::open_memory(bytes.data(), bytes.size(), both);
+  char err[256];
+  EXPECT_EQ(imp_asset_verify_payloads(decoded.get(), err, sizeof err), IMP_OK) << err;
+  imp_asset_info info;
+  ASSERT_EQ(imp_asset_get_info(decoded.get(), &info), IMP_OK);
+  size_t depth_levels = 0;
+  for (uint32_t p = 0; p < info.plane_count; ++p) {
+    for (uint32_t l = 0; l < info.level_count; ++l) {
+      imp_level_info a, b;
+      ASSERT_EQ(imp_asset_get_level(mapped.get(), p, l, &a), IMP_OK);
+      ASSERT_EQ(imp_asset_get_level(decoded.get(), p, l, &b), IMP_OK);
+      EXPECT_EQ(b.encoding, uint32_t(IMP_ENCODING_BC4));
+      EXPECT_EQ(b.payload, a.payload);
+      EXPECT_EQ(b.payload, bytes.data() + b.payload_offset);
+      std::vector<float> row_a(a.width), row_b(a.width), depth_a(a.width), depth_b(a.width);
+      imp_depth_info da, db;
+      const bool depth = imp_node_get_depth(mapped.get(), 0, p, l, &da) == IMP_OK;
+      if (depth) {
+        ASSERT_EQ(imp_node_get_depth(decoded.get(), 0, p, l, &db), IMP_OK);
+        EXPECT_EQ(db.payload, da.payload);
+        ++depth_levels;
+      }
+      for (uint32_t y = 0; y < a.height; ++y) {
+        ASSERT_EQ(imp_level_decode_row(mapped.get(), p, l, y, row_a.data()), IMP_OK);
+        ASSERT_EQ(imp_level_decode_row(decoded.get(), p, l, y, row_b.data()), IMP_OK);
+        EXPECT_EQ(row_a, row_b) << "plane " << p << " level " << l << " row " << y;
+        if (!depth) continue;
+        ASSERT_EQ(imp_node_depth_decode_row(mapped.get(), 0, p, l, y, depth_a.data()), IMP_OK);
+        ASSERT_EQ(imp_node_depth_decode_row(decoded.get(), 0, p, l, y, depth_b.data()), IMP_OK);
+        EXPECT_EQ(depth_a, depth_b) << "plane " << p << " level " << l << " row " << y;
+      }
+    }
+  }
+  EXPECT_GT(depth_levels, 0u);
+}
+
+// The flag leaves files without BC4 levels as they are.
+TEST(Bc4Decoded, AUnorm8FileIsUnchanged) {
+  const std::vector<uint8_t> bytes = bake(PCSO_ENCODING_UNORM8);
+  expect_decoded_answers_equal(bytes);
+}
+
+// A damaged file is refused with the flag as without it, before anything is decoded.
+TEST(Bc4Decoded, ADamagedPayloadIsRefusedWithTheFlag) {
+  std::vector<uint8_t> bytes = bake(PCSO_ENCODING_BC4);
+  const impostor::Asset good = impostor::Asset::open_memory(bytes.data(), bytes.size());
+  imp_level_info level;
+  ASSERT_EQ(imp_asset_get_level(good.get(), 0, 0, &level), IMP_OK);
+  bytes[level.payload_offset + level.payload_size - 1] ^= 0x5a;  // a stored block's codes
+  imp_open_options o = decode_options();
+  o.flags |= IMP_OPEN_VERIFY_PAYLOADS;
+  imp_asset* asset = nullptr;
+  char err[256];
+  EXPECT_EQ(imp_asset_open_memory(bytes.data(), bytes.size(), &o, &asset, err, sizeof err),
+            IMP_ERROR_CHECKSUM);
+  EXPECT_EQ(asset, nullptr);
+  EXPECT_TRUE(has(err, "checksum")) << err;
+}
+
 TEST(Bc4Tools, BakeVerifyAndInspectHandleTheEncoding) {
   const fs::path dir = pcso::test::scratch_dir("bc4-tools");
   const pcso::Mesh m = pcso::test::uv_sphere(1.0, {0, 0, 0}, 8, 16);

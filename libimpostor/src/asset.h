@@ -164,7 +164,10 @@ struct imp_asset {
   // The depth channel beside `levels` (2.2 with PCSO_FLAG_DEPTH; empty otherwise): entry i is
   // level record i's depth (unset below the header's depth_level_begin).
   std::vector<impostor::detail::Level> depth_levels;
-  std::vector<pcso_depth_record> depth_records;   // verbatim, as level_records
+  std::vector<pcso_depth_record> depth_records;  // verbatim, as level_records
+  // IMP_OPEN_DECODE_BLOCKS: every BC4 level's texels (coverage, then depth), decoded to one
+  // byte each, row-major; those levels' Level records point here as UNORM8 levels.
+  std::unique_ptr<unsigned char[]> decoded;
   std::vector<pcso_level_record2> level_records;  // verbatim (1.x: node 0), for introspection
   std::vector<pcso_plane_record> plane_records;   // verbatim, for introspection
   std::vector<pcso_node_record> node_records;     // verbatim (1.x: made from the header)

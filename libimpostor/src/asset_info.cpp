@@ -109,7 +109,7 @@ extern "C" imp_result imp_node_get_level(const imp_asset* asset, uint32_t node, 
   info->payload_offset = r.payload_offset;
   info->payload_size = r.payload_size;
   info->payload_checksum = r.payload_checksum;
-  info->payload = asset->levels[index].texels;
+  info->payload = asset->bytes + r.payload_offset;  // the file's, also where levels are decoded
   return IMP_OK;
 }
 
@@ -131,7 +131,7 @@ extern "C" imp_result imp_node_get_depth(const imp_asset* asset, uint32_t node, 
   info->payload_offset = d.payload_offset;
   info->payload_size = d.payload_size;
   info->payload_checksum = d.payload_checksum;
-  info->payload = asset->depth_levels[index].texels;
+  info->payload = asset->bytes + d.payload_offset;
   return IMP_OK;
 }
 

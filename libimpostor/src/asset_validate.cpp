@@ -1127,6 +1127,58 @@ MeshBound build_object_bound(const imp_asset& a, uint32_t node) {
   return bound_mesh(n.box.lo, n.box.hi, slabs);
 }
 
+// A BC4 level's texels, one byte each, row-major, into `out` (width x height bytes).
+void decode_bc4_level(const Level& level, unsigned char* out) {
+  const uint32_t width = uint32_t(level.width), height = uint32_t(level.height);
+  for (uint32_t by = 0; by < (height + 3) / 4; ++by) {
+    for (uint32_t bx = 0; bx < (width + 3) / 4; ++bx) {
+      uint8_t block[16];
+      bc4_decode_block(bc4_block(level.texels, level.blocks, uint64_t{by} * level.stride + bx),
+                       block);
+      const uint32_t columns = std::min(4u, width - 4 * bx);  // partial blocks at the edges
+      for (uint32_t y = 4 * by; y < std::min(4 * by + 4, height); ++y) {
+        unsigned char* row = out + uint64_t{y} * width + 4 * bx;
+        if (columns == 4) {
+          std::memcpy(row, block + (y % 4) * 4, 4);
+        } else {
+          for (uint32_t x = 0; x < columns; ++x) row[x] = block[(y % 4) * 4 + x];
+        }
+      }
+    }
+  }
+}
+
+// IMP_OPEN_DECODE_BLOCKS: every BC4 level, coverage and depth, decoded into a.decoded, its
+// Level turned into a UNORM8 level over the copy (grid and mapping unchanged). The palette
+// values are the bytes a UNORM8 level would store for them, and the query reads both kinds of
+// byte taps alike, so the answers are the same bit for bit.
+void decode_block_levels(imp_asset& a) {
+  uint64_t bytes = 0;
+  for (const std::vector<Level>* levels : {&a.levels, &a.depth_levels}) {
+    for (const Level& l : *levels) {
+      if (l.encoding == PCSO_ENCODING_BC4) bytes += uint64_t(l.width) * uint64_t(l.height);
+    }
+  }
+  if (bytes == 0) return;
+  a.decoded.reset(new unsigned char[bytes]);  // at most twice max_total_texels
+  unsigned char* at = a.decoded.get();
+  for (std::vector<Level>* levels : {&a.levels, &a.depth_levels}) {
+    for (Level& l : *levels) {
+      if (l.encoding != PCSO_ENCODING_BC4) continue;
+      decode_bc4_level(l, at);
+      l.texels = at;
+      l.stride = uint64_t(l.width);
+      l.blocks = nullptr;
+      l.encoding = PCSO_ENCODING_UNORM8;
+      at += uint64_t(l.width) * uint64_t(l.height);
+    }
+  }
+  a.encoding = a.levels[0].encoding;
+  for (const Level& l : a.levels) {
+    if (l.encoding != a.encoding) a.encoding = 0;
+  }
+}
+
 }  // namespace
 
 const MeshBound& object_bound(const imp_asset& a, uint32_t node) {
@@ -1221,7 +1273,10 @@ imp_result validate_and_unpack(imp_asset& a, const OpenLimits& lim, ErrorSink& e
 
   build_candidate_table(a);
 
-  if (lim.flags & IMP_OPEN_VERIFY_PAYLOADS) return verify_payloads(a, err);
+  if (lim.flags & IMP_OPEN_VERIFY_PAYLOADS) {
+    if (imp_result r = verify_payloads(a, err); r != IMP_OK) return r;
+  }
+  if (lim.flags & IMP_OPEN_DECODE_BLOCKS) decode_block_levels(a);
   return IMP_OK;
 }
 
@@ -1268,9 +1323,11 @@ imp_result verify_padding(const imp_asset& a, ErrorSink& err) {
 
 // One payload (a level's coverage, or its depth channel: `what` "" or "depth "): its checksum,
 // and half and float texels in [0, 1].
-imp_result verify_payload(const pcso_level_record& r, const detail::Level& level, const char* where,
-                          const char* what, ErrorSink& err) {
-  const uint64_t computed = imp_checksum64(level.texels, static_cast<size_t>(r.payload_size), 0);
+// `payload` is the file's bytes at the record's offset (not the level's texels, which
+// IMP_OPEN_DECODE_BLOCKS may have decoded elsewhere).
+imp_result verify_payload(const pcso_level_record& r, const unsigned char* payload,
+                          const char* where, const char* what, ErrorSink& err) {
+  const uint64_t computed = imp_checksum64(payload, static_cast<size_t>(r.payload_size), 0);
   if (computed != r.payload_checksum) {
     return err.fail(IMP_ERROR_CHECKSUM,
                     "%s: %spayload [offset 0x%llx, %llu B] has checksum "
@@ -1281,7 +1338,7 @@ imp_result verify_payload(const pcso_level_record& r, const detail::Level& level
   if (r.encoding == PCSO_ENCODING_HALF || r.encoding == PCSO_ENCODING_FLOAT) {
     const uint64_t texels = uint64_t(r.width) * r.height;
     for (uint64_t i = 0; i < texels; ++i) {
-      const float value = decode_texel_any(r.encoding, level.texels, i);
+      const float value = decode_texel_any(r.encoding, payload, i);
       if (!(value >= 0.0f && value <= 1.0f)) {
         return err.fail(IMP_ERROR_CORRUPT, "%s: %stexel (%llu, %llu) = %g is outside [0, 1]", where,
                         what, ull(i % r.width), ull(i / r.width), double(value));
@@ -1298,11 +1355,12 @@ imp_result verify_payloads(const imp_asset& a, ErrorSink& err) {
     const pcso_level_record& r = a.level_records[index].base;
     char where[64];
     name_level(a, a.level_records[index].node, r.plane, r.level, where);
-    if (imp_result res = verify_payload(r, a.levels[index], where, "", err); res != IMP_OK)
+    if (imp_result res = verify_payload(r, a.bytes + r.payload_offset, where, "", err);
+        res != IMP_OK)
       return res;
     if (a.depth_records.empty() || a.depth_records[index].payload_size == 0) continue;
     const pcso_level_record d = depth_level_record(r, a.depth_records[index]);
-    if (imp_result res = verify_payload(d, a.depth_levels[index], where, "depth ", err);
+    if (imp_result res = verify_payload(d, a.bytes + d.payload_offset, where, "depth ", err);
         res != IMP_OK)
       return res;
   }

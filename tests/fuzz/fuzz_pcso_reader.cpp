@@ -271,8 +271,30 @@ void exercise_scene(const imp_asset* asset, const std::vector<imp_shaft>& shafts
   imp_scene_destroy(scene);
 }
 
-// Opens `size` bytes at `image` with and without payload verification; returns whether the
-// plain open succeeded.
+// IMP_OPEN_DECODE_BLOCKS changes where texels are read, never an answer: every query config's
+// batch, with sigma, equals the mapped asset's bit for bit.
+void exercise_decoded(const imp_asset* asset, const imp_asset* decoded,
+                      const std::vector<imp_shaft>& shafts) {
+  const size_t n = shafts.size();
+  std::vector<float> v0(n), v1(n), s0(n), s1(n);
+  std::vector<uint32_t> f0(n), f1(n);
+  for (const imp_query_config& config : make_configs()) {
+    check(imp_asset_query_batch_sigma(asset, &config, shafts.data(), n, v0.data(), f0.data(),
+                                      s0.data()) == IMP_OK,
+          "batch query with sigma");
+    check(imp_asset_query_batch_sigma(decoded, &config, shafts.data(), n, v1.data(), f1.data(),
+                                      s1.data()) == IMP_OK,
+          "batch query with sigma, decoded");
+    for (size_t i = 0; i < n; ++i) {
+      check(std::memcmp(&v0[i], &v1[i], 4) == 0 && f0[i] == f1[i] &&
+                std::memcmp(&s0[i], &s1[i], 4) == 0,
+            "decoded levels answer like the mapped ones");
+    }
+  }
+}
+
+// Opens `size` bytes at `image` with and without payload verification, and with its BC4
+// levels decoded; returns whether the plain open succeeded.
 bool exercise(const uint8_t* image, size_t size, const uint8_t* data, size_t data_size) {
   char err[512];
   imp_open_options options = imp_open_options_default();
@@ -287,6 +309,11 @@ bool exercise(const uint8_t* image, size_t size, const uint8_t* data, size_t dat
   const imp_result full = imp_asset_open_memory(image, size, &options, &verified, err, sizeof err);
   check((full == IMP_OK) == (verified != nullptr), "a handle exactly on success");
   check(full == IMP_OK ? plain == IMP_OK : true, "a verified open implies a plain open");
+
+  options.flags = IMP_OPEN_DECODE_BLOCKS;
+  imp_asset* decoded = nullptr;
+  const imp_result decode = imp_asset_open_memory(image, size, &options, &decoded, err, sizeof err);
+  check(decode == plain, "decoding at open refuses what a plain open refuses, and only that");
   if (asset == nullptr) return false;
 
   // Verification after the fact agrees with verification at open.
@@ -304,7 +331,9 @@ bool exercise(const uint8_t* image, size_t size, const uint8_t* data, size_t dat
   exercise_levels(target, info, image, size, verified != nullptr);
   const std::vector<imp_shaft> shafts = make_shafts(target, info, data, data_size);
   exercise_queries(asset, shafts);
+  exercise_decoded(asset, decoded, shafts);
   exercise_scene(asset, shafts);
+  imp_asset_close(decoded);
   imp_asset_close(verified);
   imp_asset_close(asset);
   return true;

@@ -56,6 +56,14 @@ def asset_path(tmp_path_factory, mesh):
 
 
 @pytest.fixture(scope="session")
+def bc4_asset_path(tmp_path_factory, mesh):
+    """A bc4 bake with the depth channel (format 2.0's default encoding)."""
+    path = tmp_path_factory.mktemp("assets") / "boxes-bc4.pcso"
+    pcso.bake_mesh(mesh[0], mesh[1], str(path), encoding="bc4", depth=True, **SMALL)
+    return str(path)
+
+
+@pytest.fixture(scope="session")
 def float_asset_path(tmp_path_factory, mesh):
     """A float32 bake: levels are zero-copy views of the mapping."""
     path = tmp_path_factory.mktemp("assets") / "boxes-float.pcso"

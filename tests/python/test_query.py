@@ -49,6 +49,19 @@ def test_negative_zero_radii_and_shared_radii_equal_the_c_batch_call(asset_path)
     assert np.array_equal(bits(shared), bits(want_shared))
 
 
+def test_decoded_bc4_levels_answer_like_the_mapped_file(bc4_asset_path):
+    a, ra, b, rb = random_shafts(2000, seed=9)
+    with pcso.Asset.open(bc4_asset_path) as mapped, \
+            pcso.Asset.open(bc4_asset_path, decode=True) as decoded:
+        want = mapped.query(a, ra, b, rb, threads=1, sigma=True)
+        got = decoded.query(a, ra, b, rb, threads=0, sigma=True)
+        assert decoded.level_info(0, 0).encoding == mapped.level_info(0, 0).encoding == pcso.ENCODING_BC4
+        assert np.array_equal(decoded.level(2, 1), mapped.level(2, 1))
+    for w, g in zip(want, got):
+        assert np.array_equal(np.asarray(w).view(np.uint32), np.asarray(g).view(np.uint32))
+    assert (want[0] < 0.5).any() and ((want[0] > 0.05) & (want[0] < 0.95)).any()
+
+
 @pytest.mark.parametrize("threads", [1, 0])
 def test_sigma_is_a_third_array_and_leaves_the_answers_alone(asset_path, threads):
     a, ra, b, rb = random_shafts(2000, seed=5)

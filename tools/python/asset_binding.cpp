@@ -81,9 +81,10 @@ py::array level_array(const SharedAsset& asset, uint32_t plane, uint32_t level) 
   return std::move(copy);
 }
 
-AssetObject open_asset(const std::string& path, bool verify) {
+AssetObject open_asset(const std::string& path, bool verify, bool decode) {
   imp_open_options options = imp_open_options_default();
   if (verify) options.flags |= IMP_OPEN_VERIFY_PAYLOADS;
+  if (decode) options.flags |= IMP_OPEN_DECODE_BLOCKS;
   impostor::Asset asset = [&] {
     py::gil_scoped_release release;  // a verified open reads the whole file
     return impostor::Asset::open_file(path, options);
@@ -237,9 +238,12 @@ void register_asset(py::module_& m) {
                                 "mapped while they live, even after close() or del.");
   asset
       .def_static("open", &open_asset, py::arg("path"), py::arg("verify") = false,
+                  py::arg("decode") = false,
                   "Opens and validates the .pcso file at path. verify=True also checks every "
-                  "level's payload checksum and texel values (IMP_OPEN_VERIFY_PAYLOADS). Raises "
-                  "pcso.Error naming the file and what is wrong.")
+                  "level's payload checksum and texel values (IMP_OPEN_VERIFY_PAYLOADS). "
+                  "decode=True decodes BC4 levels into memory once (IMP_OPEN_DECODE_BLOCKS): "
+                  "the same answers bit for bit, queried at UNORM8 speed, for one byte a texel. "
+                  "Raises pcso.Error naming the file and what is wrong.")
       .def_property_readonly("path", &AssetObject::path, "The path it was opened from")
       .def_property_readonly("closed", &AssetObject::closed, "True after close()")
       .def_property_readonly(

@@ -91,6 +91,16 @@ typedef struct imp_asset imp_asset; /* an open, validated impostor; opaque */
 #define IMP_OPEN_VERIFY_PAYLOADS                             \
   0x1u /* also check every level's payload checksum and that \
           every texel decodes to a finite value in [0, 1] */
+/* Decode block-compressed (BC4) levels, coverage and depth, once at open into memory the
+ * asset owns, one byte a texel, and query those copies. The answers (values, flags, sigma)
+ * are the same bit for bit: a BC4 texel decodes to the byte a UNORM8 texel would store. The
+ * queries run at UNORM8 speed (docs/results.md, "Query speed"). The copy costs a byte for
+ * every texel of every BC4 level, elided uniform blocks included: at most max_total_texels
+ * for coverage and as much again for depth, however small the file (lower that limit for
+ * untrusted files). Decoding takes about 1 ms per million texels (2 ms for a default bake of
+ * 144 x 64). Introspection (imp_level_info, imp_depth_info) still describes the file: BC4
+ * encoding, payload pointers into its bytes. Files without BC4 levels ignore the flag. */
+#define IMP_OPEN_DECODE_BLOCKS 0x2u
 
 /* Open options. Always start from imp_open_options_default() and change fields: struct_size
  * lets later library versions add fields without breaking callers compiled against this

@@ -146,8 +146,9 @@ class Asset:
     they live, even after close() or del."""
 
     @staticmethod
-    def open(path: str, verify: bool = False) -> "Asset":
-        """Opens and validates path; verify=True also checks every payload (pcso.Error)."""
+    def open(path: str, verify: bool = False, decode: bool = False) -> "Asset":
+        """Opens and validates path; verify=True also checks every payload (pcso.Error);
+        decode=True decodes BC4 levels into memory (the same answers, faster queries)."""
     @property
     def path(self) -> str: ...
     @property
