@@ -22,7 +22,12 @@ LightcutsScene::LightcutsScene(SceneDescription description, const BakeSettings&
                               : bake.leaf_triangles > 0  ? bake.leaf_triangles
                                                          : object.leaf_triangles;
     baked_.push_back(bake_impostor(object.mesh, settings));
-    assets_.push_back(impostor::Asset::open_memory(baked_.back().data(), baked_.back().size()));
+    // Decoded at open: a renderer keeps its few assets resident and asks them many shafts,
+    // which then read UNORM8 texels instead of BC4 blocks (the same answers).
+    imp_open_options open = imp_open_options_default();
+    open.flags |= IMP_OPEN_DECODE_BLOCKS;
+    assets_.push_back(
+        impostor::Asset::open_memory(baked_.back().data(), baked_.back().size(), open));
   }
   bake_seconds_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 
