@@ -109,7 +109,7 @@ extern "C" imp_result imp_node_get_level(const imp_asset* asset, uint32_t node, 
   info->payload_offset = r.payload_offset;
   info->payload_size = r.payload_size;
   info->payload_checksum = r.payload_checksum;
-  info->payload = asset->bytes + r.payload_offset;  // the file's, also where levels are decoded
+  info->payload = asset->bytes + r.payload_offset;  // the file's, decoded at open or not
   return IMP_OK;
 }
 
