@@ -40,6 +40,7 @@ if(PCSO_BUILD_TOOLS)
   pcso_add_test(test_baker SOURCES test_baker.cpp LIBS pcso_baker)
   pcso_add_test(test_bake_files SOURCES test_bake_files.cpp LIBS pcso_baker pcso_test_tools)
   pcso_add_test(test_hier SOURCES test_hier.cpp LIBS pcso_baker impostor::impostor)
+  pcso_add_test(test_small_stacks SOURCES test_small_stacks.cpp LIBS pcso_baker impostor::impostor)
   # The object-space bound behind turned instances' world boxes: the runtime's private
   # object_bound.cpp (no imp_ entry point exposes it) on baked meshes.
   pcso_add_test(test_object_bound

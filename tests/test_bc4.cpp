@@ -19,6 +19,7 @@
 #include "bake.h"
 #include "bc4.h"  // libimpostor/src: the runtime decoder under test
 #include "bc4_encoder.h"
+#include "every_answer.h"
 #include "generated_meshes.h"
 #include "impostor/impostor.h"
 #include "impostor/impostor.hpp"
@@ -765,87 +766,36 @@ TEST(Bc4Refusals, NonZeroReservedField) {
 
 // ---- BC4 decoded at open (IMP_OPEN_DECODE_BLOCKS) --------------------------------------
 
-// Shafts of every kind that a renderer asks: far and near, ends inside the box and beside it,
-// axis-parallel, short, and wider than the pyramid.
-std::vector<imp_shaft> mixed_shafts(uint32_t count) {
+// Shaft ends of every kind that a renderer asks: far and near, ends inside the box and beside
+// it, axis-parallel, short, and wider than the pyramid; rays, cones and frusta.
+pcso::test::ShaftEnds mixed_ends(uint32_t count) {
   std::mt19937 rng(5);
   std::uniform_real_distribution<float> unit(-1.0f, 1.0f), radius(0.0f, 0.6f);
-  std::vector<imp_shaft> out;
+  pcso::test::ShaftEnds out;
   for (uint32_t i = 0; i < count; ++i) {
     const float spread = i % 4 == 0 ? 1.2f : 4.0f;  // some ends inside the box
     std::array<float, 3> a = {spread * unit(rng), spread * unit(rng), spread * unit(rng)};
     std::array<float, 3> b = {-a[0] + unit(rng), -a[1] + unit(rng), -a[2] + unit(rng)};
     if (i % 7 == 0) b[i % 3] = a[i % 3];             // an axis-parallel direction
     if (i % 11 == 0) b = {a[0] + 0.3f, a[1], a[2]};  // short
-    switch (i % 3) {
-      case 0: out.push_back(impostor::Shaft::point_to_point(a, b)); break;
-      case 1: out.push_back(impostor::Shaft::point_to_sphere(a, b, radius(rng))); break;
-      default: {
-        const bool wide = i % 23 == 2;
-        out.push_back(impostor::Shaft::sphere_to_sphere(a, wide ? 2.5f : radius(rng), b,
-                                                        wide ? 2.5f : radius(rng)));
-      }
-    }
+    const bool wide = i % 23 == 2;
+    out.a.insert(out.a.end(), a.begin(), a.end());
+    out.b.insert(out.b.end(), b.begin(), b.end());
+    out.ra.push_back(i % 3 == 2 ? (wide ? 2.5f : radius(rng)) : 0.0f);
+    out.rb.push_back(i % 3 == 0 ? 0.0f : (wide ? 2.5f : radius(rng)));
   }
   return out;
 }
 
-uint32_t float_bits(float f) {
-  uint32_t b;
-  std::memcpy(&b, &f, sizeof b);
-  return b;
-}
-
-struct Answers {
-  std::vector<float> visibility, sigma;
-  std::vector<uint32_t> flags;
-};
-
-// Every answer a renderer can get for `shafts`: single and batch queries with sigma on every
-// SIMD path, and a scene of three instances (one turned), batch and single.
-std::vector<Answers> every_answer(const imp_asset* asset, const std::vector<imp_shaft>& shafts) {
-  std::vector<Answers> out;
-  const size_t n = shafts.size();
-  for (const uint32_t simd : {IMP_SIMD_SCALAR, IMP_SIMD_SSE2, IMP_SIMD_AVX2}) {
-    imp_query_config config = imp_query_config_default();
-    config.simd = simd;
-    Answers batch{std::vector<float>(n), std::vector<float>(n), std::vector<uint32_t>(n)};
-    EXPECT_EQ(imp_asset_query_batch_sigma(asset, &config, shafts.data(), n, batch.visibility.data(),
-                                          batch.flags.data(), batch.sigma.data()),
-              IMP_OK);
-    out.push_back(std::move(batch));
-  }
-  Answers single{std::vector<float>(n), std::vector<float>(n), std::vector<uint32_t>(n)};
-  for (size_t i = 0; i < n; ++i) {
-    EXPECT_EQ(imp_asset_query_sigma(asset, nullptr, &shafts[i], &single.visibility[i],
-                                    &single.flags[i], &single.sigma[i]),
-              IMP_OK);
-  }
-  out.push_back(std::move(single));
-  imp_scene* scene = nullptr;
-  EXPECT_EQ(imp_scene_create(&scene), IMP_OK);
-  const float transforms[3][12] = {{1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0},
-                                   {0, -1, 0, 2.5f, 1, 0, 0, 0, 0, 0, 1, 0},
-                                   {1, 0, 0, 0, 0, 1, 0, -2.5f, 0, 0, 1, 0.5f}};
-  for (const auto& xform : transforms) {
-    EXPECT_EQ(imp_scene_add_instance(scene, asset, xform, nullptr), IMP_OK);
-  }
-  EXPECT_EQ(imp_scene_commit(scene), IMP_OK);
-  Answers scene_batch{std::vector<float>(n), std::vector<float>(n), std::vector<uint32_t>(n)};
-  EXPECT_EQ(
-      imp_scene_query_batch_sigma(scene, nullptr, shafts.data(), n, scene_batch.visibility.data(),
-                                  scene_batch.flags.data(), scene_batch.sigma.data()),
-      IMP_OK);
-  out.push_back(std::move(scene_batch));
-  Answers scene_single{std::vector<float>(n), std::vector<float>(n), std::vector<uint32_t>(n)};
-  for (size_t i = 0; i < n; ++i) {
-    EXPECT_EQ(imp_scene_query_sigma(scene, nullptr, &shafts[i], &scene_single.visibility[i],
-                                    &scene_single.flags[i], &scene_single.sigma[i]),
-              IMP_OK);
-  }
-  out.push_back(std::move(scene_single));
-  imp_scene_destroy(scene);
-  return out;
+// Every answer for `ends` from `asset` and a scene of three instances of it (one turned).
+std::vector<pcso::test::Answers> every_answer(const impostor::Asset& asset,
+                                              const pcso::test::ShaftEnds& ends) {
+  impostor::Scene scene;
+  scene.add(asset, {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0});
+  scene.add(asset, {0, -1, 0, 2.5f, 1, 0, 0, 0, 0, 0, 1, 0});
+  scene.add(asset, {1, 0, 0, 0, 0, 1, 0, -2.5f, 0, 0, 1, 0.5f});
+  scene.commit();
+  return pcso::test::every_answer(asset.get(), scene.get(), ends);
 }
 
 imp_open_options decode_options() {
@@ -859,24 +809,20 @@ void expect_decoded_answers_equal(const std::vector<uint8_t>& bytes) {
   const impostor::Asset mapped = impostor::Asset::open_memory(bytes.data(), bytes.size());
   const impostor::Asset decoded =
       impostor::Asset::open_memory(bytes.data(), bytes.size(), decode_options());
-  const std::vector<imp_shaft> shafts = mixed_shafts(1500);
-  const std::vector<Answers> want = every_answer(mapped.get(), shafts);
-  const std::vector<Answers> got = every_answer(decoded.get(), shafts);
+  const pcso::test::ShaftEnds ends = mixed_ends(1500);
+  const std::vector<pcso::test::Answers> want = every_answer(mapped, ends);
+  const std::vector<pcso::test::Answers> got = every_answer(decoded, ends);
   ASSERT_EQ(want.size(), got.size());
   size_t occluded = 0, flagged = 0;
   for (size_t k = 0; k < want.size(); ++k) {
-    for (size_t i = 0; i < shafts.size(); ++i) {
-      ASSERT_EQ(float_bits(got[k].visibility[i]), float_bits(want[k].visibility[i]))
-          << "answer set " << k << ", shaft " << i;
-      ASSERT_EQ(got[k].flags[i], want[k].flags[i]) << "answer set " << k << ", shaft " << i;
-      ASSERT_EQ(float_bits(got[k].sigma[i]), float_bits(want[k].sigma[i]))
-          << "answer set " << k << ", shaft " << i;
+    EXPECT_TRUE(got[k] == want[k]) << "entry point " << k;
+    for (size_t i = 0; i < ends.size(); ++i) {
       occluded += want[k].visibility[i] < 0.99f;
       flagged += (want[k].flags[i] & IMP_FLAG_UNRELIABLE_MASK) != 0;
     }
   }
   // The shafts meet the object, and some are refused: both sides of the answers are covered.
-  EXPECT_GT(occluded, want.size() * shafts.size() / 10);
+  EXPECT_GT(occluded, want.size() * ends.size() / 10);
   EXPECT_GT(flagged, 0u);
 }
 

@@ -29,6 +29,10 @@
  * - Threads: an open asset and a committed scene are read-only; any number of threads may
  *   query them at once without locks. Opening, closing, adding instances, setting masks,
  *   committing and destroying must not race with queries on the same object.
+ * - Stack: a query takes up to about 80 KiB of its thread's stack (a batch's block of
+ *   candidate pairs, 58 KiB, and the sphere forms' chunk of shafts, 16 KiB); the tests run
+ *   every query entry point on a thread with a 128 KiB stack. Give fibers and job-system
+ *   threads that ask queries at least that.
  * - Vectors are float[3] in the asset's object space (for asset queries) or in world space
  *   (for scene queries), in the same length unit as the baked mesh.
  */
