@@ -826,26 +826,28 @@ void expect_decoded_answers_equal(const std::vector<uint8_t>& bytes) {
   EXPECT_GT(flagged, 0u);
 }
 
+// The settings of a small BC4 bake: `planes` planes of `resolution` texels.
+pcso::BakeSettings small_bake(uint32_t planes, uint32_t resolution, uint32_t supersample) {
+  pcso::BakeSettings s;
+  s.planes = planes;
+  s.resolution = resolution;
+  s.supersample = supersample;
+  s.threads = 2;
+  return s;
+}
+
 TEST(Bc4Decoded, AnswersEqualTheMappedFileBitForBit) {
   expect_decoded_answers_equal(bake(PCSO_ENCODING_BC4));
 }
 
 TEST(Bc4Decoded, AnswersEqualTheMappedFileWithDepth) {
-  pcso::BakeSettings s;
-  s.planes = 24;
-  s.resolution = 32;
-  s.supersample = 4;
-  s.threads = 2;
+  pcso::BakeSettings s = small_bake(24, 32, 4);
   s.depth = true;
   expect_decoded_answers_equal(pcso::bake_impostor(sphere_and_box(), s));
 }
 
 TEST(Bc4Decoded, AnswersEqualTheMappedFileOfATreeOfImpostors) {
-  pcso::BakeSettings s;
-  s.planes = 16;
-  s.resolution = 32;
-  s.supersample = 2;
-  s.threads = 2;
+  pcso::BakeSettings s = small_bake(16, 32, 2);
   s.leaf_triangles = 64;
   const std::vector<uint8_t> bytes = pcso::bake_impostor(sphere_and_box(), s);
   const impostor::Asset tree = impostor::Asset::open_memory(bytes.data(), bytes.size());
@@ -856,11 +858,7 @@ TEST(Bc4Decoded, AnswersEqualTheMappedFileOfATreeOfImpostors) {
 // Introspection still describes the file (BC4, its payload bytes), and every texel reads
 // the same through either asset; verification checks the file's bytes.
 TEST(Bc4Decoded, IntrospectionAndVerificationDescribeTheFile) {
-  pcso::BakeSettings s;
-  s.planes = 8;
-  s.resolution = 30;  // not a multiple of 4: partial blocks at the right and bottom
-  s.supersample = 2;
-  s.threads = 2;
+  pcso::BakeSettings s = small_bake(8, 30, 2);  // 30: partial blocks at the right and bottom
   s.depth = true;
   const std::vector<uint8_t> bytes = pcso::bake_impostor(sphere_and_box(), s);
   imp_open_options both = decode_options();
