@@ -20,6 +20,7 @@
 #include "impostor/impostor.h"
 #include "pcso_format.h"
 #include "run_tool.h"
+#include "sanitized.h"
 #include "testdata.h"
 
 namespace pcso {
@@ -27,17 +28,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
-constexpr bool kSanitized = true;
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
-constexpr bool kSanitized = true;
-#else
-constexpr bool kSanitized = false;
-#endif
-#else
-constexpr bool kSanitized = false;
-#endif
+using test::kSanitized;
 
 struct Child {
   int exit_code = -1;    // or 128 + the signal that ended it

@@ -6,8 +6,6 @@
 #include <gtest/gtest.h>
 #include <pthread.h>
 
-#include <array>
-#include <cmath>
 #include <functional>
 #include <random>
 #include <vector>
@@ -17,37 +15,31 @@
 #include "generated_meshes.h"
 #include "impostor/impostor.h"
 #include "impostor/impostor.hpp"
-#include "pcso_format.h"
+#include "sanitized.h"
 
 namespace {
 
 // What impostor.h promises (the queries measured about 84 KiB: 80 KiB crashed this test, 88
 // passed). Sanitizer builds put redzones around every stack object, so they get more.
-#if defined(__SANITIZE_ADDRESS__)
-constexpr size_t kQueryStackBytes = 512 * 1024;
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer)
-constexpr size_t kQueryStackBytes = 512 * 1024;
-#else
-constexpr size_t kQueryStackBytes = 128 * 1024;
-#endif
-#else
-constexpr size_t kQueryStackBytes = 128 * 1024;
-#endif
+constexpr size_t kQueryStackBytes = (pcso::test::kSanitized ? 512 : 128) * 1024;
 
 // Runs `work` on a new thread with a stack of `bytes` and waits for it.
 void on_stack_of(size_t bytes, const std::function<void()>& work) {
   pthread_attr_t attr;
   ASSERT_EQ(pthread_attr_init(&attr), 0);
-  ASSERT_EQ(pthread_attr_setstacksize(&attr, bytes), 0);
-  pthread_t thread;
   auto run = [](void* p) -> void* {
     (*static_cast<const std::function<void()>*>(p))();
     return nullptr;
   };
-  ASSERT_EQ(pthread_create(&thread, &attr, run, const_cast<std::function<void()>*>(&work)), 0);
-  ASSERT_EQ(pthread_join(thread, nullptr), 0);
+  pthread_t thread;
+  const int sized = pthread_attr_setstacksize(&attr, bytes);
+  const int created =
+      sized != 0 ? sized
+                 : pthread_create(&thread, &attr, run, const_cast<std::function<void()>*>(&work));
   pthread_attr_destroy(&attr);
+  ASSERT_EQ(sized, 0);
+  ASSERT_EQ(created, 0);
+  ASSERT_EQ(pthread_join(thread, nullptr), 0);
 }
 
 // Ends of every kind around a scene of spacing `spread`: far, near, inside boxes, as rays
@@ -67,7 +59,7 @@ pcso::test::ShaftEnds mixed_ends(size_t count, float spread) {
   return e;
 }
 
-// Bakes `settings` of a ball and a smaller ball beside it, opens it (`flags`), places 400
+// Bakes `settings` of two overlapping balls, opens it (`flags`), places 400
 // instances on a 20 x 20 grid, and asks everything on the main thread and on a small stack.
 void expect_small_stack_answers(const pcso::BakeSettings& settings, uint32_t flags) {
   const pcso::LoadedMesh mesh = pcso::test::two_balls(1.0, {0, 0, 0}, {1.6, 0.3, 0}, 12, 24);
