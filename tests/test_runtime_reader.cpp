@@ -1243,6 +1243,97 @@ TEST(RuntimeQuery, CullsWithTheGrownBox) {
   EXPECT_EQ(flags & IMP_FLAG_CULLED, 0u);
 }
 
+// A culled shaft answers exactly 1, so the cull must never drop a shaft whose envelope
+// reaches the box. Shafts that start at or next to the box and widen across it (a shading
+// point on or beside an object, a cone to a light) were the case the box-centre rule got
+// wrong: r at the centre's projection is far below r on the box's far side.
+TEST(RuntimeQuery, NeverCullsAShaftWhoseEnvelopeReachesTheBox) {
+  impostor::Asset asset = open_reference();
+  imp_asset_info info;
+  ASSERT_EQ(imp_asset_get_info(asset.get(), &info), IMP_OK);
+  impostor::Scene scene;
+  ASSERT_EQ(scene.add(asset, impostor::Scene::identity()), 0u);
+  scene.commit();
+  std::mt19937 rng(77);
+  std::uniform_real_distribution<float> unit(0.0f, 1.0f), sym(-1.0f, 1.0f);
+  const int n = 20000;
+  std::vector<imp_shaft> shafts;
+  for (int i = 0; i < n; ++i) {
+    // One end within half a box of the box (often inside it), the other 3-20 away in any
+    // direction; cones from a point, and frusta that widen or narrow.
+    float a[3], b[3];
+    float dir[3], len = 0;
+    for (int k = 0; k < 3; ++k) {
+      const float lo = info.bbox_min[k], hi = info.bbox_max[k], half = 0.5f * (hi - lo);
+      a[k] = lo - half + (hi - lo + 2 * half) * unit(rng);
+      dir[k] = sym(rng);
+      len += dir[k] * dir[k];
+    }
+    const float dist = 3.0f + 17.0f * unit(rng), scale = dist / std::sqrt(len);
+    for (int k = 0; k < 3; ++k) b[k] = a[k] + dir[k] * scale;
+    const float rb = dist * std::tan(0.2f * unit(rng) * unit(rng));
+    const float ra = i % 3 == 0 ? 0.0f : 0.3f * unit(rng);
+    imp_shaft s;
+    if (i % 2 == 0) {
+      ASSERT_EQ(imp_shaft_sphere_to_sphere(a, ra, b, rb, &s), IMP_OK);
+    } else {
+      ASSERT_EQ(imp_shaft_sphere_to_sphere(b, rb, a, ra, &s), IMP_OK);  // narrowing along d
+    }
+    shafts.push_back(s);
+  }
+  std::vector<float> v(n);
+  std::vector<uint32_t> flags(n), scene_flags(n);
+  ASSERT_EQ(imp_asset_query_batch(asset.get(), nullptr, shafts.data(), n, v.data(), flags.data()),
+            IMP_OK);
+  std::vector<float> scene_v(n);
+  ASSERT_EQ(imp_scene_query_batch(scene.get(), nullptr, shafts.data(), n, scene_v.data(),
+                                  scene_flags.data()),
+            IMP_OK);
+  int culled = 0, reaching = 0;
+  for (int i = 0; i < n; ++i) {
+    const imp_shaft& s = shafts[i];
+    uint32_t single = 0;
+    query(asset.get(), s, &single);
+    ASSERT_EQ(single, flags[i]) << i;
+    ASSERT_EQ((scene_flags[i] & IMP_FLAG_CULLED) != 0, (flags[i] & IMP_FLAG_CULLED) != 0) << i;
+    // Points of the envelope: the centre line's point at t and an offset of at most r(t)
+    // perpendicular to d.
+    float e1[3], e2[3];
+    const float helper[3] = {std::fabs(s.dir[0]) < 0.9f ? 1.0f : 0.0f,
+                             std::fabs(s.dir[0]) < 0.9f ? 0.0f : 1.0f, 0.0f};
+    e1[0] = s.dir[1] * helper[2] - s.dir[2] * helper[1];
+    e1[1] = s.dir[2] * helper[0] - s.dir[0] * helper[2];
+    e1[2] = s.dir[0] * helper[1] - s.dir[1] * helper[0];
+    const float l1 = std::sqrt(e1[0] * e1[0] + e1[1] * e1[1] + e1[2] * e1[2]);
+    for (float& x : e1) x /= l1;
+    e2[0] = s.dir[1] * e1[2] - s.dir[2] * e1[1];
+    e2[1] = s.dir[2] * e1[0] - s.dir[0] * e1[2];
+    e2[2] = s.dir[0] * e1[1] - s.dir[1] * e1[0];
+    bool reaches = false;
+    for (int j = 0; j < 400 && !reaches; ++j) {
+      const float t = s.t0 + (s.t1 - s.t0) * (static_cast<float>(j) + 0.5f) / 400.0f;
+      const float r = s.r0 + s.k * t;
+      for (int q = 0; q < 16 && !reaches; ++q) {
+        const float phi = 6.2831853f * static_cast<float>(q) / 16.0f, c = std::cos(phi) * r, sn = std::sin(phi) * r;
+        bool inside = true;
+        for (int k = 0; k < 3; ++k) {
+          const float x = s.origin[k] + t * s.dir[k] + c * e1[k] + sn * e2[k];
+          inside = inside && x > info.bbox_min[k] && x < info.bbox_max[k];
+        }
+        reaches = inside;
+      }
+    }
+    if (flags[i] & IMP_FLAG_CULLED) {
+      ++culled;
+      ASSERT_FALSE(reaches) << "shaft " << i << " was culled but its envelope enters the box";
+      ASSERT_EQ(v[i], 1.0f);
+    }
+    if (reaches) ++reaching;
+  }
+  EXPECT_GT(culled, n / 10) << "the set should exercise the cull";
+  EXPECT_GT(reaching, n / 10);
+}
+
 TEST(RuntimeQuery, RandomQueriesAreFiniteAndInRange) {
   impostor::Asset asset = open_reference();
   std::mt19937 rng(2024);

@@ -71,6 +71,7 @@ struct Sse2Lanes {
   static F gt(F a, F b) { return _mm_cmpgt_ps(a, b); }
   static F and_(F a, F b) { return _mm_and_ps(a, b); }
   static F or_(F a, F b) { return _mm_or_ps(a, b); }
+  static F xor_(F a, F b) { return _mm_xor_ps(a, b); }
   static F select(F mask, F a, F b) {  // mask ? a : b
     return _mm_or_ps(_mm_and_ps(mask, a), _mm_andnot_ps(mask, b));
   }
@@ -184,6 +185,7 @@ struct Avx2Lanes {
   static F gt(F a, F b) { return _mm256_cmp_ps(a, b, _CMP_GT_OQ); }
   static F and_(F a, F b) { return _mm256_and_ps(a, b); }
   static F or_(F a, F b) { return _mm256_or_ps(a, b); }
+  static F xor_(F a, F b) { return _mm256_xor_ps(a, b); }
   static F select(F mask, F a, F b) { return _mm256_blendv_ps(b, a, mask); }
   static F abs(F a) { return _mm256_and_ps(a, _mm256_castsi256_ps(_mm256_set1_epi32(0x7fffffff))); }
   static uint32_t bits(F a) { return static_cast<uint32_t>(_mm256_movemask_ps(a)); }

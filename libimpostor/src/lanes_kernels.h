@@ -87,14 +87,23 @@ PCSO_INTERNAL_ALWAYS_INLINE uint32_t slabs_met(const F (&lo)[3], const F (&hi)[3
   return L::bits(L::le(L::max(enter, s.t0), L::min(exit, s.t1)));
 }
 
-// cull_box in lanes: the box grown by 2 r(t*), t* = dot(center - o, d) clamped to [t0, t1].
+// The envelope radius r(t) at the clamped projection t of the point p onto the centre line.
+PCSO_INTERNAL_ALWAYS_INLINE F radius_at(const F (&p)[3], const LaneShafts& s) {
+  F t = L::mul(L::sub(p[0], s.o[0]), s.d[0]);  // ((x + y) + z)
+  t = L::add(t, L::mul(L::sub(p[1], s.o[1]), s.d[1]));
+  t = L::add(t, L::mul(L::sub(p[2], s.o[2]), s.d[2]));
+  t = L::min(L::max(t, s.t0), s.t1);
+  return L::add(s.r0, L::mul(s.k, t));
+}
+
+// cull_box in lanes: the box grown by max(2 r at the centre's projection, r at the widest
+// corner's), at least 0 (widest_corner, query.h: hi[i] where (d[i] > 0) xor (k < 0)).
 PCSO_INTERNAL_ALWAYS_INLINE uint32_t cull_lanes(const LaneBoxes& b, const LaneShafts& s) {
-  F t_star = L::mul(L::sub(b.center[0], s.o[0]), s.d[0]);  // ((x + y) + z)
-  t_star = L::add(t_star, L::mul(L::sub(b.center[1], s.o[1]), s.d[1]));
-  t_star = L::add(t_star, L::mul(L::sub(b.center[2], s.o[2]), s.d[2]));
-  t_star = L::min(L::max(t_star, s.t0), s.t1);
-  const F r = L::add(s.r0, L::mul(s.k, t_star));
-  return slabs_met(b.lo, b.hi, L::max(L::add(r, r), L::zero()), s);  // r > 0 ? 2 r : 0
+  const F z = L::zero(), narrows = L::lt(s.k, z);
+  F wide[3];
+  for (int i = 0; i < 3; ++i) wide[i] = L::select(L::xor_(L::gt(s.d[i], z), narrows), b.hi[i], b.lo[i]);
+  const F r_center = radius_at(b.center, s), r_wide = radius_at(wide, s);
+  return slabs_met(b.lo, b.hi, L::max(L::max(r_wide, L::add(r_center, r_center)), z), s);
 }
 
 // The scene's node test (scene.cpp explains it): the slab test on a box grown by 2 max r

@@ -83,21 +83,49 @@ enum CullResult : uint32_t {
   kMet = 1,  // the centre line meets the grown box within [t0, t1]
 };
 
-// Does the centre line of `s`, within [t0, t1], meet `box` grown on every side by the
-// envelope's diameter 2 r(t*), t* = dot(center - o, d) clamped to [t0, t1]? (The paper's
-// Minkowski cull.)
+// Does the centre line of `s`, within [t0, t1], meet `box` grown on every side by
+// max(2 r(t_c), r(t_w))? r(t) = r0 + k t is the envelope radius, t_c the projection of the box
+// centre onto the centre line and t_w that of the box's widest corner (the corner farthest
+// along d where the envelope widens with t, nearest where it narrows), both clamped to
+// [t0, t1].
+// - r is linear in t, so r(t_w) is the largest envelope radius over the box's projections.
+//   Every point of the envelope lies within r(t) of the centre line's point at its own
+//   projection t, so a shaft culled here cannot reach the box: a culled shaft's visibility 1
+//   is exact.
+// - 2 r(t_c) is the paper's Minkowski cull. It keeps answers continuous at the cull's edge,
+//   where the blurred cross-sections still reach past the silhouette. Alone it is not
+//   conservative: a shaft that starts at or beside the box and widens across it has r(t_c)
+//   far below its radius on the box's far side.
 //
+// The corner of axis i: hi[i] where d[i] > 0 and the envelope does not narrow (k >= 0), or
+// d[i] <= 0 and it narrows; lo[i] elsewhere. (The same test for any input, NaN included, as
+// the SSE and lane forms: (d[i] > 0) xor (k < 0).)
+inline float widest_corner(const Box4& box, const imp_shaft& s, int i) {
+  return (s.dir[i] > 0.0f) != (s.k < 0.0f) ? box.hi[i] : box.lo[i];
+}
+
+// The envelope radius at the clamped projection of point p onto the centre line.
+inline float radius_at(const imp_shaft& s, const float p[3]) {
+  const float* o = s.origin;
+  const float* d = s.dir;
+  float t = (p[0] - o[0]) * d[0] + (p[1] - o[1]) * d[1] + (p[2] - o[2]) * d[2];
+  t = t > s.t0 ? t : s.t0;
+  t = t < s.t1 ? t : s.t1;
+  return s.r0 + s.k * t;
+}
+
 // The portable form, and the SSE path's fallback for directions with a zero component
 // (whose axis has no slab: it passes when the origin lies within [lo, hi] on it).
 inline CullResult cull_box_portable(const Box4& box, const imp_shaft& s) {
   const float* o = s.origin;
   const float* d = s.dir;
-  float t_star =
-      (box.center[0] - o[0]) * d[0] + (box.center[1] - o[1]) * d[1] + (box.center[2] - o[2]) * d[2];
-  t_star = t_star > s.t0 ? t_star : s.t0;
-  t_star = t_star < s.t1 ? t_star : s.t1;
-  const float r = s.r0 + s.k * t_star;
-  const float grow = r > 0.0f ? 2.0f * r : 0.0f;
+  const float wide[3] = {widest_corner(box, s, 0), widest_corner(box, s, 1),
+                         widest_corner(box, s, 2)};
+  const float r_center = radius_at(s, box.center), r_wide = radius_at(s, wide);
+  // max(max(r_wide, 2 r_center), 0) with maxps's operand order: a > b ? a : b.
+  float grow = r_center + r_center;
+  grow = r_wide > grow ? r_wide : grow;
+  grow = grow > 0.0f ? grow : 0.0f;
   float enter = -INFINITY, exit = INFINITY;
   for (int i = 0; i < 3; ++i) {
     const float lo = box.lo[i] - grow, hi = box.hi[i] + grow;
@@ -129,16 +157,26 @@ inline CullResult cull_box(const Box4& box, const imp_shaft& s) {
   const __m128 d = _mm_loadu_ps(s.dir);
   if ((_mm_movemask_ps(_mm_cmpeq_ps(d, _mm_setzero_ps())) & 7) != 0)
     return cull_box_parallel(box, s);  // an axis without a slab: rare
-  const __m128 p = _mm_mul_ps(_mm_sub_ps(_mm_load_ps(box.center), o), d);
-  // ((x + y) + z), the order of the portable path; then the clamp to [t0, t1].
-  __m128 t_star =
-      _mm_add_ss(_mm_add_ss(p, _mm_shuffle_ps(p, p, _MM_SHUFFLE(1, 1, 1, 1))), _mm_movehl_ps(p, p));
-  t_star = _mm_min_ss(_mm_max_ss(t_star, _mm_load_ss(&s.t0)), _mm_load_ss(&s.t1));
-  const __m128 r = _mm_add_ss(_mm_load_ss(&s.r0), _mm_mul_ss(_mm_load_ss(&s.k), t_star));
-  const __m128 grow2 = _mm_max_ss(_mm_add_ss(r, r), _mm_setzero_ps());  // r > 0 ? 2 r : 0
-  const __m128 grow = _mm_shuffle_ps(grow2, grow2, _MM_SHUFFLE(0, 0, 0, 0));
-  const __m128 lo = _mm_sub_ps(_mm_load_ps(box.lo), grow);
-  const __m128 hi = _mm_add_ps(_mm_load_ps(box.hi), grow);
+  // The widest corner (widest_corner): hi where (d > 0) xor (k < 0), lo elsewhere.
+  const __m128 lo_box = _mm_load_ps(box.lo), hi_box = _mm_load_ps(box.hi);
+  const __m128 take_hi = _mm_xor_ps(_mm_cmpgt_ps(d, _mm_setzero_ps()),
+                                    _mm_cmplt_ps(_mm_set1_ps(s.k), _mm_setzero_ps()));
+  const __m128 corner = _mm_or_ps(_mm_and_ps(take_hi, hi_box), _mm_andnot_ps(take_hi, lo_box));
+  // radius_at of the centre and of the corner: ((x + y) + z), the order of the portable
+  // path; then the clamp to [t0, t1].
+  auto radius = [&](__m128 point) {
+    const __m128 p = _mm_mul_ps(_mm_sub_ps(point, o), d);
+    __m128 t =
+        _mm_add_ss(_mm_add_ss(p, _mm_shuffle_ps(p, p, _MM_SHUFFLE(1, 1, 1, 1))), _mm_movehl_ps(p, p));
+    t = _mm_min_ss(_mm_max_ss(t, _mm_load_ss(&s.t0)), _mm_load_ss(&s.t1));
+    return _mm_add_ss(_mm_load_ss(&s.r0), _mm_mul_ss(_mm_load_ss(&s.k), t));
+  };
+  const __m128 r_center = radius(_mm_load_ps(box.center)), r_wide = radius(corner);
+  const __m128 grow1 =
+      _mm_max_ss(_mm_max_ss(r_wide, _mm_add_ss(r_center, r_center)), _mm_setzero_ps());
+  const __m128 grow = _mm_shuffle_ps(grow1, grow1, _MM_SHUFFLE(0, 0, 0, 0));
+  const __m128 lo = _mm_sub_ps(lo_box, grow);
+  const __m128 hi = _mm_add_ps(hi_box, grow);
   const __m128 inv = _mm_div_ps(_mm_set1_ps(1.0f), d);
   const __m128 ta = _mm_mul_ps(_mm_sub_ps(lo, o), inv);
   const __m128 tb = _mm_mul_ps(_mm_sub_ps(hi, o), inv);

@@ -153,15 +153,16 @@ namespace impostor::detail {
 namespace {
 
 // The node test: may the shaft's envelope reach an instance inside a child's box? The
-// instance's cull (cull_box) grows its world box by 2 r(t*), with t* = dot(centre - o, d)
-// clamped to [t0, t1]; here the same slab test runs on the child's box grown by 2 max r over
-// every centre the box can hold: r is linear in t, so its largest value is at one of the two
+// instance's cull (cull_box) grows its world box by max(2 r(t_c), r(t_w)), t_c and t_w the
+// clamped projections of its centre and of its corner where r is largest; here the same slab
+// test runs on the child's box grown by 2 max r over the box, at least as much: r is linear in
+// t, so its largest value is at one of the two
 // extreme projections of the box onto the centre line, its corners nearest and farthest
 // along d. Every step is the instance test's float arithmetic, in the same order, applied to
-// values at least as large (a box holds its instances' centres and boxes; float rounding is
-// monotone), so the child passes whenever one of its instances would. Near a ground point a
-// cone to a far light stays thin: each box is grown by the width at its own distance, not by
-// the width at the light.
+// values at least as large (a box holds its instances' boxes; float rounding is monotone), so
+// the child passes whenever one of its instances would. Near a ground point a cone to a far
+// light stays thin: each box is grown by the width at its own far side, not by the width at
+// the light.
 //
 // The portable form for one box, and the SSE path's fallback for directions with a zero
 // component.
@@ -218,7 +219,7 @@ struct NodeShaft {
   explicit NodeShaft(const imp_shaft& s)
       : lanes(sse2::broadcast(s)), axis_parallel(sse2::axis_parallel_lanes(lanes) != 0) {
     for (int i = 0; i < 3; ++i) {
-      const bool hi = (s.dir[i] > 0.0f) == (s.k >= 0.0f);
+      const bool hi = (s.dir[i] > 0.0f) != (s.k < 0.0f);  // widest_corner (query.h)
       wide_at[i] =
           static_cast<uint32_t>((hi ? offsetof(BvhWideNode, hi) : offsetof(BvhWideNode, lo)) +
                                 sizeof(float[kBvhWidth]) * size_t(i));
