@@ -164,8 +164,8 @@ bool predicts_flags(const RenderOptions& o) {
 //     to the instance's box and R the largest top-level radius of its planes (world units;
 //     the candidate planes meet the centre line no nearer than the box, up to their tilt).
 //     Predicted when it holds at an instance (not the one the point skips) that the cone
-//     meets: its centre line meets the box grown by twice the envelope at the point nearest
-//     the box's centre, the query's cull. Hierarchical instances are never predicted wide
+//     meets: its centre line meets the box grown as the query's cull grows it (cone_meets).
+//     Hierarchical instances are never predicted wide
 //     (their leaves answer with their own pyramids).
 //   SHORT_SHAFT: a cone shorter than the box diagonal of an instance it meets (not predicted
 //     for hierarchical instances either: their answering nodes are smaller).
@@ -309,14 +309,18 @@ class FlagPredictor {
             r[2] * w.x + r[5] * w.y + r[8] * w.z};
   }
   // The query's cull in the instance's object space: the centre line over [0, reach] against
-  // node 0's box grown by twice the envelope (slope k) where the line passes nearest its
-  // centre.
+  // node 0's box grown by the larger of twice the envelope (slope k) where the line passes
+  // nearest the box's centre and the envelope at the box corner farthest along the line.
   static bool cone_meets(const Shape& s, Vec3 origin, Vec3 dir, double reach, double k) {
     const Vec3 o = object_point(s, origin), d = object_direction(s, dir);
     const double length = reach / s.placement.scale;
     const Vec3 c = (s.bounds.lo + s.bounds.hi) * 0.5;
-    const double t_star = std::clamp(dot(c - o, d), 0.0, length);
-    const double grow = 2 * k * t_star;
+    const Vec3 far_corner = {d.x > 0 ? s.bounds.hi.x : s.bounds.lo.x,
+                             d.y > 0 ? s.bounds.hi.y : s.bounds.lo.y,
+                             d.z > 0 ? s.bounds.hi.z : s.bounds.lo.z};
+    const double t_center = std::clamp(dot(c - o, d), 0.0, length);
+    const double t_far = std::clamp(dot(far_corner - o, d), 0.0, length);
+    const double grow = std::max(2 * k * t_center, k * t_far);
     double near = 0, far = length;
     const double oa[3] = {o.x, o.y, o.z}, da[3] = {d.x, d.y, d.z};
     const double lo[3] = {s.bounds.lo.x - grow, s.bounds.lo.y - grow, s.bounds.lo.z - grow};

@@ -521,8 +521,10 @@ static inline imp_query_config imp_query_config_default(void) {
 
 /* Visibility in [0, 1] of a shaft (in the asset's object space) against one impostor, and
  * the reliability flags (flags may be NULL). The algorithm, in four steps:
- * 1. cull: t* = dot(c - o, d) clamped to [t0, t1]; the bbox grown by 2 r(t*) on every side;
- *    a centre line that misses it within [t0, t1] sees visibility 1 (IMP_FLAG_CULLED);
+ * 1. cull: the bbox grown on every side by max(2 r(t_c), r(t_w)), t_c = dot(c - o, d) and t_w
+ *    the same for the bbox corner where r is largest, both clamped to [t0, t1]; a centre line
+ *    that misses it within [t0, t1] sees visibility 1 (IMP_FLAG_CULLED). Exact: a culled
+ *    shaft's envelope does not reach the bbox;
  * 2. candidates: planes with s_j = |dot(d, n_j)| >= threshold T, weighted by imp_weighting
  *    (normalised to sum 1);
  * 3. per candidate: the centre line meets the plane at t_j (no contribution outside
