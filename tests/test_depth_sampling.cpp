@@ -112,6 +112,30 @@ TEST(DepthSampling, ARayPastTheBallStaysUnblocked) {
   for (float v : answers(with_depth(), qs)) EXPECT_GT(v, 0.9f);
 }
 
+// A shaft that starts beside an occluder and stops before the planes through the box centre
+// (between the balls): its crossing of every candidate lies outside it, yet it passes through
+// the ball at (2, 0, 0). With depth the occluders' own depth decides whether a plane counts.
+// The same shaft turned round, from beside the ball away from it, sees the ball behind its
+// start and stays unblocked; so does one that stops before the ball.
+TEST(DepthSampling, AShaftFromBesideAnOccluderCountsItWhereverThePlanesCross) {
+  std::vector<ShaftQuery> through, away, short_of;
+  for (int i = 0; i < 12; ++i) {
+    const double a = 0.8 * i * kPi / 180;
+    const Vec3 d{-std::cos(a), 0, std::sin(a)};
+    const Vec3 ball{2, 0, 0};
+    // From 0.5 past the ball to 0.6 before it: the planes cross the line near x = 0.
+    through.push_back({Kind::p2p, ball - 0.5 * d, 0, ball + 0.6 * d, 0});
+    through.push_back({Kind::p2c, ball - 0.5 * d, 0, ball + 0.6 * d, 0.01});
+    away.push_back({Kind::p2p, ball + 0.3 * d, 0, ball + 1.4 * d, 0});
+    short_of.push_back({Kind::p2p, ball - 1.5 * d, 0, ball - 0.3 * d, 0});
+  }
+  for (float v : answers(with_depth(), through)) EXPECT_LT(v, 0.2f);
+  for (float v : answers(with_depth(), away)) EXPECT_GT(v, 0.9f);
+  for (float v : answers(with_depth(), short_of)) EXPECT_GT(v, 0.9f);
+  // Without depth the crossing decides: the planes do not count (what depth is for).
+  for (float v : answers(without_depth(), through)) EXPECT_EQ(v, 1.0f);
+}
+
 TEST(DepthSampling, AnswersAreTheSameBothWaysAlongAShaft) {
   std::vector<ShaftQuery> forward, backward;
   for (int i = 0; i < 24; ++i) {

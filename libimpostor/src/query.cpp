@@ -131,7 +131,8 @@ PCSO_INTERNAL_ALWAYS_INLINE void for_each_candidate(const Plane* planes, const P
 }
 
 // Whether the centre line meets plane j (dn = dot(d, n_j) != 0) inside the shaft: at
-// t = -dot(oc, n) / dn, the crossing, in [t0, t1] (else the plane contributes nothing); and
+// t = -dot(oc, n) / dn, the crossing, in [t0, t1] (else the plane contributes nothing; with
+// depth, depth_step decides); and
 // where the plane is read: the plane coordinates u = dot(x, axis_u), v = dot(x, axis_v) of
 // x = oc + t_near d, the centre line's point nearest the node's centre. A plane holds the
 // occluders projected along its normal, so every candidate reads the same point of the line,
@@ -140,7 +141,8 @@ PCSO_INTERNAL_ALWAYS_INLINE void for_each_candidate(const Plane* planes, const P
 // distance z off it z tan(angle) away from where the shaft meets it, in a direction that
 // differs from candidate to candidate; a solid's silhouette read there shrinks by the cosine
 // of the angle (a bright bias; docs/results.md, "Where a plane is read"). A file with depth
-// starts its parallax step (depth_step) from the crossing and moves to the occluders' depth.
+// starts its parallax step (depth_step) from the crossing, inside [t0, t1] or not, and moves
+// to the occluders' depth; that point decides whether the plane counts.
 // The plane's frame (columns of the rows n, axis_u, axis_v) times a vector gives the three dot
 // products at once. Both paths evaluate the formulas in the same order (that of the scalar
 // code before the SSE one), so they give the same bits.
@@ -167,7 +169,7 @@ inline bool hit_plane(const ShaftFrame& f, const Plane& plane, float dn, const i
   const float on =
       plane.frame[0][0] * f.ocx + plane.frame[1][0] * f.ocy + plane.frame[2][0] * f.ocz;
   t = -on / dn;
-  if (!(t >= s.t0 && t <= s.t1)) return false;
+  if (!(t >= s.t0 && t <= s.t1) && plane.depth == nullptr) return false;
   p = plane_point(f, plane, plane.depth != nullptr ? t : f.t_near);
   return true;
 }
@@ -224,12 +226,17 @@ PCSO_INTERNAL_ALWAYS_INLINE float depth_at(const Plane& plane, uint32_t l, float
 // plane's largest parallax (half the node's diagonal times the tangent of the angle between
 // the centre line and the normal), so that it finds an occluder the crossing point misses
 // and moves continuously with the direction; the second at the finest depth level. t stays
-// in [t0, t1]. Where the first read finds no coverage at all there is no occluder to move
-// to: the read stays at the crossing, and the second read is skipped. `coverage` receives
-// the second read's coverage (0 when skipped), the footprint's test of whether anything is
-// covered near the point (anisotropic_coverage).
+// in [t0, t1]. Returns whether the plane counts: where the second step's point, before the
+// clamp, lies in [t0, t1], so that the occluders read are between the shaft's ends. (The
+// crossing, which may lie outside [t0, t1] here, is where the plane through the centre is,
+// not where a card, a post or the near part of a long object is: from a point beside them a
+// shaft can pass through them with its crossing behind its start.) Where the first read finds
+// no coverage at all there is no occluder to move to: the read stays at the crossing, the
+// crossing decides, and the second read is skipped. `coverage` receives the second read's
+// coverage (0 when skipped), the footprint's test of whether anything is covered near the
+// point (anisotropic_coverage).
 template <uint32_t Encoding>
-PCSO_INTERNAL_ALWAYS_INLINE void depth_step_in(const Node& n, const imp_shaft& s,
+PCSO_INTERNAL_ALWAYS_INLINE bool depth_step_in(const Node& n, const imp_shaft& s,
                                                const ShaftFrame& f, const Plane& plane, float dn,
                                                float& t, PlanePoint& p, float& coverage) {
   const uint32_t top = n.level_end - n.level_begin - 1, first = plane.depth_first;
@@ -247,13 +254,15 @@ PCSO_INTERNAL_ALWAYS_INLINE void depth_step_in(const Node& n, const imp_shaft& s
                               : depth_at<Encoding>(plane, first, 0.0f, p, &coverage);
     if (step == 0 && !(coverage > 0.0f)) {
       coverage = 0.0f;
-      return;
+      return t_plane >= s.t0 && t_plane <= s.t1;
     }
-    float moved = t_plane + z / dn;
-    moved = moved > s.t0 ? moved : s.t0;  // (NaN to t0)
-    t = moved < s.t1 ? moved : s.t1;
+    const float moved = t_plane + z / dn;
+    if (step == 1 && !(moved >= s.t0 && moved <= s.t1)) return false;
+    const float clamped = moved > s.t0 ? moved : s.t0;  // (NaN to t0)
+    t = clamped < s.t1 ? clamped : s.t1;
     p = plane_point(f, plane, t);
   }
+  return true;
 }
 
 // A shaft wider than the pyramid. The top level alone would stop the value at a blur of R_top
@@ -438,10 +447,10 @@ PCSO_INTERNAL_ALWAYS_INLINE float anisotropic_coverage_in(const Node& n, const Q
 // BC4 on CPUs of the AVX2 path a copy compiled for POPCNT (its block fetches count a block's
 // stored predecessors with the instruction: the same counts, so the same answers).
 template <uint32_t Encoding>
-PCSO_INTERNAL_NOINLINE void depth_step(const Node& n, const imp_shaft& s, const ShaftFrame& f,
+PCSO_INTERNAL_NOINLINE bool depth_step(const Node& n, const imp_shaft& s, const ShaftFrame& f,
                                        const Plane& plane, float dn, float& t, PlanePoint& p,
                                        float& coverage) {
-  depth_step_in<Encoding>(n, s, f, plane, dn, t, p, coverage);
+  return depth_step_in<Encoding>(n, s, f, plane, dn, t, p, coverage);
 }
 
 template <uint32_t Encoding>
@@ -454,10 +463,10 @@ PCSO_INTERNAL_NOINLINE float anisotropic_coverage(const Node& n, const QueryPara
 }
 
 #if defined(PCSO_INTERNAL_HAVE_LANES)
-PCSO_INTERNAL_NOINLINE PCSO_INTERNAL_POPCNT_FUNCTION void depth_step_popcnt(
+PCSO_INTERNAL_NOINLINE PCSO_INTERNAL_POPCNT_FUNCTION bool depth_step_popcnt(
     const Node& n, const imp_shaft& s, const ShaftFrame& f, const Plane& plane, float dn, float& t,
     PlanePoint& p, float& coverage) {
-  depth_step_in<PCSO_ENCODING_BC4>(n, s, f, plane, dn, t, p, coverage);
+  return depth_step_in<PCSO_ENCODING_BC4>(n, s, f, plane, dn, t, p, coverage);
 }
 
 PCSO_INTERNAL_NOINLINE PCSO_INTERNAL_POPCNT_FUNCTION float anisotropic_coverage_popcnt(
@@ -496,12 +505,14 @@ PCSO_INTERNAL_ALWAYS_INLINE void plane_coverage(const Node& n, const QueryParams
   if (std::fabs(dn) < 1e-8f || !hit_plane(f, plane, dn, s, t, p)) return sink.value(0.0f);
   float covered = 0.0f;  // with depth: the coverage near p (depth_step)
   if (plane.depth != nullptr) {
+    bool reached;
 #if defined(PCSO_INTERNAL_HAVE_LANES)
     if (depth_by_popcnt<Encoding>(q))
-      depth_step_popcnt(n, s, f, plane, dn, t, p, covered);
+      reached = depth_step_popcnt(n, s, f, plane, dn, t, p, covered);
     else
 #endif
-      depth_step<Encoding>(n, s, f, plane, dn, t, p, covered);
+      reached = depth_step<Encoding>(n, s, f, plane, dn, t, p, covered);
+    if (!reached) return sink.value(0.0f);
   }
   if constexpr (kRay) return sink.one(plane.levels[0], p);
   const float width = selecting_width(q, s, t);
