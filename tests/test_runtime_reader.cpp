@@ -1314,7 +1314,8 @@ TEST(RuntimeQuery, NeverCullsAShaftWhoseEnvelopeReachesTheBox) {
       const float t = s.t0 + (s.t1 - s.t0) * (static_cast<float>(j) + 0.5f) / 400.0f;
       const float r = s.r0 + s.k * t;
       for (int q = 0; q < 16 && !reaches; ++q) {
-        const float phi = 6.2831853f * static_cast<float>(q) / 16.0f, c = std::cos(phi) * r, sn = std::sin(phi) * r;
+        const float phi = 6.2831853f * static_cast<float>(q) / 16.0f, c = std::cos(phi) * r,
+                    sn = std::sin(phi) * r;
         bool inside = true;
         for (int k = 0; k < 3; ++k) {
           const float x = s.origin[k] + t * s.dir[k] + c * e1[k] + sn * e2[k];

@@ -101,25 +101,21 @@ PCSO_INTERNAL_ALWAYS_INLINE F radius_at(const F (&p)[3], const LaneShafts& s) {
 PCSO_INTERNAL_ALWAYS_INLINE uint32_t cull_lanes(const LaneBoxes& b, const LaneShafts& s) {
   const F z = L::zero(), narrows = L::lt(s.k, z);
   F wide[3];
-  for (int i = 0; i < 3; ++i) wide[i] = L::select(L::xor_(L::gt(s.d[i], z), narrows), b.hi[i], b.lo[i]);
+  for (int i = 0; i < 3; ++i)
+    wide[i] = L::select(L::xor_(L::gt(s.d[i], z), narrows), b.hi[i], b.lo[i]);
   const F r_center = radius_at(b.center, s), r_wide = radius_at(wide, s);
   return slabs_met(b.lo, b.hi, L::max(L::max(r_wide, L::add(r_center, r_center)), z), s);
 }
 
 // The scene's node test (scene.cpp explains it): the slab test on a box grown by 2 max r
 // over the box's extreme projections onto the centre line, so that it passes whenever
-// cull_lanes passes for a box and centre inside it. The caller knows, per axis, which side of
-// the boxes holds the extreme projection where r is largest: wide[i] is hi[i] where d[i] > 0
-// and r grows along the line (k >= 0) or d[i] < 0 and it shrinks, lo[i] otherwise. The largest
-// r over the box is then r at that one clamped projection, exactly: float rounding is
-// monotone, so one projection gives the bits of testing both extremes.
+// cull_lanes passes for a box inside it. The caller knows, per axis, which side of the boxes
+// holds the extreme projection where r is largest (widest_corner, query.h). The largest r over
+// the box is then r at that one clamped projection, exactly: float rounding is monotone, so
+// one projection gives the bits of testing both extremes.
 PCSO_INTERNAL_ALWAYS_INLINE uint32_t boxes_reached_at(const F (&lo)[3], const F (&hi)[3],
                                                       const F (&wide)[3], const LaneShafts& s) {
-  F t = L::mul(L::sub(wide[0], s.o[0]), s.d[0]);  // ((x + y) + z), as t*
-  t = L::add(t, L::mul(L::sub(wide[1], s.o[1]), s.d[1]));
-  t = L::add(t, L::mul(L::sub(wide[2], s.o[2]), s.d[2]));
-  t = L::min(L::max(t, s.t0), s.t1);
-  const F r = L::add(s.r0, L::mul(s.k, t));
+  const F r = radius_at(wide, s);
   return slabs_met(lo, hi, L::max(L::add(r, r), L::zero()), s);
 }
 

@@ -166,8 +166,8 @@ inline CullResult cull_box(const Box4& box, const imp_shaft& s) {
   // path; then the clamp to [t0, t1].
   auto radius = [&](__m128 point) {
     const __m128 p = _mm_mul_ps(_mm_sub_ps(point, o), d);
-    __m128 t =
-        _mm_add_ss(_mm_add_ss(p, _mm_shuffle_ps(p, p, _MM_SHUFFLE(1, 1, 1, 1))), _mm_movehl_ps(p, p));
+    __m128 t = _mm_add_ss(_mm_add_ss(p, _mm_shuffle_ps(p, p, _MM_SHUFFLE(1, 1, 1, 1))),
+                          _mm_movehl_ps(p, p));
     t = _mm_min_ss(_mm_max_ss(t, _mm_load_ss(&s.t0)), _mm_load_ss(&s.t1));
     return _mm_add_ss(_mm_load_ss(&s.r0), _mm_mul_ss(_mm_load_ss(&s.k), t));
   };

@@ -155,14 +155,13 @@ namespace {
 // The node test: may the shaft's envelope reach an instance inside a child's box? The
 // instance's cull (cull_box) grows its world box by max(2 r(t_c), r(t_w)), t_c and t_w the
 // clamped projections of its centre and of its corner where r is largest; here the same slab
-// test runs on the child's box grown by 2 max r over the box, at least as much: r is linear in
-// t, so its largest value is at one of the two
-// extreme projections of the box onto the centre line, its corners nearest and farthest
-// along d. Every step is the instance test's float arithmetic, in the same order, applied to
-// values at least as large (a box holds its instances' boxes; float rounding is monotone), so
-// the child passes whenever one of its instances would. Near a ground point a cone to a far
-// light stays thin: each box is grown by the width at its own far side, not by the width at
-// the light.
+// test runs on the child's box grown by 2 max r over the box, at least as much. r is linear
+// in t, so its largest value is at one of the two extreme projections of the box onto the
+// centre line, its corners nearest and farthest along d. Every step is the instance test's
+// float arithmetic, in the same order, applied to values at least as large (a box holds its
+// instances' boxes; float rounding is monotone), so the child passes whenever one of its
+// instances would. Near a ground point a cone to a far light stays thin: each box is grown by
+// the width at its own far side, not by the width at the light.
 //
 // The portable form for one box, and the SSE path's fallback for directions with a zero
 // component.

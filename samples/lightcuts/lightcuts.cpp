@@ -165,8 +165,8 @@ bool predicts_flags(const RenderOptions& o) {
 //     the candidate planes meet the centre line no nearer than the box, up to their tilt).
 //     Predicted when it holds at an instance (not the one the point skips) that the cone
 //     meets: its centre line meets the box grown as the query's cull grows it (cone_meets).
-//     Hierarchical instances are never predicted wide
-//     (their leaves answer with their own pyramids).
+//     Hierarchical instances are never predicted wide (their leaves answer with their own
+//     pyramids).
 //   SHORT_SHAFT: a cone shorter than the box diagonal of an instance it meets (not predicted
 //     for hierarchical instances either: their answering nodes are smaller).
 //   Culled: a cone that meets no instance.

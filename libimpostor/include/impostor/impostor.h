@@ -530,8 +530,8 @@ static inline imp_query_config imp_query_config_default(void) {
  * 3. per candidate: the centre line meets the plane at t_j (no contribution outside
  *    [t0, t1]; with depth, where it meets the texel's occluders at their mean depth, and no
  *    contribution where that lies outside [t0, t1]); the width w at t_j picks the two levels
- *    whose blur radii bracket it
- *    (level 0 has radius 0), each sampled bilinearly, blended linearly in the radius;
+ *    whose blur radii bracket it (level 0 has radius 0), each sampled bilinearly, blended
+ *    linearly in the radius;
  * 4. occlusion = sum of weight * coverage, visibility = 1 - occlusion, clamped to [0, 1].
  * Fallback: see imp_fallback. Wide shafts (w > R_top, the top level's blur radius; with a
  * single level, half its texel): with q = R_top / w, the plane's coverage is
