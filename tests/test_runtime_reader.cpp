@@ -1296,8 +1296,9 @@ TEST(RuntimeQuery, NeverCullsAShaftWhoseEnvelopeReachesTheBox) {
     query(asset.get(), s, &single);
     ASSERT_EQ(single, flags[i]) << i;
     ASSERT_EQ((scene_flags[i] & IMP_FLAG_CULLED) != 0, (flags[i] & IMP_FLAG_CULLED) != 0) << i;
-    // Points of the envelope: the centre line's point at t and an offset of at most r(t)
-    // perpendicular to d.
+    // Points of the envelope: the centre line's point at t and offsets of 0, r(t) / 2 and
+    // r(t) perpendicular to d (a wide disc can hold a slice of the box without its rim
+    // meeting it).
     float e1[3], e2[3];
     const float helper[3] = {std::fabs(s.dir[0]) < 0.9f ? 1.0f : 0.0f,
                              std::fabs(s.dir[0]) < 0.9f ? 0.0f : 1.0f, 0.0f};
@@ -1313,9 +1314,10 @@ TEST(RuntimeQuery, NeverCullsAShaftWhoseEnvelopeReachesTheBox) {
     for (int j = 0; j < 400 && !reaches; ++j) {
       const float t = s.t0 + (s.t1 - s.t0) * (static_cast<float>(j) + 0.5f) / 400.0f;
       const float r = s.r0 + s.k * t;
-      for (int q = 0; q < 16 && !reaches; ++q) {
-        const float phi = 6.2831853f * static_cast<float>(q) / 16.0f, c = std::cos(phi) * r,
-                    sn = std::sin(phi) * r;
+      for (int q = 0; q < 33 && !reaches; ++q) {
+        const float rq = q == 32 ? 0.0f : (q < 16 ? r : 0.5f * r);
+        const float phi = 6.2831853f * static_cast<float>(q % 16) / 16.0f, c = std::cos(phi) * rq,
+                    sn = std::sin(phi) * rq;
         bool inside = true;
         for (int k = 0; k < 3; ++k) {
           const float x = s.origin[k] + t * s.dir[k] + c * e1[k] + sn * e2[k];

@@ -166,26 +166,19 @@ namespace {
 // The portable form for one box, and the SSE path's fallback for directions with a zero
 // component.
 inline bool box_met_portable(const float lo_box[3], const float hi_box[3], const imp_shaft& s) {
-  const float* o = s.origin;
-  const float* d = s.dir;
-  float near_t = 0.0f, far_t = 0.0f;
-  for (int i = 0; i < 3; ++i) {
-    const float a = (lo_box[i] - o[i]) * d[i], b = (hi_box[i] - o[i]) * d[i];
-    near_t = i == 0 ? (a < b ? a : b) : near_t + (a < b ? a : b);
-    far_t = i == 0 ? (a < b ? b : a) : far_t + (a < b ? b : a);
-  }
-  near_t = near_t > s.t0 ? (near_t < s.t1 ? near_t : s.t1) : s.t0;
-  far_t = far_t > s.t0 ? (far_t < s.t1 ? far_t : s.t1) : s.t0;
-  const float r_near = s.r0 + s.k * near_t, r_far = s.r0 + s.k * far_t;
-  // The instance cull itself on this box, with the envelope held at r (r + 0 t* = r).
-  imp_shaft held = s;
-  held.r0 = r_near > r_far ? r_near : r_far;
-  held.k = 0.0f;
   Box4 box{};
   for (int i = 0; i < 3; ++i) {
     box.lo[i] = lo_box[i];
     box.hi[i] = hi_box[i];
   }
+  // The largest r over the box, at its widest corner's projection (the corner the lanes'
+  // test reads, the same sums), then the instance cull itself on this box with the envelope
+  // held at that r (r + 0 t = r).
+  const float wide[3] = {widest_corner(box, s, 0), widest_corner(box, s, 1),
+                         widest_corner(box, s, 2)};
+  imp_shaft held = s;
+  held.r0 = radius_at(s, wide);
+  held.k = 0.0f;
   return cull_box_portable(box, held) == kMet;
 }
 
