@@ -99,6 +99,17 @@ Baked bake(const pcso::LoadedMesh& mesh, uint32_t planes, uint32_t resolution, b
   return b;
 }
 
+// A one-node asset's contact margin: 1e-3 of its diagonal, or its largest level-0 texel.
+double contact_margin(const impostor::Asset& asset, double diagonal) {
+  double margin = 1e-3 * diagonal;
+  for (uint32_t p = 0; p < asset.info().plane_count; ++p) {
+    imp_level_info level{};
+    EXPECT_EQ(imp_asset_get_level(asset.get(), p, 0, &level), IMP_OK);
+    margin = std::max(margin, double(level.texel_size));
+  }
+  return margin;
+}
+
 TEST(RuntimeBaked, SquareFaceOnIsOccludedInTheMiddleAndNotOutside) {
   const Baked b = bake(square(1.0), 16, 64);
   // A ray and narrow cones through the middle, from either side.
@@ -576,7 +587,7 @@ TEST(RuntimeBaked, EndpointInsideFlagFollowsTheGrownBoxAndTheMeshAtBothEnds) {
     hi[i] = info.bbox_max[i];
     diagonal2 += (hi[i] - lo[i]) * (hi[i] - lo[i]);
   }
-  const double margin = 1e-3 * std::sqrt(diagonal2);
+  const double margin = contact_margin(b.asset, std::sqrt(diagonal2));
   // How far the point at t lies outside the grown box (negative: inside), by the largest
   // axis excess.
   auto excess = [&](const imp_shaft& s, double t) {
@@ -632,6 +643,50 @@ TEST(RuntimeBaked, EndpointInsideFlagFollowsTheGrownBoxAndTheMeshAtBothEnds) {
   EXPECT_GT(in_box_off_mesh, 20);  // the mesh fills most of its box
   std::printf("%d flagged, %d outside the box, %d in the box and let go\n", inside, outside,
               in_box_off_mesh);
+}
+
+// A shaft that starts within a texel of a flat card and runs along it: the impostor cannot
+// tell whether the card blocks it (the truth is anywhere from 0 to 1, the answer about 0), so
+// it is in contact and flagged. Three texels off, it is answered.
+TEST(RuntimeBaked, AnEndWithinATexelOfAFlatCardIsInContact) {
+  const Baked b = bake(square(0.5), 16, 64, false);
+  const double texel = 1.0 / 64, margin = contact_margin(b.asset, std::sqrt(2.0));
+  ASSERT_GE(margin, texel);
+  ASSERT_LT(margin, 2 * texel);
+  EXPECT_EQ(b.asset.node(0).contact_margin, float(margin));  // what the reader reports
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> across(-0.45f, 0.45f), angle(0.0f, 6.2831853f);
+  int flagged = 0, answered = 0, culled = 0;
+  for (int i = 0; i < 400; ++i) {
+    const bool within = i % 2 == 0;
+    const float lift = within ? float((0.1 + 0.8 * (i % 10) / 10.0) * texel) : float(3 * texel);
+    const float phi = angle(rng);
+    const std::array<float, 3> a = {across(rng), across(rng), lift};
+    // Along the card or rising off it; three texels off, down across its plane.
+    const std::array<float, 3> e = {a[0] + 4 * std::cos(phi), a[1] + 4 * std::sin(phi),
+                                    within ? lift + 0.05f * float(i % 3) : -0.2f};
+    const float r = 0.2f * lift;
+    const imp_shaft s = i % 4 < 2 ? impostor::Shaft::point_to_sphere(a, e, 0.1f)
+                                  : impostor::Shaft::sphere_to_sphere(a, r, e, 0.1f);
+    const impostor::Visibility v = b.asset.query(s);
+    if (v.flags & IMP_FLAG_CULLED) {  // rising off the card: the envelope never reaches it
+      ASSERT_EQ(v.value, 1.0f);
+      ++culled;
+      continue;
+    }
+    const bool contact = (v.flags & IMP_FLAG_ENDPOINT_INSIDE) != 0;
+    if (within) {
+      ASSERT_TRUE(contact) << "shaft " << i << " from " << lift << " above the card";
+      ++flagged;
+    } else {
+      ASSERT_FALSE(contact) << "shaft " << i << " from " << lift << " above the card";
+      ++answered;
+    }
+  }
+  EXPECT_GT(flagged, 100);
+  EXPECT_GT(answered, 100);
+  EXPECT_EQ(flagged + answered + culled, 400);
+  std::printf("%d in contact, %d answered, %d culled\n", flagged, answered, culled);
 }
 
 }  // namespace

@@ -1224,8 +1224,12 @@ TEST(RuntimeQuery, FlagsTheUnreliableRegimes) {
   EXPECT_EQ(flags & IMP_FLAG_UNRELIABLE_MASK, 0u);
   query(asset.get(), p2p({0.2f, 0.2f, 0.5f}, {0.2f, 0.2f, 6}), &flags);  // starts inside the box
   EXPECT_NE(flags & IMP_FLAG_ENDPOINT_INSIDE, 0u);
-  query(asset.get(), p2p({0.2f, 0.2f, -1.2f}, {0.2f, 0.2f, 1.2f}), &flags);  // 2.4 < diagonal 3.46
+  // 3 < diagonal 3.46; the ends lie 0.5 off the box, beyond its contact margin (a texel, 0.25).
+  query(asset.get(), p2p({0.2f, 0.2f, -1.5f}, {0.2f, 0.2f, 1.5f}), &flags);
   EXPECT_EQ(flags, IMP_FLAG_SHORT_SHAFT) << "a ray's box is not grown: its ends lie outside";
+  // An end a texel's fraction off the box is one the impostor cannot tell from an end on it.
+  query(asset.get(), p2p({0.2f, 0.2f, -1.2f}, {0.2f, 0.2f, 6}), &flags);
+  EXPECT_NE(flags & IMP_FLAG_ENDPOINT_INSIDE, 0u);
   // A shaft that stops before reaching the plane: plane 0 contributes nothing.
   EXPECT_EQ(query(asset.get(), p2p({0.2f, 0.2f, -6}, {0.2f, 0.2f, -0.5f}), &flags), 1.0f);
   EXPECT_EQ(flags & IMP_FLAG_CULLED, 0u);

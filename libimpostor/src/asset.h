@@ -107,7 +107,8 @@ struct alignas(16) Box4 {
 struct Node {
   Box4 box;         // the node's object-space box (+ centre lane), for the cull
   float center[3];  // where the node's planes pass
-  float diagonal, contact_margin;
+  float diagonal;
+  float contact_margin;  // 1e-3 diagonal, at least a texel of its finest level (unpack_nodes)
   float cutover_radius;  // a shaft whose footprint radius at the node is at least this is
                          // answered from this node's impostor; 0 at leaves
   uint32_t first_child, child_count;  // nodes[first_child, first_child + child_count); 0: leaf
@@ -134,7 +135,7 @@ struct imp_asset {
   impostor::detail::Box4 box{};  // the bbox and its centre (the cull's t*) for the cull;
                                  // header.center is where the planes pass
   float diagonal = 0;            // |bbox_max - bbox_min|, for IMP_FLAG_SHORT_SHAFT
-  float contact_margin = 0;      // 1e-3 diagonal: an end this near the box is in contact
+  float contact_margin = 0;      // node 0's: an end this near the box is in contact
   // The similarity threshold IMP_SIMILARITY_AUTO resolves to for this asset.
   float auto_threshold = 0;
 

@@ -178,6 +178,7 @@ extern "C" imp_result imp_asset_get_node(const imp_asset* asset, uint32_t node,
   full.cutover_radius = r.cutover_radius;
   full.triangle_count = r.triangle_count;
   full.first_level_record = r.first_level_record;
+  full.contact_margin = asset->nodes[node].contact_margin;
   // Only the fields the caller's struct has.
   const uint32_t size = std::min<uint32_t>(info->struct_size, sizeof full);
   std::memcpy(reinterpret_cast<unsigned char*>(info) + sizeof(uint32_t),

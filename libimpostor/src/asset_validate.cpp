@@ -691,7 +691,8 @@ std::string bounded_string(const char* chars, size_t capacity) {
   return std::string(chars, n);
 }
 
-// The cull's box, diagonal and contact margin of a validated box.
+// The cull's box, diagonal and first contact margin (unpack_nodes widens it to a texel) of a
+// validated box.
 void unpack_box(const float lo[3], const float hi[3], const float center[3], Node& node) {
   for (int i = 0; i < 3; ++i) {
     node.box.lo[i] = lo[i];
@@ -1106,8 +1107,13 @@ imp_result unpack_nodes(const OpenLimits& lim, imp_asset& a, ErrorSink& err) {
       if (imp_result r = unpack_levels(n, p, lim, totals, a, err); r != IMP_OK) return r;
       finish_plane(index, count, a);
       finish_plane_depth(a.nodes[n], depth_range, index, a);
+      // An end within a texel of the finest level the node stores is one its impostor
+      // cannot tell from an end on the surface: the contact margin is at least that texel.
+      Node& node = a.nodes[n];
+      node.contact_margin = std::max(node.contact_margin, a.planes[index].levels[0].texel_size);
     }
   }
+  a.contact_margin = a.nodes[0].contact_margin;
   return IMP_OK;
 }
 

@@ -153,8 +153,8 @@ bool predicts_flags(const RenderOptions& o) {
 // skips such shafts: a flagged shaft falls back to the bound 1 and a culled one answers 1,
 // so skipping it gives the same bound without its cost). Predicted from the instances' boxes
 // in their object space (the query's own tests, up to rounding):
-//   ENDPOINT_INSIDE: an end's ball reaches into a box grown by its contact margin (1e-3 of
-//     its diagonal) and the polytope that bounds the mesh there: the asset's, or for a
+//   ENDPOINT_INSIDE: an end's ball reaches into a box grown by its contact margin
+//     (imp_node_info: a texel of the node's finest level, at least) and the polytope that bounds the mesh there: the asset's, or for a
 //     hierarchical asset its leaves' (inner nodes hand such shafts to their children). The
 //     boxes reject most balls here; libimpostor's imp_asset_end_inside decides the rest. The
 //     origin's (a ball of radius 0 for the cones from the shading point) per point; a VPL
@@ -189,9 +189,8 @@ class FlagPredictor {
           shape.bounds = box_of(node, 0);
           continue;
         }
-        const Box b = box_of(node, 0);
-        shape.flag_boxes.push_back(box_of(node, 1e-3 * length(b.hi - b.lo)));
-        if (n == 0) shape.bounds = b;
+        shape.flag_boxes.push_back(box_of(node, node.contact_margin));
+        if (n == 0) shape.bounds = box_of(node, 0);
       }
       if (!tree) {
         shape.short_length = inst.placement.scale * length(shape.bounds.hi - shape.bounds.lo);

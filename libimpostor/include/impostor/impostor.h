@@ -297,6 +297,12 @@ typedef struct imp_node_info {
                                   is answered by its impostor; 0 at leaves */
   uint64_t triangle_count;     /* triangles baked into the node */
   uint64_t first_level_record; /* index of its first level record in the file */
+  float contact_margin;        /* not stored, the reader's: an end whose ball comes this near
+                                  the node's box and the polytope that bounds its mesh is in
+                                  contact (IMP_FLAG_ENDPOINT_INSIDE). The larger of 1e-3 of
+                                  the box diagonal and the largest texel of the finest level
+                                  the node stores: nearer than a texel, the impostor cannot
+                                  tell an end off the surface from one on it */
 } imp_node_info;
 
 /* Fills *info for node `node` (< imp_asset_node_count, else IMP_ERROR_OUT_OF_RANGE).
@@ -550,7 +556,7 @@ IMP_API imp_result imp_asset_query(const imp_asset* asset, const imp_query_confi
 /* Would a shaft with an end here, if it meets the asset (a culled shaft is never flagged),
  * be flagged IMP_FLAG_ENDPOINT_INSIDE by `asset`: does the ball of `radius` about `center`
  * (object space) reach into the box of a leaf node (node 0 of a one-node asset), grown by its
- * contact margin, and into the polytope that bounds that node's mesh? *inside receives 1 or
+ * contact margin (imp_node_info), and into the polytope that bounds that node's mesh? *inside receives 1 or
  * 0. The query's own test (for a tree of impostors, the leaves': a descent that an inner node
  * answers, or that an opacity cut stops, may not reach the leaf), for renderers that predict
  * flags before they ask (to skip shafts that would fall back anyway). The first call for a
