@@ -154,11 +154,12 @@ bool predicts_flags(const RenderOptions& o) {
 // so skipping it gives the same bound without its cost). Predicted from the instances' boxes
 // in their object space (the query's own tests, up to rounding):
 //   ENDPOINT_INSIDE: an end's ball reaches into a box grown by its contact margin
-//     (imp_node_info: a texel of the node's finest level, at least) and the polytope that bounds the mesh there: the asset's, or for a
-//     hierarchical asset its leaves' (inner nodes hand such shafts to their children). The
-//     boxes reject most balls here; libimpostor's imp_asset_end_inside decides the rest. The
-//     origin's (a ball of radius 0 for the cones from the shading point) per point; a VPL
-//     cluster's ball per tree node; a directional cluster's far ball per shaft.
+//     (imp_node_info: a texel of the node's finest level, at least) and the polytope that
+//     bounds the mesh there: the asset's, or for a hierarchical asset its leaves' (inner
+//     nodes hand such shafts to their children). The boxes reject most balls here;
+//     libimpostor's imp_asset_end_inside decides the rest. The origin's (a ball of radius 0
+//     for the cones from the shading point) per point; a VPL cluster's ball per tree node; a
+//     directional cluster's far ball per shaft.
 //   WIDER_THAN_PYRAMID: a cone of slope k (footprint k t at distance t) is wider than the
 //     pyramid at every plane of an instance when k dist > R, dist the distance from the origin
 //     to the instance's box and R the largest top-level radius of its planes (world units;

@@ -556,11 +556,13 @@ IMP_API imp_result imp_asset_query(const imp_asset* asset, const imp_query_confi
 /* Would a shaft with an end here, if it meets the asset (a culled shaft is never flagged),
  * be flagged IMP_FLAG_ENDPOINT_INSIDE by `asset`: does the ball of `radius` about `center`
  * (object space) reach into the box of a leaf node (node 0 of a one-node asset), grown by its
- * contact margin (imp_node_info), and into the polytope that bounds that node's mesh? *inside receives 1 or
- * 0. The query's own test (for a tree of impostors, the leaves': a descent that an inner node
- * answers, or that an opacity cut stops, may not reach the leaf), for renderers that predict
- * flags before they ask (to skip shafts that would fall back anyway). The first call for a
- * node builds its polytope (a few milliseconds for 144 planes; once per node, thread-safe).
+ * contact margin (imp_node_info), and into the polytope that bounds that node's mesh?
+ * *inside receives 1 or 0. The query's own test (for a tree of impostors, the leaves': a
+ * descent that an inner node answers, that an opacity cut stops, or that culls a leaf whose
+ * margin the end is in but whose box the shaft leaves behind, may not reach the leaf), for
+ * renderers that predict flags before they ask (to skip shafts that would fall back anyway).
+ * The first call for a node builds its polytope (a few milliseconds for 144 planes; once per
+ * node, thread-safe).
  * Preconditions: asset, center, inside non-NULL, radius finite and >= 0 (else
  * IMP_ERROR_INVALID_ARGUMENT). */
 IMP_API imp_result imp_asset_end_inside(const imp_asset* asset, const float center[3], float radius,
