@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Fits the coefficients of libimpostor's predicted error (libimpostor/src/sigma.h).
 
-    scripts/fit_sigma.py [--check] RUN_DIR...
+    scripts/fit_sigma.py [--check | --partial-only] RUN_DIR...
 
 RUN_DIR: output directories of `pcso eval MESH -o RUN_DIR` (queries.csv and summary.json).
 queries.csv carries, per query, what the library computes sigma from (imp_asset_sigma_terms:
@@ -11,10 +11,12 @@ model, as sigma.h computes it:
 
     sigma = (V (1 - V) + floor^2)^p_kind * (spread + spread_floor)^p_spread
             * exp(c_kind + c_width ln(w / D + 0.01) + c_near / (1 + 4 e / D)
-                  + c_angle (1 - s_best) / (1 - T) + c_contact [contact] + c_unreliable [flagged])
+                  + c_angle (1 - s_best) / (1 - T) + c_contact [contact] + c_partial [partial]
+                  + c_unreliable [flagged])
 
 contact: an end in the box of a one-node asset (queries.csv's `contact`) or
-IMP_FLAG_ENDPOINT_INSIDE; flagged: another bit of the unreliable mask. Culled
+IMP_FLAG_ENDPOINT_INSIDE; partial: the box centre projects outside the shaft (queries.csv's
+`partial`); flagged: another bit of the unreliable mask. Culled
 answers (sigma 0) are left out. For each (floor, spread_floor) of a small grid, least squares
 of log(|error| + 0.003) on the terms (log sigma is linear in the other coefficients; a
 Gaussian likelihood, tried first, let the heavy tails drown the candidates' spread); then one
@@ -22,7 +24,9 @@ common offset so that 94 % of the pooled errors lie within 2 sigma, then a coord
 moves every coefficient towards the targets themselves (per regime and kind, 63-72 % within
 sigma and 94 % within 2 sigma, the 2-sigma share weighted most). Prints the coefficients in the order of SigmaModel and the per-regime calibration.
 --check prints the calibration of the queries.csv `sigma` column (what the library computed)
-instead of fitting.
+instead of fitting. --partial-only holds sigma.h's coefficients and tries c_partial = 0, 0.5,
+..., 2.5: it prints each one's calibration and picks the smallest that brings every regime
+and kind to 93 % within 2 sigma (else the last).
 
 Pure Python (no numpy) on purpose: it runs wherever `pcso eval` does.
 """
@@ -36,12 +40,15 @@ CULLED, CONTACT, OTHER_UNRELIABLE = 0x1, 0x8, 0x2 | 0x4 | 0x10
 KINDS = ("p2p", "p2c", "c2c")
 # The coefficients of SigmaModel in its order, and which of them are the nonlinear floors.
 NAMES = ("floor", "kind_ray", "kind_point", "kind_clusters", "width", "near", "unreliable",
-         "power_ray", "power_cones", "spread_floor", "power_spread", "angle", "contact")
+         "power_ray", "power_cones", "spread_floor", "power_spread", "angle", "contact",
+         "partial")
+SIGMA_H = Path(__file__).resolve().parent.parent / "libimpostor" / "src" / "sigma.h"
 
 
 def features(row):
     """The terms of one queries.csv row that enter log sigma linearly, in SigmaModel's order
-    (c_kind one-hot, width, near, unreliable; the angle and contact terms after the powers)."""
+    (c_kind one-hot, width, near, unreliable; the angle, contact and partial terms after the
+    powers)."""
     kind = int(row["sigma_kind"])
     width = math.log(float(row["footprint"]) + 0.01) if kind != 0 else 0.0
     near = 1.0 / (1.0 + 4.0 * float(row["end_distance"]))
@@ -53,7 +60,8 @@ def features(row):
     # The library's contact term: an end in the box of a one-node asset (the `contact` column,
     # absent in older runs) or IMP_FLAG_ENDPOINT_INSIDE.
     contact = flags & CONTACT or int(row.get("contact") or 0)
-    return x, [angle, 1.0 if contact else 0.0]
+    partial = int(row.get("partial") or 0)
+    return x, [angle, 1.0 if contact else 0.0, 1.0 if partial else 0.0]
 
 
 def load(run_dirs):
@@ -101,7 +109,7 @@ def linear_terms(r, floor, spread_floor):
 
 
 def to_params(floor, spread_floor, beta):
-    """SigmaModel's order: floor, the 8 first coefficients, spread_floor, the last 3."""
+    """SigmaModel's order: floor, the 8 first coefficients, spread_floor, the last 4."""
     return [floor] + beta[:8] + [spread_floor] + beta[8:]
 
 
@@ -211,9 +219,35 @@ def refine(rows, params, rounds=30):
     return params
 
 
+def library_params():
+    """The coefficients of kSigmaModel in sigma.h, in SigmaModel's order."""
+    text = SIGMA_H.read_text()
+    body = text[text.index("kSigmaModel = {") + len("kSigmaModel = {"):]
+    body = body[:body.index("}")]
+    params = [float(c.strip().rstrip("f")) for c in body.split(",")]
+    if len(params) != len(NAMES):
+        raise SystemExit(f"{SIGMA_H}: {len(params)} coefficients, expected {len(NAMES)}")
+    return params
+
+
+def fit_partial(rows):
+    """c_partial with the other coefficients of sigma.h held (see the module's docstring)."""
+    params = library_params()
+    for step in range(6):
+        params[-1] = 0.5 * step
+        cal = calibration(rows, sigmas(rows, params))
+        print(f"\nc_partial {params[-1]:.1f}:")
+        print_calibration(cal)
+        if all(w2 >= 0.93 for _, _, w2, _, _ in cal.values()):
+            break
+    print(f"\nc_partial = {params[-1]:.1f}")
+    return 0
+
+
 def main(argv):
     check = "--check" in argv
-    dirs = [a for a in argv if a != "--check"]
+    partial_only = "--partial-only" in argv
+    dirs = [a for a in argv if a not in ("--check", "--partial-only")]
     if not dirs:
         print(__doc__)
         return 2
@@ -221,6 +255,8 @@ def main(argv):
     if check:
         print_calibration(calibration(rows, [r["sigma_lib"] for r in rows]))
         return 0
+    if partial_only:
+        return fit_partial(rows)
     best = None
     for floor in (0.02, 0.05, 0.1):
         for spread_floor in (0.003, 0.01, 0.03):

@@ -7,6 +7,7 @@
 
 #include <array>
 #include <cmath>
+#include <cstddef>
 #include <cstring>
 #include <random>
 #include <utility>
@@ -304,6 +305,43 @@ TEST(SigmaTerms, KindFootprintAndNearEnd) {
   uint32_t untouched;
   std::memcpy(&untouched, &shorter.spread, sizeof untouched);
   EXPECT_EQ(untouched, 0x7f7f7f7fu);
+  // An older struct without the last field: it is not written.
+  imp_sigma_terms older{};
+  std::memset(&older, 0x7f, sizeof older);
+  older.struct_size = offsetof(imp_sigma_terms, partial);
+  ASSERT_EQ(imp_asset_sigma_terms(b.asset.get(), nullptr, &s, &older), IMP_OK);
+  EXPECT_EQ(older.contact, 0u);
+  EXPECT_EQ(older.partial, 0x7f7f7f7fu);
+}
+
+TEST(SigmaTerms, PartialWhereThePlanesCrossTheLineBeyondAnEnd) {
+  // The unit sphere's planes pass through its centre. A shaft through it crosses them between
+  // its ends; one that starts past the centre (inside the ball, or beyond it) and leads away
+  // from it crosses them behind its start, in either direction.
+  const Baked b = bake_sphere(0);
+  using impostor::Shaft;
+  EXPECT_EQ(terms_of(b.asset, Shaft::point_to_point({0.1f, 0, -4}, {0, 0.1f, 4})).partial, 0u);
+  EXPECT_EQ(terms_of(b.asset, Shaft::point_to_sphere({0, 0, -4}, {0, 0, 4}, 0.3f)).partial, 0u);
+  EXPECT_EQ(terms_of(b.asset, Shaft::point_to_point({0, 0, 0.3f}, {0.2f, 0, 4})).partial, 1u);
+  EXPECT_EQ(terms_of(b.asset, Shaft::point_to_point({0.2f, 0, 4}, {0, 0, 0.3f})).partial, 1u);
+  EXPECT_EQ(terms_of(b.asset, Shaft::point_to_sphere({0, 0.5f, 0.4f}, {1, 3, 4}, 0.5f)).partial,
+            1u);
+  EXPECT_EQ(
+      terms_of(b.asset, Shaft::sphere_to_sphere({1, 3, 4}, 0.5f, {0, 0.5f, 0.4f}, 0.1f)).partial,
+      1u);
+  // Inside the ball but short of the centre, towards and past it: the planes are crossed.
+  EXPECT_EQ(terms_of(b.asset, Shaft::point_to_point({0, 0, -0.3f}, {0, 0.2f, 4})).partial, 0u);
+  // The term raises sigma: two rays from just inside the surface, in contact both, with the
+  // same power term (answers 0 and 1) and no spread; only the second leaves the centre behind.
+  float v_in = 0, v_out = 0, s_in = 0, s_out = 0;
+  uint32_t f_in = 0, f_out = 0;
+  const imp_shaft across = Shaft::point_to_point({0, 0, -0.05f}, {0, 0, 4});
+  const imp_shaft away = Shaft::point_to_point({0, 0, 0.05f}, {0, 0, 4});
+  ASSERT_EQ(imp_asset_query_sigma(b.asset.get(), nullptr, &across, &v_in, &f_in, &s_in), IMP_OK);
+  ASSERT_EQ(imp_asset_query_sigma(b.asset.get(), nullptr, &away, &v_out, &f_out, &s_out), IMP_OK);
+  EXPECT_EQ(terms_of(b.asset, away).partial, 1u);
+  EXPECT_EQ(f_in, f_out);
+  EXPECT_GT(s_out, s_in) << "answers " << v_in << ", " << v_out;
 }
 
 TEST(SigmaTerms, RejectsBadArguments) {

@@ -1281,6 +1281,7 @@ extern "C" imp_result imp_asset_sigma_terms(const imp_asset* asset, const imp_qu
     out.footprint = t.footprint;
     out.end_distance = t.end_distance;
     out.contact = t.end_in_box ? 1u : 0u;
+    out.partial = t.partial ? 1u : 0u;
     std::memcpy(terms, &out, out.struct_size);
     return IMP_OK;
   });

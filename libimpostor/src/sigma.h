@@ -7,7 +7,8 @@
 // The model (one formula, SigmaModel's coefficients):
 //   sigma = (V (1 - V) + floor^2)^p_kind * (spread + spread_floor)^p_spread
 //           * exp(c_kind + c_width ln(w / D + 0.01) + c_near / (1 + 4 e / D)
-//                 + c_angle (1 - s_best) / (1 - T) + c_contact [contact] + c_unreliable [flagged])
+//                 + c_angle (1 - s_best) / (1 - T) + c_contact [contact] + c_partial [partial]
+//                 + c_unreliable [flagged])
 // - V (1 - V): an answer strictly between 0 and 1 says the shaft straddles an edge of the
 //   silhouette, where the cross-sections are least sure; p_kind: rays or cones;
 // - spread: the standard deviation of the candidate planes' coverages under the query's
@@ -25,7 +26,14 @@
 //   margin), answered or not: an end in the box but off the mesh's polytope is answered
 //   (IMP_FLAG_ENDPOINT_INSIDE is not set) but near the mesh, and the coefficients were fitted
 //   with this term on every such end; for a tree of impostors, IMP_FLAG_ENDPOINT_INSIDE;
-//   flagged: any other bit of IMP_FLAG_UNRELIABLE_MASK.
+//   flagged: any other bit of IMP_FLAG_UNRELIABLE_MASK;
+// - partial: the box centre's projection onto the centre line lies outside [t0, t1], so the
+//   planes (through the centre) cross the centre line beyond an end: a shaft from inside or
+//   beside the object that leaves the box's centre behind it. Such an answer leaves out or
+//   misplaces the occluders the planes hold on the wrong side of the end, and errs most: in
+//   the eval runs the in-box and contact answers with this term were a third of those
+//   regimes' answers and carried two thirds of their errors beyond 2 sigma. Symmetric in the
+//   ends, like the answer.
 // A culled shaft (visibility exactly 1, the shaft misses the box) has sigma 0; sigma is at
 // most 1.
 #pragma once
@@ -44,7 +52,9 @@ namespace impostor::detail {
 // has the commands):
 //   scripts/fit_sigma.py runs/lsys_tree runs/spot runs/stanford-bunny runs/teapot
 // The Gaussian likelihood of the errors, then a coordinate search on the per-regime shares
-// within 1 and 2 sigma.
+// within 1 and 2 sigma. c_partial came later, with the other coefficients held: the smallest
+// of 0, 0.5, ..., 2.5 that brings every regime of the fitted meshes to 93 % within 2 sigma
+// (`scripts/fit_sigma.py --partial-only`).
 struct SigmaModel {
   float floor;                                // keeps sigma > 0 at V = 0 or 1
   float kind_ray, kind_point, kind_clusters;  // c_kind: p2p, p2c, c2c shafts
@@ -55,9 +65,11 @@ struct SigmaModel {
   float spread_floor, power_spread;           // the candidates' disagreement
   float angle;                                // c_angle
   float contact;                              // c_contact
+  float partial;                              // c_partial
 };
-constexpr SigmaModel kSigmaModel = {0.066f, 0.882f, -2.449f, -2.607f, -0.453f, 0.314f, 0.103f,
-                                    0.413f, 0.472f, 0.047f,  0.225f,  0.321f,  0.937f};
+constexpr SigmaModel kSigmaModel = {0.066f, 0.882f, -2.449f, -2.607f, -0.453f,
+                                    0.314f, 0.103f, 0.413f,  0.472f,  0.047f,
+                                    0.225f, 0.321f, 0.937f,  2.0f};
 
 // Distance from p to the box (0 inside).
 inline float distance_to_box(const Box4& box, const float p[3]) {
@@ -77,6 +89,7 @@ struct SigmaTerms {
   float footprint;     // w / D (0 for rays)
   float end_distance;  // e / D, >= 0
   bool end_in_box;     // a one-node asset's contact term (above)
+  bool partial;        // the box centre projects outside [t0, t1] (above)
   float threshold;     // T, the similarity threshold the query used
   CandidateSpread candidates;
 };
@@ -88,9 +101,10 @@ inline SigmaTerms sigma_terms(const imp_asset& a, const QueryParams& q, const im
   const float diagonal = a.diagonal > 0.0f ? a.diagonal : 1.0f;
   const bool ray = s.r0 == 0.0f && s.k == 0.0f && s.c0 == 0.0f && s.c1 == 0.0f && s.c2 == 0.0f;
   t.kind = ray ? 0u : (s.r0 == 0.0f ? 1u : 2u);
+  float c = (box.center[0] - s.origin[0]) * s.dir[0] + (box.center[1] - s.origin[1]) * s.dir[1] +
+            (box.center[2] - s.origin[2]) * s.dir[2];
+  t.partial = c < s.t0 || c > s.t1;
   if (!ray) {
-    float c = (box.center[0] - s.origin[0]) * s.dir[0] + (box.center[1] - s.origin[1]) * s.dir[1] +
-              (box.center[2] - s.origin[2]) * s.dir[2];
     c = c > s.t0 ? (c < s.t1 ? c : s.t1) : s.t0;
     const float w2 = s.c0 + c * (s.c1 + c * s.c2);
     t.footprint = (w2 > 0.0f ? std::sqrt(w2) : 0.0f) / diagonal;
@@ -122,6 +136,7 @@ inline float sigma_from_terms(const SigmaTerms& t, float visibility, uint32_t fl
     exponent += m.angle * (1.0f - t.candidates.best_similarity) / (1.0f - t.threshold);
   }
   if (t.end_in_box || (flags & IMP_FLAG_ENDPOINT_INSIDE) != 0) exponent += m.contact;
+  if (t.partial) exponent += m.partial;
   if ((flags & IMP_FLAG_UNRELIABLE_MASK & ~IMP_FLAG_ENDPOINT_INSIDE) != 0) exponent += m.unreliable;
   const float v = visibility > 0.0f ? (visibility < 1.0f ? visibility : 1.0f) : 0.0f;
   const float power = ray ? m.power_ray : m.power_cones;

@@ -126,7 +126,7 @@ void write_queries_csv(const std::string& path, const GroundTruthSet& set,
   f.precision(9);
   f << "index,regime,kind,ax,ay,az,ra,bx,by,bz,rb,half_angle_deg,distance_a_h,distance_b_h,"
        "reference,reference_se,reference_rays,impostor,error,flags,flag_names,sigma,"
-       "sigma_kind,candidates,spread,best_similarity,threshold,footprint,end_distance,contact\n";
+       "sigma_kind,candidates,spread,best_similarity,threshold,footprint,end_distance,contact,partial\n";
   for (size_t i = 0; i < set.queries.size(); ++i) {
     const Query& q = set.queries[i];
     const ShaftQuery& s = q.shaft;
@@ -140,7 +140,8 @@ void write_queries_csv(const std::string& path, const GroundTruthSet& set,
     const imp_sigma_terms t =
         i < result.sigma_terms.size() ? result.sigma_terms[i] : imp_sigma_terms{};
     f << ',' << t.kind << ',' << t.candidates << ',' << t.spread << ',' << t.best_similarity << ','
-      << t.threshold << ',' << t.footprint << ',' << t.end_distance << ',' << t.contact << '\n';
+      << t.threshold << ',' << t.footprint << ',' << t.end_distance << ',' << t.contact << ','
+      << t.partial << '\n';
   }
   if (!f) throw std::runtime_error("error writing " + path);
 }

@@ -643,6 +643,9 @@ typedef struct imp_sigma_terms {
   uint32_t contact;      /* 1 when an end's ball reaches the box of a one-node asset (grown
                             by its contact margin), flagged or not: the contact term; for a
                             tree of impostors it is IMP_FLAG_ENDPOINT_INSIDE's instead (0) */
+  uint32_t partial;      /* 1 when node 0's box centre projects onto the centre line outside
+                            [t0, t1]: the planes cross the shaft's line beyond an end, and the
+                            answer may leave out or misplace what lies there */
 } imp_sigma_terms;
 
 /* The terms of one shaft. Preconditions: asset, shaft, terms non-NULL, terms->struct_size at
