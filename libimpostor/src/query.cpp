@@ -1097,7 +1097,13 @@ PCSO_INTERNAL_NOINLINE bool end_in_mesh_bound(const imp_asset& a, uint32_t node,
   return false;
 }
 
-CandidateSpread candidate_spread(const imp_asset& a, const QueryParams& q, const imp_shaft& s) {
+namespace {
+
+// candidate_spread for levels of one encoding (0: any, dispatched per texel), as the query
+// specialises its own candidate step: the same coverages, fewer branches per texel.
+template <uint32_t Encoding>
+PCSO_INTERNAL_NOINLINE CandidateSpread candidate_spread_in(const imp_asset& a, const QueryParams& q,
+                                                           const imp_shaft& s) {
   const Node& n = a.nodes[0];
   const ShaftFrame frame(n, s);
   const float threshold = similarity_threshold(a, q);
@@ -1108,7 +1114,8 @@ CandidateSpread candidate_spread(const imp_asset& a, const QueryParams& q, const
   for_each_candidate(&a.planes[n.first_plane], candidate_planes(a, q, s), s, threshold,
                      [&](const Plane& plane, float dn) {
                        const float w = std::fabs(dn) - offset;
-                       const float c = plane_coverage<0, false>(n, q, s, frame, plane, dn, flags);
+                       const float c =
+                           plane_coverage<Encoding, false>(n, q, s, frame, plane, dn, flags);
                        ++out.count;
                        out.best_similarity = std::fmax(out.best_similarity, std::fabs(dn));
                        // West's weighted running variance: no cancellation of large sums.
@@ -1120,6 +1127,16 @@ CandidateSpread candidate_spread(const imp_asset& a, const QueryParams& q, const
                      });
   if (weight_sum > 0.0f && m2 > 0.0f) out.spread = std::sqrt(m2 / weight_sum);
   return out;
+}
+
+}  // namespace
+
+CandidateSpread candidate_spread(const imp_asset& a, const QueryParams& q, const imp_shaft& s) {
+  switch (a.encoding) {  // the unorm8 and BC4 levels of the baker; others per texel
+    case PCSO_ENCODING_UNORM8: return candidate_spread_in<PCSO_ENCODING_UNORM8>(a, q, s);
+    case PCSO_ENCODING_BC4: return candidate_spread_in<PCSO_ENCODING_BC4>(a, q, s);
+    default: return candidate_spread_in<0>(a, q, s);
+  }
 }
 
 namespace {
