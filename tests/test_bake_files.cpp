@@ -286,6 +286,11 @@ TEST(BakeFiles, UsageErrorsExitWithTwo) {
   EXPECT_EQ(run_pcso({"bake", tri, "--target-error", "0.1", "--planes", "16"}, out, err), 2)
       << "the search chooses the plane count itself";
   EXPECT_EQ(run_pcso({"bake", tri, "--max-cone-angle", "5"}, out, err), 2);
+  for (const char* bad : {"0", "1.5", "mc", "mc32", "abc"}) {
+    EXPECT_EQ(run_pcso({"bake", tri, "--target-error", bad}, out, err), 2) << bad;
+    EXPECT_NE(file_text(err).find("mcN with N one of 1, 4, 16, 64"), std::string::npos)
+        << file_text(err);
+  }
   EXPECT_TRUE(files_in(dir).size() == 3u) << "nothing baked by a refused command";
 }
 
@@ -335,6 +340,25 @@ TEST(BakeFiles, TargetErrorWritesTheSmallestBakeThatMeetsIt) {
   ASSERT_EQ(imp_asset_get_info(asset.get(), &info), IMP_OK);
   EXPECT_EQ(double(info.plane_count), json_number(json, "planes")) << json;
   EXPECT_EQ(double(info.setting_resolution), json_number(json, "resolution")) << json;
+}
+
+TEST(BakeFiles, TargetErrorOfMonteCarloIsMeasuredOnTheSameShafts) {
+  // mc4: as good as 4-ray Monte Carlo on the search's far-field shafts, measured there.
+  const fs::path dir = test::scratch_dir("target-mc");
+  std::ofstream(dir / "boxes.obj") << boxes_obj();
+  const fs::path out = dir / "out.txt", err = dir / "err.txt", pcso = dir / "boxes.pcso";
+  ASSERT_EQ(run_pcso({"bake", (dir / "boxes.obj").string(), "--target-error", "mc4", "--json",
+                      "-o", pcso.string()},
+                     out, err),
+            0)
+      << file_text(err);
+  const std::string json = file_text(out);
+  EXPECT_NE(json.find("\"target\":\"mc4\""), std::string::npos) << json;
+  const double target = json_number(json, "target_rmse");
+  EXPECT_GT(target, 0.05) << json;  // 4 rays are far from exact on the boxes' edges
+  EXPECT_LT(target, 0.5) << json;
+  EXPECT_LE(json_number(json, "rmse"), target) << json;
+  EXPECT_EQ(double(read_file(pcso.string()).size()), json_number(json, "bytes"));
 }
 
 TEST(BakeFiles, UnreachableTargetErrorWritesNothing) {

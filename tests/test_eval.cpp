@@ -7,7 +7,9 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <sstream>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -409,9 +411,12 @@ class EvalSearch : public ::testing::Test {
     delete gt_;
     delete mesh_;
   }
-  static SearchResult search(double target, bool fewer_levels) {
+  static SearchResult search(double target, bool fewer_levels, uint32_t mc_rays = 0,
+                             bool try_depth = false) {
     SearchOptions s = search_;
     s.target_rmse = target;
+    s.target_mc_rays = mc_rays;
+    s.try_depth = try_depth;
     s.try_fewer_levels = fewer_levels;
     BakeSettings base;
     base.threads = 2;
@@ -465,6 +470,53 @@ TEST_F(EvalSearch, AnImpossibleTargetChoosesNothingAfterTryingEveryCandidate) {
   EXPECT_EQ(r.tried[0].config.bake.planes, 16u);
   EXPECT_EQ(r.tried[1].config.bake.planes, 36u);
   for (const ConfigResult& t : r.tried) EXPECT_GT(t.far.error.rmse, 1e-9);
+}
+
+TEST_F(EvalSearch, AMonteCarloTargetIsItsErrorMeasuredOnTheSameShafts) {
+  const SearchResult r = search(1e-9, false, 16);  // target_rmse is ignored
+  double mc16 = -1;
+  for (const McPoint& p : r.baseline.far.mc) {
+    if (p.rays == 16) mc16 = p.rmse;
+  }
+  ASSERT_GT(mc16, 0.0);
+  EXPECT_EQ(r.target_rmse, mc16);
+  if (r.chosen >= 0) {
+    EXPECT_LE(r.tried[static_cast<size_t>(r.chosen)].far.error.rmse, mc16);
+  } else {
+    for (const ConfigResult& t : r.tried) EXPECT_GT(t.far.error.rmse, mc16);
+  }
+  // A ray count the evaluation did not measure is an error, not a silent default.
+  EXPECT_THROW(search(0.1, false, 64), std::invalid_argument);
+}
+
+TEST_F(EvalSearch, ACandidateThatMissesIsMeasuredWithDepthToo) {
+  const SearchResult r = search(1e-9, false, 0, true);
+  EXPECT_EQ(r.chosen, -1);
+  ASSERT_EQ(r.tried.size(), 4u);  // each plane count without depth, then with it
+  for (size_t i = 0; i < 4; i += 2) {
+    const ConfigResult &without = r.tried[i], &with = r.tried[i + 1];
+    EXPECT_FALSE(without.config.bake.depth);
+    EXPECT_TRUE(with.config.bake.depth);
+    EXPECT_EQ(with.config.bake.planes, without.config.bake.planes);
+    EXPECT_GT(with.bytes, without.bytes) << "the depth channel adds bytes";
+    EXPECT_NE(with.config.label().find("depth"), std::string::npos) << with.config.label();
+  }
+}
+
+TEST(TargetError, IsAnRmseOrAMeasuredMonteCarloCount) {
+  const std::vector<uint32_t> rays = {1, 4, 16, 64};
+  const std::optional<TargetError> e = parse_target_error("0.05", rays);
+  ASSERT_TRUE(e);
+  EXPECT_EQ(e->rmse, 0.05);
+  EXPECT_EQ(e->mc_rays, 0u);
+  const std::optional<TargetError> mc = parse_target_error("mc64", rays);
+  ASSERT_TRUE(mc);
+  EXPECT_EQ(mc->mc_rays, 64u);
+  EXPECT_EQ(mc->text(), "mc64");
+  for (const char* bad : {"", "0", "1", "1.5", "-0.1", "0.05x", "mc", "mc32", "mc64x", "mc-4",
+                          "MC64", "nan", "mc123456"}) {
+    EXPECT_FALSE(parse_target_error(bad, rays)) << bad;
+  }
 }
 
 TEST_F(EvalSearch, PredictedErrorsComeWithTheTermsTheyWereComputedFrom) {

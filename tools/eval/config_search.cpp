@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <stdexcept>
 
 #include "impostor/impostor.hpp"
@@ -48,7 +49,43 @@ uint32_t levels_for_width(const std::vector<uint8_t>& bytes, double width) {
   return levels;
 }
 
+// The far-field RMSE of `rays`-ray Monte Carlo in `row` (measured on its queries).
+double monte_carlo_rmse(const Row& row, uint32_t rays) {
+  for (const McPoint& p : row.mc) {
+    if (p.rays == rays) return p.rmse;
+  }
+  throw std::invalid_argument("target error: " + std::to_string(rays) +
+                              "-ray Monte Carlo is not among the evaluation's ray counts");
+}
+
 }  // namespace
+
+std::string TargetError::text() const {
+  if (mc_rays > 0) return "mc" + std::to_string(mc_rays);
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.4g", rmse);
+  return buf;
+}
+
+std::optional<TargetError> parse_target_error(const std::string& text,
+                                              const std::vector<uint32_t>& mc_rays) {
+  TargetError t;
+  if (text.size() > 2 && text.compare(0, 2, "mc") == 0) {
+    const std::string digits = text.substr(2);
+    if (digits.size() > 5 || digits.find_first_not_of("0123456789") != std::string::npos) {
+      return std::nullopt;
+    }
+    t.mc_rays = static_cast<uint32_t>(std::stoul(digits));
+    if (std::find(mc_rays.begin(), mc_rays.end(), t.mc_rays) == mc_rays.end()) return std::nullopt;
+    return t;
+  }
+  char* end = nullptr;
+  t.rmse = std::strtod(text.c_str(), &end);
+  if (text.empty() || end != text.c_str() + text.size() || !(t.rmse > 0 && t.rmse < 1)) {
+    return std::nullopt;
+  }
+  return t;
+}
 
 EvalOptions search_eval_options(const EvalOptions& base, const SearchOptions& search) {
   EvalOptions o = base;
@@ -76,6 +113,7 @@ SearchResult search_smallest_config(const LoadedMesh& mesh, const GroundTruthSet
   Config baseline;
   baseline.group = "default";
   baseline.bake = BakeSettings{};
+  baseline.bake.depth = base.depth;
   baseline.bake.threads = base.threads;
   baseline.query = query;
   r.baseline = evaluate_config(mesh, baseline, set, options);
@@ -115,29 +153,41 @@ SearchResult search_smallest_config(const LoadedMesh& mesh, const GroundTruthSet
       candidates.begin(), candidates.end(),
       [](const Candidate& a, const Candidate& b) { return a.predicted < b.predicted; });
 
+  r.target_rmse = search.target_mc_rays > 0
+                      ? monte_carlo_rmse(r.baseline.far, search.target_mc_rays)
+                      : search.target_rmse;
   double best_predicted = INFINITY;
   auto consider = [&](const Config& c) {
     ConfigResult res = evaluate_config(mesh, c, set, options);
     r.tried.push_back(res);
     const int index = static_cast<int>(r.tried.size()) - 1;
-    if (res.far.error.rmse <= search.target_rmse &&
+    if (res.far.error.rmse <= r.target_rmse &&
         (r.chosen < 0 || res.bytes < r.tried[r.chosen].bytes)) {
       r.chosen = index;
     }
-    return res.far.error.rmse <= search.target_rmse;
+    return res.far.error.rmse <= r.target_rmse;
   };
   for (const Candidate& c : candidates) {
     // Past the first success only candidates that could still be smaller are worth a bake.
     if (c.predicted > 1.5 * best_predicted) break;
-    if (!consider(c.config)) continue;
-    best_predicted = std::min(best_predicted, c.predicted);
+    Config passed = c.config;
+    double predicted = c.predicted;
+    if (!consider(c.config)) {
+      if (!search.try_depth || c.config.bake.depth || c.config.bake.format_major < 2) continue;
+      // The depth channel adds at most half the coverage's bytes.
+      passed.group = "search, depth";
+      passed.bake.depth = true;
+      predicted *= 1.5;
+      if (!consider(passed)) continue;
+    }
+    best_predicted = std::min(best_predicted, predicted);
     if (search.try_fewer_levels) {
-      BakeSettings s = c.config.bake;
+      BakeSettings s = passed.bake;
       s.threads = options.threads;
       const uint32_t levels = levels_for_width(bake_impostor(mesh, s), r.max_footprint);
       if (levels > 0 && levels < default_level_count(s.resolution)) {
-        Config fewer = c.config;
-        fewer.group = "search, fewer levels";
+        Config fewer = passed;
+        fewer.group += ", fewer levels";
         fewer.bake.levels = levels;
         consider(fewer);
       }

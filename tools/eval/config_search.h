@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -13,6 +14,12 @@ namespace pcso::eval {
 
 struct SearchOptions {
   double target_rmse = 0.05;
+  // > 0: the target is instead the far-field RMSE of N-ray Monte Carlo measured on the same
+  // shafts (N one of the evaluation's mc_rays): "as good as N rays", whatever the shape.
+  uint32_t target_mc_rays = 0;
+  // Also measure each candidate that misses the target with the depth channel (format 2.2),
+  // as the next larger candidate: depth chosen against the target (a bake's automatic depth).
+  bool try_depth = false;
   double max_cone_angle_deg = 0;  // 0: the far regime's default range (0.5-10 degrees)
   std::vector<uint32_t> planes = {16, 36, 64, 100, 144, 196, 256};
   std::vector<uint32_t> resolutions = {32, 64, 128};
@@ -26,15 +33,26 @@ struct SearchResult {
   ConfigResult baseline;            // the default bake on the same queries
   std::vector<uint8_t> chosen_bytes;
   double max_footprint = 0;  // widest footprint radius of the declared shafts at the box
+  double target_rmse = 0;    // the target searched for (SearchOptions: given or Monte Carlo's)
 };
+
+// `--target-error` of pcso bake and pcso eval: a far-field RMSE ("0.05", in (0, 1)) or N-ray
+// Monte Carlo's on the same shafts ("mc16", "mc64": N in `mc_rays`). nullopt for anything else.
+struct TargetError {
+  double rmse = 0;
+  uint32_t mc_rays = 0;  // > 0: Monte Carlo's, rmse unused
+  std::string text() const;  // "0.05", "mc64"
+};
+std::optional<TargetError> parse_target_error(const std::string& text,
+                                              const std::vector<uint32_t>& mc_rays);
 
 // The far-field query set for the declared shafts: `options.queries` restricted to the far
 // regime and, when max_cone_angle_deg > 0, half-angles in [min(0.5, A / 10), A].
 EvalOptions search_eval_options(const EvalOptions& base, const SearchOptions& search);
 
 // Bakes and scores every candidate on `set` (built with search_eval_options) and keeps the
-// smallest file under the target; `baseline` is the default bake (BakeSettings{}) under
-// `query`. Candidates are tried in order of increasing texel count, each with `query` (whose
+// smallest file under the target; `baseline` is the default bake (BakeSettings{}, with depth
+// where `base` has it) under `query`. Candidates are tried in order of increasing texel count, each with `query` (whose
 // default similarity threshold, IMP_SIMILARITY_AUTO, follows each candidate's plane count).
 SearchResult search_smallest_config(const LoadedMesh& mesh, const GroundTruthSet& set,
                                     const EvalOptions& options, const SearchOptions& search,

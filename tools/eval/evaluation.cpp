@@ -234,6 +234,7 @@ std::string Config::label() const {
     std::snprintf(buf, sizeof buf, " s%.2f", static_cast<double>(bake.sigma_scale));
     s += buf;
   }
+  if (bake.depth && bake.format_major >= 2) s += " depth";
   if (bake.levels != 0) s += " L" + std::to_string(bake.levels);
   return s;
 }

@@ -31,7 +31,8 @@ struct BakeOptions {
   bool json = false;
   bool exr = false;  // also write <stem>.exr beside each .pcso
   // --target-error: planes, resolution and levels measured per mesh (tools/eval).
-  double target_error = 0, max_cone_angle = 0;
+  std::optional<eval::TargetError> target;
+  double max_cone_angle = 0;
 };
 
 // What `--target-error` chose, for the report.
@@ -39,8 +40,10 @@ struct TargetChoice {
   std::string label;  // "100x32", "144x64 L5", ...
   uint32_t resolution = 0;
   double rmse = 0;  // far-field p2c + c2c
+  double target = 0;  // the RMSE searched for (--target-error mcN: Monte Carlo's, measured)
   size_t queries = 0;
-  double default_rmse = 0;  // the default bake on the same queries
+  std::string default_label;  // the default settings (depth only with --depth), measured
+  double default_rmse = 0;    // on the same queries
   uint64_t default_bytes = 0;
 };
 
@@ -57,9 +60,12 @@ BakeReport bake_to_target(const BakeOptions& o, const std::string& mesh_path,
   eval::EvalOptions eo;
   eo.threads = threads;
   eval::SearchOptions so;
-  so.target_rmse = o.target_error;
+  so.target_rmse = o.target->rmse;
+  so.target_mc_rays = o.target->mc_rays;
   so.max_cone_angle_deg = o.max_cone_angle;
   so.encodings = {o.settings.encoding};
+  // Automatic depth: the search measures each candidate that misses the target with depth too.
+  so.try_depth = o.depth == eval::DepthMode::automatic;
   BakeSettings base = o.settings;
   base.depth = o.depth == eval::DepthMode::on;
   const eval::SearchResult s =
@@ -69,32 +75,26 @@ BakeReport bake_to_target(const BakeOptions& o, const std::string& mesh_path,
     for (const eval::ConfigResult& r : s.tried) {
       if (!best || r.far.error.rmse < best->far.error.rmse) best = &r;
     }
-    char buf[256];
+    char buf[320];
     std::snprintf(buf, sizeof buf,
-                  "no bake of up to %u planes x %u texels reaches far-field RMSE %.4g "
-                  "(the best, %s, measured %.4f); raise --target-error",
-                  so.planes.back(), so.resolutions.back(), o.target_error,
-                  best ? best->config.label().c_str() : "none", best ? best->far.error.rmse : 0.0);
+                  "no bake of up to %u planes x %u texels reaches far-field RMSE %.4g (%s; "
+                  "the best, %s, measured %.4f); raise --target-error",
+                  so.planes.back(), so.resolutions.back(), s.target_rmse,
+                  o.target->text().c_str(), best ? best->config.label().c_str() : "none",
+                  best ? best->far.error.rmse : 0.0);
     throw InputError(mesh_path + ": " + buf);
   }
   const eval::ConfigResult& c = s.tried[size_t(s.chosen)];
-  // The depth as asked, on the chosen settings (automatic: measured on them).
-  std::vector<uint8_t> bytes = s.chosen_bytes;
-  if (o.depth == eval::DepthMode::automatic) {
-    BakeSettings chosen_settings = c.config.bake;
-    chosen_settings.threads = threads;
-    eval::ChosenBake b = eval::bake_choosing_depth(mesh, chosen_settings, o.depth);
-    bytes = std::move(b.bytes);
-    *depth = b.choice;
-  } else {
-    depth->mode = o.depth;
-    depth->depth = base.depth && base.format_major >= 2;
-  }
+  const std::vector<uint8_t>& bytes = s.chosen_bytes;
+  depth->mode = o.depth;
+  depth->depth = c.config.bake.depth && c.config.bake.format_major >= 2;
   write_file_atomic(out_path, bytes);
   chosen->label = c.config.label();
   chosen->resolution = c.config.bake.resolution;
   chosen->rmse = c.far.error.rmse;
+  chosen->target = s.target_rmse;
   chosen->queries = c.far.count;
+  chosen->default_label = s.baseline.config.label();
   chosen->default_rmse = s.baseline.far.error.rmse;
   chosen->default_bytes = s.baseline.bytes;
   return bake_report(
@@ -140,7 +140,7 @@ int run_bake(BakeOptions& o) {
     try {
       TargetChoice chosen;
       eval::DepthChoice depth;
-      const BakeReport r = o.target_error > 0
+      const BakeReport r = o.target
                                ? bake_to_target(o, o.meshes[i], outputs[i], &chosen, &depth)
                                : eval::bake_file_choosing_depth(o.meshes[i], outputs[i], o.settings,
                                                                 o.depth, &depth);
@@ -169,12 +169,14 @@ int run_bake(BakeOptions& o) {
                             {"seconds", r.seconds},
                             {"depth", eval::depth_choice_json<nlohmann::json>(depth)}};
         if (o.exr) j["exr"] = exr;
-        if (o.target_error > 0) {
+        if (o.target) {
           j["resolution"] = chosen.resolution;
-          j["target_error"] = {{"target", o.target_error},
+          j["target_error"] = {{"target", o.target->text()},
+                               {"target_rmse", chosen.target},
                                {"chosen", chosen.label},
                                {"rmse", chosen.rmse},
                                {"queries", chosen.queries},
+                               {"default", chosen.default_label},
                                {"default_rmse", chosen.default_rmse},
                                {"default_bytes", chosen.default_bytes}};
         }
@@ -187,12 +189,13 @@ int run_bake(BakeOptions& o) {
             (unsigned long long)r.degenerate, r.skipped_primitives, r.planes, r.levels,
             (unsigned long long)r.bytes, r.seconds);
         std::printf("  %s\n", depth.text().c_str());
-        if (o.target_error > 0) {
+        if (o.target) {
           std::printf(
-              "  chosen for --target-error %.4g: %s, far-field RMSE %.4f on %zu queries (the "
-              "default bake: %.4f, %llu bytes)\n",
-              o.target_error, chosen.label.c_str(), chosen.rmse, chosen.queries,
-              chosen.default_rmse, (unsigned long long)chosen.default_bytes);
+              "  chosen for --target-error %s (RMSE %.4f): %s, far-field RMSE %.4f on %zu "
+              "queries (the default settings, %s: %.4f, %llu bytes)\n",
+              o.target->text().c_str(), chosen.target, chosen.label.c_str(), chosen.rmse,
+              chosen.queries, chosen.default_label.c_str(), chosen.default_rmse,
+              (unsigned long long)chosen.default_bytes);
         }
         if (o.exr) std::printf("%s -> %s\n", r.output.c_str(), exr.c_str());
       }
@@ -269,6 +272,28 @@ void add_hierarchy_options(CLI::App* cmd, BakeSettings& s) {
       ->check(CLI::Range(0.01, 4.0));
 }
 
+CLI::Option* add_target_error_option(CLI::App* cmd, std::optional<eval::TargetError>& target,
+                                     const std::string& what) {
+  static const eval::EvalOptions defaults;  // the search's Monte Carlo ray counts
+  const std::vector<uint32_t>& rays = defaults.mc_rays;
+  std::string counts;
+  for (uint32_t n : rays) counts += (counts.empty() ? "" : ", ") + std::to_string(n);
+  return cmd
+      ->add_option_function<std::string>(
+          "--target-error",
+          [&target, rays](const std::string& text) {
+            target = eval::parse_target_error(text, rays);
+          },
+          what + " stays at most this: an RMSE, or mcN for N-ray Monte Carlo's on the same "
+                 "shafts (mc16, mc64; measured, tens of seconds per mesh)")
+      ->check(
+          [rays, counts](const std::string& text) -> std::string {
+            if (eval::parse_target_error(text, rays)) return {};
+            return "'" + text + "' is neither an RMSE in (0, 1) nor mcN with N one of " + counts;
+          },
+          "E|mcN");
+}
+
 void register_bake(CLI::App& app, int* status) {
   auto opts = std::make_shared<BakeOptions>();
   CLI::App* cmd =
@@ -293,11 +318,10 @@ void register_bake(CLI::App& app, int* status) {
           ->capture_default_str()
           ->check(CLI::Range(0, 24));
   CLI::Option* target =
-      cmd->add_option("--target-error", opts->target_error,
-                      "Choose planes, resolution and levels per mesh: the smallest bake whose "
-                      "far-field p2c/c2c RMSE against ray-traced ground truth stays under this "
-                      "(measured, tens of seconds per mesh)")
-          ->check(CLI::Range(1e-6, 1.0))
+      add_target_error_option(cmd, opts->target,
+                              "Choose planes, resolution, levels and depth per mesh: the "
+                              "smallest bake whose far-field p2c/c2c RMSE against ray-traced "
+                              "ground truth")
           ->excludes(planes)
           ->excludes(resolution)
           ->excludes(levels);

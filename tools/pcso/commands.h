@@ -3,8 +3,10 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <optional>
 
 #include "bake.h"
+#include "config_search.h"
 #include "depth_choice.h"
 
 namespace pcso::cli {
@@ -32,6 +34,11 @@ void add_encoding_and_format_options(CLI::App* cmd, std::string& encoding, BakeS
 // or for `depth` on with format 1 (which has no depth channel).
 bool resolve_encoding(const char* command, const std::string& encoding, BakeSettings& settings,
                       eval::DepthMode depth = eval::DepthMode::automatic);
+
+// --target-error E|mcN (into `target`, nullopt until given): a far-field RMSE, or N-ray Monte
+// Carlo's on the same shafts (N: 1, 4, 16, 64, 256 or 1024), for pcso bake and pcso eval.
+CLI::Option* add_target_error_option(CLI::App* cmd, std::optional<eval::TargetError>& target,
+                                     const std::string& what);
 
 // True when standard error is a terminal (progress lines are drawn only there).
 bool stderr_is_terminal();

@@ -49,7 +49,8 @@ struct EvalCliOptions {
   bool collect = false;
   std::string collect_table = "far";
   std::string sweep_set = "full";
-  double target_error = 0, max_cone_angle = 0;
+  std::optional<TargetError> target;
+  double max_cone_angle = 0;
   std::string write_impostor;
   bool quiet = false;
   bool compare_depth = false;
@@ -156,8 +157,9 @@ int run_collect(const EvalCliOptions& o) {
   return 0;
 }
 
-void print_search(const SearchResult& s, const SearchOptions& so) {
-  std::printf("\nSmallest impostor with far-field p2c+c2c RMSE <= %.4f", so.target_rmse);
+void print_search(const SearchResult& s, const SearchOptions& so, const TargetError& target) {
+  std::printf("\nSmallest impostor with far-field p2c+c2c RMSE <= %.4f", s.target_rmse);
+  if (target.mc_rays > 0) std::printf(" (%u-ray Monte Carlo's)", target.mc_rays);
   if (so.max_cone_angle_deg > 0)
     std::printf(" for half-angles up to %.3g deg", so.max_cone_angle_deg);
   std::printf(" (widest footprint %.4g):\n", s.max_footprint);
@@ -358,12 +360,18 @@ void run_depth_comparison(const EvalCliOptions& o, const LoadedMesh& mesh,
 void run_target_search(const EvalCliOptions& o, const LoadedMesh& mesh, const GroundTruth& gt,
                        const EvalOptions& eo, nlohmann::json& summary) {
   SearchOptions so;
-  so.target_rmse = o.target_error;
+  so.target_rmse = o.target->rmse;
+  so.target_mc_rays = o.target->mc_rays;
   so.max_cone_angle_deg = o.max_cone_angle;
-  const SearchResult s = search_for_target(mesh, gt, eo, so, BakeSettings{}, o.query);
-  print_search(s, so);
+  so.try_depth = o.depth == DepthMode::automatic;
+  BakeSettings base = o.bake;  // its encoding and format; planes and resolution are searched
+  base.depth = o.depth == DepthMode::on;
+  so.encodings = {base.encoding};
+  const SearchResult s = search_for_target(mesh, gt, eo, so, base, o.query);
+  print_search(s, so, *o.target);
   nlohmann::json js;
-  js["target_rmse"] = so.target_rmse;
+  js["target"] = o.target->text();
+  js["target_rmse"] = s.target_rmse;
   js["max_cone_angle_deg"] = so.max_cone_angle_deg;
   js["max_footprint"] = s.max_footprint;
   js["baseline"] = config_json(s.baseline);
@@ -460,7 +468,7 @@ int run_eval(EvalCliOptions& o) {
     run_depth_comparison(o, mesh, set, eo, rows, summary);
     timing["compare_depth"] = seconds_since(t);
   }
-  if (o.target_error > 0) {
+  if (o.target) {
     t = clock_type::now();
     run_target_search(o, mesh, gt, eo, summary);
     timing["target_error"] = seconds_since(t);
@@ -555,9 +563,7 @@ void register_eval(CLI::App& app, int* status) {
                   "Threads for baking and the reference (timings always use one)")
       ->capture_default_str()
       ->check(CLI::Range(1, 256));
-  cmd->add_option("--target-error", o->target_error,
-                  "Also find the smallest bake whose far-field RMSE stays under this")
-      ->check(CLI::Range(1e-6, 1.0));
+  add_target_error_option(cmd, o->target, "Also find the smallest bake whose far-field RMSE");
   cmd->add_option("--max-cone-angle", o->max_cone_angle,
                   "With --target-error: the widest shaft half-angle (degrees) the scene needs")
       ->check(CLI::Range(0.01, 60.0));
