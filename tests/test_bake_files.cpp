@@ -361,6 +361,35 @@ TEST(BakeFiles, TargetErrorOfMonteCarloIsMeasuredOnTheSameShafts) {
   EXPECT_EQ(double(read_file(pcso.string()).size()), json_number(json, "bytes"));
 }
 
+TEST(BakeFiles, EvalRegimesRestrictTheQuerySetsAndMustIncludeTheFarField) {
+  const fs::path dir = test::scratch_dir("eval-regimes");
+  std::ofstream(dir / "boxes.obj") << boxes_obj();
+  const std::string mesh = (dir / "boxes.obj").string();
+  const fs::path out = dir / "out.txt", err = dir / "err.txt", run = dir / "run";
+  EXPECT_EQ(run_pcso({"eval", mesh, "--regimes", "far,nearby", "-o", run.string()}, out, err), 2);
+  EXPECT_NE(file_text(err).find("'nearby' is not a regime"), std::string::npos) << file_text(err);
+  EXPECT_EQ(run_pcso({"eval", mesh, "--regimes", "near", "-o", run.string()}, out, err), 2);
+  EXPECT_NE(file_text(err).find("must include far"), std::string::npos) << file_text(err);
+  EXPECT_FALSE(fs::exists(run)) << "nothing written by a refused command";
+  ASSERT_EQ(run_pcso({"eval", mesh, "--regimes", "far,grazing", "--queries", "4",
+                      "--reference-rays", "64", "-q", "-o", run.string()},
+                     out, err),
+            0)
+      << file_text(err);
+  const std::string csv = file_text(run / "queries.csv");
+  size_t lines = 0, far = 0, grazing = 0;
+  for (size_t at = csv.find('\n'); at != std::string::npos && at + 1 < csv.size();
+       at = csv.find('\n', at + 1)) {
+    ++lines;
+    const std::string regime = csv.substr(csv.find(',', at) + 1, 8);
+    far += regime.rfind("far,", 0) == 0;
+    grazing += regime.rfind("grazing,", 0) == 0;
+  }
+  EXPECT_EQ(far, 12u) << "4 queries of each kind: p2p, p2c, c2c";
+  EXPECT_EQ(grazing, 12u);
+  EXPECT_EQ(lines, far + grazing) << csv.substr(0, 400);
+}
+
 TEST(BakeFiles, UnreachableTargetErrorWritesNothing) {
   const fs::path dir = test::scratch_dir("target-unreachable");
   std::ofstream(dir / "boxes.obj") << boxes_obj();

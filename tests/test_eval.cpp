@@ -402,6 +402,7 @@ class EvalSearch : public ::testing::Test {
     gt_ = new GroundTruth(mesh_->mesh, 2);
     search_.planes = {16, 36};
     search_.resolutions = {32};
+    search_.shafts_per_kind = 0;  // small_budget's
     options_ = new EvalOptions(search_eval_options(small_budget(), search_));
     set_ = new GroundTruthSet(build_ground_truth(mesh_->mesh, *gt_, *options_));
   }
@@ -501,6 +502,29 @@ TEST_F(EvalSearch, ACandidateThatMissesIsMeasuredWithDepthToo) {
     EXPECT_GT(with.bytes, without.bytes) << "the depth channel adds bytes";
     EXPECT_NE(with.config.label().find("depth"), std::string::npos) << with.config.label();
   }
+}
+
+TEST(EvalSearchOptions, SearchEveryKindWithManyShaftsUnlessTold) {
+  EvalOptions base;
+  base.queries.per_group = 7;
+  SearchOptions search;
+  EXPECT_EQ(search_eval_options(base, search).queries.per_group, search.shafts_per_kind);
+  EXPECT_GE(search.shafts_per_kind, 1000u);
+  search.shafts_per_kind = 0;
+  const EvalOptions own = search_eval_options(base, search);
+  EXPECT_EQ(own.queries.per_group, 7u);
+  ASSERT_EQ(own.queries.regimes.size(), 1u);
+  EXPECT_EQ(own.queries.regimes[0], Regime::far);
+}
+
+TEST(Regimes, NamesRoundTrip) {
+  for (Regime r : QuerySetOptions{}.regimes) {
+    const std::optional<Regime> back = regime_from_name(regime_name(r));
+    ASSERT_TRUE(back) << regime_name(r);
+    EXPECT_EQ(*back, r);
+  }
+  EXPECT_FALSE(regime_from_name("Far"));
+  EXPECT_FALSE(regime_from_name(""));
 }
 
 TEST(TargetError, IsAnRmseOrAMeasuredMonteCarloCount) {

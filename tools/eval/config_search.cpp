@@ -90,6 +90,7 @@ std::optional<TargetError> parse_target_error(const std::string& text,
 EvalOptions search_eval_options(const EvalOptions& base, const SearchOptions& search) {
   EvalOptions o = base;
   o.queries.regimes = {Regime::far};
+  if (search.shafts_per_kind > 0) o.queries.per_group = search.shafts_per_kind;
   if (search.max_cone_angle_deg > 0) {
     o.queries.max_half_angle_deg = search.max_cone_angle_deg;
     o.queries.min_half_angle_deg = std::min(0.5, search.max_cone_angle_deg / 10);

@@ -14,6 +14,10 @@ namespace pcso::eval {
 
 struct SearchOptions {
   double target_rmse = 0.05;
+  // Far-field p2c shafts and as many c2c (0: the evaluation's own count). The error is
+  // heavy-tailed: on 200 of each the default bake's RMSE moved by up to 50 % between two seeds
+  // (docs/results.md, "Modelling no more than a scene needs"), and the search chose on noise.
+  uint32_t shafts_per_kind = 1000;
   // > 0: the target is instead the far-field RMSE of N-ray Monte Carlo measured on the same
   // shafts (N one of the evaluation's mc_rays): "as good as N rays", whatever the shape.
   uint32_t target_mc_rays = 0;
@@ -47,7 +51,8 @@ std::optional<TargetError> parse_target_error(const std::string& text,
                                               const std::vector<uint32_t>& mc_rays);
 
 // The far-field query set for the declared shafts: `options.queries` restricted to the far
-// regime and, when max_cone_angle_deg > 0, half-angles in [min(0.5, A / 10), A].
+// regime, shafts_per_kind of each kind (when > 0) and, when max_cone_angle_deg > 0,
+// half-angles in [min(0.5, A / 10), A].
 EvalOptions search_eval_options(const EvalOptions& base, const SearchOptions& search);
 
 // Bakes and scores every candidate on `set` (built with search_eval_options) and keeps the

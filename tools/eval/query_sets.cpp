@@ -300,6 +300,13 @@ const char* regime_name(Regime r) {
   return "?";
 }
 
+std::optional<Regime> regime_from_name(const std::string& name) {
+  for (Regime r : QuerySetOptions{}.regimes) {
+    if (name == regime_name(r)) return r;
+  }
+  return std::nullopt;
+}
+
 const char* regime_description(Regime r) {
   switch (r) {
     case Regime::far: return "both ends 1-3 h from the box, 0.5-10 deg";

@@ -31,6 +31,8 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
+#include <string>
 #include <vector>
 
 #include "ground_truth.h"
@@ -44,6 +46,8 @@ enum class Regime : uint8_t { far, near, contact, narrow, medium, wide, grazing,
 constexpr int kRegimeCount = 8;
 
 const char* regime_name(Regime r);
+// The regime named `name` (regime_name's spelling); nullopt for anything else.
+std::optional<Regime> regime_from_name(const std::string& name);
 // A short description for tables ("both ends > h from the box, 0.5-10 deg").
 const char* regime_description(Regime r);
 // Whether the generators make queries of this kind in this regime (cone-angle regimes have

@@ -38,6 +38,7 @@ struct EvalCliOptions {
   std::string out;
   uint32_t queries = 200;
   uint32_t reference_rays = 4096;
+  std::vector<Regime> regimes = QuerySetOptions{}.regimes;  // --regimes
   bool sweep = false;
   std::string chart_dir, chart_name;
   BakeSettings bake;
@@ -391,6 +392,10 @@ int run_eval(EvalCliOptions& o) {
     return 2;
   }
   if (!parse_query_enums(o)) return 2;
+  if (std::find(o.regimes.begin(), o.regimes.end(), Regime::far) == o.regimes.end()) {
+    std::fprintf(stderr, "pcso eval: error: --regimes must include far (the headline)\n");
+    return 2;
+  }
   const auto t_total = clock_type::now();
   const std::string mesh_path = o.inputs[0];
   const fs::path out =
@@ -410,6 +415,7 @@ int run_eval(EvalCliOptions& o) {
 
   EvalOptions eo;
   eo.queries.per_group = o.queries;
+  eo.queries.regimes = o.regimes;
   eo.queries.seed = o.seed;
   eo.reference_rays = o.reference_rays;
   eo.threads = o.threads;
@@ -500,6 +506,25 @@ void register_eval(CLI::App& app, int* status) {
   cmd->add_option("--queries", o->queries, "Queries per regime and kind")
       ->capture_default_str()
       ->check(CLI::Range(1, 1000000));
+  cmd->add_option_function<std::vector<std::string>>(
+         "--regimes",
+         [o](const std::vector<std::string>& names) {
+           o->regimes.clear();
+           for (const std::string& n : names) o->regimes.push_back(*regime_from_name(n));
+         },
+         "Only these regimes, comma-separated (far must be one: it is the headline; default: "
+         "every regime)")
+      ->delimiter(',')
+      ->check(
+          [](const std::string& name) -> std::string {
+            if (regime_from_name(name)) return {};
+            std::string names;
+            for (Regime r : QuerySetOptions{}.regimes) {
+              names += std::string(names.empty() ? "" : ", ") + regime_name(r);
+            }
+            return "'" + name + "' is not a regime (" + names + ")";
+          },
+          "REGIME");
   cmd->add_option("--reference-rays", o->reference_rays,
                   "Rays per query of the stratified reference")
       ->capture_default_str()
