@@ -347,8 +347,8 @@ TEST(BakeFiles, TargetErrorOfMonteCarloIsMeasuredOnTheSameShafts) {
   const fs::path dir = test::scratch_dir("target-mc");
   std::ofstream(dir / "boxes.obj") << boxes_obj();
   const fs::path out = dir / "out.txt", err = dir / "err.txt", pcso = dir / "boxes.pcso";
-  ASSERT_EQ(run_pcso({"bake", (dir / "boxes.obj").string(), "--target-error", "mc4", "--json",
-                      "-o", pcso.string()},
+  ASSERT_EQ(run_pcso({"bake", (dir / "boxes.obj").string(), "--target-error", "mc4", "--json", "-o",
+                      pcso.string()},
                      out, err),
             0)
       << file_text(err);

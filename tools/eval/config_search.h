@@ -44,7 +44,7 @@ struct SearchResult {
 // Monte Carlo's on the same shafts ("mc16", "mc64": N in `mc_rays`). nullopt for anything else.
 struct TargetError {
   double rmse = 0;
-  uint32_t mc_rays = 0;  // > 0: Monte Carlo's, rmse unused
+  uint32_t mc_rays = 0;      // > 0: Monte Carlo's, rmse unused
   std::string text() const;  // "0.05", "mc64"
 };
 std::optional<TargetError> parse_target_error(const std::string& text,
@@ -57,8 +57,9 @@ EvalOptions search_eval_options(const EvalOptions& base, const SearchOptions& se
 
 // Bakes and scores every candidate on `set` (built with search_eval_options) and keeps the
 // smallest file under the target; `baseline` is the default bake (BakeSettings{}, with depth
-// where `base` has it) under `query`. Candidates are tried in order of increasing texel count, each with `query` (whose
-// default similarity threshold, IMP_SIMILARITY_AUTO, follows each candidate's plane count).
+// where `base` has it) under `query`. Candidates are tried in order of increasing texel count,
+// each with `query` (whose default similarity threshold, IMP_SIMILARITY_AUTO, follows each
+// candidate's plane count).
 SearchResult search_smallest_config(const LoadedMesh& mesh, const GroundTruthSet& set,
                                     const EvalOptions& options, const SearchOptions& search,
                                     const BakeSettings& base, const imp_query_config& query);

@@ -39,7 +39,7 @@ struct BakeOptions {
 struct TargetChoice {
   std::string label;  // "100x32", "144x64 L5", ...
   uint32_t resolution = 0;
-  double rmse = 0;  // far-field p2c + c2c
+  double rmse = 0;    // far-field p2c + c2c
   double target = 0;  // the RMSE searched for (--target-error mcN: Monte Carlo's, measured)
   size_t queries = 0;
   std::string default_label;  // the default settings (depth only with --depth), measured
@@ -79,9 +79,8 @@ BakeReport bake_to_target(const BakeOptions& o, const std::string& mesh_path,
     std::snprintf(buf, sizeof buf,
                   "no bake of up to %u planes x %u texels reaches far-field RMSE %.4g (%s; "
                   "the best, %s, measured %.4f); raise --target-error",
-                  so.planes.back(), so.resolutions.back(), s.target_rmse,
-                  o.target->text().c_str(), best ? best->config.label().c_str() : "none",
-                  best ? best->far.error.rmse : 0.0);
+                  so.planes.back(), so.resolutions.back(), s.target_rmse, o.target->text().c_str(),
+                  best ? best->config.label().c_str() : "none", best ? best->far.error.rmse : 0.0);
     throw InputError(mesh_path + ": " + buf);
   }
   const eval::ConfigResult& c = s.tried[size_t(s.chosen)];
@@ -140,10 +139,9 @@ int run_bake(BakeOptions& o) {
     try {
       TargetChoice chosen;
       eval::DepthChoice depth;
-      const BakeReport r = o.target
-                               ? bake_to_target(o, o.meshes[i], outputs[i], &chosen, &depth)
-                               : eval::bake_file_choosing_depth(o.meshes[i], outputs[i], o.settings,
-                                                                o.depth, &depth);
+      const BakeReport r = o.target ? bake_to_target(o, o.meshes[i], outputs[i], &chosen, &depth)
+                                    : eval::bake_file_choosing_depth(o.meshes[i], outputs[i],
+                                                                     o.settings, o.depth, &depth);
       std::string exr;
       if (o.exr) {
         exr = fs::path(outputs[i]).replace_extension(".exr").string();
@@ -284,8 +282,9 @@ CLI::Option* add_target_error_option(CLI::App* cmd, std::optional<eval::TargetEr
           [&target, rays](const std::string& text) {
             target = eval::parse_target_error(text, rays);
           },
-          what + " stays at most this: an RMSE, or mcN for N-ray Monte Carlo's on the same "
-                 "shafts (mc16, mc64; measured, tens of seconds per mesh)")
+          what +
+              " stays at most this: an RMSE, or mcN for N-ray Monte Carlo's on the same "
+              "shafts (mc16, mc64; measured, tens of seconds per mesh)")
       ->check(
           [rays, counts](const std::string& text) -> std::string {
             if (eval::parse_target_error(text, rays)) return {};
