@@ -67,9 +67,8 @@ struct SigmaModel {
   float contact;                              // c_contact
   float partial;                              // c_partial
 };
-constexpr SigmaModel kSigmaModel = {0.066f, 0.882f, -2.449f, -2.607f, -0.453f,
-                                    0.314f, 0.103f, 0.413f,  0.472f,  0.047f,
-                                    0.225f, 0.321f, 0.937f,  2.0f};
+constexpr SigmaModel kSigmaModel = {0.066f, 0.882f, -2.449f, -2.607f, -0.453f, 0.314f, 0.103f,
+                                    0.413f, 0.472f, 0.047f,  0.225f,  0.321f,  0.937f, 2.0f};
 
 // Distance from p to the box (0 inside).
 inline float distance_to_box(const Box4& box, const float p[3]) {

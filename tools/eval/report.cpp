@@ -126,7 +126,8 @@ void write_queries_csv(const std::string& path, const GroundTruthSet& set,
   f.precision(9);
   f << "index,regime,kind,ax,ay,az,ra,bx,by,bz,rb,half_angle_deg,distance_a_h,distance_b_h,"
        "reference,reference_se,reference_rays,impostor,error,flags,flag_names,sigma,"
-       "sigma_kind,candidates,spread,best_similarity,threshold,footprint,end_distance,contact,partial\n";
+       "sigma_kind,candidates,spread,best_similarity,threshold,footprint,end_distance,contact,"
+       "partial\n";
   for (size_t i = 0; i < set.queries.size(); ++i) {
     const Query& q = set.queries[i];
     const ShaftQuery& s = q.shaft;
