@@ -504,6 +504,26 @@ TEST_F(EvalSearch, ACandidateThatMissesIsMeasuredWithDepthToo) {
   }
 }
 
+TEST(EvalBakeCache, SettingsThatChangeTheBytesAreBakedApart) {
+  const pcso::LoadedMesh mesh = small_sphere(6, 8);
+  BakeCache cache;
+  BakeSettings s;
+  s.planes = 16;
+  s.resolution = 16;
+  const std::vector<uint8_t> plain = cache.get(mesh, s, 2, nullptr);
+  BakeSettings depth = s;
+  depth.depth = true;
+  BakeSettings v1 = s;
+  v1.format_major = 1;
+  v1.encoding = PCSO_ENCODING_UNORM8;
+  BakeSettings unorm8 = s;
+  unorm8.encoding = PCSO_ENCODING_UNORM8;
+  EXPECT_GT(cache.get(mesh, depth, 2, nullptr).size(), plain.size()) << "the depth channel";
+  EXPECT_NE(cache.get(mesh, v1, 2, nullptr), cache.get(mesh, unorm8, 2, nullptr))
+      << "format 1.0 against 2.1, both unorm8";
+  EXPECT_EQ(cache.get(mesh, s, 1, nullptr), plain) << "threads do not change the bytes";
+}
+
 TEST(EvalSearchOptions, SearchEveryKindWithManyShaftsUnlessTold) {
   EvalOptions base;
   base.queries.per_group = 7;

@@ -111,13 +111,17 @@ SearchResult search_smallest_config(const LoadedMesh& mesh, const GroundTruthSet
                                     const EvalOptions& options, const SearchOptions& search,
                                     const BakeSettings& base, const imp_query_config& query) {
   SearchResult r;
+  // Every bake's bytes (tens of MB at most): the default settings are a candidate too, and a
+  // candidate that passes is read again for its levels and, when chosen, written; none is
+  // baked twice.
+  BakeCache cache;
   Config baseline;
   baseline.group = "default";
   baseline.bake = BakeSettings{};
   baseline.bake.depth = base.depth;
   baseline.bake.threads = base.threads;
   baseline.query = query;
-  r.baseline = evaluate_config(mesh, baseline, set, options);
+  r.baseline = evaluate_config(mesh, baseline, set, options, &cache);
 
   Vec3 lo{INFINITY, INFINITY, INFINITY}, hi{-INFINITY, -INFINITY, -INFINITY};
   for (const Vec3& p : mesh.mesh.positions) {
@@ -159,7 +163,7 @@ SearchResult search_smallest_config(const LoadedMesh& mesh, const GroundTruthSet
                       : search.target_rmse;
   double best_predicted = INFINITY;
   auto consider = [&](const Config& c) {
-    ConfigResult res = evaluate_config(mesh, c, set, options);
+    ConfigResult res = evaluate_config(mesh, c, set, options, &cache);
     r.tried.push_back(res);
     const int index = static_cast<int>(r.tried.size()) - 1;
     if (res.far.error.rmse <= r.target_rmse &&
@@ -183,9 +187,9 @@ SearchResult search_smallest_config(const LoadedMesh& mesh, const GroundTruthSet
     }
     best_predicted = std::min(best_predicted, predicted);
     if (search.try_fewer_levels) {
-      BakeSettings s = passed.bake;
-      s.threads = options.threads;
-      const uint32_t levels = levels_for_width(bake_impostor(mesh, s), r.max_footprint);
+      const BakeSettings& s = passed.bake;
+      const uint32_t levels =
+          levels_for_width(cache.get(mesh, s, options.threads, nullptr), r.max_footprint);
       if (levels > 0 && levels < default_level_count(s.resolution)) {
         Config fewer = passed;
         fewer.group += ", fewer levels";
@@ -195,9 +199,7 @@ SearchResult search_smallest_config(const LoadedMesh& mesh, const GroundTruthSet
     }
   }
   if (r.chosen >= 0) {
-    BakeSettings s = r.tried[r.chosen].config.bake;
-    s.threads = options.threads;
-    r.chosen_bytes = bake_impostor(mesh, s);
+    r.chosen_bytes = cache.get(mesh, r.tried[r.chosen].config.bake, options.threads, nullptr);
   }
   return r;
 }

@@ -241,10 +241,12 @@ std::string Config::label() const {
 
 const std::vector<uint8_t>& BakeCache::get(const LoadedMesh& mesh, const BakeSettings& s,
                                            int threads, double* seconds) {
-  char key[160];
-  std::snprintf(key, sizeof key, "%u/%u/%u/%u/%u/%.9g/%u/%u/%.9g", s.planes, s.resolution, s.levels,
-                s.encoding, s.supersample, static_cast<double>(s.sigma_scale), s.leaf_triangles,
-                s.max_depth, static_cast<double>(s.cutover_fraction));
+  // Every setting that changes the bytes (threads do not; the load limits act on the mesh).
+  char key[192];
+  std::snprintf(key, sizeof key, "%u/%u/%u/%u/%u/%.9g/%u/%u/%.9g/%d/%u", s.planes, s.resolution,
+                s.levels, s.encoding, s.supersample, static_cast<double>(s.sigma_scale),
+                s.leaf_triangles, s.max_depth, static_cast<double>(s.cutover_fraction),
+                s.depth ? 1 : 0, s.format_major);
   auto it = entries_.find(key);
   if (it == entries_.end()) {
     BakeSettings b = s;
