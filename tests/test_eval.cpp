@@ -473,21 +473,25 @@ TEST_F(EvalSearch, AnImpossibleTargetChoosesNothingAfterTryingEveryCandidate) {
   for (const ConfigResult& t : r.tried) EXPECT_GT(t.far.error.rmse, 1e-9);
 }
 
-TEST_F(EvalSearch, AMonteCarloTargetIsItsErrorMeasuredOnTheSameShafts) {
+TEST_F(EvalSearch, AMonteCarloTargetIsItsErrorOnTheSameShaftsTheSameOnEveryRun) {
   const SearchResult r = search(1e-9, false, 16);  // target_rmse is ignored
   double mc16 = -1;
   for (const McPoint& p : r.baseline.far.mc) {
     if (p.rays == 16) mc16 = p.rmse;
   }
   ASSERT_GT(mc16, 0.0);
-  EXPECT_EQ(r.target_rmse, mc16);
+  // The expected error of 16 rays from the shafts' truth, which the measured one estimates.
+  EXPECT_EQ(r.target_rmse, expected_monte_carlo_rmse(*set_, far_field_cluster_queries(*set_), 16));
+  EXPECT_NEAR(r.target_rmse, mc16, 0.25 * mc16);
   if (r.chosen >= 0) {
-    EXPECT_LE(r.tried[static_cast<size_t>(r.chosen)].far.error.rmse, mc16);
+    EXPECT_LE(r.tried[static_cast<size_t>(r.chosen)].far.error.rmse, r.target_rmse);
   } else {
-    for (const ConfigResult& t : r.tried) EXPECT_GT(t.far.error.rmse, mc16);
+    for (const ConfigResult& t : r.tried) EXPECT_GT(t.far.error.rmse, r.target_rmse);
   }
-  // A ray count the evaluation did not measure is an error, not a silent default.
-  EXPECT_THROW(search(0.1, false, 64), std::invalid_argument);
+  // The same target, hence the same choice, on a second run (measured Monte Carlo would differ).
+  const SearchResult again = search(1e-9, false, 16);
+  EXPECT_EQ(again.target_rmse, r.target_rmse);
+  EXPECT_EQ(again.chosen, r.chosen);
 }
 
 TEST_F(EvalSearch, ACandidateThatMissesIsMeasuredWithDepthToo) {

@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
-#include <stdexcept>
+#include <string>
 
 #include "impostor/impostor.hpp"
 
@@ -47,15 +47,6 @@ uint32_t levels_for_width(const std::vector<uint8_t>& bytes, double width) {
     ++levels;
   }
   return levels;
-}
-
-// The far-field RMSE of `rays`-ray Monte Carlo in `row` (measured on its queries).
-double monte_carlo_rmse(const Row& row, uint32_t rays) {
-  for (const McPoint& p : row.mc) {
-    if (p.rays == rays) return p.rmse;
-  }
-  throw std::invalid_argument("target error: " + std::to_string(rays) +
-                              "-ray Monte Carlo is not among the evaluation's ray counts");
 }
 
 }  // namespace
@@ -158,9 +149,10 @@ SearchResult search_smallest_config(const LoadedMesh& mesh, const GroundTruthSet
       candidates.begin(), candidates.end(),
       [](const Candidate& a, const Candidate& b) { return a.predicted < b.predicted; });
 
-  r.target_rmse = search.target_mc_rays > 0
-                      ? monte_carlo_rmse(r.baseline.far, search.target_mc_rays)
-                      : search.target_rmse;
+  r.target_rmse =
+      search.target_mc_rays > 0
+          ? expected_monte_carlo_rmse(set, far_field_cluster_queries(set), search.target_mc_rays)
+          : search.target_rmse;
   double best_predicted = INFINITY;
   auto consider = [&](const Config& c) {
     ConfigResult res = evaluate_config(mesh, c, set, options, &cache);

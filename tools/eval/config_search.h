@@ -18,8 +18,9 @@ struct SearchOptions {
   // heavy-tailed: on 200 of each the default bake's RMSE moved by up to 50 % between two seeds
   // (docs/results.md, "Modelling no more than a scene needs"), and the search chose on noise.
   uint32_t shafts_per_kind = 1000;
-  // > 0: the target is instead the far-field RMSE of N-ray Monte Carlo measured on the same
-  // shafts (N one of the evaluation's mc_rays): "as good as N rays", whatever the shape.
+  // > 0: the target is instead the far-field RMSE N-ray Monte Carlo has on the same shafts
+  // (expected_monte_carlo_rmse: from their truth, the same on every run, so the same mesh gets
+  // the same bake): "as good as N rays", whatever the shape.
   uint32_t target_mc_rays = 0;
   // Also measure each candidate that misses the target with the depth channel (format 2.2),
   // as the next larger candidate: depth chosen against the target (a bake's automatic depth).
@@ -41,7 +42,8 @@ struct SearchResult {
 };
 
 // `--target-error` of pcso bake and pcso eval: a far-field RMSE ("0.05", in (0, 1)) or N-ray
-// Monte Carlo's on the same shafts ("mc16", "mc64": N in `mc_rays`). nullopt for anything else.
+// Monte Carlo's on the same shafts ("mc16", "mc64": N one of `mc_rays`, the counts pcso eval
+// reports beside it). nullopt for anything else.
 struct TargetError {
   double rmse = 0;
   uint32_t mc_rays = 0;      // > 0: Monte Carlo's, rmse unused

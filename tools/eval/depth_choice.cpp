@@ -92,16 +92,14 @@ DepthChoice measure_depth_need(const LoadedMesh& mesh, const std::vector<uint8_t
   const impostor::Asset asset =
       impostor::Asset::open_memory(without_depth.data(), without_depth.size());
   const std::vector<double> v = impostor_visibility(asset.get(), query, shafts);
-  double squared = 0, variance = 0;
+  double squared = 0;
   for (size_t k = 0; k < far.size(); ++k) {
     const double truth = set.reference_value[far[k]];
     squared += (v[k] - truth) * (v[k] - truth);
-    variance += truth * (1 - truth);
   }
-  const double n = static_cast<double>(far.size());
   c.shafts = far.size();
-  c.rmse_without = far.empty() ? 0 : std::sqrt(squared / n);
-  c.budget = far.empty() ? 0 : std::sqrt(variance / n / options.budget_rays);
+  c.rmse_without = far.empty() ? 0 : std::sqrt(squared / static_cast<double>(far.size()));
+  c.budget = expected_monte_carlo_rmse(set, far, options.budget_rays);
   c.depth = c.rmse_without > c.budget;
   return c;
 }

@@ -188,6 +188,17 @@ std::vector<size_t> far_field_cluster_queries(const GroundTruthSet& set) {
   return out;
 }
 
+double expected_monte_carlo_rmse(const GroundTruthSet& set, const std::vector<size_t>& members,
+                                 uint32_t rays) {
+  if (members.empty() || rays == 0) return 0;
+  double variance = 0;
+  for (size_t i : members) {
+    const double v = set.reference_value[i];
+    variance += v * (1 - v);
+  }
+  return std::sqrt(variance / static_cast<double>(members.size()) / rays);
+}
+
 std::vector<Row> summarize(const GroundTruthSet& set, const ImpostorResult& result) {
   std::vector<Row> rows;
   for (const GroundTruthSet::Group& g : set.groups) {

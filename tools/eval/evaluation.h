@@ -98,6 +98,12 @@ std::vector<Row> calibration_rows(const GroundTruthSet& set, const ImpostorResul
 // The headline selection: far-field p2c and c2c queries.
 std::vector<size_t> far_field_cluster_queries(const GroundTruthSet& set);
 
+// The expected RMSE of `rays`-ray Monte Carlo (independent rays, each unblocked with
+// probability V) on the `members` of `set`: sqrt(mean(V (1 - V)) / rays) with V the reference.
+// What the measured Monte Carlo gives within a few per cent, the same on every run. 0 for none.
+double expected_monte_carlo_rmse(const GroundTruthSet& set, const std::vector<size_t>& members,
+                                 uint32_t rays);
+
 // One configuration of the sweep: bake settings and query settings.
 struct Config {
   std::string group;  // what the configuration varies ("planes x resolution", ...)
